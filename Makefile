@@ -1,0 +1,106 @@
+# PhotoAgent: set-up, the pipeline over run directories, tests and benchmarks.
+#
+#   make demo                      set up, then run the embedded default end to end
+#   make test                      set up, then run the test suite
+#   make reflect RUN=runs/run01    (re)make what reflect needs and reflect itself
+#   make -j4 all RUNS="runs/a runs/b runs/c"   several runs in parallel
+#
+# The pipeline rules mirror the stages' declared inputs (stages/*.py); each target is a
+# stage's JSON artifact. A stage whose inputs did not change in content skips its work and
+# only touches its artifact, so a chain of up-to-date stages costs a CLI start each.
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV ?= .venv
+TORCH_SPEC ?= torch==2.13.0
+RUN ?= runs/demo
+RUNS ?= $(RUN)
+SCENE ?=
+INSTRUCTION ?=
+
+BIN := $(VENV)/bin
+PA := $(BIN)/photoagent
+# The stamp's name carries the torch spec, so changing TORCH_SPEC reinstalls.
+STAMP := $(VENV)/.installed-$(shell printf '%s' '$(TORCH_SPEC)' | md5sum | cut -c1-8)
+STAGES := capture reconstruct detect parse-intent solve reflect execute
+DEMO_RUN := runs/demo
+
+.PHONY: install sysdeps demo test bench all clean $(STAGES)
+# Never delete a run's artifacts as make intermediates.
+.SECONDARY:
+
+# ------------------------------------------------------------------------ set-up
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@$(MAKE) --no-print-directory sysdeps
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --disable-pip-version-check '$(TORCH_SPEC)'
+	$(BIN)/python -m pip install -q --disable-pip-version-check -e '.[dev]'
+	@rm -f $(VENV)/.installed-*
+	@touch $@
+
+# System libraries the Python wheels need: libusb-1.0-0 for open3d.
+SYSTEM_PACKAGES := libusb-1.0-0
+sysdeps:
+	@if ! ldconfig -p | grep -q 'libusb-1.0.so.0'; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing system packages: $(SYSTEM_PACKAGES)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(SYSTEM_PACKAGES) >/dev/null; \
+	  else \
+	    echo "missing system packages; run: sudo apt-get install -y $(SYSTEM_PACKAGES)"; exit 1; \
+	  fi; \
+	fi
+
+# ------------------------------------------------------------------ the pipeline
+
+%/run.yaml: | $(STAMP)
+	$(PA) init $* $(if $(SCENE),--scene '$(SCENE)') $(if $(INSTRUCTION),--instruction '$(INSTRUCTION)')
+
+%/capture/capture.json: %/run.yaml | $(STAMP)
+	$(PA) capture $*
+
+%/reconstruct/reconstruct.json: %/capture/capture.json
+	$(PA) reconstruct $*
+
+%/detect/detections.json: %/capture/capture.json %/reconstruct/reconstruct.json
+	$(PA) detect $*
+
+%/parse-intent/intent.json: %/run.yaml %/capture/capture.json %/detect/detections.json
+	$(PA) parse-intent $*
+
+%/solve/solve.json: %/capture/capture.json %/reconstruct/reconstruct.json %/detect/detections.json %/parse-intent/intent.json
+	$(PA) solve $*
+
+%/reflect/reflect.json: %/reconstruct/reconstruct.json %/detect/detections.json %/parse-intent/intent.json %/solve/solve.json
+	$(PA) reflect $*
+
+%/execute/execute.json: %/run.yaml %/capture/capture.json %/reflect/reflect.json
+	$(PA) execute $*
+
+capture:      $(addsuffix /capture/capture.json,$(RUNS))
+reconstruct:  $(addsuffix /reconstruct/reconstruct.json,$(RUNS))
+detect:       $(addsuffix /detect/detections.json,$(RUNS))
+parse-intent: $(addsuffix /parse-intent/intent.json,$(RUNS))
+solve:        $(addsuffix /solve/solve.json,$(RUNS))
+reflect:      $(addsuffix /reflect/reflect.json,$(RUNS))
+execute:      $(addsuffix /execute/execute.json,$(RUNS))
+all: execute
+
+# Remove a run's stage outputs; run.yaml (what the run is about) stays.
+clean:
+	rm -rf $(addprefix $(RUN)/,$(STAGES) report.html) $(RUN)/.*.lock $(RUN)/.*.partial $(RUN)/.*.previous
+
+# -------------------------------------------------------------- demo, tests, bench
+
+demo: $(STAMP)
+	$(PA) run $(DEMO_RUN)
+	@echo "photo:  $(DEMO_RUN)/execute/photo.png"
+	@echo "report: $(DEMO_RUN)/report.html"
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	@for script in tests/benchmarks/bench_*.py; do $(BIN)/python $$script || exit 1; done

@@ -1,0 +1,32 @@
+"""Errors a user can act on. The CLI prints each as one line (the traceback only with
+--debug) and exits with the error's code."""
+
+from __future__ import annotations
+
+
+class PhotoAgentError(Exception):
+    """Base class; `exit_code` is what the CLI exits with."""
+
+    exit_code = 1
+
+
+class InputError(PhotoAgentError):
+    """A file, field or option is missing, corrupt, foreign or stale."""
+
+    exit_code = 2
+
+
+class StaleArtifact(InputError):
+    """An artifact whose recorded input no longer matches the file on disk."""
+
+
+class NotImplementedStage(PhotoAgentError):
+    """The stage is part of the pipeline but its module is not built yet."""
+
+    exit_code = 3
+
+
+class StageBusy(PhotoAgentError):
+    """Another process holds the lock of this stage in this run directory."""
+
+    exit_code = 4

@@ -1,0 +1,449 @@
+"""The geometry core: SE(3), quaternions, look-at, the spherical camera parameterisation,
+pinhole projection, the visual-servo step of Sec. III-C, and frame conversions.
+
+Conventions (DESIGN.md §3), used everywhere:
+- metres and radians; world frame right-handed with z up;
+- camera frame OpenCV: x right, y down, z forward; intrinsics in pixels;
+- `T_a_b` maps points in frame b into frame a; poses are `T_world_cam` (camera-to-world);
+- quaternions are (w, x, y, z); `quat_xyzw_to_wxyz` / `quat_wxyz_to_xyzw` are the only
+  converters for the scipy / ROS / pycolmap order.
+
+A camera with zero roll (its x axis horizontal) is fully described by the azimuth `yaw`
+of its optical axis in the world xy-plane and the elevation `pitch` of that axis
+(pitch = -pi/2 looks straight down). `rotation_from_yaw_pitch` builds it and stays
+defined at pitch = +-pi/2, where yaw sets how the image is turned.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+# An optical axis whose horizontal part is shorter than this is treated as vertical.
+_VERTICAL_EPS = 1e-9
+
+
+# --------------------------------------------------------------------------- SE(3)
+
+
+def se3(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Build a 4x4 transform from a rotation `R` [3, 3] and a translation `t` [3]."""
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = np.asarray(t, dtype=float).reshape(3)
+    return T
+
+
+def invert(T: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid transform [4, 4], without a general matrix inverse."""
+    R = T[:3, :3]
+    t = T[:3, 3]
+    return se3(R.T, -R.T @ t)
+
+
+def transform_points(T_a_b: np.ndarray, points_b: np.ndarray) -> np.ndarray:
+    """Map points [N, 3] in frame b into frame a."""
+    points_b = np.asarray(points_b, dtype=float)
+    return points_b @ T_a_b[:3, :3].T + T_a_b[:3, 3]
+
+
+def camera_center(T_world_cam: np.ndarray) -> np.ndarray:
+    """The camera's position [3] in the world."""
+    return np.asarray(T_world_cam, dtype=float)[:3, 3].copy()
+
+
+# --------------------------------------------------------------------- quaternions
+
+
+def quat_wxyz_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix [3, 3] from a quaternion (w, x, y, z); normalises q first."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_quat_wxyz(R: np.ndarray) -> np.ndarray:
+    """Quaternion (w, x, y, z) with w >= 0 from a rotation matrix [3, 3] (Shepperd's method)."""
+    R = np.asarray(R, dtype=float)
+    trace = np.trace(R)
+    if trace > 0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+def quat_xyzw_to_wxyz(q_xyzw: np.ndarray) -> np.ndarray:
+    """Boundary helper: scipy / ROS / pycolmap order (x, y, z, w) to ours (w, x, y, z)."""
+    x, y, z, w = np.asarray(q_xyzw, dtype=float)
+    return np.array([w, x, y, z])
+
+
+def quat_wxyz_to_xyzw(q_wxyz: np.ndarray) -> np.ndarray:
+    """Boundary helper: ours (w, x, y, z) to scipy / ROS / pycolmap order (x, y, z, w)."""
+    w, x, y, z = np.asarray(q_wxyz, dtype=float)
+    return np.array([x, y, z, w])
+
+
+# ------------------------------------------------------------ zero-roll orientation
+
+
+def rotation_from_yaw_pitch(yaw: float, pitch: float) -> np.ndarray:
+    """R_world_cam [3, 3] of a zero-roll camera whose optical axis has azimuth `yaw` and
+    elevation `pitch` (radians; pitch is clipped to [-pi/2, pi/2])."""
+    pitch = float(np.clip(pitch, -math.pi / 2, math.pi / 2))
+    forward = np.array(
+        [math.cos(pitch) * math.cos(yaw), math.cos(pitch) * math.sin(yaw), math.sin(pitch)]
+    )
+    right = np.array([math.sin(yaw), -math.cos(yaw), 0.0])
+    down = np.cross(forward, right)
+    return np.stack([right, down, forward], axis=1)
+
+
+def yaw_pitch_of(R_world_cam: np.ndarray) -> tuple[float, float]:
+    """(yaw, pitch) of a camera's optical axis; for a vertical axis the yaw comes from the
+    camera's x axis, so it inverts `rotation_from_yaw_pitch` everywhere."""
+    R = np.asarray(R_world_cam, dtype=float)
+    forward, right = R[:, 2], R[:, 0]
+    pitch = math.asin(float(np.clip(forward[2], -1.0, 1.0)))
+    if math.hypot(forward[0], forward[1]) > _VERTICAL_EPS:
+        yaw = math.atan2(forward[1], forward[0])
+    else:
+        yaw = math.atan2(right[0], -right[1])
+    return yaw, pitch
+
+
+def roll_of(R_world_cam: np.ndarray) -> float:
+    """Elevation of the camera's x axis above the horizontal plane (0 for a level horizon)."""
+    return math.asin(float(np.clip(np.asarray(R_world_cam)[2, 0], -1.0, 1.0)))
+
+
+def look_at(eye: np.ndarray, target: np.ndarray, heading_if_vertical: float = 0.0) -> np.ndarray:
+    """T_world_cam [4, 4] of a zero-roll camera at `eye` looking at `target` (world z up).
+
+    When the view is straight up or down the up vector is degenerate; the camera then
+    takes the azimuth `heading_if_vertical` (radians) for its optical axis as if tilted by
+    an infinitesimal amount, which fixes how the image is turned.
+    """
+    eye = np.asarray(eye, dtype=float)
+    direction = np.asarray(target, dtype=float) - eye
+    distance = np.linalg.norm(direction)
+    if distance == 0:
+        raise ValueError("look_at: eye and target coincide")
+    forward = direction / distance
+    pitch = math.asin(float(np.clip(forward[2], -1.0, 1.0)))
+    if math.hypot(forward[0], forward[1]) > _VERTICAL_EPS:
+        yaw = math.atan2(forward[1], forward[0])
+    else:
+        yaw = heading_if_vertical
+    return se3(rotation_from_yaw_pitch(yaw, pitch), eye)
+
+
+# --------------------------------------------------------- spherical parameterisation
+
+
+@dataclass(frozen=True)
+class Spherical:
+    """Camera position around an anchor: distance `rho` (m), azimuth `theta` from the
+    subject's facing (rad, counter-clockwise seen from above), elevation `phi` (rad)."""
+
+    rho: float
+    theta: float
+    phi: float
+
+    def to_json(self) -> dict[str, float]:
+        return {
+            "rho": self.rho,
+            "theta_deg": math.degrees(self.theta),
+            "phi_deg": math.degrees(self.phi),
+        }
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> "Spherical":
+        return cls(float(d["rho"]), math.radians(d["theta_deg"]), math.radians(d["phi_deg"]))
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to [-pi, pi)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def spherical_to_position(anchor: np.ndarray, x: Spherical, facing_yaw: float) -> np.ndarray:
+    """p_cam = a + rho (cos phi cos(psi+theta), cos phi sin(psi+theta), sin phi)."""
+    azimuth = facing_yaw + x.theta
+    offset = np.array(
+        [
+            math.cos(x.phi) * math.cos(azimuth),
+            math.cos(x.phi) * math.sin(azimuth),
+            math.sin(x.phi),
+        ]
+    )
+    return np.asarray(anchor, dtype=float) + x.rho * offset
+
+
+def spherical_to_look_at(anchor: np.ndarray, x: Spherical, facing_yaw: float) -> np.ndarray:
+    """T_world_cam looking from the spherical position at the anchor with zero roll.
+
+    At phi = +-90 deg the image keeps the orientation of the limit approached from azimuth
+    psi + theta, so with theta = 0 a top-down photo shows the subject upright (its front
+    towards the bottom edge) and the pose is continuous in phi.
+    """
+    eye = spherical_to_position(anchor, x, facing_yaw)
+    return look_at(eye, anchor, heading_if_vertical=facing_yaw + x.theta + math.pi)
+
+
+def pose_to_spherical(T_world_cam: np.ndarray, anchor: np.ndarray, facing_yaw: float) -> Spherical:
+    """Spherical coordinates of a camera's position around the anchor (PoseToSpherical of
+    Algorithm 1). Directly above or below the anchor the azimuth is read from the camera's
+    heading, inverting `spherical_to_look_at`."""
+    offset = camera_center(T_world_cam) - np.asarray(anchor, dtype=float)
+    rho = float(np.linalg.norm(offset))
+    if rho == 0:
+        raise ValueError("pose_to_spherical: the camera sits on the anchor")
+    phi = math.asin(float(np.clip(offset[2] / rho, -1.0, 1.0)))
+    if math.hypot(offset[0], offset[1]) > _VERTICAL_EPS * rho:
+        azimuth = math.atan2(offset[1], offset[0])
+    else:
+        azimuth = yaw_pitch_of(T_world_cam[:3, :3])[0] - math.pi
+    return Spherical(rho, wrap_angle(azimuth - facing_yaw), phi)
+
+
+def rho_from_scale(rho0: float, s: float) -> float:
+    """Distance that scales the anchor's on-screen size by `s` (Eq. rho_scale_correct)."""
+    if s <= 0:
+        raise ValueError(f"scale ratio s must be > 0, got {s}")
+    return rho0 / s
+
+
+# ------------------------------------------------------------------------ pinhole
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics in pixels for an image of `width` x `height`."""
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+    @property
+    def K(self) -> np.ndarray:
+        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
+
+    @classmethod
+    def from_fov(cls, width: int, height: int, vertical_fov_deg: float) -> "Intrinsics":
+        f = 0.5 * height / math.tan(math.radians(vertical_fov_deg) / 2)
+        return cls(width, height, f, f, width / 2, height / 2)
+
+    def to_json(self) -> dict[str, float]:
+        return {"width": self.width, "height": self.height, "fx": self.fx, "fy": self.fy,
+                "cx": self.cx, "cy": self.cy}
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> "Intrinsics":
+        return cls(int(d["width"]), int(d["height"]), float(d["fx"]), float(d["fy"]),
+                   float(d["cx"]), float(d["cy"]))
+
+    def to_normalized(self, uv_px: np.ndarray) -> np.ndarray:
+        """Pixel coordinates [..., 2] to the JSON convention: (0,0) top-left, (1,1) bottom-right."""
+        return np.asarray(uv_px, dtype=float) / np.array([self.width, self.height])
+
+    def to_pixels(self, uv_norm: np.ndarray) -> np.ndarray:
+        """Normalised image coordinates [..., 2] to pixels."""
+        return np.asarray(uv_norm, dtype=float) * np.array([self.width, self.height])
+
+
+def project(
+    points_world: np.ndarray, T_world_cam: np.ndarray, intrinsics: Intrinsics
+) -> tuple[np.ndarray, np.ndarray]:
+    """Project world points [N, 3] to pixels [N, 2] and camera-frame depths z [N].
+
+    Points behind the camera (z <= 0) come back with their depth; their pixels are
+    meaningless and the caller filters on depth.
+    """
+    points_cam = transform_points(invert(T_world_cam), np.atleast_2d(points_world))
+    z = points_cam[:, 2]
+    safe_z = np.where(np.abs(z) > 1e-12, z, 1e-12)
+    u = intrinsics.fx * points_cam[:, 0] / safe_z + intrinsics.cx
+    v = intrinsics.fy * points_cam[:, 1] / safe_z + intrinsics.cy
+    return np.stack([u, v], axis=1), z
+
+
+def backproject(
+    uv_px: np.ndarray, depth: np.ndarray, T_world_cam: np.ndarray, intrinsics: Intrinsics
+) -> np.ndarray:
+    """World points [N, 3] of pixels [N, 2] at camera-frame depths z [N]."""
+    uv_px = np.atleast_2d(np.asarray(uv_px, dtype=float))
+    depth = np.asarray(depth, dtype=float).reshape(-1)
+    x = (uv_px[:, 0] - intrinsics.cx) / intrinsics.fx * depth
+    y = (uv_px[:, 1] - intrinsics.cy) / intrinsics.fy * depth
+    return transform_points(T_world_cam, np.stack([x, y, depth], axis=1))
+
+
+# ------------------------------------------------------------------ visual servoing
+
+
+@dataclass(frozen=True)
+class ServoResult:
+    T_world_cam: np.ndarray  # [4, 4] the corrected pose; same position, zero roll
+    iterations: int  # updates applied
+    final_error_px: float  # |(u, v) - (u*, v*)| after the last update
+
+
+def servo_to_target(
+    T_world_cam: np.ndarray,
+    anchor: np.ndarray,
+    target_px: np.ndarray,
+    intrinsics: Intrinsics,
+    max_shift_fraction: float = 0.05,
+    tolerance_px: float = 0.5,
+    max_updates: int = 20,
+) -> ServoResult:
+    """Turn the camera in place (yaw about world z, pitch about its x axis, roll kept at 0)
+    until the anchor projects to `target_px`: the image-based visual servo of Sec. III-C.
+
+    The image Jacobian of the anchor's pixel with respect to (yaw, pitch) comes from the
+    point-feature interaction matrix; near the optical axis it is diagonal (yaw moves u,
+    pitch moves v), and keeping its small off-diagonal terms lets the loop also converge
+    for steep views. The gain is limited so one update moves the anchor by at most
+    `max_shift_fraction` of the image width, and an update that would not reduce the
+    error is retried at half the gain, so the error never grows. A target that zero roll
+    cannot reach ends with the closest placement found and its error.
+    """
+    target_px = np.asarray(target_px, dtype=float).reshape(2)
+    position = camera_center(T_world_cam)
+    yaw, pitch = yaw_pitch_of(T_world_cam[:3, :3])
+    max_shift = max_shift_fraction * intrinsics.width
+    damping = 1e-3 * max(intrinsics.fx, intrinsics.fy)
+
+    def pose_and_error(yaw: float, pitch: float) -> tuple[np.ndarray, np.ndarray]:
+        T = se3(rotation_from_yaw_pitch(yaw, pitch), position)
+        uv, z = project(anchor, T, intrinsics)
+        if z[0] <= 0:
+            raise ValueError("servo_to_target: the anchor is behind the camera")
+        return T, uv[0] - target_px
+
+    T, error = pose_and_error(yaw, pitch)
+    backoff = 1.0  # halved after an update that would not reduce the error
+    updates = 0
+    while np.linalg.norm(error) >= tolerance_px and updates < max_updates:
+        J = _anchor_jacobian(T[:3, :3], error + target_px, intrinsics)
+        gain = backoff * min(1.0, max_shift / float(np.linalg.norm(error)))
+        step = -gain * np.linalg.solve(J.T @ J + damping**2 * np.eye(2), J.T @ error)
+        for _ in range(3):  # the Jacobian is linear; hold the shift limit on the real motion
+            new_yaw = yaw + step[0]
+            new_pitch = float(np.clip(pitch + step[1], -math.pi / 2, math.pi / 2))
+            new_T, new_error = pose_and_error(new_yaw, new_pitch)
+            shift = float(np.linalg.norm(new_error - error))
+            if shift <= max_shift:
+                break
+            step *= 0.999 * max_shift / shift
+        updates += 1
+        if np.linalg.norm(new_error) < np.linalg.norm(error):
+            yaw, pitch, T, error = new_yaw, new_pitch, new_T, new_error
+        else:
+            # The target is out of reach with zero roll (a steep view asked to put the
+            # anchor far off-centre), or the linearisation overshot: shorten the step.
+            backoff *= 0.5
+    return ServoResult(T, updates, float(np.linalg.norm(error)))
+
+
+def _anchor_jacobian(R_world_cam: np.ndarray, uv_px: np.ndarray, K: Intrinsics) -> np.ndarray:
+    """d(u, v)/d(yaw, pitch) [2, 2] in pixels per radian for a static point at `uv_px`."""
+    x = (uv_px[0] - K.cx) / K.fx
+    y = (uv_px[1] - K.cy) / K.fy
+    # Camera angular velocity of a unit yaw rate (about world z) and of a unit pitch rate
+    # (about the camera x axis), in the camera frame.
+    omega_yaw = R_world_cam.T @ np.array([0.0, 0.0, 1.0])
+    omega_pitch = np.array([1.0, 0.0, 0.0])
+    # Rotational part of the point-feature interaction matrix (Chaumette & Hutchinson).
+    L = np.array([[x * y, -(1 + x * x), y], [1 + y * y, -x * y, -x]])
+    J_norm = np.stack([L @ omega_yaw, L @ omega_pitch], axis=1)
+    return np.diag([K.fx, K.fy]) @ J_norm
+
+
+# ------------------------------------------------------------- frame conversions
+
+# OpenGL cameras (nerfstudio, instant-ngp, Blender) look down -z with y up: flip y and z.
+_OPENGL_FROM_OPENCV = np.diag([1.0, -1.0, -1.0, 1.0])
+
+
+def opengl_to_opencv_pose(c2w_opengl: np.ndarray) -> np.ndarray:
+    """A camera-to-world matrix of an OpenGL camera to our T_world_cam (OpenCV camera)."""
+    return np.asarray(c2w_opengl, dtype=float) @ _OPENGL_FROM_OPENCV
+
+
+def opencv_to_opengl_pose(T_world_cam: np.ndarray) -> np.ndarray:
+    """Our T_world_cam to the camera-to-world matrix of an OpenGL camera."""
+    return np.asarray(T_world_cam, dtype=float) @ _OPENGL_FROM_OPENCV
+
+
+def colmap_to_pose(R_cam_world: np.ndarray, t_cam_world: np.ndarray) -> np.ndarray:
+    """COLMAP's world-to-camera (R, t) to T_world_cam; the camera centre is -R^T t."""
+    return invert(se3(R_cam_world, t_cam_world))
+
+
+def pose_to_colmap(T_world_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """T_world_cam to COLMAP's world-to-camera (R [3, 3], t [3])."""
+    T_cam_world = invert(T_world_cam)
+    return T_cam_world[:3, :3], T_cam_world[:3, 3]
+
+
+def read_transforms_json(data: dict[str, Any]) -> tuple[Intrinsics, list[tuple[str, np.ndarray]]]:
+    """Intrinsics and (file_path, T_world_cam) frames of a nerfstudio / instant-ngp
+    transforms.json (shared intrinsics at the top level; per-frame ones are not supported)."""
+    width, height = int(data["w"]), int(data["h"])
+    if "fl_x" in data:
+        fx = float(data["fl_x"])
+        fy = float(data.get("fl_y", fx))
+    else:
+        fx = 0.5 * width / math.tan(0.5 * float(data["camera_angle_x"]))
+        fy = fx
+    intrinsics = Intrinsics(
+        width, height, fx, fy, float(data.get("cx", width / 2)), float(data.get("cy", height / 2))
+    )
+    frames = [
+        (str(f["file_path"]), opengl_to_opencv_pose(np.array(f["transform_matrix"], dtype=float)))
+        for f in data["frames"]
+    ]
+    return intrinsics, frames
+
+
+def write_transforms_json(
+    intrinsics: Intrinsics, frames: list[tuple[str, np.ndarray]]
+) -> dict[str, Any]:
+    """A nerfstudio transforms.json dict (OpenGL cameras) for the given frames."""
+    return {
+        "camera_model": "OPENCV",
+        "w": intrinsics.width,
+        "h": intrinsics.height,
+        "fl_x": intrinsics.fx,
+        "fl_y": intrinsics.fy,
+        "cx": intrinsics.cx,
+        "cy": intrinsics.cy,
+        "frames": [
+            {"file_path": path, "transform_matrix": opencv_to_opengl_pose(T).tolist()}
+            for path, T in frames
+        ],
+    }

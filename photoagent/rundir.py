@@ -1,0 +1,301 @@
+"""The run-directory contract (DESIGN.md §2): schema-versioned JSON artifacts that record
+the sha256 of every input, atomic writes, refusal of missing / corrupt / foreign / stale
+inputs with a one-line message, per-stage locks and stage folders replaced atomically.
+
+A run directory holds `run.yaml` and one folder per stage; an artifact's `inputs` map
+either a file path relative to the run directory, or `run.yaml#field` for one field of
+run.yaml, to the sha256 it had when the artifact was made.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+import os
+import platform
+import shutil
+import sys
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from photoagent.errors import InputError, StageBusy, StaleArtifact
+
+RUN_SPEC = "run.yaml"
+_A = TypeVar("_A", bound="Artifact")
+
+
+# ------------------------------------------------------------------ atomic writes
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write to a temporary file in the same folder, fsync, then rename over `path`."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode())
+
+
+def sha256_file(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+# --------------------------------------------------------------------- run.yaml
+
+
+class RunSpec(BaseModel):
+    """run.yaml: what this run is about. Stages hash only the fields they read."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    instruction: str | None = None
+    scene: str | None = None  # a scene name in data/scenes/ or a path to a scene YAML
+    source: str | None = None  # capture source when not simulated: folder, realsense, opencv
+    seed: int = 0
+    overrides: list[str] = Field(default_factory=list)  # `section.key=value`, as with -o
+
+
+def load_run_spec(run_dir: Path) -> RunSpec:
+    path = run_dir / RUN_SPEC
+    if not path.exists():
+        raise InputError(
+            f"{path}: missing; create it with `photoagent init {run_dir} --scene NAME`"
+        )
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise InputError(f"{path}: not valid YAML ({e})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: expected a mapping, got {type(data).__name__}")
+    try:
+        return RunSpec.model_validate(data)
+    except ValidationError as e:
+        raise InputError(f"{path}: {_first_error(e)}") from None
+
+
+def save_run_spec(run_dir: Path, spec: RunSpec) -> None:
+    text = yaml.safe_dump(spec.model_dump(exclude_defaults=True), sort_keys=False)
+    atomic_write_text(run_dir / RUN_SPEC, text)
+
+
+# ---------------------------------------------------------------------- artifacts
+
+
+class Artifact(BaseModel):
+    """Base of every stage's JSON artifact. Subclasses set STAGE, FILE and VERSION and
+    declare the fields of DESIGN.md §2; the runner fills the common fields below."""
+
+    model_config = ConfigDict(extra="allow", populate_by_name=True)
+
+    STAGE: ClassVar[str]  # the stage that makes this artifact
+    FILE: ClassVar[str]  # its path relative to the run directory
+    VERSION: ClassVar[int]
+    _registry: ClassVar[dict[str, type["Artifact"]]] = {}
+
+    schema_id: str = Field("", alias="schema")
+    inputs: dict[str, str] = Field(default_factory=dict)  # input -> sha256
+    config: dict[str, Any] = Field(default_factory=dict)  # the stage's effective config
+    versions: dict[str, str] = Field(default_factory=dict)
+    started: str = ""  # ISO 8601, UTC
+    seconds: float = 0.0
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "FILE" in cls.__dict__:
+            Artifact._registry[cls.FILE] = cls
+
+    @classmethod
+    def schema_name(cls) -> str:
+        return f"photoagent.{cls.STAGE}/{cls.VERSION}"
+
+    @classmethod
+    def for_file(cls, rel_path: str) -> type["Artifact"] | None:
+        """The artifact type stored at `rel_path`, if it is one."""
+        return cls._registry.get(rel_path)
+
+    def key_figure(self) -> str:
+        """The one figure `photoagent status` shows for this artifact."""
+        return ""
+
+    def to_json(self) -> str:
+        data = self.model_dump(mode="json", by_alias=True)
+        data["schema"] = self.schema_name()
+        return json.dumps(data, indent=2) + "\n"
+
+
+def input_digest(run_dir: Path, key: str) -> str | None:
+    """Current sha256 of an input key (a file, or `run.yaml#field`); None when it is gone."""
+    file_part, _, field = key.partition("#")
+    path = run_dir / file_part
+    if not path.exists():
+        return None
+    if not field:
+        return sha256_file(path)
+    value = (yaml.safe_load(path.read_text()) or {}).get(field)
+    return hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()
+
+
+def rerun_hint(stage: str, run_dir: Path) -> str:
+    return f"made by stage '{stage}': run `photoagent {stage} {run_dir}`"
+
+
+def load_artifact(run_dir: Path, cls: type[_A], check_inputs: bool = True) -> _A:
+    """Read and validate one artifact, refusing it when it is missing, corrupt, of another
+    schema version or (with `check_inputs`) stale: an input, or an input's input, changed
+    since it was made."""
+    path = run_dir / cls.FILE
+    hint = rerun_hint(cls.STAGE, run_dir)
+    if not path.exists():
+        raise InputError(f"{path}: missing; {hint}")
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise InputError(f"{path}: corrupt JSON ({e}); {hint}") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: expected a JSON object; {hint}")
+    found = data.get("schema")
+    if found != cls.schema_name():
+        raise InputError(
+            f"{path}: field 'schema' is {found!r}, expected '{cls.schema_name()}'; {hint}"
+        )
+    try:
+        artifact = cls.model_validate(data)
+    except ValidationError as e:
+        raise InputError(f"{path}: {_first_error(e)}; {hint}") from None
+    if not check_inputs:
+        return artifact
+    for key, recorded in artifact.inputs.items():
+        current = input_digest(run_dir, key)
+        if current != recorded:
+            change = "is gone" if current is None else "changed"
+            raise StaleArtifact(f"{path}: stale, its input {key} {change} since; {hint}")
+        upstream = Artifact.for_file(key)
+        if upstream is not None:
+            try:
+                load_artifact(run_dir, upstream)
+            except InputError as e:
+                raise StaleArtifact(f"{path}: stale, upstream {e}") from None
+    return artifact
+
+
+def _first_error(e: ValidationError) -> str:
+    err = e.errors()[0]
+    field = ".".join(str(p) for p in err["loc"]) or "(top level)"
+    return f"field '{field}': {err['msg']}" + (
+        f" (got {err['input']!r})" if not isinstance(err.get("input"), (dict, list)) else ""
+    )
+
+
+class StageInputs:
+    """What a stage reads, recorded with its sha256 so the artifact can tell when it is stale."""
+
+    def __init__(self, run_dir: Path) -> None:
+        self.run_dir = run_dir
+        self.digests: dict[str, str] = {}
+
+    def artifact(self, cls: type[_A]) -> _A:
+        artifact = load_artifact(self.run_dir, cls)
+        self.digests[cls.FILE] = sha256_file(self.run_dir / cls.FILE)
+        return artifact
+
+    def file(self, rel_path: str) -> Path:
+        """A non-JSON input (an image, a PLY) made by an earlier stage."""
+        path = self.run_dir / rel_path
+        if not path.exists():
+            maker = rel_path.split("/", 1)[0]
+            raise InputError(f"{path}: missing; {rerun_hint(maker, self.run_dir)}")
+        self.digests[rel_path] = sha256_file(path)
+        return path
+
+    def run_field(self, name: str) -> Any:
+        """One field of run.yaml."""
+        value = getattr(load_run_spec(self.run_dir), name)
+        digest = input_digest(self.run_dir, f"{RUN_SPEC}#{name}")
+        assert digest is not None  # load_run_spec has just read the file
+        self.digests[f"{RUN_SPEC}#{name}"] = digest
+        return value
+
+
+def software_versions() -> dict[str, str]:
+    """Versions of Python and of the heavy packages this process has imported."""
+    from photoagent import __version__
+
+    versions = {"photoagent": __version__, "python": platform.python_version()}
+    for name in ("numpy", "torch", "cv2", "pycolmap", "open3d", "pybullet", "openai"):
+        module = sys.modules.get(name)
+        if module is not None:
+            versions[name] = str(getattr(module, "__version__", "unknown"))
+    return versions
+
+
+# ------------------------------------------------------------ locks and stage folders
+
+
+@contextlib.contextmanager
+def stage_lock(run_dir: Path, stage: str) -> Iterator[None]:
+    """Hold an exclusive lock on one stage of one run directory, or refuse at once."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    lock_path = run_dir / f".{stage}.lock"
+    with open(lock_path, "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "another process"
+            raise StageBusy(
+                f"{lock_path}: stage '{stage}' of {run_dir} is running in pid {holder}"
+            ) from None
+        f.seek(0)
+        f.truncate()
+        f.write(str(os.getpid()))
+        f.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+@contextlib.contextmanager
+def staged_folder(run_dir: Path, stage: str) -> Iterator[Path]:
+    """Yield an empty folder for a stage's outputs; on success it replaces the stage's
+    folder, on any error (or Ctrl-C) it is removed and the previous folder stays as it was.
+    Call inside `stage_lock`."""
+    final = run_dir / stage
+    partial = run_dir / f".{stage}.partial"
+    previous = run_dir / f".{stage}.previous"
+    if previous.exists() and not final.exists():  # a swap was cut between its two renames
+        previous.rename(final)
+    shutil.rmtree(partial, ignore_errors=True)
+    shutil.rmtree(previous, ignore_errors=True)
+    partial.mkdir(parents=True)
+    try:
+        yield partial
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    if final.exists():
+        final.rename(previous)
+    partial.rename(final)
+    shutil.rmtree(previous, ignore_errors=True)

@@ -1,0 +1,256 @@
+"""The `photoagent` command line: one command per stage, `init`, `run` and `status`.
+
+Stage commands are made from the pipeline's stage names; what a stage reads, writes and
+does lives in its own module (stages/<name>.py), found through the registry.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from photoagent.artifacts import PIPELINE_ARTIFACTS
+from photoagent.config import load_config
+from photoagent.errors import InputError, NotImplementedStage, PhotoAgentError, StaleArtifact
+from photoagent.rundir import RUN_SPEC, RunSpec, load_artifact, load_run_spec, save_run_spec
+from stages.registry import (
+    PIPELINE,
+    effective_config,
+    get_stage,
+    is_implemented,
+    run_stage,
+    stage_config,
+)
+
+app = typer.Typer(
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    help="PhotoAgent: tell a robot what photo you want; it plans, checks and takes it.",
+)
+console = Console()
+err_console = Console(stderr=True, soft_wrap=True)
+_state = {"debug": False}
+
+RunArg = Annotated[Path, typer.Argument(help="The run directory, e.g. runs/run01.")]
+ConfigOpt = Annotated[
+    Optional[Path], typer.Option("--config", help="A YAML config overlay.", exists=True)
+]
+OverrideOpt = Annotated[
+    Optional[list[str]],
+    typer.Option("--override", "-o", help="Set a config key: -o section.key=value (repeatable)."),
+]
+ForceOpt = Annotated[bool, typer.Option("--force", help="Rerun even when up to date.")]
+SceneOpt = Annotated[Optional[str], typer.Option(help="Simulated scene name or YAML path.")]
+SourceOpt = Annotated[Optional[str], typer.Option(help="Capture source: folder, realsense, opencv.")]
+InstructionOpt = Annotated[Optional[str], typer.Option(help="What photo you want, in words.")]
+SeedOpt = Annotated[Optional[int], typer.Option(help="Scene variant seed.")]
+
+
+@app.callback()
+def _main(
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks on errors.")] = False,
+) -> None:
+    _state["debug"] = debug
+
+
+def _guarded(fn: Callable[[], None]) -> None:
+    """Run a command body; errors become one line on stderr and an exit code."""
+    try:
+        fn()
+    except PhotoAgentError as e:
+        if _state["debug"]:
+            err_console.print_exception()
+        err_console.print(f"[bold red]error:[/] {e}", highlight=False)
+        raise typer.Exit(e.exit_code) from None
+    except KeyboardInterrupt:
+        err_console.print("[bold red]interrupted[/]: earlier artifacts are left as they were")
+        raise typer.Exit(130) from None
+    except Exception as e:
+        if _state["debug"]:
+            err_console.print_exception()
+            raise typer.Exit(1) from None
+        err_console.print(
+            f"[bold red]error:[/] {type(e).__name__}: {e} (rerun with --debug for the traceback)",
+            highlight=False,
+        )
+        raise typer.Exit(1) from None
+
+
+def update_run_spec(
+    run_dir: Path,
+    scene: str | None = None,
+    source: str | None = None,
+    instruction: str | None = None,
+    seed: int | None = None,
+) -> RunSpec:
+    """Create run.yaml or update the given fields; it is rewritten only when it changes, so
+    Make does not see it as newer for nothing. A new run without a scene or a source gets
+    the embedded default (config `run:`)."""
+    given = {
+        k: v
+        for k, v in dict(scene=scene, source=source, instruction=instruction, seed=seed).items()
+        if v is not None
+    }
+    if (run_dir / RUN_SPEC).exists():
+        spec = load_run_spec(run_dir)
+        updated = spec.model_copy(update=given)
+    else:
+        spec = None
+        base: dict[str, Any] = {}
+        if scene is None and source is None:
+            base = dict(load_config()["run"])
+        updated = RunSpec.model_validate({**base, **given})
+    if updated != spec:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        save_run_spec(run_dir, updated)
+    return updated
+
+
+@app.command()
+def init(
+    run: RunArg,
+    scene: SceneOpt = None,
+    source: SourceOpt = None,
+    instruction: InstructionOpt = None,
+    seed: SeedOpt = None,
+) -> None:
+    """Create or update a run's run.yaml (the instruction, the scene or source)."""
+
+    def body() -> None:
+        update_run_spec(run, scene, source, instruction, seed)
+        console.print(f"{run / RUN_SPEC}: {(run / RUN_SPEC).read_text().strip()}", highlight=False)
+
+    _guarded(body)
+
+
+def _run_one(name: str, run: Path, config_file: Path | None, overrides: list[str], force: bool):
+    stage = get_stage(name)
+    config = stage_config(run, config_file, overrides)
+    ran = run_stage(stage, run, config, force=force)
+    artifact = load_artifact(run, stage.artifact)
+    verb = "done" if ran else "up to date"
+    figure = artifact.key_figure()
+    console.print(
+        f"[green]{name}[/] {verb}: {run / stage.artifact.FILE}"
+        + (f" ({figure})" if figure else ""),
+        highlight=False,
+    )
+
+
+def _stage_command(name: str) -> Callable[..., None]:
+    def command(
+        run: RunArg,
+        config: ConfigOpt = None,
+        override: OverrideOpt = None,
+        force: ForceOpt = False,
+        scene: SceneOpt = None,
+        source: SourceOpt = None,
+        instruction: InstructionOpt = None,
+        seed: SeedOpt = None,
+    ) -> None:
+        def body() -> None:
+            update_run_spec(run, scene, source, instruction, seed)
+            _run_one(name, run, config, override or [], force)
+
+        _guarded(body)
+
+    return command
+
+
+def _stage_help(name: str) -> str:
+    try:
+        return get_stage(name).summary
+    except NotImplementedStage:
+        return f"Make {PIPELINE_ARTIFACTS[name].FILE} (not implemented yet)."
+
+
+for _name in PIPELINE:
+    app.command(name=_name, help=_stage_help(_name))(_stage_command(_name))
+
+
+@app.command()
+def run(
+    run: RunArg,
+    config: ConfigOpt = None,
+    override: OverrideOpt = None,
+    force: ForceOpt = False,
+    scene: SceneOpt = None,
+    source: SourceOpt = None,
+    instruction: InstructionOpt = None,
+    seed: SeedOpt = None,
+    until: Annotated[
+        Optional[str], typer.Option(help="Stop after this stage.", show_default=False)
+    ] = None,
+) -> None:
+    """Run the pipeline in order, skipping stages that are up to date."""
+
+    def body() -> None:
+        if until is not None and until not in PIPELINE:
+            raise InputError(f"--until {until!r}: expected one of {', '.join(PIPELINE)}")
+        update_run_spec(run, scene, source, instruction, seed)
+        stages = PIPELINE[: PIPELINE.index(until) + 1] if until else PIPELINE
+        missing = [name for name in stages if not is_implemented(name)]
+        for name in stages:
+            if name in missing:
+                raise NotImplementedStage(
+                    f"stage '{name}' is not implemented yet; stopped there "
+                    f"(not available: {', '.join(missing)})"
+                )
+            _run_one(name, run, config, override or [], force)
+
+    _guarded(body)
+
+
+@app.command()
+def status(run: RunArg, config: ConfigOpt = None, override: OverrideOpt = None) -> None:
+    """Show each stage of a run: done, stale or missing, its duration and key figure."""
+
+    def body() -> None:
+        table = Table(title=str(run))
+        for column in ("stage", "state", "seconds", "key figure"):
+            table.add_column(column)
+        config_now = stage_config(run, config, override or [])
+        for name in PIPELINE:
+            state, seconds, figure = _stage_state(name, run, config_now)
+            table.add_row(name, state, seconds, figure)
+        console.print(table)
+
+    _guarded(body)
+
+
+_STATE_STYLE = {"done": "green", "stale": "yellow", "missing": "red", "invalid": "red"}
+
+
+def _stage_state(name: str, run: Path, config: dict[str, Any]) -> tuple[str, str, str]:
+    cls = PIPELINE_ARTIFACTS[name]
+    note = "" if is_implemented(name) else " (not implemented yet)"
+    if not (run / cls.FILE).exists():
+        return f"[red]missing[/]{note}", "", ""
+    try:
+        artifact = load_artifact(run, cls)
+        state = "done"
+        if not note and artifact.config != effective_config(get_stage(name), config):
+            state = "stale"
+            note = " (config changed)"
+    except StaleArtifact:
+        artifact = load_artifact(run, cls, check_inputs=False)
+        state = "stale"
+    except InputError as e:
+        return f"[red]invalid[/]{note}", "", str(e).split(": ", 1)[-1]
+    style = _STATE_STYLE[state]
+    return f"[{style}]{state}[/]{note}", f"{artifact.seconds:.1f}", artifact.key_figure()
+
+
+def main() -> None:
+    app(prog_name="photoagent")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,134 @@
+"""Stages register themselves here; the runner applies the run-directory contract to them.
+
+A stage module `stages/<name>.py` (dashes become underscores) calls `register(Stage(...))`
+at import time with its artifact type, the artifacts it reads, the run.yaml fields it
+reads, the config sections it uses and its `main(conf, inputs, output_dir)` function
+(the hloc shape). The runner takes the stage's lock, skips it when its artifact is up to
+date, otherwise runs `main` into a fresh folder that replaces the stage folder only when
+the artifact has been written.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from photoagent.artifacts import PIPELINE_ARTIFACTS
+from photoagent.config import load_config
+from photoagent.errors import InputError, NotImplementedStage
+from photoagent.rundir import (
+    Artifact,
+    StageInputs,
+    atomic_write_text,
+    load_artifact,
+    load_run_spec,
+    software_versions,
+    stage_lock,
+    staged_folder,
+)
+
+PIPELINE: tuple[str, ...] = tuple(PIPELINE_ARTIFACTS)
+
+StageMain = Callable[[dict[str, Any], StageInputs, Path], Artifact]
+
+
+@dataclass(frozen=True)
+class Stage:
+    name: str
+    summary: str  # one line, shown by --help
+    artifact: type[Artifact]
+    inputs: tuple[type[Artifact], ...]  # artifacts it reads; the Makefile mirrors these
+    main: StageMain  # main(conf, inputs, output_dir) -> artifact without the common fields
+    run_fields: tuple[str, ...] = ()  # run.yaml fields it reads
+    config_sections: tuple[str, ...] = ()  # config sections besides its own
+
+
+_REGISTRY: dict[str, Stage] = {}
+
+
+def register(stage: Stage) -> Stage:
+    if stage.name not in PIPELINE:
+        raise ValueError(f"unknown stage {stage.name!r}; the pipeline is {PIPELINE}")
+    if stage.artifact is not PIPELINE_ARTIFACTS[stage.name]:
+        raise ValueError(f"stage {stage.name!r} must write {PIPELINE_ARTIFACTS[stage.name]}")
+    _REGISTRY[stage.name] = stage
+    return stage
+
+
+def get_stage(name: str) -> Stage:
+    """The registered stage, importing its module; NotImplementedStage when it is not built."""
+    if name not in _REGISTRY:
+        module = f"stages.{name.replace('-', '_')}"
+        try:
+            importlib.import_module(module)
+        except ModuleNotFoundError as e:
+            if e.name != module:
+                raise
+        if name not in _REGISTRY:
+            raise NotImplementedStage(f"stage '{name}' is not implemented yet")
+    return _REGISTRY[name]
+
+
+def is_implemented(name: str) -> bool:
+    try:
+        get_stage(name)
+    except NotImplementedStage:
+        return False
+    return True
+
+
+def effective_config(stage: Stage, config: dict[str, Any]) -> dict[str, Any]:
+    """The part of the configuration a stage uses; recorded in its artifact."""
+    sections = (stage.name, *stage.config_sections)
+    return {section: config.get(section, {}) for section in sections}
+
+
+def stage_config(
+    run_dir: Path, config_file: Path | None, cli_overrides: list[str]
+) -> dict[str, Any]:
+    """The effective configuration for a run: defaults, --config, run.yaml, then -o."""
+    return load_config(config_file, load_run_spec(run_dir).overrides, cli_overrides)
+
+
+def is_up_to_date(stage: Stage, run_dir: Path, config: dict[str, Any]) -> bool:
+    """True when the artifact exists, is valid and fresh, and was made with this config."""
+    try:
+        artifact = load_artifact(run_dir, stage.artifact)
+    except InputError:
+        return False
+    return artifact.config == effective_config(stage, config)
+
+
+def run_stage(stage: Stage, run_dir: Path, config: dict[str, Any], force: bool = False) -> bool:
+    """Run one stage under the contract; returns False when it was up to date and skipped."""
+    with stage_lock(run_dir, stage.name):
+        artifact_path = run_dir / stage.artifact.FILE
+        if not force and is_up_to_date(stage, run_dir, config):
+            artifact_path.touch()  # so Make sees the target as newer than its inputs
+            return False
+        inputs = StageInputs(run_dir)
+        for upstream in stage.inputs:
+            inputs.artifact(upstream)
+        for field in stage.run_fields:
+            inputs.run_field(field)
+        conf = effective_config(stage, config)
+        started = datetime.now(timezone.utc)
+        t0 = time.perf_counter()
+        with staged_folder(run_dir, stage.name) as output_dir:
+            artifact = stage.main(conf, inputs, output_dir)
+            artifact = artifact.model_copy(
+                update={
+                    "inputs": dict(sorted(inputs.digests.items())),
+                    "config": conf,
+                    "versions": software_versions(),
+                    "started": started.isoformat(timespec="seconds"),
+                    "seconds": round(time.perf_counter() - t0, 3),
+                }
+            )
+            atomic_write_text(output_dir / Path(stage.artifact.FILE).name, artifact.to_json())
+        return True
