@@ -1,0 +1,78 @@
+"""The command line as a user meets it: help, not-implemented stages, status, errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+from typer.testing import CliRunner
+
+from photoagent.errors import NotImplementedStage
+from stages import registry
+from stages.cli import app
+
+runner = CliRunner()
+
+
+def test_help_lists_the_seven_stages_run_and_status():
+    result = subprocess.run(
+        [sys.executable, "-m", "stages.cli", "--help"], capture_output=True, text=True, check=True
+    )
+    for command in (*registry.PIPELINE, "run", "status", "init"):
+        assert f" {command} " in result.stdout
+
+
+def test_init_writes_the_embedded_default_run(tmp_path):
+    run = tmp_path / "r"
+    result = runner.invoke(app, ["init", str(run)])
+    assert result.exit_code == 0, result.output
+    spec = yaml.safe_load((run / "run.yaml").read_text())
+    assert spec == {"instruction": "Give the teddy bear a close-up shot.", "scene": "teddy_lab"}
+    runner.invoke(app, ["init", str(run), "--instruction", "A full shot."])
+    assert yaml.safe_load((run / "run.yaml").read_text())["instruction"] == "A full shot."
+
+
+def test_a_stage_not_built_yet_exits_with_its_own_code(tmp_path, monkeypatch):
+    monkeypatch.setattr(registry, "_REGISTRY", {})
+    monkeypatch.setattr(registry.importlib, "import_module", _no_module)
+    result = runner.invoke(app, ["reflect", str(tmp_path / "r")])
+    assert result.exit_code == NotImplementedStage.exit_code
+    assert "stage 'reflect' is not implemented yet" in result.output
+    result = runner.invoke(app, ["run", str(tmp_path / "r")])
+    assert result.exit_code == NotImplementedStage.exit_code
+    assert "not available: capture, reconstruct" in result.output
+
+
+def _no_module(name: str):
+    raise ModuleNotFoundError(f"No module named '{name}'", name=name)
+
+
+def test_errors_are_one_line_and_tracebacks_need_debug(tmp_path):
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "run.yaml").write_text("scene: teddy_lab\n")
+    result = runner.invoke(app, ["status", str(tmp_path / "r"), "-o", "reflect.kk=1"])
+    assert result.exit_code == 2
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert lines == [
+        "error: -o 'reflect.kk=1': unknown config key 'reflect.kk' (known here: K, "
+        "delta_phi_deg, delta_rho_fraction, delta_theta_deg, epsilon)"
+    ]
+    debug = runner.invoke(app, ["--debug", "status", str(tmp_path / "r"), "-o", "reflect.kk=1"])
+    assert "Traceback" in debug.output
+
+
+def test_status_shows_every_stage(tmp_path):
+    run = tmp_path / "r"
+    runner.invoke(app, ["init", str(run)])
+    result = runner.invoke(app, ["status", str(run)])
+    assert result.exit_code == 0, result.output
+    for name in registry.PIPELINE:
+        assert name in result.output
+    assert "missing" in result.output
+
+
+def test_status_of_a_run_without_run_yaml_says_how_to_make_one(tmp_path: Path):
+    result = runner.invoke(app, ["status", str(tmp_path / "nothing")])
+    assert result.exit_code == 2 and "photoagent init" in result.output
