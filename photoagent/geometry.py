@@ -177,7 +177,7 @@ class Spherical:
         }
 
     @classmethod
-    def from_json(cls, d: dict[str, Any]) -> "Spherical":
+    def from_json(cls, d: dict[str, Any]) -> Spherical:
         return cls(float(d["rho"]), math.radians(d["theta_deg"]), math.radians(d["phi_deg"]))
 
 
@@ -252,7 +252,7 @@ class Intrinsics:
         return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
 
     @classmethod
-    def from_fov(cls, width: int, height: int, vertical_fov_deg: float) -> "Intrinsics":
+    def from_fov(cls, width: int, height: int, vertical_fov_deg: float) -> Intrinsics:
         f = 0.5 * height / math.tan(math.radians(vertical_fov_deg) / 2)
         return cls(width, height, f, f, width / 2, height / 2)
 
@@ -261,7 +261,7 @@ class Intrinsics:
                 "cx": self.cx, "cy": self.cy}
 
     @classmethod
-    def from_json(cls, d: dict[str, Any]) -> "Intrinsics":
+    def from_json(cls, d: dict[str, Any]) -> Intrinsics:
         return cls(int(d["width"]), int(d["height"]), float(d["fx"]), float(d["fy"]),
                    float(d["cx"]), float(d["cy"]))
 

@@ -112,7 +112,7 @@ class Artifact(BaseModel):
     STAGE: ClassVar[str]  # the stage that makes this artifact
     FILE: ClassVar[str]  # its path relative to the run directory
     VERSION: ClassVar[int]
-    _registry: ClassVar[dict[str, type["Artifact"]]] = {}
+    _registry: ClassVar[dict[str, type[Artifact]]] = {}
 
     schema_id: str = Field("", alias="schema")
     inputs: dict[str, str] = Field(default_factory=dict)  # input -> sha256
@@ -131,7 +131,7 @@ class Artifact(BaseModel):
         return f"photoagent.{cls.STAGE}/{cls.VERSION}"
 
     @classmethod
-    def for_file(cls, rel_path: str) -> type["Artifact"] | None:
+    def for_file(cls, rel_path: str) -> type[Artifact] | None:
         """The artifact type stored at `rel_path`, if it is one."""
         return cls._registry.get(rel_path)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
@@ -40,17 +40,17 @@ _state = {"debug": False}
 
 RunArg = Annotated[Path, typer.Argument(help="The run directory, e.g. runs/run01.")]
 ConfigOpt = Annotated[
-    Optional[Path], typer.Option("--config", help="A YAML config overlay.", exists=True)
+    Path | None, typer.Option("--config", help="A YAML config overlay.", exists=True)
 ]
 OverrideOpt = Annotated[
-    Optional[list[str]],
+    list[str] | None,
     typer.Option("--override", "-o", help="Set a config key: -o section.key=value (repeatable)."),
 ]
 ForceOpt = Annotated[bool, typer.Option("--force", help="Rerun even when up to date.")]
-SceneOpt = Annotated[Optional[str], typer.Option(help="Simulated scene name or YAML path.")]
-SourceOpt = Annotated[Optional[str], typer.Option(help="Capture source: folder, realsense, opencv.")]
-InstructionOpt = Annotated[Optional[str], typer.Option(help="What photo you want, in words.")]
-SeedOpt = Annotated[Optional[int], typer.Option(help="Scene variant seed.")]
+SceneOpt = Annotated[str | None, typer.Option(help="Simulated scene name or YAML path.")]
+SourceOpt = Annotated[str | None, typer.Option(help="Capture source: folder, realsense, opencv.")]
+InstructionOpt = Annotated[str | None, typer.Option(help="What photo you want, in words.")]
+SeedOpt = Annotated[int | None, typer.Option(help="Scene variant seed.")]
 
 
 @app.callback()
@@ -120,12 +120,21 @@ def init(
     source: SourceOpt = None,
     instruction: InstructionOpt = None,
     seed: SeedOpt = None,
+    config: ConfigOpt = None,
+    override: OverrideOpt = None,
 ) -> None:
-    """Create or update a run's run.yaml (the instruction, the scene or source)."""
+    """Create or update a run's run.yaml; -o overrides are stored in it for every stage."""
 
     def body() -> None:
-        update_run_spec(run, scene, source, instruction, seed)
-        console.print(f"{run / RUN_SPEC}: {(run / RUN_SPEC).read_text().strip()}", highlight=False)
+        spec = update_run_spec(run, scene, source, instruction, seed)
+        if override:
+            keys = {text.partition("=")[0] for text in override}
+            kept = [text for text in spec.overrides if text.partition("=")[0] not in keys]
+            updated = spec.model_copy(update={"overrides": kept + list(override)})
+            load_config(config, updated.overrides)  # refuse unknown keys before saving
+            save_run_spec(run, updated)
+        text = (run / RUN_SPEC).read_text().rstrip()
+        console.print(f"{run / RUN_SPEC}:\n{text}", highlight=False)
 
     _guarded(body)
 
@@ -186,7 +195,7 @@ def run(
     instruction: InstructionOpt = None,
     seed: SeedOpt = None,
     until: Annotated[
-        Optional[str], typer.Option(help="Stop after this stage.", show_default=False)
+        str | None, typer.Option(help="Stop after this stage.", show_default=False)
     ] = None,
 ) -> None:
     """Run the pipeline in order, skipping stages that are up to date."""

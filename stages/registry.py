@@ -5,7 +5,8 @@ at import time with its artifact type, the artifacts it reads, the run.yaml fiel
 reads, the config sections it uses and its `main(conf, inputs, output_dir)` function
 (the hloc shape). The runner takes the stage's lock, skips it when its artifact is up to
 date, otherwise runs `main` into a fresh folder that replaces the stage folder only when
-the artifact has been written.
+the artifact has been written. Stage modules import heavy packages (torch, pybullet,
+open3d) inside `main`, so `photoagent --help` stays instant.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import importlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -117,7 +118,7 @@ def run_stage(stage: Stage, run_dir: Path, config: dict[str, Any], force: bool =
         for field in stage.run_fields:
             inputs.run_field(field)
         conf = effective_config(stage, config)
-        started = datetime.now(timezone.utc)
+        started = datetime.now(UTC)
         t0 = time.perf_counter()
         with staged_folder(run_dir, stage.name) as output_dir:
             artifact = stage.main(conf, inputs, output_dir)

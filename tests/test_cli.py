@@ -30,8 +30,12 @@ def test_init_writes_the_embedded_default_run(tmp_path):
     assert result.exit_code == 0, result.output
     spec = yaml.safe_load((run / "run.yaml").read_text())
     assert spec == {"instruction": "Give the teddy bear a close-up shot.", "scene": "teddy_lab"}
-    runner.invoke(app, ["init", str(run), "--instruction", "A full shot."])
-    assert yaml.safe_load((run / "run.yaml").read_text())["instruction"] == "A full shot."
+    runner.invoke(app, ["init", str(run), "--instruction", "A full shot.", "-o", "reflect.K=4"])
+    runner.invoke(app, ["init", str(run), "-o", "reflect.K=5"])
+    spec = yaml.safe_load((run / "run.yaml").read_text())
+    assert spec["instruction"] == "A full shot." and spec["overrides"] == ["reflect.K=5"]
+    bad = runner.invoke(app, ["init", str(run), "-o", "reflect.kk=5"])
+    assert bad.exit_code == 2 and "reflect.kk" not in (run / "run.yaml").read_text()
 
 
 def test_a_stage_not_built_yet_exits_with_its_own_code(tmp_path, monkeypatch):

@@ -45,7 +45,8 @@ def servo_cases(n: int, rng: np.random.Generator):
         anchor = rng.uniform(-1, 1, 3)
         x = g.Spherical(rng.uniform(0.4, 2.5), rng.uniform(-math.pi, math.pi),
                         math.radians(rng.uniform(-40, 55)))
-        yield anchor, g.spherical_to_look_at(anchor, x, 0.0), INTR.to_pixels(rng.uniform(0.2, 0.8, 2))
+        target = INTR.to_pixels(rng.uniform(0.2, 0.8, 2))
+        yield anchor, g.spherical_to_look_at(anchor, x, 0.0), target
 
 
 def timed(fn, repeat: int = 3) -> float:
@@ -67,8 +68,8 @@ def main() -> None:
     print("servo (300 random poses and targets, 640x480)")
     print(f"  updates: mean {iterations.mean():.1f}, max {iterations.max()}; "
           f"final error: max {errors.max():.3f} px")
-    print(f"  per solve: {1e3 * ours / len(cases):.3f} ms "
-          f"(finite-difference baseline {1e3 * base / len(cases):.3f} ms, ratio {base / ours:.2f}x)")
+    print(f"  per solve: {1e3 * ours / len(cases):.3f} ms (finite-difference baseline "
+          f"{1e3 * base / len(cases):.3f} ms, ratio {base / ours:.2f}x)")
 
     rng = np.random.default_rng(1)
     points = rng.uniform(-1, 1, (20_000, 3)) + [0, 0, 3]
