@@ -8,7 +8,39 @@ run:
   instruction: "Give the teddy bear a close-up shot."
   seed: 0
 
-capture: {}
+camera:
+  # The wrist camera: a RealSense D435i colour stream (69 x 42 deg at 16:9), used at 4:3.
+  width: 640
+  height: 480
+  vertical_fov_deg: 42.0
+
+robot:
+  # The simulated arm: a Franka Panda on a planar mobile base (x, y, yaw).
+  base_height: 0.55          # top of the mobile base, where the arm is mounted (m)
+  base_size: [0.45, 0.4]
+  camera_mount:              # T_flange_cam: the camera on the hand, looking along its z
+    xyz: [0.0, 0.0, 0.12]
+    rpy_deg: [0.0, 0.0, 0.0]
+  home_joints: [0.0, -0.6, 0.0, -2.2, 0.0, 1.9, 0.785]
+  allow_base_motion: true    # whole-body IK moves the base only when the arm cannot reach
+  base_search_radii: [0.45, 0.6, 0.75]
+  ik_tolerance_m: 0.001
+  ik_tolerance_deg: 0.5
+  ik_restarts: 8
+  ik_iterations: 60
+  clearance_m: 0.01          # minimum distance to the scene and the base
+
+capture:
+  views: 6                   # the paper uses 5-7 initial views
+  arc_deg: 70.0              # azimuth span of the initialisation arc around the focus
+  elevation_spread_deg: 10.0 # the arc rises and falls by this much, for parallax in height
+  # Alternatives tried, nearest first, when a view is unreachable or collides.
+  replace_azimuth_deg: [8.0, 16.0]
+  replace_elevation_deg: [8.0, 16.0]
+  replace_radius_fraction: [0.15, 0.3]
+  # Folder sources.
+  max_image_side: 960        # larger images are shrunk (intrinsics follow)
+  min_views: 3               # fewer readable images is an error
 reconstruct: {}
 detect: {}
 parse-intent: {}

@@ -49,7 +49,7 @@ class IntrinsicsRecord(_Record):
 class CaptureFrame(_Record):
     rgb: str  # path relative to the run directory
     depth: str | None = None  # uint16 PNG in millimetres, when the source has depth
-    T_world_cam: Pose
+    T_world_cam: Pose | None = None  # None when the source has no poses (reconstruct estimates)
 
 
 class CaptureArtifact(Artifact):

@@ -1,0 +1,49 @@
+"""Image files of the run directory: RGB PNGs and uint16 millimetre depth PNGs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from photoagent.errors import InputError
+
+
+def write_rgb(path: Path, rgb: np.ndarray) -> None:
+    import cv2
+
+    if not cv2.imwrite(str(path), np.ascontiguousarray(rgb[..., ::-1])):
+        raise OSError(f"{path}: could not write the image")
+
+
+def read_rgb(path: Path) -> np.ndarray:
+    """[H, W, 3] uint8 RGB."""
+    import cv2
+
+    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise InputError(f"{path}: not a readable image")
+    return bgr[..., ::-1].copy()
+
+
+def depth_to_png(depth_m: np.ndarray) -> np.ndarray:
+    """Metres to uint16 millimetres; unknown (inf, nan, <= 0) or beyond 65.5 m is 0."""
+    mm = np.where(np.isfinite(depth_m) & (depth_m > 0), np.round(depth_m * 1000.0), 0)
+    return np.where(mm < 65535, mm, 0).astype(np.uint16)
+
+
+def write_depth(path: Path, depth_m: np.ndarray) -> None:
+    import cv2
+
+    if not cv2.imwrite(str(path), depth_to_png(depth_m)):
+        raise OSError(f"{path}: could not write the depth image")
+
+
+def read_depth(path: Path) -> np.ndarray:
+    """uint16 millimetres to metres [H, W] float32; 0 where unknown."""
+    import cv2
+
+    mm = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if mm is None or mm.dtype != np.uint16 or mm.ndim != 2:
+        raise InputError(f"{path}: expected a single-channel uint16 depth PNG in millimetres")
+    return mm.astype(np.float32) / 1000.0

@@ -1,0 +1,283 @@
+"""The simulated robot: a Franka Panda (pybullet_data) on a planar mobile base (x, y, yaw)
+carrying the wrist camera, with whole-body inverse kinematics.
+
+IK for a camera pose `T_world_cam`: pybullet's null-space IK gives a seed, damped least
+squares on the camera frame refines it (restarting from random configurations when it
+stalls), joint limits clip every step, and a solution must be free of self- and scene
+collisions. The base stays where it is unless the arm alone cannot reach; then base poses
+around the target are tried nearest first and the move is reported.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from photoagent.geometry import (
+    matrix_to_quat_wxyz,
+    quat_wxyz_to_matrix,
+    quat_wxyz_to_xyzw,
+    quat_xyzw_to_wxyz,
+    se3,
+)
+from photoagent.sim.world import SimWorld
+
+ARM_JOINTS = 7
+HAND_LINK = 8  # panda_hand: the flange frame the camera is mounted on
+FINGER_JOINTS = (9, 10)
+_SHOULDER_HEIGHT = 0.333  # panda joint 2 above the arm's base (m)
+_REACH = 0.95  # shoulder to camera, arm stretched, with the camera mount (m)
+# Link pairs that touch by construction (neighbours through the wrist's fixed links and
+# the gripper); everything else must keep clear.
+_ALLOWED_SELF = {(5, 7), (6, 8), (5, 8), (6, 9), (6, 10), (8, 9), (8, 10), (9, 10), (7, 9),
+                 (7, 10), (8, 11), (9, 11), (10, 11), (6, 11), (7, 11)}
+
+
+def mount_transform(conf: dict[str, Any]) -> np.ndarray:
+    """T_flange_cam from config: `xyz` (m) and `rpy_deg` (about the flange's x, y, z)."""
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.from_euler("xyz", conf["rpy_deg"], degrees=True).as_matrix()
+    return se3(R, conf["xyz"])
+
+
+@dataclass(frozen=True)
+class IKResult:
+    reachable: bool
+    joints: np.ndarray  # [7] arm joints (rad)
+    base: np.ndarray  # [3] x, y (m), yaw (rad)
+    base_moved: bool
+    pos_err_m: float
+    rot_err_deg: float
+    reason: str  # why not reachable; "" when reachable
+
+    def to_json(self) -> dict[str, Any]:
+        return {"reachable": self.reachable, "joints": self.joints.tolist(),
+                "base": [self.base[0], self.base[1], math.degrees(self.base[2])],
+                "base_moved": self.base_moved, "pos_err_m": self.pos_err_m,
+                "rot_err_deg": self.rot_err_deg, "reason": self.reason}
+
+
+class MobilePanda:
+    """The arm in a SimWorld. `conf` is the `robot` config section."""
+
+    def __init__(self, world: SimWorld, base: np.ndarray, conf: dict[str, Any]) -> None:
+        pb, c = world.pb, world.client
+        self.world, self.pb, self.c = world, pb, c
+        self.conf = conf
+        self.T_flange_cam = mount_transform(conf["camera_mount"])
+        self.base_height = float(conf["base_height"])
+        half = np.array(conf["base_size"]) / 2
+        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[*half, self.base_height / 2],
+                                   rgbaColor=[0.2, 0.2, 0.22, 1], physicsClientId=c)
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[*half, self.base_height / 2],
+                                      physicsClientId=c)
+        self.platform = pb.createMultiBody(0, col, vis, [0, 0, self.base_height / 2],
+                                           physicsClientId=c)
+        self.arm = pb.loadURDF("franka_panda/panda.urdf", [0, 0, self.base_height],
+                               useFixedBase=True, physicsClientId=c)
+        info = [pb.getJointInfo(self.arm, j, physicsClientId=c) for j in range(ARM_JOINTS)]
+        self.lower = np.array([i[8] for i in info])
+        self.upper = np.array([i[9] for i in info])
+        self.home = np.clip(np.array(conf["home_joints"], dtype=float), self.lower, self.upper)
+        for j in FINGER_JOINTS:
+            pb.resetJointState(self.arm, j, 0.04, physicsClientId=c)
+        self.base = np.array([base[0], base[1], base[2]], dtype=float)
+        self.joints = self.home.copy()
+        self.set_configuration(self.base, self.joints)
+        self._rng = np.random.default_rng(0)
+
+    # -------------------------------------------------------------- kinematics
+
+    def set_configuration(self, base: np.ndarray, joints: np.ndarray) -> None:
+        pb, c = self.pb, self.c
+        x, y, yaw = base
+        quat = [0, 0, math.sin(yaw / 2), math.cos(yaw / 2)]
+        pb.resetBasePositionAndOrientation(self.arm, [x, y, self.base_height], quat,
+                                           physicsClientId=c)
+        pb.resetBasePositionAndOrientation(self.platform, [x, y, self.base_height / 2], quat,
+                                           physicsClientId=c)
+        for j in range(ARM_JOINTS):
+            pb.resetJointState(self.arm, j, float(joints[j]), physicsClientId=c)
+
+    def camera_pose(self, joints: np.ndarray | None = None) -> np.ndarray:
+        """T_world_cam by forward kinematics (sets the joints when given)."""
+        if joints is not None:
+            for j in range(ARM_JOINTS):
+                self.pb.resetJointState(self.arm, j, float(joints[j]), physicsClientId=self.c)
+        state = self.pb.getLinkState(self.arm, HAND_LINK, computeForwardKinematics=True,
+                                     physicsClientId=self.c)
+        T_world_flange = se3(quat_wxyz_to_matrix(quat_xyzw_to_wxyz(state[5])), state[4])
+        return T_world_flange @ self.T_flange_cam
+
+    def move_to(self, result: IKResult) -> np.ndarray:
+        """Apply a reachable solution; returns the reached T_world_cam."""
+        if not result.reachable:
+            raise ValueError(f"refusing to move to an unreachable pose: {result.reason}")
+        self.base, self.joints = result.base.copy(), result.joints.copy()
+        self.set_configuration(self.base, self.joints)
+        return self.camera_pose()
+
+    # --------------------------------------------------------------------- IK
+
+    def solve(self, T_world_cam: np.ndarray) -> IKResult:
+        """Whole-body IK: the arm from the current base first, then base moves."""
+        best = self._solve_arm(T_world_cam, self.base)
+        if best.reachable or not self.conf["allow_base_motion"]:
+            self.set_configuration(self.base, self.joints)
+            return best
+        for base in self._base_candidates(T_world_cam):
+            result = self._solve_arm(T_world_cam, base, restarts=2)
+            if result.reachable:
+                self.set_configuration(self.base, self.joints)
+                return result
+        self.set_configuration(self.base, self.joints)
+        return best
+
+    def _base_candidates(self, T_world_cam: np.ndarray) -> list[np.ndarray]:
+        """Base poses facing the camera target, on rings around it, nearest to now first."""
+        target = T_world_cam[:3, 3]
+        shoulder_height = self.base_height + _SHOULDER_HEIGHT
+        candidates = []
+        for radius in self.conf["base_search_radii"]:
+            for k in range(16):
+                a = 2 * math.pi * k / 16
+                xy = target[:2] + radius * np.array([math.cos(a), math.sin(a)])
+                yaw = math.atan2(target[1] - xy[1], target[0] - xy[0])
+                if math.hypot(radius, target[2] - shoulder_height) > _REACH:
+                    continue
+                candidates.append(np.array([xy[0], xy[1], yaw]))
+        now = self.base
+        return sorted(candidates, key=lambda b: float(np.linalg.norm(b[:2] - now[:2])))
+
+    def _solve_arm(self, T_world_cam: np.ndarray, base: np.ndarray,
+                   restarts: int | None = None) -> IKResult:
+        pb, c = self.pb, self.c
+        self.set_configuration(base, self.joints)
+        if self._platform_collides():
+            return self._result(False, self.joints, base, math.inf, math.inf,
+                                "the base would collide with the scene here")
+        T_flange = T_world_cam @ np.linalg.inv(self.T_flange_cam)
+        seed = pb.calculateInverseKinematics(
+            self.arm, HAND_LINK, T_flange[:3, 3].tolist(),
+            quat_wxyz_to_xyzw(matrix_to_quat_wxyz(T_flange[:3, :3])).tolist(),
+            lowerLimits=self.lower.tolist(), upperLimits=self.upper.tolist(),
+            jointRanges=(self.upper - self.lower).tolist(), restPoses=self.home.tolist(),
+            maxNumIterations=100, residualThreshold=1e-5, physicsClientId=c,
+        )
+        seeds = [np.clip(np.array(seed[:ARM_JOINTS]), self.lower, self.upper), self.joints]
+        tol_pos, tol_rot = self.conf["ik_tolerance_m"], math.radians(self.conf["ik_tolerance_deg"])
+        best: IKResult | None = None
+        restarts = self.conf["ik_restarts"] if restarts is None else restarts
+        for attempt in range(restarts + len(seeds)):
+            q0 = seeds[attempt] if attempt < len(seeds) else self._rng.uniform(self.lower,
+                                                                                 self.upper)
+            q, pos_err, rot_err = self._refine(q0, T_world_cam)
+            if pos_err <= tol_pos and rot_err <= tol_rot:
+                collision = self.collision(q)
+                result = self._result(collision is None, q, base, pos_err, rot_err,
+                                      collision or "")
+                if result.reachable:
+                    return result
+            else:
+                result = self._result(False, q, base, pos_err, rot_err,
+                                      f"unreachable: residual {1000 * pos_err:.1f} mm, "
+                                      f"{math.degrees(rot_err):.2f} deg")
+            if best is None or result.pos_err_m < best.pos_err_m:
+                best = result
+        assert best is not None
+        return best
+
+    def _result(self, ok, q, base, pos_err, rot_err, reason) -> IKResult:
+        moved = bool(np.linalg.norm(base[:2] - self.base[:2]) > 1e-9
+                     or abs(base[2] - self.base[2]) > 1e-9)
+        return IKResult(ok, np.array(q), np.array(base), moved, float(pos_err),
+                        float(math.degrees(rot_err)), reason)
+
+    def _refine(self, q: np.ndarray, T_target: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """Damped least squares on the camera frame, with a numerical Jacobian."""
+        damping, eps = 0.05, 1e-6
+        q = q.copy()
+        for _ in range(self.conf["ik_iterations"]):
+            error = _pose_error(self.camera_pose(q), T_target)
+            pos_err, rot_err = float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
+            if pos_err < 1e-5 and rot_err < 1e-5:
+                break
+            J = np.empty((6, ARM_JOINTS))
+            for j in range(ARM_JOINTS):
+                dq = q.copy()
+                dq[j] += eps
+                J[:, j] = (error - _pose_error(self.camera_pose(dq), T_target)) / eps
+            step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(6), error)
+            step *= min(1.0, 0.3 / max(np.abs(step).max(), 1e-12))  # at most 0.3 rad a step
+            q = np.clip(q + step, self.lower, self.upper)
+        error = _pose_error(self.camera_pose(q), T_target)
+        return q, float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
+
+    # -------------------------------------------------------------- collisions
+
+    def _scene_bodies(self) -> list[int]:
+        bodies = [b for o in self.world.objects for b in o.bodies]
+        return bodies + self.world.support_bodies
+
+    def _platform_collides(self) -> bool:
+        margin = self.conf["clearance_m"]
+        floor = self.world.support_bodies[0]
+        for body in self._scene_bodies():
+            if body == floor:
+                continue  # the base rests on the floor
+            if self.pb.getClosestPoints(self.platform, body, margin, physicsClientId=self.c):
+                return True
+        return False
+
+    def collision(self, joints: np.ndarray) -> str | None:
+        """Why this configuration collides (self or scene), or None when it is clear."""
+        pb, c = self.pb, self.c
+        self.camera_pose(joints)
+        margin = self.conf["clearance_m"]
+        links = range(-1, pb.getNumJoints(self.arm, physicsClientId=c))
+        for body in self._scene_bodies():
+            for link in links:
+                if link <= 0 and body in self.world.support_bodies[:1]:
+                    continue  # the arm's base sits on the platform above the floor
+                if pb.getClosestPoints(self.arm, body, margin, linkIndexA=link,
+                                       physicsClientId=c):
+                    return f"collision: arm link {link} with {self._body_name(body)}"
+        for a in links:
+            for b in links:
+                if b <= a + 1 or (a, b) in _ALLOWED_SELF:
+                    continue
+                if pb.getClosestPoints(self.arm, self.arm, 0.0, linkIndexA=a, linkIndexB=b,
+                                       physicsClientId=c):
+                    return f"self-collision: arm links {a} and {b}"
+        for link in range(2, ARM_JOINTS + 1):
+            if pb.getClosestPoints(self.arm, self.platform, 0.0, linkIndexA=link,
+                                   physicsClientId=c):
+                return f"collision: arm link {link} with the mobile base"
+        return None
+
+    def _body_name(self, body: int) -> str:
+        for o in self.world.objects:
+            if body in o.bodies:
+                return f"'{o.label}'"
+        return "the support"
+
+
+def _pose_error(T: np.ndarray, T_target: np.ndarray) -> np.ndarray:
+    """[6] position error (m) and rotation error (axis-angle, rad) from T to T_target."""
+    R = T_target[:3, :3] @ T[:3, :3].T
+    cos = float(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))
+    angle = math.acos(cos)
+    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if angle < 1e-7:
+        rot = 0.5 * skew
+    elif math.pi - angle < 1e-4:  # near a half turn the skew part vanishes: use the diagonal
+        axis = np.sqrt(np.clip((np.diag(R) + 1) / 2, 0, None))
+        axis *= np.sign(np.where(skew == 0, 1, skew)) if np.any(skew) else 1
+        rot = angle * axis / np.linalg.norm(axis)
+    else:
+        rot = angle / (2 * math.sin(angle)) * skew
+    return np.concatenate([T_target[:3, 3] - T[:3, 3], rot])

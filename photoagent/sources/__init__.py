@@ -1,0 +1,36 @@
+"""Capture sources other than the simulated world: a folder of images, a RealSense, a
+webcam. Each returns the same `CapturedFrames` the capture stage writes out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from photoagent.geometry import Intrinsics
+
+
+@dataclass
+class CapturedFrame:
+    rgb: np.ndarray  # [H, W, 3] uint8
+    depth_m: np.ndarray | None  # [H, W] float32 metres, 0 or inf where invalid
+    T_world_cam: np.ndarray | None  # [4, 4]; None when the source has no poses
+    name: str  # where it came from (a file name, a device frame number)
+
+
+@dataclass
+class CapturedFrames:
+    intrinsics: Intrinsics
+    frames: list[CapturedFrame]
+    metric: bool  # poses and depth in metres (False: up to an unknown scale, or no poses)
+    skipped: list[dict[str, Any]] = field(default_factory=list)  # what was left out, and why
+
+
+def parse_source(text: str) -> tuple[str, str | None]:
+    """`folder:DIR`, `folder DIR`, `realsense`, `opencv:N` or `sim` to (kind, argument)."""
+    for sep in (":", " "):
+        if sep in text:
+            kind, arg = text.split(sep, 1)
+            return kind.strip(), arg.strip()
+    return text.strip(), None

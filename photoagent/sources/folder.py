@@ -1,0 +1,109 @@
+"""A folder of images, with poses from a nerfstudio / instant-ngp transforms.json, a
+COLMAP model, or none (reconstruct then estimates them)."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from photoagent.errors import InputError
+from photoagent.geometry import Intrinsics, colmap_to_pose, read_transforms_json
+from photoagent.sources import CapturedFrame, CapturedFrames
+
+log = logging.getLogger(__name__)
+IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff"}
+
+
+def read_folder(folder: Path, conf: dict[str, Any]) -> CapturedFrames:
+    """Load the images, undistort them to a pinhole, and shrink them so the longer side is
+    at most `max_image_side`. Missing or unreadable images are listed in `skipped`; fewer
+    than `min_views` readable ones is an error."""
+    if not folder.is_dir():
+        raise InputError(f"{folder}: capture source folder not found")
+    transforms = folder / "transforms.json"
+    colmap = next((p for p in (folder / "sparse" / "0", folder / "sparse") if
+                   (p / "cameras.bin").exists() or (p / "cameras.txt").exists()), None)
+    distortion = np.zeros(4)
+    if transforms.exists():
+        try:
+            data = json.loads(transforms.read_text())
+            intrinsics, posed = read_transforms_json(data)
+        except (json.JSONDecodeError, KeyError, ValueError, TypeError) as e:
+            raise InputError(f"{transforms}: {type(e).__name__}: {e}") from None
+        distortion = np.array([data.get(k, 0.0) for k in ("k1", "k2", "p1", "p2")], float)
+        entries = [(folder / path, T) for path, T in posed]
+        source = "transforms.json"
+    elif colmap is not None:
+        intrinsics, entries = _read_colmap(colmap, folder)
+        source = f"COLMAP model {colmap.relative_to(folder)}"
+    else:
+        images = sorted(p for p in folder.rglob("*") if p.suffix.lower() in IMAGE_SUFFIXES)
+        intrinsics, entries, source = None, [(p, None) for p in images], "images only"
+    return _load_images(folder, entries, intrinsics, distortion, conf, source)
+
+
+def _read_colmap(model_dir: Path, folder: Path) -> tuple[Intrinsics, list]:
+    import pycolmap
+
+    rec = pycolmap.Reconstruction(str(model_dir))
+    cameras = list(rec.cameras.values())
+    if len(cameras) != 1:
+        raise InputError(f"{model_dir}: expected one shared camera, found {len(cameras)}")
+    cam = cameras[0]
+    if cam.model.name not in ("SIMPLE_PINHOLE", "PINHOLE"):
+        raise InputError(f"{model_dir}: camera model {cam.model.name} has distortion; "
+                         "undistort first (colmap image_undistorter)")
+    K = cam.calibration_matrix()
+    intrinsics = Intrinsics(cam.width, cam.height, K[0, 0], K[1, 1], K[0, 2], K[1, 2])
+    image_dir = folder / "images" if (folder / "images").is_dir() else folder
+    entries = []
+    for image in sorted(rec.images.values(), key=lambda im: im.name):
+        pose = image.cam_from_world() if callable(image.cam_from_world) else image.cam_from_world
+        entries.append((image_dir / image.name,
+                        colmap_to_pose(pose.rotation.matrix(), pose.translation)))
+    return intrinsics, entries
+
+
+def _load_images(folder, entries, intrinsics, distortion, conf, source) -> CapturedFrames:
+    import cv2
+
+    frames, skipped = [], []
+    max_side = conf["max_image_side"]
+    for path, T in entries:
+        if not path.exists():
+            skipped.append({"file": str(path), "reason": "missing"})
+            log.warning("%s: listed but missing; skipped", path)
+            continue
+        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if bgr is None:
+            skipped.append({"file": str(path), "reason": "unreadable"})
+            log.warning("%s: unreadable; skipped", path)
+            continue
+        h, w = bgr.shape[:2]
+        if intrinsics is None:  # no calibration: a 60 deg horizontal field of view guess
+            f = 0.5 * w / np.tan(np.radians(30))
+            intrinsics = Intrinsics(w, h, f, f, w / 2, h / 2)
+        if (w, h) != (intrinsics.width, intrinsics.height):
+            skipped.append({"file": str(path), "reason": f"size {w}x{h} differs"})
+            continue
+        if np.any(distortion):
+            bgr = cv2.undistort(bgr, intrinsics.K, distortion)
+        frames.append(CapturedFrame(bgr[..., ::-1].copy(), None, T, str(path.relative_to(folder))))
+    if len(frames) < conf["min_views"]:
+        listed = "; ".join(f"{s['file']} ({s['reason']})" for s in skipped[:10])
+        raise InputError(f"{folder}: {len(frames)} readable images, need at least "
+                         f"{conf['min_views']}" + (f"; skipped: {listed}" if listed else ""))
+    scale = min(1.0, max_side / max(intrinsics.width, intrinsics.height))
+    if scale < 1.0:
+        size = (round(intrinsics.width * scale), round(intrinsics.height * scale))
+        for frame in frames:
+            frame.rgb = cv2.resize(frame.rgb, size, interpolation=cv2.INTER_AREA)
+        sx, sy = size[0] / intrinsics.width, size[1] / intrinsics.height
+        intrinsics = Intrinsics(size[0], size[1], intrinsics.fx * sx, intrinsics.fy * sy,
+                                intrinsics.cx * sx, intrinsics.cy * sy)
+    log.info("%s: %d views from %s", folder, len(frames), source)
+    return CapturedFrames(intrinsics, frames, metric=False, skipped=skipped)
