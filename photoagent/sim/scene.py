@@ -37,7 +37,7 @@ class ObjectSpec(_Spec):
     upright_rpy_deg: list[float] = Field([0.0, 0.0, 0.0], min_length=3, max_length=3)  # asset fix
     front_deg: float | None = None  # the subject's front, in its own frame; None: no front
     color: list[float] | None = Field(None, min_length=3, max_length=4)
-    on: str | None = None  # label of an object this one rests on (else the support)
+    rests_on: str | None = None  # label of an object this one rests on (else the support)
     jitter: bool = True
 
     @model_validator(mode="after")
@@ -104,9 +104,10 @@ class SceneSpec(_Spec):
         labels = [o.label for o in self.objects]
         if self.subject not in labels:
             raise ValueError(f"subject {self.subject!r} is not the label of an object")
-        for o in self.objects:
-            if o.on is not None and o.on not in labels:
-                raise ValueError(f"object {o.label!r}: 'on' names no object ({o.on!r})")
+        for i, o in enumerate(self.objects):
+            if o.rests_on is not None and o.rests_on not in labels[:i]:
+                raise ValueError(f"object {o.label!r}: 'rests_on' must name an object listed "
+                                 f"before it, got {o.rests_on!r}")
         return self
 
 

@@ -96,6 +96,14 @@ def banana(p: dict[str, Any], color: Color | None) -> Parts:
     return parts
 
 
+def block(p: dict[str, Any], color: Color | None) -> Parts:
+    """A plain box: a wall, a backdrop, a napkin, a crate."""
+    w, d, h = p.get("size", (0.1, 0.1, 0.1))
+    parts = Parts()
+    parts.box((w, d, h), (0, 0, h / 2), color or (0.8, 0.8, 0.8, 1))
+    return parts
+
+
 def can(p: dict[str, Any], color: Color | None) -> Parts:
     radius, height = p.get("radius", 0.033), p.get("height", 0.12)
     parts = Parts()
@@ -241,6 +249,7 @@ def humanoid(p: dict[str, Any], color: Color | None) -> Parts:
 
 GENERATORS: dict[str, Callable[[dict[str, Any], Color | None], Parts]] = {
     "banana": banana,
+    "block": block,
     "can": can,
     "open_box": open_box,
     "debris": debris,

@@ -35,6 +35,7 @@ class SimObject:
     facing_yaw_deg: float | None
     center: np.ndarray  # [3] world, centre of its axis-aligned box
     extent: np.ndarray  # [3] size of its axis-aligned box (m)
+    rest_height: float  # where an object put `on` it rests: its top, or an open box's floor
 
 
 @dataclass(frozen=True)
@@ -123,10 +124,9 @@ class SimWorld:
     def _rest_height(self, spec: ObjectSpec) -> float:
         if len(spec.position) == 3:
             return spec.position[2]
-        if spec.on is None:
+        if spec.rests_on is None:
             return self.support_top
-        below = next(o for o in self.objects if o.label == spec.on)
-        return float(below.center[2] + below.extent[2] / 2)
+        return next(o for o in self.objects if o.label == spec.rests_on).rest_height
 
     def _add_object(self, spec: ObjectSpec) -> None:
         pb, c = self.pb, self.client
@@ -163,8 +163,11 @@ class SimWorld:
         index = len(self.objects)
         for body in bodies:
             self._body_to_object[body] = index
+        rest = float(hi[2])
+        if spec.shape == "open_box":
+            rest = z + spec.scale * spec.params.get("wall", 0.01)
         self.objects.append(SimObject(spec.label, bodies, spec.facing_yaw_deg,
-                                      (lo + hi) / 2, hi - lo))
+                                      (lo + hi) / 2, hi - lo, rest))
 
     def _aabb(self, bodies: list[int]) -> tuple[np.ndarray, np.ndarray]:
         pb, c = self.pb, self.client
