@@ -23,7 +23,7 @@ robot:
     rpy_deg: [0.0, 0.0, 0.0]
   home_joints: [0.0, -0.6, 0.0, -2.2, 0.0, 1.9, 0.785]
   allow_base_motion: true    # whole-body IK moves the base only when the arm cannot reach
-  base_search_radii: [0.45, 0.6, 0.75]
+  base_search_radii: [0.45, 0.65]
   ik_tolerance_m: 0.001
   ik_tolerance_deg: 0.5
   ik_restarts: 8

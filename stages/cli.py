@@ -27,6 +27,7 @@ from stages.registry import (
     run_stage,
     stage_config,
 )
+from stages.tools import evaluate, sim_app
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -60,7 +61,7 @@ def _main(
     _state["debug"] = debug
 
 
-def _guarded(fn: Callable[[], None]) -> None:
+def guarded(fn: Callable[[], None]) -> None:
     """Run a command body; errors become one line on stderr and an exit code."""
     try:
         fn()
@@ -136,7 +137,7 @@ def init(
         text = (run / RUN_SPEC).read_text().rstrip()
         console.print(f"{run / RUN_SPEC}:\n{text}", highlight=False)
 
-    _guarded(body)
+    guarded(body)
 
 
 def _run_one(name: str, run: Path, config_file: Path | None, overrides: list[str], force: bool):
@@ -168,7 +169,7 @@ def _stage_command(name: str) -> Callable[..., None]:
             update_run_spec(run, scene, source, instruction, seed)
             _run_one(name, run, config, override or [], force)
 
-        _guarded(body)
+        guarded(body)
 
     return command
 
@@ -214,7 +215,7 @@ def run(
                 )
             _run_one(name, run, config, override or [], force)
 
-    _guarded(body)
+    guarded(body)
 
 
 @app.command()
@@ -231,7 +232,7 @@ def status(run: RunArg, config: ConfigOpt = None, override: OverrideOpt = None) 
             table.add_row(name, state, seconds, figure)
         console.print(table)
 
-    _guarded(body)
+    guarded(body)
 
 
 _STATE_STYLE = {"done": "green", "stale": "yellow", "missing": "red", "invalid": "red"}
@@ -255,6 +256,10 @@ def _stage_state(name: str, run: Path, config: dict[str, Any]) -> tuple[str, str
         return f"[red]invalid[/]{note}", "", str(e).split(": ", 1)[-1]
     style = _STATE_STYLE[state]
     return f"[{style}]{state}[/]{note}", f"{artifact.seconds:.1f}", artifact.key_figure()
+
+
+app.add_typer(sim_app, name="sim")
+app.command("eval")(evaluate)
 
 
 def main() -> None:

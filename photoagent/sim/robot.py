@@ -143,8 +143,8 @@ class MobilePanda:
         shoulder_height = self.base_height + _SHOULDER_HEIGHT
         candidates = []
         for radius in self.conf["base_search_radii"]:
-            for k in range(16):
-                a = 2 * math.pi * k / 16
+            for k in range(12):
+                a = 2 * math.pi * k / 12
                 xy = target[:2] + radius * np.array([math.cos(a), math.sin(a)])
                 yaw = math.atan2(target[1] - xy[1], target[0] - xy[0])
                 if math.hypot(radius, target[2] - shoulder_height) > _REACH:
@@ -201,11 +201,15 @@ class MobilePanda:
         """Damped least squares on the camera frame, with a numerical Jacobian."""
         damping, eps = 0.05, 1e-6
         q = q.copy()
+        history: list[float] = []
         for _ in range(self.conf["ik_iterations"]):
             error = _pose_error(self.camera_pose(q), T_target)
             pos_err, rot_err = float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
             if pos_err < 1e-5 and rot_err < 1e-5:
                 break
+            history.append(pos_err + 0.1 * rot_err)
+            if len(history) > 10 and history[-1] > 0.9 * history[-11]:
+                break  # stalled at a joint limit or a local minimum: let a restart try
             J = np.empty((6, ARM_JOINTS))
             for j in range(ARM_JOINTS):
                 dq = q.copy()

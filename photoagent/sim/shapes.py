@@ -72,6 +72,7 @@ def banana(p: dict[str, Any], color: Color | None) -> Parts:
     rgba = color or (0.95, 0.8, 0.15, 1.0)
     arc_radius = length / bend
     rings, segments = 24, 12
+    side = np.array([0.0, 1.0, 0.0])
     vertices, faces = [], []
     for i in range(rings + 1):
         t = i / rings
@@ -82,7 +83,7 @@ def banana(p: dict[str, Any], color: Color | None) -> Parts:
         r = radius * max(0.15, math.sin(math.pi * t) ** 0.5)
         for k in range(segments):
             phi = 2 * math.pi * k / segments
-            vertices.append(centre + r * (math.cos(phi) * normal + math.sin(phi) * np.array([0, 1, 0])))
+            vertices.append(centre + r * (math.cos(phi) * normal + math.sin(phi) * side))
     for i in range(rings):
         for k in range(segments):
             a, b = i * segments + k, i * segments + (k + 1) % segments

@@ -1,0 +1,164 @@
+"""Truth tools for simulated runs: `photoagent sim render`, `photoagent sim sheet` and
+`photoagent eval`. They read the capture's truth/ folder; stages never do."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from photoagent.artifacts import CaptureArtifact, ExecuteArtifact, IntentArtifact, Pose
+from photoagent.errors import InputError
+from photoagent.geometry import Intrinsics
+from photoagent.rundir import load_artifact
+
+sim_app = typer.Typer(no_args_is_help=True, help="The simulated world's truth tools.")
+
+
+def read_pose_file(path: Path) -> np.ndarray:
+    """T_world_cam from any JSON with a `T_world_cam`, `T_star` or `T_reached` field."""
+    from pydantic import TypeAdapter, ValidationError
+
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: pose file not found") from None
+    except json.JSONDecodeError as e:
+        raise InputError(f"{path}: corrupt JSON ({e})") from None
+    field = next((f for f in ("T_world_cam", "T_star", "T_reached") if f in data), None)
+    if field is None:
+        raise InputError(f"{path}: expected a field 'T_world_cam' or 'T_star' with a 4x4 pose")
+    try:
+        return np.array(TypeAdapter(Pose).validate_python(data[field]), dtype=float)
+    except ValidationError as e:
+        raise InputError(f"{path}: field '{field}': {e.errors()[0]['msg']}") from None
+
+
+def sim_truth(run: Path) -> tuple[CaptureArtifact, dict[str, Any]]:
+    capture = load_artifact(run, CaptureArtifact)
+    truth_file = getattr(capture, "truth", None)
+    if not truth_file:
+        raise InputError(f"{run / CaptureArtifact.FILE}: not a simulated capture (no 'truth')")
+    return capture, json.loads((run / truth_file).read_text())
+
+
+def true_scene(truth: dict[str, Any]):
+    from photoagent.sim.scene import load_scene
+
+    return load_scene(truth["scene"], truth["seed"])
+
+
+@sim_app.command("render")
+def render(
+    run: Annotated[Path, typer.Argument(help="A simulated run directory.")],
+    pose: Annotated[Path, typer.Option(help="JSON with T_world_cam or T_star.")],
+    out: Annotated[Path, typer.Option(help="PNG to write.")],
+) -> None:
+    """Render the true scene at any camera pose, with the capture's intrinsics."""
+    from stages.cli import guarded
+
+    def body() -> None:
+        from photoagent.images import write_rgb
+        from photoagent.sim.world import SimWorld
+
+        capture, truth = sim_truth(run)
+        T = read_pose_file(pose)
+        with SimWorld(true_scene(truth)) as world:
+            image = world.render(T, Intrinsics.from_json(capture.intrinsics.model_dump()))
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_rgb(out, image.rgb)
+        typer.echo(str(out))
+
+    guarded(body)
+
+
+@sim_app.command("sheet")
+def sheet(
+    out: Annotated[Path, typer.Argument(help="PNG to write.")],
+    seed: Annotated[int, typer.Option(help="Scene variant seed.")] = 0,
+) -> None:
+    """A contact sheet of every scene's reference view, as the capture stage takes it."""
+    from stages.cli import guarded
+
+    def body() -> None:
+        from photoagent.config import load_config
+        from photoagent.images import write_rgb
+        from photoagent.progress import progress_bar
+        from photoagent.report import contact_sheet
+        from photoagent.sim.capture import capture_sim
+        from photoagent.sim.scene import SCENES_DIR, load_scene
+
+        config = load_config()
+        names = sorted(p.stem for p in SCENES_DIR.glob("*.yaml"))
+        tiles = []
+        with progress_bar("scenes", len(names)) as advance:
+            for name in names:
+                capture = capture_sim(load_scene(name, seed), config)
+                tiles.append((name, capture.frames[len(capture.frames) // 2].render.rgb))
+                advance()
+        write_rgb(out, contact_sheet(tiles, columns=4, tile_width=320))
+        typer.echo(str(out))
+
+    guarded(body)
+
+
+def evaluate(
+    run: Annotated[Path, typer.Argument(help="A simulated run directory.")],
+    pose: Annotated[
+        Path | None, typer.Option(help="JSON with T_world_cam or T_star (default: executed).")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Evaluate a camera pose against the simulated scene's ground truth."""
+    from stages.cli import console, guarded
+
+    def body() -> None:
+        from photoagent.sim.evaluate import evaluate_pose
+
+        capture, truth = sim_truth(run)
+        if pose is None:
+            executed = load_artifact(run, ExecuteArtifact)
+            if executed.T_reached is None:
+                raise InputError(f"{run / ExecuteArtifact.FILE}: a dry run has no reached pose")
+            T = np.array(executed.T_reached)
+        else:
+            T = read_pose_file(pose)
+        reference = np.array(capture.frames[getattr(capture, "reference_view", 0)].T_world_cam)
+        result = evaluate_pose(true_scene(truth), T,
+                               Intrinsics.from_json(capture.intrinsics.model_dump()),
+                               reference, _anchor_label(run))
+        if as_json:
+            typer.echo(json.dumps(result, indent=2))
+            return
+        _print_table(result)
+
+    def _print_table(result: dict[str, Any]) -> None:
+        from rich.table import Table
+
+        table = Table(title=f"{run} (anchor: {result['anchor']})")
+        for column in ("object", "center uv", "area", "in frame", "occluded", "azimuth",
+                       "elevation", "distance"):
+            table.add_column(column)
+        for label, o in result["objects"].items():
+            uv = "-" if o["center_uv"] is None else "{:.2f}, {:.2f}".format(*o["center_uv"])
+            table.add_row(label, uv, f"{100 * o['area_frac']:.1f}%", "yes" if o["in_frame"]
+                          else "no", f"{100 * o['occluded_frac']:.0f}%",
+                          f"{o['azimuth_deg']:.1f}", f"{o['elevation_deg']:.1f}",
+                          f"{o['distance_m']:.2f} m")
+        console.print(table)
+
+    guarded(body)
+
+
+def _anchor_label(run: Path) -> str | None:
+    """The anchor's label, once parse-intent has chosen one."""
+    if not (run / IntentArtifact.FILE).exists():
+        return None
+    from photoagent.artifacts import DetectionsArtifact
+
+    intent = load_artifact(run, IntentArtifact)
+    detections = load_artifact(run, DetectionsArtifact)
+    return next((o.label for o in detections.objects if o.id == intent.anchor), None)
