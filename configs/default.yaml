@@ -41,6 +41,9 @@ capture:
   # Folder sources.
   max_image_side: 960        # larger images are shrunk (intrinsics follow)
   min_views: 3               # fewer readable images is an error
+  # Live cameras (realsense, opencv:N).
+  interval_s: 1.0            # between frames, while the camera is moved
+  realsense_warmup_frames: 30
 reconstruct: {}
 detect: {}
 parse-intent: {}

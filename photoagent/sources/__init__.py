@@ -27,6 +27,12 @@ class CapturedFrames:
     skipped: list[dict[str, Any]] = field(default_factory=list)  # what was left out, and why
 
 
+def guessed_intrinsics(width: int, height: int) -> Intrinsics:
+    """For an uncalibrated camera: a 60 deg horizontal field of view, centred."""
+    f = 0.5 * width / np.tan(np.radians(30))
+    return Intrinsics(width, height, f, f, width / 2, height / 2)
+
+
 def parse_source(text: str) -> tuple[str, str | None]:
     """`folder:DIR`, `folder DIR`, `realsense`, `opencv:N` or `sim` to (kind, argument)."""
     for sep in (":", " "):

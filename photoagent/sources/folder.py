@@ -12,7 +12,7 @@ import numpy as np
 
 from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics, colmap_to_pose, read_transforms_json
-from photoagent.sources import CapturedFrame, CapturedFrames
+from photoagent.sources import CapturedFrame, CapturedFrames, guessed_intrinsics
 
 log = logging.getLogger(__name__)
 IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff"}
@@ -84,9 +84,8 @@ def _load_images(folder, entries, intrinsics, distortion, conf, source) -> Captu
             log.warning("%s: unreadable; skipped", path)
             continue
         h, w = bgr.shape[:2]
-        if intrinsics is None:  # no calibration: a 60 deg horizontal field of view guess
-            f = 0.5 * w / np.tan(np.radians(30))
-            intrinsics = Intrinsics(w, h, f, f, w / 2, h / 2)
+        if intrinsics is None:
+            intrinsics = guessed_intrinsics(w, h)
         if (w, h) != (intrinsics.width, intrinsics.height):
             skipped.append({"file": str(path), "reason": f"size {w}x{h} differs"})
             continue

@@ -1,0 +1,192 @@
+"""The embedded simulated world: scenes, rendering conventions, the arm's IK, evaluation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from photoagent import geometry as g
+from photoagent.config import load_config
+from photoagent.errors import InputError
+from photoagent.sim.robot import MobilePanda
+from photoagent.sim.scene import SCENES_DIR, load_scene, unique_labels
+from photoagent.sim.world import SimWorld
+
+CONFIG = load_config()
+K = g.Intrinsics(320, 240, 260.0, 260.0, 161.5, 118.0)  # off-centre principal point
+SCENES = sorted(p.stem for p in SCENES_DIR.glob("*.yaml"))
+PAPER_LABELS = {
+    "banana": {"banana"}, "cabin": {"cleaning robot", "cabin"}, "cup_can": {"cup", "can"},
+    "teddy_lab": {"teddy bear"}, "dolls_confrontation": {"doll"},
+    "robodog_factory": {"robot dog", "box"}, "truck_warehouse": {"truck"},
+    "girl_portrait": {"person"}, "girl_reading": {"person", "book"},
+    "man_whiteboard": {"person", "whiteboard"}, "girl_library": {"person", "shelf"},
+}
+
+
+def test_the_papers_scenes_are_all_there():
+    assert set(PAPER_LABELS) <= set(SCENES)
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_every_scene_loads_and_renders_its_subject(name):
+    scene = load_scene(name)
+    with SimWorld(scene) as world:
+        labels = {o.label for o in world.objects}
+        assert PAPER_LABELS.get(name, set()) <= labels
+        subject = next(o for o in world.objects if o.label == scene.subject)
+        spec = scene.capture
+        x = g.Spherical(spec.radius, math.radians(spec.azimuth_deg),
+                        math.radians(spec.elevation_deg))
+        T = g.spherical_to_look_at(subject.center, x, 0.0)
+        image = world.render(T, K)
+        assert image.rgb.shape == (240, 320, 3) and image.rgb.std() > 10
+        assert np.count_nonzero(image.instance == world.objects.index(subject)) > 50
+        if name in ("girl_portrait", "dolls_confrontation"):
+            assert subject.facing_yaw_deg is not None
+
+
+def test_seed_jitters_poses_and_colours_within_the_stated_ranges():
+    nominal, a, b = load_scene("cup_can"), load_scene("cup_can", 7), load_scene("cup_can", 7)
+    assert a == b  # reproducible
+    j = nominal.jitter
+    moved = False
+    for o0, o1 in zip(nominal.objects, a.objects, strict=True):
+        dxy = np.abs(np.array(o1.position[:2]) - o0.position[:2])
+        assert np.all(dxy <= j.position_m + 1e-12) and abs(o1.yaw_deg - o0.yaw_deg) <= j.yaw_deg
+        if o0.color is not None:
+            assert np.all(np.abs(np.array(o1.color) - o0.color) <= j.color + 1e-12)
+        moved |= bool(dxy.max() > 1e-4)
+    assert moved and load_scene("cup_can", 0) == nominal
+
+
+def test_bad_scene_files_name_the_file_and_field(tmp_path):
+    with pytest.raises(InputError, match="unknown scene 'nope'; known scenes: banana"):
+        load_scene("nope")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nsubject: x\ncapture: {focus: [0, 0, 0], radius: 1}\n"
+                   "objects: [{label: x, shape: can, position: [0, 0]}]\n")
+    with pytest.raises(InputError, match=f"{bad}: field 'robot': Field required"):
+        load_scene(str(bad))
+    bad.write_text(bad.read_text().replace("subject: x", "subject: y") + "robot: {base: [1, 0, 0]}\n")
+    with pytest.raises(InputError, match="subject 'y' is not the label of an object"):
+        load_scene(str(bad))
+
+
+def test_labels_are_made_unique_in_order():
+    assert unique_labels(["doll", "shelf", "doll", "doll"]) == ["doll", "shelf", "doll#2", "doll#3"]
+
+
+def test_render_follows_the_opencv_camera_and_metric_depth():
+    """An object's centre projects onto its own pixels, and depth is z along the axis."""
+    scene = load_scene("cup_can")
+    with SimWorld(scene) as world:
+        can = next(o for o in world.objects if o.label == "can")
+        T = g.look_at(can.center + np.array([0.5, 0.2, 0.3]), can.center)
+        # Turn the camera so the can sits off-centre (tests cx, cy and the y-down axis).
+        T = g.servo_to_target(T, can.center, K.to_pixels([0.3, 0.7]), K).T_world_cam
+        image = world.render(T, K)
+        u, v = np.round(K.to_pixels([0.3, 0.7])).astype(int)
+        assert image.instance[v, u] == world.objects.index(can)
+        _, z_centre = g.project(can.center, T, K)
+        surface = image.depth[v, u]
+        assert z_centre[0] - can.extent[0] <= surface <= z_centre[0]
+        # The depth back-projects onto the can: within its box.
+        p = g.backproject(np.array([[u, v]]), np.array([surface]), T, K)[0]
+        assert np.all(np.abs(p - can.center) <= can.extent / 2 + 0.005)
+
+
+@pytest.fixture(scope="module")
+def teddy_robot():
+    scene = load_scene("teddy_lab")
+    world = SimWorld(scene)
+    x, y, yaw = scene.robot.base
+    robot = MobilePanda(world, np.array([x, y, math.radians(yaw)]), CONFIG["robot"])
+    yield scene, world, robot
+    world.close()
+
+
+def test_ik_reaches_a_view_within_a_millimetre_and_half_a_degree(teddy_robot):
+    scene, world, robot = teddy_robot
+    teddy = world.objects[0]
+    T = g.spherical_to_look_at(teddy.center, g.Spherical(0.6, math.radians(15), 0.4), 0.0)
+    result = robot.solve(T)
+    assert result.reachable, result.reason
+    assert result.pos_err_m < 1e-3 and result.rot_err_deg < 0.5 and not result.base_moved
+    reached = robot.move_to(result)
+    assert np.linalg.norm(reached[:3, 3] - T[:3, 3]) < 1e-3
+    assert np.all(result.joints >= robot.lower) and np.all(result.joints <= robot.upper)
+
+
+def test_ik_moves_the_base_only_when_the_arm_cannot_reach(teddy_robot):
+    scene, world, robot = teddy_robot
+    teddy = world.objects[0]
+    behind = g.spherical_to_look_at(teddy.center, g.Spherical(0.6, math.radians(180), 0.3), 0.0)
+    result = robot.solve(behind)
+    assert result.reachable and result.base_moved, result.reason
+    arm_only = MobilePanda.__new__(MobilePanda)
+    arm_only.__dict__.update(robot.__dict__, conf={**robot.conf, "allow_base_motion": False})
+    refused = arm_only.solve(behind)
+    assert not refused.reachable and "unreachable: residual" in refused.reason
+
+
+def test_ik_refuses_a_pose_inside_the_table(teddy_robot):
+    scene, world, robot = teddy_robot
+    inside = g.look_at([0.3, 0.0, 0.6], [0.0, 0.0, 0.6])  # below the table top
+    result = robot.solve(inside)
+    assert not result.reachable and ("collision" in result.reason
+                                     or "unreachable" in result.reason)
+    with pytest.raises(ValueError, match="unreachable"):
+        robot.move_to(result)
+
+
+@pytest.mark.parametrize("azimuth, elevation", [(0, 20), (60, 10), (-100, 35), (100, 0)])
+def test_eval_reports_the_cameras_angles_around_the_subject(azimuth, elevation):
+    from photoagent.sim.evaluate import evaluate_pose
+
+    scene = load_scene("girl_portrait")
+    with SimWorld(scene) as world:
+        person = world.objects[0]
+        facing = math.radians(person.facing_yaw_deg)
+        T = g.spherical_to_look_at(
+            person.center, g.Spherical(2.5, math.radians(azimuth), math.radians(elevation)),
+            facing)
+    result = evaluate_pose(scene, T, K, reference_T=T, anchor="person")
+    o = result["objects"]["person"]
+    assert o["azimuth_deg"] == pytest.approx((azimuth + 180) % 360 - 180, abs=1e-6)
+    assert o["elevation_deg"] == pytest.approx(elevation, abs=1e-6)
+    assert o["distance_m"] == pytest.approx(2.5, abs=1e-9)
+    assert np.allclose(o["center_uv"], K.to_normalized([K.cx, K.cy]), atol=1e-9)
+    assert o["area_frac"] > 0.01 and abs(result["camera"]["roll_deg"]) < 1e-9
+    assert set(o) >= {"center_uv", "area_frac", "in_frame", "occluded_frac", "azimuth_deg",
+                      "elevation_deg", "distance_m"}
+
+
+def test_eval_sees_the_backdrop_hide_the_person_from_behind():
+    from photoagent.sim.evaluate import evaluate_pose
+
+    scene = load_scene("girl_portrait")
+    with SimWorld(scene) as world:
+        person = world.objects[0]
+        T = g.spherical_to_look_at(person.center, g.Spherical(2.5, math.pi, 0.0),
+                                   math.radians(person.facing_yaw_deg))
+    o = evaluate_pose(scene, T, K, reference_T=T)["objects"]["person"]
+    assert o["area_frac"] == 0 and o["occluded_frac"] == 1.0 and o["in_frame"]
+
+
+def test_eval_measures_occlusion_and_framing():
+    from photoagent.sim.evaluate import evaluate_pose
+
+    scene = load_scene("cup_can")
+    with SimWorld(scene) as world:
+        cup = next(o for o in world.objects if o.label == "cup")
+        book = next(o for o in world.objects if o.label == "book")
+    # Look at the book over the cup, low and close: the cup hides part of the book.
+    eye = cup.center + 0.35 * (cup.center - book.center) / np.linalg.norm(cup.center - book.center)
+    T = g.look_at(eye + [0, 0, 0.01], book.center)
+    result = evaluate_pose(scene, T, K, reference_T=T)
+    assert result["objects"]["book"]["occluded_frac"] > 0.05
+    far = evaluate_pose(scene, g.look_at(cup.center + [1.0, 0, 0.6], cup.center), K, T)
+    assert far["objects"]["cup"]["in_frame"] and far["objects"]["cup"]["occluded_frac"] < 0.05
