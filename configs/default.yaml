@@ -26,7 +26,7 @@ robot:
   base_search_radii: [0.45, 0.65]
   ik_tolerance_m: 0.001
   ik_tolerance_deg: 0.5
-  ik_restarts: 8
+  ik_restarts: 20
   ik_iterations: 60
   clearance_m: 0.01          # minimum distance to the scene and the base
 

@@ -88,7 +88,7 @@ def _capture_sim(scene_name: str, seed: int, conf: dict[str, Any], output_dir: P
     captured = CapturedFrames(sim.intrinsics, frames, metric=True, skipped=sim.skipped)
     extra = {
         "seed": seed,
-        "reference_view": len(frames) // 2,
+        "reference_view": 0,  # the first view of the trajectory (arc_views)
         "views": [f.report for f in sim.frames],
         "truth": f"{FOLDER}/truth/scene.json",
     }

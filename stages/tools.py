@@ -80,7 +80,7 @@ def sheet(
     out: Annotated[Path, typer.Argument(help="PNG to write.")],
     seed: Annotated[int, typer.Option(help="Scene variant seed.")] = 0,
 ) -> None:
-    """A contact sheet of every scene's reference view, as the capture stage takes it."""
+    """A contact sheet of every scene's first captured view (the reference view)."""
     from stages.cli import guarded
 
     def body() -> None:
@@ -97,7 +97,7 @@ def sheet(
         with progress_bar("scenes", len(names)) as advance:
             for name in names:
                 capture = capture_sim(load_scene(name, seed), config)
-                tiles.append((name, capture.frames[len(capture.frames) // 2].render.rgb))
+                tiles.append((name, capture.frames[0].render.rgb))
                 advance()
         write_rgb(out, contact_sheet(tiles, columns=4, tile_width=320))
         typer.echo(str(out))

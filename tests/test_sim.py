@@ -70,7 +70,8 @@ def test_bad_scene_files_name_the_file_and_field(tmp_path):
                    "objects: [{label: x, shape: can, position: [0, 0]}]\n")
     with pytest.raises(InputError, match=f"{bad}: field 'robot': Field required"):
         load_scene(str(bad))
-    bad.write_text(bad.read_text().replace("subject: x", "subject: y") + "robot: {base: [1, 0, 0]}\n")
+    text = bad.read_text().replace("subject: x", "subject: y")
+    bad.write_text(text + "robot: {base: [1, 0, 0]}\n")
     with pytest.raises(InputError, match="subject 'y' is not the label of an object"):
         load_scene(str(bad))
 

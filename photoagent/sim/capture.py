@@ -39,15 +39,22 @@ def camera_intrinsics(conf: dict[str, Any]) -> Intrinsics:
 
 def arc_views(scene: SceneSpec, conf: dict[str, Any]) -> list[Spherical]:
     """Views on an arc around the capture focus: azimuths across `arc_deg`, elevation
-    alternating by `elevation_spread_deg`; azimuth 0 looks from +x (world frame)."""
+    alternating by `elevation_spread_deg`; azimuth 0 looks from +x (world frame).
+
+    The trajectory starts at the middle of the arc (where the operator pointed the robot),
+    sweeps to one end, then covers the other half, so the first view, the reference and
+    baseline view of Sec. IV-B, faces the scene.
+    """
     n = conf["views"]
     spec = scene.capture
     azimuths = spec.azimuth_deg + np.linspace(-conf["arc_deg"] / 2, conf["arc_deg"] / 2, n)
     spread = conf["elevation_spread_deg"] / 2
+    middle = (n - 1) // 2
+    order = [*range(middle, -1, -1), *range(middle + 1, n)]
     return [
-        Spherical(spec.radius, math.radians(a),
+        Spherical(spec.radius, math.radians(azimuths[i]),
                   math.radians(spec.elevation_deg + (spread if i % 2 else -spread)))
-        for i, a in enumerate(azimuths)
+        for i in order
     ]
 
 

@@ -203,7 +203,7 @@ class MobilePanda:
         q = q.copy()
         history: list[float] = []
         for _ in range(self.conf["ik_iterations"]):
-            error = _pose_error(self.camera_pose(q), T_target)
+            error = pose_error(self.camera_pose(q), T_target)
             pos_err, rot_err = float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
             if pos_err < 1e-5 and rot_err < 1e-5:
                 break
@@ -214,11 +214,13 @@ class MobilePanda:
             for j in range(ARM_JOINTS):
                 dq = q.copy()
                 dq[j] += eps
-                J[:, j] = (error - _pose_error(self.camera_pose(dq), T_target)) / eps
-            step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(6), error)
+                J[:, j] = (error - pose_error(self.camera_pose(dq), T_target)) / eps
+            # Damping shrinks with the error: robust far away, quadratic-like close in.
+            lam = min(damping, max(1e-3, pos_err + 0.1 * rot_err))
+            step = J.T @ np.linalg.solve(J @ J.T + lam**2 * np.eye(6), error)
             step *= min(1.0, 0.3 / max(np.abs(step).max(), 1e-12))  # at most 0.3 rad a step
             q = np.clip(q + step, self.lower, self.upper)
-        error = _pose_error(self.camera_pose(q), T_target)
+        error = pose_error(self.camera_pose(q), T_target)
         return q, float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
 
     # -------------------------------------------------------------- collisions
@@ -270,7 +272,7 @@ class MobilePanda:
         return "the support"
 
 
-def _pose_error(T: np.ndarray, T_target: np.ndarray) -> np.ndarray:
+def pose_error(T: np.ndarray, T_target: np.ndarray) -> np.ndarray:
     """[6] position error (m) and rotation error (axis-angle, rad) from T to T_target."""
     R = T_target[:3, :3] @ T[:3, :3].T
     cos = float(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))

@@ -20,6 +20,7 @@ from photoagent.geometry import (
     quat_wxyz_to_matrix,
     quat_wxyz_to_xyzw,
 )
+from photoagent.sim import import_pybullet
 from photoagent.sim.scene import ObjectSpec, SceneSpec, object_rotation
 from photoagent.sim.shapes import GENERATORS, Part
 
@@ -47,9 +48,9 @@ class Render:
 
 class SimWorld:
     def __init__(self, scene: SceneSpec) -> None:
-        import pybullet as pb
         import pybullet_data
 
+        pb = import_pybullet()
         self.pb = pb
         self.scene = scene
         self.client = pb.connect(pb.DIRECT)
