@@ -121,15 +121,15 @@ def test_ik_reaches_a_view_within_a_millimetre_and_half_a_degree(teddy_robot):
     assert np.all(result.joints >= robot.lower) and np.all(result.joints <= robot.upper)
 
 
-def test_ik_moves_the_base_only_when_the_arm_cannot_reach(teddy_robot):
+def test_ik_moves_the_base_only_when_the_arm_cannot_reach(teddy_robot, monkeypatch):
     scene, world, robot = teddy_robot
     teddy = world.objects[0]
     behind = g.spherical_to_look_at(teddy.center, g.Spherical(0.6, math.radians(180), 0.3), 0.0)
     result = robot.solve(behind)
     assert result.reachable and result.base_moved, result.reason
-    arm_only = MobilePanda.__new__(MobilePanda)
-    arm_only.__dict__.update(robot.__dict__, conf={**robot.conf, "allow_base_motion": False})
-    refused = arm_only.solve(behind)
+    assert np.allclose(robot.base, [*scene.robot.base[:2], math.radians(scene.robot.base[2])])
+    monkeypatch.setitem(robot.conf, "allow_base_motion", False)
+    refused = robot.solve(behind)
     assert not refused.reachable and "unreachable: residual" in refused.reason
 
 
