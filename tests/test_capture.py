@@ -176,3 +176,26 @@ def test_live_sources_say_what_is_missing(tmp_path):
     save_run_spec(tmp_path, RunSpec(source="kinect"))
     with pytest.raises(InputError, match="expected sim, folder:DIR, realsense or opencv:N"):
         run_stage(get_stage("capture"), tmp_path, load_config())
+
+
+def test_folder_source_reads_a_colmap_model(tmp_path):
+    """COLMAP text model (world-to-camera, quaternion w x y z) beside the images."""
+    folder = tmp_path / "views"
+    (folder / "images").mkdir(parents=True)
+    (folder / "sparse" / "0").mkdir(parents=True)
+    rng = np.random.default_rng(1)
+    lines, poses = [], {}
+    quats = [[1, 0, 0, 0], [0.9238795, 0, 0.3826834, 0], [0.9238795, 0.3826834, 0, 0]]
+    for i, q in enumerate(quats):
+        name = f"{i}.png"
+        cv2.imwrite(str(folder / "images" / name), rng.integers(0, 255, (150, 200, 3), np.uint8))
+        t = [0.1 * i, -0.2, 1.5]
+        lines += [f"{i + 1} {' '.join(map(str, q))} {' '.join(map(str, t))} 1 {name}", ""]
+        poses[f"images/{name}"] = g.colmap_to_pose(g.quat_wxyz_to_matrix(np.array(q)), t)
+    (folder / "sparse/0/cameras.txt").write_text("1 PINHOLE 200 150 180 181 100 75\n")
+    (folder / "sparse/0/images.txt").write_text("\n".join(lines) + "\n")
+    (folder / "sparse/0/points3D.txt").write_text("")
+    art = capture(tmp_path / "run", source=f"folder:{folder}")
+    assert (art.intrinsics.fx, art.intrinsics.fy, art.intrinsics.cx) == (180, 181, 100)
+    for frame in art.frames:
+        assert np.allclose(frame.T_world_cam, poses[frame.name], atol=1e-6)
