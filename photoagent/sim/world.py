@@ -210,11 +210,16 @@ class SimWorld:
 
 
 def gl_projection(K: Intrinsics, near: float, far: float) -> np.ndarray:
-    """OpenGL projection [4, 4] of pinhole intrinsics (principal point off-centre allowed)."""
+    """OpenGL projection [4, 4] of pinhole intrinsics (principal point off-centre allowed).
+
+    OpenCV puts pixel centres at integer coordinates, OpenGL at half-integers: the
+    principal point shifts by half a pixel.
+    """
     W, H = K.width, K.height
+    cx, cy = K.cx + 0.5, K.cy + 0.5
     return np.array([
-        [2 * K.fx / W, 0, 1 - 2 * K.cx / W, 0],
-        [0, 2 * K.fy / H, 2 * K.cy / H - 1, 0],
+        [2 * K.fx / W, 0, 1 - 2 * cx / W, 0],
+        [0, 2 * K.fy / H, 2 * cy / H - 1, 0],
         [0, 0, -(far + near) / (far - near), -2 * far * near / (far - near)],
         [0, 0, -1, 0],
     ])
