@@ -1,0 +1,234 @@
+"""A differentiable Gaussian rasterizer in plain PyTorch (CPU, and CUDA when present).
+
+`render(gaussians, T_world_cam, intrinsics)` follows 3DGS (Kerbl et al. 2023):
+EWA projection of each 3D covariance to the image, depth sorting, and front-to-back alpha
+compositing per pixel with alpha clamped to 0.99, contributions under 1/255 skipped and
+early termination once transmittance would fall below 1e-4.
+
+The pixel loop of the CUDA original becomes array work with no per-pixel sort:
+1. each Gaussian is listed once per image tile its 3-sigma box touches, in depth order,
+   and a stable sort by tile groups the list (a short sort: one entry per tile touched);
+2. every (tile pixel, Gaussian of that tile) pair is enumerated pixel-major by index
+   arithmetic, so the pairs of one pixel are contiguous and in depth order;
+3. pairs under 1/255 are dropped, and transmittance is a segmented cumulative sum of
+   log(1 - alpha) over each pixel's run, which autograd differentiates.
+Pixel centres are at integer coordinates (OpenCV).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from photoagent.geometry import Intrinsics, invert
+from photoagent.world.gaussians import SH_C0, Gaussians
+
+TILE = 8
+NEAR = 0.01
+ALPHA_MIN = 1.0 / 255.0
+ALPHA_MAX = 0.99
+T_MIN = 1e-4
+_SH_C1 = 0.4886025119029199
+_SH_C2 = (1.0925484305920792, -1.0925484305920792, 0.31539156525252005,
+          -1.0925484305920792, 0.5462742152960396)
+_SH_C3 = (-0.5900435899266435, 2.890611442640554, -0.4570457994644658, 0.3731763325901154,
+          -0.4570457994644658, 1.445305721320277, -0.5900435899266435)
+
+
+@dataclass
+class RenderOutput:
+    rgb: Tensor  # [H, W, 3], background composited
+    depth: Tensor  # [H, W] expected z-depth of what was hit (sum w z / alpha), 0 where empty
+    alpha: Tensor  # [H, W] accumulated opacity
+
+
+@dataclass
+class Projected:
+    """Gaussians in the image: the rasterizer's input, in the camera's frame."""
+
+    mean2d: Tensor  # [N, 2] pixels
+    conic: Tensor  # [N, 3] inverse 2D covariance (a, b, c) of [[a, b], [b, c]]
+    depth: Tensor  # [N] camera z
+    radius: Tensor  # [N] 3-sigma radius in pixels (0: culled)
+    opacity: Tensor  # [N] in (0, 1)
+    color: Tensor  # [N, 3] RGB from the SH for this viewpoint
+
+
+def quat_to_rotmat(q: Tensor) -> Tensor:
+    """[N, 4] w, x, y, z (any norm) to [N, 3, 3]."""
+    q = q / q.norm(dim=-1, keepdim=True)
+    w, x, y, z = q.unbind(-1)
+    return torch.stack([
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+    ], dim=-1).reshape(-1, 3, 3)
+
+
+def eval_sh(sh: Tensor, dirs: Tensor) -> Tensor:
+    """RGB [N, 3] of SH coefficients [N, K, 3] (degree <= 3) towards unit `dirs` [N, 3],
+    with the 3DGS +0.5 offset and clamped at 0."""
+    k = sh.shape[1]
+    out = SH_C0 * sh[:, 0]
+    if k > 1:
+        x, y, z = (dirs[:, i:i + 1] for i in range(3))
+        out = out + _SH_C1 * (-y * sh[:, 1] + z * sh[:, 2] - x * sh[:, 3])
+        if k > 4:
+            xx, yy, zz, xy, yz, xz = x * x, y * y, z * z, x * y, y * z, x * z
+            out = (out + _SH_C2[0] * xy * sh[:, 4] + _SH_C2[1] * yz * sh[:, 5]
+                   + _SH_C2[2] * (2 * zz - xx - yy) * sh[:, 6] + _SH_C2[3] * xz * sh[:, 7]
+                   + _SH_C2[4] * (xx - yy) * sh[:, 8])
+            if k > 9:
+                out = (out + _SH_C3[0] * y * (3 * xx - yy) * sh[:, 9]
+                       + _SH_C3[1] * xy * z * sh[:, 10]
+                       + _SH_C3[2] * y * (4 * zz - xx - yy) * sh[:, 11]
+                       + _SH_C3[3] * z * (2 * zz - 3 * xx - 3 * yy) * sh[:, 12]
+                       + _SH_C3[4] * x * (4 * zz - xx - yy) * sh[:, 13]
+                       + _SH_C3[5] * z * (xx - yy) * sh[:, 14]
+                       + _SH_C3[6] * x * (xx - 3 * yy) * sh[:, 15])
+    return (out + 0.5).clamp_min(0.0)
+
+
+def project(g: Gaussians, T_world_cam: np.ndarray, K: Intrinsics) -> Projected:
+    """EWA projection of 3D Gaussians into the camera (differentiable)."""
+    device = g.means.device
+    T_cam_world = torch.as_tensor(invert(np.asarray(T_world_cam, dtype=np.float64)),
+                                  dtype=torch.float32, device=device)
+    R, t = T_cam_world[:3, :3], T_cam_world[:3, 3]
+    p = g.means @ R.T + t
+    z = p[:, 2]
+    z_safe = torch.where(z > NEAR, z, torch.full_like(z, 1.0))
+    # Clamp the Jacobian's evaluation point just outside the image (as 3DGS does), so
+    # Gaussians far off-screen do not blow up.
+    lim_x, lim_y = 1.3 * 0.5 * K.width / K.fx, 1.3 * 0.5 * K.height / K.fy
+    tx = (p[:, 0] / z_safe).clamp(-lim_x, lim_x)
+    ty = (p[:, 1] / z_safe).clamp(-lim_y, lim_y)
+    zeros = torch.zeros_like(z)
+    J = torch.stack([
+        K.fx / z_safe, zeros, -K.fx * tx / z_safe,
+        zeros, K.fy / z_safe, -K.fy * ty / z_safe,
+    ], dim=-1).reshape(-1, 2, 3)
+    M = quat_to_rotmat(g.quats) * torch.exp(g.log_scales)[:, None, :]  # R S
+    JW = J @ R
+    JWM = JW @ M
+    cov2d = JWM @ JWM.transpose(1, 2)
+    a = cov2d[:, 0, 0] + 0.3  # the low-pass filter of 3DGS: at least a pixel wide
+    b = cov2d[:, 0, 1]
+    c = cov2d[:, 1, 1] + 0.3
+    det = a * c - b * b
+    det_safe = torch.where(det > 0, det, torch.ones_like(det))
+    conic = torch.stack([c / det_safe, -b / det_safe, a / det_safe], dim=-1)
+    mid = 0.5 * (a + c)
+    lam = mid + torch.sqrt(torch.clamp(mid * mid - det, min=0.1))
+    radius = torch.ceil(3.0 * torch.sqrt(lam)).detach()
+    radius = torch.where((z > NEAR) & (det > 0), radius, torch.zeros_like(radius))
+    mean2d = torch.stack([K.fx * p[:, 0] / z_safe + K.cx, K.fy * p[:, 1] / z_safe + K.cy], -1)
+    center = torch.as_tensor(T_world_cam[:3, 3], dtype=torch.float32, device=device)
+    dirs = g.means - center
+    dirs = dirs / dirs.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    return Projected(mean2d, conic, z, radius, torch.sigmoid(g.opacity_logits),
+                     eval_sh(g.sh, dirs))
+
+
+def render(
+    g: Gaussians,
+    T_world_cam: np.ndarray,
+    intrinsics: Intrinsics,
+    background: Tensor | None = None,
+) -> RenderOutput:
+    """Render RGB, expected depth and alpha of the Gaussians from `T_world_cam`."""
+    return rasterize(project(g, T_world_cam, intrinsics), intrinsics.width,
+                     intrinsics.height, background)
+
+
+def rasterize(pg: Projected, width: int, height: int, background: Tensor | None = None
+              ) -> RenderOutput:
+    device = pg.mean2d.device
+    if background is None:
+        background = torch.zeros(3, device=device)
+    pixel, gauss = _pairs(pg, width, height)
+    n_pix = width * height
+    acc = torch.zeros(n_pix, device=device)
+    rgb = torch.zeros(n_pix, 3, device=device)
+    dep = torch.zeros(n_pix, device=device)
+    if len(pixel):
+        px = (pixel % width).to(pg.mean2d.dtype)
+        py = torch.div(pixel, width, rounding_mode="floor").to(pg.mean2d.dtype)
+        alpha = _alpha(pg, gauss, px, py)
+        log1m = torch.log1p(-alpha)
+        # Segmented exclusive cumulative sum over each pixel's contiguous run, in float64
+        # so the running total over all runs does not eat the precision of each.
+        starts = torch.ones_like(pixel, dtype=torch.bool)
+        starts[1:] = pixel[1:] != pixel[:-1]
+        run = torch.cumsum(starts.to(torch.int64), 0) - 1
+        total = torch.cumsum(log1m.double(), 0)
+        exclusive = total - log1m.double()
+        log_t = (exclusive - exclusive[starts][run]).float()
+        transmittance = torch.exp(log_t)
+        keep = (log_t + log1m).detach() >= math.log(T_MIN)  # early termination
+        w = torch.where(keep, alpha * transmittance, torch.zeros_like(alpha))
+        acc = acc.index_add(0, pixel, w)
+        rgb = rgb.index_add(0, pixel, w[:, None] * pg.color[gauss])
+        dep = dep.index_add(0, pixel, w * pg.depth[gauss])
+    rgb = rgb + (1.0 - acc)[:, None] * background
+    depth = torch.where(acc > 1e-6, dep / acc.clamp_min(1e-6), torch.zeros_like(dep))
+    return RenderOutput(rgb.reshape(height, width, 3), depth.reshape(height, width),
+                        acc.reshape(height, width))
+
+
+def _alpha(pg: Projected, gauss: Tensor, px: Tensor, py: Tensor) -> Tensor:
+    dx = px - pg.mean2d[gauss, 0]
+    dy = py - pg.mean2d[gauss, 1]
+    conic = pg.conic[gauss]
+    power = -0.5 * (conic[:, 0] * dx * dx + conic[:, 2] * dy * dy) - conic[:, 1] * dx * dy
+    return torch.clamp_max(pg.opacity[gauss] * torch.exp(torch.clamp_max(power, 0.0)), ALPHA_MAX)
+
+
+@torch.no_grad()
+def _pairs(pg: Projected, width: int, height: int) -> tuple[Tensor, Tensor]:
+    """(pixel, gaussian) pairs with alpha >= 1/255, ordered by pixel, then by depth."""
+    device = pg.mean2d.device
+    tiles_x, tiles_y = -(-width // TILE), -(-height // TILE)
+    mx, my, r = pg.mean2d[:, 0], pg.mean2d[:, 1], pg.radius
+    visible = ((r > 0) & (mx + r >= 0) & (mx - r <= width - 1)
+               & (my + r >= 0) & (my - r <= height - 1))
+    ids = torch.nonzero(visible).squeeze(1)
+    ids = ids[torch.argsort(pg.depth[ids])]
+    x0 = torch.clamp(torch.floor((mx[ids] - r[ids]) / TILE), 0, tiles_x - 1).long()
+    x1 = torch.clamp(torch.floor((mx[ids] + r[ids]) / TILE), 0, tiles_x - 1).long()
+    y0 = torch.clamp(torch.floor((my[ids] - r[ids]) / TILE), 0, tiles_y - 1).long()
+    y1 = torch.clamp(torch.floor((my[ids] + r[ids]) / TILE), 0, tiles_y - 1).long()
+    span_x = x1 - x0 + 1
+    counts = span_x * (y1 - y0 + 1)
+    empty = torch.zeros(0, dtype=torch.long, device=device)
+    if counts.sum() == 0:
+        return empty, empty
+    # 1. One entry per (gaussian, tile), generated in depth order, grouped by tile.
+    which = torch.repeat_interleave(torch.arange(len(ids), device=device), counts)
+    k = torch.arange(len(which), device=device) - (torch.cumsum(counts, 0) - counts)[which]
+    tile = (y0[which] + torch.div(k, span_x[which], rounding_mode="floor")) * tiles_x + (
+        x0[which] + k % span_x[which])
+    tile, order = torch.sort(tile, stable=True)
+    gauss_of_entry = ids[which[order]]
+    per_tile = torch.bincount(tile, minlength=tiles_x * tiles_y)
+    tile_start = torch.cumsum(per_tile, 0) - per_tile
+    # 2. Every (pixel of the tile, entry of the tile) pair, pixel-major.
+    block = per_tile * (TILE * TILE)
+    block_tile = torch.repeat_interleave(torch.arange(len(per_tile), device=device), block)
+    local = torch.arange(len(block_tile), device=device) - (torch.cumsum(block, 0) - block)[
+        block_tile]
+    n = per_tile[block_tile]
+    pixel_in_tile = torch.div(local, n, rounding_mode="floor")
+    gauss = gauss_of_entry[tile_start[block_tile] + local - pixel_in_tile * n]
+    px = (block_tile % tiles_x) * TILE + pixel_in_tile % TILE
+    py = torch.div(block_tile, tiles_x, rounding_mode="floor") * TILE + torch.div(
+        pixel_in_tile, TILE, rounding_mode="floor")
+    # 3. Keep pairs inside the image whose alpha reaches 1/255.
+    inside = (px < width) & (py < height)
+    alpha = _alpha(pg, gauss, px.float(), py.float())
+    keep = inside & (alpha >= ALPHA_MIN)
+    return (py * width + px)[keep], gauss[keep]
