@@ -28,6 +28,7 @@ from photoagent.geometry import Intrinsics, invert
 from photoagent.world.gaussians import SH_C0, Gaussians
 
 TILE = 8
+CHUNK = 4096  # Gaussians composited per pass, in depth order
 NEAR = 0.01
 ALPHA_MIN = 1.0 / 255.0
 ALPHA_MAX = 0.99
@@ -147,15 +148,22 @@ def render(
 
 def rasterize(pg: Projected, width: int, height: int, background: Tensor | None = None
               ) -> RenderOutput:
+    """Composite projected Gaussians front to back, `CHUNK` of them at a time in depth
+    order; pixels (and whole tiles) whose transmittance has run out are skipped in the
+    chunks behind, which is where most of the work of an opaque scene would go."""
     device = pg.mean2d.device
     if background is None:
         background = torch.zeros(3, device=device)
-    pixel, gauss = _pairs(pg, width, height)
     n_pix = width * height
     acc = torch.zeros(n_pix, device=device)
     rgb = torch.zeros(n_pix, 3, device=device)
     dep = torch.zeros(n_pix, device=device)
-    if len(pixel):
+    log_t_carry = torch.zeros(n_pix, device=device)  # log transmittance so far
+    done = torch.zeros(n_pix, dtype=torch.bool, device=device)
+    for ids in _visible_in_depth_order(pg, width, height).split(CHUNK):
+        pixel, gauss = _pairs(pg, ids, width, height, done)
+        if not len(pixel):
+            continue
         px = (pixel % width).to(pg.mean2d.dtype)
         py = torch.div(pixel, width, rounding_mode="floor").to(pg.mean2d.dtype)
         alpha = _alpha(pg, gauss, px, py)
@@ -167,13 +175,15 @@ def rasterize(pg: Projected, width: int, height: int, background: Tensor | None 
         run = torch.cumsum(starts.to(torch.int64), 0) - 1
         total = torch.cumsum(log1m.double(), 0)
         exclusive = total - log1m.double()
-        log_t = (exclusive - exclusive[starts][run]).float()
-        transmittance = torch.exp(log_t)
+        log_t = (exclusive - exclusive[starts][run]).float() + log_t_carry[pixel]
         keep = (log_t + log1m).detach() >= math.log(T_MIN)  # early termination
-        w = torch.where(keep, alpha * transmittance, torch.zeros_like(alpha))
+        w = torch.where(keep, alpha * torch.exp(log_t), torch.zeros_like(alpha))
         acc = acc.index_add(0, pixel, w)
         rgb = rgb.index_add(0, pixel, w[:, None] * pg.color[gauss])
         dep = dep.index_add(0, pixel, w * pg.depth[gauss])
+        log_t_carry = log_t_carry.index_add(0, pixel, torch.where(keep, log1m,
+                                                                  torch.zeros_like(log1m)))
+        done[pixel[~keep]] = True
     rgb = rgb + (1.0 - acc)[:, None] * background
     depth = torch.where(acc > 1e-6, dep / acc.clamp_min(1e-6), torch.zeros_like(dep))
     return RenderOutput(rgb.reshape(height, width, 3), depth.reshape(height, width),
@@ -189,29 +199,40 @@ def _alpha(pg: Projected, gauss: Tensor, px: Tensor, py: Tensor) -> Tensor:
 
 
 @torch.no_grad()
-def _pairs(pg: Projected, width: int, height: int) -> tuple[Tensor, Tensor]:
-    """(pixel, gaussian) pairs with alpha >= 1/255, ordered by pixel, then by depth."""
-    device = pg.mean2d.device
-    tiles_x, tiles_y = -(-width // TILE), -(-height // TILE)
+def _visible_in_depth_order(pg: Projected, width: int, height: int) -> Tensor:
     mx, my, r = pg.mean2d[:, 0], pg.mean2d[:, 1], pg.radius
     visible = ((r > 0) & (mx + r >= 0) & (mx - r <= width - 1)
                & (my + r >= 0) & (my - r <= height - 1))
     ids = torch.nonzero(visible).squeeze(1)
-    ids = ids[torch.argsort(pg.depth[ids])]
-    x0 = torch.clamp(torch.floor((mx[ids] - r[ids]) / TILE), 0, tiles_x - 1).long()
-    x1 = torch.clamp(torch.floor((mx[ids] + r[ids]) / TILE), 0, tiles_x - 1).long()
-    y0 = torch.clamp(torch.floor((my[ids] - r[ids]) / TILE), 0, tiles_y - 1).long()
-    y1 = torch.clamp(torch.floor((my[ids] + r[ids]) / TILE), 0, tiles_y - 1).long()
+    return ids[torch.argsort(pg.depth[ids], stable=True)]
+
+
+@torch.no_grad()
+def _pairs(pg: Projected, ids: Tensor, width: int, height: int, done: Tensor
+           ) -> tuple[Tensor, Tensor]:
+    """(pixel, gaussian) pairs of the Gaussians `ids` (in depth order) with alpha >= 1/255
+    on pixels not `done`, ordered by pixel, then by depth."""
+    device = pg.mean2d.device
+    tiles_x, tiles_y = -(-width // TILE), -(-height // TILE)
+    empty = torch.zeros(0, dtype=torch.long, device=device)
+    mx, my, r = pg.mean2d[ids, 0], pg.mean2d[ids, 1], pg.radius[ids]
+    x0 = torch.clamp(torch.floor((mx - r) / TILE), 0, tiles_x - 1).long()
+    x1 = torch.clamp(torch.floor((mx + r) / TILE), 0, tiles_x - 1).long()
+    y0 = torch.clamp(torch.floor((my - r) / TILE), 0, tiles_y - 1).long()
+    y1 = torch.clamp(torch.floor((my + r) / TILE), 0, tiles_y - 1).long()
     span_x = x1 - x0 + 1
     counts = span_x * (y1 - y0 + 1)
-    empty = torch.zeros(0, dtype=torch.long, device=device)
-    if counts.sum() == 0:
-        return empty, empty
-    # 1. One entry per (gaussian, tile), generated in depth order, grouped by tile.
+    # 1. One entry per (gaussian, tile), generated in depth order, grouped by tile; tiles
+    #    whose pixels are all done are dropped.
     which = torch.repeat_interleave(torch.arange(len(ids), device=device), counts)
     k = torch.arange(len(which), device=device) - (torch.cumsum(counts, 0) - counts)[which]
     tile = (y0[which] + torch.div(k, span_x[which], rounding_mode="floor")) * tiles_x + (
         x0[which] + k % span_x[which])
+    tile_done = _tiles_done(done, width, height, tiles_x, tiles_y)
+    active = ~tile_done[tile]
+    tile, which = tile[active], which[active]
+    if not len(tile):
+        return empty, empty
     tile, order = torch.sort(tile, stable=True)
     gauss_of_entry = ids[which[order]]
     per_tile = torch.bincount(tile, minlength=tiles_x * tiles_y)
@@ -227,8 +248,17 @@ def _pairs(pg: Projected, width: int, height: int) -> tuple[Tensor, Tensor]:
     px = (block_tile % tiles_x) * TILE + pixel_in_tile % TILE
     py = torch.div(block_tile, tiles_x, rounding_mode="floor") * TILE + torch.div(
         pixel_in_tile, TILE, rounding_mode="floor")
-    # 3. Keep pairs inside the image whose alpha reaches 1/255.
+    # 3. Keep pairs inside the image, on pixels still open, whose alpha reaches 1/255.
     inside = (px < width) & (py < height)
-    alpha = _alpha(pg, gauss, px.float(), py.float())
-    keep = inside & (alpha >= ALPHA_MIN)
-    return (py * width + px)[keep], gauss[keep]
+    pixel = torch.where(inside, py * width + px, torch.zeros_like(px))
+    keep = inside & ~done[pixel]
+    pixel, gauss, px, py = pixel[keep], gauss[keep], px[keep], py[keep]
+    keep = _alpha(pg, gauss, px.float(), py.float()) >= ALPHA_MIN
+    return pixel[keep], gauss[keep]
+
+
+def _tiles_done(done: Tensor, width: int, height: int, tiles_x: int, tiles_y: int) -> Tensor:
+    """[tiles] True where every pixel of the tile is done (pixels past the edge count)."""
+    padded = torch.ones(tiles_y * TILE, tiles_x * TILE, dtype=torch.bool, device=done.device)
+    padded[:height, :width] = done.reshape(height, width)
+    return padded.reshape(tiles_y, TILE, tiles_x, TILE).all(dim=3).all(dim=1).reshape(-1)
