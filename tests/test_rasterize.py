@@ -12,13 +12,16 @@ import torch
 from photoagent import geometry as g
 from photoagent.errors import InputError
 from photoagent.world.gaussians import Gaussians, read_ply, write_ply
+from photoagent.world import rasterize as raster
 from photoagent.world.rasterize import (
     ALPHA_MAX,
     ALPHA_MIN,
     T_MIN,
     eval_sh,
+    project,
     quat_to_rotmat,
-    render,
+    rasterize_cpu,
+    rasterize_torch,
 )
 
 K = g.Intrinsics(23, 17, 20.0, 21.0, 11.3, 7.9)
@@ -37,8 +40,10 @@ def random_gaussians(n: int, seed: int, sh_degree: int = 1) -> Gaussians:
     )
 
 
-def reference_render(gs: Gaussians, T_world_cam: np.ndarray, K: g.Intrinsics):
+def reference_render(gs: Gaussians, T_world_cam: np.ndarray, K: g.Intrinsics,
+                     background: torch.Tensor | None = None):
     """One Gaussian and one pixel at a time, straight from the 3DGS equations."""
+    bg = torch.zeros(3) if background is None else background
     T_cw = torch.as_tensor(g.invert(T_world_cam), dtype=torch.float32)
     R, t = T_cw[:3, :3], T_cw[:3, 3]
     center = torch.as_tensor(T_world_cam[:3, 3], dtype=torch.float32)
@@ -79,7 +84,7 @@ def reference_render(gs: Gaussians, T_world_cam: np.ndarray, K: g.Intrinsics):
                 c = c + a * T * color
                 dsum = dsum + a * T * z
                 T = T * (1 - a)
-            rgb.append(c)
+            rgb.append(c + T * bg)
             alpha.append(1 - T)
             depth.append(dsum / (1 - T) if 1 - T > 1e-6 else torch.zeros(()))
     shape = (K.height, K.width)
@@ -88,11 +93,29 @@ def reference_render(gs: Gaussians, T_world_cam: np.ndarray, K: g.Intrinsics):
 
 
 POSES = [g.look_at([0.3, -0.2, -2.0], [0, 0, 0]), g.look_at([1.5, 0.4, 0.8], [0.1, 0, 0])]
+PATHS = ["cpu-kernel", "torch", "torch-chunked"]
+
+
+@pytest.fixture(params=PATHS)
+def render(request, monkeypatch):
+    """render() through one compositing path: the compiled kernel or the torch arrays
+    (also with chunks of 3 Gaussians, to exercise the carried transmittance)."""
+    if request.param == "cpu-kernel" and raster.cpu_kernel() is None:
+        pytest.skip("no C++ compiler: the CPU kernel could not be built")
+    if request.param == "torch-chunked":
+        monkeypatch.setattr(raster, "CHUNK", 3)
+
+    def fn(gs, pose, K, background=None):
+        bg = torch.zeros(3) if background is None else background
+        composite = rasterize_cpu if request.param == "cpu-kernel" else rasterize_torch
+        return composite(project(gs, pose, K), K.width, K.height, bg)
+
+    return fn
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("pose", POSES)
-def test_forward_matches_the_per_pixel_reference(seed, pose):
+def test_forward_matches_the_per_pixel_reference(seed, pose, render):
     gs = random_gaussians(14, seed)
     fast = render(gs, pose, K)
     rgb, depth, alpha = reference_render(gs, pose, K)
@@ -102,7 +125,7 @@ def test_forward_matches_the_per_pixel_reference(seed, pose):
     assert torch.allclose(fast.depth, depth, atol=1e-3)
 
 
-def test_dense_gaussians_terminate_early_like_the_reference():
+def test_dense_gaussians_terminate_early_like_the_reference(render):
     gs = random_gaussians(40, 5)
     gs.opacity_logits = torch.full((40,), 4.0)  # nearly opaque: transmittance runs out
     fast = render(gs, POSES[0], K)
@@ -111,9 +134,10 @@ def test_dense_gaussians_terminate_early_like_the_reference():
                                                                           atol=1e-4)
 
 
-def test_gradients_match_the_reference():
+def test_gradients_match_the_reference(render):
     gs = random_gaussians(10, 3)
-    params = [gs.means, gs.quats, gs.log_scales, gs.opacity_logits, gs.sh]
+    bg = torch.tensor([0.1, 0.5, 0.9])
+    params = [gs.means, gs.quats, gs.log_scales, gs.opacity_logits, gs.sh, bg]
     target = torch.rand(K.height, K.width, 3, generator=torch.Generator().manual_seed(9))
 
     def grads(fn):
@@ -125,15 +149,16 @@ def test_gradients_match_the_reference():
         loss.backward()
         return [p.grad.clone() for p in params]
 
-    fast = grads(lambda: (lambda o: (o.rgb, o.depth, o.alpha))(render(gs, POSES[1], K)))
-    ref = grads(lambda: reference_render(gs, POSES[1], K))
-    for name, a, b in zip(["means", "quats", "log_scales", "opacity", "sh"], fast, ref,
+    fast = grads(lambda: (lambda o: (o.rgb, o.depth, o.alpha))(render(gs, POSES[1], K, bg)))
+    ref = grads(lambda: reference_render(gs, POSES[1], K, bg))
+    for name, a, b in zip(["means", "quats", "log_scales", "opacity", "sh", "background"],
+                          fast, ref,
                           strict=True):
         assert torch.allclose(a, b, rtol=1e-3, atol=1e-4), name
         assert a.abs().max() > 0, name
 
 
-def test_background_fills_what_is_empty():
+def test_background_fills_what_is_empty(render):
     gs = random_gaussians(5, 0)
     out = render(gs, g.look_at([0, 0, 5], [0, 0, 10]), K, background=torch.tensor([0.2, 0.4, 0.6]))
     assert torch.allclose(out.rgb, torch.tensor([0.2, 0.4, 0.6]).expand_as(out.rgb))
@@ -177,8 +202,18 @@ def test_ply_with_missing_fields_names_them(tmp_path):
         read_ply(path)
 
 
-def test_render_is_deterministic_and_handles_many_gaussians():
+def test_kernel_and_torch_paths_agree_on_many_gaussians():
+    if raster.cpu_kernel() is None:
+        pytest.skip("no C++ compiler: the CPU kernel could not be built")
     gs = random_gaussians(3000, 7)
     big = g.Intrinsics(64, 48, 50.0, 50.0, 32.0, 24.0)
-    a, b = render(gs, POSES[0], big), render(gs, POSES[0], big)
-    assert torch.equal(a.rgb, b.rgb) and a.alpha.max() > 0.9 and math.isfinite(a.rgb.sum())
+    pg = project(gs, POSES[0], big)
+    a = rasterize_cpu(pg, 64, 48, torch.zeros(3))
+    b = rasterize_torch(pg, 64, 48, torch.zeros(3))
+    assert torch.equal(a.rgb, rasterize_cpu(pg, 64, 48, torch.zeros(3)).rgb)  # deterministic
+    assert a.alpha.max() > 0.9 and math.isfinite(float(a.rgb.sum()))
+    # Borderline calls (alpha at 1/255, transmittance at 1e-4) may round differently in
+    # the two float32 paths: a handful of pixels, by ~1e-3.
+    diff = (a.rgb - b.rgb).abs().amax(dim=-1)
+    assert diff.max() < 3e-3 and (diff > 2e-4).float().mean() < 0.01
+    assert (a.depth - b.depth).abs().max() < 5e-3

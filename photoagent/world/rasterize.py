@@ -17,8 +17,11 @@ Pixel centres are at integer coordinates (OpenCV).
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -26,6 +29,8 @@ from torch import Tensor
 
 from photoagent.geometry import Intrinsics, invert
 from photoagent.world.gaussians import SH_C0, Gaussians
+
+log = logging.getLogger(__name__)
 
 TILE = 8
 CHUNK = 4096  # Gaussians composited per pass, in depth order
@@ -141,13 +146,21 @@ def render(
     intrinsics: Intrinsics,
     background: Tensor | None = None,
 ) -> RenderOutput:
-    """Render RGB, expected depth and alpha of the Gaussians from `T_world_cam`."""
-    return rasterize(project(g, T_world_cam, intrinsics), intrinsics.width,
-                     intrinsics.height, background)
+    """Render RGB, expected depth and alpha of the Gaussians from `T_world_cam`.
+
+    On the CPU the compiled kernel (raster_cpu.cpp) composites; elsewhere, or where it
+    cannot be built, the array version `rasterize_torch` does, with the same rules.
+    """
+    pg = project(g, T_world_cam, intrinsics)
+    if background is None:
+        background = torch.zeros(3, device=g.means.device)
+    if pg.mean2d.device.type == "cpu" and cpu_kernel() is not None:
+        return rasterize_cpu(pg, intrinsics.width, intrinsics.height, background)
+    return rasterize_torch(pg, intrinsics.width, intrinsics.height, background)
 
 
-def rasterize(pg: Projected, width: int, height: int, background: Tensor | None = None
-              ) -> RenderOutput:
+def rasterize_torch(pg: Projected, width: int, height: int, background: Tensor | None = None
+                    ) -> RenderOutput:
     """Composite projected Gaussians front to back, `CHUNK` of them at a time in depth
     order; pixels (and whole tiles) whose transmittance has run out are skipped in the
     chunks behind, which is where most of the work of an opaque scene would go."""
@@ -196,6 +209,57 @@ def _alpha(pg: Projected, gauss: Tensor, px: Tensor, py: Tensor) -> Tensor:
     conic = pg.conic[gauss]
     power = -0.5 * (conic[:, 0] * dx * dx + conic[:, 2] * dy * dy) - conic[:, 1] * dx * dy
     return torch.clamp_max(pg.opacity[gauss] * torch.exp(torch.clamp_max(power, 0.0)), ALPHA_MAX)
+
+
+_KERNEL: dict[str, Any] = {}
+
+
+def cpu_kernel() -> Any | None:
+    """The compiled CPU rasterizer, built on first use (about a minute, then cached by
+    torch in ~/.cache/torch_extensions); None when no compiler is available."""
+    if "module" not in _KERNEL:
+        from torch.utils.cpp_extension import load
+
+        source = Path(__file__).with_name("raster_cpu.cpp")
+        try:
+            _KERNEL["module"] = load(name="photoagent_raster_cpu", sources=[str(source)],
+                                     extra_cflags=["-O3", "-fopenmp"],
+                                     extra_ldflags=["-fopenmp"], verbose=False)
+        except (RuntimeError, OSError, ImportError) as e:
+            log.warning("CPU rasterizer kernel unavailable (%s); using the torch path", e)
+            _KERNEL["module"] = None
+    return _KERNEL["module"]
+
+
+class _CompositeCPU(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, mean2d, conic, opacity, color, depth, radius, background, width, height):
+        inputs = [t.detach().float().contiguous() for t in
+                  (mean2d, conic, opacity, color, depth, radius, background)]
+        rgb, depth_sum, alpha, final_t, walked, offsets, ids = cpu_kernel().forward(
+            *inputs, width, height)
+        ctx.save_for_backward(*inputs[:5], inputs[6], final_t, walked, offsets, ids)
+        ctx.size = (width, height)
+        return rgb, depth_sum, alpha
+
+    @staticmethod
+    def backward(ctx, grad_rgb, grad_depth_sum, grad_alpha):
+        width, height = ctx.size
+        saved = ctx.saved_tensors
+        grads = [torch.zeros_like(like) if g is None else g.contiguous() for g, like in
+                 ((grad_rgb, saved[6].new_zeros(height, width, 3)),
+                  (grad_depth_sum, saved[6]), (grad_alpha, saved[6]))]
+        g_mean, g_conic, g_op, g_col, g_z, g_bg = cpu_kernel().backward(
+            *saved, *grads, width, height)
+        return g_mean, g_conic, g_op, g_col, g_z, None, g_bg, None, None
+
+
+def rasterize_cpu(pg: Projected, width: int, height: int, background: Tensor) -> RenderOutput:
+    rgb, depth_sum, alpha = _CompositeCPU.apply(pg.mean2d, pg.conic, pg.opacity, pg.color,
+                                                pg.depth, pg.radius, background, width, height)
+    depth = torch.where(alpha > 1e-6, depth_sum / alpha.clamp_min(1e-6),
+                        torch.zeros_like(depth_sum))
+    return RenderOutput(rgb, depth, alpha)
 
 
 @torch.no_grad()
