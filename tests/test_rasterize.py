@@ -11,8 +11,8 @@ import torch
 
 from photoagent import geometry as g
 from photoagent.errors import InputError
-from photoagent.world.gaussians import Gaussians, read_ply, write_ply
 from photoagent.world import rasterize as raster
+from photoagent.world.gaussians import Gaussians, read_ply, write_ply
 from photoagent.world.rasterize import (
     ALPHA_MAX,
     ALPHA_MIN,
