@@ -44,7 +44,28 @@ capture:
   # Live cameras (realsense, opencv:N).
   interval_s: 1.0            # between frames, while the camera is moved
   realsense_warmup_frames: 30
-reconstruct: {}
+reconstruct:
+  width: 320                 # training and held-out evaluation resolution
+  height: 240
+  iterations: 600
+  seed: 0
+  sh_degree: 1
+  heldout_view: -1           # capture frame kept out of training (index; -1: the last)
+  background: [1.0, 1.0, 1.0]
+  init:                      # RGB-D fusion
+    voxel: 0.005             # TSDF voxel near the capture focus (m)
+    max_resolution: 320      # ... coarsened past this many voxels a side
+    focus_cube_fraction: 0.8 # TSDF cube half side, as a fraction of the camera distance
+    far_voxel: 0.03          # background points: one per cell of this size (m)
+    max_far_points: 15000
+    depth_trunc: 8.0         # ignore depth beyond this (m)
+    opacity: 0.6
+  max_gaussians: 60000
+  lambda_dssim: 0.2
+  lambda_depth: 0.1
+  lr: {means: 1.6e-4, means_final: 1.6e-6, quats: 1.0e-3, scales: 5.0e-3, opacity: 0.05, sh: 2.5e-3}
+  densify: {from: 100, until: 450, every: 100, grad_threshold: 0.0002, percent_dense: 0.01,
+            prune_opacity: 0.005, prune_scale: 0.2}
 detect: {}
 parse-intent: {}
 

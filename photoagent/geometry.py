@@ -301,6 +301,20 @@ def backproject(
     return transform_points(T_world_cam, np.stack([x, y, depth], axis=1))
 
 
+def optical_axes_convergence(poses: list[np.ndarray]) -> np.ndarray:
+    """The point [3] closest, in least squares, to the optical axes of the cameras
+    `T_world_cam` (where a capture trajectory was aimed)."""
+    A, b = np.zeros((3, 3)), np.zeros(3)
+    for T in poses:
+        c, d = T[:3, 3], T[:3, 2] / np.linalg.norm(T[:3, 2])
+        P = np.eye(3) - np.outer(d, d)  # projects onto the plane normal to the axis
+        A += P
+        b += P @ c
+    if np.linalg.matrix_rank(A) < 3:
+        raise ValueError("optical_axes_convergence: the axes are parallel")
+    return np.linalg.solve(A, b)
+
+
 # ------------------------------------------------------------------ visual servoing
 
 

@@ -253,3 +253,12 @@ def test_colmap_round_trip_and_camera_centre(q, t):
     R_cw, t_cw = g.pose_to_colmap(T_world_cam)
     assert np.allclose(-R_cw.T @ t_cw, t, atol=1e-9)  # C = -R^T t
     assert np.allclose(g.colmap_to_pose(R_cw, t_cw), T_world_cam, atol=1e-9)
+
+
+def test_optical_axes_converge_on_the_point_they_look_at():
+    target = np.array([0.3, -0.2, 0.8])
+    poses = [g.look_at(target + [math.cos(a), math.sin(a), 0.5], target)
+             for a in np.linspace(-0.6, 0.6, 6)]
+    assert np.allclose(g.optical_axes_convergence(poses), target, atol=1e-9)
+    with pytest.raises(ValueError):
+        g.optical_axes_convergence([np.eye(4), g.se3(np.eye(3), [1, 0, 0])])

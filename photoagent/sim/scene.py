@@ -57,6 +57,10 @@ class SupportSpec(_Spec):
     height: float = Field(0.0, ge=0)  # top surface above the floor (table only)
     size: list[float] = Field([1.2, 0.8], min_length=2, max_length=2)
     color: list[float] = Field([0.55, 0.42, 0.3], min_length=3, max_length=4)
+    # The room's walls (x, y extent and height, centred on the origin), so every view sees
+    # a bounded world; None leaves the floor to the horizon.
+    room: list[float] | None = Field([7.0, 7.0, 2.6], min_length=3, max_length=3)
+    wall_color: list[float] = Field([0.86, 0.84, 0.8], min_length=3, max_length=4)
 
 
 class LightSpec(_Spec):

@@ -85,6 +85,15 @@ class SimWorld:
         pb.changeVisualShape(floor, -1, rgbaColor=[0.78, 0.78, 0.76, 1], physicsClientId=c)
         self.support_bodies.append(floor)
         support = self.scene.support
+        if support.room is not None:
+            sx, sy, h = support.room
+            wall = (*support.wall_color[:3], 1.0)
+            for size, center in (((0.05, sy, h), (sx / 2, 0, h / 2)),
+                                 ((0.05, sy, h), (-sx / 2, 0, h / 2)),
+                                 ((sx, 0.05, h), (0, sy / 2, h / 2)),
+                                 ((sx, 0.05, h), (0, -sy / 2, h / 2))):
+                part = Part("box", tuple(s / 2 for s in size), center, wall)
+                self.support_bodies.append(self._create_body(part, np.eye(3), np.zeros(3)))
         if support.kind == "table":
             w, d = support.size
             top = Part("box", (w / 2, d / 2, 0.02), (0, 0, support.height - 0.02),

@@ -18,6 +18,7 @@ constexpr int TILE = 16;
 constexpr float ALPHA_MIN = 1.0f / 255.0f;
 constexpr float ALPHA_MAX = 0.99f;
 constexpr float T_MIN = 1e-4f;
+constexpr float LOG_ALPHA_MIN = -5.5413f;  // log(1/255), rounded down
 
 struct Bins {
   std::vector<int64_t> offsets;  // [tiles + 1]
@@ -71,6 +72,7 @@ inline float gaussian_alpha(const float* mean2d, const float* conic, const float
   dy = py - mean2d[2 * g + 1];
   const float* c = conic + 3 * g;
   const float power = std::min(0.0f, -0.5f * (c[0] * dx * dx + c[2] * dy * dy) - c[1] * dx * dy);
+  if (power < LOG_ALPHA_MIN) return 0.0f;  // below 1/255 whatever the opacity: skip the exp
   gval = std::exp(power);
   raw = opacity[g] * gval;
   return std::min(ALPHA_MAX, raw);
@@ -105,7 +107,7 @@ std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
   float* out_t = final_t.data_ptr<float>();
   int32_t* out_n = walked.data_ptr<int32_t>();
   const int tx = (width + TILE - 1) / TILE, ty = (height + TILE - 1) / TILE;
-#pragma omp parallel for schedule(dynamic, 1)
+#pragma omp parallel for schedule(static, 1)
   for (int tile = 0; tile < tx * ty; ++tile) {
     const int64_t begin = bins.offsets[tile], end = bins.offsets[tile + 1];
     const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
@@ -172,7 +174,7 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
   std::vector<float> acc(static_cast<size_t>(threads) * n * 10, 0.0f);
   std::vector<float> acc_bg(static_cast<size_t>(threads) * 3, 0.0f);
   const int tx = (width + TILE - 1) / TILE, ty = (height + TILE - 1) / TILE;
-#pragma omp parallel for schedule(dynamic, 1)
+#pragma omp parallel for schedule(static, 1)
   for (int tile = 0; tile < tx * ty; ++tile) {
     int thread = 0;
 #ifdef _OPENMP

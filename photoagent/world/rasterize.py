@@ -148,15 +148,21 @@ def render(
 ) -> RenderOutput:
     """Render RGB, expected depth and alpha of the Gaussians from `T_world_cam`.
 
-    On the CPU the compiled kernel (raster_cpu.cpp) composites; elsewhere, or where it
-    cannot be built, the array version `rasterize_torch` does, with the same rules.
+    On the CPU the compiled kernel (raster_cpu.cpp) composites, deterministically for a
+    given thread count; elsewhere, or where it cannot be built, the array version
+    `rasterize_torch` does, with the same rules.
     """
     pg = project(g, T_world_cam, intrinsics)
     if background is None:
         background = torch.zeros(3, device=g.means.device)
+    return composite(pg, intrinsics.width, intrinsics.height, background)
+
+
+def composite(pg: Projected, width: int, height: int, background: Tensor) -> RenderOutput:
+    """Alpha-composite projected Gaussians with the fastest path available."""
     if pg.mean2d.device.type == "cpu" and cpu_kernel() is not None:
-        return rasterize_cpu(pg, intrinsics.width, intrinsics.height, background)
-    return rasterize_torch(pg, intrinsics.width, intrinsics.height, background)
+        return rasterize_cpu(pg, width, height, background)
+    return rasterize_torch(pg, width, height, background)
 
 
 def rasterize_torch(pg: Projected, width: int, height: int, background: Tensor | None = None
@@ -223,7 +229,7 @@ def cpu_kernel() -> Any | None:
         source = Path(__file__).with_name("raster_cpu.cpp")
         try:
             _KERNEL["module"] = load(name="photoagent_raster_cpu", sources=[str(source)],
-                                     extra_cflags=["-O3", "-fopenmp"],
+                                     extra_cflags=["-O3", "-march=native", "-fopenmp"],
                                      extra_ldflags=["-fopenmp"], verbose=False)
         except (RuntimeError, OSError, ImportError) as e:
             log.warning("CPU rasterizer kernel unavailable (%s); using the torch path", e)

@@ -1,0 +1,181 @@
+"""Optimise Gaussians against the captured views (3DGS training, Kerbl et al. 2023):
+L1 + D-SSIM photometric loss, an L1 depth loss where the capture has depth, Adam with
+per-parameter learning rates, and densification (clone small, split large Gaussians with
+large view-space gradients; prune transparent ones) within a Gaussian budget.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from photoagent.errors import PhotoAgentError
+from photoagent.geometry import Intrinsics
+from photoagent.world.gaussians import Gaussians
+from photoagent.world.rasterize import composite, project, quat_to_rotmat
+
+PARAMS = ("means", "quats", "log_scales", "opacity_logits", "sh")
+
+
+class TrainingDiverged(PhotoAgentError):
+    exit_code = 5
+
+
+@dataclass
+class View:
+    rgb: Tensor  # [H, W, 3] float in [0, 1]
+    depth: Tensor | None  # [H, W] metres, 0 where unknown
+    T_world_cam: np.ndarray  # [4, 4]
+
+
+@dataclass
+class TrainResult:
+    gaussians: Gaussians
+    losses: list[float] = field(default_factory=list)  # every 10 iterations
+    densified: list[dict[str, int]] = field(default_factory=list)
+
+
+def ssim(a: Tensor, b: Tensor) -> Tensor:
+    """Mean SSIM of two images [H, W, 3] in [0, 1] (11x11 Gaussian window, sigma 1.5)."""
+    x, y = a.permute(2, 0, 1)[None], b.permute(2, 0, 1)[None]
+    coords = torch.arange(11, dtype=torch.float32, device=a.device) - 5
+    g1 = torch.exp(-coords**2 / (2 * 1.5**2))
+    g1 = g1 / g1.sum()
+    window = (g1[:, None] @ g1[None, :]).expand(3, 1, 11, 11).contiguous()
+
+    def blur(t: Tensor) -> Tensor:
+        return F.conv2d(t, window, padding=5, groups=3)
+
+    mu_x, mu_y = blur(x), blur(y)
+    var_x = blur(x * x) - mu_x**2
+    var_y = blur(y * y) - mu_y**2
+    cov = blur(x * y) - mu_x * mu_y
+    c1, c2 = 0.01**2, 0.03**2
+    s = ((2 * mu_x * mu_y + c1) * (2 * cov + c2)) / ((mu_x**2 + mu_y**2 + c1) * (var_x + var_y + c2))
+    return s.mean()
+
+
+def psnr(a: Tensor, b: Tensor) -> float:
+    mse = float(((a - b) ** 2).mean())
+    return 10 * math.log10(1.0 / max(mse, 1e-12))
+
+
+def _optimizer(g: Gaussians, lr: dict[str, float], extent: float) -> torch.optim.Adam:
+    groups = [
+        {"params": [g.means], "lr": lr["means"] * extent, "name": "means"},
+        {"params": [g.quats], "lr": lr["quats"], "name": "quats"},
+        {"params": [g.log_scales], "lr": lr["scales"], "name": "log_scales"},
+        {"params": [g.opacity_logits], "lr": lr["opacity"], "name": "opacity_logits"},
+        {"params": [g.sh], "lr": lr["sh"], "name": "sh"},
+    ]
+    return torch.optim.Adam(groups, eps=1e-15)
+
+
+def train(
+    g: Gaussians,
+    views: list[View],
+    K: Intrinsics,
+    conf: dict[str, Any],
+    background: Tensor,
+    progress: Callable[[float], None] | None = None,
+) -> TrainResult:
+    """Optimise `g` in place on `views` (images at the intrinsics `K`)."""
+    torch.manual_seed(conf["seed"])
+    rng = np.random.default_rng(conf["seed"])
+    centers = np.stack([v.T_world_cam[:3, 3] for v in views])
+    extent = float(max(np.linalg.norm(centers - centers.mean(0), axis=1).max(), 0.1)) * 1.1
+    for name in PARAMS:
+        getattr(g, name).requires_grad_(True)
+    lr = conf["lr"]
+    opt = _optimizer(g, lr, extent)
+    dens = conf["densify"]
+    grad_accum = torch.zeros(len(g))
+    seen = torch.zeros(len(g))
+    result = TrainResult(g)
+    iterations = conf["iterations"]
+    order: list[int] = []
+    for it in range(1, iterations + 1):
+        if not order:
+            order = list(rng.permutation(len(views)))
+        view = views[order.pop()]
+        decay = (lr["means_final"] / lr["means"]) ** (it / iterations)
+        opt.param_groups[0]["lr"] = lr["means"] * extent * decay
+        pg = project(g, view.T_world_cam, K)
+        pg.mean2d.retain_grad()
+        out = composite(pg, K.width, K.height, background)
+        loss = (1 - conf["lambda_dssim"]) * (out.rgb - view.rgb).abs().mean() + conf[
+            "lambda_dssim"] * (1 - ssim(out.rgb, view.rgb))
+        if view.depth is not None and conf["lambda_depth"] > 0:
+            valid = (view.depth > 0) & (out.alpha.detach() > 0.5)
+            if valid.any():
+                loss = loss + conf["lambda_depth"] * (out.depth - view.depth)[valid].abs().mean()
+        if not torch.isfinite(loss):
+            raise TrainingDiverged(f"training diverged: loss is {float(loss)} at iteration {it}")
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        with torch.no_grad():
+            in_view = pg.radius > 0
+            # View-space gradient in NDC units, as the 3DGS threshold expects.
+            scale = torch.tensor([0.5 * K.width, 0.5 * K.height])
+            grad_accum[in_view] += (pg.mean2d.grad[in_view] * scale).norm(dim=-1)
+            seen[in_view] += 1
+        opt.step()
+        if it % 10 == 0:
+            result.losses.append(float(loss))
+        if dens["from"] <= it <= dens["until"] and it % dens["every"] == 0:
+            stats = _densify(g, grad_accum / seen.clamp_min(1), extent, dens,
+                             conf["max_gaussians"])
+            result.densified.append({"iteration": it, **stats})
+            opt = _optimizer(g, lr, extent)
+            opt.param_groups[0]["lr"] = lr["means"] * extent * decay
+            grad_accum, seen = torch.zeros(len(g)), torch.zeros(len(g))
+        if progress:
+            progress(float(loss))
+    for name in PARAMS:
+        getattr(g, name).requires_grad_(False)
+    return result
+
+
+@torch.no_grad()
+def _densify(g: Gaussians, grad: Tensor, extent: float, dens: dict[str, Any], budget: int
+             ) -> dict[str, int]:
+    """Clone and split Gaussians with large view-space gradients, prune transparent ones;
+    the tensors of `g` are replaced (new leaves)."""
+    scales = torch.exp(g.log_scales).amax(dim=1)
+    candidates = grad >= dens["grad_threshold"]
+    room = max(0, budget - len(g))
+    if int(candidates.sum()) > room:  # the budget keeps the largest gradients
+        top = torch.topk(torch.where(candidates, grad, torch.zeros_like(grad)), room).indices
+        candidates = torch.zeros_like(candidates)
+        candidates[top] = True
+    small = scales <= dens["percent_dense"] * extent
+    clone, split = candidates & small, candidates & ~small
+    tensors = {name: getattr(g, name).detach() for name in ("means", "quats", "log_scales",
+                                                              "opacity_logits", "sh")}
+    new = {name: [t, t[clone]] for name, t in tensors.items()}
+    if split.any():
+        std = torch.exp(tensors["log_scales"][split])
+        samples = torch.randn(2, *std.shape) * std
+        R = quat_to_rotmat(tensors["quats"][split])
+        offsets = torch.einsum("nij,knj->kni", R, samples).reshape(-1, 3)
+        new["means"].append(tensors["means"][split].repeat(2, 1) + offsets)
+        new["log_scales"].append((tensors["log_scales"][split] - math.log(1.6)).repeat(2, 1))
+        for name in ("quats", "opacity_logits", "sh"):
+            t = tensors[name][split]
+            new[name].append(t.repeat(2, *([1] * (t.dim() - 1))))
+    merged = {name: torch.cat(parts) for name, parts in new.items()}
+    keep = torch.ones(len(merged["means"]), dtype=torch.bool)
+    keep[: len(g)][split] = False  # a split Gaussian is replaced by its two samples
+    keep &= torch.sigmoid(merged["opacity_logits"]) >= dens["prune_opacity"]
+    keep &= torch.exp(merged["log_scales"]).amax(dim=1) <= dens["prune_scale"] * extent
+    for name, t in merged.items():
+        setattr(g, name, t[keep].contiguous().requires_grad_(True))
+    return {"cloned": int(clone.sum()), "split": int(split.sum()),
+            "pruned": int((~keep).sum()) - int(split.sum()), "total": len(g)}
