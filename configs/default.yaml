@@ -47,10 +47,12 @@ capture:
 reconstruct:
   width: 320                 # training and held-out evaluation resolution
   height: 240
-  iterations: 600
+  iterations: 250
   seed: 0
   sh_degree: 1
-  heldout_view: -1           # capture frame kept out of training (index; -1: the last)
+  # Kept out of training: the reference view, in the middle of the capture arc, so its
+  # neighbours surround it and PSNR measures interpolation, not unseen regions.
+  heldout_view: 0
   background: [1.0, 1.0, 1.0]
   init:                      # RGB-D fusion
     voxel: 0.005             # TSDF voxel near the capture focus (m)
@@ -59,12 +61,12 @@ reconstruct:
     far_voxel: 0.03          # background points: one per cell of this size (m)
     max_far_points: 15000
     depth_trunc: 8.0         # ignore depth beyond this (m)
-    opacity: 0.6
+    opacity: 0.9
   max_gaussians: 60000
   lambda_dssim: 0.2
   lambda_depth: 0.1
   lr: {means: 1.6e-4, means_final: 1.6e-6, quats: 1.0e-3, scales: 5.0e-3, opacity: 0.05, sh: 2.5e-3}
-  densify: {from: 100, until: 450, every: 100, grad_threshold: 0.0002, percent_dense: 0.01,
+  densify: {from: 100, until: 200, every: 100, grad_threshold: 0.0002, percent_dense: 0.01,
             prune_opacity: 0.005, prune_scale: 0.2}
 detect: {}
 parse-intent: {}

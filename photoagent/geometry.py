@@ -265,6 +265,11 @@ class Intrinsics:
         return cls(int(d["width"]), int(d["height"]), float(d["fx"]), float(d["fy"]),
                    float(d["cx"]), float(d["cy"]))
 
+    def scaled(self, width: int, height: int) -> "Intrinsics":
+        """The same camera for an image resized to `width` x `height`."""
+        sx, sy = width / self.width, height / self.height
+        return Intrinsics(width, height, self.fx * sx, self.fy * sy, self.cx * sx, self.cy * sy)
+
     def to_normalized(self, uv_px: np.ndarray) -> np.ndarray:
         """Pixel coordinates [..., 2] to the JSON convention: (0,0) top-left, (1,1) bottom-right."""
         return np.asarray(uv_px, dtype=float) / np.array([self.width, self.height])

@@ -56,7 +56,7 @@ class Gaussians:
         n = len(points)
         sh = torch.zeros(n, (sh_degree + 1) ** 2, 3)
         sh[:, 0] = (torch.as_tensor(colors, dtype=torch.float32) - 0.5) / SH_C0
-        scales = torch.as_tensor(np.broadcast_to(np.asarray(scale, dtype=np.float32), (n,)))
+        scales = torch.tensor(np.broadcast_to(np.asarray(scale, dtype=np.float32), (n,)))
         return cls(
             means=torch.as_tensor(points, dtype=torch.float32).clone(),
             quats=torch.tensor([[1.0, 0.0, 0.0, 0.0]]).repeat(n, 1),
@@ -88,6 +88,20 @@ def write_ply(path: Path, g: Gaussians) -> None:
     header += f"comment photoagent 3DGS, sh degree {int(math.isqrt(k)) - 1}\n"
     header += f"element vertex {n}\n" + "".join(f"property float {name}\n" for name in data)
     header += "end_header\n"
+    path.write_bytes(header.encode() + array.tobytes())
+
+
+def write_points_ply(path: Path, points: np.ndarray, colors: np.ndarray) -> None:
+    """A coloured point cloud [N, 3] with colours [N, 3] in [0, 1], binary PLY."""
+    array = np.empty(len(points), dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"),
+                                         ("red", "u1"), ("green", "u1"), ("blue", "u1")])
+    for i, axis in enumerate("xyz"):
+        array[axis] = points[:, i]
+    for i, channel in enumerate(("red", "green", "blue")):
+        array[channel] = np.clip(np.round(colors[:, i] * 255), 0, 255)
+    header = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(points)}\n"
+              "property float x\nproperty float y\nproperty float z\n"
+              "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n")
     path.write_bytes(header.encode() + array.tobytes())
 
 

@@ -128,7 +128,7 @@ def train(
             seen[in_view] += 1
         opt.step()
         if it % 10 == 0:
-            result.losses.append(float(loss))
+            result.losses.append(round(float(loss.detach()), 5))
         if dens["from"] <= it <= dens["until"] and it % dens["every"] == 0:
             stats = _densify(g, grad_accum / seen.clamp_min(1), extent, dens,
                              conf["max_gaussians"])
@@ -137,7 +137,7 @@ def train(
             opt.param_groups[0]["lr"] = lr["means"] * extent * decay
             grad_accum, seen = torch.zeros(len(g)), torch.zeros(len(g))
         if progress:
-            progress(float(loss))
+            progress(float(loss.detach()))
     for name in PARAMS:
         getattr(g, name).requires_grad_(False)
     return result

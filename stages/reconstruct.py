@@ -1,0 +1,109 @@
+"""reconstruct: build the 3DGS world model from the captured views.
+
+RGB-D captures with poses (the simulated world, a RealSense on the arm) start from a
+fused point cloud and are optimised against all views but one, which is held out to
+report PSNR and SSIM. Writes gaussians.ply (INRIA layout), points.ply (the initial
+cloud), heldout.png (the held-out view rendered beside the capture) and reconstruct.json.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from photoagent.artifacts import CaptureArtifact, ReconstructArtifact
+from photoagent.errors import InputError
+from photoagent.geometry import Intrinsics
+from photoagent.rundir import StageInputs
+from stages.registry import Stage, register
+
+FOLDER = "reconstruct"
+
+
+def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> ReconstructArtifact:
+    import time
+
+    import cv2
+    import torch
+
+    from photoagent.images import read_depth, read_rgb, write_rgb
+    from photoagent.progress import progress_bar
+    from photoagent.world.gaussians import Gaussians, write_ply, write_points_ply
+    from photoagent.world.init import RGBDView, fused_points, nearest_neighbour_distance
+    from photoagent.world.rasterize import render
+    from photoagent.world.train import View, psnr, ssim, train
+
+    rc = conf["reconstruct"]
+    t0 = time.perf_counter()
+    capture = inputs.artifact(CaptureArtifact)
+    path = inputs.run_dir / CaptureArtifact.FILE
+    usable = [f for f in capture.frames if f.T_world_cam is not None and f.depth is not None]
+    if len(usable) < len(capture.frames):
+        raise InputError(f"{path}: frames without poses or depth need the RGB initialisation "
+                         "(pycolmap triangulation / SfM), which is not built yet")
+    if len(usable) < 3:
+        raise InputError(f"{path}: {len(usable)} usable views, need at least 3")
+    K_full = Intrinsics.from_json(capture.intrinsics.model_dump())
+    views = [RGBDView(read_rgb(inputs.file(f.rgb)), read_depth(inputs.file(f.depth)),
+                      np.array(f.T_world_cam)) for f in usable]
+    heldout = heldout_index(len(views), rc["heldout_view"], path)
+    training = [v for i, v in enumerate(views) if i != heldout]
+    points, colors = fused_points(training, K_full, rc["init"])
+    write_points_ply(output_dir / "points.ply", points, colors)
+    gaussians = Gaussians.from_points(points, colors, nearest_neighbour_distance(points),
+                                      rc["sh_degree"], rc["init"]["opacity"])
+    init_count = len(gaussians)
+    K = K_full.scaled(rc["width"], rc["height"])
+
+    def to_view(v: RGBDView) -> View:
+        rgb = cv2.resize(v.rgb, (K.width, K.height), interpolation=cv2.INTER_AREA)
+        depth = cv2.resize(v.depth, (K.width, K.height), interpolation=cv2.INTER_NEAREST)
+        return View(torch.from_numpy(rgb).float() / 255, torch.from_numpy(depth), v.T_world_cam)
+
+    background = torch.tensor(rc["background"], dtype=torch.float32)
+    t_train = time.perf_counter()
+    with progress_bar("train 3DGS", rc["iterations"]) as advance:
+        result = train(gaussians, [to_view(v) for v in training], K, rc, background,
+                       progress=lambda loss: advance())
+    train_seconds = time.perf_counter() - t_train
+    write_ply(output_dir / "gaussians.ply", result.gaussians)
+    truth = to_view(views[heldout])
+    with torch.no_grad():
+        out = render(result.gaussians, truth.T_world_cam, K, background)
+        predicted = out.rgb.clamp(0, 1)
+        heldout_psnr, heldout_ssim = psnr(predicted, truth.rgb), float(ssim(predicted, truth.rgb))
+    side_by_side = np.hstack([predicted.numpy(), truth.rgb.numpy()])
+    write_rgb(output_dir / "heldout.png", (side_by_side * 255).round().astype(np.uint8))
+    return ReconstructArtifact(
+        num_gaussians=len(result.gaussians),
+        heldout={"psnr": heldout_psnr, "ssim": heldout_ssim, "views": [heldout]},
+        init="rgbd-fusion",
+        init_points=init_count,
+        metric=capture.model_extra.get("metric", True),
+        resolution=[K.width, K.height],
+        train={"iterations": rc["iterations"], "seconds": round(train_seconds, 2),
+               "final_loss": result.losses[-1] if result.losses else None,
+               "losses_every_10": result.losses, "densified": result.densified},
+        gaussians=f"{FOLDER}/gaussians.ply",
+        points=f"{FOLDER}/points.ply",
+        heldout_image=f"{FOLDER}/heldout.png",
+        total_seconds=round(time.perf_counter() - t0, 2),
+    )
+
+
+def heldout_index(count: int, choice: int, path: Path) -> int:
+    if not isinstance(choice, int) or not -count <= choice < count:
+        raise InputError(f"config reconstruct.heldout_view: expected a view index below "
+                         f"{count} for {path}, got {choice!r}")
+    return choice % count
+
+
+STAGE = register(Stage(
+    name="reconstruct",
+    summary="Build the 3DGS world model from the captured views: reconstruct.json.",
+    artifact=ReconstructArtifact,
+    inputs=(CaptureArtifact,),
+    main=main,
+))
