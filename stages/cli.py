@@ -27,7 +27,7 @@ from stages.registry import (
     run_stage,
     stage_config,
 )
-from stages.tools import evaluate, sim_app
+from stages.tools import evaluate, render_world, sim_app
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -260,6 +260,7 @@ def _stage_state(name: str, run: Path, config: dict[str, Any]) -> tuple[str, str
 
 app.add_typer(sim_app, name="sim")
 app.command("eval")(evaluate)
+app.command("render")(render_world)
 
 
 def main() -> None:

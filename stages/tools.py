@@ -162,3 +162,59 @@ def _anchor_label(run: Path) -> str | None:
     intent = load_artifact(run, IntentArtifact)
     detections = load_artifact(run, DetectionsArtifact)
     return next((o.label for o in detections.objects if o.id == intent.anchor), None)
+
+
+def render_world(
+    run: Annotated[Path, typer.Argument(help="A run directory with a world model.")],
+    out: Annotated[Path, typer.Option(help="PNG to write.")],
+    pose: Annotated[Path | None, typer.Option(help="JSON with T_world_cam or T_star.")] = None,
+    spherical: Annotated[str | None, typer.Option(
+        help="RHO,THETA_DEG,PHI_DEG around the capture focus; theta 0 is the reference "
+             "view's side.")] = None,
+    depth: Annotated[Path | None, typer.Option(help="Also write depth (uint16 mm PNG).")] = None,
+) -> None:
+    """Render the 3DGS world model at a pose, at the capture's resolution."""
+    from stages.cli import guarded
+
+    def body() -> None:
+        import torch
+
+        from photoagent.artifacts import ReconstructArtifact
+        from photoagent.images import write_depth, write_rgb
+        from photoagent.world.gaussians import read_ply
+        from photoagent.world.rasterize import render
+
+        if (pose is None) == (spherical is None):
+            raise InputError("give exactly one of --pose FILE or --spherical RHO,THETA,PHI")
+        capture = load_artifact(run, CaptureArtifact)
+        world = load_artifact(run, ReconstructArtifact)
+        K = Intrinsics.from_json(capture.intrinsics.model_dump())
+        T = read_pose_file(pose) if pose is not None else _spherical_pose(capture, spherical)
+        gaussians, _ = read_ply(run / world.model_extra["gaussians"])
+        background = torch.tensor(world.config["reconstruct"]["background"], dtype=torch.float32)
+        with torch.no_grad():
+            image = render(gaussians, T, K, background)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_rgb(out, (image.rgb.clamp(0, 1).numpy() * 255).round().astype(np.uint8))
+        if depth is not None:
+            write_depth(depth, np.where(image.alpha.numpy() > 0.5, image.depth.numpy(), 0))
+        typer.echo(str(out))
+
+    guarded(body)
+
+
+def _spherical_pose(capture: CaptureArtifact, text: str) -> np.ndarray:
+    """A pose around the capture focus; azimuth 0 is the reference view's side."""
+    import math
+
+    from photoagent.geometry import Spherical, optical_axes_convergence, spherical_to_look_at
+
+    try:
+        rho, theta, phi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise InputError(f"--spherical {text!r}: expected RHO,THETA_DEG,PHI_DEG") from None
+    poses = [np.array(f.T_world_cam) for f in capture.frames if f.T_world_cam is not None]
+    focus = optical_axes_convergence(poses)
+    reference = poses[getattr(capture, "reference_view", 0)][:3, 3] - focus
+    psi = math.atan2(reference[1], reference[0])
+    return spherical_to_look_at(focus, Spherical(rho, math.radians(theta), math.radians(phi)), psi)

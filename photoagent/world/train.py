@@ -58,8 +58,8 @@ def ssim(a: Tensor, b: Tensor) -> Tensor:
     var_y = blur(y * y) - mu_y**2
     cov = blur(x * y) - mu_x * mu_y
     c1, c2 = 0.01**2, 0.03**2
-    s = ((2 * mu_x * mu_y + c1) * (2 * cov + c2)) / ((mu_x**2 + mu_y**2 + c1) * (var_x + var_y + c2))
-    return s.mean()
+    numerator = (2 * mu_x * mu_y + c1) * (2 * cov + c2)
+    return (numerator / ((mu_x**2 + mu_y**2 + c1) * (var_x + var_y + c2))).mean()
 
 
 def psnr(a: Tensor, b: Tensor) -> float:
