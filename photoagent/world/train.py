@@ -117,7 +117,8 @@ def train(
             if valid.any():
                 loss = loss + conf["lambda_depth"] * (out.depth - view.depth)[valid].abs().mean()
         if not torch.isfinite(loss):
-            raise TrainingDiverged(f"training diverged: loss is {float(loss)} at iteration {it}")
+            raise TrainingDiverged(
+                f"training diverged: loss is {float(loss.detach())} at iteration {it}")
         opt.zero_grad(set_to_none=True)
         loss.backward()
         with torch.no_grad():

@@ -1,0 +1,107 @@
+"""The reconstruct stage on a real sim capture, at a small size so it runs in seconds:
+artifacts, held-out quality, determinism, the render tool and bad input."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from photoagent.artifacts import CaptureArtifact, ReconstructArtifact
+from photoagent.config import load_config
+from photoagent.errors import InputError
+from photoagent.images import read_rgb
+from photoagent.rundir import load_artifact
+from photoagent.world.gaussians import read_ply
+from photoagent.world.train import TrainingDiverged, View, train
+from stages.cli import app
+from stages.registry import get_stage, run_stage
+
+runner = CliRunner()
+SMALL = ["reconstruct.width=160", "reconstruct.height=120", "reconstruct.iterations=40",
+         "reconstruct.densify.from=20", "reconstruct.densify.until=30",
+         "reconstruct.densify.every=10", "reconstruct.init.voxel=0.01"]
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory) -> Path:
+    run = tmp_path_factory.mktemp("runs") / "t"
+    assert runner.invoke(app, ["capture", str(run), "--scene", "teddy_lab"]).exit_code == 0
+    args = ["reconstruct", str(run)] + [a for o in SMALL for a in ("-o", o)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    return run
+
+
+def test_reconstruct_writes_the_world_model_and_reports_the_held_out_view(world):
+    art = load_artifact(world, ReconstructArtifact)
+    gaussians, notes = read_ply(world / "reconstruct/gaussians.ply")
+    assert art.num_gaussians == len(gaussians) > 1000 and notes == {}
+    assert art.heldout.views == [0] and art.init == "rgbd-fusion"
+    assert art.heldout.psnr > 22 and art.heldout.ssim > 0.8  # 40 iterations at 160x120
+    assert read_rgb(world / "reconstruct/heldout.png").shape == (120, 320, 3)
+    points = (world / "reconstruct/points.ply").read_bytes()
+    assert b"property uchar red" in points and art.model_extra["init_points"] > 1000
+    assert art.model_extra["train"]["losses_every_10"][-1] < art.model_extra["train"][
+        "losses_every_10"][0]
+
+
+def test_training_is_deterministic_under_a_seed(world, tmp_path):
+    first = (world / "reconstruct/gaussians.ply").read_bytes()
+    config = load_config(cli_overrides=SMALL)
+    assert run_stage(get_stage("reconstruct"), world, config, force=True)
+    assert (world / "reconstruct/gaussians.ply").read_bytes() == first
+
+
+def test_render_tool_draws_the_world_model(world, tmp_path):
+    capture = load_artifact(world, CaptureArtifact)
+    pose = tmp_path / "pose.json"
+    pose.write_text(json.dumps({"T_star": capture.frames[0].T_world_cam}))
+    out, depth = tmp_path / "view.png", tmp_path / "depth.png"
+    result = runner.invoke(app, ["render", str(world), "--pose", str(pose), "--out", str(out),
+                                 "--depth", str(depth)])
+    assert result.exit_code == 0, result.output
+    rendered = read_rgb(out).astype(float)
+    captured = read_rgb(world / capture.frames[0].rgb).astype(float)
+    assert rendered.shape == captured.shape and np.abs(rendered - captured).mean() < 20
+    result = runner.invoke(app, ["render", str(world), "--spherical", "0.8,10,30", "--out",
+                                 str(out)])
+    assert result.exit_code == 0, result.output
+    result = runner.invoke(app, ["render", str(world), "--out", str(out)])
+    assert result.exit_code == 2 and "exactly one of --pose" in result.output
+
+
+def test_a_capture_without_depth_is_refused_and_left_intact(world, tmp_path):
+    run = tmp_path / "nodepth"
+    run.mkdir()
+    shutil.copytree(world / "capture", run / "capture")
+    shutil.copy(world / "run.yaml", run / "run.yaml")
+    path = run / "capture/capture.json"
+    data = json.loads(path.read_text())
+    for frame in data["frames"]:
+        frame["depth"] = None
+    path.write_text(json.dumps(data))
+    before = path.read_bytes()
+    with pytest.raises(InputError, match="frames without poses or depth"):
+        run_stage(get_stage("reconstruct"), run, load_config(cli_overrides=SMALL))
+    assert path.read_bytes() == before and not (run / "reconstruct").exists()
+
+
+def test_nan_during_training_is_reported_with_the_iteration():
+    from photoagent.geometry import Intrinsics, look_at
+    from photoagent.world.gaussians import Gaussians
+
+    g = Gaussians.from_points(np.random.default_rng(0).normal(0, 0.1, (200, 3)),
+                              np.full((200, 3), 0.5), 0.02)
+    K = Intrinsics(32, 24, 30.0, 30.0, 16.0, 12.0)
+    rgb = torch.full((24, 32, 3), 0.5)
+    rgb[3, 3] = float("nan")
+    conf = load_config()["reconstruct"]
+    views = [View(rgb, None, look_at([0, -1, 0.2], [0, 0, 0]))]
+    with pytest.raises(TrainingDiverged, match="loss is nan at iteration 1"):
+        train(g, views, K, conf, torch.zeros(3))
