@@ -53,13 +53,14 @@ reconstruct:
   # Kept out of training: the reference view, in the middle of the capture arc, so its
   # neighbours surround it and PSNR measures interpolation, not unseen regions.
   heldout_view: 0
-  background: [1.0, 1.0, 1.0]
+  background: mean           # where there are no Gaussians: mean, or an RGB triple in [0, 1]
   init:                      # RGB-D fusion
     voxel: 0.005             # TSDF voxel near the capture focus (m)
     max_resolution: 320      # ... coarsened past this many voxels a side
     focus_cube_fraction: 0.8 # TSDF cube half side, as a fraction of the camera distance
-    far_voxel: 0.03          # background points: one per cell of this size (m)
-    max_far_points: 15000
+    far_voxel: 0.04          # background points: one per cell of this size (m)
+    max_far_points: 20000
+    budget_fraction: 0.85    # the initial cloud is thinned to this share of max_gaussians
     depth_trunc: 8.0         # ignore depth beyond this (m)
     opacity: 0.9
   max_gaussians: 60000

@@ -51,6 +51,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     heldout = heldout_index(len(views), rc["heldout_view"], path)
     training = [v for i, v in enumerate(views) if i != heldout]
     points, colors = fused_points(training, K_full, rc["init"])
+    start_budget = int(rc["init"]["budget_fraction"] * rc["max_gaussians"])
+    if len(points) > start_budget:  # leave the rest of the budget to densification
+        keep = np.sort(np.random.default_rng(rc["seed"]).choice(len(points), start_budget,
+                                                                replace=False))
+        points, colors = points[keep], colors[keep]
     write_points_ply(output_dir / "points.ply", points, colors)
     gaussians = Gaussians.from_points(points, colors, nearest_neighbour_distance(points),
                                       rc["sh_degree"], rc["init"]["opacity"])
@@ -62,10 +67,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         depth = cv2.resize(v.depth, (K.width, K.height), interpolation=cv2.INTER_NEAREST)
         return View(torch.from_numpy(rgb).float() / 255, torch.from_numpy(depth), v.T_world_cam)
 
-    background = torch.tensor(rc["background"], dtype=torch.float32)
+    train_views = [to_view(v) for v in training]
+    background = background_color(rc["background"], train_views)
     t_train = time.perf_counter()
     with progress_bar("train 3DGS", rc["iterations"]) as advance:
-        result = train(gaussians, [to_view(v) for v in training], K, rc, background,
+        result = train(gaussians, train_views, K, rc, background,
                        progress=lambda loss: advance())
     train_seconds = time.perf_counter() - t_train
     write_ply(output_dir / "gaussians.ply", result.gaussians)
@@ -80,6 +86,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         num_gaussians=len(result.gaussians),
         heldout={"psnr": heldout_psnr, "ssim": heldout_ssim, "views": [heldout]},
         init="rgbd-fusion",
+        background=background.tolist(),
         init_points=init_count,
         metric=capture.model_extra.get("metric", True),
         resolution=[K.width, K.height],
@@ -91,6 +98,17 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         heldout_image=f"{FOLDER}/heldout.png",
         total_seconds=round(time.perf_counter() - t0, 2),
     )
+
+
+def background_color(choice: str | list[float], views: list) -> "torch.Tensor":
+    """What the world model shows where it has no Gaussians: an RGB triple, or `mean`,
+    the mean colour of the training images (unseen surfaces of a room look more like its
+    average than like white or black, and the held-out metrics are fairer for it)."""
+    import torch
+
+    if choice == "mean":
+        return torch.stack([v.rgb.reshape(-1, 3).mean(0) for v in views]).mean(0)
+    return torch.tensor(choice, dtype=torch.float32)
 
 
 def heldout_index(count: int, choice: int, path: Path) -> int:

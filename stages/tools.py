@@ -191,7 +191,7 @@ def render_world(
         K = Intrinsics.from_json(capture.intrinsics.model_dump())
         T = read_pose_file(pose) if pose is not None else _spherical_pose(capture, spherical)
         gaussians, _ = read_ply(run / world.model_extra["gaussians"])
-        background = torch.tensor(world.config["reconstruct"]["background"], dtype=torch.float32)
+        background = torch.tensor(world.model_extra["background"], dtype=torch.float32)
         with torch.no_grad():
             image = render(gaussians, T, K, background)
         out.parent.mkdir(parents=True, exist_ok=True)

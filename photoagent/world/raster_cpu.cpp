@@ -1,6 +1,6 @@
 // The CPU rasterizer of photoagent/world/rasterize.py: the same compositing rules
 // (alpha clamped to 0.99, contributions under 1/255 skipped, early termination below a
-// transmittance of 1e-4), as the forward and backward passes of 3DGS, over 16x16 tiles
+// transmittance of 1e-4), as the forward and backward passes of 3DGS, over 8x8 tiles
 // in parallel with OpenMP. Pixel centres are at integer coordinates (OpenCV).
 #include <torch/extension.h>
 
@@ -14,7 +14,7 @@
 
 namespace {
 
-constexpr int TILE = 16;
+constexpr int TILE = 8;
 constexpr float ALPHA_MIN = 1.0f / 255.0f;
 constexpr float ALPHA_MAX = 0.99f;
 constexpr float T_MIN = 1e-4f;
@@ -65,16 +65,42 @@ Bins bin_gaussians(const float* mean2d, const float* radius, const float* depth,
   return bins;
 }
 
-inline float gaussian_alpha(const float* mean2d, const float* conic, const float* opacity,
-                            int32_t g, float px, float py, float& dx, float& dy, float& gval,
-                            float& raw) {
-  dx = px - mean2d[2 * g];
-  dy = py - mean2d[2 * g + 1];
-  const float* c = conic + 3 * g;
+// One Gaussian's image-space parameters, copied next to the others of its tile so the
+// pixel loops read memory in order.
+struct Splat {
+  int32_t id;
+  float mx, my, conic[3], opacity, color[3], z;
+};
+
+std::vector<Splat> gather(const int32_t* ids, int64_t count, const float* mean2d,
+                          const float* conic, const float* opacity, const float* color,
+                          const float* depth) {
+  std::vector<Splat> splats(count);
+  for (int64_t k = 0; k < count; ++k) {
+    const int32_t g = ids[k];
+    Splat& s = splats[k];
+    s.id = g;
+    s.mx = mean2d[2 * g];
+    s.my = mean2d[2 * g + 1];
+    for (int j = 0; j < 3; ++j) {
+      s.conic[j] = conic[3 * g + j];
+      s.color[j] = color[3 * g + j];
+    }
+    s.opacity = opacity[g];
+    s.z = depth[g];
+  }
+  return splats;
+}
+
+inline float splat_alpha(const Splat& s, float px, float py, float& dx, float& dy,
+                         float& gval, float& raw) {
+  dx = px - s.mx;
+  dy = py - s.my;
+  const float* c = s.conic;
   const float power = std::min(0.0f, -0.5f * (c[0] * dx * dx + c[2] * dy * dy) - c[1] * dx * dy);
   if (power < LOG_ALPHA_MIN) return 0.0f;  // below 1/255 whatever the opacity: skip the exp
   gval = std::exp(power);
-  raw = opacity[g] * gval;
+  raw = s.opacity * gval;
   return std::min(ALPHA_MAX, raw);
 }
 
@@ -111,20 +137,22 @@ std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
   for (int tile = 0; tile < tx * ty; ++tile) {
     const int64_t begin = bins.offsets[tile], end = bins.offsets[tile + 1];
     const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
+    std::vector<Splat> splats = gather(bins.ids.data() + begin, end - begin, m, co, op, col, z);
+    const int64_t count = end - begin;
     for (int y = y_start; y < std::min<int>(y_start + TILE, height); ++y) {
       for (int x = x_start; x < std::min<int>(x_start + TILE, width); ++x) {
         float T = 1.0f, c[3] = {0, 0, 0}, d = 0.0f;
-        int64_t k = begin;
-        for (; k < end; ++k) {
-          const int32_t g = bins.ids[k];
+        int64_t k = 0;
+        for (; k < count; ++k) {
+          const Splat& s = splats[k];
           float dx, dy, gval, raw;
-          const float a = gaussian_alpha(m, co, op, g, x, y, dx, dy, gval, raw);
+          const float a = splat_alpha(s, x, y, dx, dy, gval, raw);
           if (a < ALPHA_MIN) continue;
           const float next = T * (1.0f - a);
           if (next < T_MIN) break;
           const float w = a * T;
-          for (int ch = 0; ch < 3; ++ch) c[ch] += w * col[3 * g + ch];
-          d += w * z[g];
+          for (int ch = 0; ch < 3; ++ch) c[ch] += w * s.color[ch];
+          d += w * s.z;
           T = next;
         }
         const int64_t p = static_cast<int64_t>(y) * width + x;
@@ -132,7 +160,7 @@ std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
         out_d[p] = d;
         out_a[p] = 1.0f - T;
         out_t[p] = T;
-        out_n[p] = static_cast<int32_t>(k - begin);
+        out_n[p] = static_cast<int32_t>(k);
       }
     }
   }
@@ -184,6 +212,7 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
     float* bg_out = acc_bg.data() + thread * 3;
     const int64_t begin = off[tile];
     const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
+    std::vector<Splat> splats = gather(id + begin, off[tile + 1] - begin, m, co, op, col, z);
     for (int y = y_start; y < std::min<int>(y_start + TILE, height); ++y) {
       for (int x = x_start; x < std::min<int>(x_start + TILE, width); ++x) {
         const int64_t p = static_cast<int64_t>(y) * width + x;
@@ -194,29 +223,30 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
         float T = T_final;
         float behind_c[3] = {T_final * bg[0], T_final * bg[1], T_final * bg[2]};
         float behind_d = 0.0f;
-        for (int64_t k = begin + nw[p] - 1; k >= begin; --k) {
-          const int32_t g = id[k];
+        for (int64_t k = nw[p] - 1; k >= 0; --k) {
+          const Splat& s = splats[k];
+          const int32_t g = s.id;
           float dx, dy, gval, raw;
-          const float a = gaussian_alpha(m, co, op, g, x, y, dx, dy, gval, raw);
+          const float a = splat_alpha(s, x, y, dx, dy, gval, raw);
           if (a < ALPHA_MIN) continue;
           const float one_minus = 1.0f - a;
           const float T_i = T / one_minus;
           const float w = a * T_i;
           float g_alpha = g_a * T_final / one_minus;
           for (int ch = 0; ch < 3; ++ch) {
-            const float c = col[3 * g + ch];
+            const float c = s.color[ch];
             g_alpha += g_rgb[ch] * (T_i * c - behind_c[ch] / one_minus);
             a_out[10 * g + 6 + ch] += g_rgb[ch] * w;
             behind_c[ch] += w * c;
           }
-          g_alpha += g_d * (T_i * z[g] - behind_d / one_minus);
+          g_alpha += g_d * (T_i * s.z - behind_d / one_minus);
           a_out[10 * g + 9] += g_d * w;
-          behind_d += w * z[g];
+          behind_d += w * s.z;
           T = T_i;
           if (raw > ALPHA_MAX) continue;  // clamped: alpha does not move with its inputs
           a_out[10 * g + 5] += g_alpha * gval;  // d alpha / d opacity
           const float g_power = g_alpha * raw;  // d alpha / d power = opacity * G
-          const float* c = co + 3 * g;
+          const float* c = s.conic;
           a_out[10 * g + 0] += g_power * (c[0] * dx + c[1] * dy);
           a_out[10 * g + 1] += g_power * (c[1] * dx + c[2] * dy);
           a_out[10 * g + 2] += g_power * (-0.5f * dx * dx);

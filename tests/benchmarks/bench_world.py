@@ -1,0 +1,144 @@
+"""The 3DGS world model: render time per view and reconstruction time and quality.
+
+1. Render (forward, and forward + backward) at 160x120, 320x240 and 640x480 for 10k, 50k
+   and 200k Gaussians drawn from a reconstructed teddy_lab world model, beside a naive
+   per-tile torch rasterizer measured in the same run (ratio).
+2. Reconstruct (capture + train) on three sim scenes: wall time, held-out PSNR / SSIM.
+Targets: >= 30 dB held-out at 320x240; <= 60 s from six RGB-D views; 50k Gaussians at
+320x240 in <= 60 ms (>= 6x the naive baseline).
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from photoagent.artifacts import CaptureArtifact, ReconstructArtifact
+from photoagent.config import load_config
+from photoagent.geometry import Intrinsics
+from photoagent.rundir import RunSpec, load_artifact, save_run_spec
+from photoagent.world.gaussians import Gaussians, read_ply
+from photoagent.world.rasterize import (
+    ALPHA_MAX,
+    ALPHA_MIN,
+    T_MIN,
+    Projected,
+    composite,
+    project,
+)
+from stages.registry import get_stage, run_stage
+
+SCENES = ("teddy_lab", "cup_can", "robodog_factory")
+
+
+def naive_tiles(pg: Projected, width: int, height: int, background: torch.Tensor,
+                tile: int = 16) -> torch.Tensor:
+    """Baseline: a Python loop over tiles; each tile composites all Gaussians whose box
+    touches it as a dense [pixels, gaussians] block with a cumulative product."""
+    image = background.expand(height, width, 3).clone()
+    order = torch.argsort(pg.depth)
+    keep = order[pg.radius[order] > 0]
+    mx, my, r = pg.mean2d[keep, 0], pg.mean2d[keep, 1], pg.radius[keep]
+    ys, xs = torch.meshgrid(torch.arange(tile, dtype=torch.float32),
+                            torch.arange(tile, dtype=torch.float32), indexing="ij")
+    for y0 in range(0, height, tile):
+        for x0 in range(0, width, tile):
+            hit = (mx + r >= x0) & (mx - r <= x0 + tile - 1) & (my + r >= y0) & (
+                my - r <= y0 + tile - 1)
+            ids = keep[hit]
+            if not len(ids):
+                continue
+            px, py = (xs + x0).reshape(-1, 1), (ys + y0).reshape(-1, 1)
+            dx, dy = px - pg.mean2d[ids, 0], py - pg.mean2d[ids, 1]
+            c = pg.conic[ids]
+            power = -0.5 * (c[:, 0] * dx * dx + c[:, 2] * dy * dy) - c[:, 1] * dx * dy
+            alpha = torch.clamp_max(pg.opacity[ids] * torch.exp(power.clamp_max(0)), ALPHA_MAX)
+            alpha = torch.where(alpha >= ALPHA_MIN, alpha, torch.zeros_like(alpha))
+            T = torch.cumprod(torch.cat([torch.ones(len(px), 1), 1 - alpha[:, :-1]], 1), 1)
+            w = alpha * T * (T * (1 - alpha) >= T_MIN)
+            rgb = w @ pg.color[ids] + (1 - w.sum(1, keepdim=True)) * background
+            h, wd = min(tile, height - y0), min(tile, width - x0)
+            image[y0:y0 + h, x0:x0 + wd] = rgb.reshape(tile, tile, 3)[:h, :wd]
+    return image
+
+
+def resample(g: Gaussians, n: int, rng: np.random.Generator) -> Gaussians:
+    """n Gaussians like those of g (with jitter when duplicating)."""
+    idx = torch.from_numpy(rng.choice(len(g), n, replace=n > len(g)))
+    out = g.subset(idx)
+    if n > len(g):
+        out.means = out.means + torch.randn_like(out.means) * torch.exp(out.log_scales)
+    return out
+
+
+def timed(fn, repeat: int) -> float:
+    fn()
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def reconstruct(scene: str, root: Path) -> tuple[float, ReconstructArtifact]:
+    run = root / scene
+    run.mkdir(parents=True)
+    save_run_spec(run, RunSpec(scene=scene))
+    config = load_config()
+    run_stage(get_stage("capture"), run, config)
+    t0 = time.perf_counter()
+    run_stage(get_stage("reconstruct"), run, config)
+    return time.perf_counter() - t0, load_artifact(run, ReconstructArtifact)
+
+
+def main() -> None:
+    root = Path(tempfile.mkdtemp(prefix="bench-world-"))
+    print("reconstruct from six RGB-D views at 320x240 (capture not timed)")
+    worlds = {}
+    for scene in SCENES:
+        seconds, art = reconstruct(scene, root)
+        worlds[scene] = root / scene
+        print(f"  {scene:<16} {seconds:5.1f} s, {art.num_gaussians} Gaussians, held-out "
+              f"PSNR {art.heldout.psnr:.2f} dB, SSIM {art.heldout.ssim:.3f}")
+    print("  fox (real RGB views): skipped, the RGB-only initialisation is not built yet")
+
+    run = worlds["teddy_lab"]
+    base, _ = read_ply(run / "reconstruct/gaussians.ply")
+    capture = load_artifact(run, CaptureArtifact)
+    K_full = Intrinsics.from_json(capture.intrinsics.model_dump())
+    T = np.array(capture.frames[0].T_world_cam)
+    background = torch.tensor(load_artifact(run, ReconstructArtifact).model_extra["background"])
+    rng = np.random.default_rng(0)
+    print("render one view (best of 3), ours vs the naive per-tile torch baseline")
+    for n in (10_000, 50_000, 200_000):
+        g = resample(base, n, rng)
+        for width, height in ((160, 120), (320, 240), (640, 480)):
+            K = K_full.scaled(width, height)
+            with torch.no_grad():
+                forward = timed(lambda: composite(project(g, T, K), width, height, background), 3)
+                pg = project(g, T, K)
+                naive = timed(lambda: naive_tiles(pg, width, height, background), 1)
+            for name in ("means", "quats", "log_scales", "opacity_logits", "sh"):
+                getattr(g, name).requires_grad_(True)
+
+            def step() -> None:
+                out = composite(project(g, T, K), width, height, background)
+                out.rgb.mean().backward()
+
+            both = timed(step, 2)
+            for name in ("means", "quats", "log_scales", "opacity_logits", "sh"):
+                getattr(g, name).requires_grad_(False)
+                getattr(g, name).grad = None
+            print(f"  {n // 1000:>4}k {width}x{height}: forward {1e3 * forward:7.1f} ms, "
+                  f"forward+backward {1e3 * both:7.1f} ms; naive forward "
+                  f"{1e3 * naive:8.1f} ms (ours {naive / forward:5.1f}x faster)")
+
+
+if __name__ == "__main__":
+    main()
