@@ -45,6 +45,7 @@ capture:
   interval_s: 1.0            # between frames, while the camera is moved
   realsense_warmup_frames: 30
 reconstruct:
+  import_ply: null           # a 3DGS PLY (INRIA, gsplat, nerfstudio, AnySplat) to use instead of training
   width: 320                 # training and held-out evaluation resolution
   height: 240
   iterations: 250

@@ -156,6 +156,7 @@ def _run_one(name: str, run: Path, config_file: Path | None, overrides: list[str
 
 def _stage_command(name: str) -> Callable[..., None]:
     def command(
+        ctx: typer.Context,
         run: RunArg,
         config: ConfigOpt = None,
         override: OverrideOpt = None,
@@ -166,23 +167,44 @@ def _stage_command(name: str) -> Callable[..., None]:
         seed: SeedOpt = None,
     ) -> None:
         def body() -> None:
+            overrides = [*(override or []), *_flag_overrides(name, ctx.args)]
             update_run_spec(run, scene, source, instruction, seed)
-            _run_one(name, run, config, override or [], force)
+            _run_one(name, run, config, overrides, force)
 
         guarded(body)
 
     return command
 
 
+def _flag_overrides(name: str, args: list[str]) -> list[str]:
+    """A stage's own flags (Stage.flags), given as `--flag VALUE`, as config overrides."""
+    if not args:
+        return []
+    flags = dict(get_stage(name).flags)
+    overrides = []
+    for flag, value in zip(args[::2], args[1::2], strict=False):
+        if flag not in flags:
+            known = ", ".join(flags) or "none"
+            raise InputError(f"{name}: unknown option {flag!r} (its own flags: {known})")
+        overrides.append(f"{flags[flag]}={value}")
+    if len(args) % 2:
+        raise InputError(f"{name}: option {args[-1]!r} needs a value")
+    return overrides
+
+
 def _stage_help(name: str) -> str:
     try:
-        return get_stage(name).summary
+        stage = get_stage(name)
     except NotImplementedStage:
         return f"Make {PIPELINE_ARTIFACTS[name].FILE} (not implemented yet)."
+    flags = "".join(f" {flag} X sets {key}." for flag, key in stage.flags)
+    return stage.summary + flags
 
 
+_EXTRA_ARGS = {"allow_extra_args": True, "ignore_unknown_options": True}
 for _name in PIPELINE:
-    app.command(name=_name, help=_stage_help(_name))(_stage_command(_name))
+    app.command(name=_name, help=_stage_help(_name), context_settings=_EXTRA_ARGS)(
+        _stage_command(_name))
 
 
 @app.command()

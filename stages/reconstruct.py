@@ -9,7 +9,7 @@ cloud), heldout.png (the held-out view rendered beside the capture) and reconstr
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,6 +18,9 @@ from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics
 from photoagent.rundir import StageInputs
 from stages.registry import Stage, register
+
+if TYPE_CHECKING:
+    import torch
 
 FOLDER = "reconstruct"
 
@@ -28,27 +31,31 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     import cv2
     import torch
 
-    from photoagent.images import read_depth, read_rgb, write_rgb
+    from photoagent.images import read_depth, read_rgb
     from photoagent.progress import progress_bar
     from photoagent.world.gaussians import Gaussians, write_ply, write_points_ply
     from photoagent.world.init import RGBDView, fused_points, nearest_neighbour_distance
-    from photoagent.world.rasterize import render
-    from photoagent.world.train import View, psnr, ssim, train
+    from photoagent.world.train import View, train
 
     rc = conf["reconstruct"]
     t0 = time.perf_counter()
     capture = inputs.artifact(CaptureArtifact)
     path = inputs.run_dir / CaptureArtifact.FILE
-    usable = [f for f in capture.frames if f.T_world_cam is not None and f.depth is not None]
+    needs_depth = not rc["import_ply"]
+    usable = [f for f in capture.frames
+              if f.T_world_cam is not None and (f.depth is not None or not needs_depth)]
     if len(usable) < len(capture.frames):
         raise InputError(f"{path}: frames without poses or depth need the RGB initialisation "
                          "(pycolmap triangulation / SfM), which is not built yet")
     if len(usable) < 3:
         raise InputError(f"{path}: {len(usable)} usable views, need at least 3")
     K_full = Intrinsics.from_json(capture.intrinsics.model_dump())
-    views = [RGBDView(read_rgb(inputs.file(f.rgb)), read_depth(inputs.file(f.depth)),
+    views = [RGBDView(read_rgb(inputs.file(f.rgb)),
+                      read_depth(inputs.file(f.depth)) if f.depth else None,
                       np.array(f.T_world_cam)) for f in usable]
     heldout = heldout_index(len(views), rc["heldout_view"], path)
+    if rc["import_ply"]:
+        return _import(Path(rc["import_ply"]), views, heldout, K_full, rc, inputs, output_dir)
     training = [v for i, v in enumerate(views) if i != heldout]
     points, colors = fused_points(training, K_full, rc["init"])
     start_budget = int(rc["init"]["budget_fraction"] * rc["max_gaussians"])
@@ -68,20 +75,15 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         return View(torch.from_numpy(rgb).float() / 255, torch.from_numpy(depth), v.T_world_cam)
 
     train_views = [to_view(v) for v in training]
-    background = background_color(rc["background"], train_views)
+    background = background_color(rc["background"], training)
     t_train = time.perf_counter()
     with progress_bar("train 3DGS", rc["iterations"]) as advance:
         result = train(gaussians, train_views, K, rc, background,
                        progress=lambda loss: advance())
     train_seconds = time.perf_counter() - t_train
     write_ply(output_dir / "gaussians.ply", result.gaussians)
-    truth = to_view(views[heldout])
-    with torch.no_grad():
-        out = render(result.gaussians, truth.T_world_cam, K, background)
-        predicted = out.rgb.clamp(0, 1)
-        heldout_psnr, heldout_ssim = psnr(predicted, truth.rgb), float(ssim(predicted, truth.rgb))
-    side_by_side = np.hstack([predicted.numpy(), truth.rgb.numpy()])
-    write_rgb(output_dir / "heldout.png", (side_by_side * 255).round().astype(np.uint8))
+    heldout_psnr, heldout_ssim = evaluate_heldout(result.gaussians, views[heldout], K,
+                                                  background, output_dir)
     return ReconstructArtifact(
         num_gaussians=len(result.gaussians),
         heldout={"psnr": heldout_psnr, "ssim": heldout_ssim, "views": [heldout]},
@@ -100,14 +102,64 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     )
 
 
-def background_color(choice: str | list[float], views: list) -> "torch.Tensor":
+def evaluate_heldout(gaussians, view, K: Intrinsics, background, output_dir: Path
+                     ) -> tuple[float, float]:
+    """PSNR and SSIM of the world model at a held-out view; writes heldout.png
+    (render | capture)."""
+    import cv2
+    import torch
+
+    from photoagent.images import write_rgb
+    from photoagent.world.rasterize import render
+    from photoagent.world.train import psnr, ssim
+
+    truth = torch.from_numpy(cv2.resize(view.rgb, (K.width, K.height),
+                                        interpolation=cv2.INTER_AREA)).float() / 255
+    with torch.no_grad():
+        predicted = render(gaussians, view.T_world_cam, K, background).rgb.clamp(0, 1)
+    side_by_side = np.hstack([predicted.numpy(), truth.numpy()])
+    write_rgb(output_dir / "heldout.png", (side_by_side * 255).round().astype(np.uint8))
+    return psnr(predicted, truth), float(ssim(predicted, truth))
+
+
+def _import(ply: Path, views: list, heldout: int, K_full: Intrinsics, rc: dict[str, Any],
+            inputs: StageInputs, output_dir: Path) -> ReconstructArtifact:
+    """Take a 3DGS PLY another tool made as the world model, checked against the capture."""
+    from photoagent.world.gaussians import read_ply, write_ply
+
+    ply = ply.expanduser().resolve()
+    if not ply.exists():
+        raise InputError(f"{ply}: the PLY to import (reconstruct.import_ply) does not exist")
+    inputs.file(str(ply))  # recorded: a changed PLY makes the world model stale
+    gaussians, notes = read_ply(ply)
+    write_ply(output_dir / "gaussians.ply", gaussians)
+    K = K_full.scaled(rc["width"], rc["height"])
+    background = background_color(rc["background"],
+                                  [v for i, v in enumerate(views) if i != heldout])
+    heldout_psnr, heldout_ssim = evaluate_heldout(gaussians, views[heldout], K, background,
+                                                  output_dir)
+    return ReconstructArtifact(
+        num_gaussians=len(gaussians),
+        heldout={"psnr": heldout_psnr, "ssim": heldout_ssim, "views": [heldout]},
+        init="import",
+        imported=str(ply),
+        conversions=notes,
+        background=background.tolist(),
+        resolution=[K.width, K.height],
+        gaussians=f"{FOLDER}/gaussians.ply",
+        heldout_image=f"{FOLDER}/heldout.png",
+    )
+
+
+def background_color(choice: str | list[float], views: list) -> torch.Tensor:
     """What the world model shows where it has no Gaussians: an RGB triple, or `mean`,
     the mean colour of the training images (unseen surfaces of a room look more like its
     average than like white or black, and the held-out metrics are fairer for it)."""
     import torch
 
     if choice == "mean":
-        return torch.stack([v.rgb.reshape(-1, 3).mean(0) for v in views]).mean(0)
+        means = [v.rgb.reshape(-1, 3).mean(axis=0) / 255.0 for v in views]
+        return torch.tensor(np.mean(means, axis=0), dtype=torch.float32)
     return torch.tensor(choice, dtype=torch.float32)
 
 
@@ -124,4 +176,5 @@ STAGE = register(Stage(
     artifact=ReconstructArtifact,
     inputs=(CaptureArtifact,),
     main=main,
+    flags=(("--import", "reconstruct.import_ply"),),
 ))

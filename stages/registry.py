@@ -47,6 +47,9 @@ class Stage:
     main: StageMain  # main(conf, inputs, output_dir) -> artifact without the common fields
     run_fields: tuple[str, ...] = ()  # run.yaml fields it reads
     config_sections: tuple[str, ...] = ()  # config sections besides its own
+    # Stage-specific command-line flags, each a shorthand for one config key:
+    # {"--import": "reconstruct.import_ply"} makes `--import X` mean `-o reconstruct.import_ply=X`.
+    flags: tuple[tuple[str, str], ...] = ()
 
 
 _REGISTRY: dict[str, Stage] = {}

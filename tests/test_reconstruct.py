@@ -14,10 +14,10 @@ from typer.testing import CliRunner
 
 from photoagent.artifacts import CaptureArtifact, ReconstructArtifact
 from photoagent.config import load_config
-from photoagent.errors import InputError
+from photoagent.errors import InputError, StaleArtifact
 from photoagent.images import read_rgb
 from photoagent.rundir import load_artifact
-from photoagent.world.gaussians import read_ply
+from photoagent.world.gaussians import Gaussians, read_ply, write_ply
 from photoagent.world.train import TrainingDiverged, View, train
 from stages.cli import app
 from stages.registry import get_stage, run_stage
@@ -94,7 +94,6 @@ def test_a_capture_without_depth_is_refused_and_left_intact(world, tmp_path):
 
 def test_nan_during_training_is_reported_with_the_iteration():
     from photoagent.geometry import Intrinsics, look_at
-    from photoagent.world.gaussians import Gaussians
 
     g = Gaussians.from_points(np.random.default_rng(0).normal(0, 0.1, (200, 3)),
                               np.full((200, 3), 0.5), 0.02)
@@ -105,3 +104,29 @@ def test_nan_during_training_is_reported_with_the_iteration():
     views = [View(rgb, None, look_at([0, -1, 0.2], [0, 0, 0]))]
     with pytest.raises(TrainingDiverged, match="loss is nan at iteration 1"):
         train(g, views, K, conf, torch.zeros(3))
+
+
+def test_import_takes_a_ply_from_another_tool_and_checks_it(world, tmp_path):
+    """An AnySplat-style PLY (post-sigmoid opacities) becomes the world model, converted."""
+    ours = load_artifact(world, ReconstructArtifact)
+    g, _ = read_ply(world / "reconstruct/gaussians.ply")
+    foreign = tmp_path / "anysplat.ply"
+    write_ply(foreign, Gaussians(g.means, g.quats, g.log_scales,
+                                 torch.sigmoid(g.opacity_logits), g.sh))
+    run = tmp_path / "imported"
+    shutil.copytree(world / "capture", run / "capture")
+    shutil.copy(world / "run.yaml", run / "run.yaml")
+    args = ["reconstruct", str(run), "--import", str(foreign)]
+    result = runner.invoke(app, args + [a for o in SMALL for a in ("-o", o)])
+    assert result.exit_code == 0, result.output
+    art = load_artifact(run, ReconstructArtifact)
+    assert art.init == "import" and "post-sigmoid" in art.model_extra["conversions"]["opacity"]
+    assert art.num_gaussians == ours.num_gaussians
+    assert abs(art.heldout.psnr - ours.heldout.psnr) < 0.05
+    imported, _ = read_ply(run / "reconstruct/gaussians.ply")
+    assert torch.allclose(imported.opacity_logits, g.opacity_logits, atol=1e-3)
+    foreign.write_bytes(foreign.read_bytes() + b"\0")  # the source changed: stale
+    with pytest.raises(StaleArtifact, match="anysplat.ply changed"):
+        load_artifact(run, ReconstructArtifact)
+    bad = runner.invoke(app, ["reconstruct", str(run), "--imprt", "x.ply"])
+    assert bad.exit_code == 2 and "unknown option '--imprt'" in bad.output

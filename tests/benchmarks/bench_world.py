@@ -119,25 +119,31 @@ def main() -> None:
     for n in (10_000, 50_000, 200_000):
         g = resample(base, n, rng)
         for width, height in ((160, 120), (320, 240), (640, 480)):
-            K = K_full.scaled(width, height)
-            with torch.no_grad():
-                forward = timed(lambda: composite(project(g, T, K), width, height, background), 3)
-                pg = project(g, T, K)
-                naive = timed(lambda: naive_tiles(pg, width, height, background), 1)
-            for name in ("means", "quats", "log_scales", "opacity_logits", "sh"):
-                getattr(g, name).requires_grad_(True)
-
-            def step() -> None:
-                out = composite(project(g, T, K), width, height, background)
-                out.rgb.mean().backward()
-
-            both = timed(step, 2)
-            for name in ("means", "quats", "log_scales", "opacity_logits", "sh"):
-                getattr(g, name).requires_grad_(False)
-                getattr(g, name).grad = None
+            forward, both, naive = measure(g, T, K_full.scaled(width, height), background)
             print(f"  {n // 1000:>4}k {width}x{height}: forward {1e3 * forward:7.1f} ms, "
                   f"forward+backward {1e3 * both:7.1f} ms; naive forward "
                   f"{1e3 * naive:8.1f} ms (ours {naive / forward:5.1f}x faster)")
+
+
+def measure(g: Gaussians, T: np.ndarray, K: Intrinsics, background: torch.Tensor
+            ) -> tuple[float, float, float]:
+    """Seconds for our forward, our forward + backward, and the naive forward."""
+    params = ("means", "quats", "log_scales", "opacity_logits", "sh")
+    with torch.no_grad():
+        forward = timed(lambda: composite(project(g, T, K), K.width, K.height, background), 3)
+        pg = project(g, T, K)
+        naive = timed(lambda: naive_tiles(pg, K.width, K.height, background), 1)
+    for name in params:
+        getattr(g, name).requires_grad_(True)
+
+    def step() -> None:
+        composite(project(g, T, K), K.width, K.height, background).rgb.mean().backward()
+
+    both = timed(step, 2)
+    for name in params:
+        getattr(g, name).requires_grad_(False)
+        getattr(g, name).grad = None
+    return forward, both, naive
 
 
 if __name__ == "__main__":
