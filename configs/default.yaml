@@ -46,14 +46,13 @@ capture:
   realsense_warmup_frames: 30
 reconstruct:
   import_ply: null           # a 3DGS PLY (INRIA, gsplat, nerfstudio, AnySplat) to use instead of training
-  width: 320                 # training and held-out evaluation resolution
-  height: 240
+  max_side: 320              # training and held-out resolution: the longer image side
   iterations: 250
   seed: 0
   sh_degree: 1
-  # Kept out of training: the reference view, in the middle of the capture arc, so its
-  # neighbours surround it and PSNR measures interpolation, not unseen regions.
-  heldout_view: 0
+  # Kept out of training: `reference` (the capture's reference view, in the middle of the
+  # sim arc, so its neighbours surround it and PSNR measures interpolation), or an index.
+  heldout_view: reference
   background: mean           # where there are no Gaussians: mean, or an RGB triple in [0, 1]
   init:                      # RGB-D fusion
     voxel: 0.005             # TSDF voxel near the capture focus (m)

@@ -41,23 +41,38 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     t0 = time.perf_counter()
     capture = inputs.artifact(CaptureArtifact)
     path = inputs.run_dir / CaptureArtifact.FILE
-    needs_depth = not rc["import_ply"]
-    usable = [f for f in capture.frames
-              if f.T_world_cam is not None and (f.depth is not None or not needs_depth)]
-    if len(usable) < len(capture.frames):
-        raise InputError(f"{path}: frames without poses or depth need the RGB initialisation "
-                         "(pycolmap triangulation / SfM), which is not built yet")
-    if len(usable) < 3:
-        raise InputError(f"{path}: {len(usable)} usable views, need at least 3")
+    if any(f.T_world_cam is None for f in capture.frames):
+        raise InputError(f"{path}: frames without poses need incremental SfM, which is not "
+                         "built yet (give poses: transforms.json or a COLMAP model)")
+    if len(capture.frames) < 3:
+        raise InputError(f"{path}: {len(capture.frames)} views, need at least 3")
+    with_depth = all(f.depth is not None for f in capture.frames)
     K_full = Intrinsics.from_json(capture.intrinsics.model_dump())
     views = [RGBDView(read_rgb(inputs.file(f.rgb)),
-                      read_depth(inputs.file(f.depth)) if f.depth else None,
-                      np.array(f.T_world_cam)) for f in usable]
-    heldout = heldout_index(len(views), rc["heldout_view"], path)
+                      read_depth(inputs.file(f.depth)) if with_depth else None,
+                      np.array(f.T_world_cam)) for f in capture.frames]
+    heldout = heldout_index(len(views), rc["heldout_view"], capture, path)
     if rc["import_ply"]:
         return _import(Path(rc["import_ply"]), views, heldout, K_full, rc, inputs, output_dir)
     training = [v for i, v in enumerate(views) if i != heldout]
-    points, colors = fused_points(training, K_full, rc["init"])
+    init_report: dict[str, Any] = {}
+    if with_depth:
+        init = "rgbd-fusion"
+        points, colors = fused_points(training, K_full, rc["init"])
+    else:
+        import tempfile
+
+        from photoagent.world.sfm import triangulate_known_poses
+
+        init = "triangulation"
+        names = [Path(f.rgb).name for i, f in enumerate(capture.frames) if i != heldout]
+        with tempfile.TemporaryDirectory() as work:
+            tri = triangulate_known_poses(inputs.run_dir / Path(capture.frames[0].rgb).parent,
+                                          names, [v.T_world_cam for v in training], K_full,
+                                          Path(work))
+        points, colors = tri.points, tri.colors
+        init_report = {"registered_views": tri.registered, "views": len(training),
+                       "reprojection_error_px": tri.reprojection_error_px}
     start_budget = int(rc["init"]["budget_fraction"] * rc["max_gaussians"])
     if len(points) > start_budget:  # leave the rest of the budget to densification
         keep = np.sort(np.random.default_rng(rc["seed"]).choice(len(points), start_budget,
@@ -67,12 +82,13 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     gaussians = Gaussians.from_points(points, colors, nearest_neighbour_distance(points),
                                       rc["sh_degree"], rc["init"]["opacity"])
     init_count = len(gaussians)
-    K = K_full.scaled(rc["width"], rc["height"])
+    K = training_intrinsics(K_full, rc["max_side"])
 
     def to_view(v: RGBDView) -> View:
         rgb = cv2.resize(v.rgb, (K.width, K.height), interpolation=cv2.INTER_AREA)
-        depth = cv2.resize(v.depth, (K.width, K.height), interpolation=cv2.INTER_NEAREST)
-        return View(torch.from_numpy(rgb).float() / 255, torch.from_numpy(depth), v.T_world_cam)
+        depth = None if v.depth is None else torch.from_numpy(
+            cv2.resize(v.depth, (K.width, K.height), interpolation=cv2.INTER_NEAREST))
+        return View(torch.from_numpy(rgb).float() / 255, depth, v.T_world_cam)
 
     train_views = [to_view(v) for v in training]
     background = background_color(rc["background"], training)
@@ -87,7 +103,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     return ReconstructArtifact(
         num_gaussians=len(result.gaussians),
         heldout={"psnr": heldout_psnr, "ssim": heldout_ssim, "views": [heldout]},
-        init="rgbd-fusion",
+        init=init,
+        **init_report,
         background=background.tolist(),
         init_points=init_count,
         metric=capture.model_extra.get("metric", True),
@@ -133,7 +150,7 @@ def _import(ply: Path, views: list, heldout: int, K_full: Intrinsics, rc: dict[s
     inputs.file(str(ply))  # recorded: a changed PLY makes the world model stale
     gaussians, notes = read_ply(ply)
     write_ply(output_dir / "gaussians.ply", gaussians)
-    K = K_full.scaled(rc["width"], rc["height"])
+    K = training_intrinsics(K_full, rc["max_side"])
     background = background_color(rc["background"],
                                   [v for i, v in enumerate(views) if i != heldout])
     heldout_psnr, heldout_ssim = evaluate_heldout(gaussians, views[heldout], K, background,
@@ -163,11 +180,23 @@ def background_color(choice: str | list[float], views: list) -> torch.Tensor:
     return torch.tensor(choice, dtype=torch.float32)
 
 
-def heldout_index(count: int, choice: int, path: Path) -> int:
+def heldout_index(count: int, choice: int | str, capture: CaptureArtifact, path: Path) -> int:
+    """`reference`: the capture's reference view (in the middle of the sim arc, so its
+    neighbours surround it and PSNR measures interpolation), or the middle frame of a
+    capture that names none; else an index."""
+    if choice == "reference":
+        reference = capture.model_extra.get("reference_view")
+        return int(reference) if reference is not None else count // 2
     if not isinstance(choice, int) or not -count <= choice < count:
-        raise InputError(f"config reconstruct.heldout_view: expected a view index below "
-                         f"{count} for {path}, got {choice!r}")
+        raise InputError(f"config reconstruct.heldout_view: expected 'reference' or a view "
+                         f"index below {count} for {path}, got {choice!r}")
     return choice % count
+
+
+def training_intrinsics(K: Intrinsics, max_side: int) -> Intrinsics:
+    """The capture's camera shrunk so its longer side is `max_side` (never enlarged)."""
+    scale = min(1.0, max_side / max(K.width, K.height))
+    return K.scaled(round(K.width * scale), round(K.height * scale))
 
 
 STAGE = register(Stage(

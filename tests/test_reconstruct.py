@@ -23,7 +23,7 @@ from stages.cli import app
 from stages.registry import get_stage, run_stage
 
 runner = CliRunner()
-SMALL = ["reconstruct.width=160", "reconstruct.height=120", "reconstruct.iterations=40",
+SMALL = ["reconstruct.max_side=160", "reconstruct.iterations=40",
          "reconstruct.densify.from=20", "reconstruct.densify.until=30",
          "reconstruct.densify.every=10", "reconstruct.init.voxel=0.01"]
 
@@ -44,7 +44,7 @@ def test_reconstruct_writes_the_world_model_and_reports_the_held_out_view(world)
     assert art.num_gaussians == len(gaussians) > 1000 and notes == {}
     assert art.heldout.views == [0] and art.init == "rgbd-fusion"
     assert art.heldout.psnr > 22 and art.heldout.ssim > 0.8  # 40 iterations at 160x120
-    assert read_rgb(world / "reconstruct/heldout.png").shape == (120, 320, 3)
+    assert read_rgb(world / "reconstruct/heldout.png").shape == (120, 320, 3)  # 160x120 twice
     points = (world / "reconstruct/points.ply").read_bytes()
     assert b"property uchar red" in points and art.model_extra["init_points"] > 1000
     assert art.model_extra["train"]["losses_every_10"][-1] < art.model_extra["train"][
@@ -76,20 +76,69 @@ def test_render_tool_draws_the_world_model(world, tmp_path):
     assert result.exit_code == 2 and "exactly one of --pose" in result.output
 
 
-def test_a_capture_without_depth_is_refused_and_left_intact(world, tmp_path):
-    run = tmp_path / "nodepth"
+def test_a_capture_without_poses_is_refused_and_left_intact(world, tmp_path):
+    run = tmp_path / "noposes"
     run.mkdir()
     shutil.copytree(world / "capture", run / "capture")
     shutil.copy(world / "run.yaml", run / "run.yaml")
     path = run / "capture/capture.json"
     data = json.loads(path.read_text())
     for frame in data["frames"]:
-        frame["depth"] = None
+        frame["T_world_cam"] = None
     path.write_text(json.dumps(data))
     before = path.read_bytes()
-    with pytest.raises(InputError, match="frames without poses or depth"):
+    with pytest.raises(InputError, match="frames without poses need incremental SfM"):
         run_stage(get_stage("reconstruct"), run, load_config(cli_overrides=SMALL))
     assert path.read_bytes() == before and not (run / "reconstruct").exists()
+
+
+def textured_plane_folder(folder: Path, views: int = 5) -> None:
+    """Views of a textured plane (z = 0, 1 m x 0.75 m) made by homography, with an OpenGL
+    transforms.json: an RGB capture with exact poses and no depth."""
+    import cv2
+
+    from photoagent import geometry as g
+
+    texture = cv2.resize(np.random.default_rng(3).integers(0, 255, (120, 160, 3), np.uint8),
+                         (800, 600), interpolation=cv2.INTER_CUBIC)
+    texture = cv2.GaussianBlur(texture, (0, 0), 2)
+    K = g.Intrinsics.from_fov(320, 240, 50.0)
+    # Texture pixel (x, y) is the plane point (x / 800 - 0.5, y / 800 - 0.375, 0).
+    plane_from_texture = np.array([[1 / 800, 0, -0.5], [0, 1 / 800, -0.375], [0, 0, 1]])
+    (folder / "images").mkdir(parents=True)
+    frames = []
+    for i in range(views):
+        a = -0.5 + i * 0.25
+        T = g.look_at([0.8 * np.sin(a), -0.8 * np.cos(a), 0.9], [0, 0, 0])
+        T_cw = g.invert(T)
+        H = K.K @ T_cw[:3, [0, 1, 3]] @ plane_from_texture  # texture -> image
+        image = cv2.warpPerspective(texture, H, (K.width, K.height))
+        cv2.imwrite(str(folder / "images" / f"{i}.png"), image)
+        frames.append({"file_path": f"images/{i}.png",
+                       "transform_matrix": g.opencv_to_opengl_pose(T).tolist()})
+    data = g.write_transforms_json(K, [])
+    data["frames"] = frames
+    (folder / "transforms.json").write_text(json.dumps(data))
+
+
+def test_rgb_views_with_poses_start_from_triangulated_points(tmp_path):
+    """Without depth, SIFT matches are triangulated with the given poses (pycolmap)."""
+    from photoagent.rundir import RunSpec, save_run_spec
+    from photoagent.world.gaussians import read_vertices
+
+    textured_plane_folder(tmp_path / "views")
+    run = tmp_path / "run"
+    save_run_spec(run, RunSpec(source=f"folder:{tmp_path / 'views'}"))
+    config = load_config(cli_overrides=SMALL + ["reconstruct.heldout_view=2"])
+    run_stage(get_stage("capture"), run, config)
+    run_stage(get_stage("reconstruct"), run, config)
+    art = load_artifact(run, ReconstructArtifact)
+    extra = art.model_extra
+    assert art.init == "triangulation" and extra["registered_views"] == extra["views"] == 4
+    assert extra["reprojection_error_px"] < 1.0 and extra["init_points"] > 150
+    v = read_vertices(run / "reconstruct/points.ply")
+    assert np.median(np.abs(v["z"])) < 0.005  # on the plane
+    assert extra["metric"] is False  # poses from a folder: the scale is not known
 
 
 def test_nan_during_training_is_reported_with_the_iteration():
