@@ -34,6 +34,10 @@ from photoagent.world.rasterize import (
 from stages.registry import get_stage, run_stage
 
 SCENES = ("teddy_lab", "cup_can", "robodog_factory")
+FOX = Path(__file__).resolve().parents[3] / "shared" / "data" / "fox"
+# 270x480 as the issue asks; more iterations for 49 views; a dark background for a wall.
+FOX_OVERRIDES = ["reconstruct.max_side=480", "reconstruct.iterations=1500",
+                 "reconstruct.densify.until=1000", "reconstruct.background=[0,0,0]"]
 
 
 def naive_tiles(pg: Projected, width: int, height: int, background: torch.Tensor,
@@ -97,6 +101,17 @@ def reconstruct(scene: str, root: Path) -> tuple[float, ReconstructArtifact]:
     return time.perf_counter() - t0, load_artifact(run, ReconstructArtifact)
 
 
+def reconstruct_fox(root: Path) -> tuple[float, ReconstructArtifact]:
+    run = root / "fox"
+    run.mkdir(parents=True)
+    save_run_spec(run, RunSpec(source=f"folder:{FOX}"))
+    config = load_config(cli_overrides=FOX_OVERRIDES)
+    run_stage(get_stage("capture"), run, config)
+    t0 = time.perf_counter()
+    run_stage(get_stage("reconstruct"), run, config)
+    return time.perf_counter() - t0, load_artifact(run, ReconstructArtifact)
+
+
 def main() -> None:
     root = Path(tempfile.mkdtemp(prefix="bench-world-"))
     print("reconstruct from six RGB-D views at 320x240 (capture not timed)")
@@ -106,7 +121,15 @@ def main() -> None:
         worlds[scene] = root / scene
         print(f"  {scene:<16} {seconds:5.1f} s, {art.num_gaussians} Gaussians, held-out "
               f"PSNR {art.heldout.psnr:.2f} dB, SSIM {art.heldout.ssim:.3f}")
-    print("  fox (real RGB views): skipped, the RGB-only initialisation is not built yet")
+    if FOX.exists():
+        seconds, art = reconstruct_fox(root)
+        extra = art.model_extra
+        print(f"  fox (49 real RGB views with poses, 270x480) {seconds:5.1f} s: triangulated "
+              f"{extra['init_points']} points from {extra['registered_views']}/{extra['views']}"
+              f" views at {extra['reprojection_error_px']:.2f} px; {art.num_gaussians} "
+              f"Gaussians, held-out PSNR {art.heldout.psnr:.2f} dB, SSIM {art.heldout.ssim:.3f}")
+    else:
+        print(f"  fox: skipped, {FOX} is not here")
 
     run = worlds["teddy_lab"]
     base, _ = read_ply(run / "reconstruct/gaussians.ply")
