@@ -60,6 +60,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Capture
         source=kind if arg is None else f"{kind}:{arg}",
         scene=scene_name if kind == "sim" else None,
         metric=captured.metric,
+        calibrated=captured.calibrated,
         skipped=captured.skipped,
         **extra,
     )

@@ -41,22 +41,28 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     t0 = time.perf_counter()
     capture = inputs.artifact(CaptureArtifact)
     path = inputs.run_dir / CaptureArtifact.FILE
-    if any(f.T_world_cam is None for f in capture.frames):
-        raise InputError(f"{path}: frames without poses need incremental SfM, which is not "
-                         "built yet (give poses: transforms.json or a COLMAP model)")
     if len(capture.frames) < 3:
         raise InputError(f"{path}: {len(capture.frames)} views, need at least 3")
-    with_depth = all(f.depth is not None for f in capture.frames)
     K_full = Intrinsics.from_json(capture.intrinsics.model_dump())
-    views = [RGBDView(read_rgb(inputs.file(f.rgb)),
-                      read_depth(inputs.file(f.depth)) if with_depth else None,
-                      np.array(f.T_world_cam)) for f in capture.frames]
-    heldout = heldout_index(len(views), rc["heldout_view"], capture, path)
+    init_report: dict[str, Any] = {}
+    frames = capture.frames
+    poses = [None if f.T_world_cam is None else np.array(f.T_world_cam) for f in frames]
+    if any(T is None for T in poses):
+        poses, K_full, init_report = _estimate_poses(capture, inputs, K_full)
+    registered = [i for i, T in enumerate(poses) if T is not None]
+    with_depth = all(f.depth is not None for f in frames)
+    views = [RGBDView(read_rgb(inputs.file(frames[i].rgb)),
+                      read_depth(inputs.file(frames[i].depth)) if with_depth else None,
+                      poses[i]) for i in registered]
+    wanted = heldout_index(len(frames), rc["heldout_view"], capture, path)
+    heldout = registered.index(wanted) if wanted in registered else len(views) // 2
     if rc["import_ply"]:
         return _import(Path(rc["import_ply"]), views, heldout, K_full, rc, inputs, output_dir)
     training = [v for i, v in enumerate(views) if i != heldout]
-    init_report: dict[str, Any] = {}
-    if with_depth:
+    if init_report:
+        init = "sfm"
+        points, colors = init_report.pop("points"), init_report.pop("colors")
+    elif with_depth:
         init = "rgbd-fusion"
         points, colors = fused_points(training, K_full, rc["init"])
     else:
@@ -65,7 +71,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         from photoagent.world.sfm import triangulate_known_poses
 
         init = "triangulation"
-        names = [Path(f.rgb).name for i, f in enumerate(capture.frames) if i != heldout]
+        names = [Path(frames[i].rgb).name for i in registered if i != registered[heldout]]
         with tempfile.TemporaryDirectory() as work:
             tri = triangulate_known_poses(inputs.run_dir / Path(capture.frames[0].rgb).parent,
                                           names, [v.T_world_cam for v in training], K_full,
@@ -102,7 +108,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
                                                   background, output_dir)
     return ReconstructArtifact(
         num_gaussians=len(result.gaussians),
-        heldout={"psnr": heldout_psnr, "ssim": heldout_ssim, "views": [heldout]},
+        heldout={"psnr": heldout_psnr, "ssim": heldout_ssim, "views": [registered[heldout]]},
         init=init,
         **init_report,
         background=background.tolist(),
@@ -178,6 +184,33 @@ def background_color(choice: str | list[float], views: list) -> torch.Tensor:
         means = [v.rgb.reshape(-1, 3).mean(axis=0) / 255.0 for v in views]
         return torch.tensor(np.mean(means, axis=0), dtype=torch.float32)
     return torch.tensor(choice, dtype=torch.float32)
+
+
+def _estimate_poses(capture: CaptureArtifact, inputs: StageInputs, K: Intrinsics
+                    ) -> tuple[list, Intrinsics, dict[str, Any]]:
+    """Poses of views that have none, by incremental SfM over all views (the held-out
+    one included: it needs a pose to be evaluated; it is still not trained on)."""
+    import tempfile
+
+    from photoagent.world.sfm import structure_from_motion
+
+    names = [Path(f.rgb).name for f in capture.frames]
+    image_dir = inputs.run_dir / Path(capture.frames[0].rgb).parent
+    with tempfile.TemporaryDirectory() as work:
+        sfm = structure_from_motion(
+            image_dir, names, K, Path(work), min_registered=max(3, len(names) // 2),
+            refine_intrinsics=not capture.model_extra.get("calibrated", True))
+    poses = [sfm.poses.get(name) for name in names]
+    report = {
+        "points": sfm.points, "colors": sfm.colors,
+        "registered_views": sfm.registered, "views": len(names),
+        "reprojection_error_px": sfm.reprojection_error_px,
+        "scale": "normalised by SfM: z along the cameras' mean up, origin at the points' "
+                 "median, median camera distance 1 (no metric scale)",
+        "estimated_poses": {str(i): T.tolist() for i, T in enumerate(poses) if T is not None},
+        "estimated_intrinsics": sfm.intrinsics.to_json(),
+    }
+    return poses, sfm.intrinsics, report
 
 
 def heldout_index(count: int, choice: int | str, capture: CaptureArtifact, path: Path) -> int:

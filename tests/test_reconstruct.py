@@ -23,6 +23,7 @@ from stages.cli import app
 from stages.registry import get_stage, run_stage
 
 runner = CliRunner()
+FOX = Path(__file__).resolve().parents[2] / "shared" / "data" / "fox"
 SMALL = ["reconstruct.max_side=160", "reconstruct.iterations=40",
          "reconstruct.densify.from=20", "reconstruct.densify.until=30",
          "reconstruct.densify.every=10", "reconstruct.init.voxel=0.01"]
@@ -76,20 +77,42 @@ def test_render_tool_draws_the_world_model(world, tmp_path):
     assert result.exit_code == 2 and "exactly one of --pose" in result.output
 
 
-def test_a_capture_without_poses_is_refused_and_left_intact(world, tmp_path):
-    run = tmp_path / "noposes"
-    run.mkdir()
+def test_too_few_views_are_refused_and_the_capture_left_intact(world, tmp_path):
+    run = tmp_path / "two"
     shutil.copytree(world / "capture", run / "capture")
     shutil.copy(world / "run.yaml", run / "run.yaml")
     path = run / "capture/capture.json"
     data = json.loads(path.read_text())
-    for frame in data["frames"]:
-        frame["T_world_cam"] = None
+    data["frames"] = data["frames"][:2]
     path.write_text(json.dumps(data))
     before = path.read_bytes()
-    with pytest.raises(InputError, match="frames without poses need incremental SfM"):
+    with pytest.raises(InputError, match="2 views, need at least 3"):
         run_stage(get_stage("reconstruct"), run, load_config(cli_overrides=SMALL))
     assert path.read_bytes() == before and not (run / "reconstruct").exists()
+
+
+@pytest.mark.skipif(not FOX.exists(), reason="../shared/data/fox is not in this checkout")
+def test_views_without_poses_get_them_from_sfm(tmp_path):
+    """Ten fox views with their poses dropped: SfM registers them, in the normalised frame."""
+    from photoagent.rundir import RunSpec, save_run_spec
+
+    folder = tmp_path / "fox"
+    (folder / "images").mkdir(parents=True)
+    for name in sorted((FOX / "images").iterdir())[10:20]:
+        shutil.copy(name, folder / "images" / name.name)
+    run = tmp_path / "run"
+    save_run_spec(run, RunSpec(source=f"folder:{folder}"))
+    config = load_config(cli_overrides=SMALL + ["reconstruct.max_side=240"])
+    run_stage(get_stage("capture"), run, config)
+    run_stage(get_stage("reconstruct"), run, config)
+    art = load_artifact(run, ReconstructArtifact)
+    extra = art.model_extra
+    assert art.init == "sfm" and extra["registered_views"] == 10
+    assert extra["reprojection_error_px"] < 1.0 and "normalised" in extra["scale"]
+    poses = [np.array(T) for T in extra["estimated_poses"].values()]
+    distances = [np.linalg.norm(T[:3, 3]) for T in poses]
+    assert len(poses) == 10 and abs(np.median(distances) - 1.0) < 0.2
+    assert np.mean([-T[2, 1] for T in poses]) > 0.9  # cameras upright: z is up
 
 
 def textured_plane_folder(folder: Path, views: int = 5) -> None:

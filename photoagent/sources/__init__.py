@@ -25,6 +25,7 @@ class CapturedFrames:
     frames: list[CapturedFrame]
     metric: bool  # poses and depth in metres (False: up to an unknown scale, or no poses)
     skipped: list[dict[str, Any]] = field(default_factory=list)  # what was left out, and why
+    calibrated: bool = True  # False: the intrinsics are a guess (reconstruct refines them)
 
 
 def guessed_intrinsics(width: int, height: int) -> Intrinsics:

@@ -105,4 +105,5 @@ def _load_images(folder, entries, intrinsics, distortion, conf, source) -> Captu
         intrinsics = Intrinsics(size[0], size[1], intrinsics.fx * sx, intrinsics.fy * sy,
                                 intrinsics.cx * sx, intrinsics.cy * sy)
     log.info("%s: %d views from %s", folder, len(frames), source)
-    return CapturedFrames(intrinsics, frames, metric=False, skipped=skipped)
+    return CapturedFrames(intrinsics, frames, metric=False, skipped=skipped,
+                          calibrated=source != "images only")

@@ -30,4 +30,4 @@ def capture_webcam(index: int, config: dict[str, Any]) -> CapturedFrames:
     finally:
         device.release()
     h, w = frames[0].rgb.shape[:2]
-    return CapturedFrames(guessed_intrinsics(w, h), frames, metric=False)
+    return CapturedFrames(guessed_intrinsics(w, h), frames, metric=False, calibrated=False)

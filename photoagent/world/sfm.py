@@ -1,5 +1,6 @@
-"""Initial points for RGB views with known poses: pycolmap SIFT features, exhaustive
-matching, and triangulation with the poses held fixed (COLMAP's point triangulator)."""
+"""Initial points for RGB views: pycolmap SIFT features and exhaustive matching, then
+triangulation with the poses held fixed (COLMAP's point triangulator) when the views have
+poses, or incremental SfM when they have none."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from photoagent.errors import InputError
-from photoagent.geometry import Intrinsics, matrix_to_quat_wxyz, pose_to_colmap
+from photoagent.geometry import Intrinsics, colmap_to_pose, matrix_to_quat_wxyz, pose_to_colmap
 
 
 @dataclass
@@ -28,18 +29,7 @@ def triangulate_known_poses(
     (T_world_cam) with the shared pinhole `K`. `work` holds COLMAP's database and models."""
     import pycolmap
 
-    work.mkdir(parents=True, exist_ok=True)
-    database = work / "database.db"
-    database.unlink(missing_ok=True)
-    reader = pycolmap.ImageReaderOptions()
-    reader.camera_model = "PINHOLE"
-    reader.camera_params = f"{K.fx},{K.fy},{K.cx},{K.cy}"
-    extraction = pycolmap.FeatureExtractionOptions()
-    extraction.max_image_size = max_image_size
-    pycolmap.extract_features(database, image_dir, image_names=names,
-                              camera_mode=pycolmap.CameraMode.SINGLE, reader_options=reader,
-                              extraction_options=extraction)
-    pycolmap.match_exhaustive(database)
+    database = _features_and_matches(image_dir, names, K, work, max_image_size)
     # The model with the given poses, under the database's image and camera ids.
     db = pycolmap.Database.open(str(database))
     try:
@@ -75,3 +65,107 @@ def triangulate_known_poses(
         registered=len(seen),
         reprojection_error_px=float(reconstruction.compute_mean_reprojection_error()),
     )
+
+
+@dataclass
+class Estimated(Triangulated):
+    poses: dict[str, np.ndarray]  # image name -> T_world_cam, for the registered views
+    intrinsics: Intrinsics  # as given, or as refined by bundle adjustment
+
+
+def structure_from_motion(image_dir: Path, names: list[str], K: Intrinsics, work: Path,
+                          min_registered: int, refine_intrinsics: bool,
+                          max_image_size: int = 1024) -> Estimated:
+    """Incremental SfM in a normalised frame (the scale convention, as the views alone give
+    no metric scale): z along the cameras' mean up direction, the origin at the points'
+    median, and a median camera distance of 1. The intrinsics stay fixed unless
+    `refine_intrinsics` (a guessed calibration)."""
+    import pycolmap
+
+    database = _features_and_matches(image_dir, names, K, work, max_image_size)
+    options = pycolmap.IncrementalPipelineOptions()
+    options.ba_refine_focal_length = refine_intrinsics
+    options.ba_refine_principal_point = False
+    options.ba_refine_extra_params = False
+    (work / "sfm").mkdir(exist_ok=True)
+    models = pycolmap.incremental_mapping(database, image_dir, work / "sfm", options=options)
+    if not models:
+        raise InputError(f"{image_dir}: SfM registered no images (too little overlap or "
+                         "texture)")
+    best = max(models.values(), key=lambda r: r.num_reg_images())
+    if best.num_reg_images() < min_registered:
+        raise InputError(f"{image_dir}: SfM registered {best.num_reg_images()} of {len(names)} "
+                         f"images, need at least {min_registered}")
+    poses = {}
+    for image in best.images.values():
+        if image.has_pose:
+            pose = image.cam_from_world()
+            poses[image.name] = colmap_to_pose(pose.rotation.matrix(), pose.translation)
+    points3d = list(best.points3D.values())
+    points = np.array([p.xyz for p in points3d], dtype=np.float64)
+    S = _normalising_similarity(points, list(poses.values()))
+    scale = np.cbrt(np.linalg.det(S[:3, :3]))
+    return Estimated(
+        points=(points @ S[:3, :3].T + S[:3, 3]).astype(np.float32),
+        colors=np.array([p.color for p in points3d], dtype=np.float32) / 255.0,
+        registered=len(poses),
+        reprojection_error_px=float(best.compute_mean_reprojection_error()),
+        poses={name: _apply_similarity(S, scale, T) for name, T in poses.items()},
+        intrinsics=_intrinsics_of(best, K),
+    )
+
+
+def _intrinsics_of(reconstruction, K: Intrinsics) -> Intrinsics:
+    camera = next(iter(reconstruction.cameras.values()))
+    M = camera.calibration_matrix()
+    return Intrinsics(K.width, K.height, float(M[0, 0]), float(M[1, 1]), float(M[0, 2]),
+                      float(M[1, 2]))
+
+
+def _normalising_similarity(points: np.ndarray, poses: list[np.ndarray]) -> np.ndarray:
+    up = np.mean([-T[:3, 1] for T in poses], axis=0)
+    up /= np.linalg.norm(up)
+    axis = np.cross(up, [0.0, 0.0, 1.0])
+    sin, cos = np.linalg.norm(axis), float(np.dot(up, [0.0, 0.0, 1.0]))
+    if sin < 1e-9:
+        R = np.eye(3) if cos > 0 else np.diag([1.0, -1.0, -1.0])
+    else:
+        k = axis / sin
+        Kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        R = np.eye(3) + sin * Kx + (1 - cos) * Kx @ Kx
+    center = np.median(points, axis=0)
+    distance = np.median([np.linalg.norm(T[:3, 3] - center) for T in poses])
+    s = 1.0 / max(distance, 1e-9)
+    S = np.eye(4)
+    S[:3, :3] = s * R
+    S[:3, 3] = -s * R @ center
+    return S
+
+
+def _apply_similarity(S: np.ndarray, scale: float, T: np.ndarray) -> np.ndarray:
+    """A camera pose moved by the similarity S (rotation stays orthonormal)."""
+    out = np.eye(4)
+    out[:3, :3] = (S[:3, :3] / scale) @ T[:3, :3]
+    out[:3, 3] = S[:3, :3] @ T[:3, 3] + S[:3, 3]
+    return out
+
+
+def _features_and_matches(image_dir: Path, names: list[str], K: Intrinsics, work: Path,
+                          max_image_size: int) -> Path:
+    """A COLMAP database with SIFT features of `names` (one shared PINHOLE camera `K`) and
+    exhaustive matches."""
+    import pycolmap
+
+    work.mkdir(parents=True, exist_ok=True)
+    database = work / "database.db"
+    database.unlink(missing_ok=True)
+    reader = pycolmap.ImageReaderOptions()
+    reader.camera_model = "PINHOLE"
+    reader.camera_params = f"{K.fx},{K.fy},{K.cx},{K.cy}"
+    extraction = pycolmap.FeatureExtractionOptions()
+    extraction.max_image_size = max_image_size
+    pycolmap.extract_features(database, image_dir, image_names=names,
+                              camera_mode=pycolmap.CameraMode.SINGLE, reader_options=reader,
+                              extraction_options=extraction)
+    pycolmap.match_exhaustive(database)
+    return database
