@@ -50,7 +50,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     if any(T is None for T in poses):
         poses, K_full, init_report = _estimate_poses(capture, inputs, K_full)
     registered = [i for i, T in enumerate(poses) if T is not None]
-    with_depth = all(f.depth is not None for f in frames)
+    # Depth from a capture whose poses SfM estimated is in another scale: leave it out.
+    with_depth = all(f.depth is not None for f in frames) and not init_report
     views = [RGBDView(read_rgb(inputs.file(frames[i].rgb)),
                       read_depth(inputs.file(frames[i].depth)) if with_depth else None,
                       poses[i]) for i in registered]
@@ -59,6 +60,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     if rc["import_ply"]:
         return _import(Path(rc["import_ply"]), views, heldout, K_full, rc, inputs, output_dir)
     training = [v for i, v in enumerate(views) if i != heldout]
+    training_names = [Path(frames[i].rgb).name for i in registered if i != registered[heldout]]
     if init_report:
         init = "sfm"
         points, colors = init_report.pop("points"), init_report.pop("colors")
@@ -66,19 +68,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         init = "rgbd-fusion"
         points, colors = fused_points(training, K_full, rc["init"])
     else:
-        import tempfile
-
-        from photoagent.world.sfm import triangulate_known_poses
-
         init = "triangulation"
-        names = [Path(frames[i].rgb).name for i in registered if i != registered[heldout]]
-        with tempfile.TemporaryDirectory() as work:
-            tri = triangulate_known_poses(inputs.run_dir / Path(capture.frames[0].rgb).parent,
-                                          names, [v.T_world_cam for v in training], K_full,
-                                          Path(work))
-        points, colors = tri.points, tri.colors
-        init_report = {"registered_views": tri.registered, "views": len(training),
-                       "reprojection_error_px": tri.reprojection_error_px}
+        points, colors, init_report = _triangulate(inputs.run_dir / Path(frames[0].rgb).parent,
+                                                   training_names, training, K_full)
     start_budget = int(rc["init"]["budget_fraction"] * rc["max_gaussians"])
     if len(points) > start_budget:  # leave the rest of the budget to densification
         keep = np.sort(np.random.default_rng(rc["seed"]).choice(len(points), start_budget,
@@ -184,6 +176,19 @@ def background_color(choice: str | list[float], views: list) -> torch.Tensor:
         means = [v.rgb.reshape(-1, 3).mean(axis=0) / 255.0 for v in views]
         return torch.tensor(np.mean(means, axis=0), dtype=torch.float32)
     return torch.tensor(choice, dtype=torch.float32)
+
+
+def _triangulate(image_dir: Path, names: list[str], views: list, K: Intrinsics):
+    import tempfile
+
+    from photoagent.world.sfm import triangulate_known_poses
+
+    with tempfile.TemporaryDirectory() as work:
+        tri = triangulate_known_poses(image_dir, names, [v.T_world_cam for v in views], K,
+                                      Path(work))
+    report = {"registered_views": tri.registered, "views": len(views),
+              "reprojection_error_px": tri.reprojection_error_px}
+    return tri.points, tri.colors, report
 
 
 def _estimate_poses(capture: CaptureArtifact, inputs: StageInputs, K: Intrinsics
