@@ -35,6 +35,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Capture
         if scene_name is None:
             raise InputError(f"{inputs.run_dir / 'run.yaml'}: field 'scene' is needed for a "
                              "sim capture (or set 'source')")
+        from photoagent.sim.scene import scene_path
+
+        inputs.file(str(scene_path(scene_name).resolve()))  # an edited scene file: stale
         captured, extra = _capture_sim(scene_name, seed, conf, output_dir)
     elif kind == "folder":
         if not arg:

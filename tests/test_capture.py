@@ -86,6 +86,18 @@ def test_rerunning_an_up_to_date_capture_is_skipped(teddy):
     assert result.exit_code == 0 and "up to date" in result.output
 
 
+def test_an_edited_scene_file_makes_the_capture_stale(tmp_path):
+    from photoagent.errors import StaleArtifact
+    from photoagent.sim.scene import SCENES_DIR
+
+    scene = tmp_path / "mine.yaml"
+    scene.write_text((SCENES_DIR / "banana.yaml").read_text())
+    capture(tmp_path / "run", scene=str(scene))
+    scene.write_text(scene.read_text().replace("position: [-0.08, -0.1]", "position: [0, 0]"))
+    with pytest.raises(StaleArtifact, match="mine.yaml changed"):
+        load_artifact(tmp_path / "run", CaptureArtifact)
+
+
 def test_sim_render_and_eval_tools(teddy, tmp_path):
     run, art = teddy
     pose = tmp_path / "pose.json"
