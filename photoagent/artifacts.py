@@ -55,7 +55,7 @@ class CaptureFrame(_Record):
 class CaptureArtifact(Artifact):
     STAGE = "capture"
     FILE = "capture/capture.json"
-    VERSION = 1
+    VERSION = 2  # 2: the scene file is an input; `calibrated`, `reference_view`, `views`
 
     intrinsics: IntrinsicsRecord
     frames: list[CaptureFrame] = Field(min_length=1)

@@ -94,7 +94,7 @@ def test_missing_input_names_the_file_and_the_stage_that_makes_it(run_dir):
 
 def test_corrupt_json_is_refused(run_dir):
     make_both(run_dir)
-    (run_dir / "capture/capture.json").write_text('{"schema": "photoagent.capture/1", "fr')
+    (run_dir / "capture/capture.json").write_text('{"schema": "photoagent.capture/2", "fr')
     with pytest.raises(InputError, match=r"capture/capture.json: corrupt JSON .*stage 'capture'"):
         load_artifact(run_dir, CaptureArtifact, check_inputs=False)
 
@@ -107,7 +107,7 @@ def test_foreign_schema_version_is_refused(run_dir):
     path.write_text(json.dumps(data))
     with pytest.raises(InputError) as e:
         run_stage(RECONSTRUCT, run_dir, CONFIG)
-    assert "field 'schema' is 'photoagent.capture/99', expected 'photoagent.capture/1'" in str(
+    assert "field 'schema' is 'photoagent.capture/99', expected 'photoagent.capture/2'" in str(
         e.value
     )
 
