@@ -39,6 +39,13 @@ def world(tmp_path_factory) -> Path:
     return run
 
 
+def copy_capture(world: Path, run: Path) -> Path:
+    """A new run directory holding a copy of `world`'s run.yaml and capture."""
+    shutil.copytree(world / "capture", run / "capture")
+    shutil.copy(world / "run.yaml", run / "run.yaml")
+    return run
+
+
 def test_reconstruct_writes_the_world_model_and_reports_the_held_out_view(world):
     art = load_artifact(world, ReconstructArtifact)
     gaussians, notes = read_ply(world / "reconstruct/gaussians.ply")
@@ -78,9 +85,7 @@ def test_render_tool_draws_the_world_model(world, tmp_path):
 
 
 def test_too_few_views_are_refused_and_the_capture_left_intact(world, tmp_path):
-    run = tmp_path / "two"
-    shutil.copytree(world / "capture", run / "capture")
-    shutil.copy(world / "run.yaml", run / "run.yaml")
+    run = copy_capture(world, tmp_path / "two")
     path = run / "capture/capture.json"
     data = json.loads(path.read_text())
     data["frames"] = data["frames"][:2]
@@ -185,9 +190,7 @@ def test_import_takes_a_ply_from_another_tool_and_checks_it(world, tmp_path):
     foreign = tmp_path / "anysplat.ply"
     write_ply(foreign, Gaussians(g.means, g.quats, g.log_scales,
                                  torch.sigmoid(g.opacity_logits), g.sh))
-    run = tmp_path / "imported"
-    shutil.copytree(world / "capture", run / "capture")
-    shutil.copy(world / "run.yaml", run / "run.yaml")
+    run = copy_capture(world, tmp_path / "imported")
     args = ["reconstruct", str(run), "--import", str(foreign)]
     result = runner.invoke(app, args + [a for o in SMALL for a in ("-o", o)])
     assert result.exit_code == 0, result.output

@@ -9,9 +9,9 @@ Prints figures and ratios against a baseline run in the same process:
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
+from timing import best_of
 
 from photoagent import geometry as g
 
@@ -49,20 +49,11 @@ def servo_cases(n: int, rng: np.random.Generator):
         yield anchor, g.spherical_to_look_at(anchor, x, 0.0), target
 
 
-def timed(fn, repeat: int = 3) -> float:
-    best = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def main() -> None:
     cases = list(servo_cases(300, np.random.default_rng(0)))
     results = [g.servo_to_target(T, a, t, INTR) for a, T, t in cases]
-    ours = timed(lambda: [g.servo_to_target(T, a, t, INTR) for a, T, t in cases])
-    base = timed(lambda: [servo_finite_difference(T, a, t, INTR) for a, T, t in cases])
+    ours = best_of(lambda: [g.servo_to_target(T, a, t, INTR) for a, T, t in cases])
+    base = best_of(lambda: [servo_finite_difference(T, a, t, INTR) for a, T, t in cases])
     iterations = np.array([r.iterations for r in results])
     errors = np.array([r.final_error_px for r in results])
     print("servo (300 random poses and targets, 640x480)")
@@ -74,8 +65,8 @@ def main() -> None:
     rng = np.random.default_rng(1)
     points = rng.uniform(-1, 1, (20_000, 3)) + [0, 0, 3]
     T = np.eye(4)
-    vectorised = timed(lambda: g.project(points, T, INTR))
-    loop = timed(lambda: [g.project(p, T, INTR) for p in points[:2000]], repeat=1) * 10
+    vectorised = best_of(lambda: g.project(points, T, INTR))
+    loop = best_of(lambda: [g.project(p, T, INTR) for p in points[:2000]], repeat=1) * 10
     print("project (20k points)")
     print(f"  vectorised {1e3 * vectorised:.2f} ms, per-point loop {1e3 * loop:.0f} ms "
           f"(ratio {loop / vectorised:.0f}x)")

@@ -10,13 +10,13 @@ Targets: >= 30 dB held-out at 320x240; <= 60 s from six RGB-D views; 50k Gaussia
 
 from __future__ import annotations
 
-import math
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
+from timing import best_of
 
 from photoagent.artifacts import CaptureArtifact, ReconstructArtifact
 from photoagent.config import load_config
@@ -78,16 +78,6 @@ def resample(g: Gaussians, n: int, rng: np.random.Generator) -> Gaussians:
     if n > len(g):
         out.means = out.means + torch.randn_like(out.means) * torch.exp(out.log_scales)
     return out
-
-
-def timed(fn, repeat: int) -> float:
-    fn()
-    best = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def reconstruct(scene: str, root: Path) -> tuple[float, ReconstructArtifact]:
@@ -153,16 +143,17 @@ def measure(g: Gaussians, T: np.ndarray, K: Intrinsics, background: torch.Tensor
     """Seconds for our forward, our forward + backward, and the naive forward."""
     params = ("means", "quats", "log_scales", "opacity_logits", "sh")
     with torch.no_grad():
-        forward = timed(lambda: composite(project(g, T, K), K.width, K.height, background), 3)
+        forward = best_of(lambda: composite(project(g, T, K), K.width, K.height, background), 3,
+                          warmup=True)
         pg = project(g, T, K)
-        naive = timed(lambda: naive_tiles(pg, K.width, K.height, background), 1)
+        naive = best_of(lambda: naive_tiles(pg, K.width, K.height, background), 1, warmup=True)
     for name in params:
         getattr(g, name).requires_grad_(True)
 
     def step() -> None:
         composite(project(g, T, K), K.width, K.height, background).rgb.mean().backward()
 
-    both = timed(step, 2)
+    both = best_of(step, 2, warmup=True)
     for name in params:
         getattr(g, name).requires_grad_(False)
         getattr(g, name).grad = None
