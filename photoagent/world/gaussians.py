@@ -40,12 +40,6 @@ class Gaussians:
     def sh_degree(self) -> int:
         return int(math.isqrt(self.sh.shape[1])) - 1
 
-    def to(self, device: torch.device | str) -> Gaussians:
-        return Gaussians(*(getattr(self, f.name).to(device) for f in fields(self)))
-
-    def detach(self) -> Gaussians:
-        return Gaussians(*(getattr(self, f.name).detach() for f in fields(self)))
-
     def subset(self, keep: Tensor) -> Gaussians:
         return Gaussians(*(getattr(self, f.name)[keep] for f in fields(self)))
 
