@@ -1,4 +1,5 @@
-"""The `photoagent` command line: one command per stage, `init`, `run` and `status`.
+"""The `photoagent` command line: one command per stage, `init`, `run` and `status`, and
+the tools `render`, `eval` and `sim` (stages/tools.py).
 
 Stage commands are made from the pipeline's stage names; what a stage reads, writes and
 does lives in its own module (stages/<name>.py), found through the registry.
@@ -49,7 +50,9 @@ OverrideOpt = Annotated[
 ]
 ForceOpt = Annotated[bool, typer.Option("--force", help="Rerun even when up to date.")]
 SceneOpt = Annotated[str | None, typer.Option(help="Simulated scene name or YAML path.")]
-SourceOpt = Annotated[str | None, typer.Option(help="Capture source: folder, realsense, opencv.")]
+SourceOpt = Annotated[
+    str | None, typer.Option(help="Capture source: sim, folder:DIR, realsense, opencv:N.")
+]
 InstructionOpt = Annotated[str | None, typer.Option(help="What photo you want, in words.")]
 SeedOpt = Annotated[int | None, typer.Option(help="Scene variant seed.")]
 
