@@ -1,5 +1,6 @@
-"""Truth tools for simulated runs: `photoagent sim render`, `photoagent sim sheet` and
-`photoagent eval`. They read the capture's truth/ folder; stages never do."""
+"""Tools beside the pipeline: `photoagent render` (the world model at any pose), and for
+simulated runs `photoagent sim render`, `photoagent sim sheet` and `photoagent eval`, which
+read the capture's truth/ folder; stages never do."""
 
 from __future__ import annotations
 
