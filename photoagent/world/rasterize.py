@@ -19,6 +19,9 @@ from __future__ import annotations
 
 import logging
 import math
+import os
+import shutil
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -226,6 +229,10 @@ def cpu_kernel() -> Any | None:
     if "module" not in _KERNEL:
         from torch.utils.cpp_extension import load
 
+        # pip puts ninja beside this Python, which need not be on PATH (.venv/bin/python).
+        scripts = str(Path(sys.executable).parent)
+        if shutil.which("ninja") is None and scripts not in os.environ.get("PATH", ""):
+            os.environ["PATH"] = scripts + os.pathsep + os.environ.get("PATH", "")
         source = Path(__file__).with_name("raster_cpu.cpp")
         try:
             _KERNEL["module"] = load(name="photoagent_raster_cpu", sources=[str(source)],
