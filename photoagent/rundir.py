@@ -214,11 +214,14 @@ class StageInputs:
     def __init__(self, run_dir: Path) -> None:
         self.run_dir = run_dir
         self.digests: dict[str, str] = {}
+        self._loaded: dict[str, Artifact] = {}
 
     def artifact(self, cls: type[_A]) -> _A:
-        artifact = load_artifact(self.run_dir, cls)
-        self.digests[cls.FILE] = sha256_file(self.run_dir / cls.FILE)
-        return artifact
+        """A validated, fresh input artifact (read and checked once per stage run)."""
+        if cls.FILE not in self._loaded:
+            self._loaded[cls.FILE] = load_artifact(self.run_dir, cls)
+            self.digests[cls.FILE] = sha256_file(self.run_dir / cls.FILE)
+        return self._loaded[cls.FILE]  # type: ignore[return-value]
 
     def file(self, rel_path: str) -> Path:
         """A non-JSON input (an image, a PLY) made by an earlier stage."""

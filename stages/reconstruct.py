@@ -60,7 +60,6 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     if rc["import_ply"]:
         return _import(Path(rc["import_ply"]), views, heldout, K_full, rc, inputs, output_dir)
     training = [v for i, v in enumerate(views) if i != heldout]
-    training_names = [Path(frames[i].rgb).name for i in registered if i != registered[heldout]]
     if init_report:
         init = "sfm"
         points, colors = init_report.pop("points"), init_report.pop("colors")
@@ -70,7 +69,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     else:
         init = "triangulation"
         points, colors, init_report = _triangulate(inputs.run_dir / Path(frames[0].rgb).parent,
-                                                   training_names, training, K_full)
+                                                   [Path(frames[i].rgb).name for i in registered
+                                                    if i != registered[heldout]],
+                                                   training, K_full)
     start_budget = int(rc["init"]["budget_fraction"] * rc["max_gaussians"])
     if len(points) > start_budget:  # leave the rest of the budget to densification
         keep = np.sort(np.random.default_rng(rc["seed"]).choice(len(points), start_budget,

@@ -46,6 +46,18 @@ def copy_capture(world: Path, run: Path) -> Path:
     return run
 
 
+def capture_and_reconstruct(run: Path, source: str, overrides: list[str]
+                            ) -> ReconstructArtifact:
+    """A run from a capture source, captured and reconstructed with SMALL + overrides."""
+    from photoagent.rundir import RunSpec, save_run_spec
+
+    save_run_spec(run, RunSpec(source=source))
+    config = load_config(cli_overrides=SMALL + overrides)
+    run_stage(get_stage("capture"), run, config)
+    run_stage(get_stage("reconstruct"), run, config)
+    return load_artifact(run, ReconstructArtifact)
+
+
 def test_reconstruct_writes_the_world_model_and_reports_the_held_out_view(world):
     art = load_artifact(world, ReconstructArtifact)
     gaussians, notes = read_ply(world / "reconstruct/gaussians.ply")
@@ -99,18 +111,12 @@ def test_too_few_views_are_refused_and_the_capture_left_intact(world, tmp_path):
 @pytest.mark.skipif(not FOX.exists(), reason="../shared/data/fox is not in this checkout")
 def test_views_without_poses_get_them_from_sfm(tmp_path):
     """Ten fox views with their poses dropped: SfM registers them, in the normalised frame."""
-    from photoagent.rundir import RunSpec, save_run_spec
-
     folder = tmp_path / "fox"
     (folder / "images").mkdir(parents=True)
     for name in sorted((FOX / "images").iterdir())[10:20]:
         shutil.copy(name, folder / "images" / name.name)
-    run = tmp_path / "run"
-    save_run_spec(run, RunSpec(source=f"folder:{folder}"))
-    config = load_config(cli_overrides=SMALL + ["reconstruct.max_side=240"])
-    run_stage(get_stage("capture"), run, config)
-    run_stage(get_stage("reconstruct"), run, config)
-    art = load_artifact(run, ReconstructArtifact)
+    art = capture_and_reconstruct(tmp_path / "run", f"folder:{folder}",
+                                  ["reconstruct.max_side=240"])
     extra = art.model_extra
     assert art.init == "sfm" and extra["registered_views"] == 10
     assert extra["reprojection_error_px"] < 1.0 and "normalised" in extra["scale"]
@@ -151,16 +157,12 @@ def textured_plane_folder(folder: Path, views: int = 5) -> None:
 
 def test_rgb_views_with_poses_start_from_triangulated_points(tmp_path):
     """Without depth, SIFT matches are triangulated with the given poses (pycolmap)."""
-    from photoagent.rundir import RunSpec, save_run_spec
     from photoagent.world.gaussians import read_vertices
 
     textured_plane_folder(tmp_path / "views")
     run = tmp_path / "run"
-    save_run_spec(run, RunSpec(source=f"folder:{tmp_path / 'views'}"))
-    config = load_config(cli_overrides=SMALL + ["reconstruct.heldout_view=2"])
-    run_stage(get_stage("capture"), run, config)
-    run_stage(get_stage("reconstruct"), run, config)
-    art = load_artifact(run, ReconstructArtifact)
+    art = capture_and_reconstruct(run, f"folder:{tmp_path / 'views'}",
+                                  ["reconstruct.heldout_view=2"])
     extra = art.model_extra
     assert art.init == "triangulation" and extra["registered_views"] == extra["views"] == 4
     assert extra["reprojection_error_px"] < 1.0 and extra["init_points"] > 150

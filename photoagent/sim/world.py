@@ -61,6 +61,11 @@ class SimWorld:
         self._build_support()
         for spec in scene.objects:
             self._add_object(spec)
+        # pybullet body id -> index into self.objects; -1 for support, floor and robot.
+        self._instance_of_body = np.full(max(self._body_to_object, default=0) + 2, -1,
+                                         dtype=np.int32)
+        for body, index in self._body_to_object.items():
+            self._instance_of_body[body] = index
 
     def close(self) -> None:
         if self.client is not None:
@@ -209,9 +214,7 @@ class SimWorld:
         depth = FAR * NEAR / (FAR - (FAR - NEAR) * zb)
         depth[zb >= 1.0] = np.inf
         bodies = np.asarray(seg, dtype=np.int64).reshape(H, W)
-        lookup = np.full(max(self._body_to_object, default=0) + 2, -1, dtype=np.int32)
-        for body, index in self._body_to_object.items():
-            lookup[body] = index
+        lookup = self._instance_of_body
         inside = (bodies >= 0) & (bodies < len(lookup) - 1)
         instance = np.full((H, W), -1, dtype=np.int32)
         instance[inside] = lookup[bodies[inside]]

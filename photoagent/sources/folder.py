@@ -101,9 +101,7 @@ def _load_images(folder, entries, intrinsics, distortion, conf, source) -> Captu
         size = (round(intrinsics.width * scale), round(intrinsics.height * scale))
         for frame in frames:
             frame.rgb = cv2.resize(frame.rgb, size, interpolation=cv2.INTER_AREA)
-        sx, sy = size[0] / intrinsics.width, size[1] / intrinsics.height
-        intrinsics = Intrinsics(size[0], size[1], intrinsics.fx * sx, intrinsics.fy * sy,
-                                intrinsics.cx * sx, intrinsics.cy * sy)
+        intrinsics = intrinsics.scaled(*size)
     log.info("%s: %d views from %s", folder, len(frames), source)
     return CapturedFrames(intrinsics, frames, metric=False, skipped=skipped,
                           calibrated=source != "images only")

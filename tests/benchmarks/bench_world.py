@@ -80,22 +80,13 @@ def resample(g: Gaussians, n: int, rng: np.random.Generator) -> Gaussians:
     return out
 
 
-def reconstruct(scene: str, root: Path) -> tuple[float, ReconstructArtifact]:
-    run = root / scene
+def reconstruct(spec: RunSpec, name: str, root: Path, overrides: list[str] | None = None
+                ) -> tuple[float, ReconstructArtifact]:
+    """Capture, then reconstruct (timed), in a new run directory `root / name`."""
+    run = root / name
     run.mkdir(parents=True)
-    save_run_spec(run, RunSpec(scene=scene))
-    config = load_config()
-    run_stage(get_stage("capture"), run, config)
-    t0 = time.perf_counter()
-    run_stage(get_stage("reconstruct"), run, config)
-    return time.perf_counter() - t0, load_artifact(run, ReconstructArtifact)
-
-
-def reconstruct_fox(root: Path) -> tuple[float, ReconstructArtifact]:
-    run = root / "fox"
-    run.mkdir(parents=True)
-    save_run_spec(run, RunSpec(source=f"folder:{FOX}"))
-    config = load_config(cli_overrides=FOX_OVERRIDES)
+    save_run_spec(run, spec)
+    config = load_config(cli_overrides=overrides)
     run_stage(get_stage("capture"), run, config)
     t0 = time.perf_counter()
     run_stage(get_stage("reconstruct"), run, config)
@@ -107,12 +98,13 @@ def main() -> None:
     print("reconstruct from six RGB-D views at 320x240 (capture not timed)")
     worlds = {}
     for scene in SCENES:
-        seconds, art = reconstruct(scene, root)
+        seconds, art = reconstruct(RunSpec(scene=scene), scene, root)
         worlds[scene] = root / scene
         print(f"  {scene:<16} {seconds:5.1f} s, {art.num_gaussians} Gaussians, held-out "
               f"PSNR {art.heldout.psnr:.2f} dB, SSIM {art.heldout.ssim:.3f}")
     if FOX.exists():
-        seconds, art = reconstruct_fox(root)
+        seconds, art = reconstruct(RunSpec(source=f"folder:{FOX}"), "fox", root,
+                                   FOX_OVERRIDES)
         extra = art.model_extra
         print(f"  fox (49 real RGB views with poses, 270x480) {seconds:5.1f} s: triangulated "
               f"{extra['init_points']} points from {extra['registered_views']}/{extra['views']}"
