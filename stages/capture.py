@@ -108,6 +108,8 @@ def _write_frames(frames: list[CapturedFrame], output_dir: Path) -> list[dict[st
         record: dict[str, Any] = {"rgb": f"{FOLDER}/{rgb}", "depth": None, "name": frame.name,
                                   "T_world_cam": None if frame.T_world_cam is None
                                   else frame.T_world_cam.tolist()}
+        if frame.position is not None:
+            record["position_world"] = [float(v) for v in frame.position]
         if frame.depth_m is not None:
             (output_dir / "depth").mkdir(exist_ok=True)
             depth = f"depth/{i:04d}.png"

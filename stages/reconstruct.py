@@ -106,7 +106,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         **init_report,
         background=background.tolist(),
         init_points=init_count,
-        metric=capture.model_extra.get("metric", True),
+        metric=(init_report.get("frame") == "aligned"
+                or (capture.model_extra.get("metric", True) and not init_report.get("frame"))),
         resolution=[K.width, K.height],
         train={"iterations": rc["iterations"], "seconds": round(train_seconds, 2),
                "final_loss": result.losses[-1] if result.losses else None,
@@ -202,17 +203,26 @@ def _estimate_poses(capture: CaptureArtifact, inputs: StageInputs, K: Intrinsics
 
     names = [Path(f.rgb).name for f in capture.frames]
     image_dir = inputs.run_dir / Path(capture.frames[0].rgb).parent
+    locations = {name: np.array(f.position_world) for name, f in zip(names, capture.frames,
+                                                                       strict=True)
+                 if getattr(f, "position_world", None) is not None}
     with tempfile.TemporaryDirectory() as work:
         sfm = structure_from_motion(
             image_dir, names, K, Path(work), min_registered=max(3, len(names) // 2),
-            refine_intrinsics=not capture.model_extra.get("calibrated", True))
+            refine_intrinsics=not capture.model_extra.get("calibrated", True),
+            locations=locations)
     poses = [sfm.poses.get(name) for name in names]
+    scale = (f"metric: SfM aligned by Sim(3) to {len(locations)} given camera locations "
+             f"(RMS {sfm.alignment_rms_m:.3f} m)" if sfm.frame == "aligned" else
+             "normalised by SfM: z along the cameras' mean up, origin at the points' median, "
+             "median camera distance 1 (no metric scale)")
     report = {
         "points": sfm.points, "colors": sfm.colors,
         "registered_views": sfm.registered, "views": len(names),
         "reprojection_error_px": sfm.reprojection_error_px,
-        "scale": "normalised by SfM: z along the cameras' mean up, origin at the points' "
-                 "median, median camera distance 1 (no metric scale)",
+        "scale": scale,
+        "frame": sfm.frame,
+        "alignment_rms_m": sfm.alignment_rms_m,
         "estimated_poses": {str(i): T.tolist() for i, T in enumerate(poses) if T is not None},
         "estimated_intrinsics": sfm.intrinsics.to_json(),
     }

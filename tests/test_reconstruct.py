@@ -126,6 +126,34 @@ def test_views_without_poses_get_them_from_sfm(tmp_path):
     assert np.mean([-T[2, 1] for T in poses]) > 0.9  # cameras upright: z is up
 
 
+@pytest.mark.skipif(not FOX.exists(), reason="../shared/data/fox is not in this checkout")
+def test_sfm_is_aligned_to_given_camera_locations(tmp_path):
+    """Ten fox views without poses but with their camera positions (as an arm's forward
+    kinematics would give): the SfM model is moved into that frame by Sim(3), so the
+    estimated poses match transforms.json in position and orientation."""
+    from photoagent.geometry import read_transforms_json
+
+    _, posed = read_transforms_json(json.loads((FOX / "transforms.json").read_text()))
+    chosen = sorted((e for e in posed if (FOX / e[0]).exists()), key=lambda e: e[0])[10:20]
+    folder = tmp_path / "fox"
+    (folder / "images").mkdir(parents=True)
+    for path, _ in chosen:
+        shutil.copy(FOX / path, folder / "images" / Path(path).name)
+    (folder / "positions.json").write_text(json.dumps(
+        {f"images/{Path(path).name}": T[:3, 3].tolist() for path, T in chosen}))
+    art = capture_and_reconstruct(tmp_path / "run", f"folder:{folder}",
+                                  ["reconstruct.max_side=240", "reconstruct.iterations=20"])
+    extra = art.model_extra
+    assert extra["frame"] == "aligned" and "metric" in extra["scale"] and art.model_extra["metric"]
+    spread = np.std([T[:3, 3] for _, T in chosen], axis=0).sum()
+    assert extra["alignment_rms_m"] < 0.02 * spread
+    for i, (_, T_true) in enumerate(chosen):
+        T = np.array(extra["estimated_poses"][str(i)])
+        assert np.linalg.norm(T[:3, 3] - T_true[:3, 3]) < 0.05 * spread
+        cos = (np.trace(T[:3, :3].T @ T_true[:3, :3]) - 1) / 2
+        assert np.degrees(np.arccos(np.clip(cos, -1, 1))) < 2.0
+
+
 def textured_plane_folder(folder: Path, views: int = 5) -> None:
     """Views of a textured plane (z = 0, 1 m x 0.75 m) made by homography, with an OpenGL
     transforms.json: an RGB capture with exact poses and no depth."""

@@ -17,6 +17,9 @@ class CapturedFrame:
     depth_m: np.ndarray | None  # [H, W] float32 metres, 0 or inf where invalid
     T_world_cam: np.ndarray | None  # [4, 4]; None when the source has no poses
     name: str  # where it came from (a file name, a device frame number)
+    # The camera centre [3] in the world when it is known without the orientation (the
+    # arm's forward kinematics, odometry): reconstruct aligns its SfM model to these.
+    position: np.ndarray | None = None
 
 
 @dataclass

@@ -1,5 +1,7 @@
 """A folder of images, with poses from a nerfstudio / instant-ngp transforms.json, a
-COLMAP model, or none (reconstruct then estimates them)."""
+COLMAP model, or none (reconstruct then estimates them). A `positions.json` beside the
+images ({"image file name": [x, y, z]}, metres, world frame: the arm's or odometry's
+camera positions) makes the estimated poses metric."""
 
 from __future__ import annotations
 
@@ -43,7 +45,21 @@ def read_folder(folder: Path, conf: dict[str, Any]) -> CapturedFrames:
     else:
         images = sorted(p for p in folder.rglob("*") if p.suffix.lower() in IMAGE_SUFFIXES)
         intrinsics, entries, source = None, [(p, None) for p in images], "images only"
-    return _load_images(folder, entries, intrinsics, distortion, conf, source)
+    captured = _load_images(folder, entries, intrinsics, distortion, conf, source)
+    positions = folder / "positions.json"
+    if positions.exists():
+        _attach_positions(captured, positions)
+    return captured
+
+
+def _attach_positions(captured: CapturedFrames, path: Path) -> None:
+    try:
+        data = json.loads(path.read_text())
+        by_name = {str(k): np.array(v, dtype=float).reshape(3) for k, v in data.items()}
+    except (json.JSONDecodeError, AttributeError, ValueError, TypeError) as e:
+        raise InputError(f"{path}: expected {{\"image file name\": [x, y, z]}} ({e})") from None
+    for frame in captured.frames:
+        frame.position = by_name.get(frame.name, by_name.get(Path(frame.name).name))
 
 
 def _read_colmap(model_dir: Path, folder: Path) -> tuple[Intrinsics, list]:

@@ -71,14 +71,20 @@ def triangulate_known_poses(
 class Estimated(Triangulated):
     poses: dict[str, np.ndarray]  # image name -> T_world_cam, for the registered views
     intrinsics: Intrinsics  # as given, or as refined by bundle adjustment
+    frame: str  # "aligned" (Sim(3) onto the given camera locations) or "normalised"
+    alignment_rms_m: float | None  # camera-centre residual after the alignment
 
 
 def structure_from_motion(image_dir: Path, names: list[str], K: Intrinsics, work: Path,
                           min_registered: int, refine_intrinsics: bool,
+                          locations: dict[str, np.ndarray] | None = None,
                           max_image_size: int = 1024) -> Estimated:
-    """Incremental SfM in a normalised frame (the scale convention, as the views alone give
-    no metric scale): z along the cameras' mean up direction, the origin at the points'
-    median, and a median camera distance of 1. The intrinsics stay fixed unless
+    """Incremental SfM. With camera `locations` (image name -> [3] world position, from the
+    arm or odometry) for at least 3 registered views, the model is moved by the Sim(3)
+    that best maps its camera centres onto them, so it is metric and in the world frame.
+    Otherwise it is put in a normalised frame (the scale convention, as the views alone
+    give no metric scale): z along the cameras' mean up direction, the origin at the
+    points' median, and a median camera distance of 1. The intrinsics stay fixed unless
     `refine_intrinsics` (a guessed calibration)."""
     import pycolmap
 
@@ -103,15 +109,27 @@ def structure_from_motion(image_dir: Path, names: list[str], K: Intrinsics, work
             poses[image.name] = colmap_to_pose(pose.rotation.matrix(), pose.translation)
     points3d = list(best.points3D.values())
     points = np.array([p.xyz for p in points3d], dtype=np.float64)
-    S = _normalising_similarity(points, list(poses.values()))
+    located = [name for name in poses if locations and name in locations]
+    if len(located) >= 3:
+        S = _aligning_similarity([poses[n][:3, 3] for n in located],
+                                 [locations[n] for n in located], image_dir)
+        frame = "aligned"
+    else:
+        S = _normalising_similarity(points, list(poses.values()))
+        frame = "normalised"
     scale = np.cbrt(np.linalg.det(S[:3, :3]))
+    aligned = {name: _apply_similarity(S, scale, T) for name, T in poses.items()}
+    residual = (float(np.sqrt(np.mean([np.sum((aligned[n][:3, 3] - locations[n]) ** 2)
+                                       for n in located]))) if frame == "aligned" else None)
     return Estimated(
         points=(points @ S[:3, :3].T + S[:3, 3]).astype(np.float32),
         colors=np.array([p.color for p in points3d], dtype=np.float32) / 255.0,
         registered=len(poses),
         reprojection_error_px=float(best.compute_mean_reprojection_error()),
-        poses={name: _apply_similarity(S, scale, T) for name, T in poses.items()},
+        poses=aligned,
         intrinsics=_intrinsics_of(best, K),
+        frame=frame,
+        alignment_rms_m=residual,
     )
 
 
@@ -120,6 +138,21 @@ def _intrinsics_of(reconstruction, K: Intrinsics) -> Intrinsics:
     M = camera.calibration_matrix()
     return Intrinsics(K.width, K.height, float(M[0, 0]), float(M[1, 1]), float(M[0, 2]),
                       float(M[1, 2]))
+
+
+def _aligning_similarity(centres: list[np.ndarray], locations: list[np.ndarray],
+                         image_dir: Path) -> np.ndarray:
+    """The Sim(3) [4, 4] (scale times rotation, translation) taking SfM camera centres to
+    the given world locations, by COLMAP's closed-form estimate."""
+    import pycolmap
+
+    sim3 = pycolmap.estimate_sim3d(np.asarray(centres, float), np.asarray(locations, float))
+    if sim3 is None:
+        raise InputError(f"{image_dir}: the SfM cameras cannot be aligned to the given "
+                         "camera locations (are the locations collinear?)")
+    S = np.eye(4)
+    S[:3] = sim3.matrix()
+    return S
 
 
 def _normalising_similarity(points: np.ndarray, poses: list[np.ndarray]) -> np.ndarray:
