@@ -69,7 +69,26 @@ reconstruct:
   lr: {means: 1.6e-4, means_final: 1.6e-6, quats: 1.0e-3, scales: 5.0e-3, opacity: 0.05, sh: 2.5e-3}
   densify: {from: 100, until: 200, every: 100, grad_threshold: 0.0002, percent_dense: 0.01,
             prune_opacity: 0.005, prune_scale: 0.2}
-detect: {}
+detect:
+  # sim: the simulator's instance masks and labels; owlvit: an open-vocabulary detector from
+  # local weights; geometric: clusters only, the subject named after the instruction's noun.
+  backend: auto              # sim for sim runs, owlvit when owlvit.model is set, else geometric
+  owlvit:
+    model: null              # a local OWL-ViT checkpoint directory (never downloaded)
+    threshold: 0.1
+    queries: []              # labels to look for besides the instruction's nouns
+  faces: true                # OpenCV frontal + profile cascades, head yaw, facing
+  min_pixels: 30             # fewer mask pixels in a view: the object is not seen there
+  discovery:                 # support planes (RANSAC) and clusters (DBSCAN)
+    focus_radius_fraction: 0.6   # points within this share of the camera distance of the focus
+    voxel: 0.01
+    plane_distance: 0.012
+    max_planes: 4
+    min_plane_share: 0.15    # a plane with fewer of the points is an object face, not a support
+    horizontal_tolerance_deg: 15.0
+    cluster_eps: 0.025
+    cluster_min_points: 8
+    min_cluster_points: 40
 parse-intent: {}
 
 solve:

@@ -90,10 +90,10 @@ def sheet(
         from photoagent.progress import progress_bar
         from photoagent.report import contact_sheet
         from photoagent.sim.capture import capture_sim
-        from photoagent.sim.scene import SCENES_DIR, load_scene
+        from photoagent.sim.scene import load_scene, scene_names
 
         config = load_config()
-        names = sorted(p.stem for p in SCENES_DIR.glob("*.yaml"))
+        names = scene_names()
         tiles = []
         with progress_bar("scenes", len(names)) as advance:
             for name in names:

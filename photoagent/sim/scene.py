@@ -115,6 +115,11 @@ class SceneSpec(_Spec):
         return self
 
 
+def scene_names() -> list[str]:
+    """The scenes in data/scenes/, by name."""
+    return sorted(p.stem for p in SCENES_DIR.glob("*.yaml"))
+
+
 def scene_path(name_or_path: str) -> Path:
     """A scene name in data/scenes/ or a path to a scene YAML."""
     path = Path(name_or_path)
@@ -124,7 +129,7 @@ def scene_path(name_or_path: str) -> Path:
         return path
     candidate = SCENES_DIR / f"{name_or_path}.yaml"
     if not candidate.exists():
-        known = ", ".join(sorted(p.stem for p in SCENES_DIR.glob("*.yaml")))
+        known = ", ".join(scene_names())
         raise InputError(f"unknown scene {name_or_path!r}; known scenes: {known}")
     return candidate
 

@@ -1,0 +1,207 @@
+"""One detector interface over the backends (Sec. III-B, the perceptual inputs Z): 2D
+observations from a labelling backend (`sim` masks, an open-vocabulary model's boxes) or
+none, lifted to 3D with depth, merged across views and with the geometric clusters.
+
+Frames: points and boxes in the world frame (z up); 2D boxes and centres normalised in
+the reference view, (0, 0) top-left.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from photoagent.geometry import Intrinsics
+from photoagent.perception.faces import Face, facing_yaw_world, mean_yaw
+from photoagent.perception.geometric import (
+    Cluster,
+    Discovery,
+    discover,
+    focus_cluster,
+    support_below,
+)
+from photoagent.perception.lift import Box3D, box_in_view, mask_points, robust_box
+
+
+@dataclass(frozen=True)
+class View:
+    rgb: np.ndarray  # [H, W, 3] uint8
+    depth: np.ndarray  # [H, W] metres at the detection intrinsics, 0 where unknown
+    T_world_cam: np.ndarray  # [4, 4]
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One object in one view, as a labelling backend reports it."""
+
+    view: int
+    label: str
+    score: float
+    mask: np.ndarray | None = None  # [H, W] bool, when the backend segments
+    box_px: tuple[float, float, float, float] | None = None  # x0, y0, x1, y1
+    track: int | None = None  # the same object across views, when the backend knows it
+    facing_yaw: float | None = None  # radians, when the backend knows it (sim annotator)
+
+
+@dataclass
+class Object3D:
+    label: str
+    score: float
+    source: str  # the backend that labelled it: sim, owlvit, assumed, geometric
+    points: np.ndarray  # [N, 3] world, the surface seen
+    box: Box3D
+    views: list[int]
+    truncated: bool = False  # cut by the image border in every view that saw it
+    facing_yaw: float | None = None  # radians
+    faces: list[tuple[int, Face]] = field(default_factory=list)
+    likely_subject: bool = False
+
+
+def discover_clusters(views: list[View], K: Intrinsics, focus: np.ndarray, radius: float,
+                      conf: dict[str, Any]) -> Discovery:
+    """Geometric discovery over the points of every view's depth (every other pixel)."""
+    clouds = []
+    for view in views:
+        mask = np.zeros(view.depth.shape, bool)
+        mask[::2, ::2] = True
+        clouds.append(mask_points(mask, view.depth, view.T_world_cam, K, erode_px=0))
+    return discover(np.concatenate(clouds), focus, radius, conf)
+
+
+def from_masks(observations: list[Observation], views: list[View], K: Intrinsics,
+               discovery: Discovery, min_pixels: int) -> list[Object3D]:
+    """Objects from per-view masks tracked across views (the sim backend)."""
+    heights = [p["height"] for p in discovery.planes if p["horizontal"]]
+    objects = []
+    for track in sorted({o.track for o in observations}):
+        mine = [o for o in observations if o.track == track and o.mask.sum() >= min_pixels]
+        if not mine:
+            continue
+        points = np.concatenate([mask_points(o.mask, views[o.view].depth,
+                                             views[o.view].T_world_cam, K) for o in mine])
+        if len(points) < min_pixels:
+            continue
+        support = support_below(points, heights)
+        objects.append(Object3D(
+            label=mine[0].label, score=max(o.score for o in mine), source="sim",
+            points=points, box=robust_box(points, support), views=[o.view for o in mine],
+            truncated=all(_touches_border(o.mask) for o in mine),
+            facing_yaw=mine[0].facing_yaw))
+    return objects
+
+
+def from_boxes(observations: list[Observation], views: list[View], K: Intrinsics,
+               clusters: list[Cluster], source: str, merge_distance: float = 0.05
+               ) -> list[Object3D]:
+    """Objects from per-view boxes (an open-vocabulary detector): each box takes the
+    cluster most of its central pixels land on, or the points themselves; the same label
+    near the same place in several views is one object."""
+    from scipy.spatial import cKDTree
+
+    trees = [cKDTree(c.points) for c in clusters]
+    objects: list[Object3D] = []
+    for o in sorted(observations, key=lambda o: -o.score):
+        x0, y0, x1, y1 = o.box_px
+        cx, cy, hw, hh = (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 4, (y1 - y0) / 4
+        mask = np.zeros(views[o.view].depth.shape, bool)
+        mask[int(cy - hh):int(cy + hh) + 1, int(cx - hw):int(cx + hw) + 1] = True
+        points = mask_points(mask, views[o.view].depth, views[o.view].T_world_cam, K, 0)
+        if len(points) < 10:
+            continue
+        hits = [int(np.sum(t.query(points, distance_upper_bound=0.02)[0] < 0.02))
+                for t in trees]
+        if hits and max(hits) > 0.3 * len(points):
+            best = clusters[int(np.argmax(hits))]
+            points, box = best.points, best.box
+        else:
+            box = robust_box(points, trim=0.1)
+        same = next((b for b in objects if b.label == o.label
+                     and np.linalg.norm(b.box.center - box.center) < merge_distance), None)
+        if same is not None:
+            same.views.append(o.view)
+            continue
+        objects.append(Object3D(o.label, o.score, source, points, box, [o.view]))
+    return objects
+
+
+def from_clusters(clusters: list[Cluster], taken: list[Object3D], label: str = "object"
+                  ) -> list[Object3D]:
+    """Clusters no labelled object explains, as unlabelled objects."""
+    out = []
+    for c in clusters:
+        if any(np.linalg.norm(o.box.center - c.box.center) < 0.5 * np.max(c.box.extent)
+               for o in taken):
+            continue
+        out.append(Object3D(label, 0.0, "geometric", c.points, c.box, []))
+    return out
+
+
+def mark_subject(objects: list[Object3D], focus: np.ndarray) -> None:
+    """The object the capture was aimed at is the likely subject."""
+    index = focus_cluster([Cluster(o.points, o.box, None) for o in objects], focus)
+    if index is not None:
+        objects[index].likely_subject = True
+
+
+def attach_faces(objects: list[Object3D], faces: list[tuple[int, Face]], views: list[View],
+                 K: Intrinsics) -> None:
+    """Give each face to the object whose projected box holds its centre in that view,
+    and set the object's facing from its faces (when no backend gave one)."""
+    for view, face in faces:
+        cx = K.to_normalized(np.array([(face.box_px[0] + face.box_px[2]) / 2,
+                                       (face.box_px[1] + face.box_px[3]) / 2]))
+        owners = []
+        for o in objects:
+            placed = box_in_view(o.box, views[view].T_world_cam, K)
+            if placed is not None:
+                x0, y0, x1, y1 = placed[0]
+                if x0 <= cx[0] <= x1 and y0 <= cx[1] <= y1:
+                    owners.append(o)
+        if owners:
+            min(owners, key=lambda o: float(np.prod(o.box.extent))).faces.append((view, face))
+    for o in objects:
+        if o.faces and o.facing_yaw is None:
+            o.facing_yaw = mean_yaw([facing_yaw_world(f.yaw_deg, views[v].T_world_cam)
+                                     for v, f in o.faces])
+
+
+def to_records(objects: list[Object3D], T_reference: np.ndarray, K: Intrinsics
+               ) -> list[dict[str, Any]]:
+    """detections.json's `objects` (DESIGN.md §2), ids in order of likely subject first."""
+    from photoagent.reasoning.vocabulary import canonical
+
+    counts: dict[str, int] = {}
+    records = []
+    for o in sorted(objects, key=lambda o: (not o.likely_subject, -o.score)):
+        base = canonical(o.label).replace(" ", "_")
+        counts[base] = counts.get(base, 0) + 1
+        placed = box_in_view(o.box, T_reference, K)
+        records.append({
+            "id": f"{base}_{counts[base]}",
+            "label": o.label,
+            "score": round(float(o.score), 4),
+            "label_source": o.source,
+            "bbox_xyxy": [round(float(v), 5) for v in placed[0]] if placed else [0, 0, 0, 0],
+            "center_uv": [round(float(v), 5) for v in placed[1]] if placed else [-1, -1],
+            "in_reference_view": placed is not None,
+            "center_world": [round(float(v), 5) for v in o.box.center],
+            "extent": [round(float(v), 5) for v in o.box.extent],
+            "obb": {"yaw_deg": round(math.degrees(o.box.yaw), 2),
+                    "extent": [round(float(v), 5) for v in o.box.obb_extent]},
+            "facing_yaw_deg": None if o.facing_yaw is None else round(math.degrees(
+                o.facing_yaw), 2),
+            "faces": [{"view": v, "box_px": [int(c) for c in f.box_px], "kind": f.kind,
+                       "head_yaw_deg": round(f.yaw_deg, 1)} for v, f in o.faces],
+            "views": sorted(o.views),
+            "points": len(o.points),
+            "truncated": o.truncated,
+            "likely_subject": o.likely_subject,
+        })
+    return records
+
+
+def _touches_border(mask: np.ndarray) -> bool:
+    return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())

@@ -1,0 +1,83 @@
+"""Object discovery from geometry alone, needing no learned weights: the support planes
+are removed by RANSAC, what stands on them is clustered by DBSCAN, and each cluster gets
+a robust 3D box. The cluster where the capture cameras were aimed is the likely subject."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from photoagent.perception.lift import Box3D, robust_box
+
+
+@dataclass(frozen=True)
+class Cluster:
+    points: np.ndarray  # [N, 3] world
+    box: Box3D
+    support_z: float | None  # height of the horizontal plane it stands on, when found
+
+
+@dataclass(frozen=True)
+class Discovery:
+    clusters: list[Cluster]
+    planes: list[dict[str, Any]]  # each removed plane: normal, offset, inliers, horizontal
+
+
+def discover(points: np.ndarray, focus: np.ndarray, radius: float, conf: dict[str, Any]
+             ) -> Discovery:
+    """Clusters of the world `points` [N, 3] within `radius` of `focus` [3] once the large
+    planes (the table, the floor, walls, a backdrop) are taken out."""
+    import open3d as o3d
+
+    if hasattr(o3d.utility, "random"):
+        o3d.utility.random.seed(0)  # RANSAC: the same planes on every run
+    near = points[np.linalg.norm(points - focus, axis=1) < radius]
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(near.astype(np.float64)))
+    cloud = cloud.voxel_down_sample(conf["voxel"])
+    planes: list[dict[str, Any]] = []
+    for _ in range(conf["max_planes"]):
+        if len(cloud.points) < 100:
+            break
+        (a, b, c, d), inliers = cloud.segment_plane(conf["plane_distance"], 3, 500)
+        share = len(inliers) / len(cloud.points)
+        horizontal = abs(c) > np.cos(np.radians(conf["horizontal_tolerance_deg"]))
+        if share < conf["min_plane_share"]:
+            break
+        height = float(-d / c) if horizontal else None
+        planes.append({"normal": [float(a), float(b), float(c)], "offset": float(d),
+                       "inliers": len(inliers), "horizontal": bool(horizontal),
+                       "height": height})
+        cloud = cloud.select_by_index(inliers, invert=True)
+    remaining = np.asarray(cloud.points)
+    if len(remaining) == 0:
+        return Discovery([], planes)
+    labels = np.asarray(cloud.cluster_dbscan(conf["cluster_eps"], conf["cluster_min_points"]))
+    heights = [p["height"] for p in planes if p["horizontal"]]
+    clusters = []
+    for label in range(labels.max() + 1):
+        members = remaining[labels == label]
+        if len(members) < conf["min_cluster_points"]:
+            continue
+        support = support_below(members, heights)
+        clusters.append(Cluster(members, robust_box(members, support), support))
+    clusters.sort(key=lambda c: float(np.linalg.norm(c.box.center - focus)))
+    return Discovery(clusters, planes)
+
+
+def support_below(points: np.ndarray, heights: list[float]) -> float | None:
+    """The highest plane at or below the cluster's lowest points."""
+    bottom = float(np.quantile(points[:, 2], 0.02))
+    below = [h for h in heights if h <= bottom + 0.02]
+    return max(below) if below else None
+
+
+def focus_cluster(clusters: list[Cluster], focus: np.ndarray) -> int | None:
+    """Index of the cluster where the capture was aimed: the one whose box is nearest
+    the point the optical axes converge on (0 inside the box)."""
+    if not clusters:
+        return None
+    gaps = [float(np.linalg.norm(np.maximum(np.abs(focus - c.box.center) - c.box.extent / 2, 0)))
+            for c in clusters]
+    return int(np.argmin(gaps))

@@ -1,0 +1,91 @@
+"""The object nouns people use for subjects, with their synonyms and plurals, in one
+table. Detection labels and instruction words meet here: "teddy", "teddy bear" and
+"teddies" all name the label `teddy bear`; "mug" names a `cup`."""
+
+from __future__ import annotations
+
+import re
+
+# canonical noun -> other words for it (lower case; plurals are derived).
+OBJECT_NOUNS: dict[str, tuple[str, ...]] = {
+    "teddy bear": ("teddy", "bear", "plush", "stuffed animal", "soft toy"),
+    "cup": ("mug", "coffee cup", "tea cup"),
+    "can": ("tin", "soda can", "drink can"),
+    "duck": ("rubber duck", "duckie"),
+    "book": ("novel", "notebook"),
+    "tray": ("bin",),
+    "banana": (),
+    "napkin": ("cloth", "serviette"),
+    "cleaning robot": ("robot vacuum", "vacuum", "roomba", "cleaner"),
+    "cabin": ("dust bin", "dustbin", "compartment", "container"),
+    "debris": ("dirt", "dust", "rubbish", "trash"),
+    "bucket": ("pail",),
+    "doll": ("toy", "figure", "figurine", "puppet"),
+    "block": ("cube",),
+    "person": ("girl", "boy", "man", "woman", "child", "kid", "lady", "guy", "people",
+               "human", "model", "subject", "reader", "speaker", "presenter", "portrait"),
+    "shelf": ("bookshelf", "bookcase", "shelving", "rack"),
+    "backdrop": ("background", "wall"),
+    "whiteboard": ("board", "blackboard"),
+    "robot dog": ("robodog", "quadruped", "dog", "robot"),
+    "box": ("package", "parcel", "carton"),
+    "contents": ("inside", "content", "items"),
+    "crate": ("chest",),
+    "pallet": (),
+    "truck": ("lorry", "toy truck", "vehicle", "car"),
+    "fox": ("fox figurine", "vixen"),
+    "bottle": (), "chair": ("seat",), "table": ("desk",), "plant": ("flower", "vase"),
+    "laptop": ("computer",), "phone": ("smartphone",), "ball": (), "lamp": (),
+    "keyboard": (), "cat": ("kitten",), "clock": (), "shoe": ("sneaker",),
+}
+
+
+def _plural(word: str) -> str:
+    head, _, last = word.rpartition(" ")
+    if last.endswith(("s", "x", "ch", "sh")):
+        last += "es"
+    elif last.endswith("y") and last[-2:-1] not in "aeiou":
+        last = last[:-1] + "ies"
+    elif last == "person":
+        last = "people"
+    else:
+        last += "s"
+    return f"{head} {last}".strip()
+
+
+def _surface_forms() -> list[tuple[str, str]]:
+    """(words as written, canonical noun), longest first, so "teddy bear" wins over "bear"."""
+    forms = {}
+    for canonical, others in OBJECT_NOUNS.items():
+        for word in (canonical, *others):
+            forms.setdefault(word, canonical)
+            forms.setdefault(_plural(word), canonical)
+    return sorted(forms.items(), key=lambda item: -len(item[0]))
+
+
+SURFACE_FORMS = _surface_forms()
+
+
+def canonical(word: str) -> str:
+    """The canonical noun of a word or label ("mugs" -> "cup"); unknown words unchanged."""
+    text = word.lower().strip()
+    text = re.sub(r"#\d+$", "", text).strip()
+    return next((c for form, c in SURFACE_FORMS if form == text), text)
+
+
+def object_mentions(text: str) -> list[tuple[int, str, str]]:
+    """The object nouns in `text`, in order: (character offset, words, canonical noun)."""
+    lowered = text.lower()
+    taken = [False] * len(lowered)
+    found = []
+    for form, noun in SURFACE_FORMS:
+        for m in re.finditer(rf"(?<![a-z-]){re.escape(form)}(?![a-z-])", lowered):
+            if not any(taken[m.start():m.end()]):
+                taken[m.start():m.end()] = [True] * (m.end() - m.start())
+                found.append((m.start(), m.group(0), noun))
+    return sorted(found)
+
+
+def same_object(label: str, noun: str) -> bool:
+    """Whether a detection `label` ("teddy bear", "doll#2") is named by `noun`."""
+    return canonical(label) == canonical(noun)

@@ -1,0 +1,46 @@
+"""The captured views as later stages see them: each view's pose (from the capture, or as
+reconstruct estimated it), the reference view, and where the capture was aimed."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from photoagent.artifacts import CaptureArtifact, ReconstructArtifact
+from photoagent.geometry import Intrinsics, camera_center, optical_axes_convergence
+
+
+@dataclass(frozen=True)
+class CaptureViews:
+    intrinsics: Intrinsics  # the capture's camera (refined by SfM when it was a guess)
+    poses: list[np.ndarray | None]  # T_world_cam [4, 4] per frame; None: not registered
+    reference: int  # the reference view (the baseline photo, azimuth origin)
+
+    @property
+    def registered(self) -> list[int]:
+        return [i for i, T in enumerate(self.poses) if T is not None]
+
+    def focus(self) -> np.ndarray:
+        """[3] world: where the registered views' optical axes converge."""
+        return optical_axes_convergence([self.poses[i] for i in self.registered])
+
+    def distance_to(self, point: np.ndarray) -> float:
+        """Median camera distance to `point` [3]."""
+        return float(np.median([np.linalg.norm(camera_center(self.poses[i]) - point)
+                                for i in self.registered]))
+
+
+def capture_views(capture: CaptureArtifact, world: ReconstructArtifact | None) -> CaptureViews:
+    """The views with the poses the world model was built with."""
+    K = Intrinsics.from_json(capture.intrinsics.model_dump())
+    poses = [None if f.T_world_cam is None else np.array(f.T_world_cam) for f in capture.frames]
+    estimated = world.model_extra.get("estimated_poses") if world is not None else None
+    if estimated:
+        poses = [np.array(estimated[str(i)]) if str(i) in estimated else None
+                 for i in range(len(capture.frames))]
+        K = Intrinsics.from_json(world.model_extra["estimated_intrinsics"])
+    reference = int(capture.model_extra.get("reference_view") or 0)
+    if poses[reference] is None:
+        reference = next(i for i, T in enumerate(poses) if T is not None)
+    return CaptureViews(K, poses, reference)
