@@ -64,7 +64,7 @@ sysdeps:
 %/reconstruct/reconstruct.json: %/capture/capture.json
 	$(PA) reconstruct $*
 
-%/detect/detections.json: %/capture/capture.json %/reconstruct/reconstruct.json
+%/detect/detections.json: %/run.yaml %/capture/capture.json %/reconstruct/reconstruct.json
 	$(PA) detect $*
 
 %/parse-intent/intent.json: %/run.yaml %/capture/capture.json %/detect/detections.json
