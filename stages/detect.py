@@ -189,7 +189,7 @@ def _sim_observations(capture: CaptureArtifact, inputs: StageInputs, index: list
 def _write_overlay(path: Path, rgb: np.ndarray, records: list[dict[str, Any]], objects,
                    reference: int, T: np.ndarray, K: Intrinsics) -> None:
     """The reference view with each object's box and label, its 3D centre reprojected
-    (a ring), faces, and facing arrows."""
+    (a ring), faces, and facing arrows; `records` are the `objects`, in order."""
     import cv2
 
     from photoagent.geometry import project
@@ -202,10 +202,7 @@ def _write_overlay(path: Path, rgb: np.ndarray, records: list[dict[str, Any]], o
     h, w = image.shape[:2]
     palette = [(230, 25, 75), (60, 180, 75), (0, 130, 200), (245, 130, 48), (145, 30, 180),
                (70, 240, 240), (240, 50, 230), (210, 245, 60), (250, 190, 190), (0, 128, 128)]
-    by_id = dict(zip([r["id"] for r in records],
-                     sorted(objects, key=lambda o: (not o.likely_subject, -o.score)),
-                     strict=True))
-    for n, record in enumerate(records):
+    for n, (record, obj) in enumerate(zip(records, objects, strict=True)):
         if not record["in_reference_view"]:
             continue
         color = palette[n % len(palette)]
@@ -218,7 +215,6 @@ def _write_overlay(path: Path, rgb: np.ndarray, records: list[dict[str, Any]], o
                     color, 1, cv2.LINE_AA)
         cu, cv_ = (np.array(record["center_uv"]) * [w, h]).astype(int)
         cv2.circle(image, (cu, cv_), 6, color, 2)
-        obj = by_id[record["id"]]
         if obj.facing_yaw is not None:
             tip = obj.box.center + 0.25 * np.array([math.cos(obj.facing_yaw),
                                                     math.sin(obj.facing_yaw), 0.0])

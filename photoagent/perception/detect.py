@@ -140,10 +140,12 @@ def from_clusters(clusters: list[Cluster], taken: list[Object3D], label: str = "
 
 
 def mark_subject(objects: list[Object3D], focus: np.ndarray) -> None:
-    """The object the capture was aimed at is the likely subject."""
+    """The object the capture was aimed at is the likely subject; it moves to the front,
+    the others follow by score."""
     index = focus_cluster([Cluster(o.points, o.box, None) for o in objects], focus)
     if index is not None:
         objects[index].likely_subject = True
+    objects.sort(key=lambda o: (not o.likely_subject, -o.score))
 
 
 def attach_faces(objects: list[Object3D], faces: list[tuple[int, Face]], views: list[View],
@@ -170,12 +172,12 @@ def attach_faces(objects: list[Object3D], faces: list[tuple[int, Face]], views: 
 
 def to_records(objects: list[Object3D], T_reference: np.ndarray, K: Intrinsics
                ) -> list[dict[str, Any]]:
-    """detections.json's `objects` (DESIGN.md §2), ids in order of likely subject first."""
+    """detections.json's `objects` (DESIGN.md §2), in the order of `objects`."""
     from photoagent.reasoning.vocabulary import canonical
 
     counts: dict[str, int] = {}
     records = []
-    for o in sorted(objects, key=lambda o: (not o.likely_subject, -o.score)):
+    for o in objects:
         base = canonical(o.label).replace(" ", "_")
         counts[base] = counts.get(base, 0) + 1
         placed = box_in_view(o.box, T_reference, K)
