@@ -73,9 +73,16 @@ def canonical(word: str) -> str:
     return next((c for form, c in SURFACE_FORMS if form == text), text)
 
 
+# Nouns that are also verbs, read as verbs before these words ("can you", "box in").
+VERB_BEFORE = {"can": ("you", "i", "we", "it", "the robot"), "box": ("in", "up")}
+
+
 def object_mentions(text: str) -> list[tuple[int, str, str]]:
     """The object nouns in `text`, in order: (character offset, words, canonical noun)."""
     lowered = text.lower()
+    for verb, followers in VERB_BEFORE.items():
+        pattern = rf"(?<![a-z-]){verb}(?= (?:{'|'.join(followers)})\b)"
+        lowered = re.sub(pattern, lambda m: "#" * len(m.group(0)), lowered)
     taken = [False] * len(lowered)
     found = []
     for form, noun in SURFACE_FORMS:
