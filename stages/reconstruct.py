@@ -106,8 +106,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         **init_report,
         background=background.tolist(),
         init_points=init_count,
-        metric=(init_report.get("frame") == "aligned"
-                or (capture.model_extra.get("metric", True) and not init_report.get("frame"))),
+        # SfM poses are metric only when aligned to known camera positions.
+        metric=(init_report["frame"] == "aligned" if "frame" in init_report
+                else capture.model_extra.get("metric", True)),
         resolution=[K.width, K.height],
         train={"iterations": rc["iterations"], "seconds": round(train_seconds, 2),
                "final_loss": result.losses[-1] if result.losses else None,
