@@ -41,16 +41,14 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
     focus = cv.focus()
     distance = cv.distance_to(focus)
     radius = dc["discovery"]["focus_radius_fraction"] * distance
-    discovery = d.discover_clusters(list(views.values()), K, focus, radius,
+    discovery = d.discover_clusters(views, K, focus, radius,
                                     _in_world_units(dc["discovery"], world, distance))
-    index = list(views)  # frame index of each loaded view
-    view_list = list(views.values())
     instruction = inputs.run_field("instruction") or ""
     nouns = [noun for _, _, noun in object_mentions(instruction)]
     backend = _backend(dc, capture)
     if backend == "sim":
-        observations = _sim_observations(capture, inputs, index, K)
-        objects = d.from_masks(observations, view_list, K, discovery, dc["min_pixels"])
+        observations = _sim_observations(capture, inputs, list(views), K)
+        objects = d.from_masks(observations, views, K, discovery, dc["min_pixels"])
     elif backend == "owlvit":
         from photoagent.perception.owlvit import OwlViT
 
@@ -59,9 +57,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
         if not queries:
             raise InputError("detect: the owlvit backend needs something to look for: an "
                              "instruction naming an object, or detect.owlvit.queries")
-        observations = [o for i, v in enumerate(view_list)
-                        for o in detector.observe(v.rgb, queries, i)]
-        objects = d.from_boxes(observations, view_list, K, discovery.clusters, "owlvit")
+        observations = [o for i, v in views.items() for o in detector.observe(v.rgb, queries, i)]
+        objects = d.from_boxes(observations, views, K, discovery.clusters, "owlvit")
         objects += d.from_clusters(discovery.clusters, objects)
     else:
         objects = d.from_clusters(discovery.clusters, [])
@@ -75,11 +72,6 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
         subject = next(o for o in objects if o.likely_subject)
         subject.label = nouns[0] if nouns else "subject"
         subject.source = "assumed"
-    if dc["faces"]:
-        from photoagent.perception.faces import detect_faces
-
-        faces = [(i, f) for i, v in enumerate(view_list) for f in detect_faces(v.rgb)]
-        d.attach_faces(objects, faces, view_list, K)
     if backend != "geometric":
         missing = [n for n in nouns if not any(same_object(o.label, n) for o in objects)]
         if missing:
@@ -87,9 +79,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
             raise InputError(f"run.yaml: the instruction {instruction!r} names "
                              f"{', '.join(repr(m) for m in missing)}, but the {backend} "
                              f"backend found only: {found}")
-    for o in objects:  # views are positions in view_list: report frame indices
-        o.views = [index[v] for v in o.views]
-        o.faces = [(index[v], f) for v, f in o.faces]
+    if dc["faces"]:
+        from photoagent.perception.faces import detect_faces
+
+        faces = [(i, f) for i, v in views.items() for f in detect_faces(v.rgb)]
+        d.attach_faces(objects, faces, views, K)
     reference = cv.reference
     records = d.to_records(objects, cv.poses[reference], K)
     _write_overlay(output_dir / "overlay.png", views[reference].rgb, records, objects,
@@ -163,7 +157,7 @@ def _load_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: Captur
     return views, K, "world model"
 
 
-def _sim_observations(capture: CaptureArtifact, inputs: StageInputs, index: list[int],
+def _sim_observations(capture: CaptureArtifact, inputs: StageInputs, frames: list[int],
                       K: Intrinsics):
     """The sim annotator: instance masks and labels (never the true boxes)."""
     import cv2
@@ -172,7 +166,7 @@ def _sim_observations(capture: CaptureArtifact, inputs: StageInputs, index: list
 
     truth = json.loads(inputs.file(capture.model_extra["truth"]).read_text())
     observations = []
-    for position, frame in enumerate(index):
+    for frame in frames:
         path = inputs.file(f"capture/truth/instance/{frame:04d}.png")
         instance = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if instance is None or instance.shape[:2] != (K.height, K.width):
@@ -181,7 +175,7 @@ def _sim_observations(capture: CaptureArtifact, inputs: StageInputs, index: list
         for obj in truth["objects"]:
             facing = obj.get("facing_yaw_deg")
             observations.append(Observation(
-                view=position, label=obj["label"], score=1.0, mask=instance == obj["index"],
+                view=frame, label=obj["label"], score=1.0, mask=instance == obj["index"],
                 track=obj["index"], facing_yaw=None if facing is None else math.radians(facing)))
     return observations
 

@@ -11,7 +11,13 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
-from photoagent.artifacts import CaptureArtifact, ExecuteArtifact, IntentArtifact, Pose
+from photoagent.artifacts import (
+    CaptureArtifact,
+    ExecuteArtifact,
+    IntentArtifact,
+    Pose,
+    ReconstructArtifact,
+)
 from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics
 from photoagent.rundir import load_artifact
@@ -180,7 +186,6 @@ def render_world(
     def body() -> None:
         import torch
 
-        from photoagent.artifacts import ReconstructArtifact
         from photoagent.images import write_depth, write_rgb
         from photoagent.world.gaussians import read_ply
         from photoagent.world.rasterize import render
@@ -190,7 +195,8 @@ def render_world(
         capture = load_artifact(run, CaptureArtifact)
         world = load_artifact(run, ReconstructArtifact)
         K = Intrinsics.from_json(capture.intrinsics.model_dump())
-        T = read_pose_file(pose) if pose is not None else _spherical_pose(capture, spherical)
+        T = (read_pose_file(pose) if pose is not None
+             else _spherical_pose(capture, world, spherical))
         gaussians, _ = read_ply(run / world.model_extra["gaussians"])
         background = torch.tensor(world.model_extra["background"], dtype=torch.float32)
         with torch.no_grad():
@@ -204,18 +210,21 @@ def render_world(
     guarded(body)
 
 
-def _spherical_pose(capture: CaptureArtifact, text: str) -> np.ndarray:
-    """A pose around the capture focus; azimuth 0 is the reference view's side."""
+def _spherical_pose(capture: CaptureArtifact, world: ReconstructArtifact, text: str
+                    ) -> np.ndarray:
+    """A pose around the capture focus (of the poses the world model was built with);
+    azimuth 0 is the reference view's side."""
     import math
 
-    from photoagent.geometry import Spherical, optical_axes_convergence, spherical_to_look_at
+    from photoagent.geometry import Spherical, spherical_to_look_at
+    from photoagent.views import capture_views
 
     try:
         rho, theta, phi = (float(v) for v in text.split(","))
     except ValueError:
         raise InputError(f"--spherical {text!r}: expected RHO,THETA_DEG,PHI_DEG") from None
-    poses = [np.array(f.T_world_cam) for f in capture.frames if f.T_world_cam is not None]
-    focus = optical_axes_convergence(poses)
-    reference = poses[getattr(capture, "reference_view", 0)][:3, 3] - focus
+    views = capture_views(capture, world)
+    focus = views.focus()
+    reference = views.poses[views.reference][:3, 3] - focus
     psi = math.atan2(reference[1], reference[0])
     return spherical_to_look_at(focus, Spherical(rho, math.radians(theta), math.radians(phi)), psi)

@@ -37,7 +37,7 @@ class View:
 class Observation:
     """One object in one view, as a labelling backend reports it."""
 
-    view: int
+    view: int  # the capture frame
     label: str
     score: float
     mask: np.ndarray | None = None  # [H, W] bool, when the backend segments
@@ -53,25 +53,25 @@ class Object3D:
     source: str  # the backend that labelled it: sim, owlvit, assumed, geometric
     points: np.ndarray  # [N, 3] world, the surface seen
     box: Box3D
-    views: list[int]
+    views: list[int]  # the capture frames that saw it
     truncated: bool = False  # cut by the image border in every view that saw it
     facing_yaw: float | None = None  # radians
-    faces: list[tuple[int, Face]] = field(default_factory=list)
+    faces: list[tuple[int, Face]] = field(default_factory=list)  # (frame, face)
     likely_subject: bool = False
 
 
-def discover_clusters(views: list[View], K: Intrinsics, focus: np.ndarray, radius: float,
+def discover_clusters(views: dict[int, View], K: Intrinsics, focus: np.ndarray, radius: float,
                       conf: dict[str, Any]) -> Discovery:
     """Geometric discovery over the points of every view's depth (every other pixel)."""
     clouds = []
-    for view in views:
+    for view in views.values():
         mask = np.zeros(view.depth.shape, bool)
         mask[::2, ::2] = True
         clouds.append(mask_points(mask, view.depth, view.T_world_cam, K, erode_px=0))
     return discover(np.concatenate(clouds), focus, radius, conf)
 
 
-def from_masks(observations: list[Observation], views: list[View], K: Intrinsics,
+def from_masks(observations: list[Observation], views: dict[int, View], K: Intrinsics,
                discovery: Discovery, min_pixels: int) -> list[Object3D]:
     """Objects from per-view masks tracked across views (the sim backend)."""
     heights = [p["height"] for p in discovery.planes if p["horizontal"]]
@@ -93,7 +93,7 @@ def from_masks(observations: list[Observation], views: list[View], K: Intrinsics
     return objects
 
 
-def from_boxes(observations: list[Observation], views: list[View], K: Intrinsics,
+def from_boxes(observations: list[Observation], views: dict[int, View], K: Intrinsics,
                clusters: list[Cluster], source: str, merge_distance: float = 0.05
                ) -> list[Object3D]:
     """Objects from per-view boxes (an open-vocabulary detector): each box takes the
@@ -127,29 +127,28 @@ def from_boxes(observations: list[Observation], views: list[View], K: Intrinsics
     return objects
 
 
-def from_clusters(clusters: list[Cluster], taken: list[Object3D], label: str = "object"
-                  ) -> list[Object3D]:
+def from_clusters(clusters: list[Cluster], taken: list[Object3D]) -> list[Object3D]:
     """Clusters no labelled object explains, as unlabelled objects."""
     out = []
     for c in clusters:
         if any(np.linalg.norm(o.box.center - c.box.center) < 0.5 * np.max(c.box.extent)
                for o in taken):
             continue
-        out.append(Object3D(label, 0.0, "geometric", c.points, c.box, []))
+        out.append(Object3D("object", 0.0, "geometric", c.points, c.box, []))
     return out
 
 
 def mark_subject(objects: list[Object3D], focus: np.ndarray) -> None:
     """The object the capture was aimed at is the likely subject; it moves to the front,
     the others follow by score."""
-    index = focus_cluster([Cluster(o.points, o.box, None) for o in objects], focus)
+    index = focus_cluster([o.box for o in objects], focus)
     if index is not None:
         objects[index].likely_subject = True
     objects.sort(key=lambda o: (not o.likely_subject, -o.score))
 
 
-def attach_faces(objects: list[Object3D], faces: list[tuple[int, Face]], views: list[View],
-                 K: Intrinsics) -> None:
+def attach_faces(objects: list[Object3D], faces: list[tuple[int, Face]],
+                 views: dict[int, View], K: Intrinsics) -> None:
     """Give each face to the object whose projected box holds its centre in that view,
     and set the object's facing from its faces (when no backend gave one)."""
     for view, face in faces:

@@ -16,7 +16,6 @@ from photoagent.perception.lift import Box3D, robust_box
 class Cluster:
     points: np.ndarray  # [N, 3] world
     box: Box3D
-    support_z: float | None  # height of the horizontal plane it stands on, when found
 
 
 @dataclass(frozen=True)
@@ -60,8 +59,7 @@ def discover(points: np.ndarray, focus: np.ndarray, radius: float, conf: dict[st
         members = remaining[labels == label]
         if len(members) < conf["min_cluster_points"]:
             continue
-        support = support_below(members, heights)
-        clusters.append(Cluster(members, robust_box(members, support), support))
+        clusters.append(Cluster(members, robust_box(members, support_below(members, heights))))
     clusters.sort(key=lambda c: float(np.linalg.norm(c.box.center - focus)))
     return Discovery(clusters, planes)
 
@@ -73,11 +71,11 @@ def support_below(points: np.ndarray, heights: list[float]) -> float | None:
     return max(below) if below else None
 
 
-def focus_cluster(clusters: list[Cluster], focus: np.ndarray) -> int | None:
-    """Index of the cluster where the capture was aimed: the one whose box is nearest
-    the point the optical axes converge on (0 inside the box)."""
-    if not clusters:
+def focus_cluster(boxes: list[Box3D], focus: np.ndarray) -> int | None:
+    """Index of the box where the capture was aimed: the one nearest the point the
+    optical axes converge on (0 inside the box)."""
+    if not boxes:
         return None
-    gaps = [float(np.linalg.norm(np.maximum(np.abs(focus - c.box.center) - c.box.extent / 2, 0)))
-            for c in clusters]
+    gaps = [float(np.linalg.norm(np.maximum(np.abs(focus - b.center) - b.extent / 2, 0)))
+            for b in boxes]
     return int(np.argmin(gaps))

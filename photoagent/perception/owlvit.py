@@ -16,7 +16,6 @@ from photoagent.perception.detect import Observation
 class OwlViT:
     def __init__(self, model_dir: Path, threshold: float) -> None:
         try:
-            import torch
             from transformers import OwlViTForObjectDetection, OwlViTProcessor
         except ImportError:
             raise InputError("detect.owlvit.model is set but transformers is not installed: "
@@ -24,7 +23,6 @@ class OwlViT:
         if not (model_dir / "config.json").exists():
             raise InputError(f"detect.owlvit.model: {model_dir} holds no config.json "
                              "(expected a local OWL-ViT checkpoint directory)")
-        self._torch = torch
         self.processor = OwlViTProcessor.from_pretrained(model_dir, local_files_only=True)
         self.model = OwlViTForObjectDetection.from_pretrained(model_dir, local_files_only=True)
         self.model.eval()
@@ -32,7 +30,8 @@ class OwlViT:
 
     def observe(self, rgb: np.ndarray, queries: list[str], view: int) -> list[Observation]:
         """Boxes in one RGB view [H, W, 3] for each text query, above the threshold."""
-        torch = self._torch
+        import torch
+
         inputs = self.processor(text=[[f"a photo of a {q}" for q in queries]], images=rgb,
                                 return_tensors="pt", padding=True, truncation=True)
         with torch.no_grad():
