@@ -67,7 +67,7 @@ sysdeps:
 %/detect/detections.json: %/run.yaml %/capture/capture.json %/reconstruct/reconstruct.json
 	$(PA) detect $*
 
-%/parse-intent/intent.json: %/run.yaml %/capture/capture.json %/detect/detections.json
+%/parse-intent/intent.json: %/run.yaml %/capture/capture.json %/reconstruct/reconstruct.json %/detect/detections.json
 	$(PA) parse-intent $*
 
 %/solve/solve.json: %/capture/capture.json %/reconstruct/reconstruct.json %/detect/detections.json %/parse-intent/intent.json

@@ -89,9 +89,29 @@ detect:
     cluster_eps: 0.025
     cluster_min_points: 8
     min_cluster_points: 40
-parse-intent: {}
+parse-intent:
+  backend: offline           # offline (the photographer's vocabulary), openai (config lmm), replay
+  instruction: null          # overrides run.yaml's instruction for this stage (--instruction)
+  reference: null            # a reference photo to compose like (--reference IMAGE)
+  replay_from: null          # LMM records to replay; default: this run's parse-intent/lmm
+  prompt: parse_intent.v1    # photoagent/reasoning/prompts/<prompt>.md and .user.md
+
+lmm:
+  # Any OpenAI-compatible chat-completions server: OpenAI (GPT-4.1, as in the paper) or a
+  # local vLLM / Ollama / llama.cpp server (set base_url, e.g. http://localhost:8000/v1).
+  base_url: null             # null: $OPENAI_BASE_URL, else api.openai.com
+  model: gpt-4.1
+  api_key_env: OPENAI_API_KEY  # the environment variable holding the key
+  timeout_s: 60.0
+  max_attempts: 3            # a malformed answer, a timeout or a 5xx is retried this often
+  backoff_s: 1.0             # wait before the second attempt, doubled after each
+  temperature: 0.0
 
 solve:
+  arm: auto                  # auto: the simulated arm for sim captures, else none (no check)
+  # Tried in order when T* is out of reach: rho changes first, then phi changes.
+  alternatives_rho_fraction: [0.1, 0.2, 0.35]
+  alternatives_phi_deg: [5.0, 10.0, 20.0, 30.0]
   servo:
     max_shift_fraction: 0.05   # one update moves the anchor by at most 5% of the image width
     tolerance_px: 0.5

@@ -30,3 +30,15 @@ class StageBusy(PhotoAgentError):
     """Another process holds the lock of this stage in this run directory."""
 
     exit_code = 4
+
+
+class Unreachable(PhotoAgentError):
+    """No reachable, collision-free pose for the configured arm near the one asked for."""
+
+    exit_code = 6
+
+
+class LMMError(PhotoAgentError):
+    """The model refused, or gave no valid answer within the allowed attempts."""
+
+    exit_code = 5

@@ -7,6 +7,7 @@ does lives in its own module (stages/<name>.py), found through the registry.
 
 from __future__ import annotations
 
+import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -96,7 +97,8 @@ def update_run_spec(
 ) -> RunSpec:
     """Create run.yaml or update the given fields; it is rewritten only when it changes, so
     Make does not see it as newer for nothing. A new run without a scene or a source gets
-    the embedded default (config `run:`)."""
+    the embedded default (config `run:`); a new sim run without an instruction gets its
+    scene's."""
     given = {
         k: v
         for k, v in dict(scene=scene, source=source, instruction=instruction, seed=seed).items()
@@ -110,6 +112,10 @@ def update_run_spec(
         base: dict[str, Any] = {}
         if scene is None and source is None:
             base = dict(load_config()["run"])
+        elif scene is not None and instruction is None:
+            from photoagent.sim.scene import load_scene
+
+            base = {"instruction": load_scene(scene).instruction}  # the scene's own
         updated = RunSpec.model_validate({**base, **given})
     if updated != spec:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -170,7 +176,14 @@ def _stage_command(name: str) -> Callable[..., None]:
         seed: SeedOpt = None,
     ) -> None:
         def body() -> None:
+            nonlocal instruction
             overrides = [*(override or []), *_flag_overrides(name, ctx.args)]
+            own_flags = dict(get_stage(name).flags) if is_implemented(name) else {}
+            if instruction is not None and "--instruction" in own_flags:
+                # This stage takes the instruction for itself, leaving run.yaml (and the
+                # stages that read it) as they are.
+                overrides.append(_flag_override(own_flags["--instruction"], instruction))
+                instruction = None
             update_run_spec(run, scene, source, instruction, seed)
             _run_one(name, run, config, overrides, force)
 
@@ -189,10 +202,15 @@ def _flag_overrides(name: str, args: list[str]) -> list[str]:
         if flag not in flags:
             known = ", ".join(flags) or "none"
             raise InputError(f"{name}: unknown option {flag!r} (its own flags: {known})")
-        overrides.append(f"{flags[flag]}={value}")
+        overrides.append(_flag_override(flags[flag], value))
     if len(args) % 2:
         raise InputError(f"{name}: option {args[-1]!r} needs a value")
     return overrides
+
+
+def _flag_override(key: str, value: str) -> str:
+    """A flag's value is text (a path, a sentence): quoted, so YAML reads it as written."""
+    return f"{key}={json.dumps(value)}"
 
 
 def _stage_help(name: str) -> str:

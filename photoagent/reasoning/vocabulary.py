@@ -23,7 +23,8 @@ OBJECT_NOUNS: dict[str, tuple[str, ...]] = {
     "doll": ("toy", "figure", "figurine", "puppet"),
     "block": ("cube",),
     "person": ("girl", "boy", "man", "woman", "child", "kid", "lady", "guy", "people",
-               "human", "model", "subject", "reader", "speaker", "presenter", "portrait"),
+               "human", "model", "subject", "reader", "speaker", "presenter", "portrait",
+               "men", "women", "children"),
     "shelf": ("bookshelf", "bookcase", "shelving", "rack"),
     "backdrop": ("background", "wall"),
     "whiteboard": ("board", "blackboard"),
@@ -64,6 +65,8 @@ def _surface_forms() -> list[tuple[str, str]]:
 
 
 SURFACE_FORMS = _surface_forms()
+PLURAL_FORMS = frozenset(_plural(w) for c, others in OBJECT_NOUNS.items() for w in (c, *others)
+                         if _plural(w) != w) | {"people", "men", "women", "children"}
 
 
 def canonical(word: str) -> str:
@@ -91,6 +94,11 @@ def object_mentions(text: str) -> list[tuple[int, str, str]]:
                 taken[m.start():m.end()] = [True] * (m.end() - m.start())
                 found.append((m.start(), m.group(0), noun))
     return sorted(found)
+
+
+def is_plural(words: str) -> bool:
+    """Whether the words of a mention ("teddies", "toys") name several objects."""
+    return words.lower() in PLURAL_FORMS
 
 
 def same_object(label: str, noun: str) -> bool:

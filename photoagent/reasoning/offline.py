@@ -1,0 +1,495 @@
+"""The offline planner: a deterministic reading of the photographer's vocabulary
+(photoagent/reasoning/lexicon.py) against the detections, giving the anchor, g and the
+critic's criteria with the reasoning in the sections of the Sec. III-B prompt.
+
+Reading an instruction: object nouns (vocabulary.py) and lexicon phrases are found in the
+text; the instruction is cut into clauses at "and", commas and semicolons, and a
+placement phrase belongs to the object of its clause ("centre the cup and put the can in
+the upper-right quadrant"). The anchor is the first named object that was detected (the
+head of "X's Y" is Y); a plural naming several detections frames them as a group. Words
+that are neither nouns, lexicon phrases nor filler are reported, not ignored.
+
+Geometry: the framed part of the anchor (a figure's top share for close shots) gives the
+distance for the shot's target fill; s = rho0 / rho. When a second object must land in
+a region of the frame, or another object hides the anchor, a small search over theta,
+phi and rho near the worded view finds the closest view that satisfies it.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from photoagent.artifacts import Constraints, DetectedObject
+from photoagent.errors import InputError
+from photoagent.geometry import Intrinsics, Spherical, camera_center, project
+from photoagent.reasoning.intent import Criteria, Diagnosis, Placement, Plan, Reasoning
+from photoagent.reasoning.lexicon import (
+    FILLER,
+    PERSON_PRONOUNS,
+    PLACES,
+    SHOTS,
+    TERMS,
+    Term,
+)
+from photoagent.reasoning.solver import AnchorFrame, anchor_frame, pose_at
+from photoagent.reasoning.vocabulary import canonical, is_plural, object_mentions, same_object
+
+FIGURES = ("person", "doll")  # labels framed from the top for close shots
+_CLAUSE_BREAK = re.compile(r",|;|\band\b|\bthen\b|\bwhile\b|\bbut\b")
+_MIN_CAMERA_HEIGHT = 0.05  # above the anchor's bottom (its support), m
+
+
+@dataclass(frozen=True)
+class PlannerScene:
+    """The planner's Z: detections, the camera and the reference view."""
+
+    objects: list[DetectedObject]  # subject first (detect's order)
+    K: Intrinsics
+    T_reference: np.ndarray  # [4, 4] T_world_cam of the view the detections refer to
+    servo: dict[str, Any]  # the solve.servo config
+
+
+@dataclass(frozen=True)
+class Composition:
+    """A reference photo's measured composition (photoagent/reasoning/reference.py)."""
+
+    center_uv: tuple[float, float]
+    fill: float  # share of the frame's limiting side the dominant subject spans
+    horizon_tilt_deg: float | None
+
+
+@dataclass
+class _Hit:
+    start: int
+    end: int
+    clause: int
+    term: Term | None = None  # a lexicon phrase
+    noun: str = ""  # an object mention
+    words: str = ""
+
+
+@dataclass
+class _Parsed:
+    text: str
+    mentions: list[_Hit]
+    terms: list[_Hit]
+    unknown: list[str]
+
+
+def parse(instruction: str) -> _Parsed:
+    """Nouns, lexicon phrases and unknown words of an instruction, with their clauses."""
+    text = instruction.lower().replace("-", " ").replace("\u2019", "'")
+    breaks = [m.start() for m in _CLAUSE_BREAK.finditer(text)]
+
+    def clause(at: int) -> int:
+        return sum(1 for b in breaks if b < at)
+
+    mentions = [_Hit(start, start + len(words), clause(start), noun=noun, words=words)
+                for start, words, noun in object_mentions(text)]
+    phrases = sorted(((p, t) for t in TERMS for p in t.phrases), key=lambda pt: -len(pt[0]))
+    taken = [False] * len(text)
+    terms = []
+    for phrase, term in phrases:
+        for m in re.finditer(rf"(?<![a-z']){re.escape(phrase)}(?![a-z])", text):
+            if not any(taken[m.start():m.end()]):
+                taken[m.start():m.end()] = [True] * (m.end() - m.start())
+                terms.append(_Hit(m.start(), m.end(), clause(m.start()), term=term))
+    terms.sort(key=lambda h: h.start)
+    covered = taken[:]
+    for h in mentions:
+        covered[h.start:h.end] = [True] * (h.end - h.start)
+    unknown = []
+    for m in re.finditer(r"[a-z0-9/]+(?:'[a-z]+)?", text):
+        word = re.sub(r"'s$", "", m.group(0))
+        if not covered[m.start()] and word not in FILLER and not word.isdigit():
+            unknown.append(word)
+    return _Parsed(text, mentions, terms, list(dict.fromkeys(unknown)))
+
+
+@dataclass
+class _Subject:
+    anchor: DetectedObject
+    members: list[DetectedObject]  # the anchor alone, or a group
+    named: str  # how the instruction named it
+    not_found: list[str] = field(default_factory=list)
+
+
+def _resolve_subject(parsed: _Parsed, objects: list[DetectedObject]) -> _Subject:
+    order = list(parsed.mentions)
+    for i in range(len(order) - 1):  # "the cleaning robot's cabin": the cabin is the head
+        if parsed.text[order[i].end:order[i].end + 2] == "'s":
+            order[i], order[i + 1] = order[i + 1], order[i]
+    not_found = []
+    for mention in order:
+        matches = [o for o in objects if same_object(o.label, mention.noun)]
+        if not matches:
+            not_found.append(mention.noun)
+            continue
+        members = matches if is_plural(mention.words) and len(matches) > 1 else matches[:1]
+        return _Subject(members[0], members, mention.words, not_found)
+    if not_found:
+        found = ", ".join(sorted({o.label for o in objects}))
+        raise InputError(f"the instruction names {', '.join(map(repr, not_found))}, but the "
+                         f"detections hold only: {found}")
+    words = set(re.findall(r"[a-z]+", parsed.text))
+    if words & PERSON_PRONOUNS:
+        people = [o for o in objects if canonical(o.label) == "person"]
+        if people:
+            return _Subject(people[0], people[:1], "a pronoun for a person")
+    return _Subject(objects[0], objects[:1], "no object named: detect's likely subject")
+
+
+def _box(members: list[DetectedObject]) -> tuple[np.ndarray, np.ndarray]:
+    """Union of the members' world boxes: (low [3], high [3])."""
+    lows = [np.subtract(o.center_world, np.divide(o.extent, 2)) for o in members]
+    highs = [np.add(o.center_world, np.divide(o.extent, 2)) for o in members]
+    return np.min(lows, axis=0), np.max(highs, axis=0)
+
+
+def _group_facing(members: list[DetectedObject]) -> float | None:
+    """A subject's facing (rad): a group's mean direction, or for a pair facing each other
+    the first one's (so their profile view, theta = +-90 deg, shows both faces)."""
+    yaws = [math.radians(o.facing_yaw_deg) for o in members if o.facing_yaw_deg is not None]
+    if len(yaws) != len(members) or not yaws:
+        return None
+    mean = np.array([sum(math.cos(y) for y in yaws), sum(math.sin(y) for y in yaws)])
+    if np.linalg.norm(mean) < 0.5 * len(yaws):
+        return yaws[0]
+    return math.atan2(mean[1], mean[0])
+
+
+@dataclass
+class _Slots:
+    values: dict[str, Any] = field(default_factory=dict)
+    why: dict[str, str] = field(default_factory=dict)
+    soft: dict[str, bool] = field(default_factory=dict)
+
+    def offer(self, slot: str, value: Any, why: str, soft: bool) -> None:
+        if slot in self.values and (soft or not self.soft[slot]):
+            return  # the first explicit word wins; mood words never override one
+        self.values[slot], self.why[slot], self.soft[slot] = value, why, soft
+
+
+def plan(instruction: str, scene: PlannerScene, reference: Composition | None = None) -> Plan:
+    """The offline answer for `instruction` in `scene`."""
+    if not scene.objects:
+        raise InputError("detections.json has no objects to photograph")
+    parsed = parse(instruction)
+    subject = _resolve_subject(parsed, scene.objects)
+    anchor, members = subject.anchor, subject.members
+    group_ids = {o.id for o in members}
+    notes: list[str] = []
+
+    # Slots from the words: global ones, and placements bound to their clause's object.
+    slots = _Slots()
+    placed: dict[str, tuple[str, str]] = {}  # object id -> (place name, why)
+    for hit in parsed.terms:
+        assert hit.term is not None
+        for slot, value in hit.term.sets.items():
+            why = f"'{parsed.text[hit.start:hit.end]}': {hit.term.why}"
+            if slot == "place" and not hit.term.soft:
+                target = _clause_object(parsed, hit.clause, scene.objects)
+                key = anchor.id if target is None or target.id in group_ids else target.id
+                placed.setdefault(key, (value, why))
+            else:
+                slots.offer(slot, value, why, hit.term.soft)
+    if anchor.id in placed:
+        slots.offer("place", placed.pop(anchor.id)[0], "explicit", False)
+
+    figure = all(canonical(o.label) in FIGURES for o in members)
+    facing = _group_facing(members)
+    low, high = _box(members)
+    shot_name = slots.values.get("shot", "full" if figure or len(members) > 1 else "medium")
+    if "shot" not in slots.values:
+        notes.append(f"no shot size given: a {shot_name} shot")
+    shot = SHOTS[shot_name]
+    fill = shot.fill
+
+    # The framed part: a figure's top share for close shots, else the whole box.
+    point = (low + high) / 2
+    height = float(high[2] - low[2])
+    if figure and len(members) == 1 and shot.figure_part < 1.0:
+        height *= shot.figure_part
+        point = np.array([point[0], point[1], high[2] - height / 2])
+        notes.append(f"a {shot_name} of a figure frames its top {shot.figure_part:.0%}")
+
+    frame = anchor_frame(point, facing, scene.T_reference)
+    reference_azimuth = _azimuth_of_reference(frame, scene.T_reference)
+    theta_deg = _theta(slots, frame, reference_azimuth, facing is not None, notes)
+    phi_deg = float(slots.values.get("phi_deg", np.clip(
+        _elevation_of_reference(frame, scene.T_reference), 5.0, 35.0)))
+    if "phi_deg" not in slots.values:
+        notes.append(f"no angle given: the first view's elevation, kept within 5-35 deg "
+                     f"({phi_deg:.0f} deg)")
+
+    uv, anchor_region, place_name = _anchor_placement(slots, theta_deg, figure, shot_name,
+                                                      facing is not None)
+    if reference is not None:
+        uv, fill = reference.center_uv, reference.fill
+        anchor_region, place_name = None, "as in the reference"
+        notes.append(f"the reference photo sets the placement ({uv[0]:.2f}, {uv[1]:.2f}) "
+                     f"and the fill {fill:.2f}"
+                     + ("" if reference.horizon_tilt_deg is None else
+                        f"; its horizon tilts {reference.horizon_tilt_deg:.1f} deg, but the "
+                        "camera keeps zero roll (DESIGN.md §3)"))
+
+    rho = _rho_for_fill(low, high, height, fill, frame, theta_deg, phi_deg, scene.K)
+    phi_deg = _keep_above_support(frame, rho, phi_deg, float(low[2]), notes)
+
+    secondaries = [Placement(object=oid, u=PLACES[name].uv[0], v=PLACES[name].uv[1],
+                             region=list(PLACES[name].region), name=name)
+                   for oid, (name, _) in placed.items() if PLACES[name].uv is not None]
+    explicit_direction = "theta_deg" in slots.values and not slots.soft["theta_deg"]
+    x = Spherical(rho, math.radians(theta_deg), math.radians(phi_deg))
+    x, view_notes = _adjust_view(x, frame, uv, scene, members, secondaries,
+                                 15.0 if explicit_direction else 40.0, float(low[2]))
+    notes += view_notes
+
+    others = [o for o in scene.objects if o.id not in group_ids]
+    criteria = Criteria(
+        shot=shot_name, target_fill=round(fill, 4), anchor_whole=shot.whole,
+        in_frame=[o.id for o in members] + [p.object for p in secondaries],
+        placements=[Placement(object=anchor.id, u=uv[0], v=uv[1],
+                              region=None if anchor_region is None else list(anchor_region),
+                              name=place_name), *secondaries],
+        min_elevation_deg=60.0 if phi_deg >= 60 else None,
+    )
+    g = Constraints(u=round(uv[0], 4), v=round(uv[1], 4), s=round(frame.rho0 / x.rho, 5),
+                    theta_deg=round(math.degrees(x.theta), 3),
+                    phi_deg=round(math.degrees(x.phi), 3))
+    if parsed.unknown:
+        notes.append(f"words not understood (no effect): {', '.join(parsed.unknown)}")
+    reasoning = _reasoning(instruction, subject, others, slots, placed, g, x, frame, shot_name,
+                           place_name, scene)
+    return Plan(anchor=anchor.id, anchor_point_world=[round(float(v), 5) for v in frame.point],
+                anchor_facing_yaw_deg=None if facing is None else math.degrees(facing),
+                group=[o.id for o in members] if len(members) > 1 else [],
+                g=g, criteria=criteria, reasoning=reasoning, notes=notes,
+                unknown_words=parsed.unknown)
+
+
+def _clause_object(parsed: _Parsed, clause: int, objects: list[DetectedObject]
+                   ) -> DetectedObject | None:
+    for mention in parsed.mentions:
+        if mention.clause == clause:
+            match = next((o for o in objects if same_object(o.label, mention.noun)), None)
+            if match is not None:
+                return match
+    return None
+
+
+def _azimuth_of_reference(frame: AnchorFrame, T_reference: np.ndarray) -> float:
+    """The reference view's theta around the anchor (deg)."""
+    offset = camera_center(T_reference) - frame.point
+    return math.degrees(math.atan2(offset[1], offset[0]) - frame.psi)
+
+
+def _elevation_of_reference(frame: AnchorFrame, T_reference: np.ndarray) -> float:
+    offset = camera_center(T_reference) - frame.point
+    return math.degrees(math.asin(offset[2] / np.linalg.norm(offset)))
+
+
+def _theta(slots: _Slots, frame: AnchorFrame, reference_azimuth: float, has_front: bool,
+           notes: list[str]) -> float:
+    value = slots.values.get("theta_deg", 0.0)
+    if isinstance(value, str):  # profile / three-quarter: the side nearer the first view
+        magnitude = 90.0 if value == "profile" else 35.0
+        side = math.sin(math.radians(reference_azimuth))
+        value = magnitude if side >= 0 else -magnitude
+    if "theta_deg" not in slots.values:
+        notes.append("no direction given: " + ("from the front" if has_front
+                                                else "from the side it was first seen"))
+    elif not has_front:
+        notes.append("the subject has no known front: directions are taken from the side "
+                     "it was first seen")
+    return float(value)
+
+
+def _anchor_placement(slots: _Slots, theta_deg: float, figure: bool, shot: str,
+                      has_front: bool) -> tuple[tuple[float, float],
+                                                tuple[float, ...] | None, str]:
+    name = slots.values.get("place")
+    if name is None:
+        side_on = abs(math.sin(math.radians(theta_deg))) > 0.5
+        name = "thirds" if has_front and figure and side_on and shot != "wide" else "center"
+    place = PLACES[name]
+    if place.uv is not None:
+        return place.uv, place.region, name
+    # Looking room: the subject's facing points to image left when theta > 0.
+    looks_left = math.sin(math.radians(theta_deg)) > 0 if has_front else False
+    u = 2 / 3 if looks_left else 1 / 3
+    return (u, 0.5), None, "on a third line with looking room" if has_front else "left third line"
+
+
+def _rho_for_fill(low: np.ndarray, high: np.ndarray, height: float, fill: float,
+                  frame: AnchorFrame, theta_deg: float, phi_deg: float, K: Intrinsics
+                  ) -> float:
+    """The distance at which the framed part spans `fill` of the frame's limiting side."""
+    azimuth = frame.psi + math.radians(theta_deg)
+    phi = math.radians(phi_deg)
+    ex, ey = float(high[0] - low[0]), float(high[1] - low[1])
+    across = abs(ex * math.sin(azimuth)) + abs(ey * math.cos(azimuth))
+    along = abs(ex * math.cos(azimuth)) + abs(ey * math.sin(azimuth))
+    vertical = height * math.cos(phi) + along * abs(math.sin(phi))
+    depth = along * math.cos(phi) + height * abs(math.sin(phi))
+    rho = max(vertical * K.fy / (fill * K.height), across * K.fx / (fill * K.width))
+    return rho + 0.5 * depth  # measured to the near side of the part
+
+
+def _keep_above_support(frame: AnchorFrame, rho: float, phi_deg: float, bottom: float,
+                        notes: list[str]) -> float:
+    lowest = (bottom + _MIN_CAMERA_HEIGHT - frame.point[2]) / rho
+    if math.sin(math.radians(phi_deg)) >= lowest:
+        return phi_deg
+    raised = math.degrees(math.asin(float(np.clip(lowest, -1.0, 1.0))))
+    notes.append(f"elevation raised from {phi_deg:.0f} to {raised:.0f} deg to keep the "
+                 "camera above the subject's support")
+    return raised
+
+
+def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
+                 scene: PlannerScene, members: list[DetectedObject],
+                 secondaries: list[Placement], max_theta_deg: float, bottom: float
+                 ) -> tuple[Spherical, list[str]]:
+    """The view nearest `x` where the placed objects land in their regions and nothing
+    hides the anchor; `x` itself when it already does."""
+    by_id = {o.id: o for o in scene.objects}
+    member_ids = {o.id for o in members}
+    low, high = _box(members)
+    blockers = [o for o in scene.objects if o.id not in member_ids
+                and not _boxes_touch(_box([o]), (low, high))]
+
+    def cost(candidate: Spherical) -> tuple[float, float]:
+        T = pose_at(frame, candidate, uv, scene.K, scene.servo)[1].T_world_cam
+        eye = camera_center(T)
+        blocked = _blocked_share(eye, low, high, blockers)
+        miss = 0.0
+        for p in secondaries:
+            miss += _placement_miss(by_id[p.object], p, T, scene.K)
+        return miss + 2.0 * blocked, blocked
+
+    base_cost, blocked = cost(x)
+    if base_cost < 1e-6:
+        return x, []
+    steps = [0.0] + [s * d for d in range(5, int(max_theta_deg) + 1, 5) for s in (1, -1)]
+    phis = [0.0, 10.0, -10.0, 20.0, -20.0]
+    scales = [1.0, 1.2, 1.45, 1.75] if secondaries else [1.0]
+    best, best_key = x, (base_cost, 0.0)
+    for dt, dp, k in itertools.product(steps, phis, scales):
+        phi = x.phi + math.radians(dp)
+        if abs(phi) > math.pi / 2:
+            continue
+        candidate = Spherical(x.rho * k, x.theta + math.radians(dt), phi)
+        if frame.point[2] + candidate.rho * math.sin(phi) < bottom + _MIN_CAMERA_HEIGHT:
+            continue
+        c, _ = cost(candidate)
+        change = (dt / 30) ** 2 + (dp / 30) ** 2 + math.log(k) ** 2
+        key = (round(c, 3), change)
+        if key < best_key:
+            best, best_key = candidate, key
+    notes = []
+    if blocked > 0:
+        notes.append(f"another object hides {blocked:.0%} of the anchor from the worded view")
+    if best is not x:
+        notes.append(
+            f"moved the view by theta {math.degrees(best.theta - x.theta):+.0f} deg, phi "
+            f"{math.degrees(best.phi - x.phi):+.0f} deg, rho x{best.rho / x.rho:.2f} so that "
+            + ("the placed objects land where asked" if secondaries else "the anchor is clear")
+            + (f" (remaining miss {best_key[0]:.2f})" if best_key[0] > 0 else ""))
+    return best, notes
+
+
+def _boxes_touch(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> bool:
+    return bool(np.all(a[0] <= b[1] + 0.005) and np.all(b[0] <= a[1] + 0.005))
+
+
+def _blocked_share(eye: np.ndarray, low: np.ndarray, high: np.ndarray,
+                   blockers: list[DetectedObject]) -> float:
+    """Share of sight lines from `eye` to points of the anchor's box that pass through
+    another object's box."""
+    center = (low + high) / 2
+    half = 0.35 * (high - low)
+    targets = [center] + [center + half * np.array(s)
+                          for s in itertools.product((-1, 1), repeat=3)]
+    blocked = 0
+    for target in targets:
+        if any(_segment_hits_box(eye, target, *_box([o])) for o in blockers):
+            blocked += 1
+    return blocked / len(targets)
+
+
+def _segment_hits_box(a: np.ndarray, b: np.ndarray, low: np.ndarray, high: np.ndarray
+                      ) -> bool:
+    """Slab test of the segment a->b against an axis-aligned box."""
+    d = b - a
+    t0, t1 = 0.0, 1.0
+    for k in range(3):
+        if abs(d[k]) < 1e-12:
+            if a[k] < low[k] or a[k] > high[k]:
+                return False
+            continue
+        ta, tb = (low[k] - a[k]) / d[k], (high[k] - a[k]) / d[k]
+        t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
+        if t0 > t1:
+            return False
+    return True
+
+
+def _placement_miss(obj: DetectedObject, p: Placement, T: np.ndarray, K: Intrinsics) -> float:
+    """0 when the object's centre is inside its region with a margin and its box is in
+    frame; grows with the distance otherwise."""
+    corners = np.array([np.add(obj.center_world, np.multiply(obj.extent, s) / 2)
+                        for s in itertools.product((-1, 1), repeat=3)])
+    uv, z = project(np.vstack([np.array(obj.center_world)[None], corners]), T, K)
+    if np.any(z <= 0):
+        return 10.0
+    norm = K.to_normalized(uv)
+    center = norm[0]
+    u0, v0, u1, v1 = p.region or (p.u, p.v, p.u, p.v)
+    margin = 0.06
+    du = max(u0 + margin - center[0], 0.0, center[0] - (u1 - margin))
+    dv = max(v0 + margin - center[1], 0.0, center[1] - (v1 - margin))
+    outside = np.clip(-norm[1:], 0, None).sum() + np.clip(norm[1:] - 1, 0, None).sum()
+    return float(math.hypot(du, dv) + outside)
+
+
+def _reasoning(instruction: str, subject: _Subject, others: list[DetectedObject],
+               slots: _Slots, placed: dict[str, tuple[str, str]], g: Constraints,
+               x: Spherical, frame: AnchorFrame, shot: str, place: str,
+               scene: PlannerScene) -> Reasoning:
+    anchor = subject.anchor
+    if len(subject.members) > 1:
+        who = f"the group {', '.join(o.id for o in subject.members)}"
+    else:
+        who = anchor.id
+    alignment = (f"'{instruction}' asks for a {shot} of {who} ({subject.named})"
+                 + (f"; not among the detections: {', '.join(subject.not_found)}"
+                    if subject.not_found else ""))
+    in_view = [o.id for o in others if o.model_extra.get("in_reference_view")]
+    words = "; ".join(slots.why[k] for k in ("shot", "phi_deg", "theta_deg", "place")
+                      if k in slots.why) or "no composition words: the defaults"
+    diagnosis = Diagnosis(
+        anchor_choice=f"{anchor.id} ({anchor.label}) is the principal subject: "
+                      f"{subject.named}",
+        occlusions="checked by sight lines from the camera to the anchor's box",
+        distractions=("also in the first view: " + ", ".join(in_view)) if in_view
+        else "nothing else in the first view",
+        correction=words + "".join(f"; {oid} goes to the {name} ({why})"
+                                   for oid, (name, why) in placed.items()),
+    )
+    return Reasoning(
+        intent_scene_alignment=alignment,
+        diagnosis=diagnosis,
+        constraints_2d=(f"anchor at ({g.u:.2f}, {g.v:.2f}) ({place}); s = rho0 / rho = "
+                        f"{frame.rho0:.3f} / {x.rho:.3f} = {g.s:.3f} for a {shot} shot"),
+        constraints_3d=(f"theta {g.theta_deg:.0f} deg from "
+                        + ("the subject's front" if anchor.facing_yaw_deg is not None
+                           or len(subject.members) > 1 else "the first view's side")
+                        + f", phi {g.phi_deg:.0f} deg"),
+    )

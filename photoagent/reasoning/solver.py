@@ -1,0 +1,95 @@
+"""The closed-form solver of Sec. III-C: constraints g = (u*, v*, s, theta, phi) around an
+anchor point to a camera pose, and the quantities the planner and the reflect loop share
+with it. Frames and the spherical parameterisation follow DESIGN.md §3.
+
+- `rho0` is the anchor's depth in the reference view, and rho = rho0 / s;
+- `psi` is the subject's facing yaw, or, for a subject without a front, the azimuth of
+  the reference view around the anchor (theta = 0 is "as first seen");
+- the pose is look-at from the spherical position, then the visual servo that turns the
+  camera in place until the anchor projects to (u*, v*).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from photoagent.geometry import (
+    Intrinsics,
+    ServoResult,
+    Spherical,
+    camera_center,
+    invert,
+    rho_from_scale,
+    servo_to_target,
+    spherical_to_look_at,
+    transform_points,
+)
+
+
+@dataclass(frozen=True)
+class AnchorFrame:
+    """Where the spherical coordinates are measured from."""
+
+    point: np.ndarray  # [3] world: the anchor point a
+    psi: float  # rad: theta = 0 direction (facing, or the reference view's azimuth)
+    rho0: float  # m: the anchor's depth in the reference view
+
+    def to_json(self) -> dict[str, Any]:
+        return {"point_world": [round(float(v), 5) for v in self.point],
+                "psi_deg": round(math.degrees(self.psi), 4), "rho0": round(self.rho0, 5)}
+
+
+def anchor_frame(point: np.ndarray, facing_yaw: float | None, T_reference: np.ndarray
+                 ) -> AnchorFrame:
+    """The anchor frame for a point, the subject's facing (rad, None when it has no
+    front) and the reference view `T_world_cam` [4, 4]."""
+    point = np.asarray(point, dtype=float)
+    if facing_yaw is None:
+        offset = camera_center(T_reference) - point
+        facing_yaw = math.atan2(offset[1], offset[0])
+    depth = float(transform_points(invert(T_reference), point[None])[0, 2])
+    if depth <= 0:
+        raise ValueError("the anchor is behind the reference view")
+    return AnchorFrame(point, facing_yaw, depth)
+
+
+def target_px(u: float, v: float, K: Intrinsics) -> np.ndarray:
+    return K.to_pixels(np.array([u, v]))
+
+
+def pose_at(frame: AnchorFrame, x: Spherical, uv: tuple[float, float], K: Intrinsics,
+            servo: dict[str, Any]) -> tuple[np.ndarray, ServoResult]:
+    """SphericalToPose of Algorithm 1: look-at from x, then the servo to (u*, v*).
+    Returns the look-at pose and the servo result (whose pose is the solution)."""
+    T_look = spherical_to_look_at(frame.point, x, frame.psi)
+    result = servo_to_target(T_look, frame.point, target_px(*uv, K), K,
+                             max_shift_fraction=servo["max_shift_fraction"],
+                             tolerance_px=servo["tolerance_px"], max_updates=servo["max_updates"])
+    return T_look, result
+
+
+def spherical_from_g(frame: AnchorFrame, s: float, theta_deg: float, phi_deg: float
+                     ) -> Spherical:
+    return Spherical(rho_from_scale(frame.rho0, s), math.radians(theta_deg),
+                     math.radians(phi_deg))
+
+
+def reachable_alternatives(x: Spherical, rho_steps: list[float], phi_steps_deg: list[float]
+                           ) -> list[tuple[str, Spherical]]:
+    """Views near `x` to try when it is out of reach: along rho first (nearest first,
+    farther before nearer at equal steps), then along phi."""
+    options: list[tuple[str, Spherical]] = []
+    for step in rho_steps:
+        for sign in (1, -1):
+            rho = x.rho * (1 + sign * step)
+            options.append((f"rho {sign * step:+.0%}", Spherical(rho, x.theta, x.phi)))
+    for step in phi_steps_deg:
+        for sign in (-1, 1):
+            phi = float(np.clip(x.phi + math.radians(sign * step), -math.pi / 2, math.pi / 2))
+            if phi != x.phi:
+                options.append((f"phi {sign * step:+g} deg", Spherical(x.rho, x.theta, phi)))
+    return options

@@ -1,0 +1,151 @@
+"""solve: the closed-form pose of Sec. III-C. From intent.json's anchor point and
+g = (u*, v*, s, theta, phi): rho = rho0 / s, the spherical position of DESIGN.md §3,
+look-at, and the visual servo that places the anchor at (u*, v*); that is T0. When the arm
+is known (the simulated arm for sim captures), T0 is checked for reachability and
+collisions; out of reach, the nearest reachable alternative along rho, then phi, is T*
+(and reported). Writes solve.json and preview.png (the world model's render at T*)."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from photoagent.artifacts import (
+    CaptureArtifact,
+    DetectionsArtifact,
+    IntentArtifact,
+    ReconstructArtifact,
+    SolveArtifact,
+)
+from photoagent.errors import InputError, Unreachable
+from photoagent.geometry import Intrinsics, Spherical
+from photoagent.rundir import StageInputs
+from stages.registry import Stage, register
+
+FOLDER = "solve"
+
+
+def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveArtifact:
+    from photoagent.reasoning.solver import (
+        anchor_frame,
+        pose_at,
+        reachable_alternatives,
+        spherical_from_g,
+    )
+    from photoagent.views import capture_views
+
+    sc = conf["solve"]
+    capture = inputs.artifact(CaptureArtifact)
+    world = inputs.artifact(ReconstructArtifact)
+    detections = inputs.artifact(DetectionsArtifact)
+    intent = inputs.artifact(IntentArtifact)
+    views = capture_views(capture, world)
+    K = views.intrinsics
+    point = intent.model_extra.get("anchor_point_world")
+    facing = intent.model_extra.get("anchor_facing_yaw_deg")
+    if point is None:
+        anchor = next((o for o in detections.objects if o.id == intent.anchor), None)
+        if anchor is None:
+            raise InputError(f"{inputs.run_dir / IntentArtifact.FILE}: field 'anchor' is "
+                             f"{intent.anchor!r}, not an object of detections.json")
+        point, facing = anchor.center_world, anchor.facing_yaw_deg
+    frame = anchor_frame(np.array(point), None if facing is None else math.radians(facing),
+                         views.poses[detections.view])
+    g = intent.g
+    uv = (g.u, g.v)
+    x0 = spherical_from_g(frame, g.s, g.theta_deg, g.phi_deg)
+    T_look, servo = pose_at(frame, x0, uv, K, sc["servo"])
+    T0 = servo.T_world_cam
+
+    arm = _arm_kind(sc["arm"], capture)
+    x_star, result, reach = x0, servo, {"checked": False, "arm": None,
+                                        "reason": "no arm configured (solve.arm)"}
+    if arm == "sim":
+        with _sim_arm(capture, conf["robot"]) as robot:
+            tried = []
+            for change, x in [("as solved", x0), *reachable_alternatives(
+                    x0, sc["alternatives_rho_fraction"], sc["alternatives_phi_deg"])]:
+                candidate = servo if x is x0 else pose_at(frame, x, uv, K, sc["servo"])[1]
+                ik = robot.solve(candidate.T_world_cam)
+                tried.append({"change": change, "x": x.to_json(), "reachable": ik.reachable,
+                              "reason": ik.reason})
+                if ik.reachable:
+                    x_star, result = x, candidate
+                    reach = {"checked": True, "arm": "sim", "reachable": True,
+                             "change": change, "ik": ik.to_json(), "tried": tried}
+                    break
+            else:
+                raise Unreachable(
+                    f"solve: no reachable, collision-free pose near x* = "
+                    f"{_describe(x0)} for the sim arm; tried {len(tried)}: "
+                    + "; ".join(f"{t['change']}: {t['reason']}" for t in tried[:4]))
+    T_star = result.T_world_cam
+    _write_preview(output_dir / "preview.png", inputs, world, T_star, K)
+    return SolveArtifact(
+        T0=T0.tolist(), T_star=T_star.tolist(), x_star=x_star.to_json(),
+        servo={"iterations": result.iterations, "final_error_px": result.final_error_px},
+        T_look_at=T_look.tolist(), x0=x0.to_json(), anchor_frame=frame.to_json(),
+        target_uv=list(uv), reachability=reach, preview=f"{FOLDER}/preview.png",
+    )
+
+
+def _describe(x: Spherical) -> str:
+    return (f"(rho {x.rho:.3f} m, theta {math.degrees(x.theta):.1f} deg, "
+            f"phi {math.degrees(x.phi):.1f} deg)")
+
+
+def _arm_kind(choice: str, capture: CaptureArtifact) -> str | None:
+    if choice == "auto":
+        return "sim" if capture.source == "sim" else None
+    if choice not in ("sim", "none"):
+        raise InputError(f"config solve.arm: expected auto, sim or none, got {choice!r}")
+    if choice == "sim" and capture.source != "sim":
+        raise InputError("config solve.arm is 'sim' but the capture is not simulated")
+    return None if choice == "none" else choice
+
+
+@contextlib.contextmanager
+def _sim_arm(capture: CaptureArtifact, robot_conf: dict[str, Any]) -> Iterator[Any]:
+    """The simulated arm where the capture left it (the last view's base and joints)."""
+    from photoagent.sim.robot import MobilePanda
+    from photoagent.sim.scene import load_scene
+    from photoagent.sim.world import SimWorld
+
+    last = capture.model_extra["views"][-1]
+    base = np.array([last["base"][0], last["base"][1], math.radians(last["base"][2])])
+    scene = load_scene(capture.scene, int(capture.model_extra.get("seed", 0)))
+    with SimWorld(scene) as world:
+        robot = MobilePanda(world, base, robot_conf)
+        robot.joints = np.array(last["joints"])
+        robot.set_configuration(robot.base, robot.joints)
+        yield robot
+
+
+def _write_preview(path: Path, inputs: StageInputs, world: ReconstructArtifact,
+                   T: np.ndarray, K: Intrinsics) -> None:
+    import torch
+
+    from photoagent.images import write_rgb
+    from photoagent.world.gaussians import read_ply
+    from photoagent.world.rasterize import render
+
+    gaussians, _ = read_ply(inputs.file(world.model_extra["gaussians"]))
+    background = torch.tensor(world.model_extra["background"], dtype=torch.float32)
+    with torch.no_grad():
+        image = render(gaussians, T, K, background)
+    write_rgb(path, (image.rgb.clamp(0, 1).numpy() * 255).round().astype(np.uint8))
+
+
+STAGE = register(Stage(
+    name="solve",
+    summary="g to a camera pose: look-at, visual servo, reachability: solve.json.",
+    artifact=SolveArtifact,
+    inputs=(CaptureArtifact, ReconstructArtifact, DetectionsArtifact, IntentArtifact),
+    main=main,
+    config_sections=("robot",),
+))
