@@ -109,9 +109,10 @@ lmm:
 
 solve:
   arm: auto                  # auto: the simulated arm for sim captures, else none (no check)
-  # Tried in order when T* is out of reach: rho changes first, then phi changes.
+  # Tried in order when T* is out of reach: rho changes first, then phi, then theta.
   alternatives_rho_fraction: [0.1, 0.2, 0.35]
   alternatives_phi_deg: [5.0, 10.0, 20.0, 30.0]
+  alternatives_theta_deg: [15.0, 30.0, 45.0]
   servo:
     max_shift_fraction: 0.05   # one update moves the anchor by at most 5% of the image width
     tolerance_px: 0.5

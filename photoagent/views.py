@@ -4,11 +4,13 @@ reconstruct estimated it), the reference view, and where the capture was aimed."
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from photoagent.artifacts import CaptureArtifact, ReconstructArtifact
 from photoagent.geometry import Intrinsics, camera_center, optical_axes_convergence
+from photoagent.rundir import StageInputs
 
 
 @dataclass(frozen=True)
@@ -44,3 +46,38 @@ def capture_views(capture: CaptureArtifact, world: ReconstructArtifact | None) -
     if poses[reference] is None:
         reference = next(i for i, T in enumerate(poses) if T is not None)
     return CaptureViews(K, poses, reference)
+
+
+def load_depth_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: CaptureViews,
+                     inputs: StageInputs) -> tuple[dict[int, Any], Intrinsics, str]:
+    """The registered views with depth: the capture's, or the world model's rendered
+    depth (at its training resolution) when the capture has none."""
+    from photoagent.images import read_depth, read_rgb
+    from photoagent.perception.detect import View
+
+    frames = capture.frames
+    if all(f.depth is not None for f in frames) and not world.model_extra.get("estimated_poses"):
+        views = {i: View(read_rgb(inputs.file(frames[i].rgb)),
+                         read_depth(inputs.file(frames[i].depth)), cv.poses[i])
+                 for i in cv.registered}
+        return views, cv.intrinsics, "capture"
+    import cv2
+    import torch
+
+    from photoagent.world.gaussians import read_ply
+    from photoagent.world.rasterize import render
+
+    ply = inputs.file(world.model_extra["gaussians"])
+    gaussians, _ = read_ply(ply)
+    width, height = world.model_extra["resolution"]
+    K = cv.intrinsics.scaled(width, height)
+    background = torch.tensor(world.model_extra["background"], dtype=torch.float32)
+    views = {}
+    for i in cv.registered:
+        with torch.no_grad():
+            out = render(gaussians, cv.poses[i], K, background)
+        depth = np.where(out.alpha.numpy() > 0.7, out.depth.numpy(), 0.0).astype(np.float32)
+        rgb = cv2.resize(read_rgb(inputs.file(frames[i].rgb)), (width, height),
+                         interpolation=cv2.INTER_AREA)
+        views[i] = View(rgb, depth, cv.poses[i])
+    return views, K, "world model"

@@ -23,7 +23,7 @@ from photoagent.artifacts import CaptureArtifact, DetectionsArtifact, Reconstruc
 from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics
 from photoagent.rundir import StageInputs
-from photoagent.views import CaptureViews, capture_views
+from photoagent.views import capture_views, load_depth_views
 from stages.registry import Stage, register
 
 FOLDER = "detect"
@@ -37,7 +37,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
     capture = inputs.artifact(CaptureArtifact)
     world = inputs.artifact(ReconstructArtifact)
     cv = capture_views(capture, world)
-    views, K, depth_source = _load_views(capture, world, cv, inputs)
+    views, K, depth_source = load_depth_views(capture, world, cv, inputs)
     focus = cv.focus()
     distance = cv.distance_to(focus)
     radius = dc["discovery"]["focus_radius_fraction"] * distance
@@ -120,41 +120,6 @@ def _backend(dc: dict[str, Any], capture: CaptureArtifact) -> str:
         raise InputError(f"config detect.backend: expected auto, sim, owlvit or geometric, "
                          f"got {choice!r}")
     return choice
-
-
-def _load_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: CaptureViews,
-                inputs: StageInputs):
-    """The registered views with depth: the capture's, or the world model's rendered
-    depth (at its training resolution) when the capture has none."""
-    from photoagent.images import read_depth, read_rgb
-    from photoagent.perception.detect import View
-
-    frames = capture.frames
-    if all(f.depth is not None for f in frames) and not world.model_extra.get("estimated_poses"):
-        views = {i: View(read_rgb(inputs.file(frames[i].rgb)),
-                         read_depth(inputs.file(frames[i].depth)), cv.poses[i])
-                 for i in cv.registered}
-        return views, cv.intrinsics, "capture"
-    import cv2
-    import torch
-
-    from photoagent.world.gaussians import read_ply
-    from photoagent.world.rasterize import render
-
-    ply = inputs.file(world.model_extra["gaussians"])
-    gaussians, _ = read_ply(ply)
-    width, height = world.model_extra["resolution"]
-    K = cv.intrinsics.scaled(width, height)
-    background = torch.tensor(world.model_extra["background"], dtype=torch.float32)
-    views = {}
-    for i in cv.registered:
-        with torch.no_grad():
-            out = render(gaussians, cv.poses[i], K, background)
-        depth = np.where(out.alpha.numpy() > 0.7, out.depth.numpy(), 0.0).astype(np.float32)
-        rgb = cv2.resize(read_rgb(inputs.file(frames[i].rgb)), (width, height),
-                         interpolation=cv2.INTER_AREA)
-        views[i] = View(rgb, depth, cv.poses[i])
-    return views, K, "world model"
 
 
 def _sim_observations(capture: CaptureArtifact, inputs: StageInputs, frames: list[int],

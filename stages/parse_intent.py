@@ -28,9 +28,10 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
     import cv2
 
     from photoagent.images import read_rgb, write_rgb
+    from photoagent.perception.freespace import FreeSpace
     from photoagent.reasoning.offline import PlannerScene, plan
     from photoagent.reasoning.reference import measure_file
-    from photoagent.views import capture_views
+    from photoagent.views import capture_views, load_depth_views
 
     pc = conf["parse-intent"]
     if pc["backend"] not in BACKENDS:
@@ -44,8 +45,12 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
         raise InputError(f"{inputs.run_dir / 'run.yaml'}: field 'instruction' is empty; give "
                          "--instruction TEXT or `photoagent init RUN --instruction TEXT`")
     views = capture_views(capture, world)
+    depth_views, depth_K, _ = load_depth_views(capture, world, views, inputs)
+    free_space = FreeSpace([(v.T_world_cam, v.depth) for v in depth_views.values()], depth_K)
+    supports = tuple(p["height"] for p in detections.model_extra.get("planes", [])
+                     if p.get("horizontal"))
     scene = PlannerScene(detections.objects, views.intrinsics, views.poses[detections.view],
-                         conf["solve"]["servo"])
+                         conf["solve"]["servo"], free_space, supports)
     reference, composition, reference_png = None, None, None
     if pc["reference"]:
         path = Path(pc["reference"]).expanduser()

@@ -2,8 +2,8 @@
 g = (u*, v*, s, theta, phi): rho = rho0 / s, the spherical position of DESIGN.md §3,
 look-at, and the visual servo that places the anchor at (u*, v*); that is T0. When the arm
 is known (the simulated arm for sim captures), T0 is checked for reachability and
-collisions; out of reach, the nearest reachable alternative along rho, then phi, is T*
-(and reported). Writes solve.json and preview.png (the world model's render at T*)."""
+collisions; out of reach, the nearest reachable alternative along rho, then phi, then
+theta is T* (and reported). Writes solve.json and preview.png (the world model's render at T*)."""
 
 from __future__ import annotations
 
@@ -69,7 +69,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
         with _sim_arm(capture, conf["robot"]) as robot:
             tried = []
             for change, x in [("as solved", x0), *reachable_alternatives(
-                    x0, sc["alternatives_rho_fraction"], sc["alternatives_phi_deg"])]:
+                    x0, sc["alternatives_rho_fraction"], sc["alternatives_phi_deg"],
+                    sc["alternatives_theta_deg"])]:
                 candidate = servo if x is x0 else pose_at(frame, x, uv, K, sc["servo"])[1]
                 ik = robot.solve(candidate.T_world_cam)
                 tried.append({"change": change, "x": x.to_json(), "reachable": ik.reachable,

@@ -31,11 +31,11 @@ class Shot:
 
 
 SHOTS: dict[str, Shot] = {
-    "extreme close-up": Shot(fill=1.15, figure_part=0.13, whole=False),  # a detail, cropped
-    "close-up": Shot(fill=0.8, figure_part=0.3, whole=True),  # head and shoulders
-    "medium": Shot(fill=0.6, figure_part=0.55, whole=True),  # waist up
-    "full": Shot(fill=0.72, figure_part=1.0, whole=True),  # all of it, with a margin
-    "wide": Shot(fill=0.38, figure_part=1.0, whole=True),  # the subject in its setting
+    "extreme close-up": Shot(fill=1.1, figure_part=0.13, whole=False),  # a detail, cropped
+    "close-up": Shot(fill=0.75, figure_part=0.3, whole=True),  # head and shoulders
+    "medium": Shot(fill=0.5, figure_part=0.55, whole=True),  # waist up
+    "full": Shot(fill=0.62, figure_part=1.0, whole=True),  # all of it, with a margin
+    "wide": Shot(fill=0.35, figure_part=1.0, whole=True),  # the subject in its setting
 }
 
 
@@ -73,8 +73,8 @@ class Term:
 
 def _quadrant(vertical: str, horizontal: str) -> tuple[str, ...]:
     names = {"upper": ("upper", "top"), "lower": ("lower", "bottom")}[vertical]
-    return tuple(f"{v} {horizontal}{tail}" for v in names
-                 for tail in (" quadrant", " corner", " quarter", ""))
+    return tuple(f"{head}{v} {horizontal}{tail}" for head in ("", "at the ", "in the ")
+                 for v in names for tail in (" quadrant", " corner", " quarter", ""))
 
 
 TERMS: tuple[Term, ...] = (
@@ -82,7 +82,7 @@ TERMS: tuple[Term, ...] = (
     Term(("extreme close up", "extreme closeup", "macro", "detail shot", "details"),
          {"shot": "extreme close-up"}, "a detail filling the frame"),
     Term(("close up", "closeup", "close shot", "tight shot", "headshot", "head shot",
-          "up close", "close"), {"shot": "close-up"}, "the subject fills most of the frame"),
+          "up close", "close", "tight", "tightly framed"), {"shot": "close-up"}, "the subject fills most of the frame"),
     Term(("medium shot", "medium", "mid shot", "waist up", "half body"),
          {"shot": "medium"}, "the subject with some room around it"),
     Term(("full shot", "full body", "full length", "whole body", "entire", "whole",
@@ -97,7 +97,8 @@ TERMS: tuple[Term, ...] = (
          {"phi_deg": -15.0}, "the camera below the subject, looking up"),
     Term(("high angle", "high", "slightly above", "looking down at"), {"phi_deg": 45.0},
          "the camera above, looking down"),
-    Term(("top down", "overhead", "from above", "bird's eye", "birds eye", "flat lay",
+    Term(("top down", "overhead", "from above", "straight above", "directly above", "directly overhead",
+          "right above", "bird's eye", "birds eye", "flat lay",
           "straight down", "from the top"), {"phi_deg": 90.0}, "looking straight down"),
     Term(("contents", "inside", "is full", "what is in", "what's in"),
          {"phi_deg": 70.0}, "seeing into a container needs a steep view"),
@@ -107,10 +108,10 @@ TERMS: tuple[Term, ...] = (
     Term(("from behind", "behind", "from the back", "back view", "rear view", "back",
           "rear"), {"theta_deg": 180.0}, "behind the subject"),
     Term(("its left side", "its left", "her left", "his left", "their left",
-          "left side of the", "left hand side"), {"theta_deg": 90.0},
+          "left side", "left hand side"), {"theta_deg": 90.0},
          "the subject's own left side"),
     Term(("its right side", "its right", "her right", "his right", "their right",
-          "right side of the", "right hand side"), {"theta_deg": -90.0},
+          "right side", "right hand side"), {"theta_deg": -90.0},
          "the subject's own right side"),
     Term(("from the left",), {"theta_deg": -90.0},
          "the viewer's left, seen from the front: the subject's right side"),
@@ -169,7 +170,7 @@ TERMS: tuple[Term, ...] = (
     Term(("joyful", "happy", "playful", "cheerful", "fun"),
          {"phi_deg": 3.0, "shot": "medium", "theta_deg": 0.0},
          "joy: at eye level, facing the camera", soft=True),
-    Term(("mysterious", "lonely", "isolated", "small"),
+    Term(("mysterious", "lonely", "isolated", "solitary"),
          {"shot": "wide", "theta_deg": "three-quarter", "place": "thirds"},
          "isolation: small in a wide frame, off-centre", soft=True),
     Term(("inspection", "inspect", "check", "document", "documentation", "record"),
@@ -190,7 +191,7 @@ be is are was being one two both each other another all some any anything nothin
 so that whether if which what where how why there here now again
 angle angles camera lens side sides way quadrant corner part
 carefully clearly nicely properly well sharply quickly slowly gently
-full expression
+full expression visual visually robotic toy little small big large
 """.split())
 
 # Words that refer to a person without naming one.

@@ -27,7 +27,8 @@ import numpy as np
 
 from photoagent.artifacts import Constraints, DetectedObject
 from photoagent.errors import InputError
-from photoagent.geometry import Intrinsics, Spherical, camera_center, project
+from photoagent.geometry import Intrinsics, Spherical, camera_center, project, spherical_to_look_at
+from photoagent.perception.freespace import HIDDEN, FreeSpace
 from photoagent.reasoning.intent import Criteria, Diagnosis, Placement, Plan, Reasoning
 from photoagent.reasoning.lexicon import (
     FILLER,
@@ -53,6 +54,27 @@ class PlannerScene:
     K: Intrinsics
     T_reference: np.ndarray  # [4, 4] T_world_cam of the view the detections refer to
     servo: dict[str, Any]  # the solve.servo config
+    free_space: FreeSpace | None = None  # the captured depth's evidence of empty space
+    support_heights: tuple[float, ...] = ()  # z of the horizontal planes detect found
+
+    def completed(self) -> PlannerScene:
+        """The scene with each truncated object's box reaching down to the support below
+        it (the highest plane under it, else z = 0): an object cut by the frame of every
+        view still stands on something."""
+        objects = []
+        for o in self.objects:
+            if not o.model_extra.get("truncated"):
+                objects.append(o)
+                continue
+            low = o.center_world[2] - o.extent[2] / 2
+            high = o.center_world[2] + o.extent[2] / 2
+            floor = max((h for h in self.support_heights if h < low - 0.02), default=0.0)
+            floor = min(floor, low)
+            objects.append(o.model_copy(update={
+                "center_world": [o.center_world[0], o.center_world[1], (floor + high) / 2],
+                "extent": [o.extent[0], o.extent[1], high - floor]}))
+        return PlannerScene(objects, self.K, self.T_reference, self.servo, self.free_space,
+                            self.support_heights)
 
 
 @dataclass(frozen=True)
@@ -180,6 +202,7 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     """The offline answer for `instruction` in `scene`."""
     if not scene.objects:
         raise InputError("detections.json has no objects to photograph")
+    scene = scene.completed()
     parsed = parse(instruction)
     subject = _resolve_subject(parsed, scene.objects)
     anchor, members = subject.anchor, subject.members
@@ -214,7 +237,8 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     # The framed part: a figure's top share for close shots, else the whole box.
     point = (low + high) / 2
     height = float(high[2] - low[2])
-    if figure and len(members) == 1 and shot.figure_part < 1.0:
+    cropped = figure and len(members) == 1 and shot.figure_part < 1.0
+    if cropped:
         height *= shot.figure_part
         point = np.array([point[0], point[1], high[2] - height / 2])
         notes.append(f"a {shot_name} of a figure frames its top {shot.figure_part:.0%}")
@@ -239,21 +263,25 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
                         f"; its horizon tilts {reference.horizon_tilt_deg:.1f} deg, but the "
                         "camera keeps zero roll (DESIGN.md §3)"))
 
-    rho = _rho_for_fill(low, high, height, fill, frame, theta_deg, phi_deg, scene.K)
+    part_low = np.array([low[0], low[1], frame.point[2] - height / 2])
+    part_high = np.array([high[0], high[1], frame.point[2] + height / 2])
+    rho = _rho_for_fill(part_low, part_high, fill, frame, theta_deg, phi_deg, scene.K)
     phi_deg = _keep_above_support(frame, rho, phi_deg, float(low[2]), notes)
 
     secondaries = [Placement(object=oid, u=PLACES[name].uv[0], v=PLACES[name].uv[1],
                              region=list(PLACES[name].region), name=name)
                    for oid, (name, _) in placed.items() if PLACES[name].uv is not None]
-    explicit_direction = "theta_deg" in slots.values and not slots.soft["theta_deg"]
+    explicit = {k for k in ("theta_deg", "phi_deg") if k in slots.values and not slots.soft[k]}
     x = Spherical(rho, math.radians(theta_deg), math.radians(phi_deg))
     x, view_notes = _adjust_view(x, frame, uv, scene, members, secondaries,
-                                 15.0 if explicit_direction else 40.0, float(low[2]))
+                                 15.0 if "theta_deg" in explicit else 40.0,
+                                 10.0 if "phi_deg" in explicit else 20.0, float(low[2]),
+                                 shot.whole and not cropped)
     notes += view_notes
 
     others = [o for o in scene.objects if o.id not in group_ids]
     criteria = Criteria(
-        shot=shot_name, target_fill=round(fill, 4), anchor_whole=shot.whole,
+        shot=shot_name, target_fill=round(fill, 4), anchor_whole=shot.whole and not cropped,
         in_frame=[o.id for o in members] + [p.object for p in secondaries],
         placements=[Placement(object=anchor.id, u=uv[0], v=uv[1],
                               region=None if anchor_region is None else list(anchor_region),
@@ -327,19 +355,27 @@ def _anchor_placement(slots: _Slots, theta_deg: float, figure: bool, shot: str,
     return (u, 0.5), None, "on a third line with looking room" if has_front else "left third line"
 
 
-def _rho_for_fill(low: np.ndarray, high: np.ndarray, height: float, fill: float,
-                  frame: AnchorFrame, theta_deg: float, phi_deg: float, K: Intrinsics
-                  ) -> float:
-    """The distance at which the framed part spans `fill` of the frame's limiting side."""
-    azimuth = frame.psi + math.radians(theta_deg)
-    phi = math.radians(phi_deg)
-    ex, ey = float(high[0] - low[0]), float(high[1] - low[1])
-    across = abs(ex * math.sin(azimuth)) + abs(ey * math.cos(azimuth))
-    along = abs(ex * math.cos(azimuth)) + abs(ey * math.sin(azimuth))
-    vertical = height * math.cos(phi) + along * abs(math.sin(phi))
-    depth = along * math.cos(phi) + height * abs(math.sin(phi))
-    rho = max(vertical * K.fy / (fill * K.height), across * K.fx / (fill * K.width))
-    return rho + 0.5 * depth  # measured to the near side of the part
+def _rho_for_fill(low: np.ndarray, high: np.ndarray, fill: float, frame: AnchorFrame,
+                  theta_deg: float, phi_deg: float, K: Intrinsics) -> float:
+    """The distance at which the box (low, high) seen from (theta, phi) spans `fill` of the
+    frame's limiting side, perspective included (bisection on the projected corners)."""
+    corners = np.array([np.where(np.array(s) > 0, high, low)
+                        for s in itertools.product((0, 1), repeat=3)])
+    size = float(np.linalg.norm(high - low))
+
+    def span(rho: float) -> float:
+        x = Spherical(rho, math.radians(theta_deg), math.radians(phi_deg))
+        uv, z = project(corners, spherical_to_look_at(frame.point, x, frame.psi), K)
+        if np.any(z <= 0):
+            return math.inf
+        extent = uv.max(axis=0) - uv.min(axis=0)
+        return max(extent[0] / K.width, extent[1] / K.height)
+
+    near, far = 0.5 * size + 0.01, 50.0 * size + 1.0
+    for _ in range(40):
+        middle = math.sqrt(near * far)
+        near, far = (middle, far) if span(middle) > fill else (near, middle)
+    return far
 
 
 def _keep_above_support(frame: AnchorFrame, rho: float, phi_deg: float, bottom: float,
@@ -355,21 +391,23 @@ def _keep_above_support(frame: AnchorFrame, rho: float, phi_deg: float, bottom: 
 
 def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
                  scene: PlannerScene, members: list[DetectedObject],
-                 secondaries: list[Placement], max_theta_deg: float, bottom: float
-                 ) -> tuple[Spherical, list[str]]:
-    """The view nearest `x` where the placed objects land in their regions and nothing
-    hides the anchor; `x` itself when it already does."""
+                 secondaries: list[Placement], max_theta_deg: float, max_phi_deg: float,
+                 bottom: float, whole: bool) -> tuple[Spherical, list[str]]:
+    """The view nearest `x` where the placed objects land in their regions, nothing hides
+    the anchor and (when `whole`) all of it stays in frame; `x` itself when it does."""
     by_id = {o.id: o for o in scene.objects}
     member_ids = {o.id for o in members}
     low, high = _box(members)
-    blockers = [o for o in scene.objects if o.id not in member_ids
+    blockers = [_box([o]) for o in scene.objects if o.id not in member_ids
                 and not _boxes_touch(_box([o]), (low, high))]
+    corners = np.array([np.where(np.array(s) > 0, high, low)
+                        for s in itertools.product((0, 1), repeat=3)])
 
     def cost(candidate: Spherical) -> tuple[float, float]:
         T = pose_at(frame, candidate, uv, scene.K, scene.servo)[1].T_world_cam
         eye = camera_center(T)
-        blocked = _blocked_share(eye, low, high, blockers)
-        miss = 0.0
+        blocked = _blocked_share(eye, low, high, blockers, scene.free_space)
+        miss = _overflow(corners, T, scene.K) if whole else 0.0
         for p in secondaries:
             miss += _placement_miss(by_id[p.object], p, T, scene.K)
         return miss + 2.0 * blocked, blocked
@@ -378,8 +416,8 @@ def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
     if base_cost < 1e-6:
         return x, []
     steps = [0.0] + [s * d for d in range(5, int(max_theta_deg) + 1, 5) for s in (1, -1)]
-    phis = [0.0, 10.0, -10.0, 20.0, -20.0]
-    scales = [1.0, 1.2, 1.45, 1.75] if secondaries else [1.0]
+    phis = [s * d for d in (0.0, 10.0, 20.0) if d <= max_phi_deg for s in (1, -1)]
+    scales = [1.0, 0.8, 0.6, 0.45, 0.3] + ([1.2, 1.45, 1.75] if secondaries else [])
     best, best_key = x, (base_cost, 0.0)
     for dt, dp, k in itertools.product(steps, phis, scales):
         phi = x.phi + math.radians(dp)
@@ -389,7 +427,9 @@ def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
         if frame.point[2] + candidate.rho * math.sin(phi) < bottom + _MIN_CAMERA_HEIGHT:
             continue
         c, _ = cost(candidate)
-        change = (dt / 30) ** 2 + (dp / 30) ** 2 + math.log(k) ** 2
+        # Lowering the camera costs more than raising it: higher views see over things,
+        # and an arm reaches them more easily.
+        change = (dt / 30) ** 2 + (dp / (30 if dp > 0 else 15)) ** 2 + math.log(k) ** 2
         key = (round(c, 3), change)
         if key < best_key:
             best, best_key = candidate, key
@@ -410,18 +450,39 @@ def _boxes_touch(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarr
 
 
 def _blocked_share(eye: np.ndarray, low: np.ndarray, high: np.ndarray,
-                   blockers: list[DetectedObject]) -> float:
-    """Share of sight lines from `eye` to points of the anchor's box that pass through
-    another object's box."""
+                   blockers: list[tuple[np.ndarray, np.ndarray]],
+                   free_space: FreeSpace | None) -> float:
+    """How much is in the way from `eye` to the anchor's box [0, 1]: the share of sight
+    lines to points of the box that cross another object's box, or, where the captured
+    depth tells, the share of the central sight line (and the eye) inside or behind
+    something (unobserved space counts a third)."""
+    if any(np.all(eye >= b[0] - 0.05) and np.all(eye <= b[1] + 0.05) for b in blockers):
+        return 1.0
     center = (low + high) / 2
     half = 0.35 * (high - low)
     targets = [center] + [center + half * np.array(s)
                           for s in itertools.product((-1, 1), repeat=3)]
-    blocked = 0
-    for target in targets:
-        if any(_segment_hits_box(eye, target, *_box([o])) for o in blockers):
-            blocked += 1
-    return blocked / len(targets)
+    boxed = sum(any(_segment_hits_box(eye, t, *b) for b in blockers) for t in targets)
+    share = boxed / len(targets)
+    if free_space is not None:
+        reach = _entry(eye, center, low - 0.03, high + 0.03)
+        samples = eye + np.linspace(0.0, reach, 16)[:, None] * (center - eye)
+        state = free_space.classify(samples)
+        evidence = (np.count_nonzero(state == HIDDEN)
+                    + np.count_nonzero(state > HIDDEN) / 3) / len(state)
+        share = max(share, 1.0 if state[0] == HIDDEN else float(evidence))
+    return share
+
+
+def _entry(a: np.ndarray, b: np.ndarray, low: np.ndarray, high: np.ndarray) -> float:
+    """The fraction of the way from a to b (b inside the box) where the segment enters it."""
+    d = b - a
+    t_in = 0.0
+    for k in range(3):
+        if abs(d[k]) > 1e-12:
+            ta, tb = (low[k] - a[k]) / d[k], (high[k] - a[k]) / d[k]
+            t_in = max(t_in, min(ta, tb))
+    return float(np.clip(t_in, 0.0, 1.0))
 
 
 def _segment_hits_box(a: np.ndarray, b: np.ndarray, low: np.ndarray, high: np.ndarray
@@ -441,6 +502,15 @@ def _segment_hits_box(a: np.ndarray, b: np.ndarray, low: np.ndarray, high: np.nd
     return True
 
 
+def _overflow(points: np.ndarray, T: np.ndarray, K: Intrinsics) -> float:
+    """How far points [N, 3] project outside the frame (normalised units, summed)."""
+    uv, z = project(points, T, K)
+    if np.any(z <= 0):
+        return 10.0
+    norm = K.to_normalized(uv)
+    return float(np.clip(-norm, 0, None).sum() + np.clip(norm - 1, 0, None).sum())
+
+
 def _placement_miss(obj: DetectedObject, p: Placement, T: np.ndarray, K: Intrinsics) -> float:
     """0 when the object's centre is inside its region with a margin and its box is in
     frame; grows with the distance otherwise."""
@@ -455,8 +525,7 @@ def _placement_miss(obj: DetectedObject, p: Placement, T: np.ndarray, K: Intrins
     margin = 0.06
     du = max(u0 + margin - center[0], 0.0, center[0] - (u1 - margin))
     dv = max(v0 + margin - center[1], 0.0, center[1] - (v1 - margin))
-    outside = np.clip(-norm[1:], 0, None).sum() + np.clip(norm[1:] - 1, 0, None).sum()
-    return float(math.hypot(du, dv) + outside)
+    return float(math.hypot(du, dv)) + _overflow(corners, T, K)
 
 
 def _reasoning(instruction: str, subject: _Subject, others: list[DetectedObject],

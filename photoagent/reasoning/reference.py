@@ -3,9 +3,9 @@ dominant subject sits, how large it is, and the tilt of its horizon when one is 
 
 The dominant subject is the largest region that stands out from the photo's border
 colours (the border is mostly background in a composed photo): a Lab colour distance to
-the nearest of the border's main colours (k-means), Otsu's threshold, a morphological clean-up, the largest connected
-component. The horizon is the length-weighted median angle of long, nearly horizontal
-line segments (Canny + probabilistic Hough).
+the nearest of the border's main colours (k-means), Otsu's threshold, a morphological
+clean-up, the largest connected component. The horizon is the length-weighted median
+angle of long, nearly horizontal line segments (Canny + probabilistic Hough).
 """
 
 from __future__ import annotations

@@ -46,14 +46,15 @@ class AnchorFrame:
 def anchor_frame(point: np.ndarray, facing_yaw: float | None, T_reference: np.ndarray
                  ) -> AnchorFrame:
     """The anchor frame for a point, the subject's facing (rad, None when it has no
-    front) and the reference view `T_world_cam` [4, 4]."""
+    front) and the reference view `T_world_cam` [4, 4]. rho0 is the point's depth in
+    the reference view (its distance, when it lies behind that view)."""
     point = np.asarray(point, dtype=float)
     if facing_yaw is None:
         offset = camera_center(T_reference) - point
         facing_yaw = math.atan2(offset[1], offset[0])
     depth = float(transform_points(invert(T_reference), point[None])[0, 2])
-    if depth <= 0:
-        raise ValueError("the anchor is behind the reference view")
+    if depth <= 0:  # seen by other views only: its distance is the only size reference
+        depth = float(np.linalg.norm(camera_center(T_reference) - point))
     return AnchorFrame(point, facing_yaw, depth)
 
 
@@ -78,18 +79,22 @@ def spherical_from_g(frame: AnchorFrame, s: float, theta_deg: float, phi_deg: fl
                      math.radians(phi_deg))
 
 
-def reachable_alternatives(x: Spherical, rho_steps: list[float], phi_steps_deg: list[float]
-                           ) -> list[tuple[str, Spherical]]:
-    """Views near `x` to try when it is out of reach: along rho first (nearest first,
-    farther before nearer at equal steps), then along phi."""
+def reachable_alternatives(x: Spherical, rho_steps: list[float], phi_steps_deg: list[float],
+                           theta_steps_deg: list[float]) -> list[tuple[str, Spherical]]:
+    """Views near `x` to try when it is out of reach, one axis at a time: along rho first
+    (farther before nearer at equal steps), then phi (up before down), then theta."""
     options: list[tuple[str, Spherical]] = []
     for step in rho_steps:
         for sign in (1, -1):
-            rho = x.rho * (1 + sign * step)
-            options.append((f"rho {sign * step:+.0%}", Spherical(rho, x.theta, x.phi)))
+            options.append((f"rho {sign * step:+.0%}",
+                            Spherical(x.rho * (1 + sign * step), x.theta, x.phi)))
     for step in phi_steps_deg:
-        for sign in (-1, 1):
+        for sign in (1, -1):
             phi = float(np.clip(x.phi + math.radians(sign * step), -math.pi / 2, math.pi / 2))
             if phi != x.phi:
                 options.append((f"phi {sign * step:+g} deg", Spherical(x.rho, x.theta, phi)))
+    for step in theta_steps_deg:
+        for sign in (1, -1):
+            options.append((f"theta {sign * step:+g} deg",
+                            Spherical(x.rho, x.theta + math.radians(sign * step), x.phi)))
     return options

@@ -1,0 +1,37 @@
+"""Shared fixtures: every sim scene captured, reconstructed (a tiny world model) and
+detected once per test session."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from photoagent.artifacts import DetectionsArtifact
+from photoagent.config import load_config
+from photoagent.rundir import RunSpec, load_artifact, save_run_spec
+from photoagent.sim.scene import scene_names
+from stages.registry import get_stage, run_stage
+
+TINY_WORLD = ["reconstruct.max_side=80", "reconstruct.iterations=2",
+              "reconstruct.densify.from=100"]
+
+
+def detected_run(run: Path, spec: RunSpec, overrides: list[str] = ()) -> DetectionsArtifact:
+    save_run_spec(run, spec)
+    config = load_config(cli_overrides=TINY_WORLD + list(overrides))
+    for stage in ("capture", "reconstruct", "detect"):
+        run_stage(get_stage(stage), run, config)
+    return load_artifact(run, DetectionsArtifact)
+
+
+@pytest.fixture(scope="session")
+def scenes(tmp_path_factory) -> dict[str, Path]:
+    from concurrent.futures import ProcessPoolExecutor
+
+    root = tmp_path_factory.mktemp("scenes")
+    runs = {name: root / name for name in scene_names()}
+    with ProcessPoolExecutor(2) as pool:  # the machine's two cores
+        list(pool.map(detected_run, runs.values(),
+                      [RunSpec(scene=name, instruction="") for name in runs]))
+    return runs

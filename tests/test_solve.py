@@ -1,0 +1,189 @@
+"""parse-intent + solve on the sim scenes, judged by the ground truth (`photoagent eval`'s
+metrics) against what each instruction asks; the solver's own guarantees; the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from photoagent.artifacts import CaptureArtifact, IntentArtifact, SolveArtifact
+from photoagent.config import load_config
+from photoagent.geometry import Intrinsics, Spherical, camera_center, look_at, project
+from photoagent.reasoning.lexicon import PLACES
+from photoagent.reasoning.solver import anchor_frame, pose_at, reachable_alternatives
+from photoagent.rundir import load_artifact
+from photoagent.sim.evaluate import evaluate_pose
+from photoagent.sim.scene import load_scene
+from stages.registry import get_stage, run_stage
+
+# (scene, instruction, checks); none of these instructions is the paper's. A check is
+# (kind, label[, region]) on the ground-truth metrics of the solved pose.
+CASES: list[tuple[str, str, list[tuple[str, ...]]]] = [
+    ("teddy_lab", "Give the teddy a tight close-up.", [("close-up", "teddy bear")]),
+    ("teddy_lab", "Photograph the teddy from behind.", [("behind", "teddy bear")]),
+    ("teddy_lab", "Show the teddy bear's left side at eye level.", [("side", "teddy bear")]),
+    ("teddy_lab", "A top-down shot of the mug.", [("top-down", "mug")]),
+    ("teddy_lab", "Put the duck in the upper-left corner.",
+     [("region", "duck", "upper-left quadrant")]),
+    ("teddy_lab", "The teddy bear from the front, centred.",
+     [("front", "teddy bear"), ("center", "teddy bear")]),
+    ("cup_can", "Centre the mug.", [("center", "cup")]),
+    ("cup_can", "Put the duck in the left third.", [("region", "duck", "left third")]),
+    ("cup_can", "Frame the book from directly overhead.", [("top-down", "book")]),
+    ("cup_can", "Keep the mug in the middle and put the duck in the lower-left quadrant.",
+     [("center", "cup"), ("region", "duck", "lower-left quadrant")]),
+    ("banana", "Place the banana in the lower-right quadrant.",
+     [("region", "banana", "lower-right quadrant")]),
+    ("banana", "A close-up of the banana.", [("close-up", "banana")]),
+    ("truck_warehouse", "A side view of the truck.", [("side", "truck")]),
+    ("girl_portrait", "Photograph her in profile.", [("side", "person")]),
+    ("girl_portrait", "A headshot of the woman, from the front.",
+     [("front", "person"), ("close-up", "person")]),
+    ("cabin", "Shoot the robot vacuum from above.", [("top-down", "cleaning robot")]),
+    ("robodog_factory", "Show the quadruped from its right side.", [("side", "robot dog")]),
+    ("robodog_factory", "Centre the robot dog in the frame.", [("center", "robot dog")]),
+    ("robodog_factory", "The robot dog from behind.", [("behind", "robot dog")]),
+    ("dolls_confrontation", "A close-up of the doll.", [("close-up", "doll")]),
+    ("man_whiteboard", "Frame the man from the front.", [("front", "person")]),
+    ("girl_library", "Put the woman in the left third.", [("region", "person", "left third")]),
+    ("truck_warehouse", "A full view of the truck from its left side.",
+     [("full", "truck"), ("side", "truck")]),
+]
+
+
+def solve_case(source: Path, run: Path, instruction: str) -> dict[str, Any]:
+    """parse-intent and solve for one instruction on a copy of a detected run; the truth
+    metrics of the solved pose and of the reference view."""
+    shutil.copytree(source, run, ignore=shutil.ignore_patterns("parse-intent", "solve"))
+    config = load_config(cli_overrides=[f"parse-intent.instruction={json.dumps(instruction)}"])
+    run_stage(get_stage("parse-intent"), run, config)
+    run_stage(get_stage("solve"), run, config)
+    capture = load_artifact(run, CaptureArtifact)
+    solved = load_artifact(run, SolveArtifact)
+    K = Intrinsics.from_json(capture.intrinsics.model_dump())
+    reference = np.array(capture.frames[capture.model_extra["reference_view"]].T_world_cam)
+    scene = load_scene(capture.scene, capture.model_extra["seed"])
+    return {"solved": evaluate_pose(scene, np.array(solved.T_star), K, reference),
+            "reference": evaluate_pose(scene, reference, K, reference),
+            "reachability": solved.model_extra["reachability"]}
+
+
+@pytest.fixture(scope="module")
+def solved(scenes, tmp_path_factory) -> list[dict[str, Any]]:
+    from concurrent.futures import ProcessPoolExecutor
+
+    root = tmp_path_factory.mktemp("solved")
+    runs = [root / f"{i:02d}_{scene}" for i, (scene, _, _) in enumerate(CASES)]
+    with ProcessPoolExecutor(2) as pool:
+        return list(pool.map(solve_case, [scenes[s] for s, _, _ in CASES], runs,
+                             [text for _, text, _ in CASES]))
+
+
+def check(kind: str, metrics: dict[str, Any], reference: dict[str, Any], region: str = ""
+          ) -> bool:
+    uv = metrics["center_uv"]
+    if kind == "center":
+        return uv is not None and max(abs(uv[0] - 0.5), abs(uv[1] - 0.5)) <= 0.05
+    if kind == "region":
+        u0, v0, u1, v1 = PLACES[region].region
+        return uv is not None and u0 <= uv[0] <= u1 and v0 <= uv[1] <= v1
+    if kind == "top-down":
+        return metrics["elevation_deg"] >= 60
+    if kind == "front":
+        return abs(metrics["azimuth_deg"]) <= 15
+    if kind == "side":
+        return 60 <= abs(metrics["azimuth_deg"]) <= 120
+    if kind == "behind":
+        return abs(metrics["azimuth_deg"]) >= 150
+    if kind == "close-up":
+        return metrics["area_frac"] >= 1.5 * reference["area_frac"]
+    if kind == "full":
+        return metrics["in_frame"]
+    raise ValueError(kind)
+
+
+def test_solved_poses_meet_the_instructions_on_the_sim_scenes(solved):
+    """At least 20 instructions across the scenes, each judged by the truth: centred
+    within 0.05, inside the named quadrant or third, elevation >= 60 deg from above,
+    |azimuth| <= 15 deg from the front, 60-120 deg from a side, >= 150 deg from behind,
+    1.5x the reference view's area for a close-up, the whole box in frame for a full
+    shot. Every solved pose is reachable for the sim arm."""
+    assert len(CASES) >= 20
+    failures = []
+    for (scene, text, checks), result in zip(CASES, solved, strict=True):
+        assert result["reachability"]["reachable"], (scene, text)
+        for kind, label, *region in checks:
+            metrics = result["solved"]["objects"][label]
+            if not check(kind, metrics, result["reference"]["objects"][label], *region):
+                failures.append(f"{scene}: {text!r}: {kind} {label}: uv {metrics['center_uv']}"
+                                f", az {metrics['azimuth_deg']:.0f}, el "
+                                f"{metrics['elevation_deg']:.0f}, area {metrics['area_frac']:.3f}")
+    assert not failures, "\n".join(failures)
+
+
+def test_the_servo_puts_the_anchor_at_uv_at_distance_rho0_over_s():
+    K = Intrinsics.from_fov(640, 480, 42.0)
+    servo = load_config()["solve"]["servo"]
+    reference = look_at(np.array([1.0, 0.2, 1.2]), np.array([0.0, 0.0, 0.8]))
+    frame = anchor_frame(np.array([0.1, -0.2, 0.8]), math.radians(40.0), reference)
+    for uv in [(0.5, 0.5), (0.25, 0.7), (0.8, 0.2)]:
+        x = Spherical(frame.rho0 / 1.7, math.radians(-30), math.radians(35))
+        _, result = pose_at(frame, x, uv, K, servo)
+        pixel, _ = project(frame.point, result.T_world_cam, K)
+        assert np.allclose(K.to_normalized(pixel[0]), uv, atol=1.0 / 640)
+        distance = np.linalg.norm(camera_center(result.T_world_cam) - frame.point)
+        assert distance == pytest.approx(frame.rho0 / 1.7)
+
+
+def test_alternatives_go_along_rho_then_phi_then_theta():
+    x = Spherical(1.0, 0.0, math.radians(30))
+    changes = [c for c, _ in reachable_alternatives(x, [0.1], [10.0], [15.0])]
+    assert changes == ["rho +10%", "rho -10%", "phi +10 deg", "phi -10 deg", "theta +15 deg",
+                       "theta -15 deg"]
+
+
+def test_an_out_of_reach_pose_is_replaced_by_the_nearest_reachable_one(scenes, tmp_path):
+    """g asks for a view five times farther than the first one: the arm cannot get
+    there, so solve steps along rho and reports what it tried."""
+    run = tmp_path / "run"
+    shutil.copytree(scenes["teddy_lab"], run)
+    config = load_config(cli_overrides=["parse-intent.instruction=A close-up of the teddy.",
+                                        "solve.alternatives_rho_fraction=[0.4, 0.6, 0.75]"])
+    run_stage(get_stage("parse-intent"), run, config)
+    intent_file = run / IntentArtifact.FILE
+    data = json.loads(intent_file.read_text())
+    data["g"]["s"] = 0.2
+    intent_file.write_text(json.dumps(data))
+    run_stage(get_stage("solve"), run, config)
+    solved = load_artifact(run, SolveArtifact)
+    reach = solved.model_extra["reachability"]
+    assert reach["reachable"] and reach["change"].startswith("rho -")
+    assert not reach["tried"][0]["reachable"] and reach["tried"][0]["reason"]
+    assert solved.x_star.rho < solved.model_extra["x0"]["rho"]
+    assert (run / "solve/preview.png").exists()
+
+
+def test_cli_instruction_override_leaves_run_yaml_alone(scenes, tmp_path):
+    from stages.cli import app
+
+    run = tmp_path / "run"
+    shutil.copytree(scenes["cup_can"], run)
+    before = (run / "run.yaml").read_text()
+    text = "Centre the mug: then the duck on the right."
+    result = CliRunner().invoke(app, ["parse-intent", str(run), "--instruction", text])
+    assert result.exit_code == 0, result.output
+    assert (run / "run.yaml").read_text() == before
+    intent = load_artifact(run, IntentArtifact)
+    assert intent.model_extra["instruction"] == text and intent.anchor == "cup_1"
+    assert intent.criteria["placements"][1]["object"] == "duck_1"
+    result = CliRunner().invoke(app, ["parse-intent", str(run), "--instruction",
+                                      "Photograph the cat."])
+    assert result.exit_code == 2 and "names 'cat'" in result.output
+    assert load_artifact(run, IntentArtifact).model_extra["instruction"] == text
