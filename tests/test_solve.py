@@ -6,73 +6,19 @@ from __future__ import annotations
 import json
 import math
 import shutil
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from photoagent.artifacts import CaptureArtifact, IntentArtifact, SolveArtifact
+from photoagent.artifacts import IntentArtifact, SolveArtifact
 from photoagent.config import load_config
 from photoagent.geometry import Intrinsics, Spherical, camera_center, look_at, project
-from photoagent.reasoning.lexicon import PLACES
 from photoagent.reasoning.solver import anchor_frame, pose_at, reachable_alternatives
 from photoagent.rundir import load_artifact
-from photoagent.sim.evaluate import evaluate_pose
-from photoagent.sim.scene import load_scene
 from stages.registry import get_stage, run_stage
-
-# (scene, instruction, checks); none of these instructions is the paper's. A check is
-# (kind, label[, region]) on the ground-truth metrics of the solved pose.
-CASES: list[tuple[str, str, list[tuple[str, ...]]]] = [
-    ("teddy_lab", "Give the teddy a tight close-up.", [("close-up", "teddy bear")]),
-    ("teddy_lab", "Photograph the teddy from behind.", [("behind", "teddy bear")]),
-    ("teddy_lab", "Show the teddy bear's left side at eye level.", [("side", "teddy bear")]),
-    ("teddy_lab", "A top-down shot of the mug.", [("top-down", "mug")]),
-    ("teddy_lab", "Put the duck in the upper-left corner.",
-     [("region", "duck", "upper-left quadrant")]),
-    ("teddy_lab", "The teddy bear from the front, centred.",
-     [("front", "teddy bear"), ("center", "teddy bear")]),
-    ("cup_can", "Centre the mug.", [("center", "cup")]),
-    ("cup_can", "Put the duck in the left third.", [("region", "duck", "left third")]),
-    ("cup_can", "Frame the book from directly overhead.", [("top-down", "book")]),
-    ("cup_can", "Keep the mug in the middle and put the duck in the lower-left quadrant.",
-     [("center", "cup"), ("region", "duck", "lower-left quadrant")]),
-    ("banana", "Place the banana in the lower-right quadrant.",
-     [("region", "banana", "lower-right quadrant")]),
-    ("banana", "A close-up of the banana.", [("close-up", "banana")]),
-    ("truck_warehouse", "A side view of the truck.", [("side", "truck")]),
-    ("girl_portrait", "Photograph her in profile.", [("side", "person")]),
-    ("girl_portrait", "A headshot of the woman, from the front.",
-     [("front", "person"), ("close-up", "person")]),
-    ("cabin", "Shoot the robot vacuum from above.", [("top-down", "cleaning robot")]),
-    ("robodog_factory", "Show the quadruped from its right side.", [("side", "robot dog")]),
-    ("robodog_factory", "Centre the robot dog in the frame.", [("center", "robot dog")]),
-    ("robodog_factory", "The robot dog from behind.", [("behind", "robot dog")]),
-    ("dolls_confrontation", "A close-up of the doll.", [("close-up", "doll")]),
-    ("man_whiteboard", "Frame the man from the front.", [("front", "person")]),
-    ("girl_library", "Put the woman in the left third.", [("region", "person", "left third")]),
-    ("truck_warehouse", "A full view of the truck from its left side.",
-     [("full", "truck"), ("side", "truck")]),
-]
-
-
-def solve_case(source: Path, run: Path, instruction: str) -> dict[str, Any]:
-    """parse-intent and solve for one instruction on a copy of a detected run; the truth
-    metrics of the solved pose and of the reference view."""
-    shutil.copytree(source, run, ignore=shutil.ignore_patterns("parse-intent", "solve"))
-    config = load_config(cli_overrides=[f"parse-intent.instruction={json.dumps(instruction)}"])
-    run_stage(get_stage("parse-intent"), run, config)
-    run_stage(get_stage("solve"), run, config)
-    capture = load_artifact(run, CaptureArtifact)
-    solved = load_artifact(run, SolveArtifact)
-    K = Intrinsics.from_json(capture.intrinsics.model_dump())
-    reference = np.array(capture.frames[capture.model_extra["reference_view"]].T_world_cam)
-    scene = load_scene(capture.scene, capture.model_extra["seed"])
-    return {"solved": evaluate_pose(scene, np.array(solved.T_star), K, reference),
-            "reference": evaluate_pose(scene, reference, K, reference),
-            "reachability": solved.model_extra["reachability"]}
+from tests.instruction_cases import CASES, check, solve_case
 
 
 @pytest.fixture(scope="module")
@@ -86,40 +32,18 @@ def solved(scenes, tmp_path_factory) -> list[dict[str, Any]]:
                              [text for _, text, _ in CASES]))
 
 
-def check(kind: str, metrics: dict[str, Any], reference: dict[str, Any], region: str = ""
-          ) -> bool:
-    uv = metrics["center_uv"]
-    if kind == "center":
-        return uv is not None and max(abs(uv[0] - 0.5), abs(uv[1] - 0.5)) <= 0.05
-    if kind == "region":
-        u0, v0, u1, v1 = PLACES[region].region
-        return uv is not None and u0 <= uv[0] <= u1 and v0 <= uv[1] <= v1
-    if kind == "top-down":
-        return metrics["elevation_deg"] >= 60
-    if kind == "front":
-        return abs(metrics["azimuth_deg"]) <= 15
-    if kind == "side":
-        return 60 <= abs(metrics["azimuth_deg"]) <= 120
-    if kind == "behind":
-        return abs(metrics["azimuth_deg"]) >= 150
-    if kind == "close-up":
-        return metrics["area_frac"] >= 1.5 * reference["area_frac"]
-    if kind == "full":
-        return metrics["in_frame"]
-    raise ValueError(kind)
-
-
 def test_solved_poses_meet_the_instructions_on_the_sim_scenes(solved):
     """At least 20 instructions across the scenes, each judged by the truth: centred
     within 0.05, inside the named quadrant or third, elevation >= 60 deg from above,
     |azimuth| <= 15 deg from the front, 60-120 deg from a side, >= 150 deg from behind,
     1.5x the reference view's area for a close-up, the whole box in frame for a full
-    shot. Every solved pose is reachable for the sim arm."""
+    shot; and the anchor is visible (less than half of it hidden). Every solved pose is
+    reachable for the sim arm."""
     assert len(CASES) >= 20
     failures = []
     for (scene, text, checks), result in zip(CASES, solved, strict=True):
         assert result["reachability"]["reachable"], (scene, text)
-        for kind, label, *region in checks:
+        for kind, label, *region in [("visible", checks[0][1]), *checks]:
             metrics = result["solved"]["objects"][label]
             if not check(kind, metrics, result["reference"]["objects"][label], *region):
                 failures.append(f"{scene}: {text!r}: {kind} {label}: uv {metrics['center_uv']}"

@@ -39,8 +39,7 @@ class Criteria(BaseModel):
     placements: list[Placement] = Field(
         default_factory=list, description="target placements: the anchor's first, then "
         "other objects the instruction places")
-    min_elevation_deg: float | None = None
-    max_elevation_deg: float | None = None
+    min_elevation_deg: float | None = Field(None, description="for views from above")
 
 
 class Diagnosis(BaseModel):

@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics
 from photoagent.reasoning.intent import LMMIntent, Plan
 from photoagent.reasoning.lmm import LMM
@@ -21,8 +22,6 @@ def load_prompt(name: str) -> tuple[str, str, str]:
     system_path, user_path = PROMPTS / f"{name}.md", PROMPTS / f"{name}.user.md"
     if not system_path.exists() or not user_path.exists():
         known = sorted(p.stem for p in PROMPTS.glob("*.md") if not p.stem.endswith(".user"))
-        from photoagent.errors import InputError
-
         raise InputError(f"config parse-intent.prompt: no prompt {name!r} in {PROMPTS} "
                          f"(known: {', '.join(known)})")
     system, user = system_path.read_text(), user_path.read_text()

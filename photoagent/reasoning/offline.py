@@ -228,7 +228,7 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     figure = all(canonical(o.label) in FIGURES for o in members)
     facing = _group_facing(members)
     low, high = _box(members)
-    shot_name = slots.values.get("shot", "full" if figure or len(members) > 1 else "medium")
+    shot_name = slots.values.get("shot", "full" if len(members) > 1 else "medium")
     if "shot" not in slots.values:
         notes.append(f"no shot size given: a {shot_name} shot")
     shot = SHOTS[shot_name]
@@ -273,7 +273,7 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
                    for oid, (name, _) in placed.items() if PLACES[name].uv is not None]
     explicit = {k for k in ("theta_deg", "phi_deg") if k in slots.values and not slots.soft[k]}
     x = Spherical(rho, math.radians(theta_deg), math.radians(phi_deg))
-    x, view_notes = _adjust_view(x, frame, uv, scene, members, secondaries,
+    x, blocked, view_notes = _adjust_view(x, frame, uv, scene, members, secondaries,
                                  15.0 if "theta_deg" in explicit else 40.0,
                                  10.0 if "phi_deg" in explicit else 20.0, float(low[2]),
                                  shot.whole and not cropped)
@@ -294,7 +294,7 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     if parsed.unknown:
         notes.append(f"words not understood (no effect): {', '.join(parsed.unknown)}")
     reasoning = _reasoning(instruction, subject, others, slots, placed, g, x, frame, shot_name,
-                           place_name, scene)
+                           place_name, blocked, view_notes, facing is not None)
     return Plan(anchor=anchor.id, anchor_point_world=[round(float(v), 5) for v in frame.point],
                 anchor_facing_yaw_deg=None if facing is None else math.degrees(facing),
                 group=[o.id for o in members] if len(members) > 1 else [],
@@ -392,7 +392,7 @@ def _keep_above_support(frame: AnchorFrame, rho: float, phi_deg: float, bottom: 
 def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
                  scene: PlannerScene, members: list[DetectedObject],
                  secondaries: list[Placement], max_theta_deg: float, max_phi_deg: float,
-                 bottom: float, whole: bool) -> tuple[Spherical, list[str]]:
+                 bottom: float, whole: bool) -> tuple[Spherical, float, list[str]]:
     """The view nearest `x` where the placed objects land in their regions, nothing hides
     the anchor and (when `whole`) all of it stays in frame; `x` itself when it does."""
     by_id = {o.id: o for o in scene.objects}
@@ -407,14 +407,15 @@ def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
         T = pose_at(frame, candidate, uv, scene.K, scene.servo)[1].T_world_cam
         eye = camera_center(T)
         blocked = _blocked_share(eye, low, high, blockers, scene.free_space)
-        miss = _overflow(corners, T, scene.K) if whole else 0.0
+        # Seeing the anchor matters more than seeing all of it: a capped overflow term.
+        miss = 0.5 * min(_overflow(corners, T, scene.K), 1.0) if whole else 0.0
         for p in secondaries:
             miss += _placement_miss(by_id[p.object], p, T, scene.K)
         return miss + 2.0 * blocked, blocked
 
     base_cost, blocked = cost(x)
     if base_cost < 1e-6:
-        return x, []
+        return x, blocked, []
     steps = [0.0] + [s * d for d in range(5, int(max_theta_deg) + 1, 5) for s in (1, -1)]
     phis = [s * d for d in (0.0, 10.0, 20.0) if d <= max_phi_deg for s in (1, -1)]
     scales = [1.0, 0.8, 0.6, 0.45, 0.3] + ([1.2, 1.45, 1.75] if secondaries else [])
@@ -442,7 +443,7 @@ def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
             f"{math.degrees(best.phi - x.phi):+.0f} deg, rho x{best.rho / x.rho:.2f} so that "
             + ("the placed objects land where asked" if secondaries else "the anchor is clear")
             + (f" (remaining miss {best_key[0]:.2f})" if best_key[0] > 0 else ""))
-    return best, notes
+    return best, blocked, notes
 
 
 def _boxes_touch(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> bool:
@@ -530,8 +531,8 @@ def _placement_miss(obj: DetectedObject, p: Placement, T: np.ndarray, K: Intrins
 
 def _reasoning(instruction: str, subject: _Subject, others: list[DetectedObject],
                slots: _Slots, placed: dict[str, tuple[str, str]], g: Constraints,
-               x: Spherical, frame: AnchorFrame, shot: str, place: str,
-               scene: PlannerScene) -> Reasoning:
+               x: Spherical, frame: AnchorFrame, shot: str, place: str, blocked: float,
+               view_notes: list[str], has_front: bool) -> Reasoning:
     anchor = subject.anchor
     if len(subject.members) > 1:
         who = f"the group {', '.join(o.id for o in subject.members)}"
@@ -546,11 +547,14 @@ def _reasoning(instruction: str, subject: _Subject, others: list[DetectedObject]
     diagnosis = Diagnosis(
         anchor_choice=f"{anchor.id} ({anchor.label}) is the principal subject: "
                       f"{subject.named}",
-        occlusions="checked by sight lines from the camera to the anchor's box",
+        occlusions=(f"{blocked:.0%} of the sight lines from the worded view to the anchor "
+                    "are blocked" if blocked > 0 else "nothing found in the way of the "
+                    "worded view (sight lines to the anchor's box, the captured depth)"),
         distractions=("also in the first view: " + ", ".join(in_view)) if in_view
         else "nothing else in the first view",
         correction=words + "".join(f"; {oid} goes to the {name} ({why})"
-                                   for oid, (name, why) in placed.items()),
+                                   for oid, (name, why) in placed.items())
+        + "".join(f"; {note}" for note in view_notes[1 if blocked > 0 else 0:]),
     )
     return Reasoning(
         intent_scene_alignment=alignment,
@@ -558,7 +562,6 @@ def _reasoning(instruction: str, subject: _Subject, others: list[DetectedObject]
         constraints_2d=(f"anchor at ({g.u:.2f}, {g.v:.2f}) ({place}); s = rho0 / rho = "
                         f"{frame.rho0:.3f} / {x.rho:.3f} = {g.s:.3f} for a {shot} shot"),
         constraints_3d=(f"theta {g.theta_deg:.0f} deg from "
-                        + ("the subject's front" if anchor.facing_yaw_deg is not None
-                           or len(subject.members) > 1 else "the first view's side")
+                        + ("the subject's front" if has_front else "the first view's side")
                         + f", phi {g.phi_deg:.0f} deg"),
     )
