@@ -3,6 +3,8 @@ detected once per test session."""
 
 from __future__ import annotations
 
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -25,13 +27,17 @@ def detected_run(run: Path, spec: RunSpec, overrides: list[str] = ()) -> Detecti
     return load_artifact(run, DetectionsArtifact)
 
 
+def worker_pool() -> ProcessPoolExecutor:
+    """Two workers (the machine's two cores), each a fresh interpreter: a forked child of
+    a process that has run torch's OpenMP threads can deadlock in them."""
+    return ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"))
+
+
 @pytest.fixture(scope="session")
 def scenes(tmp_path_factory) -> dict[str, Path]:
-    from concurrent.futures import ProcessPoolExecutor
-
     root = tmp_path_factory.mktemp("scenes")
     runs = {name: root / name for name in scene_names()}
-    with ProcessPoolExecutor(2) as pool:  # the machine's two cores
+    with worker_pool() as pool:
         list(pool.map(detected_run, runs.values(),
                       [RunSpec(scene=name, instruction="") for name in runs]))
     return runs

@@ -42,7 +42,7 @@ CASES: list[tuple[str, str, list[tuple[str, ...]]]] = [
     ("girl_portrait", "Photograph her in profile.", [("side", "person")]),
     ("girl_portrait", "A headshot of the woman, from the front.",
      [("front", "person"), ("close-up", "person")]),
-    ("cabin", "Shoot the robot vacuum from above.", [("top-down", "cleaning robot")]),
+    ("cabin", "Shoot the pail from above.", [("top-down", "bucket")]),
     ("robodog_factory", "Show the quadruped from its right side.", [("side", "robot dog")]),
     ("robodog_factory", "Centre the robot dog in the frame.", [("center", "robot dog")]),
     ("robodog_factory", "The robot dog from behind.", [("behind", "robot dog")]),

@@ -18,16 +18,15 @@ from photoagent.geometry import Intrinsics, Spherical, camera_center, look_at, p
 from photoagent.reasoning.solver import anchor_frame, pose_at, reachable_alternatives
 from photoagent.rundir import load_artifact
 from stages.registry import get_stage, run_stage
+from tests.conftest import worker_pool
 from tests.instruction_cases import CASES, check, solve_case
 
 
 @pytest.fixture(scope="module")
 def solved(scenes, tmp_path_factory) -> list[dict[str, Any]]:
-    from concurrent.futures import ProcessPoolExecutor
-
     root = tmp_path_factory.mktemp("solved")
     runs = [root / f"{i:02d}_{scene}" for i, (scene, _, _) in enumerate(CASES)]
-    with ProcessPoolExecutor(2) as pool:
+    with worker_pool() as pool:
         return list(pool.map(solve_case, [scenes[s] for s, _, _ in CASES], runs,
                              [text for _, text, _ in CASES]))
 

@@ -44,6 +44,9 @@ from photoagent.reasoning.vocabulary import canonical, is_plural, object_mention
 FIGURES = ("person", "doll")  # labels framed from the top for close shots
 _CLAUSE_BREAK = re.compile(r",|;|\band\b|\bthen\b|\bwhile\b|\bbut\b")
 _MIN_CAMERA_HEIGHT = 0.05  # above the anchor's bottom (its support), m
+# How much a view change costs against what it fixes: 30 deg of theta (or 1/e of rho)
+# weighs as much as a quarter of the sight lines blocked.
+_CHANGE_WEIGHT = 0.5
 
 
 @dataclass(frozen=True)
@@ -223,7 +226,7 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
             else:
                 slots.offer(slot, value, why, hit.term.soft)
     if anchor.id in placed:
-        slots.offer("place", placed.pop(anchor.id)[0], "explicit", False)
+        slots.offer("place", *placed.pop(anchor.id), soft=False)
 
     figure = all(canonical(o.label) in FIGURES for o in members)
     facing = _group_facing(members)
@@ -268,21 +271,26 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     rho = _rho_for_fill(part_low, part_high, fill, frame, theta_deg, phi_deg, scene.K)
     phi_deg = _keep_above_support(frame, rho, phi_deg, float(low[2]), notes)
 
-    secondaries = [Placement(object=oid, u=PLACES[name].uv[0], v=PLACES[name].uv[1],
-                             region=list(PLACES[name].region), name=name)
-                   for oid, (name, _) in placed.items() if PLACES[name].uv is not None]
+    secondaries = []
+    for oid, (name, _) in placed.items():
+        place = PLACES[name]
+        if place.uv is None or place.region is None:
+            notes.append(f"'{name}' for {oid}: only the anchor gets looking room; ignored")
+            continue
+        secondaries.append(Placement(object=oid, u=place.uv[0], v=place.uv[1],
+                                     region=list(place.region), name=name))
     explicit = {k for k in ("theta_deg", "phi_deg") if k in slots.values and not slots.soft[k]}
+    whole = shot.whole and not cropped
     x = Spherical(rho, math.radians(theta_deg), math.radians(phi_deg))
-    x, blocked, view_notes = _adjust_view(x, frame, uv, scene, members, secondaries,
-                                 15.0 if "theta_deg" in explicit else 40.0,
-                                 10.0 if "phi_deg" in explicit else 20.0, float(low[2]),
-                                 shot.whole and not cropped)
+    x, blocked, view_notes = _adjust_view(
+        x, frame, uv, scene, members, secondaries, 15.0 if "theta_deg" in explicit else 40.0,
+        10.0 if "phi_deg" in explicit else 20.0, float(low[2]), whole)
     notes += view_notes
 
     others = [o for o in scene.objects if o.id not in group_ids]
     criteria = Criteria(
-        shot=shot_name, target_fill=round(fill, 4), anchor_whole=shot.whole and not cropped,
-        in_frame=[o.id for o in members] + [p.object for p in secondaries],
+        shot=shot_name, target_fill=round(fill, 4), anchor_whole=whole,
+        in_frame=[o.id for o in members if whole] + [p.object for p in secondaries],
         placements=[Placement(object=anchor.id, u=uv[0], v=uv[1],
                               region=None if anchor_region is None else list(anchor_region),
                               name=place_name), *secondaries],
@@ -419,7 +427,7 @@ def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
     steps = [0.0] + [s * d for d in range(5, int(max_theta_deg) + 1, 5) for s in (1, -1)]
     phis = [s * d for d in (0.0, 10.0, 20.0) if d <= max_phi_deg for s in (1, -1)]
     scales = [1.0, 0.8, 0.6, 0.45, 0.3] + ([1.2, 1.45, 1.75] if secondaries else [])
-    best, best_key = x, (base_cost, 0.0)
+    best, best_total, best_cost = x, base_cost, base_cost
     for dt, dp, k in itertools.product(steps, phis, scales):
         phi = x.phi + math.radians(dp)
         if abs(phi) > math.pi / 2:
@@ -431,9 +439,9 @@ def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
         # Lowering the camera costs more than raising it: higher views see over things,
         # and an arm reaches them more easily.
         change = (dt / 30) ** 2 + (dp / (30 if dp > 0 else 15)) ** 2 + math.log(k) ** 2
-        key = (round(c, 3), change)
-        if key < best_key:
-            best, best_key = candidate, key
+        total = c + _CHANGE_WEIGHT * change
+        if total < best_total - 1e-9:
+            best, best_total, best_cost = candidate, total, c
     notes = []
     if blocked > 0:
         notes.append(f"another object hides {blocked:.0%} of the anchor from the worded view")
@@ -442,7 +450,7 @@ def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
             f"moved the view by theta {math.degrees(best.theta - x.theta):+.0f} deg, phi "
             f"{math.degrees(best.phi - x.phi):+.0f} deg, rho x{best.rho / x.rho:.2f} so that "
             + ("the placed objects land where asked" if secondaries else "the anchor is clear")
-            + (f" (remaining miss {best_key[0]:.2f})" if best_key[0] > 0 else ""))
+            + (f" (remaining miss {best_cost:.2f})" if best_cost > 1e-3 else ""))
     return best, blocked, notes
 
 
@@ -456,7 +464,7 @@ def _blocked_share(eye: np.ndarray, low: np.ndarray, high: np.ndarray,
     """How much is in the way from `eye` to the anchor's box [0, 1]: the share of sight
     lines to points of the box that cross another object's box, or, where the captured
     depth tells, the share of the central sight line (and the eye) inside or behind
-    something (unobserved space counts a third)."""
+    something (space no view saw counts a tenth)."""
     if any(np.all(eye >= b[0] - 0.05) and np.all(eye <= b[1] + 0.05) for b in blockers):
         return 1.0
     center = (low + high) / 2
@@ -469,8 +477,9 @@ def _blocked_share(eye: np.ndarray, low: np.ndarray, high: np.ndarray,
         reach = _entry(eye, center, low - 0.03, high + 0.03)
         samples = eye + np.linspace(0.0, reach, 16)[:, None] * (center - eye)
         state = free_space.classify(samples)
+        # Space no capture view saw (outside every frustum) is only a mild doubt.
         evidence = (np.count_nonzero(state == HIDDEN)
-                    + np.count_nonzero(state > HIDDEN) / 3) / len(state)
+                    + 0.1 * np.count_nonzero(state > HIDDEN)) / len(state)
         share = max(share, 1.0 if state[0] == HIDDEN else float(evidence))
     return share
 

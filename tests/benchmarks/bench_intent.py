@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repo root: tests.*
 
 from photoagent.rundir import RunSpec  # noqa: E402
-from tests.conftest import detected_run  # noqa: E402
+from tests.conftest import detected_run, worker_pool  # noqa: E402
 from tests.instruction_cases import CASES, check, solve_case  # noqa: E402
 
 
@@ -30,7 +29,7 @@ def main() -> None:
     parser.add_argument("--sheet", type=Path, help="contact sheet of the solved views")
     args = parser.parse_args()
     scenes = sorted({scene for scene, _, _ in CASES})
-    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2) as pool:
+    with tempfile.TemporaryDirectory() as tmp, worker_pool() as pool:
         root = Path(tmp)
         list(pool.map(detected_run, [root / s for s in scenes],
                       [RunSpec(scene=s, instruction="") for s in scenes]))
