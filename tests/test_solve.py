@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 
 from photoagent.artifacts import IntentArtifact, SolveArtifact
 from photoagent.config import load_config
+from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics, Spherical, camera_center, look_at, project
 from photoagent.reasoning.solver import anchor_frame, pose_at, reachable_alternatives
 from photoagent.rundir import load_artifact
@@ -110,3 +111,27 @@ def test_cli_instruction_override_leaves_run_yaml_alone(scenes, tmp_path):
                                       "Photograph the cat."])
     assert result.exit_code == 2 and "names 'cat'" in result.output
     assert load_artifact(run, IntentArtifact).model_extra["instruction"] == text
+
+
+def test_a_reference_photo_is_measured_copied_and_followed(scenes, tmp_path):
+    import cv2
+
+    run = tmp_path / "run"
+    shutil.copytree(scenes["teddy_lab"], run)
+    photo = tmp_path / "like_this.png"
+    image = np.full((300, 400, 3), 210, np.uint8)
+    cv2.circle(image, (290, 110), 60, (40, 60, 160), -1)  # a subject upper right
+    cv2.imwrite(str(photo), image)
+    config = load_config(cli_overrides=["parse-intent.instruction=The teddy, like the reference.",
+                                        f"parse-intent.reference={photo}"])
+    run_stage(get_stage("parse-intent"), run, config)
+    intent = load_artifact(run, IntentArtifact)
+    measured = intent.model_extra["reference"]["measured"]
+    assert measured["center_uv"] == pytest.approx([290 / 400, 110 / 300], abs=0.01)
+    assert (intent.g.u, intent.g.v) == pytest.approx(measured["center_uv"])
+    assert (run / "parse-intent/reference.png").exists()
+    config = load_config(cli_overrides=["parse-intent.instruction=The teddy, like the reference.",
+                                        f"parse-intent.reference={tmp_path / 'missing.png'}"])
+    with pytest.raises(InputError, match="missing.png: reference photo not found"):
+        run_stage(get_stage("parse-intent"), run, config)
+    assert load_artifact(run, IntentArtifact).g == intent.g  # the earlier intent is kept
