@@ -38,20 +38,22 @@ def main() -> None:
                                 [text for _, text, _ in CASES]))
         if args.sheet:
             write_sheet(args.sheet, runs, results)
-    ours = base = total = 0
+    met = {"asked": np.zeros(3, int), "visible": np.zeros(3, int)}  # ours, baseline, total
     print(f"{'scene':20s} {'instruction':62s} ours base")
     for (scene, text, checks), result in zip(CASES, results, strict=True):
         for kind, label, *region in [("visible", checks[0][1]), *checks]:
             reference = result["reference"]["objects"][label]
             mine = check(kind, result["solved"]["objects"][label], reference, *region)
             first = check(kind, reference, reference, *region)
-            ours, base, total = ours + mine, base + first, total + 1
+            met["visible" if kind == "visible" else "asked"] += [mine, first, 1]
             print(f"{scene:20s} {text[:62]:62s} {'yes' if mine else 'NO':4s} "
                   f"{'yes' if first else 'no'}   {kind} {label}")
     seconds = {k: np.array([r["seconds"][k] for r in results]) for k in ("parse-intent", "solve")}
     moved = sum(r["reachability"]["change"] != "as solved" for r in results)
-    print(f"\nchecks met: ours {ours}/{total}, first view (baseline) {base}/{total} "
-          f"({ours / max(base, 1):.1f}x)")
+    for name, (ours, base, total) in met.items():
+        print(f"\n{name} checks met: ours {ours}/{total}, first view (baseline) {base}/{total}"
+              f" ({ours / max(base, 1):.1f}x)", end="")
+    print()
     for stage, s in seconds.items():
         print(f"{stage}: mean {s.mean():.2f} s, max {s.max():.2f} s per instruction")
     print(f"out of reach as solved (an alternative was used): {moved}/{len(results)}")
