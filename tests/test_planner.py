@@ -153,6 +153,12 @@ def test_unknown_words_are_reported(table):
     assert any("flurbish" in n for n in p.notes)
 
 
+def test_a_subject_outside_the_noun_table_is_flagged(table):
+    p = plan("Photograph the giraffe", table)
+    assert p.unknown_words == ["giraffe"] and p.anchor == "teddy_bear_1"
+    assert any("not in the noun table" in n for n in p.notes)
+
+
 def test_an_absent_object_is_refused_with_what_was_found(table):
     with pytest.raises(InputError, match="names 'cat'.*only: can, cup, doll, teddy bear"):
         plan("Photograph the cat", table)

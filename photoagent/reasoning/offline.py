@@ -301,6 +301,9 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
                     phi_deg=round(math.degrees(x.phi), 3))
     if parsed.unknown:
         notes.append(f"words not understood (no effect): {', '.join(parsed.unknown)}")
+        if not parsed.mentions:
+            notes.append("no object noun recognised: if one of those words names the "
+                         f"subject, it is not in the noun table; took {anchor.id}")
     reasoning = _reasoning(instruction, subject, others, slots, placed, g, x, frame, shot_name,
                            place_name, blocked, view_notes, facing is not None)
     return Plan(anchor=anchor.id, anchor_point_world=[round(float(v), 5) for v in frame.point],
