@@ -7,6 +7,7 @@ reference photo. Writes intent.json, and lmm/ with every model call."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -45,12 +46,10 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
         raise InputError(f"{inputs.run_dir / 'run.yaml'}: field 'instruction' is empty; give "
                          "--instruction TEXT or `photoagent init RUN --instruction TEXT`")
     views = capture_views(capture, world)
-    depth_views, depth_K, _ = load_depth_views(capture, world, views, inputs)
-    free_space = FreeSpace([(v.T_world_cam, v.depth) for v in depth_views.values()], depth_K)
     supports = tuple(p["height"] for p in detections.model_extra.get("planes", [])
                      if p.get("horizontal"))
     scene = PlannerScene(detections.objects, views.intrinsics, views.poses[detections.view],
-                         conf["solve"]["servo"], free_space, supports)
+                         conf["solve"]["servo"], support_heights=supports)
     reference, composition, reference_png = None, None, None
     if pc["reference"]:
         path = Path(pc["reference"]).expanduser()
@@ -63,7 +62,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
                                   "horizon_tilt_deg": composition.horizon_tilt_deg}}
     lmm_summary = None
     if pc["backend"] == "offline":
-        result = plan(instruction, scene, composition)
+        depth_views, depth_K, _ = load_depth_views(capture, world, views, inputs)
+        free_space = FreeSpace([(v.T_world_cam, v.depth) for v in depth_views.values()],
+                               depth_K)
+        result = plan(instruction, dataclasses.replace(scene, free_space=free_space),
+                      composition)
     else:
         from photoagent.reasoning.lmm import LMM
         from photoagent.reasoning.lmm_planner import plan_with_lmm
