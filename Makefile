@@ -73,7 +73,7 @@ sysdeps:
 %/solve/solve.json: %/capture/capture.json %/reconstruct/reconstruct.json %/detect/detections.json %/parse-intent/intent.json
 	$(PA) solve $*
 
-%/reflect/reflect.json: %/reconstruct/reconstruct.json %/detect/detections.json %/parse-intent/intent.json %/solve/solve.json
+%/reflect/reflect.json: %/capture/capture.json %/reconstruct/reconstruct.json %/detect/detections.json %/parse-intent/intent.json %/solve/solve.json
 	$(PA) reflect $*
 
 %/execute/execute.json: %/run.yaml %/capture/capture.json %/reflect/reflect.json

@@ -119,6 +119,7 @@ solve:
     max_updates: 20
 
 reflect:
+  critic: offline      # the composition critic (photoagent/reasoning/critic.py)
   K: 3                 # iterations of Algorithm 1
   epsilon: 0.2         # stop when the best score gains less than this
   delta_theta_deg: 8.0

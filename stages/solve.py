@@ -32,7 +32,7 @@ FOLDER = "solve"
 
 def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveArtifact:
     from photoagent.reasoning.solver import (
-        anchor_frame,
+        intent_frame,
         pose_at,
         reachable_alternatives,
         spherical_from_g,
@@ -46,27 +46,19 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     intent = inputs.artifact(IntentArtifact)
     views = capture_views(capture, world)
     K = views.intrinsics
-    point = intent.model_extra.get("anchor_point_world")
-    facing = intent.model_extra.get("anchor_facing_yaw_deg")
-    if point is None:
-        anchor = next((o for o in detections.objects if o.id == intent.anchor), None)
-        if anchor is None:
-            raise InputError(f"{inputs.run_dir / IntentArtifact.FILE}: field 'anchor' is "
-                             f"{intent.anchor!r}, not an object of detections.json")
-        point, facing = anchor.center_world, anchor.facing_yaw_deg
-    frame = anchor_frame(np.array(point), None if facing is None else math.radians(facing),
-                         views.poses[detections.view])
+    frame = intent_frame(intent, detections, views.poses[detections.view],
+                         inputs.run_dir / IntentArtifact.FILE)
     g = intent.g
     uv = (g.u, g.v)
     x0 = spherical_from_g(frame, g.s, g.theta_deg, g.phi_deg)
     T_look, servo = pose_at(frame, x0, uv, K, sc["servo"])
     T0 = servo.T_world_cam
 
-    arm = _arm_kind(sc["arm"], capture)
+    arm = arm_kind(sc["arm"], capture)
     x_star, result, reach = x0, servo, {"checked": False, "arm": None,
                                         "reason": "no arm configured (solve.arm)"}
     if arm == "sim":
-        with _sim_arm(capture, conf["robot"]) as robot:
+        with sim_arm(capture, conf["robot"]) as robot:
             tried = []
             for change, x in [("as solved", x0), *reachable_alternatives(
                     x0, sc["alternatives_rho_fraction"], sc["alternatives_phi_deg"],
@@ -100,7 +92,8 @@ def _describe(x: Spherical) -> str:
             f"phi {math.degrees(x.phi):.1f} deg)")
 
 
-def _arm_kind(choice: str, capture: CaptureArtifact) -> str | None:
+def arm_kind(choice: str, capture: CaptureArtifact) -> str | None:
+    """The arm `solve.arm` names for this capture: "sim", or None (no check)."""
     if choice == "auto":
         return "sim" if capture.source == "sim" else None
     if choice not in ("sim", "none"):
@@ -111,7 +104,7 @@ def _arm_kind(choice: str, capture: CaptureArtifact) -> str | None:
 
 
 @contextlib.contextmanager
-def _sim_arm(capture: CaptureArtifact, robot_conf: dict[str, Any]) -> Iterator[Any]:
+def sim_arm(capture: CaptureArtifact, robot_conf: dict[str, Any]) -> Iterator[Any]:
     """The simulated arm where the capture left it (the last view's base and joints)."""
     from photoagent.sim.robot import MobilePanda
     from photoagent.sim.scene import load_scene
@@ -129,17 +122,10 @@ def _sim_arm(capture: CaptureArtifact, robot_conf: dict[str, Any]) -> Iterator[A
 
 def _write_preview(path: Path, inputs: StageInputs, world: ReconstructArtifact,
                    T: np.ndarray, K: Intrinsics) -> None:
-    import torch
-
     from photoagent.images import write_rgb
-    from photoagent.world.gaussians import read_ply
-    from photoagent.world.rasterize import render
+    from photoagent.world.model import WorldModel
 
-    gaussians, _ = read_ply(inputs.file(world.model_extra["gaussians"]))
-    background = torch.tensor(world.model_extra["background"], dtype=torch.float32)
-    with torch.no_grad():
-        image = render(gaussians, T, K, background)
-    write_rgb(path, (image.rgb.clamp(0, 1).numpy() * 255).round().astype(np.uint8))
+    write_rgb(path, WorldModel.load(inputs, world).render(T, K).rgb)
 
 
 STAGE = register(Stage(

@@ -58,6 +58,24 @@ def anchor_frame(point: np.ndarray, facing_yaw: float | None, T_reference: np.nd
     return AnchorFrame(point, facing_yaw, depth)
 
 
+def intent_frame(intent: Any, detections: Any, T_reference: np.ndarray, where: Any
+                 ) -> AnchorFrame:
+    """The anchor frame of an intent.json: its anchor point and facing, or (an intent
+    without them) the anchor detection's centre and facing. `where` names the file."""
+    from photoagent.errors import InputError
+
+    point = intent.model_extra.get("anchor_point_world")
+    facing = intent.model_extra.get("anchor_facing_yaw_deg")
+    if point is None:
+        anchor = next((o for o in detections.objects if o.id == intent.anchor), None)
+        if anchor is None:
+            raise InputError(f"{where}: field 'anchor' is {intent.anchor!r}, not an object "
+                             "of detections.json")
+        point, facing = anchor.center_world, anchor.facing_yaw_deg
+    return anchor_frame(np.array(point), None if facing is None else math.radians(facing),
+                        T_reference)
+
+
 def target_px(u: float, v: float, K: Intrinsics) -> np.ndarray:
     return K.to_pixels(np.array([u, v]))
 

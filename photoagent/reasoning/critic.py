@@ -1,0 +1,140 @@
+"""The offline composition critic A(image, L): a 1-5 score of a view rendered in the world
+model, from the view and the world model's geometry, with an explanation built from the
+same terms.
+
+Calibration (the same 1-5 scale an LMM critic is asked for): each term below takes
+points off; with P the sum, the score is 1 + 4 exp(-P / 4): 5 meets every criterion, one
+point off gives 4.1, three give 2.9, and the score nears 1 without reaching it, so two
+bad views still rank (a hard clip at 1 would leave reflection no direction to climb).
+
+| term | measure | points off |
+| --- | --- | --- |
+| placement | distance of each placed object's centre from its target (normalised) | 4 per unit |
+| scale | abs(ln(span / target fill)) of the anchor's projected box | 2 per unit |
+| cut | share of the anchor's box corners outside the frame (when it must be whole) | 2 |
+| occluded | share of the anchor's pixels whose rendered depth is in front of it | 3 |
+| distractors | other objects cut by the frame edge | 0.25 each, at most 1 |
+| required | objects that must be in frame and are not | 1 each |
+| render confidence | share of the frame not covered (alpha < 0.5), past 10% | 3 |
+| horizon | camera roll | 1 per 10 deg |
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from photoagent.geometry import Intrinsics, project, roll_of
+from photoagent.reasoning.intent import Criteria
+
+Box = tuple[np.ndarray, np.ndarray]  # (low [3], high [3]) world
+
+WEIGHTS = {"placement": 4.0, "scale": 2.0, "cut": 2.0, "occluded": 3.0, "distractors": 0.25,
+           "required": 1.0, "render_confidence": 3.0, "horizon": 0.1}
+_OCCLUSION_MARGIN = 0.03  # m in front of the anchor's nearest corner
+_COVERAGE_SLACK = 0.1
+
+
+@dataclass(frozen=True)
+class CriticScene:
+    anchor: str
+    boxes: dict[str, Box]  # every detected object's world box, by id
+    criteria: Criteria
+    K: Intrinsics  # of the rendered views
+
+
+@dataclass(frozen=True)
+class Judgement:
+    score: float
+    explanation: str
+    terms: dict[str, float]  # the raw measures, before weighting
+
+
+def corners(box: Box) -> np.ndarray:
+    low, high = box
+    return np.array([np.where(np.array(s) > 0, high, low)
+                     for s in itertools.product((0, 1), repeat=3)])
+
+
+def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndarray
+            ) -> dict[str, float]:
+    """The critic's terms for a view `T_world_cam` with rendered depth and alpha [H, W]."""
+    K, c = scene.K, scene.criteria
+    anchor_box = scene.boxes[scene.anchor]
+    uv, z = project(corners(anchor_box), T, K)
+    norm = K.to_normalized(uv)
+    inside = np.all((norm >= 0) & (norm <= 1), axis=1) & (z > 0)
+    placement = 0.0
+    for p in c.placements:
+        box = scene.boxes.get(p.object)
+        if box is None:
+            continue
+        center_uv, center_z = project((box[0] + box[1]) / 2, T, K)
+        if center_z[0] <= 0:
+            placement += 1.0
+            continue
+        u, v = K.to_normalized(center_uv[0])
+        placement += math.hypot(u - p.u, v - p.v)
+    visible = np.clip(norm[z > 0], 0, 1)
+    span = float((visible.max(0) - visible.min(0)).max()) if len(visible) else 0.0
+    scale = abs(math.log(max(span, 1e-3) / c.target_fill))
+    cut = float(1 - inside.mean()) if c.anchor_whole else 0.0
+    occluded = _occluded_share(uv, z, depth, alpha, K)
+    distractors = 0
+    required = 0
+    for oid, box in scene.boxes.items():
+        ouv, oz = project(corners(box), T, K)
+        onorm = K.to_normalized(ouv)
+        oin = np.all((onorm >= 0) & (onorm <= 1), axis=1) & (oz > 0)
+        if oid in c.in_frame and not oin.all():
+            required += 1
+        elif oid != scene.anchor and oin.any() and not oin.all():
+            distractors += 1
+    coverage = float((alpha > 0.5).mean())
+    return {"placement": placement, "scale": scale, "cut": cut, "occluded": occluded,
+            "distractors": float(distractors), "required": float(required),
+            "render_confidence": max(0.0, 1 - coverage - _COVERAGE_SLACK),
+            "horizon": abs(math.degrees(roll_of(T[:3, :3])))}
+
+
+def _occluded_share(uv: np.ndarray, z: np.ndarray, depth: np.ndarray, alpha: np.ndarray,
+                    K: Intrinsics) -> float:
+    """Share of the pixels inside the anchor's projected box whose rendered surface is
+    in front of the anchor's nearest corner (something else is in the way)."""
+    if np.any(z <= 0):
+        return 0.0
+    u0, v0 = np.clip(np.floor(uv.min(0)), 0, [K.width - 1, K.height - 1]).astype(int)
+    u1, v1 = np.clip(np.ceil(uv.max(0)), 0, [K.width - 1, K.height - 1]).astype(int)
+    if u1 <= u0 or v1 <= v0:
+        return 0.0
+    d = depth[v0:v1 + 1, u0:u1 + 1]
+    a = alpha[v0:v1 + 1, u0:u1 + 1]
+    return float(np.mean((a > 0.5) & (d < float(z.min()) - _OCCLUSION_MARGIN)))
+
+
+def judge(terms: dict[str, float], previous: dict[str, float] | None = None,
+          change: str = "") -> Judgement:
+    """The 1-5 score of the terms, and an explanation: the largest faults, and what the
+    change did to the terms it moved most (the causal part the next iteration reads)."""
+    penalties = {k: WEIGHTS[k] * v for k, v in terms.items()}
+    penalties["distractors"] = min(penalties["distractors"], 1.0)
+    score = 1.0 + 4.0 * math.exp(-sum(penalties.values()) / 4.0)
+    faults = sorted(((p, k) for k, p in penalties.items() if p > 0.05), reverse=True)[:3]
+    text = "; ".join(f"{_WORDS[k]} (-{p:.1f})" for p, k in faults) or "meets every criterion"
+    if previous is not None and change and change != "x*":
+        moved = sorted(((WEIGHTS[k] * (terms[k] - previous[k]), k) for k in terms),
+                       key=lambda m: -abs(m[0]))[:2]
+        effects = [f"{_WORDS[k]} {'worse' if d > 0 else 'better'} by {abs(d):.1f}"
+                   for d, k in moved if abs(d) > 0.05]
+        text = f"{change}: " + (", ".join(effects) if effects else "no clear effect") \
+            + f". {text}"
+    return Judgement(round(score, 3), text, {k: round(v, 4) for k, v in terms.items()})
+
+
+_WORDS = {"placement": "placement off target", "scale": "size off the target fill",
+          "cut": "subject cut by the frame", "occluded": "subject hidden",
+          "distractors": "objects cut by the edge", "required": "required objects out of frame",
+          "render_confidence": "view the capture never saw", "horizon": "tilted horizon"}

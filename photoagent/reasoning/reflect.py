@@ -1,0 +1,109 @@
+"""Algorithm 1 (Sec. III-D): visual reflection in the world model.
+
+From x* = PoseToSpherical(T0), each iteration evaluates the seven candidates
+{x*, x* +- d_rho, x* +- d_theta, x* +- d_phi} (single-axis perturbations; the caller
+re-servoes each to (u*, v*)), moves x* to the best one, and stops when the best score
+gains less than epsilon over x*'s or after K iterations. The result is the argmax over
+every candidate scored. Infeasible candidates (the caller returns None) are skipped and
+listed, never scored.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from photoagent.geometry import Spherical
+
+
+@dataclass(frozen=True, eq=False)  # compared by identity: extra holds arrays
+class Scored:
+    x: Spherical
+    score: float  # 1-5
+    explanation: str
+    extra: dict[str, Any] = field(default_factory=dict)  # image path, terms, pose
+
+
+@dataclass(frozen=True)
+class Skipped:
+    x: Spherical
+    reason: str
+
+
+@dataclass
+class Iteration:
+    candidates: list[Scored | Skipped]
+    changes: list[str]  # what each candidate is, relative to this iteration's x*
+    best: int  # index of the best scored candidate
+
+
+@dataclass
+class ReflectResult:
+    iterations: list[Iteration]
+    best: Scored  # the global argmax
+    stopped: str  # why the loop ended
+
+
+Evaluate = Callable[[Spherical, str, Scored | None], "Scored | Skipped"]
+
+
+def perturbations(x: Spherical, d_rho_fraction: float, d_theta: float, d_phi: float
+                  ) -> list[tuple[str, Spherical]]:
+    """The seven candidates of an iteration, x* first; phi stays within +-90 deg."""
+    def phi(value: float) -> float:
+        return max(-math.pi / 2, min(math.pi / 2, value))
+
+    d_rho = d_rho_fraction * x.rho
+    return [
+        ("x*", x),
+        ("rho +", Spherical(x.rho + d_rho, x.theta, x.phi)),
+        ("rho -", Spherical(x.rho - d_rho, x.theta, x.phi)),
+        ("theta +", Spherical(x.rho, x.theta + d_theta, x.phi)),
+        ("theta -", Spherical(x.rho, x.theta - d_theta, x.phi)),
+        ("phi +", Spherical(x.rho, x.theta, phi(x.phi + d_phi))),
+        ("phi -", Spherical(x.rho, x.theta, phi(x.phi - d_phi))),
+    ]
+
+
+def reflect(x0: Spherical, evaluate: Evaluate, iterations: int, epsilon: float,
+            d_rho_fraction: float, d_theta: float, d_phi: float) -> ReflectResult:
+    """Run Algorithm 1. `evaluate(x, change, current)` renders and scores one candidate,
+    or returns Skipped when the arm cannot take it; `current` is the judgement the change
+    is measured from (x*'s for a perturbation, the previous iteration's best for x*), so
+    the explanation can say what the change did."""
+    cache: dict[tuple[float, float, float], Scored | Skipped] = {}
+
+    def judged(x: Spherical, change: str, current: Scored | None) -> Scored | Skipped:
+        key = (round(x.rho, 9), round(x.theta, 9), round(x.phi, 9))
+        if key not in cache:
+            cache[key] = evaluate(x, change, current)
+        return cache[key]
+
+    x_star, previous = x0, None
+    done: list[Iteration] = []
+    stopped = f"K = {iterations} iterations"
+    for _ in range(iterations):
+        steps = perturbations(x_star, d_rho_fraction, d_theta, d_phi)
+        (_, x), *others = steps
+        here = judged(x, "x*", previous)
+        current = here if isinstance(here, Scored) else None
+        results = [here] + [judged(x, change, current) for change, x in others]
+        scored = [(i, r) for i, r in enumerate(results) if isinstance(r, Scored)]
+        if not scored:
+            stopped = "no feasible candidate"
+            done.append(Iteration(results, [c for c, _ in steps], -1))
+            break
+        best_index, best = max(scored, key=lambda ir: ir[1].score)
+        done.append(Iteration(results, [c for c, _ in steps], best_index))
+        gain = best.score - current.score if current is not None else math.inf
+        previous = best
+        if gain < epsilon:
+            stopped = f"gain {gain:.2f} < epsilon {epsilon}"
+            break
+        x_star = best.x
+    every = [c for it in done for c in it.candidates if isinstance(c, Scored)]
+    if not every:
+        raise ValueError("reflect: no candidate could be scored (all infeasible)")
+    return ReflectResult(done, max(every, key=lambda c: c.score), stopped)

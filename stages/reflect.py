@@ -1,0 +1,162 @@
+"""reflect: Algorithm 1 (Sec. III-D) in the world model. From solve's T*, each iteration
+renders the seven single-axis perturbations of x* (each re-servoed to (u*, v*)), skips
+those the arm cannot take (solve.arm), scores the rest with the critic (`reflect.critic`:
+`offline`, the composition critic of photoagent/reasoning/critic.py), moves to the best,
+and stops when the gain is below epsilon or after K iterations; the global argmax is T*.
+Writes reflect.json, candidates/*.png and sheet.png."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from photoagent.artifacts import (
+    CaptureArtifact,
+    DetectionsArtifact,
+    IntentArtifact,
+    ReconstructArtifact,
+    ReflectArtifact,
+    SolveArtifact,
+)
+from photoagent.errors import InputError
+from photoagent.rundir import StageInputs
+from stages.registry import Stage, register
+
+FOLDER = "reflect"
+CRITICS = ("offline",)
+
+
+def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> ReflectArtifact:
+    from photoagent.geometry import pose_to_spherical
+    from photoagent.images import write_rgb
+    from photoagent.reasoning import critic
+    from photoagent.reasoning.intent import Criteria
+    from photoagent.reasoning.reflect import Scored, Skipped, reflect
+    from photoagent.reasoning.solver import intent_frame, pose_at
+    from photoagent.views import capture_views
+    from photoagent.world.model import WorldModel
+    from stages.solve import arm_kind, sim_arm
+
+    rc = conf["reflect"]
+    if rc["critic"] not in CRITICS:
+        raise InputError(f"config reflect.critic: expected one of {', '.join(CRITICS)}, "
+                         f"got {rc['critic']!r}")
+    capture = inputs.artifact(CaptureArtifact)
+    world = inputs.artifact(ReconstructArtifact)
+    detections = inputs.artifact(DetectionsArtifact)
+    intent = inputs.artifact(IntentArtifact)
+    solved = inputs.artifact(SolveArtifact)
+    views = capture_views(capture, world)
+    frame = intent_frame(intent, detections, views.poses[detections.view],
+                         inputs.run_dir / IntentArtifact.FILE)
+    model = WorldModel.load(inputs, world)
+    K = views.intrinsics.scaled(*model.resolution)
+    uv = (intent.g.u, intent.g.v)
+    scene = critic.CriticScene(intent.anchor, _boxes(detections, intent),
+                               Criteria.model_validate(intent.criteria), K)
+    (output_dir / "candidates").mkdir()
+    timing = {"render": 0.0}
+    t0 = time.perf_counter()
+    arm = arm_kind(conf["solve"]["arm"], capture)
+    with (sim_arm(capture, conf["robot"]) if arm == "sim"
+          else contextlib.nullcontext()) as robot:
+
+        def evaluate(x, change: str, current):
+            T = pose_at(frame, x, uv, views.intrinsics, conf["solve"]["servo"])[1].T_world_cam
+            if robot is not None:
+                ik = robot.solve(T)
+                if not ik.reachable:
+                    return Skipped(x, ik.reason)
+            t = time.perf_counter()
+            view = model.render(T, K)
+            timing["render"] += time.perf_counter() - t
+            terms = critic.measure(scene, T, view.depth, view.alpha)
+            judged = critic.judge(terms, current.extra["terms"] if current else None, change)
+            name = f"{len(list((output_dir / 'candidates').iterdir())):02d}.png"
+            write_rgb(output_dir / "candidates" / name, view.rgb)
+            image = f"{FOLDER}/candidates/{name}"
+            return Scored(x, judged.score, judged.explanation,
+                          {"image": image, "terms": judged.terms, "T": T, "rgb": view.rgb})
+
+        x0 = pose_to_spherical(np.array(solved.T_star), frame.point, frame.psi)
+        result = reflect(x0, evaluate, rc["K"], rc["epsilon"], rc["delta_rho_fraction"],
+                         math.radians(rc["delta_theta_deg"]), math.radians(rc["delta_phi_deg"]))
+    seconds = time.perf_counter() - t0
+    _write_sheet(output_dir / "sheet.png", result)
+    iterations = []
+    for it in result.iterations:
+        scored = [c for c in it.candidates if isinstance(c, Scored)]
+        iterations.append({
+            "candidates": [{"x": c.x.to_json(), "score": c.score, "explanation": c.explanation,
+                            "image": c.extra["image"], "change": change,
+                            "terms": c.extra["terms"]}
+                           for c, change in zip(it.candidates, it.changes, strict=True)
+                           if isinstance(c, Scored)],
+            "best": next((j for j, c in enumerate(scored) if c is it.candidates[it.best]), -1)
+            if it.best >= 0 else -1,
+            "skipped": [{"x": c.x.to_json(), "change": change, "reason": c.reason}
+                        for c, change in zip(it.candidates, it.changes, strict=True)
+                        if isinstance(c, Skipped)],
+        })
+    best = result.best
+    first = result.iterations[0].candidates[0]
+    return ReflectArtifact(
+        iterations=iterations, x_star=best.x.to_json(), T_star=best.extra["T"].tolist(),
+        chosen={"image": best.extra["image"], "score": best.score,
+                "explanation": best.explanation},
+        initial_score=first.score if isinstance(first, Scored) else None,
+        stopped=result.stopped, critic=rc["critic"], sheet=f"{FOLDER}/sheet.png",
+        reflect_seconds=round(seconds, 3), render_seconds=round(timing["render"], 3),
+        render_share=round(timing["render"] / max(seconds, 1e-9), 3),
+    )
+
+
+def _boxes(detections: DetectionsArtifact, intent: IntentArtifact
+           ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """World boxes by id; a group anchor's box spans its members."""
+    boxes = {o.id: (np.subtract(o.center_world, np.divide(o.extent, 2)),
+                    np.add(o.center_world, np.divide(o.extent, 2))) for o in detections.objects}
+    group = intent.model_extra.get("group") or []
+    if group:
+        boxes[intent.anchor] = (np.min([boxes[i][0] for i in group], axis=0),
+                                np.max([boxes[i][1] for i in group], axis=0))
+    return boxes
+
+
+def _write_sheet(path: Path, result) -> None:
+    """One row per iteration: its candidates with their scores, the best outlined."""
+    import cv2
+
+    from photoagent.images import write_rgb
+    from photoagent.reasoning.reflect import Scored
+    from photoagent.report import contact_sheet
+
+    tiles = []
+    blank = np.full_like(result.best.extra["rgb"], 235)
+    for it in result.iterations:
+        for i, (c, change) in enumerate(zip(it.candidates, it.changes, strict=True)):
+            if isinstance(c, Scored):
+                rgb = c.extra["rgb"].copy()
+                if i == it.best:
+                    cv2.rectangle(rgb, (0, 0), (rgb.shape[1] - 1, rgb.shape[0] - 1),
+                                  (255, 40, 40), max(3, rgb.shape[1] // 60))
+                tiles.append((f"{change}  {c.score:.2f}", rgb))
+            else:
+                tiles.append(("skipped: unreachable", blank))
+    write_rgb(path, contact_sheet(tiles, columns=7, tile_width=200))
+
+
+STAGE = register(Stage(
+    name="reflect",
+    summary="Algorithm 1: render, critique and refine the pose in the world model.",
+    artifact=ReflectArtifact,
+    inputs=(CaptureArtifact, ReconstructArtifact, DetectionsArtifact, IntentArtifact,
+            SolveArtifact),
+    main=main,
+    config_sections=("solve", "robot"),
+))

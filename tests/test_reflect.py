@@ -1,0 +1,158 @@
+"""The reflect stage: Algorithm 1 step by step on a made-up score, the composition
+critic's terms, and on the sim scenes: a view the solver got wrong (a block hides the
+subject) is improved by the ground truth, a view it got right is not made worse."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+
+from photoagent.artifacts import CaptureArtifact, IntentArtifact, ReflectArtifact, SolveArtifact
+from photoagent.config import load_config
+from photoagent.geometry import Intrinsics, Spherical, look_at
+from photoagent.reasoning import critic
+from photoagent.reasoning.intent import Criteria, Placement
+from photoagent.reasoning.reflect import Scored, Skipped, perturbations, reflect
+from photoagent.rundir import RunSpec, load_artifact
+from photoagent.sim.evaluate import evaluate_pose
+from photoagent.sim.scene import SCENES_DIR, load_scene
+from stages.registry import get_stage, run_stage
+from tests.conftest import detected_run
+
+DEG = math.radians(1)
+
+
+def peak_score(target: Spherical):
+    """A made-up critic: 5 at `target`, one point off per 8 deg of theta away from it."""
+    calls = []
+
+    def evaluate(x: Spherical, change: str, current) -> Scored:
+        calls.append(x)
+        score = 5.0 - abs(x.theta - target.theta) / (8 * DEG)
+        return Scored(x, max(1.0, score), change)
+
+    return evaluate, calls
+
+
+def test_algorithm_1_climbs_single_axis_steps_and_returns_the_global_best():
+    evaluate, calls = peak_score(Spherical(1.0, 22 * DEG, 0.3))
+    result = reflect(Spherical(1.0, 0.0, 0.3), evaluate, iterations=3, epsilon=0.2,
+                     d_rho_fraction=0.1, d_theta=8 * DEG, d_phi=8 * DEG)
+    assert len(result.iterations) == 3 and all(len(i.candidates) == 7 for i in result.iterations)
+    assert [round(i.candidates[i.best].x.theta / DEG) for i in result.iterations] == [8, 16, 24]
+    assert round(result.best.x.theta / DEG) == 24 and result.stopped == "K = 3 iterations"
+    assert len(calls) == len({(c.rho, c.theta, c.phi) for c in calls})  # nothing rendered twice
+
+
+def test_algorithm_1_stops_when_the_gain_is_below_epsilon():
+    evaluate, _ = peak_score(Spherical(1.0, 0.0, 0.3))
+    result = reflect(Spherical(1.0, 0.0, 0.3), evaluate, 3, 0.2, 0.1, 8 * DEG, 8 * DEG)
+    assert len(result.iterations) == 1 and result.stopped.startswith("gain 0.00")
+    assert result.best.x == Spherical(1.0, 0.0, 0.3)
+
+
+def test_infeasible_candidates_are_skipped_not_scored():
+    evaluate, _ = peak_score(Spherical(1.0, 20 * DEG, 0.3))
+
+    def arm_limited(x, change, current):
+        return Skipped(x, "unreachable") if x.theta > 1 * DEG else evaluate(x, change, current)
+
+    result = reflect(Spherical(1.0, 0.0, 0.3), arm_limited, 3, 0.2, 0.1, 8 * DEG, 8 * DEG)
+    skipped = [c for c in result.iterations[0].candidates if isinstance(c, Skipped)]
+    assert [c.x.theta / DEG for c in skipped] == pytest.approx([8.0])
+    assert result.best.x.theta <= 0  # the better side was out of reach
+
+
+def test_perturbations_are_the_seven_single_axis_candidates():
+    x = Spherical(1.0, 0.0, 85 * DEG)
+    changes = perturbations(x, 0.1, 8 * DEG, 8 * DEG)
+    assert [c for c, _ in changes] == ["x*", "rho +", "rho -", "theta +", "theta -", "phi +",
+                                       "phi -"]
+    assert changes[5][1].phi == pytest.approx(math.pi / 2)  # clipped at straight down
+
+
+def test_the_critic_sees_occlusion_placement_scale_and_required_objects():
+    K = Intrinsics.from_fov(320, 240, 42.0)
+    anchor = (np.array([-0.05, -0.05, 0.0]), np.array([0.05, 0.05, 0.2]))
+    other = (np.array([0.4, 0.4, 0.0]), np.array([0.5, 0.5, 0.1]))
+    criteria = Criteria(shot="close-up", target_fill=0.5, anchor_whole=True,
+                        in_frame=["a", "b"], placements=[Placement(object="a", u=0.5, v=0.5)])
+    scene = critic.CriticScene("a", {"a": anchor, "b": other}, criteria, K)
+    T = look_at(np.array([0.6, 0.0, 0.1]), np.array([0.0, 0.0, 0.1]))
+    far = np.full((240, 320), 5.0, np.float32)
+    alpha = np.ones((240, 320), np.float32)
+    clear = critic.measure(scene, T, far, alpha)
+    assert clear["occluded"] == 0 and clear["placement"] < 0.02 and clear["required"] == 1
+    blocked = far.copy()
+    blocked[:, :] = 0.2  # something 0.2 m from the camera covers the view
+    assert critic.measure(scene, T, blocked, alpha)["occluded"] > 0.9
+    unseen = critic.measure(scene, T, far, np.zeros_like(alpha))
+    assert unseen["render_confidence"] == pytest.approx(0.9)
+    good, bad = critic.judge(clear), critic.judge(critic.measure(scene, T, blocked, alpha))
+    assert 1 <= bad.score < good.score <= 5 and "subject hidden" in bad.explanation
+
+
+def occluded_teddy(tmp_path) -> str:
+    """teddy_lab with a block 0.28 m from the teddy at azimuth -30 deg (the teddy faces
+    +x, where the capture arc is): it hides the teddy from there, not from the arc's
+    middle."""
+    scene = yaml.safe_load((SCENES_DIR / "teddy_lab.yaml").read_text())
+    scene["name"] = "teddy_occluded"
+    scene["objects"].append({"label": "block", "shape": "block",
+                             "params": {"size": [0.08, 0.08, 0.27]}, "position": [0.29, -0.14],
+                             "color": [0.3, 0.3, 0.35], "jitter": False})
+    path = tmp_path / "teddy_occluded.yaml"
+    path.write_text(yaml.safe_dump(scene))
+    return str(path)
+
+
+def truth(run, pose) -> dict:
+    capture = load_artifact(run, CaptureArtifact)
+    K = Intrinsics.from_json(capture.intrinsics.model_dump())
+    reference = np.array(capture.frames[capture.model_extra["reference_view"]].T_world_cam)
+    scene = load_scene(capture.scene, capture.model_extra["seed"])
+    return evaluate_pose(scene, np.array(pose), K, reference)["objects"]["teddy bear"]
+
+
+def solve_then_reflect(run, instruction: str, edit_g: dict | None = None):
+    config = load_config(cli_overrides=[f"parse-intent.instruction={json.dumps(instruction)}"])
+    run_stage(get_stage("parse-intent"), run, config)
+    if edit_g:  # as an LMM might answer: g asks for the view the block hides
+        path = run / IntentArtifact.FILE
+        data = json.loads(path.read_text())
+        data["g"].update(edit_g)
+        path.write_text(json.dumps(data))
+    run_stage(get_stage("solve"), run, config)
+    run_stage(get_stage("reflect"), run, config)
+    return load_artifact(run, SolveArtifact), load_artifact(run, ReflectArtifact)
+
+
+def test_reflection_uncovers_a_hidden_subject(tmp_path):
+    run = tmp_path / "occluded"
+    detected_run(run, RunSpec(scene=occluded_teddy(tmp_path), instruction=""))
+    solved, reflected = solve_then_reflect(run, "A three-quarter view of the teddy.",
+                                           {"theta_deg": -30.0, "phi_deg": 8.0})
+    before, after = truth(run, solved.T_star), truth(run, reflected.T_star)
+    assert before["occluded_frac"] > 0.3
+    assert after["occluded_frac"] < before["occluded_frac"] - 0.2, (before, after)
+    assert reflected.model_extra["chosen"]["score"] > reflected.model_extra["initial_score"]
+    assert reflected.model_extra["reflect_seconds"] <= 5.0 * 3  # 5 s alone; CI shares cores
+    assert (run / "reflect/sheet.png").exists()
+    images = [c.image for it in reflected.iterations for c in it.candidates]
+    assert all((run / image).exists() for image in images)
+
+
+def test_reflection_keeps_a_view_that_is_already_right(scenes, tmp_path):
+    run = tmp_path / "teddy"
+    shutil.copytree(scenes["teddy_lab"], run)
+    solved, reflected = solve_then_reflect(run, "Give the teddy bear a close-up shot.")
+    before, after = truth(run, solved.T_star), truth(run, reflected.T_star)
+    assert after["in_frame"] and after["occluded_frac"] <= before["occluded_frac"] + 0.05
+    offset = [np.hypot(*(np.subtract(m["center_uv"], 0.5))) for m in (before, after)]
+    assert offset[1] <= offset[0] + 0.05
+    assert after["area_frac"] >= 0.8 * before["area_frac"]
