@@ -119,7 +119,9 @@ solve:
     max_updates: 20
 
 reflect:
-  critic: offline      # the composition critic (photoagent/reasoning/critic.py)
+  critic: offline      # offline (photoagent/reasoning/critic.py), lmm (config lmm), replay
+  prompt: critic.v1    # photoagent/reasoning/prompts/<prompt>.md and .user.md (lmm critic)
+  replay_from: null    # LMM records to replay; default: this run's reflect/lmm
   K: 3                 # iterations of Algorithm 1
   epsilon: 0.2         # stop when the best score gains less than this
   delta_theta_deg: 8.0

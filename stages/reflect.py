@@ -1,7 +1,8 @@
 """reflect: Algorithm 1 (Sec. III-D) in the world model. From solve's T*, each iteration
 renders the seven single-axis perturbations of x* (each re-servoed to (u*, v*)), skips
 those the arm cannot take (solve.arm), scores the rest with the critic (`reflect.critic`:
-`offline`, the composition critic of photoagent/reasoning/critic.py), moves to the best,
+`offline`, the composition critic of photoagent/reasoning/critic.py; `lmm`, the model of
+config `lmm` with the critic prompt; `replay`, its records), moves to the best,
 and stops when the gain is below epsilon or after K iterations; the global argmax is T*.
 Writes reflect.json, candidates/*.png and sheet.png."""
 
@@ -28,7 +29,7 @@ from photoagent.rundir import StageInputs
 from stages.registry import Stage, register
 
 FOLDER = "reflect"
-CRITICS = ("offline",)
+CRITICS = ("offline", "lmm", "replay")
 
 
 def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> ReflectArtifact:
@@ -59,6 +60,16 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
     uv = (intent.g.u, intent.g.v)
     scene = critic.CriticScene(intent.anchor, _boxes(detections, intent),
                                Criteria.model_validate(intent.criteria), K)
+    lmm_critic = None
+    if rc["critic"] != "offline":
+        from photoagent.reasoning.lmm import LMM
+        from photoagent.reasoning.lmm_critic import LMMCritic
+
+        replay = (Path(rc["replay_from"] or inputs.run_dir / FOLDER / "lmm")
+                  if rc["critic"] == "replay" else None)
+        lmm_critic = LMMCritic(LMM(conf["lmm"], output_dir / "lmm", replay), rc["prompt"],
+                               intent.model_extra.get("instruction", ""), intent.anchor,
+                               intent.criteria)
     (output_dir / "candidates").mkdir()
     timing = {"render": 0.0}
     t0 = time.perf_counter()
@@ -77,6 +88,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
             timing["render"] += time.perf_counter() - t
             terms = critic.measure(scene, T, view.depth, view.alpha)
             judged = critic.judge(terms, current.extra["terms"] if current else None, change)
+            if lmm_critic is not None:  # the model's score and words; the terms stay on record
+                answer = lmm_critic.judge(view.rgb, change,
+                                          current.explanation if current else None)
+                judged = critic.Judgement(float(answer.score), answer.explanation,
+                                          judged.terms)
             name = f"{len(list((output_dir / 'candidates').iterdir())):02d}.png"
             write_rgb(output_dir / "candidates" / name, view.rgb)
             image = f"{FOLDER}/candidates/{name}"
@@ -158,5 +174,5 @@ STAGE = register(Stage(
     inputs=(CaptureArtifact, ReconstructArtifact, DetectionsArtifact, IntentArtifact,
             SolveArtifact),
     main=main,
-    config_sections=("solve", "robot"),
+    config_sections=("solve", "robot", "lmm"),
 ))

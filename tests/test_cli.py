@@ -59,10 +59,9 @@ def test_errors_are_one_line_and_tracebacks_need_debug(tmp_path):
     result = runner.invoke(app, ["status", str(tmp_path / "r"), "-o", "reflect.kk=1"])
     assert result.exit_code == 2
     lines = [line for line in result.output.splitlines() if line.strip()]
-    assert lines == [
-        "error: -o 'reflect.kk=1': unknown config key 'reflect.kk' (known here: K, "
-        "delta_phi_deg, delta_rho_fraction, delta_theta_deg, epsilon)"
-    ]
+    assert len(lines) == 1
+    assert lines[0].startswith("error: -o 'reflect.kk=1': unknown config key 'reflect.kk' "
+                               "(known here: K, critic, delta_phi_deg,")
     debug = runner.invoke(app, ["--debug", "status", str(tmp_path / "r"), "-o", "reflect.kk=1"])
     assert "Traceback" in debug.output
 

@@ -156,3 +156,40 @@ def test_reflection_keeps_a_view_that_is_already_right(scenes, tmp_path):
     offset = [np.hypot(*(np.subtract(m["center_uv"], 0.5))) for m in (before, after)]
     assert offset[1] <= offset[0] + 0.05
     assert after["area_frac"] >= 0.8 * before["area_frac"]
+
+
+def test_the_lmm_critic_scores_explains_and_feeds_its_words_forward(scenes, tmp_path):
+    from tests.chat_server import ChatServer, completion
+
+    run = tmp_path / "teddy"
+    shutil.copytree(scenes["teddy_lab"], run)
+    config = load_config(cli_overrides=["parse-intent.instruction=A close-up of the teddy."])
+    run_stage(get_stage("parse-intent"), run, config)
+    run_stage(get_stage("solve"), run, config)
+
+    def answer(body: dict) -> dict:
+        text = body["messages"][1]["content"][0]["text"]
+        if "changed by theta +" in text and "centred bear" in text:
+            return completion(json.dumps({"score": 4, "explanation": "turning left showed "
+                                          "the face; the mug still distracts"}))
+        if "the current view x*" in text and "none (the first view)" in text:
+            return completion(json.dumps({"score": 3, "explanation": "a centred bear, "
+                                          "seen a little from the side"}))
+        return completion(json.dumps({"score": 2, "explanation": "worse than before"}))
+
+    with ChatServer([answer] * 40) as server:
+        config = load_config(cli_overrides=["reflect.critic=lmm",
+                                            f"lmm.base_url={server.base_url}"])
+        run_stage(get_stage("reflect"), run, config)
+    reflected = load_artifact(run, ReflectArtifact)
+    # The second iteration's x* and its "theta -" (the first x*) are not asked again.
+    assert len(server.requests) == 7 + 5
+    assert all(r["messages"][1]["content"][1]["type"] == "image_url" for r in server.requests)
+    first = reflected.iterations[0]
+    assert first.candidates[first.best].model_extra["change"] == "theta +"
+    assert reflected.model_extra["chosen"]["explanation"].startswith("turning left showed")
+    assert len(list((run / "reflect/lmm").glob("*.json"))) == 12
+
+    config = load_config(cli_overrides=["reflect.critic=replay"])
+    run_stage(get_stage("reflect"), run, config)  # the server is gone
+    assert load_artifact(run, ReflectArtifact).x_star == reflected.x_star
