@@ -12,7 +12,13 @@ import numpy as np
 import pytest
 import yaml
 
-from photoagent.artifacts import CaptureArtifact, IntentArtifact, ReflectArtifact, SolveArtifact
+from photoagent.artifacts import (
+    CaptureArtifact,
+    DetectionsArtifact,
+    IntentArtifact,
+    ReflectArtifact,
+    SolveArtifact,
+)
 from photoagent.config import load_config
 from photoagent.geometry import Intrinsics, Spherical, look_at
 from photoagent.reasoning import critic
@@ -111,12 +117,12 @@ def occluded_teddy(tmp_path) -> str:
     return str(path)
 
 
-def truth(run, pose) -> dict:
+def truth(run, pose, label: str = "teddy bear") -> dict:
     capture = load_artifact(run, CaptureArtifact)
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
     reference = np.array(capture.frames[capture.model_extra["reference_view"]].T_world_cam)
     scene = load_scene(capture.scene, capture.model_extra["seed"])
-    return evaluate_pose(scene, np.array(pose), K, reference)["objects"]["teddy bear"]
+    return evaluate_pose(scene, np.array(pose), K, reference)["objects"][label]
 
 
 def solve_then_reflect(run, instruction: str, edit_g: dict | None = None):
@@ -193,3 +199,26 @@ def test_the_lmm_critic_scores_explains_and_feeds_its_words_forward(scenes, tmp_
     config = load_config(cli_overrides=["reflect.critic=replay"])
     run_stage(get_stage("reflect"), run, config)  # the server is gone
     assert load_artifact(run, ReflectArtifact).x_star == reflected.x_star
+
+
+@pytest.mark.parametrize("scene, instruction", [
+    ("cup_can", "Center the cup and put the can in the upper-right quadrant."),
+    ("robodog_factory", "Carefully photograph the contents of the box on the robotic dog."),
+    ("dolls_confrontation", "Take a photo of the toys with visual tension."),
+])
+def test_the_paper_scenes_are_not_made_worse(scenes, tmp_path, scene, instruction):
+    """The paper's reflection scenes: our planner's view search already gives a pose the
+    truth finds right, so reflection must keep its qualities (and not lower the score)."""
+    run = tmp_path / scene
+    shutil.copytree(scenes[scene], run)
+    solved, reflected = solve_then_reflect(run, instruction)
+    intent = load_artifact(run, IntentArtifact)
+    label = next(o.label for o in load_artifact(run, DetectionsArtifact).objects
+                 if o.id == intent.anchor)
+    before = truth(run, solved.T_star, label)
+    after = truth(run, reflected.T_star, label)
+    assert after["occluded_frac"] <= before["occluded_frac"] + 0.05
+    target = (intent.g.u, intent.g.v)
+    offset = [np.hypot(*(np.subtract(m["center_uv"], target))) for m in (before, after)]
+    assert offset[1] <= offset[0] + 0.05
+    assert reflected.model_extra["chosen"]["score"] >= reflected.model_extra["initial_score"]

@@ -14,7 +14,7 @@ bad views still rank (a hard clip at 1 would leave reflection no direction to cl
 | cut | share of the anchor's box corners outside the frame (when it must be whole) | 2 |
 | occluded | share of the anchor's pixels whose rendered depth is in front of it | 3 |
 | distractors | other objects cut by the frame edge | 0.25 each, at most 1 |
-| required | objects that must be in frame and are not | 1 each |
+| required | objects due in frame and not; due out of frame and in | 1; 0.5 each |
 | render confidence | share of the frame not covered (alpha < 0.5), past 10% | 3 |
 | horizon | camera roll | 1 per 10 deg |
 """
@@ -84,13 +84,15 @@ def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndar
     cut = float(1 - inside.mean()) if c.anchor_whole else 0.0
     occluded = _occluded_share(uv, z, depth, alpha, K)
     distractors = 0
-    required = 0
+    required = 0.0
     for oid, box in scene.boxes.items():
         ouv, oz = project(corners(box), T, K)
         onorm = K.to_normalized(ouv)
         oin = np.all((onorm >= 0) & (onorm <= 1), axis=1) & (oz > 0)
         if oid in c.in_frame and not oin.all():
             required += 1
+        elif oid in c.out_of_frame and oin.any():
+            required += 0.5
         elif oid != scene.anchor and oin.any() and not oin.all():
             distractors += 1
     coverage = float((alpha > 0.5).mean())
