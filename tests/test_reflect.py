@@ -222,3 +222,21 @@ def test_the_paper_scenes_are_not_made_worse(scenes, tmp_path, scene, instructio
     offset = [np.hypot(*(np.subtract(m["center_uv"], target))) for m in (before, after)]
     assert offset[1] <= offset[0] + 0.05
     assert reflected.model_extra["chosen"]["score"] >= reflected.model_extra["initial_score"]
+
+
+@pytest.mark.parametrize("scene, instruction, g, label", [
+    # One doll hides the other when seen along their line (theta 0 instead of side on).
+    ("dolls_confrontation", "Take a photo of the toys with visual tension.",
+     {"theta_deg": 0.0}, "doll"),
+    # The box's contents stay hidden by its walls from phi 30 (the planner asked for 70).
+    ("robodog_factory", "Carefully photograph the contents of the box on the robotic dog.",
+     {"phi_deg": 30.0}, "contents"),
+])
+def test_reflection_improves_an_analytical_pose_that_is_off(scenes, tmp_path, scene,
+                                                            instruction, g, label):
+    run = tmp_path / scene
+    shutil.copytree(scenes[scene], run)
+    solved, reflected = solve_then_reflect(run, instruction, g)
+    before, after = truth(run, solved.T_star, label), truth(run, reflected.T_star, label)
+    assert after["occluded_frac"] < before["occluded_frac"] - 0.2, (before, after)
+    assert after["area_frac"] > before["area_frac"]

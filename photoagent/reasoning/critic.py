@@ -3,9 +3,10 @@ model, from the view and the world model's geometry, with an explanation built f
 same terms.
 
 Calibration (the same 1-5 scale an LMM critic is asked for): each term below takes
-points off; with P the sum, the score is 1 + 4 exp(-P / 4): 5 meets every criterion, one
-point off gives 4.1, three give 2.9, and the score nears 1 without reaching it, so two
-bad views still rank (a hard clip at 1 would leave reflection no direction to climb).
+points off; with P the sum, the score is 5 - P down to 2, then 1 + exp(3 - P): 5 meets
+every criterion, each point off costs a point, and past three the score nears 1 without
+reaching it, so two bad views still rank (a hard clip at 1 would leave reflection no
+direction to climb from a hidden subject).
 
 | term | measure | points off |
 | --- | --- | --- |
@@ -17,6 +18,7 @@ bad views still rank (a hard clip at 1 would leave reflection no direction to cl
 | required | objects due in frame and not; due out of frame and in | 1; 0.5 each |
 | render confidence | share of the frame not covered (alpha < 0.5), past 10% | 3 |
 | horizon | camera roll | 1 per 10 deg |
+| elevation | degrees below the criteria's minimum elevation (views from above) | 1 per 10 deg |
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from photoagent.reasoning.intent import Criteria
 Box = tuple[np.ndarray, np.ndarray]  # (low [3], high [3]) world
 
 WEIGHTS = {"placement": 4.0, "scale": 2.0, "cut": 2.0, "occluded": 3.0, "distractors": 0.25,
-           "required": 1.0, "render_confidence": 3.0, "horizon": 0.1}
+           "required": 1.0, "render_confidence": 3.0, "horizon": 0.1, "elevation": 0.1}
 _OCCLUSION_MARGIN = 0.03  # m in front of the anchor's nearest corner
 _COVERAGE_SLACK = 0.1
 
@@ -96,10 +98,13 @@ def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndar
         elif oid != scene.anchor and oin.any() and not oin.all():
             distractors += 1
     coverage = float((alpha > 0.5).mean())
+    offset = T[:3, 3] - (anchor_box[0] + anchor_box[1]) / 2
+    elevation = math.degrees(math.asin(float(offset[2] / np.linalg.norm(offset))))
     return {"placement": placement, "scale": scale, "cut": cut, "occluded": occluded,
             "distractors": float(distractors), "required": float(required),
             "render_confidence": max(0.0, 1 - coverage - _COVERAGE_SLACK),
-            "horizon": abs(math.degrees(roll_of(T[:3, :3])))}
+            "horizon": abs(math.degrees(roll_of(T[:3, :3]))),
+            "elevation": max(0.0, (c.min_elevation_deg or -90.0) - elevation)}
 
 
 def _occluded_share(uv: np.ndarray, z: np.ndarray, depth: np.ndarray, alpha: np.ndarray,
@@ -123,7 +128,8 @@ def judge(terms: dict[str, float], previous: dict[str, float] | None = None,
     change did to the terms it moved most (the causal part the next iteration reads)."""
     penalties = {k: WEIGHTS[k] * v for k, v in terms.items()}
     penalties["distractors"] = min(penalties["distractors"], 1.0)
-    score = 1.0 + 4.0 * math.exp(-sum(penalties.values()) / 4.0)
+    points = sum(penalties.values())
+    score = 5.0 - points if points <= 3.0 else 1.0 + math.exp(3.0 - points)
     faults = sorted(((p, k) for k, p in penalties.items() if p > 0.05), reverse=True)[:3]
     text = "; ".join(f"{_WORDS[k]} (-{p:.1f})" for p, k in faults) or "meets every criterion"
     if previous is not None and change and change != "x*":
@@ -139,4 +145,5 @@ def judge(terms: dict[str, float], previous: dict[str, float] | None = None,
 _WORDS = {"placement": "placement off target", "scale": "size off the target fill",
           "cut": "subject cut by the frame", "occluded": "subject hidden",
           "distractors": "objects cut by the edge", "required": "required objects out of frame",
-          "render_confidence": "view the capture never saw", "horizon": "tilted horizon"}
+          "render_confidence": "view the capture never saw", "horizon": "tilted horizon",
+          "elevation": "not steep enough"}
