@@ -62,21 +62,16 @@ def load_depth_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: C
                  for i in cv.registered}
         return views, cv.intrinsics, "capture"
     import cv2
-    import torch
 
-    from photoagent.world.gaussians import read_ply
-    from photoagent.world.rasterize import render
+    from photoagent.world.model import WorldModel
 
-    ply = inputs.file(world.model_extra["gaussians"])
-    gaussians, _ = read_ply(ply)
-    width, height = world.model_extra["resolution"]
+    model = WorldModel.load(inputs, world)
+    width, height = model.resolution
     K = cv.intrinsics.scaled(width, height)
-    background = torch.tensor(world.model_extra["background"], dtype=torch.float32)
     views = {}
     for i in cv.registered:
-        with torch.no_grad():
-            out = render(gaussians, cv.poses[i], K, background)
-        depth = np.where(out.alpha.numpy() > 0.7, out.depth.numpy(), 0.0).astype(np.float32)
+        out = model.render(cv.poses[i], K)
+        depth = np.where(out.alpha > 0.7, out.depth, 0.0).astype(np.float32)
         rgb = cv2.resize(read_rgb(inputs.file(frames[i].rgb)), (width, height),
                          interpolation=cv2.INTER_AREA)
         views[i] = View(rgb, depth, cv.poses[i])

@@ -184,11 +184,9 @@ def render_world(
     from stages.cli import guarded
 
     def body() -> None:
-        import torch
-
         from photoagent.images import write_depth, write_rgb
-        from photoagent.world.gaussians import read_ply
-        from photoagent.world.rasterize import render
+        from photoagent.rundir import StageInputs
+        from photoagent.world.model import WorldModel
 
         if (pose is None) == (spherical is None):
             raise InputError("give exactly one of --pose FILE or --spherical RHO,THETA,PHI")
@@ -197,14 +195,11 @@ def render_world(
         K = Intrinsics.from_json(capture.intrinsics.model_dump())
         T = (read_pose_file(pose) if pose is not None
              else _spherical_pose(capture, world, spherical))
-        gaussians, _ = read_ply(run / world.model_extra["gaussians"])
-        background = torch.tensor(world.model_extra["background"], dtype=torch.float32)
-        with torch.no_grad():
-            image = render(gaussians, T, K, background)
+        image = WorldModel.load(StageInputs(run), world).render(T, K)
         out.parent.mkdir(parents=True, exist_ok=True)
-        write_rgb(out, (image.rgb.clamp(0, 1).numpy() * 255).round().astype(np.uint8))
+        write_rgb(out, image.rgb)
         if depth is not None:
-            write_depth(depth, np.where(image.alpha.numpy() > 0.5, image.depth.numpy(), 0))
+            write_depth(depth, np.where(image.alpha > 0.5, image.depth, 0))
         typer.echo(str(out))
 
     guarded(body)

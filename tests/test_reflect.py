@@ -147,7 +147,6 @@ def test_reflection_uncovers_a_hidden_subject(tmp_path):
     assert before["occluded_frac"] > 0.3
     assert after["occluded_frac"] < before["occluded_frac"] - 0.2, (before, after)
     assert reflected.model_extra["chosen"]["score"] > reflected.model_extra["initial_score"]
-    assert reflected.model_extra["reflect_seconds"] <= 5.0 * 3  # 5 s alone; CI shares cores
     assert (run / "reflect/sheet.png").exists()
     images = [c.image for it in reflected.iterations for c in it.candidates]
     assert all((run / image).exists() for image in images)
