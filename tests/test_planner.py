@@ -112,14 +112,29 @@ def test_placement_words_set_the_anchor_uv_and_its_region(table):
 
 
 def test_a_second_object_is_placed_by_moving_the_view(table):
+    table.objects.pop(0)  # the teddy stands between the mug and the can: see the next test
     p = plan("Keep the mug centred and put the soda can at the top left.", table)
     assert p.anchor == "cup_1" and (p.g.u, p.g.v) == (0.5, 0.5)
     placed = p.criteria.placements[1]
     assert placed.object == "can_1" and placed.name == "upper-left quadrant"
     T = solved_pose(p, table)
-    u, v = uv_of(table.objects[2], T)
+    u, v = uv_of(table.objects[1], T)
     assert u < 0.5 and v < 0.5, (u, v)
     assert "can_1" in p.criteria.in_frame
+
+
+def test_a_placed_object_is_not_put_behind_another(table):
+    """Where the can would be upper-left, the teddy hides it: the planner keeps the can in
+    sight and whole (in the upper half) rather than in its quadrant and unseen."""
+    p = plan("Keep the mug centred and put the soda can at the top left.", table)
+    T = solved_pose(p, table)
+    teddy, can = table.objects[0], table.objects[2]
+    sight = camera_center(T) + np.linspace(0, 1, 200)[:, None] * (
+        np.array(can.center_world) - camera_center(T))
+    inside = np.all(np.abs(sight - teddy.center_world) <= np.divide(teddy.extent, 2), axis=1)
+    assert not inside.any()
+    u, v = uv_of(can, T)
+    assert 0.05 < u < 0.95 and v < 0.5, (u, v)
 
 
 def test_mood_words_are_defaults_that_explicit_words_override(table):

@@ -239,3 +239,18 @@ def test_reflection_improves_an_analytical_pose_that_is_off(scenes, tmp_path, sc
     before, after = truth(run, solved.T_star, label), truth(run, reflected.T_star, label)
     assert after["occluded_frac"] < before["occluded_frac"] - 0.2, (before, after)
     assert after["area_frac"] > before["area_frac"]
+
+
+def test_reflection_moves_a_placed_object_towards_its_region(scenes, tmp_path):
+    """cup_can as an LMM might answer it: turned 24 deg too little round the cup, so the
+    can sits left of the upper-right quadrant and half behind the cup's rim."""
+    run = tmp_path / "cup_can"
+    shutil.copytree(scenes["cup_can"], run)
+    solved, reflected = solve_then_reflect(
+        run, "Center the cup and put the can in the upper-right quadrant.", {"theta_deg": 56.0})
+    can = next(Placement.model_validate(p) for p in
+               load_artifact(run, IntentArtifact).criteria["placements"] if p["object"] == "can_1")
+    before, after = truth(run, solved.T_star, "can"), truth(run, reflected.T_star, "can")
+    assert can.miss(after["center_uv"]) < can.miss(before["center_uv"]) - 0.03, (before, after)
+    assert after["occluded_frac"] <= before["occluded_frac"] + 0.02
+    assert reflected.model_extra["chosen"]["score"] > reflected.model_extra["initial_score"]

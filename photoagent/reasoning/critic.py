@@ -10,10 +10,11 @@ direction to climb from a hidden subject).
 
 | term | measure | points off |
 | --- | --- | --- |
-| placement | distance of each placed object's centre from its target (normalised) | 4 per unit |
+| placement | distance of each placed object's centre from its region (normalised; `Placement.miss`, as the planner) | 4 per unit |
 | scale | abs(ln(span / target fill)) of the anchor's projected box | 2 per unit |
 | cut | share of the anchor's box corners outside the frame (when it must be whole) | 2 |
 | occluded | share of the anchor's pixels whose rendered depth is in front of it | 3 |
+| placed hidden | the same share for each placed object other than the anchor, summed | 2 |
 | distractors | other objects cut by the frame edge | 0.25 each, at most 1 |
 | required | objects due in frame and not; due out of frame and in | 1; 0.5 each |
 | render confidence | share of the frame not covered (alpha < 0.5), past 10% | 3 |
@@ -34,7 +35,8 @@ from photoagent.reasoning.intent import Criteria
 
 Box = tuple[np.ndarray, np.ndarray]  # (low [3], high [3]) world
 
-WEIGHTS = {"placement": 4.0, "scale": 2.0, "cut": 2.0, "occluded": 3.0, "distractors": 0.25,
+WEIGHTS = {"placement": 4.0, "scale": 2.0, "cut": 2.0, "occluded": 3.0, "placed_hidden": 2.0,
+           "distractors": 0.25,
            "required": 1.0, "render_confidence": 3.0, "horizon": 0.1, "elevation": 0.1}
 _OCCLUSION_MARGIN = 0.03  # m in front of the anchor's nearest corner
 _COVERAGE_SLACK = 0.1
@@ -69,7 +71,7 @@ def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndar
     uv, z = project(corners(anchor_box), T, K)
     norm = K.to_normalized(uv)
     inside = np.all((norm >= 0) & (norm <= 1), axis=1) & (z > 0)
-    placement = 0.0
+    placement = placed_hidden = 0.0
     for p in c.placements:
         box = scene.boxes.get(p.object)
         if box is None:
@@ -78,8 +80,9 @@ def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndar
         if center_z[0] <= 0:
             placement += 1.0
             continue
-        u, v = K.to_normalized(center_uv[0])
-        placement += math.hypot(u - p.u, v - p.v)
+        placement += p.miss(K.to_normalized(center_uv[0]))
+        if p.object != scene.anchor:
+            placed_hidden += _occluded_share(*project(corners(box), T, K), depth, alpha, K)
     visible = np.clip(norm[z > 0], 0, 1)
     span = float((visible.max(0) - visible.min(0)).max()) if len(visible) else 0.0
     scale = abs(math.log(max(span, 1e-3) / c.target_fill))
@@ -101,7 +104,8 @@ def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndar
     offset = T[:3, 3] - (anchor_box[0] + anchor_box[1]) / 2
     elevation = math.degrees(math.asin(float(offset[2] / np.linalg.norm(offset))))
     return {"placement": placement, "scale": scale, "cut": cut, "occluded": occluded,
-            "distractors": float(distractors), "required": float(required),
+            "placed_hidden": placed_hidden, "distractors": float(distractors),
+            "required": float(required),
             "render_confidence": max(0.0, 1 - coverage - _COVERAGE_SLACK),
             "horizon": abs(math.degrees(roll_of(T[:3, :3]))),
             "elevation": max(0.0, (c.min_elevation_deg or -90.0) - elevation)}
@@ -144,6 +148,7 @@ def judge(terms: dict[str, float], previous: dict[str, float] | None = None,
 
 _WORDS = {"placement": "placement off target", "scale": "size off the target fill",
           "cut": "subject cut by the frame", "occluded": "subject hidden",
+          "placed_hidden": "placed objects hidden",
           "distractors": "objects cut by the edge", "required": "required objects out of frame",
           "render_confidence": "view the capture never saw", "horizon": "tilted horizon",
           "elevation": "not steep enough"}

@@ -5,6 +5,8 @@ from its table; the LMM answers `LMMIntent`, converted to it."""
 
 from __future__ import annotations
 
+import math
+
 from pydantic import BaseModel, ConfigDict, Field
 
 from photoagent.artifacts import Constraints
@@ -22,6 +24,16 @@ class Placement(BaseModel):
         None, min_length=4, max_length=4,
         description="u0, v0, u1, v1: the box the centre must fall in (a quadrant, a third)")
     name: str = Field("", description="the placement in words, e.g. 'upper-right quadrant'")
+
+    def miss(self, center: tuple[float, float], margin: float = 0.06) -> float:
+        """How far a normalised centre (u, v) is from where it should be: 0 inside the
+        region shrunk by `margin`, at most to its middle (the target point when there is
+        no region)."""
+        u0, v0, u1, v1 = self.region or (self.u, self.v, self.u, self.v)
+        mu, mv = min(margin, (u1 - u0) / 2), min(margin, (v1 - v0) / 2)
+        du = max(u0 + mu - center[0], 0.0, center[0] - (u1 - mu))
+        dv = max(v0 + mv - center[1], 0.0, center[1] - (v1 - mv))
+        return math.hypot(du, dv)
 
 
 class Criteria(BaseModel):

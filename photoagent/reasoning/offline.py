@@ -47,6 +47,7 @@ _MIN_CAMERA_HEIGHT = 0.05  # above the anchor's bottom (its support), m
 # How much a view change costs against what it fixes: 30 deg of theta (or 1/e of rho)
 # weighs as much as a quarter of the sight lines blocked.
 _CHANGE_WEIGHT = 0.5
+_PLACEMENT_TOLERANCE = 0.05  # a remaining placement miss worth turning far for
 
 
 @dataclass(frozen=True)
@@ -284,7 +285,8 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     x = Spherical(rho, math.radians(theta_deg), math.radians(phi_deg))
     x, blocked, view_notes = _adjust_view(
         x, frame, uv, scene, members, secondaries, 15.0 if "theta_deg" in explicit else 40.0,
-        10.0 if "phi_deg" in explicit else 20.0, float(low[2]), whole)
+        10.0 if "phi_deg" in explicit else 20.0, float(low[2]), whole,
+        free_theta="theta_deg" not in explicit)
     notes += view_notes
 
     others = [o for o in scene.objects if o.id not in group_ids]
@@ -403,9 +405,12 @@ def _keep_above_support(frame: AnchorFrame, rho: float, phi_deg: float, bottom: 
 def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
                  scene: PlannerScene, members: list[DetectedObject],
                  secondaries: list[Placement], max_theta_deg: float, max_phi_deg: float,
-                 bottom: float, whole: bool) -> tuple[Spherical, float, list[str]]:
+                 bottom: float, whole: bool, free_theta: bool
+                 ) -> tuple[Spherical, float, list[str]]:
     """The view nearest `x` where the placed objects land in their regions, nothing hides
-    the anchor and (when `whole`) all of it stays in frame; `x` itself when it does."""
+    the anchor and (when `whole`) all of it stays in frame; `x` itself when it does. With
+    `free_theta` (no direction worded) a placement the near views miss is looked for all
+    the way round the anchor."""
     by_id = {o.id: o for o in scene.objects}
     member_ids = {o.id for o in members}
     low, high = _box(members)
@@ -413,6 +418,10 @@ def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
                 and not _boxes_touch(_box([o]), (low, high))]
     corners = np.array([np.where(np.array(s) > 0, high, low)
                         for s in itertools.product((0, 1), repeat=3)])
+    # A placed object should be seen too: what may stand in front of each.
+    placed_blockers = {p.object: [_box([o]) for o in scene.objects if o.id != p.object
+                                  and not _boxes_touch(_box([o]), _box([by_id[p.object]]))]
+                       for p in secondaries}
 
     def cost(candidate: Spherical) -> tuple[float, float]:
         T = pose_at(frame, candidate, uv, scene.K, scene.servo)[1].T_world_cam
@@ -422,29 +431,45 @@ def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
         miss = 0.5 * min(_overflow(corners, T, scene.K), 1.0) if whole else 0.0
         for p in secondaries:
             miss += _placement_miss(by_id[p.object], p, T, scene.K)
+            miss += _blocked_share(eye, *_box([by_id[p.object]]), placed_blockers[p.object],
+                                   None)
         return miss + 2.0 * blocked, blocked
 
     base_cost, blocked = cost(x)
     if base_cost < 1e-6:
         return x, blocked, []
-    steps = [0.0] + [s * d for d in range(5, int(max_theta_deg) + 1, 5) for s in (1, -1)]
     phis = [s * d for d in (0.0, 10.0, 20.0) if d <= max_phi_deg for s in (1, -1)]
     scales = [1.0, 0.8, 0.6, 0.45, 0.3] + ([1.2, 1.45, 1.75] if secondaries else [])
-    best, best_total, best_cost = x, base_cost, base_cost
-    for dt, dp, k in itertools.product(steps, phis, scales):
-        phi = x.phi + math.radians(dp)
-        if abs(phi) > math.pi / 2:
-            continue
-        candidate = Spherical(x.rho * k, x.theta + math.radians(dt), phi)
-        if frame.point[2] + candidate.rho * math.sin(phi) < bottom + _MIN_CAMERA_HEIGHT:
-            continue
-        c, _ = cost(candidate)
-        # Lowering the camera costs more than raising it: higher views see over things,
-        # and an arm reaches them more easily.
-        change = (dt / 30) ** 2 + (dp / (30 if dp > 0 else 15)) ** 2 + math.log(k) ** 2
-        total = c + _CHANGE_WEIGHT * change
-        if total < best_total - 1e-9:
-            best, best_total, best_cost = candidate, total, c
+
+    def search(thetas: list[float], theta_scale: float, best: tuple[Spherical, float, float]
+               ) -> tuple[Spherical, float, float]:
+        for dt, dp, k in itertools.product(thetas, phis, scales):
+            phi = x.phi + math.radians(dp)
+            if abs(phi) > math.pi / 2:
+                continue
+            candidate = Spherical(x.rho * k, x.theta + math.radians(dt), phi)
+            if frame.point[2] + candidate.rho * math.sin(phi) < bottom + _MIN_CAMERA_HEIGHT:
+                continue
+            c, _ = cost(candidate)
+            # Lowering the camera costs more than raising it: higher views see over
+            # things, and an arm reaches them more easily.
+            change = ((dt / theta_scale) ** 2 + (dp / (30 if dp > 0 else 15)) ** 2
+                      + math.log(k) ** 2)
+            total = c + _CHANGE_WEIGHT * change
+            if total < best[1] - 1e-9:
+                best = (candidate, total, c)
+        return best
+
+    near = [0.0] + [s * d for d in range(5, int(max_theta_deg) + 1, 5) for s in (1, -1)]
+    best, _, best_cost = search(near, 30.0, (x, base_cost, base_cost))
+    if free_theta and secondaries and best_cost > _PLACEMENT_TOLERANCE:
+        # An unworded direction is a weak wish next to a worded placement: look all the
+        # way round, where half a turn weighs as much as 30 deg does near the worded view.
+        # Only a clear fix is worth the turn.
+        far = [s * d for d in range(int(max_theta_deg) + 10, 181, 10) for s in (1, -1)]
+        turned, _, turned_cost = search(near + far, 180.0, (x, base_cost, base_cost))
+        if turned_cost < best_cost - _PLACEMENT_TOLERANCE:
+            best, best_cost = turned, turned_cost
     notes = []
     if blocked > 0:
         notes.append(f"another object hides {blocked:.0%} of the anchor from the worded view")
@@ -532,13 +557,7 @@ def _placement_miss(obj: DetectedObject, p: Placement, T: np.ndarray, K: Intrins
     uv, z = project(np.vstack([np.array(obj.center_world)[None], corners]), T, K)
     if np.any(z <= 0):
         return 10.0
-    norm = K.to_normalized(uv)
-    center = norm[0]
-    u0, v0, u1, v1 = p.region or (p.u, p.v, p.u, p.v)
-    margin = 0.06
-    du = max(u0 + margin - center[0], 0.0, center[0] - (u1 - margin))
-    dv = max(v0 + margin - center[1], 0.0, center[1] - (v1 - margin))
-    return float(math.hypot(du, dv)) + _overflow(corners, T, K)
+    return p.miss(K.to_normalized(uv)[0]) + _overflow(corners, T, K)
 
 
 def _reasoning(instruction: str, subject: _Subject, others: list[DetectedObject],

@@ -19,6 +19,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repo root: tests.*
 
 from photoagent.artifacts import DetectionsArtifact, IntentArtifact  # noqa: E402
+from photoagent.reasoning.intent import Placement  # noqa: E402
 from photoagent.rundir import RunSpec, load_artifact  # noqa: E402
 from tests.conftest import detected_run, worker_pool  # noqa: E402
 from tests.test_reflect import occluded_teddy, solve_then_reflect  # noqa: E402
@@ -32,6 +33,13 @@ CASES = [
      None),
     ("dolls_confrontation", "Take a photo of the toys with visual tension.", None),
     ("banana", "Center the banana in the frame.", None),
+    # Analytical poses that are off, as an LMM might answer g (tests/test_reflect.py).
+    ("dolls_confrontation", "Take a photo of the toys with visual tension.",
+     {"theta_deg": 0.0}),
+    ("robodog_factory", "Carefully photograph the contents of the box on the robotic dog.",
+     {"phi_deg": 30.0}),
+    ("cup_can", "Center the cup and put the can in the upper-right quadrant.",
+     {"theta_deg": 56.0}),
 ]
 
 
@@ -46,8 +54,10 @@ def run_case(source: Path, run: Path, text: str, edit: dict | None) -> dict:
     solved, reflected = solve_then_reflect(run, text, edit)
     capture = load_artifact(run, CaptureArtifact)
     intent = load_artifact(run, IntentArtifact)
-    label = next(o.label for o in load_artifact(run, DetectionsArtifact).objects
-                 if o.id == intent.anchor)
+    labels = {o.id: o.label for o in load_artifact(run, DetectionsArtifact).objects}
+    label = labels[intent.anchor]
+    placed = [Placement.model_validate(p) for p in intent.criteria["placements"]
+              if p["object"] != intent.anchor]
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
     reference = np.array(capture.frames[capture.model_extra["reference_view"]].T_world_cam)
     scene = load_scene(capture.scene, capture.model_extra["seed"])
@@ -57,7 +67,9 @@ def run_case(source: Path, run: Path, text: str, edit: dict | None) -> dict:
         o = objects[label]
         uv = o["center_uv"] or [2.0, 2.0]
         return {"hidden": o["occluded_frac"], "area": o["area_frac"],
-                "offset": float(np.hypot(uv[0] - intent.g.u, uv[1] - intent.g.v))}
+                "offset": float(np.hypot(uv[0] - intent.g.u, uv[1] - intent.g.v)),
+                "placed": sum(p.miss(objects[labels[p.object]]["center_uv"] or [2.0, 2.0])
+                              for p in placed)}
 
     return {"solve": truth(solved.T_star), "reflect": truth(reflected.T_star),
             "seconds": reflected.model_extra["reflect_seconds"],
@@ -77,12 +89,15 @@ def main() -> None:
             list(pool.map(detected_run, [root / s for s in specs], list(specs.values())))
         results = [run_case(root / s, root / f"case{i}", t, e)  # one at a time: timings
                    for i, (s, t, e) in enumerate(CASES)]
-    print(f"{'scene':20s} {'hidden solve->reflect':>22s} {'offset':>14s} {'area':>14s} "
-          f"{'score':>12s} {'seconds':>8s} render")
-    for (scene, _, _), r in zip(CASES, results, strict=True):
+    print(f"{'scene (g edited)':28s} {'hidden solve->reflect':>22s} {'offset':>14s} "
+          f"{'placed miss':>14s} {'area':>14s} {'score':>12s} {'seconds':>8s} render")
+    for (scene, _, edit), r in zip(CASES, results, strict=True):
         a, b = r["solve"], r["reflect"]
-        print(f"{scene:20s} {a['hidden']:>10.2f} -> {b['hidden']:<9.2f} "
-              f"{a['offset']:>5.2f} -> {b['offset']:<5.2f} {a['area']:>5.3f} -> {b['area']:<5.3f} "
+        name = scene + (" " + ",".join(f"{k[:-4]} {v:g}" for k, v in edit.items())
+                        if edit and scene != "occluded" else "")
+        print(f"{name:28s} {a['hidden']:>10.2f} -> {b['hidden']:<9.2f} "
+              f"{a['offset']:>5.2f} -> {b['offset']:<5.2f} "
+              f"{a['placed']:>5.2f} -> {b['placed']:<5.2f} {a['area']:>5.3f} -> {b['area']:<5.3f} "
               f"{r['score'][0]:>4.2f} -> {r['score'][1]:<4.2f} {r['seconds']:>7.2f} "
               f"{100 * r['render_share']:.0f}%")
     seconds = np.array([r["seconds"] for r in results])
