@@ -10,7 +10,7 @@ direction to climb from a hidden subject).
 
 | term | measure | points off |
 | --- | --- | --- |
-| placement | distance of each placed object's centre from its region (normalised; `Placement.miss`, as the planner) | 4 per unit |
+| placement | a placed object's centre: distance from its region (`Placement.miss`) | 4 per unit |
 | scale | abs(ln(span / target fill)) of the anchor's projected box | 2 per unit |
 | cut | share of the anchor's box corners outside the frame (when it must be whole) | 2 |
 | occluded | share of the anchor's pixels whose rendered depth is in front of it | 3 |
