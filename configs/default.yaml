@@ -128,4 +128,42 @@ reflect:
   delta_phi_deg: 8.0
   delta_rho_fraction: 0.1
 
-execute: {}
+execute:
+  driver: auto         # auto: the simulated arm for sim captures; else sim, ur, xarm, rosbridge
+  yes: false           # a real arm moves only with --yes; without it a dry run validates, stops
+  camera: null         # the photo on a real arm: realsense or opencv:N (null: no photo)
+  safety:              # checked at every waypoint before anything moves (robots/safety.py)
+    workspace_min: [-2.0, -2.0, 0.05]   # the camera centre stays in this world box (m)
+    workspace_max: [2.0, 2.0, 2.0]
+    clearance_m: 0.03    # camera body to the world model's points (reconstruct/points.ply)
+    max_step_m: 0.25     # a motion is split into waypoints this far apart at most
+    max_step_deg: 30.0
+
+arm:
+  # The real arms' drivers (execute.driver, solve.arm); hand-eye is robot.camera_mount.
+  base_in_world:       # T_world_base: the arm's base frame in the run's world (real arms)
+    xyz: [0.0, 0.0, 0.0]
+    rpy_deg: [0.0, 0.0, 0.0]
+  ur:                  # ur_rtde
+    host: 192.168.1.10
+    speed: 0.1           # moveL tool speed (m/s)
+    acceleration: 0.3    # moveL tool acceleration (m/s^2)
+    stop_deceleration: 2.0
+  xarm:                # xarm-python-sdk
+    host: 192.168.1.203
+    speed_mm_s: 100
+    acceleration_mm_s2: 500
+    timeout_s: 60.0
+  rosbridge:           # roslibpy to rosbridge_server; MoveIt checks the IK
+    host: localhost
+    port: 9090
+    connect_timeout_s: 10.0
+    timeout_s: 60.0      # for the IK answer, a pose and the motion's result
+    frame_id: base_link  # the arm's base frame: targets are flange poses in it
+    topic: /photoagent/target_pose       # geometry_msgs/PoseStamped we publish
+    result_topic: /photoagent/result     # std_msgs/String: "succeeded" or why not
+    pose_topic: /photoagent/flange_pose  # geometry_msgs/PoseStamped: the flange now
+    stop_topic: /photoagent/stop         # std_msgs/Empty
+    ik_service: /compute_ik              # moveit_msgs/GetPositionIK
+    group: manipulator
+    ik_link: tool0

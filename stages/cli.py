@@ -193,18 +193,24 @@ def _stage_command(name: str) -> Callable[..., None]:
 
 
 def _flag_overrides(name: str, args: list[str]) -> list[str]:
-    """A stage's own flags (Stage.flags), given as `--flag VALUE`, as config overrides."""
+    """A stage's own flags (Stage.flags as `--flag VALUE`, Stage.switches as `--flag`),
+    as config overrides."""
     if not args:
         return []
-    flags = dict(get_stage(name).flags)
-    overrides = []
-    for flag, value in zip(args[::2], args[1::2], strict=False):
-        if flag not in flags:
-            known = ", ".join(flags) or "none"
+    stage = get_stage(name)
+    flags, switches = dict(stage.flags), dict(stage.switches)
+    overrides, rest = [], list(args)
+    while rest:
+        flag = rest.pop(0)
+        if flag in switches:
+            overrides.append(f"{switches[flag]}=true")
+        elif flag in flags:
+            if not rest:
+                raise InputError(f"{name}: option {flag!r} needs a value")
+            overrides.append(_flag_override(flags[flag], rest.pop(0)))
+        else:
+            known = ", ".join([*flags, *switches]) or "none"
             raise InputError(f"{name}: unknown option {flag!r} (its own flags: {known})")
-        overrides.append(_flag_override(flags[flag], value))
-    if len(args) % 2:
-        raise InputError(f"{name}: option {args[-1]!r} needs a value")
     return overrides
 
 
@@ -219,7 +225,8 @@ def _stage_help(name: str) -> str:
     except NotImplementedStage:
         return f"Make {PIPELINE_ARTIFACTS[name].FILE} (not implemented yet)."
     flags = "".join(f" {flag} X sets {key}." for flag, key in stage.flags)
-    return stage.summary + flags
+    switches = "".join(f" {flag} sets {key} to true." for flag, key in stage.switches)
+    return stage.summary + flags + switches
 
 
 _EXTRA_ARGS = {"allow_extra_args": True, "ignore_unknown_options": True}

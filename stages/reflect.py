@@ -39,9 +39,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
     from photoagent.reasoning.intent import Criteria
     from photoagent.reasoning.reflect import Scored, Skipped, reflect
     from photoagent.reasoning.solver import intent_frame, pose_at
+    from photoagent.robots import driver_name, open_robot
     from photoagent.views import capture_views
     from photoagent.world.model import WorldModel
-    from stages.solve import arm_kind, sim_arm
 
     rc = conf["reflect"]
     if rc["critic"] not in CRITICS:
@@ -73,16 +73,16 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
     (output_dir / "candidates").mkdir()
     timing = {"render": 0.0}
     t0 = time.perf_counter()
-    arm = arm_kind(conf["solve"]["arm"], capture)
-    with (sim_arm(capture, conf["robot"]) if arm == "sim"
+    arm = driver_name(conf["solve"]["arm"], capture, "solve.arm")
+    with (open_robot(arm, conf, capture) if arm is not None
           else contextlib.nullcontext()) as robot:
 
         def evaluate(x, change: str, current):
             T = pose_at(frame, x, uv, views.intrinsics, conf["solve"]["servo"])[1].T_world_cam
             if robot is not None:
-                ik = robot.solve(T)
-                if not ik.reachable:
-                    return Skipped(x, ik.reason)
+                check = robot.validate(T)
+                if not check.ok:
+                    return Skipped(x, check.reason)
             t = time.perf_counter()
             view = model.render(T, K)
             timing["render"] += time.perf_counter() - t
@@ -174,5 +174,5 @@ STAGE = register(Stage(
     inputs=(CaptureArtifact, ReconstructArtifact, DetectionsArtifact, IntentArtifact,
             SolveArtifact),
     main=main,
-    config_sections=("solve", "robot", "lmm"),
+    config_sections=("solve", "robot", "camera", "arm", "lmm"),
 ))

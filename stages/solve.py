@@ -1,15 +1,14 @@
 """solve: the closed-form pose of Sec. III-C. From intent.json's anchor point and
 g = (u*, v*, s, theta, phi): rho = rho0 / s, the spherical position of DESIGN.md §3,
 look-at, and the visual servo that places the anchor at (u*, v*); that is T0. When the arm
-is known (the simulated arm for sim captures), T0 is checked for reachability and
-collisions; out of reach, the nearest reachable alternative along rho, then phi, then
-theta is T* (and reported). Writes solve.json and preview.png (the world model's render at T*)."""
+is known (`solve.arm`: the simulated arm for sim captures, or a driver of
+photoagent/robots), T0 is validated by it (reachability, joint limits, collisions); out of
+reach, the nearest reachable alternative along rho, then phi, then theta is T* (and
+reported). Writes solve.json and preview.png (the world model's render at T*)."""
 
 from __future__ import annotations
 
-import contextlib
 import math
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +21,7 @@ from photoagent.artifacts import (
     ReconstructArtifact,
     SolveArtifact,
 )
-from photoagent.errors import InputError, Unreachable
+from photoagent.errors import Unreachable
 from photoagent.geometry import Intrinsics, Spherical
 from photoagent.rundir import StageInputs
 from stages.registry import Stage, register
@@ -37,6 +36,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
         reachable_alternatives,
         spherical_from_g,
     )
+    from photoagent.robots import driver_name, open_robot
     from photoagent.views import capture_views
 
     sc = conf["solve"]
@@ -54,28 +54,28 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     T_look, servo = pose_at(frame, x0, uv, K, sc["servo"])
     T0 = servo.T_world_cam
 
-    arm = arm_kind(sc["arm"], capture)
+    arm = driver_name(sc["arm"], capture, "solve.arm")
     x_star, result, reach = x0, servo, {"checked": False, "arm": None,
                                         "reason": "no arm configured (solve.arm)"}
-    if arm == "sim":
-        with sim_arm(capture, conf["robot"]) as robot:
+    if arm is not None:
+        with open_robot(arm, conf, capture) as robot:
             tried = []
             for change, x in [("as solved", x0), *reachable_alternatives(
                     x0, sc["alternatives_rho_fraction"], sc["alternatives_phi_deg"],
                     sc["alternatives_theta_deg"])]:
                 candidate = servo if x is x0 else pose_at(frame, x, uv, K, sc["servo"])[1]
-                ik = robot.solve(candidate.T_world_cam)
-                tried.append({"change": change, "x": x.to_json(), "reachable": ik.reachable,
-                              "reason": ik.reason})
-                if ik.reachable:
+                check = robot.validate(candidate.T_world_cam)
+                tried.append({"change": change, "x": x.to_json(), "reachable": check.ok,
+                              "reason": check.reason})
+                if check.ok:
                     x_star, result = x, candidate
-                    reach = {"checked": True, "arm": "sim", "reachable": True,
-                             "change": change, "ik": ik.to_json(), "tried": tried}
+                    reach = {"checked": True, "arm": arm, "reachable": True,
+                             "change": change, "ik": check.detail, "tried": tried}
                     break
             else:
                 raise Unreachable(
                     f"solve: no reachable, collision-free pose near x* = "
-                    f"{_describe(x0)} for the sim arm; tried {len(tried)}: "
+                    f"{_describe(x0)} for the {arm} arm; tried {len(tried)}: "
                     + "; ".join(f"{t['change']}: {t['reason']}" for t in tried[:4]))
     T_star = result.T_world_cam
     _write_preview(output_dir / "preview.png", inputs, world, T_star, K)
@@ -92,34 +92,6 @@ def _describe(x: Spherical) -> str:
             f"phi {math.degrees(x.phi):.1f} deg)")
 
 
-def arm_kind(choice: str, capture: CaptureArtifact) -> str | None:
-    """The arm `solve.arm` names for this capture: "sim", or None (no check)."""
-    if choice == "auto":
-        return "sim" if capture.source == "sim" else None
-    if choice not in ("sim", "none"):
-        raise InputError(f"config solve.arm: expected auto, sim or none, got {choice!r}")
-    if choice == "sim" and capture.source != "sim":
-        raise InputError("config solve.arm is 'sim' but the capture is not simulated")
-    return None if choice == "none" else choice
-
-
-@contextlib.contextmanager
-def sim_arm(capture: CaptureArtifact, robot_conf: dict[str, Any]) -> Iterator[Any]:
-    """The simulated arm where the capture left it (the last view's base and joints)."""
-    from photoagent.sim.robot import MobilePanda
-    from photoagent.sim.scene import load_scene
-    from photoagent.sim.world import SimWorld
-
-    last = capture.model_extra["views"][-1]
-    base = np.array([last["base"][0], last["base"][1], math.radians(last["base"][2])])
-    scene = load_scene(capture.scene, int(capture.model_extra.get("seed", 0)))
-    with SimWorld(scene) as world:
-        robot = MobilePanda(world, base, robot_conf)
-        robot.joints = np.array(last["joints"])
-        robot.set_configuration(robot.base, robot.joints)
-        yield robot
-
-
 def _write_preview(path: Path, inputs: StageInputs, world: ReconstructArtifact,
                    T: np.ndarray, K: Intrinsics) -> None:
     from photoagent.images import write_rgb
@@ -134,5 +106,5 @@ STAGE = register(Stage(
     artifact=SolveArtifact,
     inputs=(CaptureArtifact, ReconstructArtifact, DetectionsArtifact, IntentArtifact),
     main=main,
-    config_sections=("robot",),
+    config_sections=("robot", "camera", "arm"),
 ))

@@ -23,6 +23,7 @@ from photoagent.geometry import (
     quat_xyzw_to_wxyz,
     se3,
 )
+from photoagent.robots import handeye
 from photoagent.sim.world import SimWorld
 
 ARM_JOINTS = 7
@@ -34,14 +35,6 @@ _REACH = 0.95  # shoulder to camera, arm stretched, with the camera mount (m)
 # the gripper); everything else must keep clear.
 _ALLOWED_SELF = {(5, 7), (6, 8), (5, 8), (6, 9), (6, 10), (8, 9), (8, 10), (9, 10), (7, 9),
                  (7, 10), (8, 11), (9, 11), (10, 11), (6, 11), (7, 11)}
-
-
-def mount_transform(conf: dict[str, Any]) -> np.ndarray:
-    """T_flange_cam from config: `xyz` (m) and `rpy_deg` (about the flange's x, y, z)."""
-    from scipy.spatial.transform import Rotation
-
-    R = Rotation.from_euler("xyz", conf["rpy_deg"], degrees=True).as_matrix()
-    return se3(R, conf["xyz"])
 
 
 @dataclass(frozen=True)
@@ -68,7 +61,7 @@ class MobilePanda:
         pb, c = world.pb, world.client
         self.world, self.pb, self.c = world, pb, c
         self.conf = conf
-        self.T_flange_cam = mount_transform(conf["camera_mount"])
+        self.T_flange_cam = handeye.transform_from_config(conf["camera_mount"])
         self.base_height = float(conf["base_height"])
         half = np.array(conf["base_size"]) / 2
         vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[*half, self.base_height / 2],
@@ -111,7 +104,7 @@ class MobilePanda:
         state = self.pb.getLinkState(self.arm, HAND_LINK, computeForwardKinematics=True,
                                      physicsClientId=self.c)
         T_world_flange = se3(quat_wxyz_to_matrix(quat_xyzw_to_wxyz(state[5])), state[4])
-        return T_world_flange @ self.T_flange_cam
+        return handeye.camera_pose(T_world_flange, self.T_flange_cam)
 
     def move_to(self, result: IKResult) -> np.ndarray:
         """Apply a reachable solution; returns the reached T_world_cam."""
@@ -160,7 +153,7 @@ class MobilePanda:
         if self._platform_collides():
             return self._result(False, self.joints, base, math.inf, math.inf,
                                 "the base would collide with the scene here")
-        T_flange = T_world_cam @ np.linalg.inv(self.T_flange_cam)
+        T_flange = handeye.flange_target(T_world_cam, self.T_flange_cam)
         seed = pb.calculateInverseKinematics(
             self.arm, HAND_LINK, T_flange[:3, 3].tolist(),
             quat_wxyz_to_xyzw(matrix_to_quat_wxyz(T_flange[:3, :3])).tolist(),

@@ -44,3 +44,20 @@ def parse_source(text: str) -> tuple[str, str | None]:
             kind, arg = text.split(sep, 1)
             return kind.strip(), arg.strip()
     return text.strip(), None
+
+
+def grab_photo(spec: str, config: dict[str, Any]) -> np.ndarray:
+    """One RGB frame [H, W, 3] uint8 from a live camera: `realsense` or `opencv:N`."""
+    from photoagent.errors import InputError
+
+    one = {**config, "capture": {**config["capture"], "views": 1, "interval_s": 0.0}}
+    kind, arg = parse_source(spec)
+    if kind == "realsense":
+        from photoagent.sources.realsense import capture_realsense
+
+        return capture_realsense(one).frames[0].rgb
+    if kind == "opencv" and arg is not None and arg.isdigit():
+        from photoagent.sources.webcam import capture_webcam
+
+        return capture_webcam(int(arg), one).frames[0].rgb
+    raise InputError(f"config execute.camera: expected realsense or opencv:N, got {spec!r}")

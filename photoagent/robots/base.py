@@ -1,0 +1,117 @@
+"""One robot interface for every arm (the LeRobot shape): connect, read the joints and the
+camera pose, validate a camera pose, move to it, take the photo, stop, disconnect; a
+context manager. Drivers speak camera poses T_world_cam (OpenCV camera, world z up) to
+the rest of PhotoAgent and convert to their arm's flange pose, units and angle
+convention at their own boundary (photoagent/robots/handeye.py).
+
+Drivers never check safety themselves: `photoagent/robots/safety.py` validates every
+waypoint of a motion before the first one is sent, and stops the arm on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from photoagent.errors import PhotoAgentError
+
+
+class RobotError(PhotoAgentError):
+    """The arm or its connection failed, or its driver package is missing."""
+
+    exit_code = 8
+
+
+@dataclass(frozen=True)
+class Validation:
+    """Whether the arm can take a camera pose: reachable, within joint limits, clear of
+    itself and (where the driver knows the scene) of the scene."""
+
+    ok: bool
+    reason: str  # why not; what was checked when ok
+    joints: np.ndarray | None = None  # [n] rad, the solution when the driver solves IK
+    detail: dict[str, Any] = field(default_factory=dict)
+
+
+class Robot(ABC):
+    """An arm with the wrist camera. `conf` is the driver's config section; T_flange_cam
+    [4, 4] is the hand-eye calibration; T_world_base [4, 4] places the arm's base frame in
+    the world of the run (identity when the capture's poses came from this arm)."""
+
+    name: ClassVar[str]
+    hardware: ClassVar[bool]  # a real arm: dry run unless the user says --yes
+
+    def __init__(self, conf: dict[str, Any], T_flange_cam: np.ndarray,
+                 T_world_base: np.ndarray,
+                 grab: Callable[[], np.ndarray] | None = None) -> None:
+        self.conf = conf
+        self.T_flange_cam = T_flange_cam
+        self.T_world_base = T_world_base
+        self.grab = grab  # the wrist camera's one-photo call (execute.camera)
+
+    @abstractmethod
+    def connect(self) -> None: ...
+
+    @abstractmethod
+    def disconnect(self) -> None: ...
+
+    @abstractmethod
+    def joints(self) -> np.ndarray | None:
+        """The current joint positions [n] (rad), None where the arm does not report them."""
+
+    @abstractmethod
+    def camera_pose(self) -> np.ndarray:
+        """The current T_world_cam [4, 4], from the arm's own forward kinematics."""
+
+    @abstractmethod
+    def validate(self, T_world_cam: np.ndarray) -> Validation: ...
+
+    @abstractmethod
+    def move_to(self, T_world_cam: np.ndarray) -> None:
+        """Move (blocking) to a pose `validate` accepted. Call through safety.execute."""
+
+    def capture(self) -> np.ndarray | None:
+        """The photo [H, W, 3] uint8 RGB from where the camera is, None without a camera."""
+        return None if self.grab is None else self.grab()
+
+    @abstractmethod
+    def stop(self) -> None:
+        """Stop any motion now (the driver's stop call)."""
+
+    def __enter__(self) -> Robot:
+        self.connect()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.disconnect()
+
+
+def require(module: str, package: str, driver: str) -> Any:
+    """Import a driver's optional package, or say how to install it."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as e:
+        raise RobotError(f"driver '{driver}' needs the package {package}: "
+                         f"pip install {package} (or pip install -e '.[robots]')") from e
+
+
+def flange_rotvec(T_base_flange: np.ndarray) -> list[float]:
+    """[x, y, z, rx, ry, rz]: metres and a rotation vector (rad), UR's pose."""
+    from scipy.spatial.transform import Rotation
+
+    return [*map(float, T_base_flange[:3, 3]),
+            *map(float, Rotation.from_matrix(T_base_flange[:3, :3]).as_rotvec())]
+
+
+def rotvec_flange(pose: list[float]) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    from photoagent.geometry import se3
+
+    return se3(Rotation.from_rotvec(pose[3:6]).as_matrix(), pose[:3])

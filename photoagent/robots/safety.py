@@ -1,0 +1,145 @@
+"""Safety in one place, for every driver: a motion to a camera pose is split into
+waypoints no longer than the maximum step, and every waypoint is checked before the
+first one is sent: the camera centre inside the workspace box, the camera body clear of
+the scene's points (the world model's point cloud) by the minimum clearance, and the
+driver's own validation (reachability, joint limits, collisions). A refused motion says
+which check failed, where, and what was tried. Ctrl-C during a motion calls the
+driver's stop before it propagates."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from photoagent.errors import PhotoAgentError
+from photoagent.geometry import camera_center
+from photoagent.robots.base import Robot, Validation
+
+
+class Refused(PhotoAgentError):
+    """A motion the safety checks refused; nothing moved."""
+
+    exit_code = 7
+
+
+@dataclass(frozen=True)
+class Limits:
+    workspace_min: np.ndarray  # [3] world, m: the camera centre stays inside the box
+    workspace_max: np.ndarray  # [3]
+    clearance_m: float  # camera body (centre to flange) to the nearest scene point
+    max_step_m: float  # camera travel per waypoint
+    max_step_deg: float  # camera rotation per waypoint
+
+    @classmethod
+    def from_config(cls, conf: dict[str, Any]) -> Limits:
+        return cls(np.array(conf["workspace_min"], float), np.array(conf["workspace_max"], float),
+                   float(conf["clearance_m"]), float(conf["max_step_m"]),
+                   float(conf["max_step_deg"]))
+
+
+@dataclass
+class Motion:
+    """A checked motion: the waypoints (T_world_cam [4, 4], the last is the target) and
+    what each check found."""
+
+    start: np.ndarray
+    waypoints: list[np.ndarray]
+    checks: list[dict[str, Any]]
+    validations: list[Validation]
+
+
+def rotation_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    cos = (np.trace(R_a.T @ R_b) - 1) / 2
+    return math.degrees(math.acos(float(np.clip(cos, -1.0, 1.0))))
+
+
+def waypoints(T_from: np.ndarray, T_to: np.ndarray, max_step_m: float,
+              max_step_deg: float) -> list[np.ndarray]:
+    """Poses from T_from (excluded) to T_to (included): the position on a straight line,
+    the rotation by slerp, each step within both limits."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    travel = float(np.linalg.norm(T_to[:3, 3] - T_from[:3, 3]))
+    turn = rotation_deg(T_from[:3, :3], T_to[:3, :3])
+    n = max(1, math.ceil(max(travel / max_step_m, turn / max_step_deg) - 1e-9))
+    slerp = Slerp([0.0, 1.0], Rotation.from_matrix([T_from[:3, :3], T_to[:3, :3]]))
+    out = []
+    for k in range(1, n + 1):
+        t = k / n
+        T = np.eye(4)
+        T[:3, :3] = slerp([t]).as_matrix()[0]
+        T[:3, 3] = (1 - t) * T_from[:3, 3] + t * T_to[:3, 3]
+        out.append(T_to.copy() if k == n else T)
+    return out
+
+
+class SceneClearance:
+    """Distances from the camera body to the scene's points [N, 3] (world)."""
+
+    def __init__(self, points: np.ndarray, T_flange_cam: np.ndarray) -> None:
+        from scipy.spatial import cKDTree
+
+        self.tree = cKDTree(points) if len(points) else None
+        self.flange_in_cam = np.linalg.inv(T_flange_cam)[:3, 3]  # the flange, camera frame
+
+    def nearest(self, T_world_cam: np.ndarray) -> tuple[float, np.ndarray | None]:
+        """The smallest distance (m) from the segment camera centre - flange origin to a
+        scene point, and that point."""
+        if self.tree is None:
+            return math.inf, None
+        flange = T_world_cam[:3, :3] @ self.flange_in_cam + T_world_cam[:3, 3]
+        body = np.linspace(camera_center(T_world_cam), flange, 8)
+        distances, index = self.tree.query(body)
+        k = int(np.argmin(distances))
+        return float(distances[k]), self.tree.data[index[k]]
+
+
+def check_motion(robot: Robot, T_target: np.ndarray, limits: Limits,
+                 clearance: SceneClearance) -> Motion:
+    """Every waypoint from where the camera is now to T_target, checked; Refused (and
+    nothing moved) when any check fails."""
+    start = robot.camera_pose()
+    path = waypoints(start, T_target, limits.max_step_m, limits.max_step_deg)
+    checks, validations = [], []
+    for i, T in enumerate(path):
+        where = f"waypoint {i + 1}/{len(path)} (camera at {np.round(T[:3, 3], 3).tolist()} m)"
+        c = camera_center(T)
+        inside = bool(np.all(c >= limits.workspace_min) and np.all(c <= limits.workspace_max))
+        distance, point = clearance.nearest(T)
+        check = {"waypoint": i + 1, "camera_m": np.round(c, 4).tolist(), "in_workspace": inside,
+                 "clearance_m": round(distance, 4) if math.isfinite(distance) else None}
+        checks.append(check)
+        if not inside:
+            _refuse(f"{where} is outside the workspace box {limits.workspace_min.tolist()} - "
+                    f"{limits.workspace_max.tolist()} (execute.safety.workspace_min/max)",
+                    checks, path)
+        if distance < limits.clearance_m:
+            _refuse(f"{where} comes {100 * distance:.1f} cm from the scene's points (at "
+                    f"{np.round(point, 3).tolist()}); the clearance is "
+                    f"{100 * limits.clearance_m:.1f} cm (execute.safety.clearance_m)",
+                    checks, path)
+        validation = robot.validate(T)
+        check.update({"valid": validation.ok, "validation": validation.reason})
+        validations.append(validation)
+        if not validation.ok:
+            _refuse(f"{where}: the {robot.name} arm cannot take it: {validation.reason}",
+                    checks, path)
+    return Motion(start, path, checks, validations)
+
+
+def _refuse(why: str, checks: list[dict[str, Any]], path: list[np.ndarray]) -> None:
+    raise Refused(f"motion refused before moving: {why}; tried the straight path in "
+                  f"{len(path)} waypoint(s), {len(checks)} checked")
+
+
+def execute(robot: Robot, motion: Motion) -> None:
+    """Send the checked waypoints in order; Ctrl-C stops the arm, then propagates."""
+    try:
+        for T in motion.waypoints:
+            robot.move_to(T)
+    except KeyboardInterrupt:
+        robot.stop()
+        raise

@@ -1,0 +1,101 @@
+"""execute: send reflect's T* to the arm and take the photo. The driver is
+`execute.driver` (auto: the simulated arm for sim captures); the safety checks of
+photoagent/robots/safety.py pass every waypoint before anything moves. A real arm moves
+only with `--yes` (`execute.yes`); without it the run is a dry run that connects,
+validates and stops. Writes execute.json, photo.png (what the wrist camera took at the
+reached pose) and baseline.png (the first captured view, the baseline of Sec. IV-B)."""
+
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from photoagent.artifacts import (
+    CaptureArtifact,
+    ExecuteArtifact,
+    ReconstructArtifact,
+    ReflectArtifact,
+)
+from photoagent.errors import InputError
+from photoagent.rundir import StageInputs
+from stages.registry import Stage, register
+
+FOLDER = "execute"
+
+
+def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> ExecuteArtifact:
+    from photoagent.geometry import camera_center
+    from photoagent.images import write_rgb
+    from photoagent.robots import driver_name, open_robot
+    from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
+    from photoagent.robots.safety import rotation_deg as turned
+    from photoagent.sources import grab_photo
+    from photoagent.world.gaussians import read_vertices
+
+    ec = conf["execute"]
+    capture = inputs.artifact(CaptureArtifact)
+    inputs.artifact(ReconstructArtifact)
+    reflected = inputs.artifact(ReflectArtifact)
+    name = driver_name(ec["driver"], capture, "execute.driver")
+    if name is None:
+        raise InputError("config execute.driver: this capture is not simulated; name the arm "
+                         "(ur, xarm or rosbridge), set up in config section arm")
+    T_target = np.array(reflected.T_star)
+    vertices = read_vertices(inputs.file("reconstruct/points.ply"))
+    points = np.stack([vertices["x"], vertices["y"], vertices["z"]], axis=1).astype(float)
+    shutil.copyfile(inputs.file(capture.frames[0].rgb), output_dir / "baseline.png")
+
+    robot = open_robot(name, conf, capture)
+    if robot.hardware and ec["camera"]:
+        robot.grab = lambda: grab_photo(ec["camera"], conf)
+    dry_run = robot.hardware and not ec["yes"]
+    timing: dict[str, float] = {}
+    t = time.perf_counter()
+    with robot:
+        timing["connect_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        motion = check_motion(robot, T_target, Limits.from_config(ec["safety"]),
+                              SceneClearance(points, robot.T_flange_cam))
+        timing["check_s"] = time.perf_counter() - t
+        record: dict[str, Any] = {
+            "start": motion.start.tolist(), "waypoints": motion.checks,
+            "safety": ec["safety"], "hand_eye_T_flange_cam": robot.T_flange_cam.tolist(),
+            "baseline": f"{FOLDER}/baseline.png", "timing": timing,
+        }
+        if dry_run:
+            return ExecuteArtifact(driver=name, dry_run=True, T_target=T_target.tolist(),
+                                   **record, note="dry run: validated, nothing moved; "
+                                   "add --yes to move the arm")
+        t = time.perf_counter()
+        execute(robot, motion)
+        timing["move_s"] = time.perf_counter() - t
+        T_reached = robot.camera_pose()
+        joints = robot.joints()
+        t = time.perf_counter()
+        photo = robot.capture()
+        timing["photo_s"] = time.perf_counter() - t
+        if name == "sim":
+            record["base"] = robot.base().tolist()
+    if photo is not None:
+        write_rgb(output_dir / "photo.png", photo)
+    return ExecuteArtifact(
+        driver=name, dry_run=False, T_target=T_target.tolist(), T_reached=T_reached.tolist(),
+        joints=None if joints is None else joints.tolist(),
+        pos_err_m=float(np.linalg.norm(camera_center(T_reached) - camera_center(T_target))),
+        rot_err_deg=turned(T_reached[:3, :3], T_target[:3, :3]),
+        photo=None if photo is None else f"{FOLDER}/photo.png", **record)
+
+
+STAGE = register(Stage(
+    name="execute",
+    summary="Check and send T* to the arm, take the photo: execute.json, photo.png.",
+    artifact=ExecuteArtifact,
+    inputs=(CaptureArtifact, ReconstructArtifact, ReflectArtifact),
+    main=main,
+    config_sections=("robot", "camera", "capture", "arm"),
+    switches=(("--yes", "execute.yes"),),
+))
