@@ -130,7 +130,7 @@ reflect:
 
 execute:
   driver: auto         # auto: the simulated arm for sim captures; else sim, ur, xarm, rosbridge
-  yes: false           # a real arm moves only with --yes; without it a dry run validates, stops
+  confirmed: false     # a real arm moves only when confirmed (--yes); else a dry run validates
   camera: null         # the photo on a real arm: realsense or opencv:N (null: no photo)
   safety:              # checked at every waypoint before anything moves (robots/safety.py)
     workspace_min: [-2.0, -2.0, 0.05]   # the camera centre stays in this world box (m)

@@ -1,7 +1,7 @@
 """execute: send reflect's T* to the arm and take the photo. The driver is
 `execute.driver` (auto: the simulated arm for sim captures); the safety checks of
 photoagent/robots/safety.py pass every waypoint before anything moves. A real arm moves
-only with `--yes` (`execute.yes`); without it the run is a dry run that connects,
+only with `--yes` (`execute.confirmed`); without it the run is a dry run that connects,
 validates and stops. Writes execute.json, photo.png (what the wrist camera took at the
 reached pose) and baseline.png (the first captured view, the baseline of Sec. IV-B)."""
 
@@ -52,7 +52,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
     robot = open_robot(name, conf, capture)
     if robot.hardware and ec["camera"]:
         robot.grab = lambda: grab_photo(ec["camera"], conf)
-    dry_run = robot.hardware and not ec["yes"]
+    dry_run = robot.hardware and not ec["confirmed"]
     timing: dict[str, float] = {}
     t = time.perf_counter()
     with robot:
@@ -97,5 +97,5 @@ STAGE = register(Stage(
     inputs=(CaptureArtifact, ReconstructArtifact, ReflectArtifact),
     main=main,
     config_sections=("robot", "camera", "capture", "arm"),
-    switches=(("--yes", "execute.yes"),),
+    switches=(("--yes", "execute.confirmed"),),
 ))

@@ -50,7 +50,7 @@ class Stage:
     # Stage-specific command-line flags, each a shorthand for one config key:
     # {"--import": "reconstruct.import_ply"} makes `--import X` mean `-o reconstruct.import_ply=X`.
     flags: tuple[tuple[str, str], ...] = ()
-    # Flags without a value: {"--yes": "execute.yes"} makes `--yes` mean `-o execute.yes=true`.
+    # Flags without a value: {"--yes": "execute.confirmed"} makes `--yes` mean `-o execute.confirmed=true`.
     switches: tuple[tuple[str, str], ...] = ()
 
 

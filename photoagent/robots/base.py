@@ -98,7 +98,7 @@ def require(module: str, package: str, driver: str) -> Any:
         return importlib.import_module(module)
     except ImportError as e:
         raise RobotError(f"driver '{driver}' needs the package {package}: "
-                         f"pip install {package} (or pip install -e '.[robots]')") from e
+                         f"pip install {package}") from e
 
 
 def flange_rotvec(T_base_flange: np.ndarray) -> list[float]:

@@ -63,17 +63,26 @@ class RosbridgeRobot(Robot):
         self._lib = roslibpy
         self._results: queue.Queue[str] = queue.Queue()
         self._flange: np.ndarray | None = None
-        self._have_pose = threading.Event()
+        # Poses stream in; after a motion only one that came after its result is current.
+        self._poses = threading.Condition()
+        self._pose_count, self._fresh_after = 0, 0
         self.target = roslibpy.Topic(self.ros, c["topic"], "geometry_msgs/PoseStamped")
         self.stopper = roslibpy.Topic(self.ros, c["stop_topic"], "std_msgs/Empty")
         self.result = roslibpy.Topic(self.ros, c["result_topic"], "std_msgs/String")
-        self.result.subscribe(lambda m: self._results.put(str(m.get("data", ""))))
+        self.result.subscribe(self._on_result)
         self.state = roslibpy.Topic(self.ros, c["pose_topic"], "geometry_msgs/PoseStamped")
         self.state.subscribe(self._on_pose)
 
+    def _on_result(self, message: dict[str, Any]) -> None:
+        with self._poses:
+            self._fresh_after = self._pose_count
+        self._results.put(str(message.get("data", "")))
+
     def _on_pose(self, message: dict[str, Any]) -> None:
-        self._flange = pose_matrix(message["pose"])
-        self._have_pose.set()
+        with self._poses:
+            self._flange = pose_matrix(message["pose"])
+            self._pose_count += 1
+            self._poses.notify_all()
 
     def disconnect(self) -> None:
         if self.ros is not None:
@@ -86,7 +95,10 @@ class RosbridgeRobot(Robot):
         return None  # the arm's joint names are the ROS side's; MoveIt's IK returns them
 
     def camera_pose(self) -> np.ndarray:
-        if not self._have_pose.wait(self.conf["timeout_s"]):
+        with self._poses:
+            fresh = self._poses.wait_for(lambda: self._pose_count > self._fresh_after,
+                                         self.conf["timeout_s"])
+        if not fresh:
             raise RobotError(f"rosbridge: no pose on {self.conf['pose_topic']} within "
                              f"{self.conf['timeout_s']} s")
         return handeye.camera_pose(self._flange, self.T_flange_cam, self.T_world_base)
@@ -139,7 +151,6 @@ class RosbridgeRobot(Robot):
                              f"{self.conf['timeout_s']} s; sent a stop") from None
         if result != SUCCEEDED:
             raise RobotError(f"rosbridge: the robot side answered {result!r}")
-        self._have_pose.clear()  # the next camera_pose waits for a pose after the motion
 
     def stop(self) -> None:
         if self.ros is not None:

@@ -1,0 +1,124 @@
+"""The execute stage on the simulated arm: the reflected pose is reached within 5 mm and
+1 deg and photographed by the true scene renderer; unreachable and colliding poses are
+refused before anything moves; a real arm (its RTDE calls replaced) dry-runs unless
+told --yes."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from photoagent.artifacts import CaptureArtifact, ExecuteArtifact, ReflectArtifact
+from photoagent.config import load_config
+from photoagent.geometry import Intrinsics, look_at
+from photoagent.images import read_rgb
+from photoagent.robots import handeye, open_robot
+from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion
+from photoagent.rundir import load_artifact
+from photoagent.sim.evaluate import evaluate_pose
+from photoagent.sim.scene import load_scene
+from photoagent.world.gaussians import read_vertices
+from stages.registry import get_stage, run_stage
+from tests.test_robots import fake_rtde
+
+TEDDY = "Give the teddy bear a close-up shot."
+
+
+@pytest.fixture(scope="module")
+def reflected(scenes, tmp_path_factory):
+    """teddy_lab up to reflect, once for this module."""
+    run = tmp_path_factory.mktemp("execute") / "teddy"
+    shutil.copytree(scenes["teddy_lab"], run)
+    config = load_config(cli_overrides=[f"parse-intent.instruction={json.dumps(TEDDY)}"])
+    for stage in ("parse-intent", "solve", "reflect"):
+        run_stage(get_stage(stage), run, config)
+    return run
+
+
+def fresh(reflected, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(reflected, run)
+    return run
+
+
+def test_the_sim_arm_reaches_the_reflected_pose_and_takes_the_photo(reflected, tmp_path):
+    run = fresh(reflected, tmp_path)
+    run_stage(get_stage("execute"), run, load_config())
+    executed = load_artifact(run, ExecuteArtifact)
+    assert executed.driver == "sim" and not executed.dry_run
+    assert executed.pos_err_m < 0.005 and executed.rot_err_deg < 1.0
+    assert np.allclose(executed.T_target, load_artifact(run, ReflectArtifact).T_star)
+    photo, baseline = read_rgb(run / executed.photo), read_rgb(run / "execute/baseline.png")
+    capture = load_artifact(run, CaptureArtifact)
+    assert photo.shape == baseline.shape == (capture.intrinsics.height,
+                                            capture.intrinsics.width, 3)
+    assert np.array_equal(baseline, read_rgb(run / capture.frames[0].rgb))
+    K = Intrinsics.from_json(capture.intrinsics.model_dump())
+    truth = evaluate_pose(load_scene(capture.scene, capture.model_extra["seed"]),
+                          np.array(executed.T_reached), K,
+                          np.array(capture.frames[0].T_world_cam))["objects"]["teddy bear"]
+    assert truth["area_frac"] > 0.2 and truth["occluded_frac"] < 0.05, truth  # a close-up
+    assert all(w["valid"] and w["in_workspace"] for w in executed.model_extra["waypoints"])
+
+
+def sim_arm(run):
+    config = load_config()
+    capture = load_artifact(run, CaptureArtifact)
+    vertices = read_vertices(run / "reconstruct/points.ply")
+    points = np.stack([vertices[k] for k in "xyz"], axis=1).astype(float)
+    T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
+    return (open_robot("sim", config, capture), Limits.from_config(config["execute"]["safety"]),
+            SceneClearance(points, T_flange_cam))
+
+
+def test_unreachable_and_colliding_poses_are_refused_before_any_motion(reflected):
+    robot, limits, clearance = sim_arm(reflected)
+    teddy = np.array(json.loads((reflected / "parse-intent/intent.json").read_text())
+                     ["anchor_point_world"])
+    beyond_reach = look_at(teddy + [0.3, 0.0, 1.2], teddy)  # 1.9 m up: the arm is shorter
+    inside_teddy = look_at(teddy + [0.01, 0.0, 0.0], teddy)
+    under_table = look_at(teddy + [0.25, 0.0, -0.3], teddy)  # the arm would pass the top
+    with robot:
+        start, base = robot.camera_pose(), robot.base()
+        for target, why in [(beyond_reach, "cannot take it"),
+                            (inside_teddy, "from the scene's points"),
+                            (under_table, "cannot take it|from the scene's points")]:
+            with pytest.raises(Refused, match=why):
+                check_motion(robot, target, limits, clearance)
+            assert np.allclose(robot.camera_pose(), start) and np.allclose(robot.base(), base)
+
+
+def test_a_refused_motion_leaves_the_run_as_it_was(reflected, tmp_path):
+    run = fresh(reflected, tmp_path)
+    path = run / ReflectArtifact.FILE
+    data = json.loads(path.read_text())
+    T = np.array(data["T_star"])
+    T[2, 3] += 1.2  # above the arm's reach
+    data["T_star"] = T.tolist()
+    path.write_text(json.dumps(data))
+    with pytest.raises(Refused) as refused:
+        run_stage(get_stage("execute"), run, load_config())
+    assert refused.value.exit_code == 7 and not (run / "execute").exists()
+    assert load_artifact(run, ReflectArtifact).T_star == T.tolist()
+
+
+def test_a_real_arm_dry_runs_unless_told_yes(reflected, tmp_path, monkeypatch):
+    run = fresh(reflected, tmp_path)
+    config = load_config()
+    mount = handeye.transform_from_config(config["robot"]["camera_mount"])
+    first_view = np.array(load_artifact(run, CaptureArtifact).frames[0].T_world_cam)
+    calls = fake_rtde(monkeypatch, handeye.flange_target(first_view, mount))
+    run_stage(get_stage("execute"), run, load_config(cli_overrides=["execute.driver=ur"]))
+    dry = load_artifact(run, ExecuteArtifact)
+    assert dry.dry_run and dry.T_reached is None and dry.photo is None
+    assert not [c for c in calls["control"] if c[0] == "moveL"]
+    assert [c for c in calls["control"] if c[0] == "isPoseWithinSafetyLimits"]
+
+    run_stage(get_stage("execute"), run,
+              load_config(cli_overrides=["execute.driver=ur", "execute.confirmed=true"]))
+    moved = load_artifact(run, ExecuteArtifact)
+    assert not moved.dry_run and [c for c in calls["control"] if c[0] == "moveL"]
+    assert moved.pos_err_m < 1e-6 and moved.photo is None  # no camera configured
