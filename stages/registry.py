@@ -50,7 +50,8 @@ class Stage:
     # Stage-specific command-line flags, each a shorthand for one config key:
     # {"--import": "reconstruct.import_ply"} makes `--import X` mean `-o reconstruct.import_ply=X`.
     flags: tuple[tuple[str, str], ...] = ()
-    # Flags without a value: {"--yes": "execute.confirmed"} makes `--yes` mean `-o execute.confirmed=true`.
+    # Flags without a value: {"--yes": "execute.confirmed"} makes `--yes` mean
+    # `-o execute.confirmed=true`.
     switches: tuple[tuple[str, str], ...] = ()
 
 

@@ -18,8 +18,14 @@ from photoagent.geometry import camera_center, look_at
 from photoagent.robots import handeye
 from photoagent.robots.base import Robot, Validation
 from photoagent.robots.rosbridge import RosbridgeRobot
-from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion, execute
-from photoagent.robots.safety import waypoints
+from photoagent.robots.safety import (
+    Limits,
+    Refused,
+    SceneClearance,
+    check_motion,
+    execute,
+    waypoints,
+)
 from photoagent.robots.ur import URRobot
 from photoagent.robots.xarm import XArmRobot
 
@@ -91,7 +97,7 @@ NO_POINTS = SceneClearance(np.zeros((0, 3)), MOUNT)
 def test_a_motion_is_split_into_steps_within_the_limits_and_ends_at_the_target():
     path = waypoints(START, TARGET, 0.25, 30.0)
     poses = [START, *path]
-    steps = [np.linalg.norm(b[:3, 3] - a[:3, 3]) for a, b in zip(poses, poses[1:])]
+    steps = [np.linalg.norm(b[:3, 3] - a[:3, 3]) for a, b in zip(poses, poses[1:], strict=False)]
     assert len(path) == math.ceil(np.linalg.norm(TARGET[:3, 3] - START[:3, 3]) / 0.25)
     assert max(steps) <= 0.25 + 1e-9 and np.array_equal(path[-1], TARGET)
     arm = RecordingArm(START)
