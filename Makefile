@@ -25,7 +25,7 @@ STAMP := $(VENV)/.installed-$(shell printf '%s' '$(TORCH_SPEC)' | md5sum | cut -
 STAGES := capture reconstruct detect parse-intent solve reflect execute
 DEMO_RUN := runs/demo
 
-.PHONY: install sysdeps demo test bench all clean $(STAGES)
+.PHONY: install sysdeps demo test bench all report clean $(STAGES)
 # Never delete a run's artifacts as make intermediates.
 .SECONDARY:
 
@@ -41,10 +41,12 @@ $(STAMP): pyproject.toml
 	@rm -f $(VENV)/.installed-*
 	@touch $@
 
-# System libraries the Python wheels need: libusb-1.0-0 for open3d.
-SYSTEM_PACKAGES := libusb-1.0-0
+# System packages: libusb-1.0-0 for open3d; chromium to look at report.html headless
+# (its screenshot test). Each is checked by what it provides.
+SYSTEM_CHECKS := ldconfig -p | grep -q 'libusb-1.0.so.0' && command -v chromium >/dev/null
+SYSTEM_PACKAGES := libusb-1.0-0 chromium
 sysdeps:
-	@if ! ldconfig -p | grep -q 'libusb-1.0.so.0'; then \
+	@if ! { $(SYSTEM_CHECKS); }; then \
 	  if [ "$$(id -u)" = 0 ]; then \
 	    echo "installing system packages: $(SYSTEM_PACKAGES)"; \
 	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(SYSTEM_PACKAGES) >/dev/null; \
@@ -79,6 +81,9 @@ sysdeps:
 %/execute/execute.json: %/run.yaml %/capture/capture.json %/reflect/reflect.json
 	$(PA) execute $*
 
+%/report.html: %/execute/execute.json
+	$(PA) report $*
+
 capture:      $(addsuffix /capture/capture.json,$(RUNS))
 reconstruct:  $(addsuffix /reconstruct/reconstruct.json,$(RUNS))
 detect:       $(addsuffix /detect/detections.json,$(RUNS))
@@ -86,7 +91,8 @@ parse-intent: $(addsuffix /parse-intent/intent.json,$(RUNS))
 solve:        $(addsuffix /solve/solve.json,$(RUNS))
 reflect:      $(addsuffix /reflect/reflect.json,$(RUNS))
 execute:      $(addsuffix /execute/execute.json,$(RUNS))
-all: execute
+report:       $(addsuffix /report.html,$(RUNS))
+all: report
 
 # Remove a run's stage outputs; run.yaml (what the run is about) stays.
 clean:
@@ -94,10 +100,9 @@ clean:
 
 # -------------------------------------------------------------- demo, tests, bench
 
+# The whole pipeline on the embedded default; prints the paths of photo.png and report.html.
 demo: $(STAMP)
 	$(PA) run $(DEMO_RUN)
-	@echo "photo:  $(DEMO_RUN)/execute/photo.png"
-	@echo "report: $(DEMO_RUN)/report.html"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

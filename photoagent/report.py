@@ -1,8 +1,22 @@
-"""Pictures people look at: contact sheets (and, later, the HTML report)."""
+"""Pictures people look at: contact sheets, and the run report (report.html), one
+self-contained page (images inline, no scripts, no network) that reads whatever stages
+a run has finished: the instruction, the baseline and final photos side by side, the
+detection overlay, the intent and its reasoning, the reflection contact sheet, the
+execution and the stage timings."""
 
 from __future__ import annotations
 
+import base64
+import html
+import json
+from pathlib import Path
+from typing import Any
+
 import numpy as np
+
+from photoagent.artifacts import PIPELINE_ARTIFACTS
+
+REPORT = "report.html"
 
 
 def contact_sheet(
@@ -26,3 +40,184 @@ def contact_sheet(
         cells.append(np.full_like(cells[0], 255))
     rows = [np.hstack(cells[i:i + columns]) for i in range(0, len(cells), columns)]
     return np.vstack(rows)
+
+
+def write_report(run_dir: Path) -> Path:
+    """Write run_dir/report.html from the artifacts present (atomically); its path."""
+    from photoagent.rundir import atomic_write_text
+
+    path = run_dir / REPORT
+    atomic_write_text(path, render_report(run_dir))
+    return path
+
+
+def render_report(run_dir: Path) -> str:
+    import yaml
+
+    spec_file = run_dir / "run.yaml"
+    spec = yaml.safe_load(spec_file.read_text()) if spec_file.exists() else {}
+    a = {name: _json(run_dir / cls.FILE) for name, cls in PIPELINE_ARTIFACTS.items()}
+    intent, execute, reflect = a["parse-intent"], a["execute"], a["reflect"]
+    instruction = (intent or {}).get("instruction") or spec.get("instruction") or ""
+    parts = [f"<h1>{_e(instruction) or 'PhotoAgent run'}</h1>",
+             f"<p class=meta>{_e(str(run_dir))} &middot; "
+             f"{_e(spec.get('scene') or spec.get('source') or 'no scene')}</p>",
+             _photos(run_dir, execute, reflect), _detections(run_dir, a["detect"]),
+             _intent(intent), _reflection(run_dir, reflect), _execution(execute),
+             _timings(a)]
+    return _PAGE.format(title=_e(instruction or "PhotoAgent run"), body="\n".join(parts))
+
+
+def _json(path: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads(path.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return None
+
+
+def _e(text: Any) -> str:
+    return html.escape(str(text))
+
+
+def _image(path: Path, alt: str, max_side: int = 960) -> str:
+    """The image inline as a JPEG data URI (PNG photos would make the page heavy)."""
+    import cv2
+
+    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if bgr is None:
+        return f"<p class=missing>{_e(alt)}: missing ({_e(path.name)})</p>"
+    scale = max_side / max(bgr.shape[:2])
+    if scale < 1:
+        bgr = cv2.resize(bgr, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+    ok, data = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, 88])
+    uri = "data:image/jpeg;base64," + base64.b64encode(data.tobytes()).decode()
+    return f'<img src="{uri}" alt="{_e(alt)}">'
+
+
+def _figure(run_dir: Path, rel: str | None, caption: str) -> str:
+    if not rel:
+        return f"<figure><p class=missing>not taken</p><figcaption>{_e(caption)}"\
+               "</figcaption></figure>"
+    return f"<figure>{_image(run_dir / rel, caption)}<figcaption>{_e(caption)}</figcaption>"\
+           "</figure>"
+
+
+def _photos(run_dir: Path, execute: dict | None, reflect: dict | None) -> str:
+    if execute is None:
+        if reflect is None:
+            return "<section><h2>Photos</h2><p class=missing>not executed yet</p></section>"
+        return ("<section><h2>Photos</h2><div class=pair>"
+                + _figure(run_dir, "capture/rgb/0000.png", "baseline: the first captured view")
+                + _figure(run_dir, reflect["chosen"]["image"],
+                          "reflect's choice in the world model (not executed yet)")
+                + "</div></section>")
+    final = execute.get("photo")
+    caption = (f"PhotoAgent: the photo at the reached pose ({execute['driver']} arm)"
+               if final else "dry run: nothing moved, no photo")
+    if not final and reflect is not None:
+        final, caption = reflect["chosen"]["image"], "dry run: reflect's choice, world model"
+    return ("<section><h2>Photos</h2><div class=pair>"
+            + _figure(run_dir, execute.get("baseline"), "baseline: the first captured view")
+            + _figure(run_dir, final, caption) + "</div></section>")
+
+
+def _detections(run_dir: Path, detect: dict | None) -> str:
+    if detect is None:
+        return ""
+    rows = "".join(f"<tr><td>{_e(o['id'])}</td><td>{_e(o['label'])}</td>"
+                   f"<td>{o['score']:.2f}</td><td>{_e(_fmt(o['center_world']))}</td></tr>"
+                   for o in detect["objects"])
+    return ("<section><h2>Detections</h2><div class=pair>"
+            + _figure(run_dir, detect.get("overlay"), f"{detect.get('backend', '')} detections"
+                      f" in view {detect.get('view', 0)}")
+            + "<table><tr><th>id</th><th>label</th><th>score</th><th>centre (world, m)</th>"
+            f"</tr>{rows}</table></div></section>")
+
+
+def _fmt(values: list[float]) -> str:
+    return "(" + ", ".join(f"{v:.2f}" for v in values) + ")"
+
+
+def _intent(intent: dict | None) -> str:
+    if intent is None:
+        return ""
+    g = intent["g"]
+    r = intent.get("reasoning") or {}
+    diagnosis = r.get("diagnosis") or {}
+    items = [("intent and scene", r.get("intent_scene_alignment")),
+             *((f"diagnosis: {k.replace('_', ' ')}", v) for k, v in diagnosis.items()),
+             ("2D constraints", r.get("constraints_2d")),
+             ("3D constraints", r.get("constraints_3d"))]
+    reasoning = "".join(f"<dt>{_e(k)}</dt><dd>{_e(v)}</dd>" for k, v in items if v)
+    notes = "".join(f"<li>{_e(n)}</li>" for n in intent.get("notes", []))
+    return (f"<section><h2>Intent ({_e(intent.get('backend', ''))})</h2>"
+            f"<p>anchor <b>{_e(intent['anchor'])}</b>; g = (u* {g['u']:.2f}, v* {g['v']:.2f},"
+            f" s {g['s']:.2f}, theta {g['theta_deg']:.0f} deg, phi {g['phi_deg']:.0f} deg)</p>"
+            f"<dl>{reasoning}</dl>" + (f"<ul class=notes>{notes}</ul>" if notes else "")
+            + "</section>")
+
+
+def _reflection(run_dir: Path, reflect: dict | None) -> str:
+    if reflect is None:
+        return ""
+    chosen = reflect["chosen"]
+    return (f"<section><h2>Reflection ({_e(reflect.get('critic', ''))} critic)</h2>"
+            f"<p>score {reflect.get('initial_score') or 0:.2f} &rarr; {chosen['score']:.2f} "
+            f"in {len(reflect['iterations'])} iteration(s); stopped: "
+            f"{_e(reflect.get('stopped', ''))}. Chosen: {_e(chosen['explanation'])}</p>"
+            + _figure(run_dir, reflect.get("sheet"), "one row per iteration, the best outlined")
+            + "</section>")
+
+
+def _execution(execute: dict | None) -> str:
+    if execute is None:
+        return ""
+    if execute["dry_run"]:
+        outcome = "dry run: every waypoint validated, nothing moved (add --yes to move)"
+    else:
+        outcome = (f"reached within {1000 * execute['pos_err_m']:.3f} mm and "
+                   f"{execute['rot_err_deg']:.4f} deg")
+    rows = "".join(
+        f"<tr><td>{w['waypoint']}</td><td>{_e(_fmt(w['camera_m']))}</td>"
+        f"<td>{_clearance(w['clearance_m'])}</td>"
+        f"<td>{_e(w.get('validation', ''))}</td></tr>" for w in execute.get("waypoints", []))
+    return (f"<section><h2>Execution ({_e(execute['driver'])} arm)</h2><p>{_e(outcome)}</p>"
+            "<table><tr><th>waypoint</th><th>camera (world, m)</th><th>clearance</th>"
+            f"<th>validation</th></tr>{rows}</table></section>")
+
+
+def _clearance(metres: float | None) -> str:
+    return "" if metres is None else f"{100 * metres:.1f} cm"
+
+
+def _timings(artifacts: dict[str, dict | None]) -> str:
+    rows, total = [], 0.0
+    for name, data in artifacts.items():
+        if data is None:
+            rows.append(f"<tr><td>{name}</td><td class=missing>not run</td></tr>")
+            continue
+        total += data.get("seconds", 0.0)
+        rows.append(f"<tr><td>{name}</td><td>{data.get('seconds', 0.0):.1f} s</td></tr>")
+    return ("<section><h2>Stage timings</h2><table><tr><th>stage</th><th>time</th></tr>"
+            + "".join(rows) + f"<tr><th>total</th><th>{total:.1f} s</th></tr></table>"
+            "</section>")
+
+
+_PAGE = """<!doctype html>
+<html lang=en><head><meta charset=utf-8><title>{title}</title>
+<style>
+body {{ font: 15px/1.45 system-ui, sans-serif; margin: 24px auto; max-width: 1280px;
+       color: #222; padding: 0 16px; }}
+h1 {{ font-size: 24px; margin-bottom: 2px; }} h2 {{ font-size: 18px; margin-top: 28px; }}
+.meta {{ color: #666; margin-top: 0; }}
+.pair {{ display: flex; gap: 16px; align-items: flex-start; flex-wrap: wrap; }}
+figure {{ margin: 0; flex: 1 1 480px; }} img {{ width: 100%; border: 1px solid #ccc; }}
+figcaption {{ color: #555; font-size: 13px; }}
+table {{ border-collapse: collapse; font-size: 13px; }}
+td, th {{ border-bottom: 1px solid #ddd; padding: 3px 10px; text-align: left; }}
+dt {{ font-weight: 600; margin-top: 6px; }} dd {{ margin-left: 16px; }}
+.missing {{ color: #a33; }} .notes {{ color: #555; font-size: 13px; }}
+</style></head><body>
+{body}
+</body></html>
+"""

@@ -248,8 +248,10 @@ def run(
     until: Annotated[
         str | None, typer.Option(help="Stop after this stage.", show_default=False)
     ] = None,
+    yes: Annotated[bool, typer.Option("--yes", help="Let a real arm move (execute).")] = False,
 ) -> None:
-    """Run the pipeline in order, skipping stages that are up to date."""
+    """Run the pipeline in order, skipping stages that are up to date; then write
+    report.html."""
 
     def body() -> None:
         if until is not None and until not in PIPELINE:
@@ -263,9 +265,26 @@ def run(
                     f"stage '{name}' is not implemented yet; stopped there "
                     f"(not available: {', '.join(missing)})"
                 )
-            _run_one(name, run, config, override or [], force)
+            _run_one(name, run, config, [*(override or []),
+                                         *(["execute.confirmed=true"] if yes else [])], force)
+        _print_results(run)
 
     guarded(body)
+
+
+@app.command()
+def report(run: RunArg) -> None:
+    """Write RUN/report.html from the stages the run has finished (self-contained)."""
+    guarded(lambda: _print_results(run))
+
+
+def _print_results(run: Path) -> None:
+    from photoagent.report import write_report
+
+    photo = run / "execute/photo.png"
+    if photo.exists():
+        console.print(f"[green]photo[/]: {photo}", highlight=False)
+    console.print(f"[green]report[/]: {write_report(run)}", highlight=False)
 
 
 @app.command()

@@ -122,3 +122,44 @@ def test_a_real_arm_dry_runs_unless_told_yes(reflected, tmp_path, monkeypatch):
     moved = load_artifact(run, ExecuteArtifact)
     assert not moved.dry_run and [c for c in calls["control"] if c[0] == "moveL"]
     assert moved.pos_err_m < 1e-6 and moved.photo is None  # no camera configured
+
+
+def found_in(screenshot: np.ndarray, image: np.ndarray) -> float:
+    """The best normalised correlation of `image`, at any of a range of scales, in the
+    screenshot (both grey, at half size)."""
+    import cv2
+
+    page = cv2.cvtColor(cv2.resize(screenshot, None, fx=0.5, fy=0.5), cv2.COLOR_RGB2GRAY)
+    grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
+    best = 0.0
+    for scale in np.linspace(0.3, 0.6, 16):  # the page shows photos at 60-120% of 640 px
+        template = cv2.resize(grey, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+        if template.shape[0] < page.shape[0] and template.shape[1] < page.shape[1]:
+            best = max(best, float(cv2.matchTemplate(page, template,
+                                                     cv2.TM_CCOEFF_NORMED).max()))
+    return best
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None,
+                    reason="needs Debian's chromium (make sysdeps installs it)")
+def test_the_report_shows_both_photos_in_a_headless_browser(reflected, tmp_path):
+    import subprocess
+
+    from photoagent.report import write_report
+
+    run = fresh(reflected, tmp_path)
+    run_stage(get_stage("execute"), run, load_config())
+    report = write_report(run)
+    text = report.read_text()
+    assert "http" not in text.replace("http-equiv", "")  # self-contained: nothing to fetch
+    assert TEDDY in text and "Stage timings" in text and "reflect" in text
+    shot = tmp_path / "report.png"
+    subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu",
+                    "--hide-scrollbars", "--window-size=1280,2400", f"--screenshot={shot}",
+                    report.as_uri()], check=True, capture_output=True, timeout=120)
+    screenshot = read_rgb(shot)
+    photo = read_rgb(run / "execute/photo.png")
+    scores = [found_in(screenshot, image) for image in
+              (photo, read_rgb(run / "execute/baseline.png"), photo[::-1].copy())]
+    assert scores[0] > 0.9 and scores[1] > 0.9, scores
+    assert scores[2] < 0.7, scores  # the photo upside down is not on the page

@@ -82,6 +82,7 @@ class MobilePanda:
         self.joints = self.home.copy()
         self.set_configuration(self.base, self.joints)
         self._rng = np.random.default_rng(0)
+        self._moved: IKResult | None = None  # the last solution that moved the base
 
     # -------------------------------------------------------------- kinematics
 
@@ -117,7 +118,14 @@ class MobilePanda:
     # --------------------------------------------------------------------- IK
 
     def solve(self, T_world_cam: np.ndarray) -> IKResult:
-        """Whole-body IK: the arm from the current base first, then base moves."""
+        """Whole-body IK: the arm from the current base first, then base moves. Poses
+        are often asked in clusters (reflect's candidates, a motion's waypoints): the
+        base a previous pose moved to is tried first, seeded with its joints."""
+        if self._moved is not None:
+            result = self._solve_arm(T_world_cam, self._moved.base, 2, self._moved.joints)
+            if result.reachable:
+                self.set_configuration(self.base, self.joints)
+                return result
         best = self._solve_arm(T_world_cam, self.base)
         if best.reachable or not self.conf["allow_base_motion"]:
             self.set_configuration(self.base, self.joints)
@@ -125,6 +133,7 @@ class MobilePanda:
         for base in self._base_candidates(T_world_cam):
             result = self._solve_arm(T_world_cam, base, restarts=2)
             if result.reachable:
+                self._moved = result
                 self.set_configuration(self.base, self.joints)
                 return result
         self.set_configuration(self.base, self.joints)
@@ -147,7 +156,8 @@ class MobilePanda:
         return sorted(candidates, key=lambda b: float(np.linalg.norm(b[:2] - now[:2])))
 
     def _solve_arm(self, T_world_cam: np.ndarray, base: np.ndarray,
-                   restarts: int | None = None) -> IKResult:
+                   restarts: int | None = None, seed_joints: np.ndarray | None = None
+                   ) -> IKResult:
         pb, c = self.pb, self.c
         self.set_configuration(base, self.joints)
         if self._platform_collides():
@@ -162,6 +172,8 @@ class MobilePanda:
             maxNumIterations=100, residualThreshold=1e-5, physicsClientId=c,
         )
         seeds = [np.clip(np.array(seed[:ARM_JOINTS]), self.lower, self.upper), self.joints]
+        if seed_joints is not None:
+            seeds.insert(0, seed_joints)
         tol_pos, tol_rot = self.conf["ik_tolerance_m"], math.radians(self.conf["ik_tolerance_deg"])
         best: IKResult | None = None
         restarts = self.conf["ik_restarts"] if restarts is None else restarts
