@@ -1,7 +1,8 @@
 """reflect with the offline critic on sim scenes: the time a run takes (target <= 5 s on
-this CPU) and the share spent rendering, and the ground truth of the anchor at solve's
-pose (the baseline, measured in the same run) and at reflect's: how much of it is
-hidden, how far its centre is from the target, how much of the frame it fills.
+this CPU) and the share spent rendering, and the ground truth of the anchor (robodog: the
+box's contents) at solve's pose (the baseline, measured in the same run) and at
+reflect's: how much of it is hidden, how far its centre is from the target, how far the
+placed objects are from their regions, how much of the frame it fills.
 
     python tests/benchmarks/bench_reflect.py
 """
@@ -24,7 +25,9 @@ from photoagent.rundir import RunSpec, load_artifact  # noqa: E402
 from tests.conftest import detected_run, worker_pool  # noqa: E402
 from tests.test_reflect import occluded_teddy, solve_then_reflect  # noqa: E402
 
-# (scene, instruction, g edits: None keeps the planner's answer)
+# (scene, instruction, g edits: None keeps the planner's answer). robodog's anchor is the
+# box; what the instruction wants seen is its contents, which the truth knows by label.
+TRUTH_LABEL = {"robodog_factory": "contents"}
 CASES = [
     ("occluded", "A three-quarter view of the teddy.", {"theta_deg": -30.0, "phi_deg": 8.0}),
     ("teddy_lab", "Give the teddy bear a close-up shot.", None),
@@ -55,7 +58,7 @@ def run_case(source: Path, run: Path, text: str, edit: dict | None) -> dict:
     capture = load_artifact(run, CaptureArtifact)
     intent = load_artifact(run, IntentArtifact)
     labels = {o.id: o.label for o in load_artifact(run, DetectionsArtifact).objects}
-    label = labels[intent.anchor]
+    label = TRUTH_LABEL.get(capture.scene, labels[intent.anchor])
     placed = [Placement.model_validate(p) for p in intent.criteria["placements"]
               if p["object"] != intent.anchor]
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
