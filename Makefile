@@ -78,7 +78,7 @@ sysdeps:
 %/reflect/reflect.json: %/capture/capture.json %/reconstruct/reconstruct.json %/detect/detections.json %/parse-intent/intent.json %/solve/solve.json
 	$(PA) reflect $*
 
-%/execute/execute.json: %/run.yaml %/capture/capture.json %/reflect/reflect.json
+%/execute/execute.json: %/capture/capture.json %/reconstruct/reconstruct.json %/reflect/reflect.json
 	$(PA) execute $*
 
 %/report.html: %/execute/execute.json

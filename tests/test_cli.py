@@ -6,10 +6,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 from typer.testing import CliRunner
 
-from photoagent.errors import NotImplementedStage
+from photoagent.errors import InputError, NotImplementedStage
 from stages import registry
 from stages.cli import app
 
@@ -79,3 +80,20 @@ def test_status_shows_every_stage(tmp_path):
 def test_status_of_a_run_without_run_yaml_says_how_to_make_one(tmp_path: Path):
     result = runner.invoke(app, ["status", str(tmp_path / "nothing")])
     assert result.exit_code == 2 and "photoagent init" in result.output
+
+
+def test_a_switch_needs_no_value_and_unknown_flags_list_the_known_ones():
+    from stages.cli import _flag_overrides
+
+    assert _flag_overrides("execute", ["--yes"]) == ["execute.confirmed=true"]
+    with pytest.raises(InputError, match="its own flags: --yes"):
+        _flag_overrides("execute", ["--force-move"])
+
+
+def test_report_shows_what_a_run_has_so_far(tmp_path):
+    run = tmp_path / "r"
+    runner.invoke(app, ["init", str(run), "--scene", "teddy_lab"])
+    result = runner.invoke(app, ["report", str(run)])
+    assert result.exit_code == 0 and "report" in result.output
+    page = (run / "report.html").read_text()
+    assert "Give the teddy bear a close-up shot." in page and "not executed yet" in page
