@@ -36,6 +36,10 @@ def write_tiny_owlvit(folder: Path) -> Path:
                          bos_token_id=1, eos_token_id=2, **small),
         vision_config=dict(image_size=64, patch_size=16, **small), projection_dim=32)
     model_dir = folder / "model"
-    OwlViTForObjectDetection(config).save_pretrained(model_dir)
+    import torch
+
+    with torch.random.fork_rng():  # the same weights whatever ran before in this process
+        torch.manual_seed(0)
+        OwlViTForObjectDetection(config).save_pretrained(model_dir)
     processor.save_pretrained(model_dir)
     return model_dir

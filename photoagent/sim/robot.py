@@ -121,7 +121,7 @@ class MobilePanda:
         """Whole-body IK: the arm from the current base first, then base moves. Poses
         are often asked in clusters (reflect's candidates, a motion's waypoints): the
         base a previous pose moved to is tried first, seeded with its joints."""
-        if self._moved is not None:
+        if self._moved is not None and self.conf["allow_base_motion"]:
             result = self._solve_arm(T_world_cam, self._moved.base, 2, self._moved.joints)
             if result.reachable:
                 self.set_configuration(self.base, self.joints)
