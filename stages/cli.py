@@ -273,6 +273,47 @@ def run(
 
 
 @app.command()
+def bench(
+    out: Annotated[Path, typer.Argument(help="The results folder (runs/, evals/, tables).")],
+    tasks: Annotated[str, typer.Option(help="Comma-separated: easy, medium, hard.")] = (
+        "easy,medium,hard"),
+    seeds: Annotated[int | None, typer.Option(help="Scene seeds a task (default: the "
+                                                   "definitions', 20).")] = None,
+    scenarios: Annotated[bool, typer.Option(help="Also the eight aesthetic scenarios.")] = True,
+    jobs: Annotated[int, typer.Option("-j", "--jobs", help="Runs at once.")] = 1,
+    shard: Annotated[str, typer.Option(help="K/M: only every M-th job from the K-th "
+                                            "(spread a sweep over machines).")] = "0/1",
+    collect: Annotated[bool, typer.Option(help="Only gather out/evals into the tables.")
+                       ] = False,
+    override: OverrideOpt = None,
+) -> None:
+    """The paper's evaluation on the sim scenes (Table I tasks over seeds, the aesthetic
+    scenarios): results.json, results.md and plots in OUT; reruns skip finished runs."""
+
+    def body() -> None:
+        from photoagent import bench as b
+        from photoagent.progress import progress_bar
+
+        defs = b.load_definitions()
+        try:
+            k, m = (int(v) for v in shard.split("/"))
+            assert 0 <= k < m
+        except (ValueError, AssertionError):
+            raise InputError(f"--shard {shard!r}: expected K/M with 0 <= K < M") from None
+        load_config(cli_overrides=override or [])  # unknown keys fail here, not in a run
+        if not collect:
+            planned = b.plan_jobs(defs, [t for t in tasks.split(",") if t],
+                                  seeds if seeds is not None else int(defs["seeds"]),
+                                  scenarios, (k, m))
+            with progress_bar(f"bench: {len(planned)} runs", len(planned)) as advance:
+                b.run_jobs(planned, out, jobs, override or [], advance)
+        for path in b.write_results(out, b.collect(out, defs)):
+            console.print(f"[green]wrote[/] {path}", highlight=False)
+
+    guarded(body)
+
+
+@app.command()
 def report(run: RunArg) -> None:
     """Write RUN/report.html from the stages the run has finished (self-contained)."""
     guarded(lambda: _print_results(run))

@@ -13,7 +13,6 @@ import numpy as np
 from photoagent.artifacts import CaptureArtifact, IntentArtifact, SolveArtifact
 from photoagent.config import load_config
 from photoagent.geometry import Intrinsics
-from photoagent.reasoning.lexicon import PLACES
 from photoagent.rundir import load_artifact
 from photoagent.sim.evaluate import evaluate_pose
 from photoagent.sim.scene import load_scene
@@ -72,28 +71,3 @@ def solve_case(source: Path, run: Path, instruction: str) -> dict[str, Any]:
             "reachability": solved.model_extra["reachability"],
             "seconds": {"parse-intent": intent.seconds, "solve": solved.seconds},
             "T_star": solved.T_star}
-
-
-def check(kind: str, metrics: dict[str, Any], reference: dict[str, Any], region: str = ""
-          ) -> bool:
-    uv = metrics["center_uv"]
-    if kind == "visible":
-        return metrics["area_frac"] > 0 and metrics["occluded_frac"] < 0.5
-    if kind == "center":
-        return uv is not None and max(abs(uv[0] - 0.5), abs(uv[1] - 0.5)) <= 0.05
-    if kind == "region":
-        u0, v0, u1, v1 = PLACES[region].region
-        return uv is not None and u0 <= uv[0] <= u1 and v0 <= uv[1] <= v1
-    if kind == "top-down":
-        return metrics["elevation_deg"] >= 60
-    if kind == "front":
-        return abs(metrics["azimuth_deg"]) <= 15
-    if kind == "side":
-        return 60 <= abs(metrics["azimuth_deg"]) <= 120
-    if kind == "behind":
-        return abs(metrics["azimuth_deg"]) >= 150
-    if kind == "close-up":
-        return metrics["area_frac"] >= 1.5 * reference["area_frac"]
-    if kind == "full":
-        return metrics["in_frame"]
-    raise ValueError(kind)

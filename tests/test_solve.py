@@ -18,9 +18,10 @@ from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics, Spherical, camera_center, look_at, project
 from photoagent.reasoning.solver import anchor_frame, pose_at, reachable_alternatives
 from photoagent.rundir import load_artifact
+from photoagent.sim.evaluate import check
 from stages.registry import get_stage, run_stage
 from tests.conftest import worker_pool
-from tests.instruction_cases import CASES, check, solve_case
+from tests.instruction_cases import CASES, solve_case
 
 
 @pytest.fixture(scope="module")

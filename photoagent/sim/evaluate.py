@@ -3,8 +3,10 @@ in the frame, how much of it is seen, and the camera's position relative to it.
 
 The result's names are relied on by benchmarks and other tools:
 `{"anchor", "camera": {...}, "objects": {LABEL: {"center_uv", "area_frac", "in_frame",
-"occluded_frac", "azimuth_deg", "elevation_deg", "distance_m"}}}`; labels are made
-unique with `#2` suffixes in scene order.
+"occluded_frac", "azimuth_deg", "elevation_deg", "distance_m", "span",
+"whole_in_frame"}}}`; labels are
+made unique with `#2` suffixes in scene order. `check` judges one of them against a
+named criterion (tests and `photoagent bench` share it).
 """
 
 from __future__ import annotations
@@ -46,8 +48,12 @@ def evaluate_pose(
                             and np.all(uv[:, 0] <= intrinsics.width)
                             and np.all(uv[:, 1] <= intrinsics.height))
             center_uv, center_z = project(obj.center, T_world_cam, intrinsics)
-            alone = (_pixels_alone(world, index, T_world_cam, intrinsics)
-                     if _may_be_in_view(uv, z, intrinsics) else 0)
+            silhouette = (_silhouette_alone(world, index, T_world_cam, intrinsics)
+                          if _may_be_in_view(uv, z, intrinsics) else None)
+            alone = int(np.count_nonzero(silhouette)) if silhouette is not None else 0
+            edge = silhouette is not None and bool(
+                silhouette[0].any() or silhouette[-1].any()
+                or silhouette[:, 0].any() or silhouette[:, -1].any())
             offset = position - obj.center
             distance = float(np.linalg.norm(offset))
             psi = obj.facing_yaw_deg
@@ -55,16 +61,21 @@ def evaluate_pose(
                 ref = camera_center(reference_T) - obj.center
                 psi = math.degrees(math.atan2(ref[1], ref[0]))
             azimuth = math.degrees(math.atan2(offset[1], offset[0])) - psi
+            norm = np.clip(intrinsics.to_normalized(uv[z > 0]), 0, 1) if np.any(z > 0) else None
             objects[key] = {
                 "center_uv": (intrinsics.to_normalized(center_uv[0]).tolist()
                               if center_z[0] > 0 else None),
                 "area_frac": visible / pixels,
-                "in_frame": in_frame,
+                "in_frame": in_frame,  # its 3D box: all eight corners in the frame
+                # its silhouette (with nothing in front) is in the frame, off the edges
+                "whole_in_frame": bool(alone > 0 and not edge and np.all(z > 0)),
                 "occluded_frac": 1.0 - visible / alone if alone else 0.0,
                 "azimuth_deg": (azimuth + 180.0) % 360.0 - 180.0,
                 "elevation_deg": math.degrees(math.asin(offset[2] / distance)),
                 "distance_m": distance,
                 "facing_known": obj.facing_yaw_deg is not None,
+                # the projected box's larger side in the frame (normalised), as the critic
+                "span": float((norm.max(0) - norm.min(0)).max()) if norm is not None else 0.0,
             }
     yaw, pitch = yaw_pitch_of(T_world_cam[:3, :3])
     return {
@@ -80,6 +91,38 @@ def evaluate_pose(
     }
 
 
+def check(kind: str, metrics: dict[str, Any], reference: dict[str, Any], region: str = ""
+          ) -> bool:
+    """Whether one object's metrics meet a criterion: `visible` (seen, less than half
+    hidden), `center` (centre within 0.05 of the image centre), `region` (centre in the
+    named region of the lexicon), `top-down` (elevation >= 60 deg), `front`, `side`,
+    `behind` (azimuth), `close-up` (1.5x the reference view's area), `full` (its
+    silhouette whole in the frame)."""
+    from photoagent.reasoning.lexicon import PLACES
+
+    uv = metrics["center_uv"]
+    if kind == "visible":
+        return metrics["area_frac"] > 0 and metrics["occluded_frac"] < 0.5
+    if kind == "center":
+        return uv is not None and max(abs(uv[0] - 0.5), abs(uv[1] - 0.5)) <= 0.05
+    if kind == "region":
+        u0, v0, u1, v1 = PLACES[region].region
+        return uv is not None and u0 <= uv[0] <= u1 and v0 <= uv[1] <= v1
+    if kind == "top-down":
+        return metrics["elevation_deg"] >= 60
+    if kind == "front":
+        return abs(metrics["azimuth_deg"]) <= 15
+    if kind == "side":
+        return 60 <= abs(metrics["azimuth_deg"]) <= 120
+    if kind == "behind":
+        return abs(metrics["azimuth_deg"]) >= 150
+    if kind == "close-up":
+        return metrics["area_frac"] >= 1.5 * reference["area_frac"]
+    if kind == "full":
+        return metrics["whole_in_frame"]
+    raise ValueError(f"unknown check {kind!r}")
+
+
 def _may_be_in_view(uv: np.ndarray, z: np.ndarray, K: Intrinsics) -> bool:
     """Whether the projected box corners [8, 2] can overlap the image."""
     if np.any(z <= 0):
@@ -88,8 +131,9 @@ def _may_be_in_view(uv: np.ndarray, z: np.ndarray, K: Intrinsics) -> bool:
                 and uv[:, 1].max() >= 0 and uv[:, 1].min() <= K.height)
 
 
-def _pixels_alone(world: SimWorld, index: int, T: np.ndarray, K: Intrinsics) -> int:
-    """Pixels the object would cover with nothing in front of it."""
+def _silhouette_alone(world: SimWorld, index: int, T: np.ndarray, K: Intrinsics
+                      ) -> np.ndarray:
+    """[H, W] bool: the pixels the object would cover with nothing in front of it."""
     pb, c = world.pb, world.client
     others = [b for i, o in enumerate(world.objects) if i != index for b in o.bodies]
     others += world.support_bodies
@@ -97,7 +141,7 @@ def _pixels_alone(world: SimWorld, index: int, T: np.ndarray, K: Intrinsics) -> 
     try:
         for b in others:
             pb.resetBasePositionAndOrientation(b, _AWAY, [0, 0, 0, 1], physicsClientId=c)
-        return int(np.count_nonzero(world.render(T, K).instance == index))
+        return world.render(T, K).instance == index
     finally:
         for b, (pos, orn) in zip(others, saved, strict=True):
             pb.resetBasePositionAndOrientation(b, pos, orn, physicsClientId=c)

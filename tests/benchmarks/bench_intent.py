@@ -20,8 +20,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repo root: tests.*
 
 from photoagent.rundir import RunSpec  # noqa: E402
+from photoagent.sim.evaluate import check  # noqa: E402
 from tests.conftest import detected_run, worker_pool  # noqa: E402
-from tests.instruction_cases import CASES, check, solve_case  # noqa: E402
+from tests.instruction_cases import CASES, solve_case  # noqa: E402
 
 
 def main() -> None:

@@ -1,0 +1,315 @@
+"""photoagent bench: the paper's evaluation (Sec. IV) on the simulated scenes, judged by
+the ground truth.
+
+- Tasks (Table I, spatial reasoning): each task's scene over many seeds; every method is
+  judged by the checks of data/benchmarks/agent.yaml. Methods with the offline backend:
+  `baseline` (the first captured view, no physical step), `solve` (the analytical pose
+  alone) and `solve+reflect` (the pose executed by the arm, the photo taken): one
+  physical step each (one executed pose and one new observation; reflection inside the
+  world model is not a step).
+- Scenarios (proxies for the aesthetic table): the eight scenes of tab:scenarios with
+  their own instructions; ground-truth composition metrics of the subject (the scene's
+  `subject`) in the baseline view and in the final photo.
+
+Every (task or scenario, seed) is one run directory made by its own `photoagent run`
+process, so `-j N` runs N at once and a rerun skips finished runs; `--shard K/M` takes
+every M-th job, for spreading a sweep over machines, and `--collect` only gathers the
+evaluations in `evals/` into the tables.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from photoagent.errors import InputError
+
+DEFINITIONS = Path(__file__).resolve().parents[1] / "data" / "benchmarks" / "agent.yaml"
+METHODS = ("baseline", "solve", "solve+reflect")
+STEPS = {"baseline": 0, "solve": 1, "solve+reflect": 1}  # physical steps a method takes
+STAGE_FILES = {"capture": "capture/capture.json", "reconstruct": "reconstruct/reconstruct.json",
+               "detect": "detect/detections.json", "parse-intent": "parse-intent/intent.json",
+               "solve": "solve/solve.json", "reflect": "reflect/reflect.json",
+               "execute": "execute/execute.json"}
+
+
+@dataclass(frozen=True)
+class Job:
+    kind: str  # "task" or "scenario"
+    name: str  # easy, medium, hard, or a scenario's scene
+    scene: str
+    seed: int
+
+    @property
+    def key(self) -> str:
+        return f"{self.name}-s{self.seed:02d}"
+
+
+def load_definitions(path: Path = DEFINITIONS) -> dict[str, Any]:
+    import yaml
+
+    try:
+        defs = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: benchmark definitions not found") from None
+    for name, task in defs.get("tasks", {}).items():
+        for field in ("scene", "checks"):
+            if field not in task:
+                raise InputError(f"{path}: tasks.{name}: missing field '{field}'")
+    return defs
+
+
+def plan_jobs(defs: dict[str, Any], tasks: list[str], seeds: int, scenarios: bool,
+              shard: tuple[int, int] = (0, 1)) -> list[Job]:
+    unknown = [t for t in tasks if t not in defs["tasks"]]
+    if unknown:
+        raise InputError(f"--tasks: unknown {', '.join(unknown)}; expected some of "
+                         f"{', '.join(defs['tasks'])}")
+    jobs = [Job("task", t, defs["tasks"][t]["scene"], s) for t in tasks for s in range(seeds)]
+    if scenarios:
+        jobs += [Job("scenario", s, s, int(defs.get("scenario_seed", 0)))
+                 for s in defs["scenarios"]]
+    k, m = shard
+    return jobs[k::m]
+
+
+# ------------------------------------------------------------------------ running
+
+
+def run_jobs(jobs: list[Job], out: Path, parallel: int, overrides: list[str],
+             progress=None) -> None:
+    """Each job's run and evaluation, `parallel` processes at a time; finished ones
+    (evaluated after a run that succeeded) are skipped, failed ones are tried again."""
+    todo = [j for j in jobs if not _finished(out / "evals" / f"{j.key}.json")]
+    threads = max(1, (os.cpu_count() or 1) // max(parallel, 1))
+    with ThreadPoolExecutor(max(parallel, 1)) as pool:
+        for _ in pool.map(lambda j: _run_job(j, out, overrides, threads), todo):
+            if progress:
+                progress()
+
+
+def _finished(path: Path) -> bool:
+    try:
+        return json.loads(path.read_text())["exit_code"] == 0
+    except (FileNotFoundError, KeyError, json.JSONDecodeError):
+        return False
+
+
+def _run_job(job: Job, out: Path, overrides: list[str], threads: int) -> None:
+    from photoagent.rundir import atomic_write_text
+
+    run = out / "runs" / job.key
+    log = out / "logs" / f"{job.key}.log"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    command = [sys.executable, "-m", "stages.cli", "run", str(run), "--scene", job.scene,
+               "--seed", str(job.seed), *(a for o in overrides for a in ("-o", o))]
+    env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
+    started = time.time()
+    with open(log, "w") as f:
+        process = subprocess.Popen(command, stdout=f, stderr=subprocess.STDOUT, env=env,
+                                   cwd=Path(__file__).resolve().parents[1])
+        _, status, usage = os.wait4(process.pid, 0)
+    code = os.waitstatus_to_exitcode(status)
+    executed = run / STAGE_FILES["execute"]
+    reran = code != 0 or not executed.exists() or executed.stat().st_mtime >= started
+    record: dict[str, Any] = {"job": job.__dict__, "exit_code": code,
+                              # a resumed run that only skipped stages measured nothing
+                              "peak_memory_mb": round(usage.ru_maxrss / 1024, 1) if reran
+                              else None,
+                              "seconds": _stage_seconds(run)}
+    if code == 0:
+        record.update(evaluate_run(run, job, load_definitions()))
+    else:
+        record["error"] = log.read_text()[-2000:]
+    atomic_write_text(out / "evals" / f"{job.key}.json", json.dumps(record, indent=1))
+
+
+def _stage_seconds(run: Path) -> dict[str, float]:
+    seconds = {}
+    for stage, rel in STAGE_FILES.items():
+        try:
+            seconds[stage] = json.loads((run / rel).read_text())["seconds"]
+        except (FileNotFoundError, KeyError, json.JSONDecodeError):
+            continue
+    return seconds
+
+
+# --------------------------------------------------------------------- evaluation
+
+
+def evaluate_run(run: Path, job: Job, defs: dict[str, Any]) -> dict[str, Any]:
+    """The ground truth of each method's pose: the task's checks or the scenario's
+    composition metrics."""
+    from photoagent.artifacts import (
+        CaptureArtifact,
+        ExecuteArtifact,
+        IntentArtifact,
+        SolveArtifact,
+    )
+    from photoagent.geometry import Intrinsics
+    from photoagent.rundir import load_artifact
+    from photoagent.sim.evaluate import check, evaluate_pose
+    from photoagent.sim.scene import load_scene
+
+    capture = load_artifact(run, CaptureArtifact)
+    K = Intrinsics.from_json(capture.intrinsics.model_dump())
+    reference = np.array(capture.frames[capture.model_extra["reference_view"]].T_world_cam)
+    scene = load_scene(capture.scene, capture.model_extra["seed"])
+    intent = load_artifact(run, IntentArtifact)
+    poses = {"baseline": capture.frames[0].T_world_cam,
+             "solve": load_artifact(run, SolveArtifact).T_star,
+             "solve+reflect": load_artifact(run, ExecuteArtifact).T_reached}
+    truth = {m: evaluate_pose(scene, np.array(T), K, reference)["objects"]
+             for m, T in poses.items()}
+    base = truth["baseline"]
+    if job.kind == "task":
+        checks = defs["tasks"][job.name]["checks"]
+        return {"methods": {m: {"checks": {" ".join(c): check(c[0], objects[c[1]],
+                                                              base[c[1]], *c[2:])
+                                           for c in checks},
+                                "steps": STEPS[m]}
+                            for m, objects in truth.items()}}
+    subject = scene.subject
+    target = (intent.g.u, intent.g.v), float(intent.criteria["target_fill"])
+    return {"subject": subject, "instruction": intent.model_extra.get("instruction", ""),
+            "baseline": composition(base, subject, *target),
+            "final": composition(truth["solve+reflect"], subject, *target)}
+
+
+def composition(objects: dict[str, Any], subject: str, target_uv: tuple[float, float],
+                target_fill: float) -> dict[str, float]:
+    """Ground-truth composition of the subject in one view: placement error (distance of
+    its centre from the target, normalised), scale error (|ln(span / target fill)|),
+    cropped (1 when its silhouette is cut by the frame), occluded share, and other
+    objects cut by the frame edge."""
+    o = objects[subject]
+    uv = o["center_uv"]
+    placement = math.hypot(uv[0] - target_uv[0], uv[1] - target_uv[1]) if uv else math.sqrt(2)
+    return {
+        "placement_error": round(placement, 4),
+        "scale_error": round(abs(math.log(max(o["span"], 1e-3) / target_fill)), 4),
+        "cropped": 0.0 if o["whole_in_frame"] else 1.0,
+        "occluded": round(o["occluded_frac"], 4),
+        "distractors_cut": float(sum(1 for k, v in objects.items() if k != subject
+                                     and v["area_frac"] > 0 and not v["whole_in_frame"])),
+    }
+
+
+# ------------------------------------------------------------------------ results
+
+
+def collect(out: Path, defs: dict[str, Any]) -> dict[str, Any]:
+    """results.json's content from every evaluation in out/evals."""
+    evals = [json.loads(p.read_text()) for p in sorted((out / "evals").glob("*.json"))]
+    tasks: dict[str, Any] = {}
+    for name in defs["tasks"]:
+        runs = [e for e in evals if e["job"]["kind"] == "task" and e["job"]["name"] == name]
+        if not runs:
+            continue
+        tasks[name] = {}
+        for method in METHODS:
+            ok = [e["exit_code"] == 0 and all(e["methods"][method]["checks"].values())
+                  for e in runs]
+            steps = [STEPS[method] for _ in runs]
+            tasks[name][method] = {
+                "n": len(runs), "successes": int(sum(ok)),
+                "success_rate": round(sum(ok) / len(runs), 4),
+                "steps_mean": float(np.mean(steps)), "steps_std": float(np.std(steps)),
+                "failed_runs": [e["job"]["seed"] for e in runs if e["exit_code"] != 0],
+                "failed_checks": _failed_checks(runs, method)}
+    scenarios = {e["job"]["name"]: {k: e[k] for k in ("subject", "instruction", "baseline",
+                                                      "final")}
+                 for e in evals if e["job"]["kind"] == "scenario" and e["exit_code"] == 0}
+    seconds: dict[str, list[float]] = {}
+    for e in evals:
+        for stage, s in e.get("seconds", {}).items():
+            seconds.setdefault(stage, []).append(s)
+    memory = [e["peak_memory_mb"] for e in evals if e["peak_memory_mb"] is not None]
+    return {
+        "tasks": tasks, "scenarios": scenarios,
+        "timings": {s: {"mean": round(float(np.mean(v)), 3), "std": round(float(np.std(v)), 3)}
+                    for s, v in seconds.items()},
+        "peak_memory_mb": ({"mean": round(float(np.mean(memory)), 1),
+                            "max": round(float(np.max(memory)), 1)} if memory else None),
+        "runs": len(evals), "failed": [e["job"] for e in evals if e["exit_code"] != 0],
+        "lmm_baselines": "not run: Direct-6-DoF needs an LMM backend (config lmm)",
+    }
+
+
+def _failed_checks(runs: list[dict[str, Any]], method: str) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for e in runs:
+        if e["exit_code"] != 0:
+            continue
+        for name, ok in e["methods"][method]["checks"].items():
+            if not ok:
+                counts[name] = counts.get(name, 0) + 1
+    return counts
+
+
+def write_results(out: Path, results: dict[str, Any]) -> list[Path]:
+    """results.json, results.md and the plots; their paths."""
+    from photoagent.images import write_rgb
+    from photoagent.report import bar_chart
+    from photoagent.rundir import atomic_write_text
+
+    atomic_write_text(out / "results.json", json.dumps(results, indent=1))
+    atomic_write_text(out / "results.md", markdown(results))
+    paths = [out / "results.json", out / "results.md"]
+    if results["tasks"]:
+        groups = [(task, [(m, r[m]["success_rate"]) for m in METHODS])
+                  for task, r in results["tasks"].items()]
+        write_rgb(out / "success.png", bar_chart("success rate by task", groups, 1.0))
+        paths.append(out / "success.png")
+    if results["scenarios"]:
+        for metric in ("placement_error", "scale_error"):
+            groups = [(name, [("baseline", s["baseline"][metric]), ("final", s["final"][metric])])
+                      for name, s in results["scenarios"].items()]
+            top = max(v for _, bars in groups for _, v in bars) or 1.0
+            write_rgb(out / f"scenarios_{metric}.png",
+                      bar_chart(f"{metric.replace('_', ' ')} (lower is better)", groups, top))
+            paths.append(out / f"scenarios_{metric}.png")
+    return paths
+
+
+def markdown(results: dict[str, Any]) -> str:
+    lines = ["# PhotoAgent benchmark", "",
+             "## Table I: spatial reasoning (ground truth)", "",
+             "| task | method | success | rate | physical steps |",
+             "| --- | --- | --- | --- | --- |"]
+    for task, methods in results["tasks"].items():
+        for method, r in methods.items():
+            lines.append(f"| {task} | {method} | {r['successes']}/{r['n']} | "
+                         f"{100 * r['success_rate']:.0f}% | {r['steps_mean']:.2f} "
+                         f"+- {r['steps_std']:.2f} |")
+    lines += ["", f"Direct-6-DoF baselines: {results['lmm_baselines']}.", "",
+              "## Scenarios: composition of the subject, baseline view -> final photo", "",
+              "| scenario | subject | placement error | scale error | cropped | occluded | "
+              "objects cut |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for name, s in results["scenarios"].items():
+        b, f = s["baseline"], s["final"]
+        cells = " | ".join(f"{b[k]:.2f} -> {f[k]:.2f}" for k in
+                           ("placement_error", "scale_error", "cropped", "occluded",
+                            "distractors_cut"))
+        lines.append(f"| {name} | {s['subject']} | {cells} |")
+    lines += ["", "## Timings (s a run) and memory", "", "| stage | mean | std |",
+              "| --- | --- | --- |"]
+    lines += [f"| {s} | {t['mean']:.2f} | {t['std']:.2f} |"
+              for s, t in results["timings"].items()]
+    if results["peak_memory_mb"]:
+        m = results["peak_memory_mb"]
+        lines += ["", f"Peak memory a run: {m['mean']:.0f} MB mean, {m['max']:.0f} MB max."]
+    if results["failed"]:
+        lines += ["", "Runs that failed: " + ", ".join(f"{j['name']} seed {j['seed']}"
+                                                      for j in results["failed"])]
+    return "\n".join(lines) + "\n"
