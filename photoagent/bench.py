@@ -36,6 +36,7 @@ from photoagent.errors import InputError
 
 DEFINITIONS = Path(__file__).resolve().parents[1] / "data" / "benchmarks" / "agent.yaml"
 METHODS = ("baseline", "solve", "solve+reflect")
+DIRECT_METHODS = ("direct-6dof", "direct-6dof+reflection")  # with an LMM configured
 STEPS = {"baseline": 0, "solve": 1, "solve+reflect": 1}  # physical steps a method takes
 STAGE_FILES = {"capture": "capture/capture.json", "reconstruct": "reconstruct/reconstruct.json",
                "detect": "detect/detections.json", "parse-intent": "parse-intent/intent.json",
@@ -127,8 +128,16 @@ def _run_job(job: Job, out: Path, overrides: list[str], threads: int) -> None:
                               "peak_memory_mb": round(usage.ru_maxrss / 1024, 1) if reran
                               else None,
                               "seconds": _stage_seconds(run)}
+    if code == 0 and job.kind == "task" and lmm_configured(overrides):
+        for method in DIRECT_METHODS:
+            with open(log, "a") as f:
+                subprocess.run([sys.executable, "-m", "photoagent.bench", "direct", str(run),
+                                str(out / "direct" / f"{job.key}.{method}.json"),
+                                *(["--reflection"] if method.endswith("reflection") else []),
+                                *overrides], stdout=f, stderr=subprocess.STDOUT, env=env,
+                               cwd=Path(__file__).resolve().parents[1], check=False)
     if code == 0:
-        record.update(evaluate_run(run, job, load_definitions()))
+        record.update(evaluate_run(run, job, load_definitions(), out / "direct"))
     else:
         record["error"] = log.read_text()[-2000:]
     atomic_write_text(out / "evals" / f"{job.key}.json", json.dumps(record, indent=1))
@@ -147,9 +156,10 @@ def _stage_seconds(run: Path) -> dict[str, float]:
 # --------------------------------------------------------------------- evaluation
 
 
-def evaluate_run(run: Path, job: Job, defs: dict[str, Any]) -> dict[str, Any]:
+def evaluate_run(run: Path, job: Job, defs: dict[str, Any], direct: Path | None = None
+                 ) -> dict[str, Any]:
     """The ground truth of each method's pose: the task's checks or the scenario's
-    composition metrics."""
+    composition metrics. The Direct-6-DoF results in `direct` are judged too."""
     from photoagent.artifacts import (
         CaptureArtifact,
         ExecuteArtifact,
@@ -169,6 +179,12 @@ def evaluate_run(run: Path, job: Job, defs: dict[str, Any]) -> dict[str, Any]:
     poses = {"baseline": capture.frames[0].T_world_cam,
              "solve": load_artifact(run, SolveArtifact).T_star,
              "solve+reflect": load_artifact(run, ExecuteArtifact).T_reached}
+    steps = dict(STEPS)
+    for method in DIRECT_METHODS if direct is not None else ():
+        path = direct / f"{job.key}.{method}.json"
+        if path.exists():
+            result = json.loads(path.read_text())
+            poses[method], steps[method] = result["final_T_world_cam"], result["steps"]
     truth = {m: evaluate_pose(scene, np.array(T), K, reference)["objects"]
              for m, T in poses.items()}
     base = truth["baseline"]
@@ -177,7 +193,7 @@ def evaluate_run(run: Path, job: Job, defs: dict[str, Any]) -> dict[str, Any]:
         return {"methods": {m: {"checks": {" ".join(c): check(c[0], objects[c[1]],
                                                               base[c[1]], *c[2:])
                                            for c in checks},
-                                "steps": STEPS[m]}
+                                "steps": steps[m]}
                             for m, objects in truth.items()}}
     subject = scene.subject
     target = (intent.g.u, intent.g.v), float(intent.criteria["target_fill"])
@@ -217,10 +233,13 @@ def collect(out: Path, defs: dict[str, Any]) -> dict[str, Any]:
         if not runs:
             continue
         tasks[name] = {}
-        for method in METHODS:
-            ok = [e["exit_code"] == 0 and all(e["methods"][method]["checks"].values())
-                  for e in runs]
-            steps = [STEPS[method] for _ in runs]
+        done = [e for e in runs if e["exit_code"] == 0]
+        for method in [m for m in (*METHODS, *DIRECT_METHODS)
+                       if any(m in e["methods"] for e in done) or m in METHODS]:
+            ok = [e["exit_code"] == 0 and method in e["methods"]
+                  and all(e["methods"][method]["checks"].values()) for e in runs]
+            steps = [e["methods"][method]["steps"] for e in done if method in e["methods"]]
+            steps = steps or [STEPS.get(method, 0)]
             tasks[name][method] = {
                 "n": len(runs), "successes": int(sum(ok)),
                 "success_rate": round(sum(ok) / len(runs), 4),
@@ -242,7 +261,9 @@ def collect(out: Path, defs: dict[str, Any]) -> dict[str, Any]:
         "peak_memory_mb": ({"mean": round(float(np.mean(memory)), 1),
                             "max": round(float(np.max(memory)), 1)} if memory else None),
         "runs": len(evals), "failed": [e["job"] for e in evals if e["exit_code"] != 0],
-        "lmm_baselines": "not run: Direct-6-DoF needs an LMM backend (config lmm)",
+        "lmm_baselines": ("run with the configured LMM" if any(
+            m in e.get("methods", {}) for e in evals for m in DIRECT_METHODS)
+            else "not run: Direct-6-DoF needs an LMM backend (config lmm)"),
     }
 
 
@@ -251,7 +272,7 @@ def _failed_checks(runs: list[dict[str, Any]], method: str) -> dict[str, int]:
     for e in runs:
         if e["exit_code"] != 0:
             continue
-        for name, ok in e["methods"][method]["checks"].items():
+        for name, ok in e["methods"].get(method, {}).get("checks", {}).items():
             if not ok:
                 counts[name] = counts.get(name, 0) + 1
     return counts
@@ -267,7 +288,7 @@ def write_results(out: Path, results: dict[str, Any]) -> list[Path]:
     atomic_write_text(out / "results.md", markdown(results))
     paths = [out / "results.json", out / "results.md"]
     if results["tasks"]:
-        groups = [(task, [(m, r[m]["success_rate"]) for m in METHODS])
+        groups = [(task, [(m, r[m]["success_rate"]) for m in r])
                   for task, r in results["tasks"].items()]
         write_rgb(out / "success.png", bar_chart("success rate by task", groups, 1.0))
         paths.append(out / "success.png")
@@ -313,3 +334,66 @@ def markdown(results: dict[str, Any]) -> str:
         lines += ["", "Runs that failed: " + ", ".join(f"{j['name']} seed {j['seed']}"
                                                       for j in results["failed"])]
     return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------- Direct-6-DoF (LMM)
+
+
+def lmm_configured(overrides: list[str]) -> bool:
+    """An LMM server is named (lmm.base_url, $OPENAI_BASE_URL) or its key is set."""
+    from photoagent.config import load_config
+
+    conf = load_config(cli_overrides=overrides)["lmm"]
+    return bool(conf["base_url"] or os.environ.get("OPENAI_BASE_URL")
+                or os.environ.get(conf["api_key_env"] or ""))
+
+
+def run_direct(run: Path, out_file: Path, reflection: bool, overrides: list[str]) -> None:
+    """The Direct-6-DoF loop on a finished sim run: the sim arm from where the capture
+    left it, the last captured photo as the first observation; the moves and the final
+    pose to out_file."""
+    from photoagent.artifacts import CaptureArtifact, DetectionsArtifact
+    from photoagent.config import load_config
+    from photoagent.images import read_rgb
+    from photoagent.reasoning.direct_pose import direct_6dof
+    from photoagent.reasoning.lmm import LMM
+    from photoagent.robots import open_robot
+    from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
+    from photoagent.rundir import atomic_write_text, load_artifact, load_run_spec
+    from photoagent.world.gaussians import read_vertices
+
+    spec = load_run_spec(run)
+    config = load_config(None, spec.overrides, overrides)
+    capture = load_artifact(run, CaptureArtifact)
+    objects = [{"id": o.id, "label": o.label, "center_world": o.center_world,
+                "size": o.extent} for o in load_artifact(run, DetectionsArtifact).objects]
+    vertices = read_vertices(run / "reconstruct/points.ply")
+    points = np.stack([vertices[k] for k in "xyz"], axis=1).astype(float)
+    robot = open_robot("sim", config, capture)
+    limits = Limits.from_config(config["execute"]["safety"])
+    lmm = LMM(config["lmm"], out_file.with_suffix("").with_name(out_file.stem + "-lmm"))
+    with robot:
+        clearance = SceneClearance(points, robot.T_flange_cam)
+        moves = direct_6dof(
+            lmm, spec.instruction or "", objects, robot,
+            lambda T: execute(robot, check_motion(robot, T, limits, clearance)),
+            read_rgb(run / capture.frames[-1].rgb), reflection)
+        final = robot.camera_pose()
+    atomic_write_text(out_file, json.dumps({
+        "reflection": reflection, "steps": sum(m.executed for m in moves),
+        "final_T_world_cam": final.tolist(),
+        "moves": [{"T_world_cam": m.T_world_cam.tolist(), "executed": m.executed,
+                   "note": m.note} for m in moves]}, indent=1))
+
+
+if __name__ == "__main__":  # the Direct-6-DoF worker: python -m photoagent.bench direct ...
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m photoagent.bench")
+    parser.add_argument("command", choices=["direct"])
+    parser.add_argument("run", type=Path)
+    parser.add_argument("out_file", type=Path)
+    parser.add_argument("--reflection", action="store_true")
+    parser.add_argument("overrides", nargs="*")
+    args = parser.parse_args()
+    run_direct(args.run, args.out_file, args.reflection, args.overrides)

@@ -1,0 +1,114 @@
+"""photoagent bench: the jobs a sweep plans (tasks x seeds, scenarios, shards), the tables
+and results.json it writes from the evaluations, a real run judged by the truth, and the
+Direct-6-DoF baselines against a scripted OpenAI-compatible server."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from photoagent import bench
+from photoagent.errors import InputError
+from photoagent.rundir import load_artifact
+from tests.chat_server import ChatServer, completion
+from tests.conftest import TINY_WORLD
+
+DEFS = bench.load_definitions()
+
+
+def test_jobs_cover_tasks_times_seeds_then_scenarios_and_shards_split_them():
+    jobs = bench.plan_jobs(DEFS, ["easy", "hard"], 3, scenarios=True)
+    assert [j.key for j in jobs[:4]] == ["easy-s00", "easy-s01", "easy-s02", "hard-s00"]
+    assert len(jobs) == 6 + 8 and {j.scene for j in jobs[6:]} == set(DEFS["scenarios"])
+    shards = [bench.plan_jobs(DEFS, ["easy", "hard"], 3, True, (k, 3)) for k in range(3)]
+    assert sorted(j.key for s in shards for j in s) == sorted(j.key for j in jobs)
+    with pytest.raises(InputError, match="unknown extreme"):
+        bench.plan_jobs(DEFS, ["extreme"], 1, False)
+
+
+def fake_eval(name: str, seed: int, passed: dict[str, bool], code: int = 0) -> dict:
+    return {"job": {"kind": "task", "name": name, "scene": "banana", "seed": seed},
+            "exit_code": code, "peak_memory_mb": 800.0 + seed,
+            "seconds": {"reconstruct": 30.0 + seed},
+            "methods": {m: {"checks": {"center banana": ok}, "steps": bench.STEPS[m]}
+                        for m, ok in passed.items()} if code == 0 else {}}
+
+
+def test_results_json_has_the_documented_shape(tmp_path):
+    (tmp_path / "evals").mkdir()
+    runs = [fake_eval("easy", 0, {"baseline": False, "solve": True, "solve+reflect": True}),
+            fake_eval("easy", 1, {"baseline": False, "solve": False, "solve+reflect": True}),
+            fake_eval("easy", 2, {}, code=1)]
+    for r in runs:
+        (tmp_path / "evals" / f"easy-s{r['job']['seed']:02d}.json").write_text(json.dumps(r))
+    results = bench.collect(tmp_path, DEFS)
+    easy = results["tasks"]["easy"]
+    assert easy["solve+reflect"] == {"n": 3, "successes": 2, "success_rate": 0.6667,
+                                     "steps_mean": 1.0, "steps_std": 0.0, "failed_runs": [2],
+                                     "failed_checks": {}}
+    assert easy["baseline"]["successes"] == 0 and easy["baseline"]["steps_mean"] == 0
+    assert easy["solve"]["failed_checks"] == {"center banana": 1}
+    assert results["peak_memory_mb"] == {"mean": 801.0, "max": 802.0}
+    paths = bench.write_results(tmp_path, results)
+    assert json.loads((tmp_path / "results.json").read_text()) == results
+    table = (tmp_path / "results.md").read_text()
+    assert "| easy | solve+reflect | 2/3 | 67% | 1.00 +- 0.00 |" in table
+    assert "Runs that failed: easy seed 2" in table
+    assert (tmp_path / "success.png") in paths
+
+
+@pytest.fixture(scope="module")
+def banana_run(tmp_path_factory):
+    """One easy-task job run by the bench, tiny world model, no LMM."""
+    out = tmp_path_factory.mktemp("bench")
+    job = bench.Job("task", "easy", "banana", 3)
+    bench.run_jobs([job], out, 1, TINY_WORLD)
+    return out, job
+
+
+def test_a_sweep_judges_each_method_by_the_truth_and_resumes(banana_run, monkeypatch):
+    out, job = banana_run
+    record = json.loads((out / "evals" / f"{job.key}.json").read_text())
+    assert record["exit_code"] == 0, record.get("error")
+    methods = record["methods"]
+    assert set(methods) == {"baseline", "solve", "solve+reflect"}
+    assert all(methods["solve+reflect"]["checks"].values())  # centred, whole
+    assert record["peak_memory_mb"] > 100 and record["seconds"]["reconstruct"] > 0
+    called = []
+    monkeypatch.setattr(bench, "_run_job", lambda *a: called.append(a))
+    bench.run_jobs([job], out, 1, TINY_WORLD)
+    assert called == []  # finished: skipped
+
+
+def test_direct_6dof_moves_the_arm_where_the_model_says(banana_run, tmp_path):
+    """Against a scripted server: move 1 looks at the banana from above the table, move 2
+    asks for a pose inside the table (refused by the safety checks, not a step), then the
+    reflective model is satisfied."""
+    from photoagent.artifacts import DetectionsArtifact
+
+    out, job = banana_run
+    run = tmp_path / "run"
+    shutil.copytree(out / "runs" / job.key, run)
+    banana = next(o for o in load_artifact(run, DetectionsArtifact).objects
+                  if o.label == "banana")
+    center = np.array(banana.center_world)
+    above = {"position": (center + [0.35, 0.0, 0.25]).tolist(), "look_at": center.tolist(),
+             "explanation": "in front of the banana, a little above", "score": 2,
+             "done": False}
+    inside = {**above, "position": (center - [0.0, 0.0, 0.2]).tolist(), "score": 4}
+    done = {**above, "score": 5, "done": True}
+    replies = [lambda body, a=a: completion(json.dumps(a)) for a in (above, inside, done)]
+    with ChatServer(replies) as server:
+        result_file = tmp_path / "direct.json"
+        bench.run_direct(run, result_file, True, [f"lmm.base_url={server.base_url}"])
+    result = json.loads(result_file.read_text())
+    assert [m["executed"] for m in result["moves"]] == [True, False]
+    assert result["steps"] == 1 and "refused" in result["moves"][1]["note"]
+    assert np.allclose(np.array(result["final_T_world_cam"])[:3, 3], above["position"],
+                       atol=0.005)
+    assert len(server.requests) == 3
+    prompt = server.requests[1]["messages"][1]["content"][0]["text"]
+    assert "in front of the banana" in prompt and "Move 2 of 3" in prompt
