@@ -1,8 +1,8 @@
 """Pictures people look at: contact sheets, bar charts, and the run report
 (report.html), one self-contained page (images inline, no scripts, no network) that
-reads whatever stages a run has finished: the instruction, the baseline and final photos side by side, the
-detection overlay, the intent and its reasoning, the reflection contact sheet, the
-execution and the stage timings."""
+reads whatever stages a run has finished: the instruction, the baseline and final
+photos side by side, the detection overlay, the intent and its reasoning, the
+reflection contact sheet, the execution and the stage timings."""
 
 from __future__ import annotations
 
