@@ -25,7 +25,7 @@ STAMP := $(VENV)/.installed-$(shell printf '%s' '$(TORCH_SPEC)' | md5sum | cut -
 STAGES := capture reconstruct detect parse-intent solve reflect execute
 DEMO_RUN := runs/demo
 
-.PHONY: install sysdeps demo test bench all report clean $(STAGES)
+.PHONY: install sysdeps demo test bench bench-agent all report clean $(STAGES)
 # Never delete a run's artifacts as make intermediates.
 .SECONDARY:
 
@@ -106,6 +106,13 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# The paper's evaluation (photoagent bench): Table I tasks over seeds and the eight
+# scenarios; BENCH_OUT gets results.json, results.md and plots; reruns resume.
+BENCH_OUT ?= runs/bench
+JOBS ?= 2
+bench-agent: $(STAMP)
+	$(PA) bench $(BENCH_OUT) -j $(JOBS) $(BENCH_ARGS)
 
 bench: $(STAMP)
 	@for script in tests/benchmarks/bench_*.py; do $(BIN)/python $$script || exit 1; done

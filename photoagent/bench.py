@@ -28,9 +28,10 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict
 
 from photoagent.errors import InputError
 
@@ -128,6 +129,12 @@ def _run_job(job: Job, out: Path, overrides: list[str], threads: int) -> None:
                               "peak_memory_mb": round(usage.ru_maxrss / 1024, 1) if reran
                               else None,
                               "seconds": _stage_seconds(run)}
+    if code == 0 and job.kind == "scenario" and lmm_configured(overrides):
+        with open(log, "a") as f:
+            subprocess.run([sys.executable, "-m", "photoagent.bench", "judge", str(run),
+                            str(out / "judged" / f"{job.key}.json"), *overrides], stdout=f,
+                           stderr=subprocess.STDOUT, env=env,
+                           cwd=Path(__file__).resolve().parents[1], check=False)
     if code == 0 and job.kind == "task" and lmm_configured(overrides):
         for method in DIRECT_METHODS:
             with open(log, "a") as f:
@@ -197,9 +204,11 @@ def evaluate_run(run: Path, job: Job, defs: dict[str, Any], direct: Path | None 
                             for m, objects in truth.items()}}
     subject = scene.subject
     target = (intent.g.u, intent.g.v), float(intent.criteria["target_fill"])
+    judged = direct.parent / "judged" / f"{job.key}.json" if direct is not None else None
     return {"subject": subject, "instruction": intent.model_extra.get("instruction", ""),
             "baseline": composition(base, subject, *target),
-            "final": composition(truth["solve+reflect"], subject, *target)}
+            "final": composition(truth["solve+reflect"], subject, *target),
+            "judged": json.loads(judged.read_text()) if judged and judged.exists() else None}
 
 
 def composition(objects: dict[str, Any], subject: str, target_uv: tuple[float, float],
@@ -246,9 +255,10 @@ def collect(out: Path, defs: dict[str, Any]) -> dict[str, Any]:
                 "steps_mean": float(np.mean(steps)), "steps_std": float(np.std(steps)),
                 "failed_runs": [e["job"]["seed"] for e in runs if e["exit_code"] != 0],
                 "failed_checks": _failed_checks(runs, method)}
-    scenarios = {e["job"]["name"]: {k: e[k] for k in ("subject", "instruction", "baseline",
-                                                      "final")}
+    scenarios = {e["job"]["name"]: {k: e.get(k) for k in ("subject", "instruction",
+                                                          "baseline", "final", "judged")}
                  for e in evals if e["job"]["kind"] == "scenario" and e["exit_code"] == 0}
+    verdicts = [s["judged"]["final_wins"] for s in scenarios.values() if s["judged"]]
     seconds: dict[str, list[float]] = {}
     for e in evals:
         for stage, s in e.get("seconds", {}).items():
@@ -261,6 +271,8 @@ def collect(out: Path, defs: dict[str, Any]) -> dict[str, Any]:
         "peak_memory_mb": ({"mean": round(float(np.mean(memory)), 1),
                             "max": round(float(np.max(memory)), 1)} if memory else None),
         "runs": len(evals), "failed": [e["job"] for e in evals if e["exit_code"] != 0],
+        "adherence_win_rate": (round(float(np.mean(verdicts)), 4) if verdicts else
+                               "not run: needs an LMM backend (config lmm) as the judge"),
         "lmm_baselines": ("run with the configured LMM" if any(
             m in e.get("methods", {}) for e in evals for m in DIRECT_METHODS)
             else "not run: Direct-6-DoF needs an LMM backend (config lmm)"),
@@ -323,7 +335,9 @@ def markdown(results: dict[str, Any]) -> str:
                            ("placement_error", "scale_error", "cropped", "occluded",
                             "distractors_cut"))
         lines.append(f"| {name} | {s['subject']} | {cells} |")
-    lines += ["", "## Timings (s a run) and memory", "", "| stage | mean | std |",
+    lines += ["", "Instruction-adherence win rate of the final photo over the baseline "
+              f"(another backend as the judge): {results['adherence_win_rate']}.",
+              "", "## Timings (s a run) and memory", "", "| stage | mean | std |",
               "| --- | --- | --- |"]
     lines += [f"| {s} | {t['mean']:.2f} | {t['std']:.2f} |"
               for s, t in results["timings"].items()]
@@ -386,14 +400,50 @@ def run_direct(run: Path, out_file: Path, reflection: bool, overrides: list[str]
                    "note": m.note} for m in moves]}, indent=1))
 
 
-if __name__ == "__main__":  # the Direct-6-DoF worker: python -m photoagent.bench direct ...
+class Verdict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    better: Literal["A", "B", "tie"]
+    explanation: str
+
+
+def judge_pair(run: Path, out_file: Path, overrides: list[str]) -> None:
+    """Instruction adherence, baseline view vs final photo, judged by the configured LMM
+    (photos shown in an order set by the run's name, against position bias)."""
+    import hashlib
+
+    from photoagent.artifacts import CaptureArtifact, ExecuteArtifact
+    from photoagent.config import load_config
+    from photoagent.reasoning.lmm import LMM
+    from photoagent.reasoning.lmm_planner import load_prompt
+    from photoagent.rundir import atomic_write_text, load_artifact, load_run_spec
+
+    spec = load_run_spec(run)
+    config = load_config(None, spec.overrides, overrides)
+    baseline = (run / load_artifact(run, CaptureArtifact).frames[0].rgb).read_bytes()
+    final = (run / load_artifact(run, ExecuteArtifact).photo).read_bytes()
+    final_first = hashlib.sha256(run.name.encode()).digest()[0] % 2 == 1
+    system, user, _ = load_prompt("compare.v1")
+    lmm = LMM(config["lmm"], out_file.with_name(out_file.stem + "-lmm"))
+    answer, _ = lmm.ask("compare", system, user.format(instruction=spec.instruction or ""),
+                        [final, baseline] if final_first else [baseline, final], Verdict)
+    wins = {"tie": 0.5, "A": 1.0 if final_first else 0.0, "B": 0.0 if final_first else 1.0}
+    atomic_write_text(out_file, json.dumps({
+        "final_is": "A" if final_first else "B", "better": answer.better,
+        "final_wins": wins[answer.better], "explanation": answer.explanation}, indent=1))
+
+
+if __name__ == "__main__":  # the LMM workers: python -m photoagent.bench direct|judge ...
     import argparse
 
     parser = argparse.ArgumentParser(prog="python -m photoagent.bench")
-    parser.add_argument("command", choices=["direct"])
+    parser.add_argument("command", choices=["direct", "judge"])
     parser.add_argument("run", type=Path)
     parser.add_argument("out_file", type=Path)
     parser.add_argument("--reflection", action="store_true")
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
-    run_direct(args.run, args.out_file, args.reflection, args.overrides)
+    if args.command == "direct":
+        run_direct(args.run, args.out_file, args.reflection, args.overrides)
+    else:
+        judge_pair(args.run, args.out_file, args.overrides)

@@ -112,3 +112,23 @@ def test_direct_6dof_moves_the_arm_where_the_model_says(banana_run, tmp_path):
     assert len(server.requests) == 3
     prompt = server.requests[1]["messages"][1]["content"][0]["text"]
     assert "in front of the banana" in prompt and "Move 2 of 3" in prompt
+
+
+def test_the_adherence_judge_sees_both_photos_and_knows_which_is_final(banana_run, tmp_path):
+    import base64
+
+    out, job = banana_run
+    run = out / "runs" / job.key
+    final = base64.b64encode((run / "execute/photo.png").read_bytes()).decode()
+
+    def pick_final(body: dict) -> dict:
+        images = [c["image_url"]["url"] for c in body["messages"][1]["content"]
+                  if c["type"] == "image_url"]
+        assert len(images) == 2
+        letter = "A" if images[0].endswith(final) else "B"
+        return completion(json.dumps({"better": letter, "explanation": "centred"}))
+
+    with ChatServer([pick_final]) as server:
+        bench.judge_pair(run, tmp_path / "judged.json", [f"lmm.base_url={server.base_url}"])
+    verdict = json.loads((tmp_path / "judged.json").read_text())
+    assert verdict["final_wins"] == 1.0 and verdict["better"] == verdict["final_is"]
