@@ -85,6 +85,7 @@ detect:
     plane_distance: 0.012
     max_planes: 4
     min_plane_share: 0.15    # a plane with fewer of the points is an object face, not a support
+    min_plane_total_share: 0.05  # ... and of all the points near the focus (not only those left)
     horizontal_tolerance_deg: 15.0
     cluster_eps: 0.025
     cluster_min_points: 8

@@ -35,6 +35,7 @@ def discover(points: np.ndarray, focus: np.ndarray, radius: float, conf: dict[st
     near = points[np.linalg.norm(points - focus, axis=1) < radius]
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(near.astype(np.float64)))
     cloud = cloud.voxel_down_sample(conf["voxel"])
+    total = len(cloud.points)
     planes: list[dict[str, Any]] = []
     for _ in range(conf["max_planes"]):
         if len(cloud.points) < 100:
@@ -42,7 +43,9 @@ def discover(points: np.ndarray, focus: np.ndarray, radius: float, conf: dict[st
         (a, b, c, d), inliers = cloud.segment_plane(conf["plane_distance"], 3, 500)
         share = len(inliers) / len(cloud.points)
         horizontal = abs(c) > np.cos(np.radians(conf["horizontal_tolerance_deg"]))
-        if share < conf["min_plane_share"]:
+        # Of what is left, and of everything: once the table is out, the top of a flat
+        # object can be a large share of the rest, but it is no support.
+        if share < conf["min_plane_share"] or len(inliers) < conf["min_plane_total_share"] * total:
             break
         height = float(-d / c) if horizontal else None
         planes.append({"normal": [float(a), float(b), float(c)], "offset": float(d),
