@@ -35,7 +35,8 @@ from pydantic import BaseModel, ConfigDict
 
 from photoagent.errors import InputError
 
-DEFINITIONS = Path(__file__).resolve().parents[1] / "data" / "benchmarks" / "agent.yaml"
+ROOT = Path(__file__).resolve().parents[1]  # the repository: the workers run from it
+DEFINITIONS = ROOT / "data" / "benchmarks" / "agent.yaml"
 METHODS = ("baseline", "solve", "solve+reflect")
 DIRECT_METHODS = ("direct-6dof", "direct-6dof+reflection")  # with an LMM configured
 STEPS = {"baseline": 0, "solve": 1, "solve+reflect": 1}  # physical steps a method takes
@@ -119,7 +120,7 @@ def _run_job(job: Job, out: Path, overrides: list[str], threads: int) -> None:
     started = time.time()
     with open(log, "w") as f:
         process = subprocess.Popen(command, stdout=f, stderr=subprocess.STDOUT, env=env,
-                                   cwd=Path(__file__).resolve().parents[1])
+                                   cwd=ROOT)
         _, status, usage = os.wait4(process.pid, 0)
     code = os.waitstatus_to_exitcode(status)
     executed = run / STAGE_FILES["execute"]
@@ -129,20 +130,18 @@ def _run_job(job: Job, out: Path, overrides: list[str], threads: int) -> None:
                               "peak_memory_mb": round(usage.ru_maxrss / 1024, 1) if reran
                               else None,
                               "seconds": _stage_seconds(run)}
-    if code == 0 and job.kind == "scenario" and lmm_configured(overrides):
-        with open(log, "a") as f:
-            subprocess.run([sys.executable, "-m", "photoagent.bench", "judge", str(run),
-                            str(out / "judged" / f"{job.key}.json"), *overrides], stdout=f,
-                           stderr=subprocess.STDOUT, env=env,
-                           cwd=Path(__file__).resolve().parents[1], check=False)
-    if code == 0 and job.kind == "task" and lmm_configured(overrides):
-        for method in DIRECT_METHODS:
+    if code == 0 and lmm_configured(overrides):
+        def worker(*args: str) -> None:  # an LMM worker of this module, logged with the run
             with open(log, "a") as f:
-                subprocess.run([sys.executable, "-m", "photoagent.bench", "direct", str(run),
-                                str(out / "direct" / f"{job.key}.{method}.json"),
-                                *(["--reflection"] if method.endswith("reflection") else []),
-                                *overrides], stdout=f, stderr=subprocess.STDOUT, env=env,
-                               cwd=Path(__file__).resolve().parents[1], check=False)
+                subprocess.run([sys.executable, "-m", "photoagent.bench", *args, *overrides],
+                               stdout=f, stderr=subprocess.STDOUT, env=env, cwd=ROOT,
+                               check=False)
+
+        if job.kind == "scenario":
+            worker("judge", str(run), str(out / "judged" / f"{job.key}.json"))
+        for method in DIRECT_METHODS if job.kind == "task" else ():
+            worker("direct", str(run), str(out / "direct" / f"{job.key}.{method}.json"),
+                   *(["--reflection"] if method.endswith("reflection") else []))
     if code == 0:
         record.update(evaluate_run(run, job, load_definitions(), out / "direct"))
     else:

@@ -74,7 +74,6 @@ def discover_clusters(views: dict[int, View], K: Intrinsics, focus: np.ndarray, 
 def from_masks(observations: list[Observation], views: dict[int, View], K: Intrinsics,
                discovery: Discovery, min_pixels: int) -> list[Object3D]:
     """Objects from per-view masks tracked across views (the sim backend)."""
-    heights = [p["height"] for p in discovery.planes if p["horizontal"]]
     objects = []
     for track in sorted({o.track for o in observations}):
         mine = [o for o in observations if o.track == track and o.mask.sum() >= min_pixels]
@@ -84,7 +83,7 @@ def from_masks(observations: list[Observation], views: dict[int, View], K: Intri
                                              views[o.view].T_world_cam, K) for o in mine])
         if len(points) < min_pixels:
             continue
-        support = support_below(points, heights)
+        support = support_below(points, discovery.planes)
         objects.append(Object3D(
             label=mine[0].label, score=max(o.score for o in mine), source="sim",
             points=points, box=robust_box(points, support), views=[o.view for o in mine],

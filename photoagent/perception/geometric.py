@@ -48,29 +48,36 @@ def discover(points: np.ndarray, focus: np.ndarray, radius: float, conf: dict[st
         if share < conf["min_plane_share"] or len(inliers) < conf["min_plane_total_share"] * total:
             break
         height = float(-d / c) if horizontal else None
+        xy = np.asarray(cloud.points)[inliers][:, :2]
         planes.append({"normal": [float(a), float(b), float(c)], "offset": float(d),
                        "inliers": len(inliers), "horizontal": bool(horizontal),
-                       "height": height})
+                       "height": height,
+                       # where the plane is: a book's top holds up nothing beside the book
+                       "footprint": [*np.quantile(xy, 0.01, axis=0).round(4).tolist(),
+                                     *np.quantile(xy, 0.99, axis=0).round(4).tolist()]})
         cloud = cloud.select_by_index(inliers, invert=True)
     remaining = np.asarray(cloud.points)
     if len(remaining) == 0:
         return Discovery([], planes)
     labels = np.asarray(cloud.cluster_dbscan(conf["cluster_eps"], conf["cluster_min_points"]))
-    heights = [p["height"] for p in planes if p["horizontal"]]
     clusters = []
     for label in range(labels.max() + 1):
         members = remaining[labels == label]
         if len(members) < conf["min_cluster_points"]:
             continue
-        clusters.append(Cluster(members, robust_box(members, support_below(members, heights))))
+        clusters.append(Cluster(members, robust_box(members, support_below(members, planes))))
     clusters.sort(key=lambda c: float(np.linalg.norm(c.box.center - focus)))
     return Discovery(clusters, planes)
 
 
-def support_below(points: np.ndarray, heights: list[float]) -> float | None:
-    """The highest plane at or below the cluster's lowest points."""
+def support_below(points: np.ndarray, planes: list[dict[str, Any]]) -> float | None:
+    """The height of the highest horizontal plane at or below the points' lowest ones
+    whose footprint (with 2 cm to spare) holds the points' middle."""
     bottom = float(np.quantile(points[:, 2], 0.02))
-    below = [h for h in heights if h <= bottom + 0.02]
+    middle = np.median(points[:, :2], axis=0)
+    below = [p["height"] for p in planes if p["horizontal"] and p["height"] <= bottom + 0.02
+             and np.all(middle >= np.subtract(p["footprint"][:2], 0.02))
+             and np.all(middle <= np.add(p["footprint"][2:], 0.02))]
     return max(below) if below else None
 
 
