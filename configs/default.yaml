@@ -139,6 +139,7 @@ execute:
     clearance_m: 0.03    # camera body to the world model's points (reconstruct/points.ply)
     max_step_m: 0.25     # a motion is split into waypoints this far apart at most
     max_step_deg: 30.0
+    lifts_m: [0.2, 0.4]  # when the straight path fails: lift, cross at that height, come down
 
 arm:
   # The real arms' drivers (execute.driver, solve.arm); hand-eye is robot.camera_mount.

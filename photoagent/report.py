@@ -53,9 +53,10 @@ def bar_chart(title: str, groups: list[tuple[str, list[tuple[str, float]]]], top
 
     series = [name for name, _ in groups[0][1]]
     bar, gap, left, bottom = 26, 30, 60, 70
-    width = left + len(groups) * (len(series) * bar + gap) + 20
-    img = np.full((height, max(width, 420), 3), 255, np.uint8)
     font = cv2.FONT_HERSHEY_SIMPLEX
+    legend = [cv2.getTextSize(name, font, 0.45, 1)[0][0] + 40 for name in series]
+    width = max(left + len(groups) * (len(series) * bar + gap) + 20, left + sum(legend) + 20)
+    img = np.full((height, width, 3), 255, np.uint8)
     cv2.putText(img, title, (left, 24), font, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
     plot_h = height - bottom - 50
     y0 = height - bottom
@@ -72,7 +73,7 @@ def bar_chart(title: str, groups: list[tuple[str, list[tuple[str, float]]]], top
             cv2.rectangle(img, (x + i * bar, y0 - h), (x + (i + 1) * bar - 3, y0), color, -1)
         cv2.putText(img, label[:14], (x, y0 + 18), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
     for i, name in enumerate(series):
-        x = left + i * 150
+        x = left + sum(legend[:i])
         cv2.rectangle(img, (x, height - 30), (x + 14, height - 16), _BAR_COLORS[i % 4], -1)
         cv2.putText(img, name, (x + 20, height - 18), font, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
     return img

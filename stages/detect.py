@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -72,8 +73,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
         subject = next(o for o in objects if o.likely_subject)
         subject.label = nouns[0] if nouns else "subject"
         subject.source = "assumed"
+    unseen: list[str] = []
     if backend != "geometric":
         missing = [n for n in nouns if not any(same_object(o.label, n) for o in objects)]
+        unseen = [n for n in missing if _inside_found(instruction, n, objects)]
+        missing = [n for n in missing if n not in unseen]
         if missing:
             found = ", ".join(sorted({o.label for o in objects}))
             raise InputError(f"run.yaml: the instruction {instruction!r} names "
@@ -92,7 +96,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
         view=reference, objects=records, backend=backend, depth_source=depth_source,
         focus_world=[round(float(v), 4) for v in focus],
         planes=discovery.planes, clusters=len(discovery.clusters),
-        instruction_nouns=nouns, overlay=f"{FOLDER}/overlay.png",
+        instruction_nouns=nouns, unseen_nouns=unseen, overlay=f"{FOLDER}/overlay.png",
         intrinsics=K.to_json(),
     )
 
@@ -105,6 +109,31 @@ def _in_world_units(conf: dict[str, Any], world: ReconstructArtifact, distance: 
         return conf
     lengths = ("voxel", "plane_distance", "cluster_eps")
     return {k: v * distance if k in lengths else v for k, v in conf.items()}
+
+
+_WITHIN = re.compile(r"\s+(?:of|in|inside|within)\s+(?:the\s+|a\s+|an\s+|its\s+)?")
+
+
+def _inside_found(instruction: str, noun: str, objects: list) -> bool:
+    """Whether the instruction names `noun` as part or content of an object that was
+    found ("the contents of the box", "the box's contents"): unseen from the capture,
+    but the planner can frame the found one."""
+    from photoagent.reasoning.vocabulary import object_mentions, same_object
+
+    mentions = object_mentions(instruction)
+    found = [(start, words) for start, words, n in mentions
+             if any(same_object(o.label, n) for o in objects)]
+    lowered = instruction.lower()
+    for start, words, n in mentions:
+        if n != noun:
+            continue
+        end = start + len(words)
+        after = _WITHIN.match(lowered, end)
+        if after and any(s == after.end() for s, _ in found):
+            return True
+        if any(lowered[s + len(w):start] in ("'s ", "’s ") for s, w in found):
+            return True
+    return False
 
 
 def _backend(dc: dict[str, Any], capture: CaptureArtifact) -> str:

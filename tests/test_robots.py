@@ -116,8 +116,22 @@ def test_refused_motions_say_why_and_nothing_moves(target, words):
     scene = SceneClearance(np.array([camera_center(TARGET) + 0.02 * TARGET[:3, 2]]), MOUNT)
     with pytest.raises(Refused, match=words) as refused:
         check_motion(arm, target, LIMITS, scene)
-    assert "waypoint" in str(refused.value) and "tried the straight path" in str(refused.value)
+    assert "straight: waypoint" in str(refused.value)
     assert arm.moves == []
+
+
+def test_a_blocked_straight_path_goes_up_and_over():
+    middle = (camera_center(START) + camera_center(TARGET)) / 2
+    scene = SceneClearance(np.array([middle]), MOUNT)  # something between the two poses
+    arm = RecordingArm(START)
+    limits = Limits(LIMITS.workspace_min, LIMITS.workspace_max, 0.03, 0.25, 30.0, (0.3,))
+    motion = check_motion(arm, TARGET, limits, scene)
+    heights = [T[2, 3] for T in motion.waypoints]
+    assert max(heights) == pytest.approx(max(START[2, 3], TARGET[2, 3]) + 0.3)
+    assert np.array_equal(motion.waypoints[-1], TARGET)
+    assert all(c["clearance_m"] >= 0.03 for c in motion.checks)
+    with pytest.raises(Refused, match="straight: .*scene's points"):
+        check_motion(arm, TARGET, LIMITS, scene)  # no lifts configured
 
 
 def test_ctrl_c_during_a_motion_stops_the_arm():

@@ -1,10 +1,11 @@
 """Safety in one place, for every driver: a motion to a camera pose is split into
-waypoints no longer than the maximum step, and every waypoint is checked before the
-first one is sent: the camera centre inside the workspace box, the camera body clear of
-the scene's points (the world model's point cloud) by the minimum clearance, and the
-driver's own validation (reachability, joint limits, collisions). A refused motion says
-which check failed, where, and what was tried. Ctrl-C during a motion calls the
-driver's stop before it propagates."""
+waypoints no longer than the maximum step (on a straight path, or up and over when that
+one fails), and every waypoint of the path is checked before the first one is sent: the
+camera centre inside the workspace box, the camera body clear of the scene's points
+(the world model's point cloud) by the minimum clearance, and the driver's own
+validation (reachability, joint limits, collisions). A refused motion says which check
+failed, where, and on which paths. Ctrl-C during a motion calls the driver's stop
+before it propagates."""
 
 from __future__ import annotations
 
@@ -32,12 +33,13 @@ class Limits:
     clearance_m: float  # camera body (centre to flange) to the nearest scene point
     max_step_m: float  # camera travel per waypoint
     max_step_deg: float  # camera rotation per waypoint
+    lifts_m: tuple[float, ...] = ()  # up-and-over paths to try when the straight one fails
 
     @classmethod
     def from_config(cls, conf: dict[str, Any]) -> Limits:
         return cls(np.array(conf["workspace_min"], float), np.array(conf["workspace_max"], float),
                    float(conf["clearance_m"]), float(conf["max_step_m"]),
-                   float(conf["max_step_deg"]))
+                   float(conf["max_step_deg"]), tuple(float(v) for v in conf["lifts_m"]))
 
 
 @dataclass
@@ -100,9 +102,40 @@ class SceneClearance:
 def check_motion(robot: Robot, T_target: np.ndarray, limits: Limits,
                  clearance: SceneClearance) -> Motion:
     """Every waypoint from where the camera is now to T_target, checked; Refused (and
-    nothing moved) when any check fails."""
+    nothing moved) when every path fails. Paths tried: the straight one, then up and
+    over (lift the camera, cross at that height, come down) for the lifts configured."""
     start = robot.camera_pose()
-    path = waypoints(start, T_target, limits.max_step_m, limits.max_step_deg)
+    tried = []
+    for lift in (0.0, *limits.lifts_m):
+        path = _path(start, T_target, lift, limits)
+        try:
+            checks, validations = _check_path(robot, path, limits, clearance)
+        except _Blocked as e:
+            tried.append(f"{'straight' if lift == 0 else f'lifted {lift:.2f} m'}: {e}")
+            continue
+        return Motion(start, path, checks, validations)
+    raise Refused("motion refused before moving: " + "; ".join(tried))
+
+
+def _path(start: np.ndarray, target: np.ndarray, lift: float, limits: Limits
+          ) -> list[np.ndarray]:
+    if lift == 0:
+        return waypoints(start, target, limits.max_step_m, limits.max_step_deg)
+    up = np.array([0.0, 0.0, lift])
+    start_up, target_up = start.copy(), target.copy()
+    start_up[:3, 3] += up
+    target_up[:3, 3] += up
+    path = waypoints(start, start_up, limits.max_step_m, limits.max_step_deg)
+    path += waypoints(start_up, target_up, limits.max_step_m, limits.max_step_deg)
+    return path + waypoints(target_up, target, limits.max_step_m, limits.max_step_deg)
+
+
+class _Blocked(Exception):
+    """One path failed a check."""
+
+
+def _check_path(robot: Robot, path: list[np.ndarray], limits: Limits,
+                clearance: SceneClearance) -> tuple[list[dict[str, Any]], list[Validation]]:
     checks, validations = [], []
     for i, T in enumerate(path):
         where = f"waypoint {i + 1}/{len(path)} (camera at {np.round(T[:3, 3], 3).tolist()} m)"
@@ -113,26 +146,19 @@ def check_motion(robot: Robot, T_target: np.ndarray, limits: Limits,
                  "clearance_m": round(distance, 4) if math.isfinite(distance) else None}
         checks.append(check)
         if not inside:
-            _refuse(f"{where} is outside the workspace box {limits.workspace_min.tolist()} - "
-                    f"{limits.workspace_max.tolist()} (execute.safety.workspace_min/max)",
-                    checks, path)
+            raise _Blocked(f"{where} is outside the workspace box "
+                           f"{limits.workspace_min.tolist()} - {limits.workspace_max.tolist()} "
+                           "(execute.safety.workspace_min/max)")
         if distance < limits.clearance_m:
-            _refuse(f"{where} comes {100 * distance:.1f} cm from the scene's points (at "
-                    f"{np.round(point, 3).tolist()}); the clearance is "
-                    f"{100 * limits.clearance_m:.1f} cm (execute.safety.clearance_m)",
-                    checks, path)
+            raise _Blocked(f"{where} comes {100 * distance:.1f} cm from the scene's points (at "
+                           f"{np.round(point, 3).tolist()}); the clearance is "
+                           f"{100 * limits.clearance_m:.1f} cm (execute.safety.clearance_m)")
         validation = robot.validate(T)
         check.update({"valid": validation.ok, "validation": validation.reason})
         validations.append(validation)
         if not validation.ok:
-            _refuse(f"{where}: the {robot.name} arm cannot take it: {validation.reason}",
-                    checks, path)
-    return Motion(start, path, checks, validations)
-
-
-def _refuse(why: str, checks: list[dict[str, Any]], path: list[np.ndarray]) -> None:
-    raise Refused(f"motion refused before moving: {why}; tried the straight path in "
-                  f"{len(path)} waypoint(s), {len(checks)} checked")
+            raise _Blocked(f"{where}: the {robot.name} arm cannot take it: {validation.reason}")
+    return checks, validations
 
 
 def execute(robot: Robot, motion: Motion) -> None:
