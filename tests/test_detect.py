@@ -33,6 +33,17 @@ def whole_in_some_view(obj: dict, capture: dict) -> bool:
     return False
 
 
+def test_contents_of_a_found_object_are_unseen_not_absent(scenes, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(scenes["robodog_factory"], run)
+    save_run_spec(run, RunSpec(scene="robodog_factory", instruction="Carefully photograph "
+                               "the contents of the box on the robotic dog."))
+    run_stage(get_stage("detect"), run, load_config(cli_overrides=TINY_WORLD))
+    found = load_artifact(run, DetectionsArtifact)
+    assert found.model_extra["unseen_nouns"] == ["contents"]
+    assert any(o.label == "box" for o in found.objects)
+
+
 def test_labelled_centres_match_the_truth_on_every_scene(scenes):
     """Objects seen whole are within 5 cm of the true box centre and most within 3 cm
     (the rest are self-occluded: no view of the capture arc sees their backs); objects
