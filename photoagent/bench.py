@@ -33,6 +33,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
+from photoagent.artifacts import PIPELINE_ARTIFACTS
 from photoagent.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]  # the repository: the workers run from it
@@ -40,10 +41,6 @@ DEFINITIONS = ROOT / "data" / "benchmarks" / "agent.yaml"
 METHODS = ("baseline", "solve", "solve+reflect")
 DIRECT_METHODS = ("direct-6dof", "direct-6dof+reflection")  # with an LMM configured
 STEPS = {"baseline": 0, "solve": 1, "solve+reflect": 1}  # physical steps a method takes
-STAGE_FILES = {"capture": "capture/capture.json", "reconstruct": "reconstruct/reconstruct.json",
-               "detect": "detect/detections.json", "parse-intent": "parse-intent/intent.json",
-               "solve": "solve/solve.json", "reflect": "reflect/reflect.json",
-               "execute": "execute/execute.json"}
 
 
 @dataclass(frozen=True)
@@ -123,12 +120,10 @@ def _run_job(job: Job, out: Path, overrides: list[str], threads: int) -> None:
                                    cwd=ROOT)
         _, status, usage = os.wait4(process.pid, 0)
     code = os.waitstatus_to_exitcode(status)
-    executed = run / STAGE_FILES["execute"]
-    reran = code != 0 or not executed.exists() or executed.stat().st_mtime >= started
     record: dict[str, Any] = {"job": job.__dict__, "exit_code": code,
-                              # a resumed run that only skipped stages measured nothing
-                              "peak_memory_mb": round(usage.ru_maxrss / 1024, 1) if reran
-                              else None,
+                              # only a run this process made whole measured a run's peak
+                              "peak_memory_mb": round(usage.ru_maxrss / 1024, 1)
+                              if code == 0 and _made_since(run, started) else None,
                               "seconds": _stage_seconds(run)}
     if code == 0 and lmm_configured(overrides):
         def worker(*args: str) -> None:  # an LMM worker of this module, logged with the run
@@ -149,11 +144,22 @@ def _run_job(job: Job, out: Path, overrides: list[str], threads: int) -> None:
     atomic_write_text(out / "evals" / f"{job.key}.json", json.dumps(record, indent=1))
 
 
+def _made_since(run: Path, t: float) -> bool:
+    """Whether every stage of the run started at or after time `t` (none was skipped)."""
+    from datetime import datetime
+
+    try:
+        return all(datetime.fromisoformat(json.loads((run / cls.FILE).read_text())["started"])
+                   .timestamp() >= t - 1.0 for cls in PIPELINE_ARTIFACTS.values())
+    except (FileNotFoundError, KeyError, ValueError):
+        return False
+
+
 def _stage_seconds(run: Path) -> dict[str, float]:
     seconds = {}
-    for stage, rel in STAGE_FILES.items():
+    for stage, cls in PIPELINE_ARTIFACTS.items():
         try:
-            seconds[stage] = json.loads((run / rel).read_text())["seconds"]
+            seconds[stage] = json.loads((run / cls.FILE).read_text())["seconds"]
         except (FileNotFoundError, KeyError, json.JSONDecodeError):
             continue
     return seconds
@@ -373,15 +379,14 @@ def run_direct(run: Path, out_file: Path, reflection: bool, overrides: list[str]
     from photoagent.robots import open_robot
     from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
     from photoagent.rundir import atomic_write_text, load_artifact, load_run_spec
-    from photoagent.world.gaussians import read_vertices
+    from photoagent.world.gaussians import read_points
 
     spec = load_run_spec(run)
     config = load_config(None, spec.overrides, overrides)
     capture = load_artifact(run, CaptureArtifact)
     objects = [{"id": o.id, "label": o.label, "center_world": o.center_world,
                 "size": o.extent} for o in load_artifact(run, DetectionsArtifact).objects]
-    vertices = read_vertices(run / "reconstruct/points.ply")
-    points = np.stack([vertices[k] for k in "xyz"], axis=1).astype(float)
+    points = read_points(run / "reconstruct/points.ply")
     robot = open_robot("sim", config, capture)
     limits = Limits.from_config(config["execute"]["safety"])
     lmm = LMM(config["lmm"], out_file.with_suffix("").with_name(out_file.stem + "-lmm"))

@@ -34,7 +34,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
     from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
     from photoagent.robots.safety import rotation_deg as turned
     from photoagent.sources import grab_photo
-    from photoagent.world.gaussians import read_vertices
+    from photoagent.world.gaussians import read_points
 
     ec = conf["execute"]
     capture = inputs.artifact(CaptureArtifact)
@@ -45,8 +45,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
         raise InputError("config execute.driver: this capture is not simulated; name the arm "
                          "(ur, xarm or rosbridge), set up in config section arm")
     T_target = np.array(reflected.T_star)
-    vertices = read_vertices(inputs.file("reconstruct/points.ply"))
-    points = np.stack([vertices["x"], vertices["y"], vertices["z"]], axis=1).astype(float)
+    points = read_points(inputs.file("reconstruct/points.ply"))
     shutil.copyfile(inputs.file(capture.frames[0].rgb), output_dir / "baseline.png")
 
     robot = open_robot(name, conf, capture)

@@ -423,7 +423,16 @@ def _adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
                                   and not _boxes_touch(_box([o]), _box([by_id[p.object]]))]
                        for p in secondaries}
 
+    costs: dict[tuple[float, float, float], tuple[float, float]] = {}
+
     def cost(candidate: Spherical) -> tuple[float, float]:
+        # The all-round pass goes over the near views again: each is costed once.
+        key = (candidate.rho, candidate.theta, candidate.phi)
+        if key not in costs:
+            costs[key] = view_cost(candidate)
+        return costs[key]
+
+    def view_cost(candidate: Spherical) -> tuple[float, float]:
         T = pose_at(frame, candidate, uv, scene.K, scene.servo)[1].T_world_cam
         eye = camera_center(T)
         blocked = _blocked_share(eye, low, high, blockers, scene.free_space)

@@ -100,18 +100,3 @@ def require(module: str, package: str, driver: str) -> Any:
         raise RobotError(f"driver '{driver}' needs the package {package}: "
                          f"pip install {package}") from e
 
-
-def flange_rotvec(T_base_flange: np.ndarray) -> list[float]:
-    """[x, y, z, rx, ry, rz]: metres and a rotation vector (rad), UR's pose."""
-    from scipy.spatial.transform import Rotation
-
-    return [*map(float, T_base_flange[:3, 3]),
-            *map(float, Rotation.from_matrix(T_base_flange[:3, :3]).as_rotvec())]
-
-
-def rotvec_flange(pose: list[float]) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    from photoagent.geometry import se3
-
-    return se3(Rotation.from_rotvec(pose[3:6]).as_matrix(), pose[:3])

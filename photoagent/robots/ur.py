@@ -7,15 +7,23 @@ from __future__ import annotations
 
 import numpy as np
 
+from photoagent.geometry import se3
 from photoagent.robots import handeye, register
-from photoagent.robots.base import (
-    Robot,
-    RobotError,
-    Validation,
-    flange_rotvec,
-    require,
-    rotvec_flange,
-)
+from photoagent.robots.base import Robot, RobotError, Validation, require
+
+
+def flange_rotvec(T_base_flange: np.ndarray) -> list[float]:
+    """[x, y, z, rx, ry, rz]: metres and a rotation vector (rad), UR's pose."""
+    from scipy.spatial.transform import Rotation
+
+    return [*map(float, T_base_flange[:3, 3]),
+            *map(float, Rotation.from_matrix(T_base_flange[:3, :3]).as_rotvec())]
+
+
+def rotvec_flange(pose: list[float]) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return se3(Rotation.from_rotvec(pose[3:6]).as_matrix(), pose[:3])
 
 
 @register

@@ -99,6 +99,12 @@ def write_points_ply(path: Path, points: np.ndarray, colors: np.ndarray) -> None
     path.write_bytes(header.encode() + array.tobytes())
 
 
+def read_points(path: Path) -> np.ndarray:
+    """The positions [N, 3] float64 (world) of a point-cloud PLY such as points.ply."""
+    v = read_vertices(path)
+    return np.stack([v["x"], v["y"], v["z"]], axis=1).astype(float)
+
+
 def read_vertices(path: Path) -> np.ndarray:
     """The vertex element of a binary little-endian or ASCII PLY as a structured array."""
     raw = path.read_bytes()
