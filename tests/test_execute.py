@@ -18,9 +18,9 @@ from photoagent.images import read_rgb
 from photoagent.robots import handeye, open_robot
 from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion
 from photoagent.rundir import load_artifact
-from photoagent.sim.evaluate import evaluate_pose
+from photoagent.sim.evaluate import check, evaluate_pose
 from photoagent.sim.scene import load_scene
-from photoagent.world.gaussians import read_vertices
+from photoagent.world.gaussians import read_points
 from stages.registry import get_stage, run_stage
 from tests.test_robots import fake_rtde
 
@@ -57,18 +57,23 @@ def test_the_sim_arm_reaches_the_reflected_pose_and_takes_the_photo(reflected, t
                                             capture.intrinsics.width, 3)
     assert np.array_equal(baseline, read_rgb(run / capture.frames[0].rgb))
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
-    truth = evaluate_pose(load_scene(capture.scene, capture.model_extra["seed"]),
-                          np.array(executed.T_reached), K,
-                          np.array(capture.frames[0].T_world_cam))["objects"]["teddy bear"]
-    assert truth["area_frac"] > 0.2 and truth["occluded_frac"] < 0.05, truth  # a close-up
+    scene, first = load_scene(capture.scene, capture.model_extra["seed"]), \
+        np.array(capture.frames[0].T_world_cam)
+    truth = evaluate_pose(scene, np.array(executed.T_reached), K, first)["objects"]
+    baseline_truth = evaluate_pose(scene, first, K, first)["objects"]
+    teddy = truth["teddy bear"]
+    # a close-up (lexicon: the whole subject spanning 0.75 of the frame), clear, and
+    # closer than the first view by the tests' close-up check
+    assert teddy["span"] >= 0.7 and teddy["whole_in_frame"], teddy
+    assert teddy["occluded_frac"] < 0.05, teddy
+    assert check("close-up", teddy, baseline_truth["teddy bear"]), teddy
     assert all(w["valid"] and w["in_workspace"] for w in executed.model_extra["waypoints"])
 
 
 def sim_arm(run):
     config = load_config()
     capture = load_artifact(run, CaptureArtifact)
-    vertices = read_vertices(run / "reconstruct/points.ply")
-    points = np.stack([vertices[k] for k in "xyz"], axis=1).astype(float)
+    points = read_points(run / "reconstruct/points.ply")
     T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
     return (open_robot("sim", config, capture), Limits.from_config(config["execute"]["safety"]),
             SceneClearance(points, T_flange_cam))

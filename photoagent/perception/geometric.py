@@ -18,6 +18,9 @@ class Cluster:
     box: Box3D
 
 
+_MIN_SUPPORT_FILL = 0.5  # share of a support plane's footprint its inliers cover
+
+
 @dataclass(frozen=True)
 class Discovery:
     clusters: list[Cluster]
@@ -49,12 +52,16 @@ def discover(points: np.ndarray, focus: np.ndarray, radius: float, conf: dict[st
             break
         height = float(-d / c) if horizontal else None
         xy = np.asarray(cloud.points)[inliers][:, :2]
+        low, high = np.quantile(xy, 0.01, axis=0), np.quantile(xy, 0.99, axis=0)
+        area = float(np.prod(np.maximum(high - low, conf["voxel"])))
         planes.append({"normal": [float(a), float(b), float(c)], "offset": float(d),
                        "inliers": len(inliers), "horizontal": bool(horizontal),
                        "height": height,
                        # where the plane is: a book's top holds up nothing beside the book
-                       "footprint": [*np.quantile(xy, 0.01, axis=0).round(4).tolist(),
-                                     *np.quantile(xy, 0.99, axis=0).round(4).tolist()]})
+                       "footprint": [*low.round(4).tolist(), *high.round(4).tolist()],
+                       # how much of it is surface: a table top is mostly filled, a plane
+                       # through slices of several objects at one height is not
+                       "fill": round(min(1.0, len(inliers) * conf["voxel"] ** 2 / area), 3)})
         cloud = cloud.select_by_index(inliers, invert=True)
     remaining = np.asarray(cloud.points)
     if len(remaining) == 0:
@@ -72,10 +79,12 @@ def discover(points: np.ndarray, focus: np.ndarray, radius: float, conf: dict[st
 
 def support_below(points: np.ndarray, planes: list[dict[str, Any]]) -> float | None:
     """The height of the highest horizontal plane at or below the points' lowest ones
-    whose footprint (with 2 cm to spare) holds the points' middle."""
+    that is mostly surface and whose footprint (with 2 cm to spare) holds the points'
+    middle."""
     bottom = float(np.quantile(points[:, 2], 0.02))
     middle = np.median(points[:, :2], axis=0)
     below = [p["height"] for p in planes if p["horizontal"] and p["height"] <= bottom + 0.02
+             and p["fill"] >= _MIN_SUPPORT_FILL
              and np.all(middle >= np.subtract(p["footprint"][:2], 0.02))
              and np.all(middle <= np.add(p["footprint"][2:], 0.02))]
     return max(below) if below else None
