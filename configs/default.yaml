@@ -55,17 +55,17 @@ reconstruct:
   heldout_view: reference
   background: mean           # where there are no Gaussians: mean, or an RGB triple in [0, 1]
   init:                      # RGB-D fusion
-    voxel: 0.005             # TSDF voxel near the capture focus (m)
-    max_resolution: 320      # ... coarsened past this many voxels a side
-    focus_cube_fraction: 0.8 # TSDF cube half side, as a fraction of the camera distance
-    far_voxel: 0.04          # background points: one per cell of this size (m)
-    max_far_points: 20000
-    budget_fraction: 0.85    # the initial cloud is thinned to this share of max_gaussians
+    cell_pixels: 2.0         # fusion cell side, in training pixels at the point's depth
+    scale_fraction: 0.5      # initial Gaussian scale, as a share of its cell's side
+    edge_ratio: null         # e.g. 0.05 on a depth sensor: leave out pixels where depth jumps
+                             # by more than this share (flying pixels); null keeps them all
+    budget_fraction: 0.85    # the initial Gaussians fit in this share of max_gaussians
     depth_trunc: 8.0         # ignore depth beyond this (m)
     opacity: 0.9
   max_gaussians: 60000
   lambda_dssim: 0.2
   lambda_depth: 0.1
+  lambda_opaque: 0.0        # pushes alpha to 1 wherever the capture measured depth
   lr: {means: 1.6e-4, means_final: 1.6e-6, quats: 1.0e-3, scales: 5.0e-3, opacity: 0.05, sh: 2.5e-3}
   densify: {from: 100, until: 200, every: 100, grad_threshold: 0.0002, percent_dense: 0.01,
             prune_opacity: 0.005, prune_scale: 0.2}

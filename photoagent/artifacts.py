@@ -70,6 +70,8 @@ class HeldOut(_Record):
     psnr: float
     ssim: float
     views: list[int]
+    covisible: float | None = None  # share of the view's pixels a training view saw
+    psnr_covisible: float | None = None  # PSNR over those pixels
 
 
 class ReconstructArtifact(Artifact):
@@ -82,7 +84,9 @@ class ReconstructArtifact(Artifact):
     init: str  # rgbd-fusion, triangulation, sfm
 
     def key_figure(self) -> str:
-        return f"{self.num_gaussians} gaussians, held-out PSNR {self.heldout.psnr:.1f} dB"
+        seen = (f", {self.heldout.psnr_covisible:.1f} dB where the capture saw"
+                if self.heldout.psnr_covisible is not None else "")
+        return f"{self.num_gaussians} gaussians, held-out PSNR {self.heldout.psnr:.1f} dB{seen}"
 
 
 class DetectedObject(_Record):

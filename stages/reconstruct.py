@@ -60,28 +60,33 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     if rc["import_ply"]:
         return _import(Path(rc["import_ply"]), views, heldout, K_full, rc, inputs, output_dir)
     training = [v for i, v in enumerate(views) if i != heldout]
-    if init_report:
-        init = "sfm"
-        points, colors = init_report.pop("points"), init_report.pop("colors")
-    elif with_depth:
-        init = "rgbd-fusion"
-        points, colors = fused_points(training, K_full, rc["init"])
-    else:
-        init = "triangulation"
-        points, colors, init_report = _triangulate(inputs.run_dir / Path(frames[0].rgb).parent,
-                                                   [Path(frames[i].rgb).name for i in registered
-                                                    if i != registered[heldout]],
-                                                   training, K_full)
-    start_budget = int(rc["init"]["budget_fraction"] * rc["max_gaussians"])
-    if len(points) > start_budget:  # leave the rest of the budget to densification
-        keep = np.sort(np.random.default_rng(rc["seed"]).choice(len(points), start_budget,
-                                                                replace=False))
-        points, colors = points[keep], colors[keep]
-    write_points_ply(output_dir / "points.ply", points, colors)
-    gaussians = Gaussians.from_points(points, colors, nearest_neighbour_distance(points),
-                                      rc["sh_degree"], rc["init"]["opacity"])
-    init_count = len(gaussians)
     K = training_intrinsics(K_full, rc["max_side"])
+    # Leave the rest of the budget to densification.
+    start_budget = int(rc["init"]["budget_fraction"] * rc["max_gaussians"])
+    if with_depth:
+        init = "rgbd-fusion"
+        fused = fused_points(training, K_full, K.width, start_budget, rc["init"])
+        points, colors, scales = fused.points, fused.colors, fused.scales
+        init_report = {"cell_pixels": round(fused.cell_pixels, 3)}
+    else:
+        if init_report:
+            init = "sfm"
+            points, colors = init_report.pop("points"), init_report.pop("colors")
+        else:
+            init = "triangulation"
+            points, colors, init_report = _triangulate(
+                inputs.run_dir / Path(frames[0].rgb).parent,
+                [Path(frames[i].rgb).name for i in registered if i != registered[heldout]],
+                training, K_full)
+        if len(points) > start_budget:
+            keep = np.sort(np.random.default_rng(rc["seed"]).choice(len(points), start_budget,
+                                                                    replace=False))
+            points, colors = points[keep], colors[keep]
+        scales = nearest_neighbour_distance(points)
+    write_points_ply(output_dir / "points.ply", points, colors)
+    gaussians = Gaussians.from_points(points, colors, scales, rc["sh_degree"],
+                                      rc["init"]["opacity"])
+    init_count = len(gaussians)
 
     def to_view(v: RGBDView) -> View:
         rgb = cv2.resize(v.rgb, (K.width, K.height), interpolation=cv2.INTER_AREA)
@@ -97,11 +102,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
                        progress=lambda loss: advance())
     train_seconds = time.perf_counter() - t_train
     write_ply(output_dir / "gaussians.ply", result.gaussians)
-    heldout_psnr, heldout_ssim = evaluate_heldout(result.gaussians, views[heldout], K,
-                                                  background, output_dir)
+    measured = evaluate_heldout(result.gaussians, views[heldout], K, background, output_dir,
+                                training)
     return ReconstructArtifact(
         num_gaussians=len(result.gaussians),
-        heldout={"psnr": heldout_psnr, "ssim": heldout_ssim, "views": [registered[heldout]]},
+        heldout={**measured, "views": [registered[heldout]]},
         init=init,
         **init_report,
         background=background.tolist(),
@@ -120,10 +125,15 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     )
 
 
-def evaluate_heldout(gaussians, view, K: Intrinsics, background, output_dir: Path
-                     ) -> tuple[float, float]:
-    """PSNR and SSIM of the world model at a held-out view; writes heldout.png
-    (render | capture)."""
+def evaluate_heldout(gaussians, view, K: Intrinsics, background, output_dir: Path,
+                     training: list | None = None) -> dict[str, Any]:
+    """PSNR and SSIM of the world model at a held-out view (the `HeldOut` fields but
+    `views`); writes heldout.png (render | capture).
+
+    When the held-out view has depth and the `training` views are given, PSNR is also
+    measured over the pixels some training view saw (`psnr_covisible`, the masked PSNR
+    of sparse-view evaluation): what a view uncovers that no capture saw, no
+    reconstruction can know."""
     import cv2
     import torch
 
@@ -137,7 +147,40 @@ def evaluate_heldout(gaussians, view, K: Intrinsics, background, output_dir: Pat
         predicted = render(gaussians, view.T_world_cam, K, background).rgb.clamp(0, 1)
     side_by_side = np.hstack([predicted.numpy(), truth.numpy()])
     write_rgb(output_dir / "heldout.png", (side_by_side * 255).round().astype(np.uint8))
-    return psnr(predicted, truth), float(ssim(predicted, truth))
+    result = {"psnr": psnr(predicted, truth), "ssim": float(ssim(predicted, truth))}
+    if training and view.depth is not None and all(v.depth is not None for v in training):
+        seen = covisible(view, training, K)
+        result["covisible"] = round(float(seen.mean()), 4)
+        if seen.any():
+            mask = torch.from_numpy(seen)
+            result["psnr_covisible"] = psnr(predicted[mask], truth[mask])
+    return result
+
+
+def covisible(view, others: list, K: Intrinsics, tolerance: float = 0.02) -> np.ndarray:
+    """[H, W] at the intrinsics `K`: True where the surface `view` sees (its depth) is
+    seen by one of the `others` too: it projects inside that view at the depth measured
+    there, within `tolerance` of the depth."""
+    import cv2
+
+    from photoagent.geometry import backproject, project
+
+    def resized(depth: np.ndarray) -> np.ndarray:
+        return cv2.resize(depth, (K.width, K.height), interpolation=cv2.INTER_NEAREST)
+
+    depth = resized(view.depth)
+    v, u = np.mgrid[0:K.height, 0:K.width]
+    points = backproject(np.stack([u.ravel(), v.ravel()], axis=1), depth.ravel(),
+                         view.T_world_cam, K)
+    seen = np.zeros(len(points), dtype=bool)
+    for other in others:
+        uv, z = project(points, other.T_world_cam, K)
+        iu, iv = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
+        inside = (z > 0) & (iu >= 0) & (iv >= 0) & (iu < K.width) & (iv < K.height)
+        measured = np.zeros(len(points))
+        measured[inside] = resized(other.depth)[iv[inside], iu[inside]]
+        seen |= inside & (np.abs(measured - z) <= tolerance * z)
+    return (seen & (depth.ravel() > 0)).reshape(K.height, K.width)
 
 
 def _import(ply: Path, views: list, heldout: int, K_full: Intrinsics, rc: dict[str, Any],
@@ -152,13 +195,13 @@ def _import(ply: Path, views: list, heldout: int, K_full: Intrinsics, rc: dict[s
     gaussians, notes = read_ply(ply)
     write_ply(output_dir / "gaussians.ply", gaussians)
     K = training_intrinsics(K_full, rc["max_side"])
-    background = background_color(rc["background"],
-                                  [v for i, v in enumerate(views) if i != heldout])
-    heldout_psnr, heldout_ssim = evaluate_heldout(gaussians, views[heldout], K, background,
-                                                  output_dir)
+    training = [v for i, v in enumerate(views) if i != heldout]
+    background = background_color(rc["background"], training)
+    measured = evaluate_heldout(gaussians, views[heldout], K, background, output_dir,
+                                training)
     return ReconstructArtifact(
         num_gaussians=len(gaussians),
-        heldout={"psnr": heldout_psnr, "ssim": heldout_ssim, "views": [heldout]},
+        heldout={**measured, "views": [heldout]},
         init="import",
         imported=str(ply),
         conversions=notes,

@@ -26,7 +26,7 @@ runner = CliRunner()
 FOX = Path(__file__).resolve().parents[2] / "shared" / "data" / "fox"
 SMALL = ["reconstruct.max_side=160", "reconstruct.iterations=40",
          "reconstruct.densify.from=20", "reconstruct.densify.until=30",
-         "reconstruct.densify.every=10", "reconstruct.init.voxel=0.01"]
+         "reconstruct.densify.every=10"]
 
 
 @pytest.fixture(scope="module")

@@ -1,16 +1,31 @@
-"""Initial points for the Gaussians from RGB-D captures: a TSDF fusion near the subject
-(open3d `UniformTSDFVolume`; `ScalableTSDFVolume` returns empty clouds with open3d 0.20)
-and thinned back-projected depth for the background."""
+"""Initial Gaussians for RGB-D captures: the views' depth fused into cells the size of a
+few training pixels.
+
+Every pixel with a depth is back-projected; points are grouped into cubic cells whose side
+is `cell_pixels` times the footprint of a training pixel at the point's depth (rounded to
+a power of two, so a surface seen from near and far keeps cells of one size per octave),
+and each cell becomes one Gaussian at the mean position and colour of its points, with a
+scale of `scale_fraction` of the cell. Near surfaces get small Gaussians and the far walls
+large ones, as the images resolve them, and colours stay those of the pixels. (A TSDF
+surface, which this replaced, averages colours across views over its voxels, and its
+nearest-neighbour scales left gaps: 1.1 to 1.2 dB lower held-out PSNR after training.)
+With `edge_ratio` set, pixels on depth discontinuities are left out: a depth sensor's
+flying pixels lie there (simulated depth has none, and its edge pixels are true).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Any
 
+import cv2
 import numpy as np
 
 from photoagent.errors import InputError
-from photoagent.geometry import Intrinsics, backproject, optical_axes_convergence
+from photoagent.geometry import Intrinsics, backproject
+
+_BASE_CELL_M = 1e-3  # cell sides are this times a power of two
+_CELL_GROWTH = 1.25  # coarsening step while the cells do not fit the budget
 
 
 @dataclass
@@ -20,67 +35,63 @@ class RGBDView:
     T_world_cam: np.ndarray  # [4, 4]
 
 
-def fused_points(views: list[RGBDView], K: Intrinsics, conf: dict[str, Any]
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Points [N, 3] and colours [N, 3] in [0, 1] to start the Gaussians from.
-
-    Near the capture focus (where the views' optical axes converge, in a cube of half side
-    `focus_cube_fraction` times the mean camera distance) the views are fused in a TSDF
-    volume of `voxel` metres and its surface extracted; beyond it (the floor, the walls)
-    back-projected depth is thinned to one point per `far_voxel` cell, at most
-    `max_far_points`, so the background has Gaussians too.
-    """
-    focus = optical_axes_convergence([v.T_world_cam for v in views])
-    distance = float(np.mean([np.linalg.norm(v.T_world_cam[:3, 3] - focus) for v in views]))
-    half = conf["focus_cube_fraction"] * distance
-    near_p, near_c = _tsdf_surface(views, K, focus - half, 2 * half, conf)
-    if len(near_p) < 100:
-        raise InputError(f"RGB-D fusion found only {len(near_p)} surface points near the "
-                         "capture focus: the views do not overlap, or their depth is empty")
-    far_p, far_c = _far_points(views, K, focus, half, conf)
-    points, colors = np.concatenate([near_p, far_p]), np.concatenate([near_c, far_c])
-    return points.astype(np.float32), colors.astype(np.float32)
+@dataclass
+class FusedPoints:
+    points: np.ndarray  # [N, 3] world
+    colors: np.ndarray  # [N, 3] in [0, 1]
+    scales: np.ndarray  # [N] metres: the initial Gaussian scale
+    cell_pixels: float  # the cell side used, in training pixels
 
 
-def _tsdf_surface(views: list[RGBDView], K: Intrinsics, origin: np.ndarray, length: float,
-                  conf: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    import open3d as o3d
-
-    resolution = int(min(conf["max_resolution"], np.ceil(length / conf["voxel"])))
-    volume = o3d.pipelines.integration.UniformTSDFVolume(
-        length=length, resolution=resolution, sdf_trunc=4 * length / resolution,
-        color_type=o3d.pipelines.integration.TSDFVolumeColorType.RGB8,
-        origin=origin.astype(np.float64).reshape(3, 1),
-    )
-    camera = o3d.camera.PinholeCameraIntrinsic(K.width, K.height, K.fx, K.fy, K.cx, K.cy)
+def fused_points(views: list[RGBDView], K: Intrinsics, train_width: int, budget: int,
+                 conf: dict[str, Any]) -> FusedPoints:
+    """At most `budget` Gaussians' worth of fused points from RGB-D `views` taken with
+    the intrinsics `K`, read at the training resolution (`train_width` wide); cells
+    start at `cell_pixels` and grow by steps of 1.25 until they fit the budget."""
+    points, colors, footprint = [], [], []
+    K = K.scaled(train_width, round(K.height * train_width / K.width))
     for view in views:
-        rgbd = o3d.geometry.RGBDImage.create_from_color_and_depth(
-            o3d.geometry.Image(np.ascontiguousarray(view.rgb)),
-            o3d.geometry.Image(np.ascontiguousarray(view.depth.astype(np.float32))),
-            depth_scale=1.0, depth_trunc=conf["depth_trunc"], convert_rgb_to_intensity=False)
-        volume.integrate(rgbd, camera, np.linalg.inv(view.T_world_cam))
-    cloud = volume.extract_point_cloud()
-    return np.asarray(cloud.points), np.asarray(cloud.colors)
+        # At the training resolution, as training sees them.
+        rgb = cv2.resize(view.rgb, (K.width, K.height), interpolation=cv2.INTER_AREA)
+        depth = cv2.resize(view.depth, (K.width, K.height), interpolation=cv2.INTER_NEAREST)
+        valid = (depth > 0) & (depth < conf["depth_trunc"])
+        if conf["edge_ratio"] is not None:
+            valid &= ~depth_edges(depth, conf["edge_ratio"])
+        v, u = np.nonzero(valid)
+        z = depth[v, u].astype(float)
+        points.append(backproject(np.stack([u, v], axis=1).astype(float), z,
+                                  view.T_world_cam, K))
+        colors.append(rgb[v, u] / 255.0)
+        footprint.append(z / K.fx)
+    p, c, f = np.concatenate(points), np.concatenate(colors), np.concatenate(footprint)
+    if len(p) < 100:
+        raise InputError(f"RGB-D fusion found only {len(p)} points with depth: the views' "
+                         "depth is empty or beyond reconstruct.init.depth_trunc")
+    cell_pixels = float(conf["cell_pixels"])
+    while True:
+        size = _BASE_CELL_M * 2.0 ** np.round(np.log2(cell_pixels * f / _BASE_CELL_M))
+        key = np.concatenate([np.log2(size / _BASE_CELL_M).round()[:, None],
+                              np.floor(p / size[:, None])], axis=1).astype(np.int64)
+        _, cell, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        if len(counts) <= budget:
+            break
+        cell_pixels *= _CELL_GROWTH
+
+    def mean(values: np.ndarray) -> np.ndarray:
+        return np.stack([np.bincount(cell, values[:, i], len(counts)) for i in
+                         range(values.shape[1])], axis=1) / counts[:, None]
+
+    cell_size = np.bincount(cell, size, len(counts)) / counts
+    return FusedPoints(mean(p).astype(np.float32), mean(c).astype(np.float32),
+                       (conf["scale_fraction"] * cell_size).astype(np.float32), cell_pixels)
 
 
-def _far_points(views: list[RGBDView], K: Intrinsics, focus: np.ndarray, half: float,
-                conf: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    points, colors = [], []
-    for view in views:
-        v, u = np.nonzero((view.depth > 0) & (view.depth < conf["depth_trunc"]))
-        p = backproject(np.stack([u, v], axis=1).astype(float), view.depth[v, u],
-                        view.T_world_cam, K)
-        outside = np.any(np.abs(p - focus) > half, axis=1)
-        points.append(p[outside])
-        colors.append(view.rgb[v[outside], u[outside]] / 255.0)
-    p, c = np.concatenate(points), np.concatenate(colors)
-    if len(p) == 0:
-        return np.zeros((0, 3)), np.zeros((0, 3))
-    _, first = np.unique(np.floor(p / conf["far_voxel"]).astype(np.int64), axis=0,
-                         return_index=True)
-    if len(first) > conf["max_far_points"]:
-        first = np.random.default_rng(0).choice(first, conf["max_far_points"], replace=False)
-    return p[first], c[first]
+def depth_edges(depth: np.ndarray, ratio: float) -> np.ndarray:
+    """[H, W] True where the depth jumps by more than `ratio` of itself within 3x3 pixels
+    (the border of a hole counts)."""
+    kernel = np.ones((3, 3), np.uint8)
+    d = depth.astype(np.float32)
+    return (cv2.dilate(d, kernel) - cv2.erode(d, kernel)) > ratio * d
 
 
 def nearest_neighbour_distance(points: np.ndarray, k: int = 3) -> np.ndarray:

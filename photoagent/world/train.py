@@ -112,10 +112,14 @@ def train(
         out = composite(pg, K.width, K.height, background)
         loss = (1 - conf["lambda_dssim"]) * (out.rgb - view.rgb).abs().mean() + conf[
             "lambda_dssim"] * (1 - ssim(out.rgb, view.rgb))
-        if view.depth is not None and conf["lambda_depth"] > 0:
-            valid = (view.depth > 0) & (out.alpha.detach() > 0.5)
-            if valid.any():
-                loss = loss + conf["lambda_depth"] * (out.depth - view.depth)[valid].abs().mean()
+        if view.depth is not None:
+            measured = view.depth > 0
+            hit = measured & (out.alpha.detach() > 0.5)
+            if conf["lambda_depth"] > 0 and hit.any():
+                loss = loss + conf["lambda_depth"] * (out.depth - view.depth)[hit].abs().mean()
+            # A measured depth is a surface: nothing behind it should show through.
+            if conf.get("lambda_opaque", 0) > 0 and measured.any():
+                loss = loss + conf["lambda_opaque"] * (1 - out.alpha[measured]).mean()
         if not torch.isfinite(loss):
             raise TrainingDiverged(
                 f"training diverged: loss is {float(loss.detach())} at iteration {it}")
