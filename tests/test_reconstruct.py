@@ -64,6 +64,8 @@ def test_reconstruct_writes_the_world_model_and_reports_the_held_out_view(world)
     assert art.num_gaussians == len(gaussians) > 1000 and notes == {}
     assert art.heldout.views == [0] and art.init == "rgbd-fusion"
     assert art.heldout.psnr > 22 and art.heldout.ssim > 0.8  # 40 iterations at 160x120
+    # What the other views saw is rendered better than what only the held-out view sees.
+    assert 0.8 < art.heldout.covisible < 1 and art.heldout.psnr_covisible > art.heldout.psnr
     assert read_rgb(world / "reconstruct/heldout.png").shape == (120, 320, 3)  # 160x120 twice
     points = (world / "reconstruct/points.ply").read_bytes()
     assert b"property uchar red" in points and art.model_extra["init_points"] > 1000
@@ -235,3 +237,59 @@ def test_import_takes_a_ply_from_another_tool_and_checks_it(world, tmp_path):
         load_artifact(run, ReconstructArtifact)
     bad = runner.invoke(app, ["reconstruct", str(run), "--imprt", "x.ply"])
     assert bad.exit_code == 2 and "unknown option '--imprt'" in bad.output
+
+
+def _plane_view(depth: np.ndarray, rgb: np.ndarray, x: float = 0.0):
+    from photoagent.world.init import RGBDView
+
+    T = np.eye(4)
+    T[0, 3] = x
+    return RGBDView(rgb, depth.astype(np.float32), T)
+
+
+def test_fusion_sizes_its_cells_by_depth_and_fits_the_budget():
+    """A wall 1 m away on the left of the image, 3 m away on the right: the far half gets
+    cells (and Gaussians) about three times as large, each keeps its pixels' colour, and a
+    small budget coarsens the cells instead of leaving holes."""
+    from photoagent.geometry import Intrinsics
+    from photoagent.world.init import fused_points
+
+    K = Intrinsics(160, 120, 100.0, 100.0, 79.5, 59.5)
+    depth = np.where(np.arange(160) < 80, 1.0, 3.0)[None].repeat(120, 0)
+    rgb = np.zeros((120, 160, 3), np.uint8)
+    rgb[:, :80] = (200, 0, 0)
+    rgb[:, 80:] = (0, 0, 200)
+    conf = load_config()["reconstruct"]["init"]
+    fused = fused_points([_plane_view(depth, rgb)], K, 160, 100_000, conf)
+    near = fused.points[:, 2] < 2
+    assert fused.cell_pixels == conf["cell_pixels"]
+    assert 2 <= np.median(fused.scales[~near]) / np.median(fused.scales[near]) <= 4
+    assert np.allclose(fused.colors[near], (200 / 255, 0, 0), atol=1e-6)
+    assert np.allclose(fused.colors[~near], (0, 0, 200 / 255), atol=1e-6)
+    small = fused_points([_plane_view(depth, rgb)], K, 160, len(fused.points) // 3, conf)
+    assert len(small.points) <= len(fused.points) // 3 and small.cell_pixels > 2
+    # Coarser cells still cover the wall: no gap across it wider than two cells.
+    u = np.unique(small.points[:, 0] / small.points[:, 2] * 100 + 79.5)
+    assert u.min() < 2 * small.cell_pixels and u.max() > 159 - 2 * small.cell_pixels
+    assert np.diff(u).max() <= 2 * small.cell_pixels
+
+
+def test_covisible_pixels_are_those_another_view_saw():
+    """A wall 2 m away seen by a view moved 1 m sideways: the held-out view's pixels past
+    the other's frame are not covisible; an object in front of the other view hides the
+    wall behind it."""
+    from photoagent.geometry import Intrinsics
+    from stages.reconstruct import covisible
+
+    K = Intrinsics(160, 120, 100.0, 100.0, 79.5, 59.5)
+    rgb = np.zeros((120, 160, 3), np.uint8)
+    wall = np.full((120, 160), 2.0)
+    heldout = _plane_view(wall, rgb)
+    assert covisible(heldout, [heldout], K).all()
+    shifted = covisible(heldout, [_plane_view(wall, rgb, x=1.0)], K)
+    # 1 m at 2 m is 50 pixels: held-out column u is the other view's column u - 50.
+    assert not shifted[:, :50].any() and shifted[:, 50:].all()
+    occluded = wall.copy()
+    occluded[:, 90:] = 0.5  # something near the other camera, over its right part
+    hidden = covisible(heldout, [_plane_view(occluded, rgb, x=1.0)], K)
+    assert hidden[:, 50:140].all() and not hidden[:, 140:].any()

@@ -2,10 +2,16 @@
 // (alpha clamped to 0.99, contributions under 1/255 skipped, early termination below a
 // transmittance of 1e-4), as the forward and backward passes of 3DGS, over 8x8 tiles
 // in parallel with OpenMP. Pixel centres are at integer coordinates (OpenCV).
+//
+// Within a tile, the 8 pixels of a row go through the depth-ordered list together, as
+// the threads of a CUDA warp do: the per-pixel arithmetic is written lane-wise without
+// branches so the compiler vectorises it, and a Gaussian whose footprint misses the
+// whole row is skipped by one scalar test.
 #include <torch/extension.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <vector>
 #ifdef _OPENMP
@@ -70,6 +76,7 @@ Bins bin_gaussians(const float* mean2d, const float* radius, const float* depth,
 struct Splat {
   int32_t id;
   float mx, my, conic[3], opacity, color[3], z;
+  float row_falloff;  // the largest power on a row dy away is -row_falloff * dy^2
 };
 
 std::vector<Splat> gather(const int32_t* ids, int64_t count, const float* mean2d,
@@ -88,20 +95,45 @@ std::vector<Splat> gather(const int32_t* ids, int64_t count, const float* mean2d
     }
     s.opacity = opacity[g];
     s.z = depth[g];
+    // Minimising the quadratic form over dx: 0.5 dy^2 (c - b^2 / a) (a > 0).
+    s.row_falloff = 0.5f * (s.conic[2] - s.conic[1] * s.conic[1] / s.conic[0]);
   }
   return splats;
 }
 
-inline float splat_alpha(const Splat& s, float px, float py, float& dx, float& dy,
-                         float& gval, float& raw) {
-  dx = px - s.mx;
-  dy = py - s.my;
+// True when the Gaussian stays under alpha 1/255 everywhere on the row dy away.
+inline bool misses_row(const Splat& s, float dy) {
+  return -s.row_falloff * dy * dy < LOG_ALPHA_MIN;
+}
+
+// exp(x) for x in [-10, 0] (callers clamp), to float precision, in plain arithmetic so a
+// lane loop that calls it vectorises: 2^n by the exponent bits, times a degree-6
+// polynomial of the remainder (Cephes expf).
+inline float exp_small(float x) {
+  const float n = std::nearbyint(x * 1.44269504f);
+  const float r = (x - n * 0.693359375f) + n * 2.12194440e-4f;
+  float p = 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * r * r + r + 1.0f;
+  const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
+  float scale;
+  std::memcpy(&scale, &bits, sizeof(scale));
+  return p * scale;
+}
+
+// Alpha of a Gaussian at a pixel offset (dx, dy) from its centre; 0 where under 1/255.
+// `gval` is the Gaussian's value and `raw` the unclamped opacity * gval.
+inline float lane_alpha(const Splat& s, float dx, float dy, float& gval, float& raw) {
   const float* c = s.conic;
   const float power = std::min(0.0f, -0.5f * (c[0] * dx * dx + c[2] * dy * dy) - c[1] * dx * dy);
-  if (power < LOG_ALPHA_MIN) return 0.0f;  // below 1/255 whatever the opacity: skip the exp
-  gval = std::exp(power);
+  gval = exp_small(std::max(power, -10.0f));
   raw = s.opacity * gval;
-  return std::min(ALPHA_MAX, raw);
+  const float a = std::min(ALPHA_MAX, raw);
+  return (power >= LOG_ALPHA_MIN && a >= ALPHA_MIN) ? a : 0.0f;
 }
 
 }  // namespace
@@ -137,30 +169,52 @@ std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
   for (int tile = 0; tile < tx * ty; ++tile) {
     const int64_t begin = bins.offsets[tile], end = bins.offsets[tile + 1];
     const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
+    const int lanes = std::min<int>(TILE, width - x_start);
     std::vector<Splat> splats = gather(bins.ids.data() + begin, end - begin, m, co, op, col, z);
     const int64_t count = end - begin;
     for (int y = y_start; y < std::min<int>(y_start + TILE, height); ++y) {
-      for (int x = x_start; x < std::min<int>(x_start + TILE, width); ++x) {
-        float T = 1.0f, c[3] = {0, 0, 0}, d = 0.0f;
-        int64_t k = 0;
-        for (; k < count; ++k) {
-          const Splat& s = splats[k];
-          float dx, dy, gval, raw;
-          const float a = splat_alpha(s, x, y, dx, dy, gval, raw);
-          if (a < ALPHA_MIN) continue;
-          const float next = T * (1.0f - a);
-          if (next < T_MIN) break;
-          const float w = a * T;
-          for (int ch = 0; ch < 3; ++ch) c[ch] += w * s.color[ch];
-          d += w * s.z;
-          T = next;
+      float T[TILE], cr[TILE], cg[TILE], cb[TILE], d[TILE], open[TILE];
+      int32_t stop[TILE];
+      for (int l = 0; l < TILE; ++l) {
+        T[l] = 1.0f;
+        cr[l] = cg[l] = cb[l] = d[l] = 0.0f;
+        open[l] = l < lanes ? 1.0f : 0.0f;  // lanes past the image edge start closed
+        stop[l] = static_cast<int32_t>(count);
+      }
+      int still_open = lanes;
+      for (int64_t k = 0; k < count && still_open > 0; ++k) {
+        const Splat& s = splats[k];
+        const float dy = y - s.my;
+        if (misses_row(s, dy)) continue;
+        int closed = 0;
+#pragma omp simd reduction(+ : closed)
+        for (int l = 0; l < TILE; ++l) {
+          float gval, raw;
+          const float a = open[l] * lane_alpha(s, x_start + l - s.mx, dy, gval, raw);
+          const float next = T[l] * (1.0f - a);
+          // Transmittance running out stops the pixel before this Gaussian.
+          const bool ends = a > 0.0f && next < T_MIN;
+          const float w = ends ? 0.0f : a * T[l];
+          cr[l] += w * s.color[0];
+          cg[l] += w * s.color[1];
+          cb[l] += w * s.color[2];
+          d[l] += w * s.z;
+          T[l] = ends ? T[l] : next;
+          stop[l] = ends ? static_cast<int32_t>(k) : stop[l];
+          open[l] = ends ? 0.0f : open[l];
+          closed += ends ? 1 : 0;
         }
-        const int64_t p = static_cast<int64_t>(y) * width + x;
-        for (int ch = 0; ch < 3; ++ch) out_rgb[3 * p + ch] = c[ch] + T * bg[ch];
-        out_d[p] = d;
-        out_a[p] = 1.0f - T;
-        out_t[p] = T;
-        out_n[p] = static_cast<int32_t>(k);
+        still_open -= closed;
+      }
+      for (int l = 0; l < lanes; ++l) {
+        const int64_t p = static_cast<int64_t>(y) * width + x_start + l;
+        out_rgb[3 * p] = cr[l] + T[l] * bg[0];
+        out_rgb[3 * p + 1] = cg[l] + T[l] * bg[1];
+        out_rgb[3 * p + 2] = cb[l] + T[l] * bg[2];
+        out_d[p] = d[l];
+        out_a[p] = 1.0f - T[l];
+        out_t[p] = T[l];
+        out_n[p] = stop[l];
       }
     }
   }
@@ -172,7 +226,9 @@ std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
 }
 
 // Gradients of mean2d [N, 2], conic [N, 3], opacity [N], color [N, 3], depth [N] and the
-// background [3], walking each pixel's contributions back to front (3DGS backward).
+// background [3], walking each pixel's contributions back to front (3DGS backward), the
+// 8 pixels of a tile row together; a Gaussian's gradient is summed over the row before
+// it is added to the thread's accumulator.
 std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
                                     torch::Tensor opacity, torch::Tensor color,
                                     torch::Tensor depth, torch::Tensor background,
@@ -212,47 +268,84 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
     float* bg_out = acc_bg.data() + thread * 3;
     const int64_t begin = off[tile];
     const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
+    const int lanes = std::min<int>(TILE, width - x_start);
     std::vector<Splat> splats = gather(id + begin, off[tile + 1] - begin, m, co, op, col, z);
     for (int y = y_start; y < std::min<int>(y_start + TILE, height); ++y) {
-      for (int x = x_start; x < std::min<int>(x_start + TILE, width); ++x) {
-        const int64_t p = static_cast<int64_t>(y) * width + x;
-        const float T_final = tf[p];
-        const float g_rgb[3] = {gr[3 * p], gr[3 * p + 1], gr[3 * p + 2]};
-        const float g_d = gd[p], g_a = ga[p];
-        for (int ch = 0; ch < 3; ++ch) bg_out[ch] += g_rgb[ch] * T_final;
-        float T = T_final;
-        float behind_c[3] = {T_final * bg[0], T_final * bg[1], T_final * bg[2]};
-        float behind_d = 0.0f;
-        for (int64_t k = nw[p] - 1; k >= 0; --k) {
-          const Splat& s = splats[k];
-          const int32_t g = s.id;
-          float dx, dy, gval, raw;
-          const float a = splat_alpha(s, x, y, dx, dy, gval, raw);
-          if (a < ALPHA_MIN) continue;
-          const float one_minus = 1.0f - a;
-          const float T_i = T / one_minus;
+      float T[TILE], T_final[TILE], g_r[TILE], g_g[TILE], g_b[TILE], g_d[TILE], g_a[TILE];
+      float behind_r[TILE], behind_g[TILE], behind_b[TILE], behind_d[TILE];
+      int32_t stop[TILE];
+      int32_t last = 0;
+      for (int l = 0; l < TILE; ++l) {
+        const bool inside = l < lanes;
+        const int64_t p = static_cast<int64_t>(y) * width + x_start + (inside ? l : 0);
+        T_final[l] = T[l] = inside ? tf[p] : 1.0f;
+        g_r[l] = inside ? gr[3 * p] : 0.0f;
+        g_g[l] = inside ? gr[3 * p + 1] : 0.0f;
+        g_b[l] = inside ? gr[3 * p + 2] : 0.0f;
+        g_d[l] = inside ? gd[p] : 0.0f;
+        g_a[l] = inside ? ga[p] : 0.0f;
+        stop[l] = inside ? nw[p] : 0;
+        last = std::max(last, stop[l]);
+        behind_r[l] = T_final[l] * bg[0];
+        behind_g[l] = T_final[l] * bg[1];
+        behind_b[l] = T_final[l] * bg[2];
+        behind_d[l] = 0.0f;
+        bg_out[0] += g_r[l] * T_final[l];
+        bg_out[1] += g_g[l] * T_final[l];
+        bg_out[2] += g_b[l] * T_final[l];
+      }
+      for (int64_t k = last - 1; k >= 0; --k) {
+        const Splat& s = splats[k];
+        const float dy = y - s.my;
+        if (misses_row(s, dy)) continue;
+        const float* c = s.conic;
+        float s_mx = 0, s_my = 0, s_c0 = 0, s_c1 = 0, s_c2 = 0, s_op = 0;
+        float s_r = 0, s_g = 0, s_b = 0, s_z = 0;
+#pragma omp simd reduction(+ : s_mx, s_my, s_c0, s_c1, s_c2, s_op, s_r, s_g, s_b, s_z)
+        for (int l = 0; l < TILE; ++l) {
+          const float dx = x_start + l - s.mx;
+          float gval, raw;
+          const float reached = lane_alpha(s, dx, dy, gval, raw);
+          const float a = k < stop[l] ? reached : 0.0f;  // behind where the pixel stopped
+          const float hit = a > 0.0f ? 1.0f : 0.0f;
+          const float inv = 1.0f / (1.0f - a);
+          const float T_i = T[l] * inv;
           const float w = a * T_i;
-          float g_alpha = g_a * T_final / one_minus;
-          for (int ch = 0; ch < 3; ++ch) {
-            const float c = s.color[ch];
-            g_alpha += g_rgb[ch] * (T_i * c - behind_c[ch] / one_minus);
-            a_out[10 * g + 6 + ch] += g_rgb[ch] * w;
-            behind_c[ch] += w * c;
-          }
-          g_alpha += g_d * (T_i * s.z - behind_d / one_minus);
-          a_out[10 * g + 9] += g_d * w;
-          behind_d += w * s.z;
-          T = T_i;
-          if (raw > ALPHA_MAX) continue;  // clamped: alpha does not move with its inputs
-          a_out[10 * g + 5] += g_alpha * gval;  // d alpha / d opacity
+          float g_alpha = g_a[l] * T_final[l] * inv
+                          + g_r[l] * (T_i * s.color[0] - behind_r[l] * inv)
+                          + g_g[l] * (T_i * s.color[1] - behind_g[l] * inv)
+                          + g_b[l] * (T_i * s.color[2] - behind_b[l] * inv)
+                          + g_d[l] * (T_i * s.z - behind_d[l] * inv);
+          s_r += g_r[l] * w;
+          s_g += g_g[l] * w;
+          s_b += g_b[l] * w;
+          s_z += g_d[l] * w;
+          behind_r[l] += w * s.color[0];
+          behind_g[l] += w * s.color[1];
+          behind_b[l] += w * s.color[2];
+          behind_d[l] += w * s.z;
+          T[l] = T_i;
+          // A clamped alpha does not move with its inputs.
+          g_alpha = raw > ALPHA_MAX ? 0.0f : hit * g_alpha;
+          s_op += g_alpha * gval;  // d alpha / d opacity
           const float g_power = g_alpha * raw;  // d alpha / d power = opacity * G
-          const float* c = s.conic;
-          a_out[10 * g + 0] += g_power * (c[0] * dx + c[1] * dy);
-          a_out[10 * g + 1] += g_power * (c[1] * dx + c[2] * dy);
-          a_out[10 * g + 2] += g_power * (-0.5f * dx * dx);
-          a_out[10 * g + 3] += g_power * (-dx * dy);
-          a_out[10 * g + 4] += g_power * (-0.5f * dy * dy);
+          s_mx += g_power * (c[0] * dx + c[1] * dy);
+          s_my += g_power * (c[1] * dx + c[2] * dy);
+          s_c0 += g_power * (-0.5f * dx * dx);
+          s_c1 += g_power * (-dx * dy);
+          s_c2 += g_power * (-0.5f * dy * dy);
         }
+        float* out = a_out + 10 * static_cast<int64_t>(s.id);
+        out[0] += s_mx;
+        out[1] += s_my;
+        out[2] += s_c0;
+        out[3] += s_c1;
+        out[4] += s_c2;
+        out[5] += s_op;
+        out[6] += s_r;
+        out[7] += s_g;
+        out[8] += s_b;
+        out[9] += s_z;
       }
     }
   }
