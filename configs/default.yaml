@@ -47,7 +47,7 @@ capture:
 reconstruct:
   import_ply: null           # a 3DGS PLY (INRIA, gsplat, nerfstudio, AnySplat) to use instead of training
   max_side: 320              # training and held-out resolution: the longer image side
-  iterations: 250
+  iterations: 400
   seed: 0
   sh_degree: 1
   # Kept out of training: `reference` (the capture's reference view, in the middle of the
@@ -56,7 +56,7 @@ reconstruct:
   background: mean           # where there are no Gaussians: mean, or an RGB triple in [0, 1]
   init:                      # RGB-D fusion
     cell_pixels: 2.0         # fusion cell side, in training pixels at the point's depth
-    scale_fraction: 0.5      # initial Gaussian scale, as a share of its cell's side
+    scale_fraction: 0.35     # initial Gaussian scale, as a share of its cell's side
     edge_ratio: null         # e.g. 0.05 on a depth sensor: leave out pixels where depth jumps
                              # by more than this share (flying pixels); null keeps them all
     budget_fraction: 0.85    # the initial Gaussians fit in this share of max_gaussians
@@ -65,9 +65,9 @@ reconstruct:
   max_gaussians: 60000
   lambda_dssim: 0.2
   lambda_depth: 0.1
-  lambda_opaque: 0.0        # pushes alpha to 1 wherever the capture measured depth
-  lr: {means: 1.6e-4, means_final: 1.6e-6, quats: 1.0e-3, scales: 5.0e-3, opacity: 0.05, sh: 2.5e-3}
-  densify: {from: 100, until: 200, every: 100, grad_threshold: 0.0002, percent_dense: 0.01,
+  # 3DGS's rates, twice as fast for scales, opacity and colour: 400 iterations, not 30k
+  lr: {means: 1.6e-4, means_final: 1.6e-6, quats: 1.0e-3, scales: 1.0e-2, opacity: 0.1, sh: 5.0e-3}
+  densify: {from: 100, until: 300, every: 100, grad_threshold: 0.0002, percent_dense: 0.01,
             prune_opacity: 0.005, prune_scale: 0.2}
 detect:
   # sim: the simulator's instance masks and labels; owlvit: an open-vocabulary detector from

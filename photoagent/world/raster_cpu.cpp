@@ -76,7 +76,7 @@ Bins bin_gaussians(const float* mean2d, const float* radius, const float* depth,
 struct Splat {
   int32_t id;
   float mx, my, conic[3], opacity, color[3], z;
-  float row_falloff;  // the largest power on a row dy away is -row_falloff * dy^2
+  float min_power;  // below this power, alpha is under 1/255 (log(1/255 / opacity))
 };
 
 std::vector<Splat> gather(const int32_t* ids, int64_t count, const float* mean2d,
@@ -95,15 +95,19 @@ std::vector<Splat> gather(const int32_t* ids, int64_t count, const float* mean2d
     }
     s.opacity = opacity[g];
     s.z = depth[g];
-    // Minimising the quadratic form over dx: 0.5 dy^2 (c - b^2 / a) (a > 0).
-    s.row_falloff = 0.5f * (s.conic[2] - s.conic[1] * s.conic[1] / s.conic[0]);
+    // Less a margin for the rounding of exp_small near the threshold.
+    s.min_power = std::log(ALPHA_MIN / std::max(s.opacity, 1e-12f)) - 1e-4f;
   }
   return splats;
 }
 
-// True when the Gaussian stays under alpha 1/255 everywhere on the row dy away.
-inline bool misses_row(const Splat& s, float dy) {
-  return -s.row_falloff * dy * dy < LOG_ALPHA_MIN;
+// True when the Gaussian stays under alpha 1/255 on the pixels of a tile row, dx from
+// dx_first to dx_first + TILE - 1 and dy away from its centre: the power is concave in
+// dx, so its largest value there is at the clamped vertex.
+inline bool misses_row(const Splat& s, float dx_first, float dy) {
+  const float* c = s.conic;  // c[0] > 0: the conic of a positive definite covariance
+  const float dx = std::clamp(-c[1] * dy / c[0], dx_first, dx_first + (TILE - 1));
+  return -0.5f * (c[0] * dx * dx + c[2] * dy * dy) - c[1] * dx * dy < s.min_power;
 }
 
 // exp(x) for x in [-10, 0] (callers clamp), to float precision, in plain arithmetic so a
@@ -185,7 +189,7 @@ std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
       for (int64_t k = 0; k < count && still_open > 0; ++k) {
         const Splat& s = splats[k];
         const float dy = y - s.my;
-        if (misses_row(s, dy)) continue;
+        if (misses_row(s, x_start - s.mx, dy)) continue;
         int closed = 0;
 #pragma omp simd reduction(+ : closed)
         for (int l = 0; l < TILE; ++l) {
@@ -297,7 +301,7 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
       for (int64_t k = last - 1; k >= 0; --k) {
         const Splat& s = splats[k];
         const float dy = y - s.my;
-        if (misses_row(s, dy)) continue;
+        if (misses_row(s, x_start - s.mx, dy)) continue;
         const float* c = s.conic;
         float s_mx = 0, s_my = 0, s_c0 = 0, s_c1 = 0, s_c2 = 0, s_op = 0;
         float s_r = 0, s_g = 0, s_b = 0, s_z = 0;

@@ -48,10 +48,12 @@ def ssim(a: Tensor, b: Tensor) -> Tensor:
     coords = torch.arange(11, dtype=torch.float32, device=a.device) - 5
     g1 = torch.exp(-coords**2 / (2 * 1.5**2))
     g1 = g1 / g1.sum()
-    window = (g1[:, None] @ g1[None, :]).expand(3, 1, 11, 11).contiguous()
+    rows = g1.reshape(1, 1, 1, 11).expand(3, 1, 1, 11).contiguous()
+    columns = rows.reshape(3, 1, 11, 1)
 
-    def blur(t: Tensor) -> Tensor:
-        return F.conv2d(t, window, padding=5, groups=3)
+    def blur(t: Tensor) -> Tensor:  # the Gaussian window is separable: rows, then columns
+        return F.conv2d(F.conv2d(t, rows, padding=(0, 5), groups=3), columns, padding=(5, 0),
+                        groups=3)
 
     mu_x, mu_y = blur(x), blur(y)
     var_x = blur(x * x) - mu_x**2
@@ -112,14 +114,10 @@ def train(
         out = composite(pg, K.width, K.height, background)
         loss = (1 - conf["lambda_dssim"]) * (out.rgb - view.rgb).abs().mean() + conf[
             "lambda_dssim"] * (1 - ssim(out.rgb, view.rgb))
-        if view.depth is not None:
-            measured = view.depth > 0
-            hit = measured & (out.alpha.detach() > 0.5)
-            if conf["lambda_depth"] > 0 and hit.any():
-                loss = loss + conf["lambda_depth"] * (out.depth - view.depth)[hit].abs().mean()
-            # A measured depth is a surface: nothing behind it should show through.
-            if conf.get("lambda_opaque", 0) > 0 and measured.any():
-                loss = loss + conf["lambda_opaque"] * (1 - out.alpha[measured]).mean()
+        if view.depth is not None and conf["lambda_depth"] > 0:
+            valid = (view.depth > 0) & (out.alpha.detach() > 0.5)
+            if valid.any():
+                loss = loss + conf["lambda_depth"] * (out.depth - view.depth)[valid].abs().mean()
         if not torch.isfinite(loss):
             raise TrainingDiverged(
                 f"training diverged: loss is {float(loss.detach())} at iteration {it}")
