@@ -166,12 +166,33 @@ def test_folder_with_too_few_readable_images_is_refused_and_lists_them(tmp_path)
     assert not (tmp_path / "run" / "capture").exists()
 
 
+def test_distorted_views_are_undistorted_without_black_margins(tmp_path):
+    """A lens with barrel distortion (k1 < 0): the images come out pinhole, every pixel from
+    inside the photo (a world model would learn black margins as scene), and the recorded
+    camera is the undistorted one."""
+    folder = tmp_path / "views"
+    make_folder(folder, missing=0, unreadable=0)
+    data = json.loads((folder / "transforms.json").read_text())
+    data.update(k1=-0.3, k2=0.05)
+    (folder / "transforms.json").write_text(json.dumps(data))
+    for image in (folder / "images").iterdir():  # bright photos: a black pixel is a margin
+        cv2.imwrite(str(image), np.full((150, 200, 3), 180, np.uint8))
+    art = capture(tmp_path / "run", source=f"folder:{folder}")
+    rgb = read_rgb(tmp_path / "run" / art.frames[0].rgb)
+    assert rgb.min() > 150
+    distorted = g.Intrinsics.from_fov(200, 150, 50.0)
+    assert (art.intrinsics.width, art.intrinsics.height) == (200, 150)
+    assert art.intrinsics.fx != pytest.approx(distorted.fx, rel=1e-3)
+
+
 @pytest.mark.skipif(not FOX.exists(), reason="../shared/data/fox is not in this checkout")
 def test_folder_source_imports_the_real_fox_views(tmp_path):
     art = capture(tmp_path / "run", source=f"folder:{FOX}")
     assert len(art.frames) == 50 and len(art.skipped) == 17
     assert (art.intrinsics.width, art.intrinsics.height) == (540, 960)
-    assert art.intrinsics.fx == pytest.approx(1375.52 / 2, rel=1e-3)
+    # Undistorted to the pinhole whose every pixel lies inside the photo: 1% more zoom.
+    assert art.intrinsics.fx == pytest.approx(1390.75 / 2, rel=1e-3)
+    assert read_rgb(tmp_path / "run" / art.frames[0].rgb).sum(axis=2).min() > 0
     first = json.loads((FOX / "transforms.json").read_text())["frames"][0]
     expected = g.opengl_to_opencv_pose(np.array(first["transform_matrix"]))
     assert np.allclose(art.frames[0].T_world_cam, expected)

@@ -84,11 +84,23 @@ def _read_colmap(model_dir: Path, folder: Path) -> tuple[Intrinsics, list]:
     return intrinsics, entries
 
 
+def undistorted_intrinsics(K: Intrinsics, distortion: np.ndarray) -> Intrinsics:
+    """The pinhole camera of the same size whose every pixel undistorts from inside the
+    distorted image (OpenCV's optimal new camera matrix at alpha 0): no black margins,
+    which a world model would otherwise learn as part of the scene."""
+    import cv2
+
+    new, _ = cv2.getOptimalNewCameraMatrix(K.K, distortion, (K.width, K.height), 0)
+    return Intrinsics(K.width, K.height, float(new[0, 0]), float(new[1, 1]),
+                      float(new[0, 2]), float(new[1, 2]))
+
+
 def _load_images(folder, entries, intrinsics, distortion, conf, source) -> CapturedFrames:
     import cv2
 
     frames, skipped = [], []
     max_side = conf["max_image_side"]
+    distorted = None
     for path, T in entries:
         if not path.exists():
             skipped.append({"file": str(path), "reason": "missing"})
@@ -106,7 +118,10 @@ def _load_images(folder, entries, intrinsics, distortion, conf, source) -> Captu
             skipped.append({"file": str(path), "reason": f"size {w}x{h} differs"})
             continue
         if np.any(distortion):
-            bgr = cv2.undistort(bgr, intrinsics.K, distortion)
+            if distorted is None:
+                distorted, intrinsics = intrinsics, undistorted_intrinsics(intrinsics,
+                                                                            distortion)
+            bgr = cv2.undistort(bgr, distorted.K, distortion, None, intrinsics.K)
         frames.append(CapturedFrame(bgr[..., ::-1].copy(), None, T, str(path.relative_to(folder))))
     if len(frames) < conf["min_views"]:
         listed = "; ".join(f"{s['file']} ({s['reason']})" for s in skipped[:10])

@@ -4,8 +4,9 @@
    and 200k Gaussians drawn from a reconstructed teddy_lab world model, beside a naive
    per-tile torch rasterizer measured in the same run (ratio).
 2. Reconstruct (capture + train) on three sim scenes: wall time, held-out PSNR / SSIM.
-Targets: >= 30 dB held-out at 320x240; <= 60 s from six RGB-D views; 50k Gaussians at
-320x240 in <= 60 ms (>= 6x the naive baseline).
+Targets: >= 30 dB held-out at 320x240 (the sim scenes also print PSNR over the pixels
+some training view saw); <= 60 s from six RGB-D views; 50k Gaussians at 320x240 in
+<= 60 ms (>= 6x the naive baseline).
 """
 
 from __future__ import annotations
@@ -101,7 +102,9 @@ def main() -> None:
         seconds, art = reconstruct(RunSpec(scene=scene), scene, root)
         worlds[scene] = root / scene
         print(f"  {scene:<16} {seconds:5.1f} s, {art.num_gaussians} Gaussians, held-out "
-              f"PSNR {art.heldout.psnr:.2f} dB, SSIM {art.heldout.ssim:.3f}")
+              f"PSNR {art.heldout.psnr:.2f} dB, SSIM {art.heldout.ssim:.3f}; over the "
+              f"{100 * art.heldout.covisible:.1f}% of pixels a training view saw "
+              f"{art.heldout.psnr_covisible:.2f} dB")
     if FOX.exists():
         seconds, art = reconstruct(RunSpec(source=f"folder:{FOX}"), "fox", root,
                                    FOX_OVERRIDES)
