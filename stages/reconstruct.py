@@ -126,11 +126,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
 
 
 def evaluate_heldout(gaussians, view, K: Intrinsics, background, output_dir: Path,
-                     training: list | None = None) -> dict[str, Any]:
+                     training: list) -> dict[str, Any]:
     """PSNR and SSIM of the world model at a held-out view (the `HeldOut` fields but
     `views`); writes heldout.png (render | capture).
 
-    When the held-out view has depth and the `training` views are given, PSNR is also
+    When the held-out view and the `training` views have depth, PSNR is also
     measured over the pixels some training view saw (`psnr_covisible`, the masked PSNR
     of sparse-view evaluation): what a view uncovers that no capture saw, no
     reconstruction can know."""
@@ -148,7 +148,7 @@ def evaluate_heldout(gaussians, view, K: Intrinsics, background, output_dir: Pat
     side_by_side = np.hstack([predicted.numpy(), truth.numpy()])
     write_rgb(output_dir / "heldout.png", (side_by_side * 255).round().astype(np.uint8))
     result = {"psnr": psnr(predicted, truth), "ssim": float(ssim(predicted, truth))}
-    if training and view.depth is not None and all(v.depth is not None for v in training):
+    if view.depth is not None and all(v.depth is not None for v in training):
         seen = covisible(view, training, K)
         result["covisible"] = round(float(seen.mean()), 4)
         if seen.any():

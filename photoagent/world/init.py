@@ -8,7 +8,7 @@ and each cell becomes one Gaussian at the mean position and colour of its points
 scale of `scale_fraction` of the cell. Near surfaces get small Gaussians and the far walls
 large ones, as the images resolve them, and colours stay those of the pixels. (A TSDF
 surface, which this replaced, averages colours across views over its voxels, and its
-nearest-neighbour scales left gaps: 1.1 to 1.2 dB lower held-out PSNR after training.)
+nearest-neighbour scales left gaps: about 1 dB lower held-out PSNR after training.)
 With `edge_ratio` set, pixels on depth discontinuities are left out: a depth sensor's
 flying pixels lie there (simulated depth has none, and its edge pixels are true).
 """

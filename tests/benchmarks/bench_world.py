@@ -36,9 +36,9 @@ from stages.registry import get_stage, run_stage
 
 SCENES = ("teddy_lab", "cup_can", "robodog_factory")
 FOX = Path(__file__).resolve().parents[3] / "shared" / "data" / "fox"
-# 270x480 as the issue asks; more iterations for 49 views; a dark background for a wall.
+# 270x480 as the issue asks; more iterations for 49 views.
 FOX_OVERRIDES = ["reconstruct.max_side=480", "reconstruct.iterations=1500",
-                 "reconstruct.densify.until=1000", "reconstruct.background=[0,0,0]"]
+                 "reconstruct.densify.until=1000"]
 
 
 def naive_tiles(pg: Projected, width: int, height: int, background: torch.Tensor,
