@@ -28,13 +28,17 @@ FOLDER = "reconstruct"
 def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> ReconstructArtifact:
     import time
 
-    import cv2
     import torch
 
     from photoagent.images import read_depth, read_rgb
     from photoagent.progress import progress_bar
     from photoagent.world.gaussians import Gaussians, write_ply, write_points_ply
-    from photoagent.world.init import RGBDView, fused_points, nearest_neighbour_distance
+    from photoagent.world.init import (
+        RGBDView,
+        fused_points,
+        nearest_neighbour_distance,
+        resized,
+    )
     from photoagent.world.train import View, train
 
     rc = conf["reconstruct"]
@@ -52,20 +56,21 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     registered = [i for i, T in enumerate(poses) if T is not None]
     # Depth from a capture whose poses SfM estimated is in another scale: leave it out.
     with_depth = all(f.depth is not None for f in frames) and not init_report
-    views = [RGBDView(read_rgb(inputs.file(frames[i].rgb)),
-                      read_depth(inputs.file(frames[i].depth)) if with_depth else None,
-                      poses[i]) for i in registered]
+    K = training_intrinsics(K_full, rc["max_side"])
+    # Everything from here on (fusion, training, the held-out check) works at K.
+    views = [resized(RGBDView(read_rgb(inputs.file(frames[i].rgb)),
+                              read_depth(inputs.file(frames[i].depth)) if with_depth else None,
+                              poses[i]), K) for i in registered]
     wanted = heldout_index(len(frames), rc["heldout_view"], capture, path)
     heldout = registered.index(wanted) if wanted in registered else len(views) // 2
     if rc["import_ply"]:
-        return _import(Path(rc["import_ply"]), views, heldout, K_full, rc, inputs, output_dir)
+        return _import(Path(rc["import_ply"]), views, heldout, K, rc, inputs, output_dir)
     training = [v for i, v in enumerate(views) if i != heldout]
-    K = training_intrinsics(K_full, rc["max_side"])
     # Leave the rest of the budget to densification.
     start_budget = int(rc["init"]["budget_fraction"] * rc["max_gaussians"])
     if with_depth:
         init = "rgbd-fusion"
-        fused = fused_points(training, K_full, K.width, start_budget, rc["init"])
+        fused = fused_points(training, K, start_budget, rc["init"])
         points, colors, scales = fused.points, fused.colors, fused.scales
         init_report = {"cell_pixels": round(fused.cell_pixels, 3)}
     else:
@@ -88,13 +93,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
                                       rc["init"]["opacity"])
     init_count = len(gaussians)
 
-    def to_view(v: RGBDView) -> View:
-        rgb = cv2.resize(v.rgb, (K.width, K.height), interpolation=cv2.INTER_AREA)
-        depth = None if v.depth is None else torch.from_numpy(
-            cv2.resize(v.depth, (K.width, K.height), interpolation=cv2.INTER_NEAREST))
-        return View(torch.from_numpy(rgb).float() / 255, depth, v.T_world_cam)
-
-    train_views = [to_view(v) for v in training]
+    train_views = [View(torch.from_numpy(v.rgb).float() / 255,
+                        None if v.depth is None else torch.from_numpy(v.depth), v.T_world_cam)
+                   for v in training]
     background = background_color(rc["background"], training)
     t_train = time.perf_counter()
     with progress_bar("train 3DGS", rc["iterations"]) as advance:
@@ -127,22 +128,21 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
 
 def evaluate_heldout(gaussians, view, K: Intrinsics, background, output_dir: Path,
                      training: list) -> dict[str, Any]:
-    """PSNR and SSIM of the world model at a held-out view (the `HeldOut` fields but
-    `views`); writes heldout.png (render | capture).
+    """PSNR and SSIM of the world model at a held-out view, at the intrinsics `K` of
+    the view and of the `training` views (the `HeldOut` fields but `views`); writes
+    heldout.png (render | capture).
 
     When the held-out view and the `training` views have depth, PSNR is also
     measured over the pixels some training view saw (`psnr_covisible`, the masked PSNR
     of sparse-view evaluation): what a view uncovers that no capture saw, no
     reconstruction can know."""
-    import cv2
     import torch
 
     from photoagent.images import write_rgb
     from photoagent.world.rasterize import render
     from photoagent.world.train import psnr, ssim
 
-    truth = torch.from_numpy(cv2.resize(view.rgb, (K.width, K.height),
-                                        interpolation=cv2.INTER_AREA)).float() / 255
+    truth = torch.from_numpy(view.rgb).float() / 255
     with torch.no_grad():
         predicted = render(gaussians, view.T_world_cam, K, background).rgb.clamp(0, 1)
     side_by_side = np.hstack([predicted.numpy(), truth.numpy()])
@@ -158,17 +158,12 @@ def evaluate_heldout(gaussians, view, K: Intrinsics, background, output_dir: Pat
 
 
 def covisible(view, others: list, K: Intrinsics, tolerance: float = 0.02) -> np.ndarray:
-    """[H, W] at the intrinsics `K`: True where the surface `view` sees (its depth) is
-    seen by one of the `others` too: it projects inside that view at the depth measured
-    there, within `tolerance` of the depth."""
-    import cv2
-
+    """[H, W]: True where the surface `view` sees (its depth) is seen by one of the
+    `others` too: it projects inside that view at the depth measured there, within
+    `tolerance` of the depth. All views are at the intrinsics `K`."""
     from photoagent.geometry import backproject, project
 
-    def resized(depth: np.ndarray) -> np.ndarray:
-        return cv2.resize(depth, (K.width, K.height), interpolation=cv2.INTER_NEAREST)
-
-    depth = resized(view.depth)
+    depth = view.depth
     v, u = np.mgrid[0:K.height, 0:K.width]
     points = backproject(np.stack([u.ravel(), v.ravel()], axis=1), depth.ravel(),
                          view.T_world_cam, K)
@@ -178,12 +173,12 @@ def covisible(view, others: list, K: Intrinsics, tolerance: float = 0.02) -> np.
         iu, iv = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
         inside = (z > 0) & (iu >= 0) & (iv >= 0) & (iu < K.width) & (iv < K.height)
         measured = np.zeros(len(points))
-        measured[inside] = resized(other.depth)[iv[inside], iu[inside]]
+        measured[inside] = other.depth[iv[inside], iu[inside]]
         seen |= inside & (np.abs(measured - z) <= tolerance * z)
     return (seen & (depth.ravel() > 0)).reshape(K.height, K.width)
 
 
-def _import(ply: Path, views: list, heldout: int, K_full: Intrinsics, rc: dict[str, Any],
+def _import(ply: Path, views: list, heldout: int, K: Intrinsics, rc: dict[str, Any],
             inputs: StageInputs, output_dir: Path) -> ReconstructArtifact:
     """Take a 3DGS PLY another tool made as the world model, checked against the capture."""
     from photoagent.world.gaussians import read_ply, write_ply
@@ -194,7 +189,6 @@ def _import(ply: Path, views: list, heldout: int, K_full: Intrinsics, rc: dict[s
     inputs.file(str(ply))  # recorded: a changed PLY makes the world model stale
     gaussians, notes = read_ply(ply)
     write_ply(output_dir / "gaussians.ply", gaussians)
-    K = training_intrinsics(K_full, rc["max_side"])
     training = [v for i, v in enumerate(views) if i != heldout]
     background = background_color(rc["background"], training)
     measured = evaluate_heldout(gaussians, views[heldout], K, background, output_dir,

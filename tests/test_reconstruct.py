@@ -260,13 +260,13 @@ def test_fusion_sizes_its_cells_by_depth_and_fits_the_budget():
     rgb[:, :80] = (200, 0, 0)
     rgb[:, 80:] = (0, 0, 200)
     conf = load_config()["reconstruct"]["init"]
-    fused = fused_points([_plane_view(depth, rgb)], K, 160, 100_000, conf)
+    fused = fused_points([_plane_view(depth, rgb)], K, 100_000, conf)
     near = fused.points[:, 2] < 2
     assert fused.cell_pixels == conf["cell_pixels"]
     assert 2 <= np.median(fused.scales[~near]) / np.median(fused.scales[near]) <= 4
     assert np.allclose(fused.colors[near], (200 / 255, 0, 0), atol=1e-6)
     assert np.allclose(fused.colors[~near], (0, 0, 200 / 255), atol=1e-6)
-    small = fused_points([_plane_view(depth, rgb)], K, 160, len(fused.points) // 3, conf)
+    small = fused_points([_plane_view(depth, rgb)], K, len(fused.points) // 3, conf)
     assert len(small.points) <= len(fused.points) // 3 and small.cell_pixels > 2
     # Coarser cells still cover the wall: no gap across it wider than two cells.
     u = np.unique(small.points[:, 0] / small.points[:, 2] * 100 + 79.5)

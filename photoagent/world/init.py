@@ -31,7 +31,7 @@ _CELL_GROWTH = 1.25  # coarsening step while the cells do not fit the budget
 @dataclass
 class RGBDView:
     rgb: np.ndarray  # [H, W, 3] uint8
-    depth: np.ndarray  # [H, W] float32 metres, 0 where unknown
+    depth: np.ndarray | None  # [H, W] float32 metres, 0 where unknown; None: RGB only
     T_world_cam: np.ndarray  # [4, 4]
 
 
@@ -43,17 +43,24 @@ class FusedPoints:
     cell_pixels: float  # the cell side used, in training pixels
 
 
-def fused_points(views: list[RGBDView], K: Intrinsics, train_width: int, budget: int,
-                 conf: dict[str, Any]) -> FusedPoints:
-    """At most `budget` Gaussians' worth of fused points from RGB-D `views` taken with
-    the intrinsics `K`, read at the training resolution (`train_width` wide); cells
-    start at `cell_pixels` and grow by steps of 1.25 until they fit the budget."""
+def resized(view: RGBDView, K: Intrinsics) -> RGBDView:
+    """The view at the resolution of `K`: colour area-averaged, depth by nearest pixel
+    (an average across a depth edge would be a surface that is not there)."""
+    size = (K.width, K.height)
+    return RGBDView(cv2.resize(view.rgb, size, interpolation=cv2.INTER_AREA),
+                    None if view.depth is None
+                    else cv2.resize(view.depth, size, interpolation=cv2.INTER_NEAREST),
+                    view.T_world_cam)
+
+
+def fused_points(views: list[RGBDView], K: Intrinsics, budget: int, conf: dict[str, Any]
+                 ) -> FusedPoints:
+    """At most `budget` Gaussians' worth of fused points from RGB-D `views` at the
+    intrinsics `K` (the training resolution, whose pixels size the cells); cells start
+    at `cell_pixels` and grow by steps of 1.25 until they fit the budget."""
     points, colors, footprint = [], [], []
-    K = K.scaled(train_width, round(K.height * train_width / K.width))
     for view in views:
-        # At the training resolution, as training sees them.
-        rgb = cv2.resize(view.rgb, (K.width, K.height), interpolation=cv2.INTER_AREA)
-        depth = cv2.resize(view.depth, (K.width, K.height), interpolation=cv2.INTER_NEAREST)
+        depth = view.depth
         valid = (depth > 0) & (depth < conf["depth_trunc"])
         if conf["edge_ratio"] is not None:
             valid &= ~depth_edges(depth, conf["edge_ratio"])
@@ -61,7 +68,7 @@ def fused_points(views: list[RGBDView], K: Intrinsics, train_width: int, budget:
         z = depth[v, u].astype(float)
         points.append(backproject(np.stack([u, v], axis=1).astype(float), z,
                                   view.T_world_cam, K))
-        colors.append(rgb[v, u] / 255.0)
+        colors.append(view.rgb[v, u] / 255.0)
         footprint.append(z / K.fx)
     p, c, f = np.concatenate(points), np.concatenate(colors), np.concatenate(footprint)
     if len(p) < 100:
