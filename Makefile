@@ -33,18 +33,27 @@ DEMO_RUN := runs/demo
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml
+# The install compiles the CPU rasterizer (setup.py) against the torch installed first, so
+# pip must not build in an isolated environment of its own (it would fetch another torch);
+# that is also why setuptools and wheel are installed beforehand. Editing the kernel's
+# source reinstalls, which rebuilds it.
+NO_CXX = no C++ compiler ($(firstword $(CXX))): the CPU rasterizer kernel is compiled at \
+  install; install g++ (sudo apt-get install -y g++) or set CXX to one
+$(STAMP): pyproject.toml setup.py photoagent/world/raster_cpu.cpp
 	@$(MAKE) --no-print-directory sysdeps
+	@command -v $(firstword $(CXX)) >/dev/null || { echo "$(NO_CXX)"; exit 1; }
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --disable-pip-version-check '$(TORCH_SPEC)'
-	$(BIN)/python -m pip install -q --disable-pip-version-check -e '.[dev]'
+	$(BIN)/python -m pip install -q --disable-pip-version-check '$(TORCH_SPEC)' 'setuptools>=68' wheel
+	$(BIN)/python -m pip install -q --disable-pip-version-check --no-build-isolation -e '.[dev]'
 	@rm -f $(VENV)/.installed-*
 	@touch $@
 
 # System packages: libusb-1.0-0 for open3d; chromium to look at report.html headless
-# (its screenshot test). Each is checked by what it provides.
-SYSTEM_CHECKS := ldconfig -p | grep -q 'libusb-1.0.so.0' && command -v chromium >/dev/null
-SYSTEM_PACKAGES := libusb-1.0-0 chromium
+# (its screenshot test); g++ to compile the CPU rasterizer at install. Each is checked by
+# what it provides (the compiler by $(CXX), g++ unless set).
+SYSTEM_CHECKS := ldconfig -p | grep -q 'libusb-1.0.so.0' && command -v chromium >/dev/null \
+  && command -v $(firstword $(CXX)) >/dev/null
+SYSTEM_PACKAGES := libusb-1.0-0 chromium g++
 sysdeps:
 	@if ! { $(SYSTEM_CHECKS); }; then \
 	  if [ "$$(id -u)" = 0 ]; then \
@@ -96,12 +105,13 @@ all: report
 
 # Remove a run's stage outputs; run.yaml (what the run is about) stays.
 clean:
-	rm -rf $(addprefix $(RUN)/,$(STAGES) report.html) $(RUN)/.*.lock $(RUN)/.*.partial $(RUN)/.*.previous
+	rm -rf $(addprefix $(RUN)/,$(STAGES) report.html) $(RUN)/.*.lock $(RUN)/.*.partial $(RUN)/.*.previous $(RUN)/.*.failed
 
 # -------------------------------------------------------------- demo, tests, bench
 
 # The whole pipeline on the embedded default; prints the paths of photo.png and report.html.
 demo: $(STAMP)
+	@test -f $(DEMO_RUN)/run.yaml || $(PA) init $(DEMO_RUN)
 	$(PA) run $(DEMO_RUN)
 
 test: $(STAMP)

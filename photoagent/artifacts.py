@@ -1,9 +1,12 @@
 """One pydantic model per stage artifact, with the fields of DESIGN.md §2 that other
-stages and tools rely on. Stages add fields freely (extra fields are kept); renaming one
-of these is a schema version bump.
+stages and tools rely on. Stages add fields freely (extra fields are kept), but every
+field another stage reads is declared here with its type and range, so a bad value is
+refused by whichever stage reads the file first, naming the file, the field, the value
+and what was expected. Renaming a field is a schema version bump.
 
-Poses are `T_world_cam`-style 4x4 nested lists, row-major, checked to be rigid;
-image coordinates are normalised to [0, 1].
+Every number is finite. Poses are `T_world_cam`-style 4x4 nested lists, row-major,
+checked to be rigid; image coordinates are normalised, (0, 0) top-left, (1, 1)
+bottom-right.
 """
 
 from __future__ import annotations
@@ -11,8 +14,9 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 import numpy as np
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
+from photoagent.errors import InputError
 from photoagent.rundir import Artifact
 
 
@@ -20,6 +24,8 @@ def _check_rigid(m: list[list[float]]) -> list[list[float]]:
     T = np.asarray(m, dtype=float)
     if T.shape != (4, 4):
         raise ValueError(f"expected a 4x4 matrix, got shape {T.shape}")
+    if not np.all(np.isfinite(T)):
+        raise ValueError("expected finite numbers in the 4x4 pose")
     if not np.allclose(T[3], [0, 0, 0, 1], atol=1e-6):
         raise ValueError("expected a last row of [0, 0, 0, 1]")
     R = T[:3, :3]
@@ -31,10 +37,14 @@ def _check_rigid(m: list[list[float]]) -> list[list[float]]:
 Pose = Annotated[list[list[float]], AfterValidator(_check_rigid)]
 Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Unit = Annotated[float, Field(ge=0, le=1)]
+Degrees = Annotated[float, Field(ge=-360, le=360)]
+Elevation = Annotated[float, Field(ge=-90, le=90)]
+RelativePath = Annotated[str, Field(min_length=1)]  # relative to the run directory
 
 
 class _Record(BaseModel):
-    model_config = ConfigDict(extra="allow")
+    model_config = ConfigDict(extra="allow", allow_inf_nan=False)
 
 
 class IntrinsicsRecord(_Record):
@@ -45,11 +55,23 @@ class IntrinsicsRecord(_Record):
     cx: float
     cy: float
 
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) of every frame recorded with these intrinsics."""
+        return self.width, self.height
+
 
 class CaptureFrame(_Record):
-    rgb: str  # path relative to the run directory
-    depth: str | None = None  # uint16 PNG in millimetres, when the source has depth
+    rgb: RelativePath
+    depth: RelativePath | None = None  # uint16 PNG in millimetres, when the source has depth
     T_world_cam: Pose | None = None  # None when the source has no poses (reconstruct estimates)
+
+
+class ArmView(_Record):
+    """Where the simulated arm stood for one captured view."""
+
+    base: Vec3  # mobile base x, y (m), yaw (deg)
+    joints: Annotated[list[float], Field(min_length=1)]  # rad
 
 
 class CaptureArtifact(Artifact):
@@ -61,6 +83,19 @@ class CaptureArtifact(Artifact):
     frames: list[CaptureFrame] = Field(min_length=1)
     source: str
     scene: str | None = None
+    seed: int = Field(0, ge=0)  # the scene variant (sim)
+    metric: bool = True  # poses and depth in metres
+    calibrated: bool = True  # False: the intrinsics are a guess SfM may refine
+    reference_view: int = Field(0, ge=0)  # index into frames: the baseline view
+    views: list[ArmView] = Field(default_factory=list)  # sim: the arm per view
+    truth: RelativePath | None = None  # sim: the scene's ground truth (for the judge)
+
+    @model_validator(mode="after")
+    def _reference_is_a_frame(self) -> CaptureArtifact:
+        if self.reference_view >= len(self.frames):
+            raise ValueError(f"reference_view {self.reference_view} names no frame "
+                             f"(there are {len(self.frames)})")
+        return self
 
     def key_figure(self) -> str:
         return f"{len(self.frames)} views {self.intrinsics.width}x{self.intrinsics.height}"
@@ -69,7 +104,7 @@ class CaptureArtifact(Artifact):
 class HeldOut(_Record):
     psnr: float
     ssim: float
-    views: list[int]
+    views: list[Annotated[int, Field(ge=0)]]
     covisible: float | None = None  # share of the view's pixels a training view saw
     psnr_covisible: float | None = None  # PSNR over those pixels
 
@@ -82,6 +117,14 @@ class ReconstructArtifact(Artifact):
     num_gaussians: int = Field(ge=0)
     heldout: HeldOut
     init: str  # rgbd-fusion, triangulation, sfm
+    gaussians: RelativePath = "reconstruct/gaussians.ply"
+    points: RelativePath = "reconstruct/points.ply"
+    resolution: Annotated[list[Annotated[int, Field(gt=0)]], Field(min_length=2, max_length=2)]
+    background: Annotated[list[Unit], Field(min_length=3, max_length=3)]  # RGB
+    metric: bool = True  # False: an SfM frame without metric scale
+    # SfM only: poses (by frame index) and intrinsics it estimated
+    estimated_poses: dict[str, Pose] | None = None
+    estimated_intrinsics: IntrinsicsRecord | None = None
 
     def key_figure(self) -> str:
         seen = (f", {self.heldout.psnr_covisible:.1f} dB where the capture saw"
@@ -90,14 +133,29 @@ class ReconstructArtifact(Artifact):
 
 
 class DetectedObject(_Record):
-    id: str
+    id: Annotated[str, Field(min_length=1)]
     label: str
-    score: float
-    bbox_xyxy: Annotated[list[float], Field(min_length=4, max_length=4)]  # normalised
-    center_uv: Vec2  # normalised
+    score: Unit
+    bbox_xyxy: Annotated[list[Unit], Field(min_length=4, max_length=4)]  # clipped to the view
+    center_uv: Vec2  # may lie outside [0, 1] for an object cut by the frame
     center_world: Vec3
-    extent: Vec3  # metres
-    facing_yaw_deg: float | None = None
+    extent: Annotated[list[Annotated[float, Field(ge=0)]], Field(min_length=3, max_length=3)]
+    facing_yaw_deg: Degrees | None = None
+    in_reference_view: bool = True  # False: behind the reference camera (no box)
+    truncated: bool = False  # cut by the reference view's frame
+
+    @model_validator(mode="after")
+    def _box_ordered(self) -> DetectedObject:
+        x0, y0, x1, y1 = self.bbox_xyxy
+        if x0 > x1 or y0 > y1:
+            raise ValueError(f"bbox_xyxy {self.bbox_xyxy} is not (x0, y0, x1, y1) with "
+                             "x0 <= x1 and y0 <= y1")
+        return self
+
+
+class SupportPlane(_Record):
+    horizontal: bool
+    height: float | None = None  # world z (m) of a horizontal plane
 
 
 class DetectionsArtifact(Artifact):
@@ -105,21 +163,40 @@ class DetectionsArtifact(Artifact):
     FILE = "detect/detections.json"
     VERSION = 1
 
-    view: int  # index of the capture frame the 2D boxes refer to
+    view: int = Field(ge=0)  # index of the capture frame the 2D boxes refer to
     objects: list[DetectedObject]
+    planes: list[SupportPlane] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _ids_unique(self) -> DetectionsArtifact:
+        ids = [o.id for o in self.objects]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"objects: ids must be unique, got {ids}")
+        return self
+
+    def object(self, object_id: str, file: str, field: str) -> DetectedObject:
+        """The detection `object_id`, named by `field` of `file`; an InputError when none is."""
+        for o in self.objects:
+            if o.id == object_id:
+                return o
+        known = ", ".join(o.id for o in self.objects) or "none"
+        raise InputError(f"{file}: field '{field}' is {object_id!r}, expected the id of an "
+                         f"object in {self.FILE} ({known})")
 
     def key_figure(self) -> str:
         return f"{len(self.objects)} objects"
 
 
 class Constraints(_Record):
-    """g = (u*, v*, s, theta, phi) of Sec. III-B."""
+    """g = (u*, v*, s, theta, phi) of Sec. III-B: where the anchor goes in the frame
+    (normalised), how large it gets relative to the reference view, and the view direction
+    around it (DESIGN.md §3)."""
 
-    u: float
-    v: float
-    s: float = Field(gt=0)
-    theta_deg: float
-    phi_deg: float
+    u: Unit
+    v: Unit
+    s: float = Field(gt=0, le=100)
+    theta_deg: Degrees
+    phi_deg: Elevation
 
 
 class IntentArtifact(Artifact):
@@ -127,20 +204,24 @@ class IntentArtifact(Artifact):
     FILE = "parse-intent/intent.json"
     VERSION = 1
 
-    anchor: str  # id of an object in detections.json
+    anchor: Annotated[str, Field(min_length=1)]  # id of an object in detections.json
     g: Constraints
     criteria: list[Any] | dict[str, Any]
     reasoning: str | dict[str, Any]
     backend: str
+    instruction: str = ""
+    group: list[str] = Field(default_factory=list)  # ids framed together with the anchor
+    anchor_point_world: Vec3 | None = None  # the point g is about (default: its centre)
+    anchor_facing_yaw_deg: Degrees | None = None  # psi of DESIGN.md §3
 
     def key_figure(self) -> str:
         return f"anchor {self.anchor} ({self.backend})"
 
 
 class SphericalRecord(_Record):
-    rho: float = Field(gt=0)
-    theta_deg: float
-    phi_deg: float
+    rho: float = Field(gt=0, le=100)
+    theta_deg: Degrees
+    phi_deg: Elevation
 
 
 class ServoRecord(_Record):
@@ -170,8 +251,15 @@ class Candidate(_Record):
 
 
 class ReflectIteration(_Record):
-    candidates: list[Candidate]
-    best: int  # index into candidates
+    candidates: list[Candidate] = Field(min_length=1)
+    best: int = Field(ge=0)  # index into candidates
+
+    @model_validator(mode="after")
+    def _best_is_a_candidate(self) -> ReflectIteration:
+        if self.best >= len(self.candidates):
+            raise ValueError(f"best {self.best} names no candidate "
+                             f"(there are {len(self.candidates)})")
+        return self
 
 
 class ReflectArtifact(Artifact):
@@ -198,8 +286,8 @@ class ExecuteArtifact(Artifact):
     T_target: Pose
     T_reached: Pose | None = None  # None on a dry run
     joints: list[float] | None = None
-    pos_err_m: float | None = None
-    rot_err_deg: float | None = None
+    pos_err_m: float | None = Field(None, ge=0)
+    rot_err_deg: float | None = Field(None, ge=0)
     photo: str | None = None
 
     def key_figure(self) -> str:

@@ -185,8 +185,8 @@ def evaluate_run(run: Path, job: Job, defs: dict[str, Any], direct: Path | None 
 
     capture = load_artifact(run, CaptureArtifact)
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
-    reference = np.array(capture.frames[capture.model_extra["reference_view"]].T_world_cam)
-    scene = load_scene(capture.scene, capture.model_extra["seed"])
+    reference = np.array(capture.frames[capture.reference_view].T_world_cam)
+    scene = load_scene(capture.scene, capture.seed)
     intent = load_artifact(run, IntentArtifact)
     poses = {"baseline": capture.frames[0].T_world_cam,
              "solve": load_artifact(run, SolveArtifact).T_star,
@@ -210,7 +210,7 @@ def evaluate_run(run: Path, job: Job, defs: dict[str, Any], direct: Path | None 
     subject = scene.subject
     target = (intent.g.u, intent.g.v), float(intent.criteria["target_fill"])
     judged = direct.parent / "judged" / f"{job.key}.json" if direct is not None else None
-    return {"subject": subject, "instruction": intent.model_extra.get("instruction", ""),
+    return {"subject": subject, "instruction": intent.instruction,
             "baseline": composition(base, subject, *target),
             "final": composition(truth["solve+reflect"], subject, *target),
             "judged": json.loads(judged.read_text()) if judged and judged.exists() else None}
@@ -379,6 +379,7 @@ def run_direct(run: Path, out_file: Path, reflection: bool, overrides: list[str]
     from photoagent.robots import open_robot
     from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
     from photoagent.rundir import atomic_write_text, load_artifact, load_run_spec
+    from photoagent.views import sim_arm_start
     from photoagent.world.gaussians import read_points
 
     spec = load_run_spec(run)
@@ -387,11 +388,11 @@ def run_direct(run: Path, out_file: Path, reflection: bool, overrides: list[str]
     objects = [{"id": o.id, "label": o.label, "center_world": o.center_world,
                 "size": o.extent} for o in load_artifact(run, DetectionsArtifact).objects]
     points = read_points(run / "reconstruct/points.ply")
-    robot = open_robot("sim", config, capture)
+    robot = open_robot("sim", config, sim_arm_start(capture))
     limits = Limits.from_config(config["execute"]["safety"])
     lmm = LMM(config["lmm"], out_file.with_suffix("").with_name(out_file.stem + "-lmm"))
     with robot:
-        clearance = SceneClearance(points, robot.T_flange_cam)
+        clearance = SceneClearance(points, robot.T_flange_cam, str(run / "reconstruct/points.ply"))
         moves = direct_6dof(
             lmm, spec.instruction or "", objects, robot,
             lambda T: execute(robot, check_motion(robot, T, limits, clearance)),

@@ -3,7 +3,9 @@
 The effective configuration is built in one order, later layers winning:
 configs/default.yaml, then `--config FILE`, then the run's `run.yaml` overrides, then
 `-o section.key=value` options. Overrides may only name keys that exist in the defaults, so
-a typo is an error instead of a silently ignored setting.
+a typo is an error instead of a silently ignored setting. The result is checked against
+the declared types and ranges (photoagent/config_schema.py): a bad value is refused here,
+naming the layer that set it, the key, the value and what was expected.
 """
 
 from __future__ import annotations
@@ -13,8 +15,10 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from pydantic import ValidationError
 
-from photoagent.errors import InputError
+from photoagent.config_schema import ConfigSchema
+from photoagent.errors import InputError, validation_message
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "default.yaml"
 
@@ -34,16 +38,20 @@ def load_yaml(path: Path) -> dict[str, Any]:
     return data
 
 
-def merge(base: dict[str, Any], layer: dict[str, Any], source: str, prefix: str = "") -> dict:
-    """Deep-merge `layer` into a copy of `base`; every key of `layer` must exist in `base`."""
+def merge(base: dict[str, Any], layer: dict[str, Any], source: str, prefix: str = "",
+          origins: dict[str, str] | None = None) -> dict:
+    """Deep-merge `layer` into a copy of `base`; every key of `layer` must exist in `base`.
+    `origins` (dotted key -> source) records which layer set each value."""
     merged = copy.deepcopy(base)
     for key, value in layer.items():
         dotted = f"{prefix}{key}"
+        if origins is not None:
+            origins[dotted] = source
         if key not in merged:
             known = ", ".join(sorted(map(str, merged))) or "none"
             raise InputError(f"{source}: unknown config key '{dotted}' (known here: {known})")
         if isinstance(merged[key], dict) and isinstance(value, dict):
-            merged[key] = merge(merged[key], value, source, f"{dotted}.")
+            merged[key] = merge(merged[key], value, source, f"{dotted}.", origins)
         elif isinstance(merged[key], dict) and merged[key]:
             raise InputError(f"{source}: config key '{dotted}' is a section; set its keys instead")
         else:
@@ -76,9 +84,46 @@ def load_config(
 ) -> dict[str, Any]:
     """The effective configuration (see the module docstring for the order of layers)."""
     config = load_yaml(DEFAULT_CONFIG)
+    origins: dict[str, str] = {}
     if config_file is not None:
-        config = merge(config, load_yaml(config_file), str(config_file))
+        config = merge(config, load_yaml(config_file), str(config_file), origins=origins)
     for source, overrides in (("run.yaml overrides", run_overrides), ("-o", cli_overrides)):
         for text in overrides or []:
-            config = merge(config, parse_override(text), f"{source} '{text}'")
-    return config
+            config = merge(config, parse_override(text), f"{source} '{text}'", origins=origins)
+    return validate_config(config, origins)
+
+
+def validate_config(config: dict[str, Any], origins: dict[str, str]) -> dict[str, Any]:
+    """`config` with its values checked and converted to their declared types (an integer
+    given for a float becomes a float), or an InputError naming the first bad key."""
+    try:
+        checked = ConfigSchema.model_validate(config)
+    except ValidationError as e:
+        err = e.errors()[0]
+        dotted = _declared_key(err["loc"])
+        message = validation_message(err, f"config key '{dotted}'")
+        raise InputError(f"{_origin(dotted, origins)}: {message}") from None
+    return checked.model_dump(by_alias=True)
+
+
+def _declared_key(loc: tuple[Any, ...]) -> str:
+    """The dotted config key of a pydantic error location, without list indices or the
+    union branch names pydantic adds ('int', 'literal[...]', 'list[...]')."""
+    parts: list[str] = []
+    for part in loc:
+        if isinstance(part, int):
+            parts[-1] += f"[{part}]"
+        elif "[" in part or part in {"int", "float", "str", "bool", "function-after"}:
+            continue
+        else:
+            parts.append(part)
+    return ".".join(parts)
+
+
+def _origin(dotted: str, origins: dict[str, str]) -> str:
+    key = dotted.split("[", 1)[0]
+    while key:
+        if key in origins:
+            return origins[key]
+        key = key.rpartition(".")[0]
+    return str(DEFAULT_CONFIG)

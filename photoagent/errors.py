@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 
 class PhotoAgentError(Exception):
     """Base class; `exit_code` is what the CLI exits with."""
@@ -18,6 +20,10 @@ class InputError(PhotoAgentError):
 
 class StaleArtifact(InputError):
     """An artifact whose recorded input no longer matches the file on disk."""
+
+
+class CorruptOutput(InputError):
+    """A file a stage wrote no longer has the sha256 its artifact recorded."""
 
 
 class NotImplementedStage(PhotoAgentError):
@@ -42,3 +48,17 @@ class LMMError(PhotoAgentError):
     """The model refused, or gave no valid answer within the allowed attempts."""
 
     exit_code = 5
+
+
+def validation_message(err: dict[str, Any], what: str) -> str:
+    """One pydantic error as "<what> is <value>: expected <...>", where `what` names the
+    field or config key; the value is left out for a mapping (the error is about it whole).
+    """
+    message = str(err["msg"]).removeprefix("Value error, ")
+    if message.startswith("Input should be "):
+        wanted = message.removeprefix("Input should be ")
+        message = "expected " + ("a value " if wanted.startswith(("greater", "less")) else ""
+                                 ) + wanted
+    value = err.get("input")
+    shown = ":" if isinstance(value, dict) else f" is {value!r}:"
+    return f"{what}{shown} {message}"

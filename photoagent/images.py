@@ -16,14 +16,22 @@ def write_rgb(path: Path, rgb: np.ndarray) -> None:
         raise OSError(f"{path}: could not write the image")
 
 
-def read_rgb(path: Path) -> np.ndarray:
-    """[H, W, 3] uint8 RGB."""
+def read_rgb(path: Path, size: tuple[int, int] | None = None) -> np.ndarray:
+    """[H, W, 3] uint8 RGB; with `size` (width, height, from the intrinsics the image is
+    recorded with) an image of another size is an error, never stretched to fit."""
     import cv2
 
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
         raise InputError(f"{path}: not a readable image")
+    _check_size(path, bgr, size)
     return bgr[..., ::-1].copy()
+
+
+def _check_size(path: Path, image: np.ndarray, size: tuple[int, int] | None) -> None:
+    if size is not None and (image.shape[1], image.shape[0]) != tuple(size):
+        raise InputError(f"{path}: {image.shape[1]}x{image.shape[0]} pixels, but the capture's "
+                         f"intrinsics (capture.json field 'intrinsics') are {size[0]}x{size[1]}")
 
 
 def depth_to_png(depth_m: np.ndarray) -> np.ndarray:
@@ -39,11 +47,12 @@ def write_depth(path: Path, depth_m: np.ndarray) -> None:
         raise OSError(f"{path}: could not write the depth image")
 
 
-def read_depth(path: Path) -> np.ndarray:
-    """uint16 millimetres to metres [H, W] float32; 0 where unknown."""
+def read_depth(path: Path, size: tuple[int, int] | None = None) -> np.ndarray:
+    """uint16 millimetres to metres [H, W] float32; 0 where unknown. `size` as read_rgb's."""
     import cv2
 
     mm = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if mm is None or mm.dtype != np.uint16 or mm.ndim != 2:
         raise InputError(f"{path}: expected a single-channel uint16 depth PNG in millimetres")
+    _check_size(path, mm, size)
     return mm.astype(np.float32) / 1000.0

@@ -1,6 +1,7 @@
 """The run-directory contract (DESIGN.md §2): schema-versioned JSON artifacts that record
-the sha256 of every input, atomic writes, refusal of missing / corrupt / foreign / stale
-inputs with a one-line message, per-stage locks and stage folders replaced atomically.
+the sha256 of every input and of every file the stage wrote, atomic writes, refusal of
+missing / corrupt / foreign / stale inputs with a one-line message, per-stage locks and
+stage folders replaced atomically.
 
 A run directory holds `run.yaml` and one folder per stage; an artifact's `inputs` map
 either a file path relative to the run directory, or `run.yaml#field` for one field of
@@ -20,12 +21,19 @@ import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, ClassVar, TypeVar
+from typing import Annotated, Any, ClassVar, TypeVar
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from photoagent.errors import InputError, StageBusy, StaleArtifact
+from photoagent.errors import (
+    CorruptOutput,
+    InputError,
+    PhotoAgentError,
+    StageBusy,
+    StaleArtifact,
+    validation_message,
+)
 
 RUN_SPEC = "run.yaml"
 _A = TypeVar("_A", bound="Artifact")
@@ -55,12 +63,30 @@ def atomic_write_text(path: Path, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
+_DIGESTS: dict[tuple[str, int, int, int], str] = {}
+
+
 def sha256_file(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+    """The file's sha256; remembered for the process while its inode, size and mtime stay,
+    since one command checks the same inputs up the chain several times."""
+    st = os.stat(path)
+    key = (str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
+    if key not in _DIGESTS:
+        digest = hashlib.sha256()
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
+        _DIGESTS[key] = digest.hexdigest()
+    return _DIGESTS[key]
+
+
+def output_digests(run_dir: Path, folder: Path, artifact_name: str) -> dict[str, str]:
+    """sha256 of every file in a stage's output `folder` but its artifact, keyed by the
+    path it will have once the folder is the stage's (`<stage>/...`, relative to run_dir)."""
+    stage = Path(artifact_name).parent
+    return {str(stage / p.relative_to(folder)): sha256_file(p)
+            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != Path(
+                artifact_name).name}
 
 
 # --------------------------------------------------------------------- run.yaml
@@ -71,7 +97,7 @@ class RunSpec(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    instruction: str | None = None
+    instruction: Annotated[str, Field(pattern=r"\S")] | None = None  # says something
     scene: str | None = None  # a scene name in data/scenes/ or a path to a scene YAML
     source: str | None = None  # capture source when not simulated: folder, realsense, opencv
     seed: int = 0
@@ -108,7 +134,7 @@ class Artifact(BaseModel):
     """Base of every stage's JSON artifact. Subclasses set STAGE, FILE and VERSION and
     declare the fields of DESIGN.md §2; the runner fills the common fields below."""
 
-    model_config = ConfigDict(extra="allow", populate_by_name=True)
+    model_config = ConfigDict(extra="allow", populate_by_name=True, allow_inf_nan=False)
 
     STAGE: ClassVar[str]  # the stage that makes this artifact
     FILE: ClassVar[str]  # its path relative to the run directory
@@ -117,6 +143,7 @@ class Artifact(BaseModel):
 
     schema_id: str = Field("", alias="schema")
     inputs: dict[str, str] = Field(default_factory=dict)  # input -> sha256
+    outputs: dict[str, str] = Field(default_factory=dict)  # file the stage wrote -> sha256
     config: dict[str, Any] = Field(default_factory=dict)  # the stage's effective config
     versions: dict[str, str] = Field(default_factory=dict)
     started: str = ""  # ISO 8601, UTC
@@ -187,6 +214,7 @@ def load_artifact(run_dir: Path, cls: type[_A], check_inputs: bool = True) -> _A
         raise InputError(f"{path}: {_first_error(e)}; {hint}") from None
     if not check_inputs:
         return artifact
+    verify_outputs(run_dir, artifact)
     for key, recorded in artifact.inputs.items():
         current = input_digest(run_dir, key)
         if current != recorded:
@@ -201,12 +229,23 @@ def load_artifact(run_dir: Path, cls: type[_A], check_inputs: bool = True) -> _A
     return artifact
 
 
+def verify_outputs(run_dir: Path, artifact: Artifact) -> None:
+    """CorruptOutput naming the first file the artifact's stage wrote that is gone or no
+    longer has the sha256 recorded when it was written."""
+    redo = f"redo it with `photoagent {artifact.STAGE} {run_dir} --force`"
+    for rel_path, recorded in artifact.outputs.items():
+        path = run_dir / rel_path
+        if not path.is_file():
+            raise CorruptOutput(f"{path}: missing, though {artifact.FILE} records it; {redo}")
+        if sha256_file(path) != recorded:
+            raise CorruptOutput(f"{path}: corrupt (its sha256 differs from the one "
+                                f"{artifact.FILE} recorded when it was written); {redo}")
+
+
 def _first_error(e: ValidationError) -> str:
     err = e.errors()[0]
     field = ".".join(str(p) for p in err["loc"]) or "(top level)"
-    return f"field '{field}': {err['msg']}" + (
-        f" (got {err['input']!r})" if not isinstance(err.get("input"), (dict, list)) else ""
-    )
+    return validation_message(err, f"field '{field}'")
 
 
 class StageInputs:
@@ -284,11 +323,13 @@ def stage_lock(run_dir: Path, stage: str) -> Iterator[None]:
 @contextlib.contextmanager
 def staged_folder(run_dir: Path, stage: str) -> Iterator[Path]:
     """Yield an empty folder for a stage's outputs; on success it replaces the stage's
-    folder, on any error (or Ctrl-C) it is removed and the previous folder stays as it was.
-    Call inside `stage_lock`."""
+    folder. On any error (or Ctrl-C) the previous folder stays as it was and the attempt's
+    files (LMM records, say) are kept in `.<stage>.failed`, where an error's message that
+    named them now points. Call inside `stage_lock`."""
     final = run_dir / stage
     partial = run_dir / f".{stage}.partial"
     previous = run_dir / f".{stage}.previous"
+    failed = run_dir / f".{stage}.failed"
     if previous.exists() and not final.exists():  # a swap was cut between its two renames
         previous.rename(final)
     shutil.rmtree(partial, ignore_errors=True)
@@ -296,8 +337,11 @@ def staged_folder(run_dir: Path, stage: str) -> Iterator[Path]:
     partial.mkdir(parents=True)
     try:
         yield partial
-    except BaseException:
-        shutil.rmtree(partial, ignore_errors=True)
+    except BaseException as e:
+        shutil.rmtree(failed, ignore_errors=True)
+        partial.rename(failed)
+        if isinstance(e, PhotoAgentError) and e.args:
+            e.args = (str(e.args[0]).replace(str(partial), str(failed)), *e.args[1:])
         raise
     if final.exists():
         final.rename(previous)

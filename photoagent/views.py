@@ -1,16 +1,21 @@
 """The captured views as later stages see them: each view's pose (from the capture, or as
-reconstruct estimated it), the reference view, and where the capture was aimed."""
+reconstruct estimated it), the reference view, where the capture was aimed, and where
+the last view left the simulated arm."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from photoagent.artifacts import CaptureArtifact, ReconstructArtifact
 from photoagent.geometry import Intrinsics, camera_center, optical_axes_convergence
 from photoagent.rundir import StageInputs
+
+if TYPE_CHECKING:
+    from photoagent.robots.sim import SimStart
 
 
 @dataclass(frozen=True)
@@ -37,12 +42,13 @@ def capture_views(capture: CaptureArtifact, world: ReconstructArtifact | None) -
     """The views with the poses the world model was built with."""
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
     poses = [None if f.T_world_cam is None else np.array(f.T_world_cam) for f in capture.frames]
-    estimated = world.model_extra.get("estimated_poses") if world is not None else None
+    estimated = world.estimated_poses if world is not None else None
     if estimated:
         poses = [np.array(estimated[str(i)]) if str(i) in estimated else None
                  for i in range(len(capture.frames))]
-        K = Intrinsics.from_json(world.model_extra["estimated_intrinsics"])
-    reference = int(capture.model_extra.get("reference_view") or 0)
+        if world.estimated_intrinsics is not None:
+            K = Intrinsics.from_json(world.estimated_intrinsics.model_dump())
+    reference = capture.reference_view
     if poses[reference] is None:
         reference = next(i for i, T in enumerate(poses) if T is not None)
     return CaptureViews(K, poses, reference)
@@ -55,10 +61,10 @@ def load_depth_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: C
     from photoagent.images import read_depth, read_rgb
     from photoagent.perception.detect import View
 
-    frames = capture.frames
-    if all(f.depth is not None for f in frames) and not world.model_extra.get("estimated_poses"):
-        views = {i: View(read_rgb(inputs.file(frames[i].rgb)),
-                         read_depth(inputs.file(frames[i].depth)), cv.poses[i])
+    frames, size = capture.frames, capture.intrinsics.size
+    if all(f.depth is not None for f in frames) and not world.estimated_poses:
+        views = {i: View(read_rgb(inputs.file(frames[i].rgb), size),
+                         read_depth(inputs.file(frames[i].depth), size), cv.poses[i])
                  for i in cv.registered}
         return views, cv.intrinsics, "capture"
     import cv2
@@ -72,7 +78,20 @@ def load_depth_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: C
     for i in cv.registered:
         out = model.render(cv.poses[i], K)
         depth = np.where(out.alpha > 0.7, out.depth, 0.0).astype(np.float32)
-        rgb = cv2.resize(read_rgb(inputs.file(frames[i].rgb)), (width, height),
+        rgb = cv2.resize(read_rgb(inputs.file(frames[i].rgb), size), (width, height),
                          interpolation=cv2.INTER_AREA)
         views[i] = View(rgb, depth, cv.poses[i])
     return views, K, "world model"
+
+
+def sim_arm_start(capture: CaptureArtifact) -> SimStart | None:
+    """Where the sim driver's arm starts (photoagent/robots/sim.py): the capture's scene,
+    and the base and joints of its last view; None when the capture is not simulated."""
+    from photoagent.robots.sim import SimStart
+
+    if capture.source != "sim":
+        return None
+    last = capture.model_extra["views"][-1]
+    return SimStart(capture.scene, int(capture.model_extra.get("seed", 0)),
+                    np.array([last["base"][0], last["base"][1], math.radians(last["base"][2])]),
+                    np.array(last["joints"]))

@@ -14,13 +14,18 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
 from photoagent.artifacts import PIPELINE_ARTIFACTS
 from photoagent.config import load_config
-from photoagent.errors import InputError, NotImplementedStage, PhotoAgentError, StaleArtifact
+from photoagent.errors import (
+    CorruptOutput,
+    InputError,
+    NotImplementedStage,
+    StaleArtifact,
+)
 from photoagent.rundir import RUN_SPEC, RunSpec, load_artifact, load_run_spec, save_run_spec
+from stages.guard import console, err_console, guarded, options
 from stages.registry import (
     PIPELINE,
     effective_config,
@@ -37,9 +42,6 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     help="PhotoAgent: tell a robot what photo you want; it plans, checks and takes it.",
 )
-console = Console()
-err_console = Console(stderr=True, soft_wrap=True)
-_state = {"debug": False}
 
 RunArg = Annotated[Path, typer.Argument(help="The run directory, e.g. runs/run01.")]
 ConfigOpt = Annotated[
@@ -62,30 +64,14 @@ SeedOpt = Annotated[int | None, typer.Option(help="Scene variant seed.")]
 def _main(
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks on errors.")] = False,
 ) -> None:
-    _state["debug"] = debug
+    options["debug"] = debug
 
 
-def guarded(fn: Callable[[], None]) -> None:
-    """Run a command body; errors become one line on stderr and an exit code."""
-    try:
-        fn()
-    except PhotoAgentError as e:
-        if _state["debug"]:
-            err_console.print_exception()
-        err_console.print(f"[bold red]error:[/] {e}", highlight=False)
-        raise typer.Exit(e.exit_code) from None
-    except KeyboardInterrupt:
-        err_console.print("[bold red]interrupted[/]: earlier artifacts are left as they were")
-        raise typer.Exit(130) from None
-    except Exception as e:
-        if _state["debug"]:
-            err_console.print_exception()
-            raise typer.Exit(1) from None
-        err_console.print(
-            f"[bold red]error:[/] {type(e).__name__}: {e} (rerun with --debug for the traceback)",
-            highlight=False,
-        )
-        raise typer.Exit(1) from None
+def require_words(instruction: str | None) -> None:
+    """An instruction given on the command line must say something."""
+    if instruction is not None and not instruction.strip():
+        raise InputError("--instruction: empty; say what photo you want, e.g. "
+                         "--instruction 'Give the teddy bear a close-up shot.'")
 
 
 def update_run_spec(
@@ -94,11 +80,14 @@ def update_run_spec(
     source: str | None = None,
     instruction: str | None = None,
     seed: int | None = None,
+    create_default: bool = False,
 ) -> RunSpec:
     """Create run.yaml or update the given fields; it is rewritten only when it changes, so
-    Make does not see it as newer for nothing. A new run without a scene or a source gets
-    the embedded default (config `run:`); a new sim run without an instruction gets its
-    scene's."""
+    Make does not see it as newer for nothing. A new run is made only when the command says
+    what it is about (a scene, a source or an instruction) or, with `create_default`
+    (`photoagent init`), as the embedded default (config `run:`); a new sim run without an
+    instruction gets its scene's. An empty instruction is an error."""
+    require_words(instruction)
     given = {
         k: v
         for k, v in dict(scene=scene, source=source, instruction=instruction, seed=seed).items()
@@ -108,6 +97,11 @@ def update_run_spec(
         spec = load_run_spec(run_dir)
         updated = spec.model_copy(update=given)
     else:
+        if not (create_default or scene or source or instruction):
+            raise InputError(
+                f"{run_dir}: no such run ({run_dir / RUN_SPEC} does not exist); create it with "
+                f"`photoagent init {run_dir}` (the embedded default) or give --scene, "
+                "--source or --instruction")
         spec = None
         base: dict[str, Any] = {}
         if scene is None and source is None:
@@ -136,7 +130,7 @@ def init(
     """Create or update a run's run.yaml; -o overrides are stored in it for every stage."""
 
     def body() -> None:
-        spec = update_run_spec(run, scene, source, instruction, seed)
+        spec = update_run_spec(run, scene, source, instruction, seed, create_default=True)
         if override:
             keys = {text.partition("=")[0] for text in override}
             kept = [text for text in spec.overrides if text.partition("=")[0] not in keys]
@@ -152,7 +146,7 @@ def init(
 def _run_one(name: str, run: Path, config_file: Path | None, overrides: list[str], force: bool):
     stage = get_stage(name)
     config = stage_config(run, config_file, overrides)
-    ran = run_stage(stage, run, config, force=force)
+    ran = run_stage(stage, run, config, force=force, on_rerun=_say_why_rerun)
     artifact = load_artifact(run, stage.artifact)
     verb = "done" if ran else "up to date"
     figure = artifact.key_figure()
@@ -161,6 +155,10 @@ def _run_one(name: str, run: Path, config_file: Path | None, overrides: list[str
         + (f" ({figure})" if figure else ""),
         highlight=False,
     )
+
+
+def _say_why_rerun(reason: str) -> None:
+    err_console.print(f"[yellow]rerunning[/]: {reason}", highlight=False)
 
 
 def _stage_command(name: str) -> Callable[..., None]:
@@ -179,6 +177,7 @@ def _stage_command(name: str) -> Callable[..., None]:
             nonlocal instruction
             overrides = [*(override or []), *_flag_overrides(name, ctx.args)]
             own_flags = dict(get_stage(name).flags) if is_implemented(name) else {}
+            require_words(instruction)
             if instruction is not None and "--instruction" in own_flags:
                 # This stage takes the instruction for itself, leaving run.yaml (and the
                 # stages that read it) as they are.
@@ -345,7 +344,8 @@ def status(run: RunArg, config: ConfigOpt = None, override: OverrideOpt = None) 
     guarded(body)
 
 
-_STATE_STYLE = {"done": "green", "stale": "yellow", "missing": "red", "invalid": "red"}
+_STATE_STYLE = {"done": "green", "stale": "yellow", "missing": "red", "invalid": "red",
+                "corrupt": "red"}
 
 
 def _stage_state(name: str, run: Path, config: dict[str, Any]) -> tuple[str, str, str]:
@@ -362,6 +362,8 @@ def _stage_state(name: str, run: Path, config: dict[str, Any]) -> tuple[str, str
     except StaleArtifact:
         artifact = load_artifact(run, cls, check_inputs=False)
         state = "stale"
+    except CorruptOutput as e:
+        return "[red]corrupt[/]", "", str(e)
     except InputError as e:
         return f"[red]invalid[/]{note}", "", str(e).split(": ", 1)[-1]
     style = _STATE_STYLE[state]

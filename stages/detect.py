@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 from typing import Any
 
@@ -31,8 +30,10 @@ FOLDER = "detect"
 
 
 def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> DetectionsArtifact:
+    from photoagent.images import write_rgb
     from photoagent.perception import detect as d
-    from photoagent.reasoning.vocabulary import object_mentions, same_object
+    from photoagent.perception.overlay import draw_overlay
+    from photoagent.vocabulary import object_mentions, part_of_found, same_object
 
     dc = conf["detect"]
     capture = inputs.artifact(CaptureArtifact)
@@ -75,11 +76,12 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
         subject.source = "assumed"
     unseen: list[str] = []
     if backend != "geometric":
-        missing = [n for n in nouns if not any(same_object(o.label, n) for o in objects)]
-        unseen = [n for n in missing if _inside_found(instruction, n, objects)]
+        labels = [o.label for o in objects]
+        missing = [n for n in nouns if not any(same_object(label, n) for label in labels)]
+        unseen = [n for n in missing if part_of_found(instruction, n, labels)]
         missing = [n for n in missing if n not in unseen]
         if missing:
-            found = ", ".join(sorted({o.label for o in objects}))
+            found = ", ".join(sorted(set(labels)))
             raise InputError(f"run.yaml: the instruction {instruction!r} names "
                              f"{', '.join(repr(m) for m in missing)}, but the {backend} "
                              f"backend found only: {found}")
@@ -90,8 +92,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
         d.attach_faces(objects, faces, views, K)
     reference = cv.reference
     records = d.to_records(objects, cv.poses[reference], K)
-    _write_overlay(output_dir / "overlay.png", views[reference].rgb, records, objects,
-                   reference, cv.poses[reference], K)
+    write_rgb(output_dir / "overlay.png", draw_overlay(views[reference].rgb, records, objects,
+                                                      reference, cv.poses[reference], K))
     return DetectionsArtifact(
         view=reference, objects=records, backend=backend, depth_source=depth_source,
         focus_world=[round(float(v), 4) for v in focus],
@@ -109,31 +111,6 @@ def _in_world_units(conf: dict[str, Any], world: ReconstructArtifact, distance: 
         return conf
     lengths = ("voxel", "plane_distance", "cluster_eps")
     return {k: v * distance if k in lengths else v for k, v in conf.items()}
-
-
-_WITHIN = re.compile(r"\s+(?:of|in|inside|within)\s+(?:the\s+|a\s+|an\s+|its\s+)?")
-
-
-def _inside_found(instruction: str, noun: str, objects: list) -> bool:
-    """Whether the instruction names `noun` as part or content of an object that was
-    found ("the contents of the box", "the box's contents"): unseen from the capture,
-    but the planner can frame the found one."""
-    from photoagent.reasoning.vocabulary import object_mentions, same_object
-
-    mentions = object_mentions(instruction)
-    found = [(start, words) for start, words, n in mentions
-             if any(same_object(o.label, n) for o in objects)]
-    lowered = instruction.lower()
-    for start, words, n in mentions:
-        if n != noun:
-            continue
-        end = start + len(words)
-        after = _WITHIN.match(lowered, end)
-        if after and any(s == after.end() for s, _ in found):
-            return True
-        if any(lowered[s + len(w):start] in ("'s ", "’s ") for s, w in found):
-            return True
-    return False
 
 
 def _backend(dc: dict[str, Any], capture: CaptureArtifact) -> str:
@@ -172,49 +149,6 @@ def _sim_observations(capture: CaptureArtifact, inputs: StageInputs, frames: lis
                 view=frame, label=obj["label"], score=1.0, mask=instance == obj["index"],
                 track=obj["index"], facing_yaw=None if facing is None else math.radians(facing)))
     return observations
-
-
-def _write_overlay(path: Path, rgb: np.ndarray, records: list[dict[str, Any]], objects,
-                   reference: int, T: np.ndarray, K: Intrinsics) -> None:
-    """The reference view with each object's box and label, its 3D centre reprojected
-    (a ring), faces, and facing arrows; `records` are the `objects`, in order."""
-    import cv2
-
-    from photoagent.geometry import project
-    from photoagent.images import write_rgb
-
-    image = np.ascontiguousarray(rgb).copy()
-    h, w = image.shape[:2]
-    scale = max(1.0, 640 / w)
-    image = cv2.resize(image, (round(w * scale), round(h * scale)))
-    h, w = image.shape[:2]
-    palette = [(230, 25, 75), (60, 180, 75), (0, 130, 200), (245, 130, 48), (145, 30, 180),
-               (70, 240, 240), (240, 50, 230), (210, 245, 60), (250, 190, 190), (0, 128, 128)]
-    for n, (record, obj) in enumerate(zip(records, objects, strict=True)):
-        if not record["in_reference_view"]:
-            continue
-        color = palette[n % len(palette)]
-        x0, y0, x1, y1 = (np.array(record["bbox_xyxy"]) * [w, h, w, h]).astype(int)
-        cv2.rectangle(image, (x0, y0), (x1, y1), color, 3 if record["likely_subject"] else 1)
-        text = f"{record['id']} ({record['label_source']})"
-        cv2.putText(image, text, (x0 + 2, max(14, y0 - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
-                    (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(image, text, (x0 + 2, max(14, y0 - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
-                    color, 1, cv2.LINE_AA)
-        cu, cv_ = (np.array(record["center_uv"]) * [w, h]).astype(int)
-        cv2.circle(image, (cu, cv_), 6, color, 2)
-        if obj.facing_yaw is not None:
-            tip = obj.box.center + 0.25 * np.array([math.cos(obj.facing_yaw),
-                                                    math.sin(obj.facing_yaw), 0.0])
-            uv, z = project(tip, T, K)
-            if z[0] > 0:
-                tu, tv = (uv[0] * scale).astype(int)
-                cv2.arrowedLine(image, (cu, cv_), (int(tu), int(tv)), color, 2, tipLength=0.25)
-        for view, face in obj.faces:
-            if view == reference:
-                fx0, fy0, fx1, fy1 = (np.array(face.box_px) * scale).astype(int)
-                cv2.rectangle(image, (fx0, fy0), (fx1, fy1), (255, 255, 255), 2)
-    write_rgb(path, image)
 
 
 STAGE = register(Stage(

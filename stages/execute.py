@@ -34,21 +34,25 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
     from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
     from photoagent.robots.safety import rotation_deg as turned
     from photoagent.sources import grab_photo
+    from photoagent.views import sim_arm_start
     from photoagent.world.gaussians import read_points
 
     ec = conf["execute"]
     capture = inputs.artifact(CaptureArtifact)
-    inputs.artifact(ReconstructArtifact)
+    world = inputs.artifact(ReconstructArtifact)
     reflected = inputs.artifact(ReflectArtifact)
-    name = driver_name(ec["driver"], capture, "execute.driver")
+    sim_start = sim_arm_start(capture)
+    name = driver_name(ec["driver"], sim_start is not None, "execute.driver")
     if name is None:
         raise InputError("config execute.driver: this capture is not simulated; name the arm "
                          "(ur, xarm or rosbridge), set up in config section arm")
     T_target = np.array(reflected.T_star)
-    points = read_points(inputs.file("reconstruct/points.ply"))
+    points_file = inputs.file(world.points)
+    points = read_points(points_file)
     shutil.copyfile(inputs.file(capture.frames[0].rgb), output_dir / "baseline.png")
 
-    robot = open_robot(name, conf, capture)
+    robot = open_robot(name, conf, sim_start)
+    clearance = SceneClearance(points, robot.T_flange_cam, str(points_file))
     if robot.hardware and ec["camera"]:
         robot.grab = lambda: grab_photo(ec["camera"], conf)
     dry_run = robot.hardware and not ec["confirmed"]
@@ -57,8 +61,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
     with robot:
         timing["connect_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        motion = check_motion(robot, T_target, Limits.from_config(ec["safety"]),
-                              SceneClearance(points, robot.T_flange_cam))
+        motion = check_motion(robot, T_target, Limits.from_config(ec["safety"]), clearance)
         timing["check_s"] = time.perf_counter() - t
         record: dict[str, Any] = {
             "start": motion.start.tolist(), "waypoints": motion.checks,

@@ -46,8 +46,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
         raise InputError(f"{inputs.run_dir / 'run.yaml'}: field 'instruction' is empty; give "
                          "--instruction TEXT or `photoagent init RUN --instruction TEXT`")
     views = capture_views(capture, world)
-    supports = tuple(p["height"] for p in detections.model_extra.get("planes", [])
-                     if p.get("horizontal"))
+    supports = tuple(p.height for p in detections.planes if p.horizontal)
     scene = PlannerScene(detections.objects, views.intrinsics, views.poses[detections.view],
                          conf["solve"]["servo"], support_heights=supports)
     reference, composition, reference_png = None, None, None

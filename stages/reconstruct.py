@@ -9,7 +9,7 @@ cloud), heldout.png (the held-out view rendered beside the capture) and reconstr
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -18,9 +18,6 @@ from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics
 from photoagent.rundir import StageInputs
 from stages.registry import Stage, register
-
-if TYPE_CHECKING:
-    import torch
 
 FOLDER = "reconstruct"
 
@@ -39,7 +36,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         nearest_neighbour_distance,
         resized,
     )
-    from photoagent.world.train import View, train
+    from photoagent.world.train import View, background_color, train
 
     rc = conf["reconstruct"]
     t0 = time.perf_counter()
@@ -103,8 +100,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
                        progress=lambda loss: advance())
     train_seconds = time.perf_counter() - t_train
     write_ply(output_dir / "gaussians.ply", result.gaussians)
-    measured = evaluate_heldout(result.gaussians, views[heldout], K, background, output_dir,
-                                training)
+    measured = _check_heldout(result.gaussians, views[heldout], K, background, training,
+                              output_dir)
     return ReconstructArtifact(
         num_gaussians=len(result.gaussians),
         heldout={**measured, "views": [registered[heldout]]},
@@ -126,62 +123,22 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     )
 
 
-def evaluate_heldout(gaussians, view, K: Intrinsics, background, output_dir: Path,
-                     training: list) -> dict[str, Any]:
-    """PSNR and SSIM of the world model at a held-out view, at the intrinsics `K` of
-    the view and of the `training` views (the `HeldOut` fields but `views`); writes
-    heldout.png (render | capture).
-
-    When the held-out view and the `training` views have depth, PSNR is also
-    measured over the pixels some training view saw (`psnr_covisible`, the masked PSNR
-    of sparse-view evaluation): what a view uncovers that no capture saw, no
-    reconstruction can know."""
-    import torch
-
+def _check_heldout(gaussians, view, K: Intrinsics, background, training: list,
+                   output_dir: Path) -> dict[str, float]:
+    """The held-out figures (photoagent/world/heldout.py); writes heldout.png."""
     from photoagent.images import write_rgb
-    from photoagent.world.rasterize import render
-    from photoagent.world.train import psnr, ssim
+    from photoagent.world.heldout import check_heldout
 
-    truth = torch.from_numpy(view.rgb).float() / 255
-    with torch.no_grad():
-        predicted = render(gaussians, view.T_world_cam, K, background).rgb.clamp(0, 1)
-    side_by_side = np.hstack([predicted.numpy(), truth.numpy()])
-    write_rgb(output_dir / "heldout.png", (side_by_side * 255).round().astype(np.uint8))
-    result = {"psnr": psnr(predicted, truth), "ssim": float(ssim(predicted, truth))}
-    if view.depth is not None and all(v.depth is not None for v in training):
-        seen = covisible(view, training, K)
-        result["covisible"] = round(float(seen.mean()), 4)
-        if seen.any():
-            mask = torch.from_numpy(seen)
-            result["psnr_covisible"] = psnr(predicted[mask], truth[mask])
-    return result
-
-
-def covisible(view, others: list, K: Intrinsics, tolerance: float = 0.02) -> np.ndarray:
-    """[H, W]: True where the surface `view` sees (its depth) is seen by one of the
-    `others` too: it projects inside that view at the depth measured there, within
-    `tolerance` of the depth. All views are at the intrinsics `K`."""
-    from photoagent.geometry import backproject, project
-
-    depth = view.depth
-    v, u = np.mgrid[0:K.height, 0:K.width]
-    points = backproject(np.stack([u.ravel(), v.ravel()], axis=1), depth.ravel(),
-                         view.T_world_cam, K)
-    seen = np.zeros(len(points), dtype=bool)
-    for other in others:
-        uv, z = project(points, other.T_world_cam, K)
-        iu, iv = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
-        inside = (z > 0) & (iu >= 0) & (iv >= 0) & (iu < K.width) & (iv < K.height)
-        measured = np.zeros(len(points))
-        measured[inside] = other.depth[iv[inside], iu[inside]]
-        seen |= inside & (np.abs(measured - z) <= tolerance * z)
-    return (seen & (depth.ravel() > 0)).reshape(K.height, K.width)
+    checked = check_heldout(gaussians, view, K, background, training)
+    write_rgb(output_dir / "heldout.png", checked.side_by_side)
+    return checked.metrics
 
 
 def _import(ply: Path, views: list, heldout: int, K: Intrinsics, rc: dict[str, Any],
             inputs: StageInputs, output_dir: Path) -> ReconstructArtifact:
     """Take a 3DGS PLY another tool made as the world model, checked against the capture."""
     from photoagent.world.gaussians import read_ply, write_ply
+    from photoagent.world.train import background_color
 
     ply = ply.expanduser().resolve()
     if not ply.exists():
@@ -191,8 +148,7 @@ def _import(ply: Path, views: list, heldout: int, K: Intrinsics, rc: dict[str, A
     write_ply(output_dir / "gaussians.ply", gaussians)
     training = [v for i, v in enumerate(views) if i != heldout]
     background = background_color(rc["background"], training)
-    measured = evaluate_heldout(gaussians, views[heldout], K, background, output_dir,
-                                training)
+    measured = _check_heldout(gaussians, views[heldout], K, background, training, output_dir)
     return ReconstructArtifact(
         num_gaussians=len(gaussians),
         heldout={**measured, "views": [heldout]},
@@ -204,18 +160,6 @@ def _import(ply: Path, views: list, heldout: int, K: Intrinsics, rc: dict[str, A
         gaussians=f"{FOLDER}/gaussians.ply",
         heldout_image=f"{FOLDER}/heldout.png",
     )
-
-
-def background_color(choice: str | list[float], views: list) -> torch.Tensor:
-    """What the world model shows where it has no Gaussians: an RGB triple, or `mean`,
-    the mean colour of the training images (unseen surfaces of a room look more like its
-    average than like white or black, and the held-out metrics are fairer for it)."""
-    import torch
-
-    if choice == "mean":
-        means = [v.rgb.reshape(-1, 3).mean(axis=0) / 255.0 for v in views]
-        return torch.tensor(np.mean(means, axis=0), dtype=torch.float32)
-    return torch.tensor(choice, dtype=torch.float32)
 
 
 def _triangulate(image_dir: Path, names: list[str], views: list, K: Intrinsics):

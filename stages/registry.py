@@ -12,6 +12,7 @@ open3d) inside `main`, so `photoagent --help` stays instant.
 from __future__ import annotations
 
 import importlib
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,13 +22,14 @@ from typing import Any
 
 from photoagent.artifacts import PIPELINE_ARTIFACTS
 from photoagent.config import load_config
-from photoagent.errors import InputError, NotImplementedStage
+from photoagent.errors import CorruptOutput, InputError, NotImplementedStage
 from photoagent.rundir import (
     Artifact,
     StageInputs,
     atomic_write_text,
     load_artifact,
     load_run_spec,
+    output_digests,
     software_versions,
     stage_lock,
     staged_folder,
@@ -102,22 +104,37 @@ def stage_config(
     return load_config(config_file, load_run_spec(run_dir).overrides, cli_overrides)
 
 
-def is_up_to_date(stage: Stage, run_dir: Path, config: dict[str, Any]) -> bool:
-    """True when the artifact exists, is valid and fresh, and was made with this config."""
+def out_of_date(stage: Stage, run_dir: Path, config: dict[str, Any]) -> InputError | None:
+    """Why the stage must run: its artifact is missing, invalid, stale, one of its files is
+    corrupt (CorruptOutput), or it was made with another config; None when up to date."""
     try:
         artifact = load_artifact(run_dir, stage.artifact)
-    except InputError:
-        return False
-    return artifact.config == effective_config(stage, config)
+    except InputError as e:
+        return e
+    if artifact.config != effective_config(stage, config):
+        return InputError(f"{run_dir / stage.artifact.FILE}: made with another config")
+    return None
 
 
-def run_stage(stage: Stage, run_dir: Path, config: dict[str, Any], force: bool = False) -> bool:
-    """Run one stage under the contract; returns False when it was up to date and skipped."""
+def run_stage(stage: Stage, run_dir: Path, config: dict[str, Any], force: bool = False,
+              on_rerun: Callable[[str], None] | None = None) -> bool:
+    """Run one stage under the contract; returns False when it was up to date and skipped.
+    `on_rerun` hears which file of the previous run is corrupt, before it is remade. A run
+    directory that cannot be written still answers when the stage is up to date."""
+    if not force and not _writable(run_dir):
+        reason = out_of_date(stage, run_dir, config)
+        if reason is None:
+            return False
+        raise InputError(f"{run_dir}: cannot be written, and stage '{stage.name}' must run "
+                         f"({reason})")
     with stage_lock(run_dir, stage.name):
         artifact_path = run_dir / stage.artifact.FILE
-        if not force and is_up_to_date(stage, run_dir, config):
+        reason = None if force else out_of_date(stage, run_dir, config)
+        if not force and reason is None:
             artifact_path.touch()  # so Make sees the target as newer than its inputs
             return False
+        if isinstance(reason, CorruptOutput) and on_rerun is not None:
+            on_rerun(str(reason))
         inputs = StageInputs(run_dir)
         for upstream in stage.inputs:
             inputs.artifact(upstream)
@@ -131,6 +148,7 @@ def run_stage(stage: Stage, run_dir: Path, config: dict[str, Any], force: bool =
             artifact = artifact.model_copy(
                 update={
                     "inputs": dict(sorted(inputs.digests.items())),
+                    "outputs": output_digests(run_dir, output_dir, stage.artifact.FILE),
                     "config": conf,
                     "versions": software_versions(),
                     "started": started.isoformat(timespec="seconds"),
@@ -139,3 +157,15 @@ def run_stage(stage: Stage, run_dir: Path, config: dict[str, Any], force: bool =
             )
             atomic_write_text(output_dir / Path(stage.artifact.FILE).name, artifact.to_json())
         return True
+
+
+def _writable(run_dir: Path) -> bool:
+    """Whether this process can create files in the run directory (a new one counts);
+    tried, not read from the mode bits, which root and read-only mounts ignore."""
+    if not run_dir.exists():
+        return True
+    try:
+        with tempfile.TemporaryFile(dir=run_dir):
+            return True
+    except OSError:
+        return False

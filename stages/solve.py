@@ -37,7 +37,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
         spherical_from_g,
     )
     from photoagent.robots import driver_name, open_robot
-    from photoagent.views import capture_views
+    from photoagent.views import capture_views, sim_arm_start
 
     sc = conf["solve"]
     capture = inputs.artifact(CaptureArtifact)
@@ -54,11 +54,12 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     T_look, servo = pose_at(frame, x0, uv, K, sc["servo"])
     T0 = servo.T_world_cam
 
-    arm = driver_name(sc["arm"], capture, "solve.arm")
+    sim_start = sim_arm_start(capture)
+    arm = driver_name(sc["arm"], sim_start is not None, "solve.arm")
     x_star, result, reach = x0, servo, {"checked": False, "arm": None,
                                         "reason": "no arm configured (solve.arm)"}
     if arm is not None:
-        with open_robot(arm, conf, capture) as robot:
+        with open_robot(arm, conf, sim_start) as robot:
             tried = []
             for change, x in [("as solved", x0), *reachable_alternatives(
                     x0, sc["alternatives_rho_fraction"], sc["alternatives_phi_deg"],

@@ -18,9 +18,10 @@ from photoagent.artifacts import (
     Pose,
     ReconstructArtifact,
 )
-from photoagent.errors import InputError
+from photoagent.errors import InputError, validation_message
 from photoagent.geometry import Intrinsics
 from photoagent.rundir import load_artifact
+from stages.guard import console, guarded
 
 sim_app = typer.Typer(no_args_is_help=True, help="The simulated world's truth tools.")
 
@@ -41,7 +42,8 @@ def read_pose_file(path: Path) -> np.ndarray:
     try:
         return np.array(TypeAdapter(Pose).validate_python(data[field]), dtype=float)
     except ValidationError as e:
-        raise InputError(f"{path}: field '{field}': {e.errors()[0]['msg']}") from None
+        raise InputError(f"{path}: " + validation_message(e.errors()[0], f"field '{field}'")
+                         ) from None
 
 
 def sim_truth(run: Path) -> tuple[CaptureArtifact, dict[str, Any]]:
@@ -65,7 +67,6 @@ def render(
     out: Annotated[Path, typer.Option(help="PNG to write.")],
 ) -> None:
     """Render the true scene at any camera pose, with the capture's intrinsics."""
-    from stages.cli import guarded
 
     def body() -> None:
         from photoagent.images import write_rgb
@@ -88,7 +89,6 @@ def sheet(
     seed: Annotated[int, typer.Option(help="Scene variant seed.")] = 0,
 ) -> None:
     """A contact sheet of every scene's first captured view (the reference view)."""
-    from stages.cli import guarded
 
     def body() -> None:
         from photoagent.config import load_config
@@ -120,7 +120,6 @@ def evaluate(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Evaluate a camera pose against the simulated scene's ground truth."""
-    from stages.cli import console, guarded
 
     def body() -> None:
         from photoagent.sim.evaluate import evaluate_pose
@@ -181,7 +180,6 @@ def render_world(
     depth: Annotated[Path | None, typer.Option(help="Also write depth (uint16 mm PNG).")] = None,
 ) -> None:
     """Render the 3DGS world model at a pose, at the capture's resolution."""
-    from stages.cli import guarded
 
     def body() -> None:
         from photoagent.images import write_depth, write_rgb
@@ -218,6 +216,9 @@ def _spherical_pose(capture: CaptureArtifact, world: ReconstructArtifact, text: 
         rho, theta, phi = (float(v) for v in text.split(","))
     except ValueError:
         raise InputError(f"--spherical {text!r}: expected RHO,THETA_DEG,PHI_DEG") from None
+    if not (math.isfinite(theta) and 0 < rho < math.inf and -90 <= phi <= 90):
+        raise InputError(f"--spherical {text!r}: expected a distance RHO > 0 (m), a finite "
+                         "azimuth THETA_DEG and an elevation PHI_DEG in [-90, 90]")
     views = capture_views(capture, world)
     focus = views.focus()
     reference = views.poses[views.reference][:3, 3] - focus

@@ -39,5 +39,5 @@ def scenes(tmp_path_factory) -> dict[str, Path]:
     runs = {name: root / name for name in scene_names()}
     with worker_pool() as pool:
         list(pool.map(detected_run, runs.values(),
-                      [RunSpec(scene=name, instruction="") for name in runs]))
+                      [RunSpec(scene=name) for name in runs]))
     return runs

@@ -11,15 +11,17 @@ import shutil
 import numpy as np
 import pytest
 
+from photoagent import handeye
 from photoagent.artifacts import CaptureArtifact, ExecuteArtifact, ReflectArtifact
 from photoagent.config import load_config
 from photoagent.geometry import Intrinsics, look_at
 from photoagent.images import read_rgb
-from photoagent.robots import handeye, open_robot
+from photoagent.robots import open_robot
 from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion
 from photoagent.rundir import load_artifact
 from photoagent.sim.evaluate import check, evaluate_pose
 from photoagent.sim.scene import load_scene
+from photoagent.views import sim_arm_start
 from photoagent.world.gaussians import read_points
 from stages.registry import get_stage, run_stage
 from tests.test_robots import fake_rtde
@@ -75,7 +77,7 @@ def sim_arm(run):
     capture = load_artifact(run, CaptureArtifact)
     points = read_points(run / "reconstruct/points.ply")
     T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
-    return (open_robot("sim", config, capture), Limits.from_config(config["execute"]["safety"]),
+    return (open_robot("sim", config, sim_arm_start(capture)), Limits.from_config(config["execute"]["safety"]),
             SceneClearance(points, T_flange_cam))
 
 

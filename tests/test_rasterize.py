@@ -98,10 +98,9 @@ PATHS = ["cpu-kernel", "torch", "torch-chunked"]
 
 @pytest.fixture(params=PATHS)
 def render(request, monkeypatch):
-    """render() through one compositing path: the compiled kernel or the torch arrays
-    (also with chunks of 3 Gaussians, to exercise the carried transmittance)."""
-    if request.param == "cpu-kernel" and raster.cpu_kernel() is None:
-        pytest.skip("no C++ compiler: the CPU kernel could not be built")
+    """render() through one compositing path: the compiled kernel (built by the install;
+    a missing one fails) or the torch arrays (also with chunks of 3 Gaussians, to exercise
+    the carried transmittance)."""
     if request.param == "torch-chunked":
         monkeypatch.setattr(raster, "CHUNK", 3)
 
@@ -203,8 +202,6 @@ def test_ply_with_missing_fields_names_them(tmp_path):
 
 
 def test_kernel_and_torch_paths_agree_on_many_gaussians():
-    if raster.cpu_kernel() is None:
-        pytest.skip("no C++ compiler: the CPU kernel could not be built")
     gs = random_gaussians(3000, 7)
     big = g.Intrinsics(64, 48, 50.0, 50.0, 32.0, 24.0)
     pg = project(gs, POSES[0], big)

@@ -279,7 +279,7 @@ def test_covisible_pixels_are_those_another_view_saw():
     the other's frame are not covisible; an object in front of the other view hides the
     wall behind it."""
     from photoagent.geometry import Intrinsics
-    from stages.reconstruct import covisible
+    from photoagent.world.heldout import covisible
 
     K = Intrinsics(160, 120, 100.0, 100.0, 79.5, 59.5)
     rgb = np.zeros((120, 160, 3), np.uint8)

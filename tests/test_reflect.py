@@ -140,7 +140,7 @@ def solve_then_reflect(run, instruction: str, edit_g: dict | None = None):
 
 def test_reflection_uncovers_a_hidden_subject(tmp_path):
     run = tmp_path / "occluded"
-    detected_run(run, RunSpec(scene=occluded_teddy(tmp_path), instruction=""))
+    detected_run(run, RunSpec(scene=occluded_teddy(tmp_path)))
     solved, reflected = solve_then_reflect(run, "A three-quarter view of the teddy.",
                                            {"theta_deg": -30.0, "phi_deg": 8.0})
     before, after = truth(run, solved.T_star), truth(run, reflected.T_star)

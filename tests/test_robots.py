@@ -13,9 +13,9 @@ import cv2
 import numpy as np
 import pytest
 
+from photoagent import handeye
 from photoagent.config import load_config
 from photoagent.geometry import camera_center, look_at
-from photoagent.robots import handeye
 from photoagent.robots.base import Robot, Validation
 from photoagent.robots.rosbridge import RosbridgeRobot
 from photoagent.robots.safety import (

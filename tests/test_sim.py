@@ -191,3 +191,16 @@ def test_eval_measures_occlusion_and_framing():
     assert result["objects"]["book"]["occluded_frac"] > 0.05
     far = evaluate_pose(scene, g.look_at(cup.center + [1.0, 0, 0.6], cup.center), K, T)
     assert far["objects"]["cup"]["in_frame"] and far["objects"]["cup"]["occluded_frac"] < 0.05
+
+
+def test_the_judges_regions_hold_the_planners_placements():
+    """The judge keeps its own regions, apart from the planner's lexicon: each placement
+    the planner aims at lies in the judge's region of that name."""
+    from photoagent.reasoning.lexicon import PLACES
+    from photoagent.sim.evaluate import REGIONS
+
+    aimed = {name: place.uv for name, place in PLACES.items() if place.uv is not None}
+    assert set(aimed) == set(REGIONS)
+    for name, (u, v) in aimed.items():
+        u0, v0, u1, v1 = REGIONS[name]
+        assert u0 <= u <= u1 and v0 <= v <= v1, name

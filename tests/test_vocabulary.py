@@ -1,6 +1,6 @@
 """The object-noun table that instruction words and detection labels meet in."""
 
-from photoagent.reasoning.vocabulary import canonical, object_mentions, same_object
+from photoagent.vocabulary import canonical, object_mentions, same_object
 
 
 def nouns(text: str) -> list[str]:

@@ -24,6 +24,7 @@ from photoagent.perception.geometric import (
     support_below,
 )
 from photoagent.perception.lift import Box3D, box_in_view, mask_points, robust_box
+from photoagent.vocabulary import canonical
 
 
 @dataclass(frozen=True)
@@ -171,8 +172,6 @@ def attach_faces(objects: list[Object3D], faces: list[tuple[int, Face]],
 def to_records(objects: list[Object3D], T_reference: np.ndarray, K: Intrinsics
                ) -> list[dict[str, Any]]:
     """detections.json's `objects` (DESIGN.md §2), in the order of `objects`."""
-    from photoagent.reasoning.vocabulary import canonical
-
     counts: dict[str, int] = {}
     records = []
     for o in objects:

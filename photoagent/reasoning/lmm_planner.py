@@ -33,7 +33,7 @@ def scene_json(scene: PlannerScene) -> str:
     objects = [{"id": o.id, "label": o.label, "center_uv": o.center_uv,
                 "bbox_xyxy": o.bbox_xyxy, "center_world": o.center_world,
                 "extent_m": o.extent, "facing_yaw_deg": o.facing_yaw_deg,
-                "in_first_view": o.model_extra.get("in_reference_view", True)}
+                "in_first_view": o.in_reference_view}
                for o in scene.objects]
     return json.dumps({"intrinsics": K.to_json(), "objects": objects}, indent=1)
 

@@ -39,7 +39,7 @@ from photoagent.reasoning.lexicon import (
     Term,
 )
 from photoagent.reasoning.solver import AnchorFrame, anchor_frame, pose_at
-from photoagent.reasoning.vocabulary import canonical, is_plural, object_mentions, same_object
+from photoagent.vocabulary import canonical, is_plural, object_mentions, same_object
 
 FIGURES = ("person", "doll")  # labels framed from the top for close shots
 _CLAUSE_BREAK = re.compile(r",|;|\band\b|\bthen\b|\bwhile\b|\bbut\b")
@@ -67,7 +67,7 @@ class PlannerScene:
         view still stands on something."""
         objects = []
         for o in self.objects:
-            if not o.model_extra.get("truncated"):
+            if not o.truncated:
                 objects.append(o)
                 continue
             low = o.center_world[2] - o.extent[2] / 2
@@ -108,9 +108,26 @@ class _Parsed:
     unknown: list[str]
 
 
+def fold_to_ascii(text: str) -> str:
+    """Unicode dashes and quotes as their ASCII forms and accents dropped (NFKD), so
+    'close\u2011up' and 'caf\u00e9' read as 'close-up' and 'cafe'; what has no ASCII form
+    (emoji, other scripts) is kept, to be reported as unknown."""
+    import unicodedata
+
+    out = []
+    for ch in unicodedata.normalize("NFKD", text):
+        category = unicodedata.category(ch)
+        if category == "Mn":  # a combining accent
+            continue
+        out.append("-" if category == "Pd" else "'" if category in ("Pi", "Pf") else
+                   " " if category.startswith("Z") else ch)
+    return "".join(out)
+
+
 def parse(instruction: str) -> _Parsed:
-    """Nouns, lexicon phrases and unknown words of an instruction, with their clauses."""
-    text = instruction.lower().replace("-", " ").replace("\u2019", "'")
+    """Nouns, lexicon phrases and unknown words of an instruction, with their clauses.
+    Runs of characters outside ASCII that no folding explains are unknown words too."""
+    text = fold_to_ascii(instruction).lower().replace("-", " ")
     breaks = [m.start() for m in _CLAUSE_BREAK.finditer(text)]
 
     def clause(at: int) -> int:
@@ -131,7 +148,7 @@ def parse(instruction: str) -> _Parsed:
     for h in mentions:
         covered[h.start:h.end] = [True] * (h.end - h.start)
     unknown = []
-    for m in re.finditer(r"[a-z0-9/]+(?:'[a-z]+)?", text):
+    for m in re.finditer(r"[a-z0-9/]+(?:'[a-z]+)?|[^\x00-\x7f]+", text):
         word = re.sub(r"'s$", "", m.group(0))
         if not covered[m.start()] and word not in FILLER and not word.isdigit():
             unknown.append(word)
@@ -581,7 +598,7 @@ def _reasoning(instruction: str, subject: _Subject, others: list[DetectedObject]
     alignment = (f"'{instruction}' asks for a {shot} of {who} ({subject.named})"
                  + (f"; not among the detections: {', '.join(subject.not_found)}"
                     if subject.not_found else ""))
-    in_view = [o.id for o in others if o.model_extra.get("in_reference_view")]
+    in_view = [o.id for o in others if o.in_reference_view]
     words = "; ".join(slots.why[k] for k in ("shot", "phi_deg", "theta_deg", "place")
                       if k in slots.why) or "no composition words: the defaults"
     diagnosis = Diagnosis(

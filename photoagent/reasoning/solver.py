@@ -61,16 +61,11 @@ def anchor_frame(point: np.ndarray, facing_yaw: float | None, T_reference: np.nd
 def intent_frame(intent: Any, detections: Any, T_reference: np.ndarray, where: Any
                  ) -> AnchorFrame:
     """The anchor frame of an intent.json: its anchor point and facing, or (an intent
-    without them) the anchor detection's centre and facing. `where` names the file."""
-    from photoagent.errors import InputError
-
-    point = intent.model_extra.get("anchor_point_world")
-    facing = intent.model_extra.get("anchor_facing_yaw_deg")
+    without them) the anchor detection's centre and facing. `where` names the file; an
+    anchor that names no detection is an InputError."""
+    anchor = detections.object(intent.anchor, str(where), "anchor")
+    point, facing = intent.anchor_point_world, intent.anchor_facing_yaw_deg
     if point is None:
-        anchor = next((o for o in detections.objects if o.id == intent.anchor), None)
-        if anchor is None:
-            raise InputError(f"{where}: field 'anchor' is {intent.anchor!r}, not an object "
-                             "of detections.json")
         point, facing = anchor.center_world, anchor.facing_yaw_deg
     return anchor_frame(np.array(point), None if facing is None else math.radians(facing),
                         T_reference)

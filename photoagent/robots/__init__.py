@@ -4,14 +4,16 @@ simulated mobile Panda), `ur` (ur_rtde), `xarm` (xarm-python-sdk), `rosbridge`
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from photoagent.artifacts import CaptureArtifact
 from photoagent.errors import InputError
+from photoagent.handeye import transform_from_config
 from photoagent.robots.base import Robot
-from photoagent.robots.handeye import transform_from_config
+
+if TYPE_CHECKING:
+    from photoagent.robots.sim import SimStart
 
 DRIVERS: dict[str, type[Robot]] = {}
 
@@ -21,30 +23,33 @@ def register(cls: type[Robot]) -> type[Robot]:
     return cls
 
 
-def driver_name(choice: str, capture: CaptureArtifact, key: str) -> str | None:
-    """The driver config `key` names for this capture: `auto` is sim for sim captures
-    and none otherwise; `none` is None."""
+def driver_name(choice: str, simulated: bool, key: str) -> str | None:
+    """The driver config `key` names for a capture (`simulated`: made in the simulated
+    world): `auto` is sim for sim captures and none otherwise; `none` is None."""
     if choice == "auto":
-        return "sim" if capture.source == "sim" else None
+        return "sim" if simulated else None
     if choice == "none":
         return None
     if choice not in DRIVERS:
         raise InputError(f"config {key}: expected auto, none or one of "
                          f"{', '.join(DRIVERS)}, got {choice!r}")
-    if choice == "sim" and capture.source != "sim":
+    if choice == "sim" and not simulated:
         raise InputError(f"config {key} is 'sim' but the capture is not simulated")
     return choice
 
 
-def open_robot(name: str, config: dict[str, Any], capture: CaptureArtifact) -> Robot:
+def open_robot(name: str, config: dict[str, Any], sim_start: SimStart | None) -> Robot:
     """The driver `name`, configured (not yet connected). Hand-eye: `robot.camera_mount`;
     the arm's base in the world: `arm.base_in_world`; the driver's own section:
-    `arm.<name>` (the sim arm reads `robot`, `camera` and the capture)."""
+    `arm.<name>`. The sim arm reads `robot` and `camera` and starts at `sim_start` (a sim
+    capture's, photoagent/views.py); the other drivers ignore it."""
     T_flange_cam = transform_from_config(config["robot"]["camera_mount"])
     if name == "sim":
         from photoagent.robots.sim import SimRobot
 
-        return SimRobot(config, T_flange_cam, np.eye(4), capture)
+        if sim_start is None:
+            raise InputError("the sim driver needs a simulated capture to start from")
+        return SimRobot(config, T_flange_cam, np.eye(4), sim_start)
     T_world_base = transform_from_config(config["arm"]["base_in_world"])
     return DRIVERS[name](config["arm"][name], T_flange_cam, T_world_base)
 

@@ -2,7 +2,7 @@
 camera pose, validate a camera pose, move to it, take the photo, stop, disconnect; a
 context manager. Drivers speak camera poses T_world_cam (OpenCV camera, world z up) to
 the rest of PhotoAgent and convert to their arm's flange pose, units and angle
-convention at their own boundary (photoagent/robots/handeye.py).
+convention at their own boundary (photoagent/handeye.py).
 
 Drivers never check safety themselves: `photoagent/robots/safety.py` validates every
 waypoint of a motion before the first one is sent, and stops the arm on Ctrl-C.

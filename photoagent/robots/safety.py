@@ -5,7 +5,11 @@ camera centre inside the workspace box, the camera body clear of the scene's poi
 (the world model's point cloud) by the minimum clearance, and the driver's own
 validation (reachability, joint limits, collisions). A refused motion says which check
 failed, where, and on which paths. Ctrl-C during a motion calls the driver's stop
-before it propagates."""
+before it propagates.
+
+No check is ever vacuous: a collision model without points, or with non-finite ones,
+and a target or start pose that is not a finite rigid transform are refused before any
+path is planned."""
 
 from __future__ import annotations
 
@@ -78,20 +82,44 @@ def waypoints(T_from: np.ndarray, T_to: np.ndarray, max_step_m: float,
     return out
 
 
-class SceneClearance:
-    """Distances from the camera body to the scene's points [N, 3] (world)."""
+def require_pose(T: np.ndarray, what: str) -> np.ndarray:
+    """`T` as a float [4, 4] array when it is a finite rigid transform; Refused otherwise."""
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise Refused(f"{what}: expected a finite 4x4 pose, got "
+                      f"{'shape ' + str(T.shape) if T.shape != (4, 4) else 'non-finite values'}"
+                      "; nothing moved")
+    R = T[:3, :3]
+    if (not np.allclose(T[3], [0, 0, 0, 1], atol=1e-6)
+            or not np.allclose(R.T @ R, np.eye(3), atol=1e-4) or np.linalg.det(R) < 0):
+        raise Refused(f"{what}: expected a rigid transform (a rotation and a translation, "
+                      "last row 0 0 0 1); nothing moved")
+    return T
 
-    def __init__(self, points: np.ndarray, T_flange_cam: np.ndarray) -> None:
+
+class SceneClearance:
+    """Distances from the camera body to the scene's points [N, 3] (world), the collision
+    model of the clearance check. `source` names where the points came from, for errors."""
+
+    def __init__(self, points: np.ndarray, T_flange_cam: np.ndarray, source: str) -> None:
         from scipy.spatial import cKDTree
 
-        self.tree = cKDTree(points) if len(points) else None
+        points = np.asarray(points, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
+            raise Refused(f"{source}: the clearance check has no points to keep the camera "
+                          f"from (got an array of shape {points.shape}); nothing moved. "
+                          "Rebuild the world model: `photoagent reconstruct RUN --force`")
+        bad = int(np.count_nonzero(~np.isfinite(points).all(axis=1)))
+        if bad:
+            raise Refused(f"{source}: {bad} of {len(points)} points are not finite (NaN or "
+                          "inf), so clearances cannot be trusted; nothing moved. Rebuild the "
+                          "world model: `photoagent reconstruct RUN --force`")
+        self.tree = cKDTree(points)
         self.flange_in_cam = np.linalg.inv(T_flange_cam)[:3, 3]  # the flange, camera frame
 
-    def nearest(self, T_world_cam: np.ndarray) -> tuple[float, np.ndarray | None]:
+    def nearest(self, T_world_cam: np.ndarray) -> tuple[float, np.ndarray]:
         """The smallest distance (m) from the segment camera centre - flange origin to a
         scene point, and that point."""
-        if self.tree is None:
-            return math.inf, None
         flange = T_world_cam[:3, :3] @ self.flange_in_cam + T_world_cam[:3, 3]
         body = np.linspace(camera_center(T_world_cam), flange, 8)
         distances, index = self.tree.query(body)
@@ -104,7 +132,8 @@ def check_motion(robot: Robot, T_target: np.ndarray, limits: Limits,
     """Every waypoint from where the camera is now to T_target, checked; Refused (and
     nothing moved) when every path fails. Paths tried: the straight one, then up and
     over (lift the camera, cross at that height, come down) for the lifts configured."""
-    start = robot.camera_pose()
+    T_target = require_pose(T_target, "the target camera pose")
+    start = require_pose(robot.camera_pose(), f"the {robot.name} arm's current camera pose")
     tried = []
     for lift in (0.0, *limits.lifts_m):
         path = _path(start, T_target, lift, limits)
@@ -143,7 +172,7 @@ def _check_path(robot: Robot, path: list[np.ndarray], limits: Limits,
         inside = bool(np.all(c >= limits.workspace_min) and np.all(c <= limits.workspace_max))
         distance, point = clearance.nearest(T)
         check = {"waypoint": i + 1, "camera_m": np.round(c, 4).tolist(), "in_workspace": inside,
-                 "clearance_m": round(distance, 4) if math.isfinite(distance) else None}
+                 "clearance_m": round(distance, 4)}
         checks.append(check)
         if not inside:
             raise _Blocked(f"{where} is outside the workspace box "

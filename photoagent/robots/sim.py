@@ -6,14 +6,23 @@ by the true scene renderer."""
 from __future__ import annotations
 
 import contextlib
-import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from photoagent.artifacts import CaptureArtifact
 from photoagent.robots import register
 from photoagent.robots.base import Robot, RobotError, Validation
+
+
+@dataclass(frozen=True)
+class SimStart:
+    """Where the simulated arm starts: in its scene, where the capture left it."""
+
+    scene: str  # a scene name or YAML path (photoagent/sim/scene.py)
+    seed: int  # the scene variant
+    base: np.ndarray  # [3] the mobile base: x, y (m), yaw (rad), in the world frame
+    joints: np.ndarray  # [7] the arm joints (rad)
 
 
 @register
@@ -22,10 +31,10 @@ class SimRobot(Robot):
     hardware = False
 
     def __init__(self, config: dict[str, Any], T_flange_cam: np.ndarray,
-                 T_world_base: np.ndarray, capture: CaptureArtifact) -> None:
+                 T_world_base: np.ndarray, start: SimStart) -> None:
         super().__init__(config["robot"], T_flange_cam, T_world_base)
         self.camera_conf = config["camera"]
-        self.capture_artifact = capture
+        self.start = start
         self._stack = contextlib.ExitStack()
         self._solutions: dict[bytes, Any] = {}  # IK of validated poses, by pose bytes
         self.arm = None
@@ -35,14 +44,11 @@ class SimRobot(Robot):
         from photoagent.sim.scene import load_scene
         from photoagent.sim.world import SimWorld
 
-        capture = self.capture_artifact
-        last = capture.model_extra["views"][-1]
-        base = np.array([last["base"][0], last["base"][1], math.radians(last["base"][2])])
-        scene = load_scene(capture.scene, int(capture.model_extra.get("seed", 0)))
-        self.world = self._stack.enter_context(SimWorld(scene))
-        self.arm = MobilePanda(self.world, base, self.conf)
-        self.arm.set_configuration(self.arm.base, np.array(last["joints"]))
-        self.arm.joints = np.array(last["joints"])
+        start = self.start
+        self.world = self._stack.enter_context(SimWorld(load_scene(start.scene, start.seed)))
+        self.arm = MobilePanda(self.world, start.base.copy(), self.conf)
+        self.arm.set_configuration(self.arm.base, start.joints.copy())
+        self.arm.joints = start.joints.copy()
 
     def disconnect(self) -> None:
         self._stack.close()

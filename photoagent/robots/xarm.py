@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from photoagent import handeye
 from photoagent.geometry import se3
-from photoagent.robots import handeye, register
+from photoagent.robots import register
 from photoagent.robots.base import Robot, RobotError, Validation, require
 
 

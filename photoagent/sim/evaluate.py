@@ -23,6 +23,27 @@ from photoagent.sim.world import SimWorld
 
 _AWAY = [0.0, 0.0, -100.0]  # where other objects go while one is rendered alone
 
+# Where a named region of the frame lies, as u0, v0, u1, v1 (normalised, (0, 0) top-left),
+# for `check("region", ...)`. The judge keeps its own table, apart from the planner's
+# lexicon (photoagent/reasoning/lexicon.py, PLACES) on purpose: a judge that read the
+# agent's definitions would grade the agent by its own rules, and a mistake in them would
+# pass unseen. tests/test_sim.py checks that the planner aims inside these regions.
+REGIONS: dict[str, tuple[float, float, float, float]] = {
+    "center": (0.45, 0.45, 0.55, 0.55),
+    "upper-left quadrant": (0.0, 0.0, 0.5, 0.5),
+    "upper-right quadrant": (0.5, 0.0, 1.0, 0.5),
+    "lower-left quadrant": (0.0, 0.5, 0.5, 1.0),
+    "lower-right quadrant": (0.5, 0.5, 1.0, 1.0),
+    "left third": (0.0, 0.0, 1 / 3, 1.0),
+    "right third": (2 / 3, 0.0, 1.0, 1.0),
+    "top third": (0.0, 0.0, 1.0, 1 / 3),
+    "bottom third": (0.0, 2 / 3, 1.0, 1.0),
+    "left": (0.0, 0.0, 0.5, 1.0),
+    "right": (0.5, 0.0, 1.0, 1.0),
+    "top": (0.0, 0.0, 1.0, 0.5),
+    "bottom": (0.0, 0.5, 1.0, 1.0),
+}
+
 
 def evaluate_pose(
     scene: SceneSpec,
@@ -95,18 +116,16 @@ def check(kind: str, metrics: dict[str, Any], reference: dict[str, Any], region:
           ) -> bool:
     """Whether one object's metrics meet a criterion: `visible` (seen, less than half
     hidden), `center` (centre within 0.05 of the image centre), `region` (centre in the
-    named region of the lexicon), `top-down` (elevation >= 60 deg), `front`, `side`,
+    named region of REGIONS), `top-down` (elevation >= 60 deg), `front`, `side`,
     `behind` (azimuth), `close-up` (1.5x the reference view's area), `full` (its
     silhouette whole in the frame)."""
-    from photoagent.reasoning.lexicon import PLACES
-
     uv = metrics["center_uv"]
     if kind == "visible":
         return metrics["area_frac"] > 0 and metrics["occluded_frac"] < 0.5
     if kind == "center":
         return uv is not None and max(abs(uv[0] - 0.5), abs(uv[1] - 0.5)) <= 0.05
     if kind == "region":
-        u0, v0, u1, v1 = PLACES[region].region
+        u0, v0, u1, v1 = REGIONS[region]
         return uv is not None and u0 <= uv[0] <= u1 and v0 <= uv[1] <= v1
     if kind == "top-down":
         return metrics["elevation_deg"] >= 60

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from photoagent import handeye
 from photoagent.geometry import (
     matrix_to_quat_wxyz,
     quat_wxyz_to_matrix,
@@ -23,7 +24,6 @@ from photoagent.geometry import (
     quat_xyzw_to_wxyz,
     se3,
 )
-from photoagent.robots import handeye
 from photoagent.sim.world import SimWorld
 
 ARM_JOINTS = 7

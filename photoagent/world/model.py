@@ -28,9 +28,9 @@ class WorldModel:
         """From a run's reconstruct.json (`world`), reading its PLY through `inputs`."""
         from photoagent.world.gaussians import read_ply
 
-        gaussians, _ = read_ply(inputs.file(world.model_extra["gaussians"]))
-        width, height = world.model_extra["resolution"]
-        return cls(gaussians, world.model_extra["background"], (int(width), int(height)))
+        gaussians, _ = read_ply(inputs.file(world.gaussians))
+        width, height = world.resolution
+        return cls(gaussians, world.background, (width, height))
 
     def render(self, T_world_cam: np.ndarray, K: Intrinsics) -> View:
         import torch

@@ -17,19 +17,19 @@ Pixel centres are at integer coordinates (OpenCV).
 
 from __future__ import annotations
 
+import functools
+import importlib
 import logging
 import math
-import os
-import shutil
-import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from types import ModuleType
 
 import numpy as np
 import torch
 from torch import Tensor
 
+from photoagent.errors import PhotoAgentError
 from photoagent.geometry import Intrinsics, invert
 from photoagent.world.gaussians import SH_C0, Gaussians
 
@@ -151,8 +151,8 @@ def render(
 ) -> RenderOutput:
     """Render RGB, expected depth and alpha of the Gaussians from `T_world_cam`.
 
-    On the CPU the compiled kernel (raster_cpu.cpp) composites, deterministically for a
-    given thread count; elsewhere, or where it cannot be built, the array version
+    On the CPU the compiled kernel (raster_cpu.cpp, built by the install) composites,
+    deterministically for a given thread count; on other devices the array version
     `rasterize_torch` does, with the same rules.
     """
     pg = project(g, T_world_cam, intrinsics)
@@ -162,8 +162,9 @@ def render(
 
 
 def composite(pg: Projected, width: int, height: int, background: Tensor) -> RenderOutput:
-    """Alpha-composite projected Gaussians with the fastest path available."""
-    if pg.mean2d.device.type == "cpu" and cpu_kernel() is not None:
+    """Alpha-composite projected Gaussians: the compiled kernel on the CPU (an error if it
+    is not built), the torch arrays on any other device."""
+    if pg.mean2d.device.type == "cpu":
         return rasterize_cpu(pg, width, height, background)
     return rasterize_torch(pg, width, height, background)
 
@@ -220,39 +221,61 @@ def _alpha(pg: Projected, gauss: Tensor, px: Tensor, py: Tensor) -> Tensor:
     return torch.clamp_max(pg.opacity[gauss] * torch.exp(torch.clamp_max(power, 0.0)), ALPHA_MAX)
 
 
-_KERNEL: dict[str, Any] = {}
+class KernelNotBuilt(PhotoAgentError):
+    """The compiled CPU rasterizer is missing from this install."""
 
 
-def cpu_kernel() -> Any | None:
-    """The compiled CPU rasterizer, built on first use (about a minute, then cached by
-    torch in ~/.cache/torch_extensions); None when no compiler is available."""
-    if "module" not in _KERNEL:
-        from torch.utils.cpp_extension import load
+KERNEL_VARIANTS = ("avx2", "generic")  # the extension modules setup.py builds
+_KERNELS: dict[str, ModuleType] = {}
 
-        # pip puts ninja beside this Python, which need not be on PATH (.venv/bin/python).
-        scripts = str(Path(sys.executable).parent)
-        if shutil.which("ninja") is None and scripts not in os.environ.get("PATH", ""):
-            os.environ["PATH"] = scripts + os.pathsep + os.environ.get("PATH", "")
-        source = Path(__file__).with_name("raster_cpu.cpp")
+
+@functools.cache
+def cpu_has_avx2_fma() -> bool:
+    """Whether this CPU runs AVX2 + FMA code. Linux's /proc/cpuinfo flags are what the
+    hardware and kernel enable; torch's capability is the fallback elsewhere (it can be
+    forced upwards by ATEN_CPU_CAPABILITY, so it comes second). AVX512 implies both."""
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return torch.backends.cpu.get_cpu_capability() in ("AVX2", "AVX512")
+    for line in lines:
+        if line.startswith("flags"):
+            return {"avx2", "fma"} <= set(line.partition(":")[2].split())
+    return False  # no x86 flags line (e.g. aarch64): the generic build
+
+
+def kernel_variant() -> str:
+    """The CPU kernel build this process uses, 'avx2' or 'generic' (for versions)."""
+    return "avx2" if cpu_has_avx2_fma() else "generic"
+
+
+def cpu_kernel(variant: str | None = None) -> ModuleType:
+    """The compiled CPU rasterizer (`variant`, by default the one this CPU runs), built by
+    the install; it is never compiled here, and a missing one is an error, not a quiet
+    switch to the much slower torch path."""
+    variant = variant or kernel_variant()
+    if variant not in _KERNELS:
+        name = f"photoagent.world._raster_cpu_{variant}"
         try:
-            _KERNEL["module"] = load(name="photoagent_raster_cpu", sources=[str(source)],
-                                     extra_cflags=["-O3", "-march=native", "-fopenmp"],
-                                     extra_ldflags=["-fopenmp"], verbose=False)
-        except (RuntimeError, OSError, ImportError) as e:
-            log.warning("CPU rasterizer kernel unavailable (%s); using the torch path", e)
-            _KERNEL["module"] = None
-    return _KERNEL["module"]
+            _KERNELS[variant] = importlib.import_module(name)
+        except ImportError as e:
+            raise KernelNotBuilt(
+                f"the CPU rasterizer kernel ({name}) is not built: run `make install` (or "
+                f"`pip install -e . --no-build-isolation`); {e}") from e
+    return _KERNELS[variant]
 
 
 class _CompositeCPU(torch.autograd.Function):
     @staticmethod
-    def forward(ctx, mean2d, conic, opacity, color, depth, radius, background, width, height):
+    def forward(ctx, mean2d, conic, opacity, color, depth, radius, background, width, height,
+                kernel):
         inputs = [t.detach().float().contiguous() for t in
                   (mean2d, conic, opacity, color, depth, radius, background)]
-        rgb, depth_sum, alpha, final_t, walked, offsets, ids = cpu_kernel().forward(
+        rgb, depth_sum, alpha, final_t, walked, offsets, ids = kernel.forward(
             *inputs, width, height)
         ctx.save_for_backward(*inputs[:5], inputs[6], final_t, walked, offsets, ids)
         ctx.size = (width, height)
+        ctx.kernel = kernel  # the backward of the same build as the forward
         return rgb, depth_sum, alpha
 
     @staticmethod
@@ -262,14 +285,18 @@ class _CompositeCPU(torch.autograd.Function):
         grads = [torch.zeros_like(like) if g is None else g.contiguous() for g, like in
                  ((grad_rgb, saved[6].new_zeros(height, width, 3)),
                   (grad_depth_sum, saved[6]), (grad_alpha, saved[6]))]
-        g_mean, g_conic, g_op, g_col, g_z, g_bg = cpu_kernel().backward(
+        g_mean, g_conic, g_op, g_col, g_z, g_bg = ctx.kernel.backward(
             *saved, *grads, width, height)
-        return g_mean, g_conic, g_op, g_col, g_z, None, g_bg, None, None
+        return g_mean, g_conic, g_op, g_col, g_z, None, g_bg, None, None, None
 
 
-def rasterize_cpu(pg: Projected, width: int, height: int, background: Tensor) -> RenderOutput:
+def rasterize_cpu(pg: Projected, width: int, height: int, background: Tensor,
+                  variant: str | None = None) -> RenderOutput:
+    """Composite with the compiled kernel; `variant` picks a build ('avx2', 'generic'),
+    by default the one this CPU runs."""
     rgb, depth_sum, alpha = _CompositeCPU.apply(pg.mean2d, pg.conic, pg.opacity, pg.color,
-                                                pg.depth, pg.radius, background, width, height)
+                                                pg.depth, pg.radius, background, width, height,
+                                                cpu_kernel(variant))
     depth = torch.where(alpha > 1e-6, depth_sum / alpha.clamp_min(1e-6),
                         torch.zeros_like(depth_sum))
     return RenderOutput(rgb, depth, alpha)

@@ -69,6 +69,17 @@ def psnr(a: Tensor, b: Tensor) -> float:
     return 10 * math.log10(1.0 / max(mse, 1e-12))
 
 
+def background_color(choice: str | list[float], views: list[Any]) -> Tensor:
+    """[3] RGB in [0, 1]: what the world model shows where it has no Gaussians. `choice`
+    is an RGB triple, or `mean`, the mean colour of the `views`' images (`rgb` [H, W, 3]
+    uint8): unseen surfaces of a room look more like its average than like white or
+    black, and the held-out metrics are fairer for it."""
+    if choice == "mean":
+        means = [v.rgb.reshape(-1, 3).mean(axis=0) / 255.0 for v in views]
+        return torch.tensor(np.mean(means, axis=0), dtype=torch.float32)
+    return torch.tensor(choice, dtype=torch.float32)
+
+
 def _optimizer(g: Gaussians, lr: dict[str, float], extent: float) -> torch.optim.Adam:
     groups = [
         {"params": [g.means], "lr": lr["means"] * extent, "name": "means"},

@@ -33,7 +33,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp, worker_pool() as pool:
         root = Path(tmp)
         list(pool.map(detected_run, [root / s for s in scenes],
-                      [RunSpec(scene=s, instruction="") for s in scenes]))
+                      [RunSpec(scene=s) for s in scenes]))
         runs = [root / f"case{i:02d}" for i in range(len(CASES))]
         results = list(pool.map(solve_case, [root / s for s, _, _ in CASES], runs,
                                 [text for _, text, _ in CASES]))

@@ -86,8 +86,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         scenes = {s for s, _, _ in CASES}
-        specs = {s: RunSpec(scene=occluded_teddy(root) if s == "occluded" else s,
-                            instruction="") for s in scenes}
+        specs = {s: RunSpec(scene=occluded_teddy(root) if s == "occluded" else s)
+                 for s in scenes}
         with worker_pool() as pool:
             list(pool.map(detected_run, [root / s for s in specs], list(specs.values())))
         results = [run_case(root / s, root / f"case{i}", t, e)  # one at a time: timings

@@ -1,6 +1,7 @@
 """The object nouns people use for subjects, with their synonyms and plurals, in one
 table. Detection labels and instruction words meet here: "teddy", "teddy bear" and
-"teddies" all name the label `teddy bear`; "mug" names a `cup`."""
+"teddies" all name the label `teddy bear`; "mug" names a `cup`. It sits below perception
+(which names detections by it) and reasoning (which reads instructions with it)."""
 
 from __future__ import annotations
 
@@ -104,3 +105,26 @@ def is_plural(words: str) -> bool:
 def same_object(label: str, noun: str) -> bool:
     """Whether a detection `label` ("teddy bear", "doll#2") is named by `noun`."""
     return canonical(label) == canonical(noun)
+
+
+_WITHIN = re.compile(r"\s+(?:of|in|inside|within)\s+(?:the\s+|a\s+|an\s+|its\s+)?")
+
+
+def part_of_found(instruction: str, noun: str, found_labels: list[str]) -> bool:
+    """Whether `instruction` names `noun` as part or content of an object that was found
+    (one of `found_labels`): "the contents of the box", "the box's contents". Such a noun
+    is unseen from the capture, but the planner can frame the found object."""
+    mentions = object_mentions(instruction)
+    found = [(start, words) for start, words, n in mentions
+             if any(same_object(label, n) for label in found_labels)]
+    lowered = instruction.lower()
+    for start, words, n in mentions:
+        if n != noun:
+            continue
+        end = start + len(words)
+        after = _WITHIN.match(lowered, end)
+        if after and any(s == after.end() for s, _ in found):
+            return True
+        if any(lowered[s + len(w):start] in ("'s ", "’s ") for s, w in found):
+            return True
+    return False

@@ -1,6 +1,6 @@
 """Hand-eye: where the camera sits on the flange, and the one conversion every driver
-makes at its boundary between a camera pose in the world and a flange pose in the arm's
-base frame.
+(photoagent/robots/) and the simulated arm (photoagent/sim/robot.py) make at their
+boundary between a camera pose in the world and a flange pose in the arm's base frame.
 
     T_base_flange = inv(T_world_base) @ T_world_cam @ inv(T_flange_cam)
 """

@@ -1,0 +1,282 @@
+"""The declared type and range of every configuration key (configs/default.yaml).
+
+configs/default.yaml holds the values; this module holds only what a value may be, so a
+bad one is refused when the configuration is built, whichever stage would read it first,
+with the key, the value and what was expected. No field has a default here: a key missing
+from the defaults is a mistake in this file, not a silent fallback.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+
+_STRICT = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Fraction = Annotated[float, Field(ge=0, le=1)]
+OpenFraction = Annotated[float, Field(gt=0, lt=1)]
+PositiveInt = Annotated[int, Field(ge=1)]
+NonNegativeInt = Annotated[int, Field(ge=0)]
+Degrees = Annotated[float, Field(ge=-360, le=360)]
+PositiveDegrees = Annotated[float, Field(gt=0, le=180)]
+Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+NonEmptyText = Annotated[str, Field(pattern=r"\S")]  # not blank
+
+
+def _heldout_view(value: object) -> object:
+    if value == "reference" or (isinstance(value, int) and not isinstance(value, bool)
+                                and value >= 0):
+        return value
+    raise ValueError("expected 'reference' or the index of a capture view (an integer >= 0)")
+
+
+def _background(value: object) -> object:
+    if value == "mean":
+        return value
+    if (isinstance(value, list) and len(value) == 3
+            and all(isinstance(c, int | float) and 0 <= c <= 1 for c in value)):
+        return [float(c) for c in value]
+    raise ValueError("expected 'mean' or an RGB triple [r, g, b] with each value in [0, 1]")
+
+
+HeldoutView = Annotated[str | int, BeforeValidator(_heldout_view)]
+Background = Annotated[str | list[float], BeforeValidator(_background)]
+
+
+class _Section(BaseModel):
+    model_config = _STRICT
+
+
+class Transform(_Section):
+    xyz: Vec3
+    rpy_deg: Annotated[list[Degrees], Field(min_length=3, max_length=3)]
+
+
+class RunSection(_Section):
+    scene: str | None
+    instruction: NonEmptyText | None
+    seed: NonNegativeInt
+
+
+class CameraSection(_Section):
+    width: PositiveInt
+    height: PositiveInt
+    vertical_fov_deg: Annotated[float, Field(gt=0, lt=180)]
+
+
+class RobotSection(_Section):
+    base_height: Positive
+    base_size: Annotated[list[Positive], Field(min_length=2, max_length=2)]
+    camera_mount: Transform
+    home_joints: Annotated[list[float], Field(min_length=7, max_length=7)]
+    allow_base_motion: bool
+    base_search_radii: Annotated[list[Positive], Field(min_length=1)]
+    ik_tolerance_m: Positive
+    ik_tolerance_deg: Positive
+    ik_restarts: NonNegativeInt
+    ik_iterations: PositiveInt
+    clearance_m: NonNegative
+
+
+class CaptureSection(_Section):
+    views: Annotated[int, Field(ge=2)]
+    arc_deg: Annotated[float, Field(ge=0, le=360)]
+    elevation_spread_deg: Annotated[float, Field(ge=0, le=45)]
+    replace_azimuth_deg: list[PositiveDegrees]
+    replace_elevation_deg: list[PositiveDegrees]
+    replace_radius_fraction: list[OpenFraction]
+    max_image_side: Annotated[int, Field(ge=16)]
+    min_views: Annotated[int, Field(ge=2)]
+    interval_s: NonNegative
+    realsense_warmup_frames: NonNegativeInt
+
+
+class FusionInit(_Section):
+    cell_pixels: Positive
+    scale_fraction: Positive
+    edge_ratio: Positive | None
+    budget_fraction: Annotated[float, Field(gt=0, le=1)]
+    depth_trunc: Positive
+    opacity: OpenFraction
+
+
+class LearningRates(_Section):
+    means: NonNegative
+    means_final: NonNegative
+    quats: NonNegative
+    scales: NonNegative
+    opacity: NonNegative
+    sh: NonNegative
+
+
+class Densify(_Section):
+    start: NonNegativeInt = Field(alias="from")
+    until: NonNegativeInt
+    every: PositiveInt
+    grad_threshold: Positive
+    percent_dense: Positive
+    prune_opacity: Fraction
+    prune_scale: Positive
+
+
+class ReconstructSection(_Section):
+    import_ply: NonEmptyText | None
+    max_side: Annotated[int, Field(ge=16)]
+    iterations: NonNegativeInt
+    seed: NonNegativeInt
+    sh_degree: Annotated[int, Field(ge=0, le=3)]
+    heldout_view: HeldoutView
+    background: Background
+    init: FusionInit
+    max_gaussians: PositiveInt
+    lambda_dssim: Fraction
+    lambda_depth: NonNegative
+    lr: LearningRates
+    densify: Densify
+
+
+class OwlVitSection(_Section):
+    model: NonEmptyText | None
+    threshold: Fraction
+    queries: list[NonEmptyText]
+
+
+class DiscoverySection(_Section):
+    focus_radius_fraction: Positive
+    voxel: Positive
+    plane_distance: Positive
+    max_planes: NonNegativeInt
+    min_plane_share: Fraction
+    min_plane_total_share: Fraction
+    horizontal_tolerance_deg: Annotated[float, Field(ge=0, le=90)]
+    cluster_eps: Positive
+    cluster_min_points: PositiveInt
+    min_cluster_points: PositiveInt
+
+
+class DetectSection(_Section):
+    backend: Literal["auto", "sim", "owlvit", "geometric"]
+    owlvit: OwlVitSection
+    faces: bool
+    min_pixels: PositiveInt
+    discovery: DiscoverySection
+
+
+class ParseIntentSection(_Section):
+    backend: Literal["offline", "openai", "replay"]
+    instruction: NonEmptyText | None
+    reference: NonEmptyText | None
+    replay_from: NonEmptyText | None
+    prompt: NonEmptyText
+
+
+class LmmSection(_Section):
+    base_url: NonEmptyText | None
+    model: NonEmptyText
+    api_key_env: NonEmptyText
+    timeout_s: Positive
+    max_attempts: PositiveInt
+    backoff_s: NonNegative
+    temperature: Annotated[float, Field(ge=0, le=2)]
+
+
+class ServoSection(_Section):
+    max_shift_fraction: Annotated[float, Field(gt=0, le=1)]
+    tolerance_px: Positive
+    max_updates: PositiveInt
+
+
+class SolveSection(_Section):
+    arm: NonEmptyText
+    alternatives_rho_fraction: list[OpenFraction]
+    alternatives_phi_deg: list[PositiveDegrees]
+    alternatives_theta_deg: list[PositiveDegrees]
+    servo: ServoSection
+
+
+class ReflectSection(_Section):
+    critic: Literal["offline", "lmm", "replay"]
+    prompt: NonEmptyText
+    replay_from: NonEmptyText | None
+    K: NonNegativeInt
+    epsilon: NonNegative
+    delta_theta_deg: PositiveDegrees
+    delta_phi_deg: PositiveDegrees
+    delta_rho_fraction: OpenFraction
+
+
+class SafetySection(_Section):
+    workspace_min: Vec3
+    workspace_max: Vec3
+    clearance_m: Positive
+    max_step_m: Positive
+    max_step_deg: PositiveDegrees
+    lifts_m: list[Positive]
+
+    @model_validator(mode="after")
+    def _box_not_empty(self) -> SafetySection:
+        if any(lo >= hi for lo, hi in zip(self.workspace_min, self.workspace_max, strict=True)):
+            raise ValueError("workspace_min must be below workspace_max on every axis")
+        return self
+
+
+class ExecuteSection(_Section):
+    driver: NonEmptyText
+    confirmed: bool
+    camera: NonEmptyText | None
+    safety: SafetySection
+
+
+class UrSection(_Section):
+    host: NonEmptyText
+    speed: Positive
+    acceleration: Positive
+    stop_deceleration: Positive
+
+
+class XarmSection(_Section):
+    host: NonEmptyText
+    speed_mm_s: Positive
+    acceleration_mm_s2: Positive
+    timeout_s: Positive
+
+
+class RosbridgeSection(_Section):
+    host: NonEmptyText
+    port: Annotated[int, Field(ge=1, le=65535)]
+    connect_timeout_s: Positive
+    timeout_s: Positive
+    frame_id: NonEmptyText
+    topic: NonEmptyText
+    result_topic: NonEmptyText
+    pose_topic: NonEmptyText
+    stop_topic: NonEmptyText
+    ik_service: NonEmptyText
+    group: NonEmptyText
+    ik_link: NonEmptyText
+
+
+class ArmSection(_Section):
+    base_in_world: Transform
+    ur: UrSection
+    xarm: XarmSection
+    rosbridge: RosbridgeSection
+
+
+class ConfigSchema(_Section):
+    run: RunSection
+    camera: CameraSection
+    robot: RobotSection
+    capture: CaptureSection
+    reconstruct: ReconstructSection
+    detect: DetectSection
+    parse_intent: ParseIntentSection = Field(alias="parse-intent")
+    lmm: LmmSection
+    solve: SolveSection
+    reflect: ReflectSection
+    execute: ExecuteSection
+    arm: ArmSection

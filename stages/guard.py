@@ -1,0 +1,38 @@
+"""How every command reports: the consoles, and `guarded`, which turns an error into one
+line on stderr and an exit code. Shared by stages/cli.py and the tools (stages/tools.py)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import typer
+from rich.console import Console
+
+from photoagent.errors import PhotoAgentError
+
+console = Console()
+err_console = Console(stderr=True, soft_wrap=True)
+options = {"debug": False}  # `photoagent --debug`: errors show their traceback
+
+
+def guarded(fn: Callable[[], None]) -> None:
+    """Run a command body; errors become one line on stderr and an exit code."""
+    try:
+        fn()
+    except PhotoAgentError as e:
+        if options["debug"]:
+            err_console.print_exception()
+        err_console.print(f"[bold red]error:[/] {e}", highlight=False)
+        raise typer.Exit(e.exit_code) from None
+    except KeyboardInterrupt:
+        err_console.print("[bold red]interrupted[/]: earlier artifacts are left as they were")
+        raise typer.Exit(130) from None
+    except Exception as e:
+        if options["debug"]:
+            err_console.print_exception()
+            raise typer.Exit(1) from None
+        err_console.print(
+            f"[bold red]error:[/] {type(e).__name__}: {e} (rerun with --debug for the traceback)",
+            highlight=False,
+        )
+        raise typer.Exit(1) from None

@@ -1,0 +1,277 @@
+"""Bad input and faults as a hostile user would bring them, on copies of a finished run:
+each is refused with its exit code and one line naming the file or key, the field and
+what was expected, and nothing the earlier stages made is lost; nothing moves the arm
+unless every safety input is meaningful."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from photoagent.artifacts import IntentArtifact
+from photoagent.config import load_config
+from photoagent.errors import LMMError
+from photoagent.geometry import look_at
+from photoagent.rundir import load_artifact
+from photoagent.world.gaussians import write_points_ply
+from stages.cli import app
+from stages.registry import get_stage, run_stage
+from tests.chat_server import ChatServer, completion
+from tests.conftest import TINY_WORLD
+
+TEDDY = "Give the teddy bear a close-up shot."
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def finished(scenes, tmp_path_factory) -> Path:
+    """teddy_lab through execute, once for this module."""
+    run = tmp_path_factory.mktemp("hardening") / "teddy"
+    shutil.copytree(scenes["teddy_lab"], run)
+    config = load_config(cli_overrides=[f"parse-intent.instruction={json.dumps(TEDDY)}"])
+    for stage in ("parse-intent", "solve", "reflect", "execute"):
+        run_stage(get_stage(stage), run, config)
+    return run
+
+
+@pytest.fixture
+def run(finished, tmp_path) -> Path:
+    copy = tmp_path / "run"
+    shutil.copytree(finished, copy)
+    return copy
+
+
+def cli(*args: object):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def edit_json(path: Path, change) -> None:
+    data = json.loads(path.read_text())
+    change(data)
+    path.write_text(json.dumps(data))
+
+
+def snapshot(run: Path, folder: str) -> dict[str, bytes]:
+    return {str(p): p.read_bytes() for p in sorted((run / folder).rglob("*")) if p.is_file()}
+
+
+def refused(result, code: int, *words: str) -> None:
+    assert result.exit_code == code, result.output
+    line = " ".join(result.output.split())
+    for word in words:
+        assert word in line, line
+
+
+# ---------------------------------------------------------------- intent values
+
+
+@pytest.mark.parametrize(("g", "field", "value"), [
+    ({"u": 5, "v": -3}, "g.u", "5"),
+    ({"theta_deg": 1e9, "phi_deg": 200}, "g.theta_deg", "1000000000.0"),
+    ({"phi_deg": 200}, "g.phi_deg", "200"),
+    ({"s": float("nan")}, "g.s", "nan"),
+])
+def test_constraints_out_of_range_stop_solve_reflect_and_execute(run, g, field, value):
+    edit_json(run / IntentArtifact.FILE, lambda d: d["g"].update(g))
+    executed = snapshot(run, "execute")
+    for stage in ("solve", "reflect"):
+        refused(cli(stage, run), 2, "intent.json", f"field '{field}'", value, "expected")
+    refused(cli("execute", run), 2, "reflect.json: stale", "intent.json changed")
+    assert snapshot(run, "execute") == executed
+
+
+def test_an_anchor_that_names_no_detection_is_an_error(run):
+    edit_json(run / IntentArtifact.FILE, lambda d: d.update(anchor="unicorn_1"))
+    refused(cli("solve", run), 2, "intent.json", "field 'anchor'", "'unicorn_1'",
+            "teddy_bear_1")
+
+
+# ---------------------------------------------------------------- safety inputs
+
+
+def test_a_collision_model_without_points_or_with_nan_refuses_before_anything_moves(run):
+    from photoagent.robots.safety import Refused, SceneClearance
+
+    T_flange_cam = np.eye(4)
+    with pytest.raises(Refused, match="points.ply: the clearance check has no points"):
+        SceneClearance(np.zeros((0, 3)), T_flange_cam, "points.ply")
+    cloud = np.random.default_rng(0).normal(size=(50, 3))
+    cloud[7, 1] = np.nan
+    with pytest.raises(Refused, match="1 of 50 points are not finite"):
+        SceneClearance(cloud, T_flange_cam, "points.ply")
+
+
+def test_an_empty_points_ply_on_disk_is_caught_before_execute_moves(run):
+    write_points_ply(run / "reconstruct/points.ply", np.zeros((0, 3)), np.zeros((0, 3)))
+    executed = snapshot(run, "execute")
+    refused(cli("execute", run, "--force"), 2, "points.ply", "corrupt", "reconstruct")
+    assert snapshot(run, "execute") == executed
+
+
+def test_a_target_pose_that_is_not_finite_and_rigid_is_refused(run):
+    from photoagent.artifacts import CaptureArtifact
+    from photoagent.robots import open_robot
+    from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion
+
+    config = load_config()
+    capture = load_artifact(run, CaptureArtifact)
+    good = look_at(np.array([0.6, 0.0, 1.0]), np.array([0.0, 0.0, 0.8]))
+    scaled = good.copy()
+    scaled[:3, :3] *= 2
+    nan = good.copy()
+    nan[0, 3] = np.nan
+    with open_robot("sim", config, capture) as robot:
+        before = robot.joints()
+        limits = Limits.from_config(config["execute"]["safety"])
+        clearance = SceneClearance(np.array([[5.0, 5.0, 5.0]]), robot.T_flange_cam, "test")
+        for bad, why in ((nan, "finite"), (scaled, "rigid")):
+            with pytest.raises(Refused, match=f"target camera pose: expected a {why}"):
+                check_motion(robot, bad, limits, clearance)
+        assert np.array_equal(robot.joints(), before)
+
+
+def test_nan_in_the_reflected_pose_is_an_error_naming_the_field(run):
+    edit_json(run / "reflect/reflect.json", lambda d: d["T_star"][0].__setitem__(3, float("nan")))
+    refused(cli("execute", run, "--force"), 2, "reflect.json", "T_star")
+
+
+# ---------------------------------------------------------------- outputs
+
+
+def test_a_truncated_world_model_is_corrupt_in_status_and_remade(run):
+    ply = run / "reconstruct/gaussians.ply"
+    ply.write_bytes(ply.read_bytes()[: ply.stat().st_size // 2])
+    status = cli("status", run)
+    assert status.exit_code == 0 and "corrupt" in status.output, status.output
+    overrides = [arg for o in TINY_WORLD for arg in ("-o", o)]
+    remade = cli("reconstruct", run, *overrides)
+    refused(remade, 0, "rerunning", "gaussians.ply: corrupt", "reconstruct done")
+    assert "corrupt" not in cli("status", run, *overrides).output
+
+
+# ---------------------------------------------------------------- config values
+
+
+@pytest.mark.parametrize(("stage", "override", "key", "expected"), [
+    ("execute", "execute.safety.max_step_m=0", "execute.safety.max_step_m", "greater than 0"),
+    ("reflect", "reflect.K=-1", "reflect.K", "greater than or equal to 0"),
+    ("reflect", "reflect.delta_theta_deg=.nan", "reflect.delta_theta_deg", "finite number"),
+    ("reconstruct", "reconstruct.max_side=0", "reconstruct.max_side", "greater than or equal"),
+    ("detect", "detect.backend=magic", "detect.backend", "'geometric'"),
+])
+def test_a_bad_config_value_is_refused_naming_the_key(run, stage, override, key, expected):
+    before = snapshot(run, stage)
+    refused(cli(stage, run, "-o", override, "--force"), 2, f"-o '{override}'",
+            f"config key '{key}'", expected)
+    assert snapshot(run, stage) == before
+
+
+def test_a_config_file_with_a_word_for_a_number_names_the_file_and_key(run, tmp_path):
+    overlay = tmp_path / "fast.yaml"
+    overlay.write_text("reflect:\n  K: three\n")
+    refused(cli("reflect", run, "--config", overlay), 2, str(overlay), "config key 'reflect.K'",
+            "'three'", "integer")
+
+
+# ---------------------------------------------------------------- the command line
+
+
+def test_an_empty_instruction_is_an_error(run, tmp_path):
+    for args in (("parse-intent", run), ("run", tmp_path / "new"), ("init", tmp_path / "new")):
+        refused(cli(*args, "--instruction", "  "), 2, "--instruction: empty")
+    assert not (tmp_path / "new").exists()
+
+
+def test_characters_the_planner_cannot_read_are_listed_as_unknown(run):
+    text = "Give the teddy bear a close\u2011up shot \U0001F4F8 \u5168\u8eab"
+    config = load_config(cli_overrides=[f"parse-intent.instruction={json.dumps(text)}"])
+    run_stage(get_stage("parse-intent"), run, config)
+    intent = load_artifact(run, IntentArtifact)
+    assert "\U0001F4F8" in intent.unknown_words and "\u5168\u8eab" in intent.unknown_words
+    assert intent.g.s > 1  # the non-breaking hyphen still reads as close-up
+
+
+def test_a_run_directory_that_does_not_exist_is_not_invented(tmp_path):
+    typo = tmp_path / "rnus" / "run01"
+    for command in ("capture", "run", "status"):
+        refused(cli(command, typo), 2, str(typo), "photoagent init")
+    assert not (tmp_path / "rnus").exists()
+    assert cli("capture", typo, "--scene", "banana").exit_code == 0
+    assert (typo / "capture/capture.json").exists()
+
+
+def test_a_read_only_run_directory_still_answers_status_and_up_to_date(finished):
+    root = Path(tempfile.mkdtemp(dir="/tmp", prefix="photoagent-ro-"))
+    try:
+        run = root / "run"
+        shutil.copytree(finished, run)
+        preexec = None
+        if os.geteuid() == 0:  # root writes anywhere: take a user who cannot
+            os.chmod(root, 0o755)
+            preexec = lambda: os.setuid(65534)  # noqa: E731 - nobody
+        for path in (run, *run.rglob("*")):
+            os.chmod(path, 0o555 if path.is_dir() else 0o444)
+        for args in (("status", run), ("solve", run)):
+            result = subprocess.run([sys.executable, "-m", "stages.cli", *map(str, args)],
+                                    capture_output=True, text=True, preexec_fn=preexec,
+                                    env={**os.environ, "HOME": str(root)}, timeout=120)
+            assert result.returncode == 0, result.stderr
+        assert "up to date" in result.stdout
+        result = subprocess.run([sys.executable, "-m", "stages.cli", "reflect", str(run),
+                                 "-o", "reflect.K=1"], capture_output=True, text=True,
+                                preexec_fn=preexec, env={**os.environ, "HOME": str(root)})
+        assert result.returncode == 2 and "cannot be written" in result.stderr
+    finally:
+        for path in (root, *root.rglob("*")):
+            os.chmod(path, 0o755)
+        shutil.rmtree(root)
+
+
+def test_a_frame_of_another_size_than_the_intrinsics_is_refused(run):
+    import cv2
+
+    from photoagent.rundir import sha256_file
+
+    frame = run / "capture/rgb/0001.png"
+    image = cv2.imread(str(frame))
+    cv2.imwrite(str(frame), cv2.resize(image, (image.shape[1], image.shape[0] * 3 // 4)))
+    # as a capture source that wrote it would have recorded it
+    edit_json(run / "capture/capture.json",
+              lambda d: d["outputs"].update({"capture/rgb/0001.png": sha256_file(frame)}))
+    overrides = [arg for o in TINY_WORLD for arg in ("-o", o)]
+    refused(cli("reconstruct", run, *overrides), 2, "0001.png", "640x360 pixels",
+            "640x480")
+
+
+def test_render_refuses_a_pose_with_nan(run, tmp_path):
+    pose = tmp_path / "pose.json"
+    T = np.eye(4).tolist()
+    T[1][3] = float("nan")
+    pose.write_text(json.dumps({"T_world_cam": T}))
+    out = tmp_path / "view.png"
+    refused(cli("render", run, "--pose", pose, "--out", out), 2, "field 'T_world_cam'",
+            "finite")
+    refused(cli("render", run, "--spherical", "nan,0,30", "--out", out), 2, "RHO > 0")
+    assert not out.exists()
+
+
+def test_an_lmm_refusal_points_at_records_that_exist(run):
+    reply = completion(None, refusal="I cannot help with that.")
+    with ChatServer([lambda r: reply] * 3) as server:
+        config = load_config(cli_overrides=[
+            "parse-intent.backend=openai", f"lmm.base_url={server.base_url}",
+            "lmm.backoff_s=0.01", f"parse-intent.instruction={json.dumps(TEDDY + ' Now.')}"])
+        with pytest.raises(LMMError, match="refused") as refusal:
+            run_stage(get_stage("parse-intent"), run, config)
+    records = Path(str(refusal.value).split("recorded in ")[1].rstrip(")"))
+    assert records.is_dir() and list(records.glob("*.json")), refusal.value
+    assert load_artifact(run, IntentArtifact).instruction == TEDDY  # the old intent stays
