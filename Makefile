@@ -25,7 +25,7 @@ STAMP := $(VENV)/.installed-$(shell printf '%s' '$(TORCH_SPEC)' | md5sum | cut -
 STAGES := capture reconstruct detect parse-intent solve reflect execute
 DEMO_RUN := runs/demo
 
-.PHONY: install sysdeps demo test bench bench-agent all report clean $(STAGES)
+.PHONY: FORCE install sysdeps demo test bench bench-agent all report clean $(STAGES)
 # Never delete a run's artifacts as make intermediates.
 .SECONDARY:
 
@@ -39,7 +39,11 @@ install: $(STAMP)
 # source reinstalls, which rebuilds it.
 NO_CXX = no C++ compiler ($(firstword $(CXX))): the CPU rasterizer kernel is compiled at \
   install; install g++ (sudo apt-get install -y g++) or set CXX to one
-$(STAMP): pyproject.toml setup.py photoagent/world/raster_cpu.cpp
+# A kernel build gone from the tree (git clean, say) reinstalls too: the error it leaves
+# says to run `make install`, which then has to do something.
+KERNELS := generic $(if $(filter x86_64 amd64,$(shell uname -m)),avx2)
+KERNEL_MISSING := $(foreach k,$(KERNELS),$(if $(wildcard photoagent/world/_raster_cpu_$(k).*.so),,$(k)))
+$(STAMP): pyproject.toml setup.py photoagent/world/raster_cpu.cpp $(if $(strip $(KERNEL_MISSING)),FORCE)
 	@$(MAKE) --no-print-directory sysdeps
 	@command -v $(firstword $(CXX)) >/dev/null || { echo "$(NO_CXX)"; exit 1; }
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)

@@ -29,9 +29,14 @@ except ImportError as e:
     ) from e
 
 SOURCE = "photoagent/world/raster_cpu.cpp"
-# -g0: Python's CFLAGS ask for debug info, which for torch's headers is tens of MB and
-# slows the compile; the kernel is debugged against the torch reference instead.
-COMMON = ["-O3", "-fopenmp", "-g0"]
+# -fno-trapping-math: the kernel runs with floating-point traps off (as everything does),
+# and saying so lets GCC if-convert the 8-lane loops, computing a lane's arithmetic even
+# where a select then drops it; without it the AVX2 build's lane loops stay scalar (only
+# AVX-512's masks got round that). It changes no result: no reassociation, same rounding.
+# Python's own CFLAGS come first: -fno-wrapv and -g0 undo their -fwrapv and -g, so the
+# kernel compiles as the JIT build did (C++'s usual signed arithmetic; no debug info for
+# torch's headers, which only slows the build).
+COMMON = ["-O3", "-fopenmp", "-fno-trapping-math", "-fno-wrapv", "-g0"]
 VARIANTS = {"generic": []}
 if platform.machine().lower() in ("x86_64", "amd64"):
     VARIANTS["avx2"] = ["-mavx2", "-mfma"]
@@ -57,7 +62,7 @@ setup(
                      extra_compile_args=COMMON + flags, extra_link_args=["-fopenmp"])
         for name, flags in VARIANTS.items()
     ],
-    # No ninja: each variant is one source file, which ninja cannot split across cores,
-    # and without it setuptools skips variants already up to date.
+    # No ninja: each variant is one source file, so ninja would run the same single
+    # compiler command; the plain distutils compile is as fast and needs no build tool.
     cmdclass={"build_ext": BuildVariants.with_options(use_ninja=False)},
 )

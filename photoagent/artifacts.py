@@ -11,6 +11,7 @@ bottom-right.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
 import numpy as np
@@ -86,13 +87,13 @@ class CaptureArtifact(Artifact):
     seed: int = Field(0, ge=0)  # the scene variant (sim)
     metric: bool = True  # poses and depth in metres
     calibrated: bool = True  # False: the intrinsics are a guess SfM may refine
-    reference_view: int = Field(0, ge=0)  # index into frames: the baseline view
+    reference_view: int | None = Field(None, ge=0)  # index into frames: the baseline view
     views: list[ArmView] = Field(default_factory=list)  # sim: the arm per view
     truth: RelativePath | None = None  # sim: the scene's ground truth (for the judge)
 
     @model_validator(mode="after")
     def _reference_is_a_frame(self) -> CaptureArtifact:
-        if self.reference_view >= len(self.frames):
+        if self.reference_view is not None and self.reference_view >= len(self.frames):
             raise ValueError(f"reference_view {self.reference_view} names no frame "
                              f"(there are {len(self.frames)})")
         return self
@@ -199,6 +200,48 @@ class Constraints(_Record):
     phi_deg: Elevation
 
 
+class Placement(BaseModel):
+    """Where an object's centre should land, normalised image coordinates."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    object: str = Field(description="id of an object in the detections")
+    u: float = Field(ge=0, le=1)
+    v: float = Field(ge=0, le=1)
+    region: list[float] | None = Field(
+        None, min_length=4, max_length=4,
+        description="u0, v0, u1, v1: the box the centre must fall in (a quadrant, a third)")
+    name: str = Field("", description="the placement in words, e.g. 'upper-right quadrant'")
+
+    def miss(self, center: tuple[float, float], margin: float = 0.06) -> float:
+        """How far a normalised centre (u, v) is from where it should be: 0 inside the
+        region shrunk by `margin`, at most to its middle (the target point when there is
+        no region)."""
+        u0, v0, u1, v1 = self.region or (self.u, self.v, self.u, self.v)
+        mu, mv = min(margin, (u1 - u0) / 2), min(margin, (v1 - v0) / 2)
+        du = max(u0 + mu - center[0], 0.0, center[0] - (u1 - mu))
+        dv = max(v0 + mv - center[1], 0.0, center[1] - (v1 - mv))
+        return math.hypot(du, dv)
+
+
+class Criteria(BaseModel):
+    """What the critic checks a view against."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    shot: str = Field(description="extreme close-up, close-up, medium, full or wide")
+    target_fill: float = Field(gt=0, description="share of the frame's limiting side the "
+                               "framed part of the anchor should span")
+    anchor_whole: bool = Field(description="the whole anchor must be in frame")
+    in_frame: list[str] = Field(default_factory=list, description="ids that must be in frame")
+    out_of_frame: list[str] = Field(default_factory=list,
+                                    description="ids that should stay out of frame")
+    placements: list[Placement] = Field(
+        default_factory=list, description="target placements: the anchor's first, then "
+        "other objects the instruction places")
+    min_elevation_deg: float | None = Field(None, description="for views from above")
+
+
 class IntentArtifact(Artifact):
     STAGE = "parse-intent"
     FILE = "parse-intent/intent.json"
@@ -206,7 +249,7 @@ class IntentArtifact(Artifact):
 
     anchor: Annotated[str, Field(min_length=1)]  # id of an object in detections.json
     g: Constraints
-    criteria: list[Any] | dict[str, Any]
+    criteria: Criteria
     reasoning: str | dict[str, Any]
     backend: str
     instruction: str = ""

@@ -185,7 +185,7 @@ def evaluate_run(run: Path, job: Job, defs: dict[str, Any], direct: Path | None 
 
     capture = load_artifact(run, CaptureArtifact)
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
-    reference = np.array(capture.frames[capture.reference_view].T_world_cam)
+    reference = np.array(capture.frames[capture.reference_view or 0].T_world_cam)
     scene = load_scene(capture.scene, capture.seed)
     intent = load_artifact(run, IntentArtifact)
     poses = {"baseline": capture.frames[0].T_world_cam,
@@ -208,7 +208,7 @@ def evaluate_run(run: Path, job: Job, defs: dict[str, Any], direct: Path | None 
                                 "steps": steps[m]}
                             for m, objects in truth.items()}}
     subject = scene.subject
-    target = (intent.g.u, intent.g.v), float(intent.criteria["target_fill"])
+    target = (intent.g.u, intent.g.v), intent.criteria.target_fill
     judged = direct.parent / "judged" / f"{job.key}.json" if direct is not None else None
     return {"subject": subject, "instruction": intent.instruction,
             "baseline": composition(base, subject, *target),

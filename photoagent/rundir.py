@@ -215,17 +215,19 @@ def load_artifact(run_dir: Path, cls: type[_A], check_inputs: bool = True) -> _A
     if not check_inputs:
         return artifact
     verify_outputs(run_dir, artifact)
-    for key, recorded in artifact.inputs.items():
-        current = input_digest(run_dir, key)
-        if current != recorded:
-            change = "is gone" if current is None else "changed"
-            raise StaleArtifact(f"{path}: stale, its input {key} {change} since; {hint}")
+    # Upstream first: a file edited behind the stage that wrote it is reported there.
+    for key in artifact.inputs:
         upstream = Artifact.for_file(key)
         if upstream is not None:
             try:
                 load_artifact(run_dir, upstream)
             except InputError as e:
                 raise StaleArtifact(f"{path}: stale, upstream {e}") from None
+    for key, recorded in artifact.inputs.items():
+        current = input_digest(run_dir, key)
+        if current != recorded:
+            change = "is gone" if current is None else "changed"
+            raise StaleArtifact(f"{path}: stale, its input {key} {change} since; {hint}")
     return artifact
 
 

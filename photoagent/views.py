@@ -48,7 +48,7 @@ def capture_views(capture: CaptureArtifact, world: ReconstructArtifact | None) -
                  for i in range(len(capture.frames))]
         if world.estimated_intrinsics is not None:
             K = Intrinsics.from_json(world.estimated_intrinsics.model_dump())
-    reference = capture.reference_view
+    reference = capture.reference_view or 0
     if poses[reference] is None:
         reference = next(i for i, T in enumerate(poses) if T is not None)
     return CaptureViews(K, poses, reference)
@@ -89,9 +89,9 @@ def sim_arm_start(capture: CaptureArtifact) -> SimStart | None:
     and the base and joints of its last view; None when the capture is not simulated."""
     from photoagent.robots.sim import SimStart
 
-    if capture.source != "sim":
+    if capture.source != "sim" or capture.scene is None or not capture.views:
         return None
-    last = capture.model_extra["views"][-1]
-    return SimStart(capture.scene, int(capture.model_extra.get("seed", 0)),
-                    np.array([last["base"][0], last["base"][1], math.radians(last["base"][2])]),
-                    np.array(last["joints"]))
+    last = capture.views[-1]
+    return SimStart(capture.scene, capture.seed,
+                    np.array([last.base[0], last.base[1], math.radians(last.base[2])]),
+                    np.array(last.joints))

@@ -215,7 +215,7 @@ def _flag_overrides(name: str, args: list[str]) -> list[str]:
 
 def _flag_override(key: str, value: str) -> str:
     """A flag's value is text (a path, a sentence): quoted, so YAML reads it as written."""
-    return f"{key}={json.dumps(value)}"
+    return f"{key}={json.dumps(value, ensure_ascii=False)}"
 
 
 def _stage_help(name: str) -> str:

@@ -107,7 +107,7 @@ def _in_world_units(conf: dict[str, Any], world: ReconstructArtifact, distance: 
                     ) -> dict[str, Any]:
     """Discovery lengths are in metres; a world without metric scale (SfM, a folder of
     images) gets them scaled as if its cameras stood 1 m from the focus."""
-    if world.model_extra.get("metric", True):
+    if world.metric:
         return conf
     lengths = ("voxel", "plane_distance", "cluster_eps")
     return {k: v * distance if k in lengths else v for k, v in conf.items()}
@@ -116,10 +116,10 @@ def _in_world_units(conf: dict[str, Any], world: ReconstructArtifact, distance: 
 def _backend(dc: dict[str, Any], capture: CaptureArtifact) -> str:
     choice = dc["backend"]
     if choice == "auto":
-        if capture.model_extra.get("truth"):
+        if capture.truth:
             return "sim"
         return "owlvit" if dc["owlvit"]["model"] else "geometric"
-    if choice == "sim" and not capture.model_extra.get("truth"):
+    if choice == "sim" and not capture.truth:
         raise InputError("config detect.backend is 'sim' but the capture is not simulated "
                          "(no capture/truth/)")
     if choice not in ("sim", "owlvit", "geometric"):
@@ -135,7 +135,7 @@ def _sim_observations(capture: CaptureArtifact, inputs: StageInputs, frames: lis
 
     from photoagent.perception.detect import Observation
 
-    truth = json.loads(inputs.file(capture.model_extra["truth"]).read_text())
+    truth = json.loads(inputs.file(capture.truth).read_text())
     observations = []
     for frame in frames:
         path = inputs.file(f"capture/truth/instance/{frame:04d}.png")

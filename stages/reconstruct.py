@@ -9,7 +9,7 @@ cloud), heldout.png (the held-out view rendered beside the capture) and reconstr
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,6 +18,12 @@ from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics
 from photoagent.rundir import StageInputs
 from stages.registry import Stage, register
+
+if TYPE_CHECKING:
+    import torch
+
+    from photoagent.world.gaussians import Gaussians
+    from photoagent.world.init import RGBDView
 
 FOLDER = "reconstruct"
 
@@ -55,8 +61,10 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     with_depth = all(f.depth is not None for f in frames) and not init_report
     K = training_intrinsics(K_full, rc["max_side"])
     # Everything from here on (fusion, training, the held-out check) works at K.
-    views = [resized(RGBDView(read_rgb(inputs.file(frames[i].rgb)),
-                              read_depth(inputs.file(frames[i].depth)) if with_depth else None,
+    size = capture.intrinsics.size
+    views = [resized(RGBDView(read_rgb(inputs.file(frames[i].rgb), size),
+                              read_depth(inputs.file(frames[i].depth), size) if with_depth
+                              else None,
                               poses[i]), K) for i in registered]
     wanted = heldout_index(len(frames), rc["heldout_view"], capture, path)
     heldout = registered.index(wanted) if wanted in registered else len(views) // 2
@@ -111,7 +119,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         init_points=init_count,
         # SfM poses are metric only when aligned to known camera positions.
         metric=(init_report["frame"] == "aligned" if "frame" in init_report
-                else capture.model_extra.get("metric", True)),
+                else capture.metric),
         resolution=[K.width, K.height],
         train={"iterations": rc["iterations"], "seconds": round(train_seconds, 2),
                "final_loss": result.losses[-1] if result.losses else None,
@@ -123,8 +131,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     )
 
 
-def _check_heldout(gaussians, view, K: Intrinsics, background, training: list,
-                   output_dir: Path) -> dict[str, float]:
+def _check_heldout(gaussians: Gaussians, view: RGBDView, K: Intrinsics,
+                   background: torch.Tensor, training: list[RGBDView], output_dir: Path
+                   ) -> dict[str, float]:
     """The held-out figures (photoagent/world/heldout.py); writes heldout.png."""
     from photoagent.images import write_rgb
     from photoagent.world.heldout import check_heldout
@@ -191,7 +200,7 @@ def _estimate_poses(capture: CaptureArtifact, inputs: StageInputs, K: Intrinsics
     with tempfile.TemporaryDirectory() as work:
         sfm = structure_from_motion(
             image_dir, names, K, Path(work), min_registered=max(3, len(names) // 2),
-            refine_intrinsics=not capture.model_extra.get("calibrated", True),
+            refine_intrinsics=not capture.calibrated,
             locations=locations)
     poses = [sfm.poses.get(name) for name in names]
     scale = (f"metric: SfM aligned by Sim(3) to {len(locations)} given camera locations "
@@ -216,8 +225,8 @@ def heldout_index(count: int, choice: int | str, capture: CaptureArtifact, path:
     neighbours surround it and PSNR measures interpolation), or the middle frame of a
     capture that names none; else an index."""
     if choice == "reference":
-        reference = capture.model_extra.get("reference_view")
-        return int(reference) if reference is not None else count // 2
+        reference = capture.reference_view
+        return reference if reference is not None else count // 2
     if not isinstance(choice, int) or not -count <= choice < count:
         raise InputError(f"config reconstruct.heldout_view: expected 'reference' or a view "
                          f"index below {count} for {path}, got {choice!r}")

@@ -24,29 +24,23 @@ from photoagent.artifacts import (
     ReflectArtifact,
     SolveArtifact,
 )
-from photoagent.errors import InputError
 from photoagent.rundir import StageInputs
 from stages.registry import Stage, register
 
 FOLDER = "reflect"
-CRITICS = ("offline", "lmm", "replay")
 
 
 def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> ReflectArtifact:
     from photoagent.geometry import pose_to_spherical
     from photoagent.images import write_rgb
     from photoagent.reasoning import critic
-    from photoagent.reasoning.intent import Criteria
-    from photoagent.reasoning.reflect import Scored, Skipped, reflect
-    from photoagent.reasoning.solver import intent_frame, pose_at
+    from photoagent.reasoning.reflect import Scored, Skipped, WorldModelEvaluation, reflect
+    from photoagent.reasoning.solver import intent_frame
     from photoagent.robots import driver_name, open_robot
-    from photoagent.views import capture_views
+    from photoagent.views import capture_views, sim_arm_start
     from photoagent.world.model import WorldModel
 
     rc = conf["reflect"]
-    if rc["critic"] not in CRITICS:
-        raise InputError(f"config reflect.critic: expected one of {', '.join(CRITICS)}, "
-                         f"got {rc['critic']!r}")
     capture = inputs.artifact(CaptureArtifact)
     world = inputs.artifact(ReconstructArtifact)
     detections = inputs.artifact(DetectionsArtifact)
@@ -57,9 +51,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
                          inputs.run_dir / IntentArtifact.FILE)
     model = WorldModel.load(inputs, world)
     K = views.intrinsics.scaled(*model.resolution)
-    uv = (intent.g.u, intent.g.v)
     scene = critic.CriticScene(intent.anchor, _boxes(detections, intent),
-                               Criteria.model_validate(intent.criteria), K)
+                               intent.criteria, K)
     lmm_critic = None
     if rc["critic"] != "offline":
         from photoagent.reasoning.lmm import LMM
@@ -68,37 +61,25 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         replay = (Path(rc["replay_from"] or inputs.run_dir / FOLDER / "lmm")
                   if rc["critic"] == "replay" else None)
         lmm_critic = LMMCritic(LMM(conf["lmm"], output_dir / "lmm", replay), rc["prompt"],
-                               intent.model_extra.get("instruction", ""), intent.anchor,
-                               intent.criteria)
-    (output_dir / "candidates").mkdir()
-    timing = {"render": 0.0}
+                               intent.instruction, intent.anchor,
+                               intent.criteria.model_dump())
+    candidates = output_dir / "candidates"
+    candidates.mkdir()
+
+    def save_candidate(rgb: np.ndarray) -> str:
+        name = f"{len(list(candidates.iterdir())):02d}.png"
+        write_rgb(candidates / name, rgb)
+        return f"{FOLDER}/candidates/{name}"
+
     t0 = time.perf_counter()
-    arm = driver_name(conf["solve"]["arm"], capture, "solve.arm")
-    with (open_robot(arm, conf, capture) if arm is not None
+    sim_start = sim_arm_start(capture)
+    arm = driver_name(conf["solve"]["arm"], sim_start is not None, "solve.arm")
+    with (open_robot(arm, conf, sim_start) if arm is not None
           else contextlib.nullcontext()) as robot:
-
-        def evaluate(x, change: str, current):
-            T = pose_at(frame, x, uv, views.intrinsics, conf["solve"]["servo"])[1].T_world_cam
-            if robot is not None:
-                check = robot.validate(T)
-                if not check.ok:
-                    return Skipped(x, check.reason)
-            t = time.perf_counter()
-            view = model.render(T, K)
-            timing["render"] += time.perf_counter() - t
-            terms = critic.measure(scene, T, view.depth, view.alpha)
-            judged = critic.judge(terms, current.extra["terms"] if current else None, change)
-            if lmm_critic is not None:  # the model's score and words; the terms stay on record
-                answer = lmm_critic.judge(view.rgb, change,
-                                          current.explanation if current else None)
-                judged = critic.Judgement(float(answer.score), answer.explanation,
-                                          judged.terms)
-            name = f"{len(list((output_dir / 'candidates').iterdir())):02d}.png"
-            write_rgb(output_dir / "candidates" / name, view.rgb)
-            image = f"{FOLDER}/candidates/{name}"
-            return Scored(x, judged.score, judged.explanation,
-                          {"image": image, "terms": judged.terms, "T": T, "rgb": view.rgb})
-
+        evaluate = WorldModelEvaluation(
+            frame=frame, placement=(intent.g.u, intent.g.v), intrinsics=views.intrinsics,
+            servo=conf["solve"]["servo"], model=model, render_intrinsics=K, scene=scene,
+            save_image=save_candidate, robot=robot, lmm_critic=lmm_critic)
         x0 = pose_to_spherical(np.array(solved.T_star), frame.point, frame.psi)
         result = reflect(x0, evaluate, rc["K"], rc["epsilon"], rc["delta_rho_fraction"],
                          math.radians(rc["delta_theta_deg"]), math.radians(rc["delta_phi_deg"]))
@@ -127,8 +108,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
                 "explanation": best.explanation},
         initial_score=first.score if isinstance(first, Scored) else None,
         stopped=result.stopped, critic=rc["critic"], sheet=f"{FOLDER}/sheet.png",
-        reflect_seconds=round(seconds, 3), render_seconds=round(timing["render"], 3),
-        render_share=round(timing["render"] / max(seconds, 1e-9), 3),
+        reflect_seconds=round(seconds, 3), render_seconds=round(evaluate.render_seconds, 3),
+        render_share=round(evaluate.render_seconds / max(seconds, 1e-9), 3),
     )
 
 
@@ -137,7 +118,7 @@ def _boxes(detections: DetectionsArtifact, intent: IntentArtifact
     """World boxes by id; a group anchor's box spans its members."""
     boxes = {o.id: (np.subtract(o.center_world, np.divide(o.extent, 2)),
                     np.add(o.center_world, np.divide(o.extent, 2))) for o in detections.objects}
-    group = intent.model_extra.get("group") or []
+    group = intent.group
     if group:
         boxes[intent.anchor] = (np.min([boxes[i][0] for i in group], axis=0),
                                 np.max([boxes[i][1] for i in group], axis=0))

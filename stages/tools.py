@@ -132,7 +132,7 @@ def evaluate(
             T = np.array(executed.T_reached)
         else:
             T = read_pose_file(pose)
-        reference = np.array(capture.frames[getattr(capture, "reference_view", 0)].T_world_cam)
+        reference = np.array(capture.frames[capture.reference_view or 0].T_world_cam)
         result = evaluate_pose(true_scene(truth), T,
                                Intrinsics.from_json(capture.intrinsics.model_dump()),
                                reference, _anchor_label(run))

@@ -63,8 +63,8 @@ def solve_case(source: Path, run: Path, instruction: str) -> dict[str, Any]:
     capture = load_artifact(run, CaptureArtifact)
     solved = load_artifact(run, SolveArtifact)
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
-    reference = np.array(capture.frames[capture.model_extra["reference_view"]].T_world_cam)
-    scene = load_scene(capture.scene, capture.model_extra["seed"])
+    reference = np.array(capture.frames[capture.reference_view].T_world_cam)
+    scene = load_scene(capture.scene, capture.seed)
     intent = load_artifact(run, IntentArtifact)
     return {"solved": evaluate_pose(scene, np.array(solved.T_star), K, reference),
             "reference": evaluate_pose(scene, reference, K, reference),

@@ -42,7 +42,7 @@ def test_init_writes_the_embedded_default_run(tmp_path):
 def test_a_stage_not_built_yet_exits_with_its_own_code(tmp_path, monkeypatch):
     monkeypatch.setattr(registry, "_REGISTRY", {})
     monkeypatch.setattr(registry.importlib, "import_module", _no_module)
-    result = runner.invoke(app, ["reflect", str(tmp_path / "r")])
+    result = runner.invoke(app, ["reflect", str(tmp_path / "r"), "--scene", "teddy_lab"])
     assert result.exit_code == NotImplementedStage.exit_code
     assert "stage 'reflect' is not implemented yet" in result.output
     result = runner.invoke(app, ["run", str(tmp_path / "r")])

@@ -62,7 +62,7 @@ def test_labelled_centres_match_the_truth_on_every_scene(scenes):
                                                                    obj["center"])))
             if obj["facing_yaw_deg"] is not None:
                 assert d.facing_yaw_deg == pytest.approx(obj["facing_yaw_deg"], abs=1e-6)
-            if d.model_extra["truncated"]:
+            if d.truncated:
                 assert not whole_in_some_view(obj, capture), f"{name}: {obj['key']}"
                 continue
             error = float(np.linalg.norm(np.subtract(d.center_world, obj["center"])))

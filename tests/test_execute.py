@@ -59,7 +59,7 @@ def test_the_sim_arm_reaches_the_reflected_pose_and_takes_the_photo(reflected, t
                                             capture.intrinsics.width, 3)
     assert np.array_equal(baseline, read_rgb(run / capture.frames[0].rgb))
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
-    scene, first = load_scene(capture.scene, capture.model_extra["seed"]), \
+    scene, first = load_scene(capture.scene, capture.seed), \
         np.array(capture.frames[0].T_world_cam)
     truth = evaluate_pose(scene, np.array(executed.T_reached), K, first)["objects"]
     baseline_truth = evaluate_pose(scene, first, K, first)["objects"]
@@ -77,8 +77,8 @@ def sim_arm(run):
     capture = load_artifact(run, CaptureArtifact)
     points = read_points(run / "reconstruct/points.ply")
     T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
-    return (open_robot("sim", config, sim_arm_start(capture)), Limits.from_config(config["execute"]["safety"]),
-            SceneClearance(points, T_flange_cam))
+    return (open_robot("sim", config, sim_arm_start(capture)),
+            Limits.from_config(config["execute"]["safety"]), SceneClearance(points, T_flange_cam))
 
 
 def test_unreachable_and_colliding_poses_are_refused_before_any_motion(reflected):

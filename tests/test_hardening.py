@@ -10,7 +10,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -83,9 +82,8 @@ def refused(result, code: int, *words: str) -> None:
 def test_constraints_out_of_range_stop_solve_reflect_and_execute(run, g, field, value):
     edit_json(run / IntentArtifact.FILE, lambda d: d["g"].update(g))
     executed = snapshot(run, "execute")
-    for stage in ("solve", "reflect"):
+    for stage in ("solve", "reflect", "execute"):
         refused(cli(stage, run), 2, "intent.json", f"field '{field}'", value, "expected")
-    refused(cli("execute", run), 2, "reflect.json: stale", "intent.json changed")
     assert snapshot(run, "execute") == executed
 
 
@@ -121,6 +119,7 @@ def test_a_target_pose_that_is_not_finite_and_rigid_is_refused(run):
     from photoagent.artifacts import CaptureArtifact
     from photoagent.robots import open_robot
     from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion
+    from photoagent.views import sim_arm_start
 
     config = load_config()
     capture = load_artifact(run, CaptureArtifact)
@@ -129,7 +128,7 @@ def test_a_target_pose_that_is_not_finite_and_rigid_is_refused(run):
     scaled[:3, :3] *= 2
     nan = good.copy()
     nan[0, 3] = np.nan
-    with open_robot("sim", config, capture) as robot:
+    with open_robot("sim", config, sim_arm_start(capture)) as robot:
         before = robot.joints()
         limits = Limits.from_config(config["execute"]["safety"])
         clearance = SceneClearance(np.array([[5.0, 5.0, 5.0]]), robot.T_flange_cam, "test")
@@ -193,8 +192,7 @@ def test_an_empty_instruction_is_an_error(run, tmp_path):
 
 def test_characters_the_planner_cannot_read_are_listed_as_unknown(run):
     text = "Give the teddy bear a close\u2011up shot \U0001F4F8 \u5168\u8eab"
-    config = load_config(cli_overrides=[f"parse-intent.instruction={json.dumps(text)}"])
-    run_stage(get_stage("parse-intent"), run, config)
+    refused(cli("parse-intent", run, "--instruction", text), 0, "parse-intent done")
     intent = load_artifact(run, IntentArtifact)
     assert "\U0001F4F8" in intent.unknown_words and "\u5168\u8eab" in intent.unknown_words
     assert intent.g.s > 1  # the non-breaking hyphen still reads as close-up
@@ -209,31 +207,30 @@ def test_a_run_directory_that_does_not_exist_is_not_invented(tmp_path):
     assert (typo / "capture/capture.json").exists()
 
 
-def test_a_read_only_run_directory_still_answers_status_and_up_to_date(finished):
-    root = Path(tempfile.mkdtemp(dir="/tmp", prefix="photoagent-ro-"))
-    try:
-        run = root / "run"
-        shutil.copytree(finished, run)
-        preexec = None
-        if os.geteuid() == 0:  # root writes anywhere: take a user who cannot
-            os.chmod(root, 0o755)
-            preexec = lambda: os.setuid(65534)  # noqa: E731 - nobody
+def read_only_cli(run: Path, *args: object) -> subprocess.CompletedProcess:
+    """The CLI with `run` on a read-only mount (root writes through mode bits), or made
+    read-only by its mode bits for anyone else."""
+    command = [sys.executable, "-m", "stages.cli", *map(str, args)]
+    if os.geteuid() == 0:
+        command = ["unshare", "-m", "sh", "-c", 'mount --bind -o ro "$0" "$0" && exec "$@"',
+                   str(run), *command]
+    else:
         for path in (run, *run.rglob("*")):
-            os.chmod(path, 0o555 if path.is_dir() else 0o444)
-        for args in (("status", run), ("solve", run)):
-            result = subprocess.run([sys.executable, "-m", "stages.cli", *map(str, args)],
-                                    capture_output=True, text=True, preexec_fn=preexec,
-                                    env={**os.environ, "HOME": str(root)}, timeout=120)
-            assert result.returncode == 0, result.stderr
-        assert "up to date" in result.stdout
-        result = subprocess.run([sys.executable, "-m", "stages.cli", "reflect", str(run),
-                                 "-o", "reflect.K=1"], capture_output=True, text=True,
-                                preexec_fn=preexec, env={**os.environ, "HOME": str(root)})
-        assert result.returncode == 2 and "cannot be written" in result.stderr
-    finally:
-        for path in (root, *root.rglob("*")):
-            os.chmod(path, 0o755)
-        shutil.rmtree(root)
+            path.chmod(0o555 if path.is_dir() else 0o444)
+    return subprocess.run(command, capture_output=True, text=True, timeout=300)
+
+
+def test_a_read_only_run_directory_still_answers_status_and_up_to_date(run):
+    status = read_only_cli(run, "status", run)
+    if "unshare" in status.stderr or "mount" in status.stderr:
+        pytest.skip(f"no read-only mount here: {status.stderr.strip()}")
+    assert status.returncode == 0 and "done" in status.stdout, status.stderr
+    solve = read_only_cli(run, "solve", run)
+    assert solve.returncode == 0 and "up to date" in solve.stdout, solve.stderr
+    must_run = read_only_cli(run, "reflect", run, "-o", "reflect.K=1")
+    assert must_run.returncode == 2 and "cannot be written" in must_run.stderr, must_run.stderr
+    for path in (run, *run.rglob("*")):
+        path.chmod(0o755 if path.is_dir() else 0o644)
 
 
 def test_a_frame_of_another_size_than_the_intrinsics_is_refused(run):

@@ -5,6 +5,8 @@ error that says how to build it."""
 from __future__ import annotations
 
 import os
+import platform
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -139,3 +141,17 @@ def test_a_missing_build_is_an_error_that_says_how_to_build_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "photoagent.world._raster_cpu_generic", None)
     with pytest.raises(KernelNotBuilt, match=r"not built: run `make install`"):
         raster.render(random_gaussians(5, 0), POSES[0], K)
+
+
+@pytest.mark.skipif(shutil.which("objdump") is None, reason="needs objdump (binutils)")
+def test_the_builds_are_compiled_for_what_their_names_say():
+    def disassembly(variant: str) -> str:
+        path = raster.cpu_kernel(variant).__file__
+        return subprocess.run(["objdump", "-d", path], capture_output=True, text=True,
+                              check=True).stdout
+
+    generic = disassembly("generic")
+    assert "ymm" not in generic and "vfmadd" not in generic  # runs on any x86-64 (or arm)
+    if platform.machine() in ("x86_64", "AMD64"):  # where setup.py builds it
+        avx2 = disassembly("avx2")
+        assert "ymm" in avx2 and "vfmadd" in avx2

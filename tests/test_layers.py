@@ -5,6 +5,7 @@ against LAYERS; a failure names the file, the line and the import."""
 from __future__ import annotations
 
 import ast
+import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,12 +13,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("photoagent", "stages")
 
-# Bottom first. A unit is a top-level module or a sub-package of photoagent/ or stages/
-# (a package itself is its __init__.py). A unit imports its own modules and units of
-# lower layers, nothing else: the units of one layer are independent of each other.
+# Bottom first (README.md numbers them from 1, as the messages do). A unit is a top-level
+# module or a sub-package of photoagent/ or stages/ (a package itself is its __init__.py).
+# A unit imports its own modules and units of lower layers, nothing else: the units of
+# one layer are independent of each other.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("photoagent", "photoagent.errors", "photoagent.geometry", "photoagent.progress",
-     "photoagent.vocabulary"),
+    ("photoagent", "photoagent.errors", "photoagent.geometry", "photoagent.config_schema",
+     "photoagent.progress", "photoagent.vocabulary"),
     ("photoagent.config", "photoagent.images", "photoagent.handeye"),
     # The world model, the simulated world (a stand-in for hardware, and the judge of sim
     # runs: it shares no definitions with perception or the planner), camera sources,
@@ -70,9 +72,10 @@ def imports_in(module: str, path: Path, modules: dict[str, Path]) -> Iterator[Im
             targets = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
-            if node.level:  # relative: from the package, `level - 1` packages up
-                parent = package.split(".")[: len(package.split(".")) - (node.level - 1)]
-                base = ".".join(parent + ([node.module] if node.module else []))
+            if node.level:  # relative: `level - 1` packages above this module's package
+                parts = package.split(".")
+                parts = parts[:len(parts) - node.level + 1] + ([base] if base else [])
+                base = ".".join(parts)
             # `from photoagent import bench` imports the module photoagent.bench.
             targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
                        for a in node.names]
@@ -111,10 +114,12 @@ def test_units_import_only_from_lower_layers():
         if i.importer == i.imported:
             continue
         mine, theirs = layer_of(i.importer), layer_of(i.imported)
+        if mine is None or theirs is None:
+            continue  # test_every_unit_has_a_layer names it
         if theirs >= mine:
             where = "the same layer" if theirs == mine else "a higher layer"
-            breaches.append(f"{i}: {i.importer} (layer {mine}) may not import "
-                            f"{i.imported}, in {where} ({theirs})")
+            breaches.append(f"{i}: {i.importer} (layer {mine + 1}) may not import "
+                            f"{i.imported}, in {where} ({theirs + 1})")
     assert not breaches, "\n".join(breaches)
 
 
@@ -138,5 +143,5 @@ def test_no_cycle_between_units():
 
     for unit in sorted(edges):
         if cycle := cycle_from(unit, []):
-            steps = [str(edges[a][b]) for a, b in zip(cycle, cycle[1:], strict=False)]
+            steps = [str(edges[a][b]) for a, b in itertools.pairwise(cycle)]
             raise AssertionError(f"import cycle {' -> '.join(cycle)}:\n" + "\n".join(steps))

@@ -122,7 +122,7 @@ def test_views_without_poses_get_them_from_sfm(tmp_path):
     extra = art.model_extra
     assert art.init == "sfm" and extra["registered_views"] == 10
     assert extra["reprojection_error_px"] < 1.0 and "normalised" in extra["scale"]
-    poses = [np.array(T) for T in extra["estimated_poses"].values()]
+    poses = [np.array(T) for T in art.estimated_poses.values()]
     distances = [np.linalg.norm(T[:3, 3]) for T in poses]
     assert len(poses) == 10 and abs(np.median(distances) - 1.0) < 0.2
     assert np.mean([-T[2, 1] for T in poses]) > 0.9  # cameras upright: z is up
@@ -146,11 +146,11 @@ def test_sfm_is_aligned_to_given_camera_locations(tmp_path):
     art = capture_and_reconstruct(tmp_path / "run", f"folder:{folder}",
                                   ["reconstruct.max_side=240", "reconstruct.iterations=20"])
     extra = art.model_extra
-    assert extra["frame"] == "aligned" and "metric" in extra["scale"] and art.model_extra["metric"]
+    assert extra["frame"] == "aligned" and "metric" in extra["scale"] and art.metric
     spread = np.std([T[:3, 3] for _, T in chosen], axis=0).sum()
     assert extra["alignment_rms_m"] < 0.02 * spread
     for i, (_, T_true) in enumerate(chosen):
-        T = np.array(extra["estimated_poses"][str(i)])
+        T = np.array(art.estimated_poses[str(i)])
         assert np.linalg.norm(T[:3, 3] - T_true[:3, 3]) < 0.05 * spread
         cos = (np.trace(T[:3, :3].T @ T_true[:3, :3]) - 1) / 2
         assert np.degrees(np.arccos(np.clip(cos, -1, 1))) < 2.0

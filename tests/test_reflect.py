@@ -14,15 +14,16 @@ import yaml
 
 from photoagent.artifacts import (
     CaptureArtifact,
+    Criteria,
     DetectionsArtifact,
     IntentArtifact,
+    Placement,
     ReflectArtifact,
     SolveArtifact,
 )
 from photoagent.config import load_config
 from photoagent.geometry import Intrinsics, Spherical, look_at
 from photoagent.reasoning import critic
-from photoagent.reasoning.intent import Criteria, Placement
 from photoagent.reasoning.reflect import Scored, Skipped, perturbations, reflect
 from photoagent.rundir import RunSpec, load_artifact
 from photoagent.sim.evaluate import evaluate_pose
@@ -120,8 +121,8 @@ def occluded_teddy(tmp_path) -> str:
 def truth(run, pose, label: str = "teddy bear") -> dict:
     capture = load_artifact(run, CaptureArtifact)
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
-    reference = np.array(capture.frames[capture.model_extra["reference_view"]].T_world_cam)
-    scene = load_scene(capture.scene, capture.model_extra["seed"])
+    reference = np.array(capture.frames[capture.reference_view].T_world_cam)
+    scene = load_scene(capture.scene, capture.seed)
     return evaluate_pose(scene, np.array(pose), K, reference)["objects"][label]
 
 
@@ -248,8 +249,8 @@ def test_reflection_moves_a_placed_object_towards_its_region(scenes, tmp_path):
     shutil.copytree(scenes["cup_can"], run)
     solved, reflected = solve_then_reflect(
         run, "Center the cup and put the can in the upper-right quadrant.", {"theta_deg": 56.0})
-    can = next(Placement.model_validate(p) for p in
-               load_artifact(run, IntentArtifact).criteria["placements"] if p["object"] == "can_1")
+    can = next(p for p in load_artifact(run, IntentArtifact).criteria.placements
+               if p.object == "can_1")
     before, after = truth(run, solved.T_star, "can"), truth(run, reflected.T_star, "can")
     assert can.miss(after["center_uv"]) < can.miss(before["center_uv"]) - 0.03, (before, after)
     assert after["occluded_frac"] <= before["occluded_frac"] + 0.02

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from photoagent.artifacts import CaptureArtifact, ReconstructArtifact
-from photoagent.errors import InputError, StageBusy, StaleArtifact
+from photoagent.errors import CorruptOutput, InputError, StageBusy, StaleArtifact
 from photoagent.rundir import (
     RunSpec,
     StageInputs,
@@ -47,7 +47,8 @@ def reconstruct_main(conf: dict, inputs: StageInputs, out: Path) -> ReconstructA
         raise KeyboardInterrupt
     (out / "gaussians.ply").write_bytes(pixels)
     return ReconstructArtifact(
-        num_gaussians=len(pixels), heldout={"psnr": 30.0, "ssim": 0.9, "views": [0]}, init="test"
+        num_gaussians=len(pixels), heldout={"psnr": 30.0, "ssim": 0.9, "views": [0]}, init="test",
+        resolution=[4, 4], background=[0.5, 0.5, 0.5],
     )
 
 
@@ -124,11 +125,31 @@ def test_invalid_field_is_named(run_dir):
 
 def test_changed_input_makes_the_artifact_stale(run_dir):
     make_both(run_dir)
-    (run_dir / "capture/rgb/0000.png").write_bytes(b"edited by hand")
+    save_run_spec(run_dir, RunSpec(scene="cup_can", instruction="a close-up"))
+    run_stage(CAPTURE, run_dir, CONFIG)  # new frames, recorded by capture
     with pytest.raises(StaleArtifact) as e:
         load_artifact(run_dir, ReconstructArtifact)
-    assert "stale, its input capture/rgb/0000.png changed" in str(e.value)
+    assert "stale, its input capture/capture.json changed" in str(e.value)
     assert "photoagent reconstruct" in str(e.value)
+
+
+def test_a_file_edited_behind_its_stage_is_corrupt_and_remade(run_dir):
+    make_both(run_dir)
+    frame = run_dir / "capture/rgb/0000.png"
+    frame.write_bytes(b"edited by hand")
+    with pytest.raises(CorruptOutput, match=f"{frame}: corrupt.*photoagent capture"):
+        load_artifact(run_dir, CaptureArtifact)
+    with pytest.raises(StaleArtifact, match="upstream .*0000.png: corrupt"):
+        load_artifact(run_dir, ReconstructArtifact)
+    heard: list[str] = []
+    assert run_stage(CAPTURE, run_dir, CONFIG, on_rerun=heard.append)
+    assert heard and "0000.png: corrupt" in heard[0]
+    assert frame.read_bytes() == b"pixels of teddy_lab"
+    run_stage(RECONSTRUCT, run_dir, CONFIG)
+    load_artifact(run_dir, ReconstructArtifact)
+    frame.unlink()
+    with pytest.raises(CorruptOutput, match="0000.png: missing, though capture/capture.json"):
+        load_artifact(run_dir, CaptureArtifact)
 
 
 def test_staleness_reaches_through_upstream_artifacts(run_dir):
@@ -151,7 +172,8 @@ def test_up_to_date_stage_is_skipped_and_reruns_on_change(run_dir):
     assert not run_stage(RECONSTRUCT, run_dir, CONFIG)
     assert run_stage(RECONSTRUCT, run_dir, {**CONFIG, "reconstruct": {"steps": 20}})
     assert run_stage(RECONSTRUCT, run_dir, {**CONFIG, "reconstruct": {"steps": 20}}, force=True)
-    (run_dir / "capture/rgb/0000.png").write_bytes(b"new pixels")
+    save_run_spec(run_dir, RunSpec(scene="cup_can", instruction="a close-up"))
+    assert run_stage(CAPTURE, run_dir, CONFIG)
     assert run_stage(RECONSTRUCT, run_dir, {**CONFIG, "reconstruct": {"steps": 20}})
 
 

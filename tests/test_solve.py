@@ -106,12 +106,12 @@ def test_cli_instruction_override_leaves_run_yaml_alone(scenes, tmp_path):
     assert result.exit_code == 0, result.output
     assert (run / "run.yaml").read_text() == before
     intent = load_artifact(run, IntentArtifact)
-    assert intent.model_extra["instruction"] == text and intent.anchor == "cup_1"
-    assert intent.criteria["placements"][1]["object"] == "duck_1"
+    assert intent.instruction == text and intent.anchor == "cup_1"
+    assert intent.criteria.placements[1].object == "duck_1"
     result = CliRunner().invoke(app, ["parse-intent", str(run), "--instruction",
                                       "Photograph the cat."])
     assert result.exit_code == 2 and "names 'cat'" in result.output
-    assert load_artifact(run, IntentArtifact).model_extra["instruction"] == text
+    assert load_artifact(run, IntentArtifact).instruction == text
 
 
 def test_a_reference_photo_is_measured_copied_and_followed(scenes, tmp_path):

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from photoagent.artifacts import Criteria
 from photoagent.geometry import Intrinsics, project, roll_of
-from photoagent.reasoning.intent import Criteria
 
 Box = tuple[np.ndarray, np.ndarray]  # (low [3], high [3]) world
 

@@ -25,11 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from photoagent.artifacts import Constraints, DetectedObject
+from photoagent.artifacts import Constraints, Criteria, DetectedObject, Placement
 from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics, Spherical, camera_center, project, spherical_to_look_at
 from photoagent.perception.freespace import HIDDEN, FreeSpace
-from photoagent.reasoning.intent import Criteria, Diagnosis, Placement, Plan, Reasoning
+from photoagent.reasoning.intent import Diagnosis, Plan, Reasoning
 from photoagent.reasoning.lexicon import (
     FILLER,
     PERSON_PRONOUNS,

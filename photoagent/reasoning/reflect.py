@@ -4,18 +4,29 @@ From x* = PoseToSpherical(T0), each iteration evaluates the seven candidates
 {x*, x* +- d_rho, x* +- d_theta, x* +- d_phi} (single-axis perturbations; the caller
 re-servoes each to (u*, v*)), moves x* to the best one, and stops when the best score
 gains less than epsilon over x*'s or after K iterations. The result is the argmax over
-every candidate scored. Infeasible candidates (the caller returns None) are skipped and
-listed, never scored.
+every candidate scored. Infeasible candidates (the caller returns Skipped) are listed,
+never scored. `WorldModelEvaluation` is the evaluation of the reflect stage: render in
+the world model, critique.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from photoagent.geometry import Spherical
+import numpy as np
+
+from photoagent.geometry import Intrinsics, Spherical
+from photoagent.reasoning import critic
+from photoagent.reasoning.solver import AnchorFrame, pose_at
+
+if TYPE_CHECKING:
+    from photoagent.reasoning.lmm_critic import LMMCritic
+    from photoagent.robots.base import Robot
+    from photoagent.world.model import WorldModel
 
 
 @dataclass(frozen=True, eq=False)  # compared by identity: extra holds arrays
@@ -47,6 +58,48 @@ class ReflectResult:
 
 
 Evaluate = Callable[[Spherical, str, Scored | None], "Scored | Skipped"]
+
+
+@dataclass
+class WorldModelEvaluation:
+    """`Evaluate` in the world model. A candidate x is posed by SphericalToPose (look-at
+    from x around `frame`, then the servo that puts the anchor at `placement`), checked
+    by the arm when there is one (Skipped when it cannot take the pose), rendered, and
+    scored by the composition critic; with an LMM critic the score and explanation are
+    the model's, and the composition terms stay on record. Scored.extra: `image` (what
+    `save_image` returned for the render), `terms` (the critic's), `T` (T_world_cam
+    [4, 4]) and `rgb` (the render, [H, W, 3] uint8)."""
+
+    frame: AnchorFrame  # the anchor point and the theta = 0 direction (world frame)
+    placement: tuple[float, float]  # (u*, v*): the anchor's place, normalised image coords
+    intrinsics: Intrinsics  # the capture's camera, which the servo places the anchor in
+    servo: dict[str, Any]  # config solve.servo
+    model: WorldModel
+    render_intrinsics: Intrinsics  # the capture's camera at the world model's resolution
+    scene: critic.CriticScene  # with `render_intrinsics`
+    save_image: Callable[[np.ndarray], str]  # stores a render; returns the path to record
+    robot: Robot | None = None  # connected; None: every pose is feasible
+    lmm_critic: LMMCritic | None = None
+    render_seconds: float = 0.0  # the time spent rendering, summed over the candidates
+
+    def __call__(self, x: Spherical, change: str, current: Scored | None) -> Scored | Skipped:
+        T = pose_at(self.frame, x, self.placement, self.intrinsics, self.servo)[1].T_world_cam
+        if self.robot is not None:
+            check = self.robot.validate(T)
+            if not check.ok:
+                return Skipped(x, check.reason)
+        t = time.perf_counter()
+        view = self.model.render(T, self.render_intrinsics)
+        self.render_seconds += time.perf_counter() - t
+        terms = critic.measure(self.scene, T, view.depth, view.alpha)
+        judged = critic.judge(terms, current.extra["terms"] if current else None, change)
+        if self.lmm_critic is not None:  # the model's score and words; the terms stay on record
+            answer = self.lmm_critic.judge(view.rgb, change,
+                                           current.explanation if current else None)
+            judged = critic.Judgement(float(answer.score), answer.explanation, judged.terms)
+        image = self.save_image(view.rgb)
+        return Scored(x, judged.score, judged.explanation,
+                      {"image": image, "terms": judged.terms, "T": T, "rgb": view.rgb})
 
 
 def perturbations(x: Spherical, d_rho_fraction: float, d_theta: float, d_phi: float

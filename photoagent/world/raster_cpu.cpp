@@ -131,13 +131,16 @@ inline float exp_small(float x) {
 
 // Alpha of a Gaussian at a pixel offset (dx, dy) from its centre; 0 where under 1/255.
 // `gval` is the Gaussian's value and `raw` the unclamped opacity * gval.
+// The two cut-offs are float selects one after the other, not `&&` of two comparisons:
+// GCC turns that `&&` into a mix of boolean widths it can only vectorise with AVX-512
+// masks, which left the AVX2 build's lane loops scalar.
 inline float lane_alpha(const Splat& s, float dx, float dy, float& gval, float& raw) {
   const float* c = s.conic;
   const float power = std::min(0.0f, -0.5f * (c[0] * dx * dx + c[2] * dy * dy) - c[1] * dx * dy);
   gval = exp_small(std::max(power, -10.0f));
   raw = s.opacity * gval;
-  const float a = std::min(ALPHA_MAX, raw);
-  return (power >= LOG_ALPHA_MIN && a >= ALPHA_MIN) ? a : 0.0f;
+  const float a = power >= LOG_ALPHA_MIN ? std::min(ALPHA_MAX, raw) : 0.0f;
+  return a >= ALPHA_MIN ? a : 0.0f;
 }
 
 }  // namespace
@@ -196,8 +199,9 @@ std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
           float gval, raw;
           const float a = open[l] * lane_alpha(s, x_start + l - s.mx, dy, gval, raw);
           const float next = T[l] * (1.0f - a);
-          // Transmittance running out stops the pixel before this Gaussian.
-          const bool ends = a > 0.0f && next < T_MIN;
+          // Transmittance running out stops the pixel before this Gaussian (a select, not
+          // `&&`, for the AVX2 build's sake: see lane_alpha).
+          const bool ends = (a > 0.0f ? next : 1.0f) < T_MIN;
           const float w = ends ? 0.0f : a * T[l];
           cr[l] += w * s.color[0];
           cg[l] += w * s.color[1];

@@ -20,7 +20,6 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repo root: tests.*
 
 from photoagent.artifacts import DetectionsArtifact, IntentArtifact  # noqa: E402
-from photoagent.reasoning.intent import Placement  # noqa: E402
 from photoagent.rundir import RunSpec, load_artifact  # noqa: E402
 from tests.conftest import detected_run, worker_pool  # noqa: E402
 from tests.test_reflect import occluded_teddy, solve_then_reflect  # noqa: E402
@@ -59,11 +58,11 @@ def run_case(source: Path, run: Path, text: str, edit: dict | None) -> dict:
     intent = load_artifact(run, IntentArtifact)
     labels = {o.id: o.label for o in load_artifact(run, DetectionsArtifact).objects}
     label = TRUTH_LABEL.get(capture.scene, labels[intent.anchor])
-    placed = [Placement.model_validate(p) for p in intent.criteria["placements"]
-              if p["object"] != intent.anchor]
+    placed = [p for p in intent.criteria.placements
+              if p.object != intent.anchor]
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
-    reference = np.array(capture.frames[capture.model_extra["reference_view"]].T_world_cam)
-    scene = load_scene(capture.scene, capture.model_extra["seed"])
+    reference = np.array(capture.frames[capture.reference_view].T_world_cam)
+    scene = load_scene(capture.scene, capture.seed)
 
     def truth(T) -> dict:
         objects = evaluate_pose(scene, np.array(T), K, reference)["objects"]

@@ -121,7 +121,7 @@ def main() -> None:
     capture = load_artifact(run, CaptureArtifact)
     K_full = Intrinsics.from_json(capture.intrinsics.model_dump())
     T = np.array(capture.frames[0].T_world_cam)
-    background = torch.tensor(load_artifact(run, ReconstructArtifact).model_extra["background"])
+    background = torch.tensor(load_artifact(run, ReconstructArtifact).background)
     rng = np.random.default_rng(0)
     print("render one view (best of 3), ours vs the naive per-tile torch baseline")
     for n in (10_000, 50_000, 200_000):
