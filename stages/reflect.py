@@ -118,7 +118,7 @@ def _boxes(detections: DetectionsArtifact, intent: IntentArtifact
     """World boxes by id; a group anchor's box spans its members."""
     boxes = {o.id: (np.subtract(o.center_world, np.divide(o.extent, 2)),
                     np.add(o.center_world, np.divide(o.extent, 2))) for o in detections.objects}
-    group = intent.group
+    group = [detections.object(i, IntentArtifact.FILE, "group").id for i in intent.group]
     if group:
         boxes[intent.anchor] = (np.min([boxes[i][0] for i in group], axis=0),
                                 np.max([boxes[i][1] for i in group], axis=0))
