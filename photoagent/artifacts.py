@@ -73,6 +73,8 @@ class ArmView(_Record):
 
     base: Vec3  # mobile base x, y (m), yaw (deg)
     joints: Annotated[list[float], Field(min_length=1)]  # rad
+    pos_err_m: float = Field(ge=0)  # IK: the camera's distance from the view asked for
+    rot_err_deg: float = Field(ge=0)
 
 
 class CaptureArtifact(Artifact):

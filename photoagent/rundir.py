@@ -292,6 +292,9 @@ def software_versions() -> dict[str, str]:
         module = sys.modules.get(name)
         if module is not None:
             versions[name] = str(getattr(module, "__version__", "unknown"))
+    rasterizer = sys.modules.get("photoagent.world.rasterize")
+    if rasterizer is not None:  # which build of the CPU kernel rendered
+        versions["raster_kernel"] = rasterizer.kernel_variant()
     return versions
 
 

@@ -48,7 +48,7 @@ def read_pose_file(path: Path) -> np.ndarray:
 
 def sim_truth(run: Path) -> tuple[CaptureArtifact, dict[str, Any]]:
     capture = load_artifact(run, CaptureArtifact)
-    truth_file = getattr(capture, "truth", None)
+    truth_file = capture.truth
     if not truth_file:
         raise InputError(f"{run / CaptureArtifact.FILE}: not a simulated capture (no 'truth')")
     return capture, json.loads((run / truth_file).read_text())

@@ -46,7 +46,7 @@ def test_sim_capture_writes_six_views_with_depth_and_truth(teddy):
         assert read_depth(run / frame.depth).max() > 0
     truth = json.loads((run / "capture/truth/scene.json").read_text())
     assert truth["subject"] == "teddy bear" and truth["objects"][0]["label"] == "teddy bear"
-    assert all(v["pos_err_m"] < 1e-3 and v["rot_err_deg"] < 0.5 for v in art.views)
+    assert all(v.pos_err_m < 1e-3 and v.rot_err_deg < 0.5 for v in art.views)
     mask = cv2.imread(str(run / "capture/truth/instance/0000.png"), cv2.IMREAD_UNCHANGED)
     assert mask.dtype == np.uint16 and 1 in np.unique(mask)  # the teddy (index 0, stored +1)
 

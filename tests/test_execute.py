@@ -78,7 +78,8 @@ def sim_arm(run):
     points = read_points(run / "reconstruct/points.ply")
     T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
     return (open_robot("sim", config, sim_arm_start(capture)),
-            Limits.from_config(config["execute"]["safety"]), SceneClearance(points, T_flange_cam))
+            Limits.from_config(config["execute"]["safety"]),
+            SceneClearance(points, T_flange_cam, "points.ply"))
 
 
 def test_unreachable_and_colliding_poses_are_refused_before_any_motion(reflected):

@@ -198,7 +198,7 @@ def test_rgb_views_with_poses_start_from_triangulated_points(tmp_path):
     assert extra["reprojection_error_px"] < 1.0 and extra["init_points"] > 150
     v = read_vertices(run / "reconstruct/points.ply")
     assert np.median(np.abs(v["z"])) < 0.005  # on the plane
-    assert extra["metric"] is False  # poses from a folder: the scale is not known
+    assert art.metric is False  # poses from a folder: the scale is not known
 
 
 def test_nan_during_training_is_reported_with_the_iteration():

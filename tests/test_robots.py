@@ -91,7 +91,7 @@ class RecordingArm(Robot):
 
 LIMITS = Limits(np.array([-2.0, -2.0, 0.05]), np.array([2.0, 2.0, 2.0]), 0.03, 0.25, 30.0)
 START = look_at(np.array([1.0, -0.4, 1.2]), np.array([0.0, 0.0, 0.8]))
-NO_POINTS = SceneClearance(np.zeros((0, 3)), MOUNT)
+OPEN_SPACE = SceneClearance(np.array([[50.0, 50.0, 50.0]]), MOUNT, "one point far away")
 
 
 def test_a_motion_is_split_into_steps_within_the_limits_and_ends_at_the_target():
@@ -101,7 +101,7 @@ def test_a_motion_is_split_into_steps_within_the_limits_and_ends_at_the_target()
     assert len(path) == math.ceil(np.linalg.norm(TARGET[:3, 3] - START[:3, 3]) / 0.25)
     assert max(steps) <= 0.25 + 1e-9 and np.array_equal(path[-1], TARGET)
     arm = RecordingArm(START)
-    execute(arm, check_motion(arm, TARGET, LIMITS, NO_POINTS))
+    execute(arm, check_motion(arm, TARGET, LIMITS, OPEN_SPACE))
     assert len(arm.moves) == len(path) and np.array_equal(arm.pose, TARGET)
 
 
@@ -113,7 +113,7 @@ def test_a_motion_is_split_into_steps_within_the_limits_and_ends_at_the_target()
 def test_refused_motions_say_why_and_nothing_moves(target, words):
     arm = RecordingArm(START, reach_m=2.3)
     # a scene point 2 cm in front of the target camera
-    scene = SceneClearance(np.array([camera_center(TARGET) + 0.02 * TARGET[:3, 2]]), MOUNT)
+    scene = SceneClearance(np.array([camera_center(TARGET) + 0.02 * TARGET[:3, 2]]), MOUNT, "test")
     with pytest.raises(Refused, match=words) as refused:
         check_motion(arm, target, LIMITS, scene)
     assert "straight: waypoint" in str(refused.value)
@@ -122,7 +122,7 @@ def test_refused_motions_say_why_and_nothing_moves(target, words):
 
 def test_a_blocked_straight_path_goes_up_and_over():
     middle = (camera_center(START) + camera_center(TARGET)) / 2
-    scene = SceneClearance(np.array([middle]), MOUNT)  # something between the two poses
+    scene = SceneClearance(np.array([middle]), MOUNT, "test")  # something between the two poses
     arm = RecordingArm(START)
     limits = Limits(LIMITS.workspace_min, LIMITS.workspace_max, 0.03, 0.25, 30.0, (0.3,))
     motion = check_motion(arm, TARGET, limits, scene)
@@ -136,7 +136,7 @@ def test_a_blocked_straight_path_goes_up_and_over():
 
 def test_ctrl_c_during_a_motion_stops_the_arm():
     arm = RecordingArm(START)
-    motion = check_motion(arm, TARGET, LIMITS, NO_POINTS)
+    motion = check_motion(arm, TARGET, LIMITS, OPEN_SPACE)
     arm.interrupt_at = 1
     with pytest.raises(KeyboardInterrupt):
         execute(arm, motion)
@@ -195,7 +195,7 @@ def test_ur_sends_flange_poses_in_metres_and_rotation_vectors(monkeypatch):
     calls = fake_rtde(monkeypatch, expected_flange(START))
     with URRobot(CONFIG["arm"]["ur"], MOUNT, BASE) as arm:
         assert np.allclose(arm.camera_pose(), START)
-        motion = check_motion(arm, TARGET, LIMITS, NO_POINTS)
+        motion = check_motion(arm, TARGET, LIMITS, OPEN_SPACE)
         execute(arm, motion)
     assert calls["host"] == CONFIG["arm"]["ur"]["host"]
     assert calls["control"][0] == ("setTcp", ([0.0] * 6,))  # TCP = flange
@@ -212,7 +212,7 @@ def test_ur_refuses_what_its_controller_cannot_reach(monkeypatch):
     calls = fake_rtde(monkeypatch, expected_flange(START), reachable=False)
     with URRobot(CONFIG["arm"]["ur"], MOUNT, BASE) as arm:
         with pytest.raises(Refused, match="safety limits"):
-            check_motion(arm, TARGET, LIMITS, NO_POINTS)
+            check_motion(arm, TARGET, LIMITS, OPEN_SPACE)
     assert not [c for c in calls["control"] if c[0] == "moveL"]
 
 
@@ -242,7 +242,7 @@ def test_xarm_sends_millimetres_and_degrees(monkeypatch):
     monkeypatch.setitem(sys.modules, "xarm.wrapper", wrapper)
     with XArmRobot(CONFIG["arm"]["xarm"], MOUNT, BASE) as arm:
         assert np.allclose(arm.camera_pose(), START, atol=1e-9)
-        execute(arm, check_motion(arm, TARGET, LIMITS, NO_POINTS))
+        execute(arm, check_motion(arm, TARGET, LIMITS, OPEN_SPACE))
     name, args, kwargs = [c for c in calls if c[0] == "set_position"][-1]
     x, y, z, roll, pitch, yaw = args
     assert np.allclose([x, y, z], 1000 * expected_flange()[:3, 3])  # millimetres
@@ -339,7 +339,7 @@ def test_rosbridge_publishes_pose_stamped_with_xyzw_quaternions(monkeypatch):
     conf = CONFIG["arm"]["rosbridge"]
     with RosbridgeRobot(conf, MOUNT, BASE) as arm:
         assert np.allclose(arm.camera_pose(), START)
-        motion = check_motion(arm, TARGET, LIMITS, NO_POINTS)
+        motion = check_motion(arm, TARGET, LIMITS, OPEN_SPACE)
         execute(arm, motion)
         assert np.allclose(arm.camera_pose(), TARGET)
     wire = WireFactory.instances[-1]

@@ -1,4 +1,6 @@
-"""A differentiable Gaussian rasterizer in plain PyTorch (CPU, and CUDA when present).
+"""A differentiable Gaussian rasterizer: a compiled C++ kernel on the CPU (raster_cpu.cpp,
+built at install), and the PyTorch reference below, which it is tested against and which
+runs on CUDA.
 
 `render(gaussians, T_world_cam, intrinsics)` follows 3DGS (Kerbl et al. 2023):
 EWA projection of each 3D covariance to the image, depth sorting, and front-to-back alpha
@@ -19,7 +21,6 @@ from __future__ import annotations
 
 import functools
 import importlib
-import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,8 +33,6 @@ from torch import Tensor
 from photoagent.errors import PhotoAgentError
 from photoagent.geometry import Intrinsics, invert
 from photoagent.world.gaussians import SH_C0, Gaussians
-
-log = logging.getLogger(__name__)
 
 TILE = 8
 CHUNK = 4096  # Gaussians composited per pass, in depth order
