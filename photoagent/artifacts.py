@@ -210,10 +210,18 @@ class Placement(BaseModel):
     object: str = Field(description="id of an object in the detections")
     u: float = Field(ge=0, le=1)
     v: float = Field(ge=0, le=1)
-    region: list[float] | None = Field(
+    region: list[Unit] | None = Field(
         None, min_length=4, max_length=4,
         description="u0, v0, u1, v1: the box the centre must fall in (a quadrant, a third)")
     name: str = Field("", description="the placement in words, e.g. 'upper-right quadrant'")
+
+    @model_validator(mode="after")
+    def _region_ordered(self) -> Placement:
+        if self.region is not None and (self.region[0] > self.region[2]
+                                        or self.region[1] > self.region[3]):
+            raise ValueError(f"region {self.region} is not (u0, v0, u1, v1) with u0 <= u1 "
+                             "and v0 <= v1")
+        return self
 
     def miss(self, center: tuple[float, float], margin: float = 0.06) -> float:
         """How far a normalised centre (u, v) is from where it should be: 0 inside the
@@ -241,7 +249,7 @@ class Criteria(BaseModel):
     placements: list[Placement] = Field(
         default_factory=list, description="target placements: the anchor's first, then "
         "other objects the instruction places")
-    min_elevation_deg: float | None = Field(None, description="for views from above")
+    min_elevation_deg: Elevation | None = Field(None, description="for views from above")
 
 
 class IntentArtifact(Artifact):
