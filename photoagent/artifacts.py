@@ -169,6 +169,10 @@ class DetectionsArtifact(Artifact):
     view: int = Field(ge=0)  # index of the capture frame the 2D boxes refer to
     objects: list[DetectedObject]
     planes: list[SupportPlane] = Field(default_factory=list)
+    backend: str = ""  # the detector that labelled the objects
+    # True when the labels came from the simulator's truth (the `sim` backend): an
+    # ablation, never what a real robot knows (DESIGN.md §6); figures made with it say so.
+    oracle: bool = False
 
     @model_validator(mode="after")
     def _ids_unique(self) -> DetectionsArtifact:

@@ -174,6 +174,7 @@ def evaluate_run(run: Path, job: Job, defs: dict[str, Any], direct: Path | None 
     composition metrics. The Direct-6-DoF results in `direct` are judged too."""
     from photoagent.artifacts import (
         CaptureArtifact,
+        DetectionsArtifact,
         ExecuteArtifact,
         IntentArtifact,
         SolveArtifact,
@@ -200,20 +201,27 @@ def evaluate_run(run: Path, job: Job, defs: dict[str, Any], direct: Path | None 
     truth = {m: evaluate_pose(scene, np.array(T), K, reference)["objects"]
              for m, T in poses.items()}
     base = truth["baseline"]
+    perception = _perception(load_artifact(run, DetectionsArtifact))
     if job.kind == "task":
         checks = defs["tasks"][job.name]["checks"]
-        return {"methods": {m: {"checks": {" ".join(c): check(c[0], objects[c[1]],
-                                                              base[c[1]], *c[2:])
-                                           for c in checks},
-                                "steps": steps[m]}
-                            for m, objects in truth.items()}}
+        methods = {m: {"checks": {" ".join(c): check(c[0], objects[c[1]], base[c[1]], *c[2:])
+                                  for c in checks},
+                       "steps": steps[m]}
+                   for m, objects in truth.items()}
+        return {"perception": perception, "methods": methods}
     subject = scene.subject
     target = (intent.g.u, intent.g.v), intent.criteria.target_fill
     judged = direct.parent / "judged" / f"{job.key}.json" if direct is not None else None
-    return {"subject": subject, "instruction": intent.instruction,
+    return {"perception": perception, "subject": subject, "instruction": intent.instruction,
             "baseline": composition(base, subject, *target),
             "final": composition(truth["solve+reflect"], subject, *target),
             "judged": json.loads(judged.read_text()) if judged and judged.exists() else None}
+
+
+def _perception(detections: Any) -> str:
+    """What the agent saw with: `oracle` (the simulator's labels, an ablation) or the
+    name of the detector that worked from pixels."""
+    return "oracle" if detections.oracle else detections.backend
 
 
 def composition(objects: dict[str, Any], subject: str, target_uv: tuple[float, float],
@@ -270,6 +278,8 @@ def collect(out: Path, defs: dict[str, Any]) -> dict[str, Any]:
             seconds.setdefault(stage, []).append(s)
     memory = [e["peak_memory_mb"] for e in evals if e["peak_memory_mb"] is not None]
     return {
+        # every detector the runs used; `oracle` means the simulator's truth labelled them
+        "perception": sorted({e["perception"] for e in evals if "perception" in e}),
         "tasks": tasks, "scenarios": scenarios,
         "timings": {s: {"mean": round(float(np.mean(v)), 3), "std": round(float(np.std(v)), 3)}
                     for s, v in seconds.items()},
@@ -323,6 +333,8 @@ def write_results(out: Path, results: dict[str, Any]) -> list[Path]:
 def markdown(results: dict[str, Any]) -> str:
     lines = ["# PhotoAgent benchmark", "",
              "## Table I: spatial reasoning (ground truth)", "",
+             f"Perception: {', '.join(results['perception']) or 'unknown'} (`oracle`: the "
+             "simulator's labels and masks, an ablation).", "",
              "| task | method | success | rate | physical steps |",
              "| --- | --- | --- | --- | --- |"]
     for task, methods in results["tasks"].items():

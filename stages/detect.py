@@ -95,7 +95,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
     write_rgb(output_dir / "overlay.png", draw_overlay(views[reference].rgb, records, objects,
                                                       reference, cv.poses[reference], K))
     return DetectionsArtifact(
-        view=reference, objects=records, backend=backend, depth_source=depth_source,
+        view=reference, objects=records, backend=backend, oracle=backend == "sim",
+        depth_source=depth_source,
         focus_world=[round(float(v), 4) for v in focus],
         planes=discovery.planes, clusters=len(discovery.clusters),
         instruction_nouns=nouns, unseen_nouns=unseen, overlay=f"{FOLDER}/overlay.png",

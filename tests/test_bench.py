@@ -77,6 +77,8 @@ def test_a_sweep_judges_each_method_by_the_truth_and_resumes(banana_run, monkeyp
     assert set(methods) == {"baseline", "solve", "solve+reflect"}
     assert all(methods["solve+reflect"]["checks"].values())  # centred, whole
     assert record["peak_memory_mb"] > 100 and record["seconds"]["reconstruct"] > 0
+    assert record["perception"] == "oracle"  # the sim backend's truth labels, said so
+    assert bench.collect(out, bench.load_definitions())["perception"] == ["oracle"]
     called = []
     monkeypatch.setattr(bench, "_run_job", lambda *a: called.append(a))
     bench.run_jobs([job], out, 1, TINY_WORLD)

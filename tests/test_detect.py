@@ -41,6 +41,7 @@ def test_contents_of_a_found_object_are_unseen_not_absent(scenes, tmp_path):
     run_stage(get_stage("detect"), run, load_config(cli_overrides=TINY_WORLD))
     found = load_artifact(run, DetectionsArtifact)
     assert found.model_extra["unseen_nouns"] == ["contents"]
+    assert found.backend == "sim" and found.oracle  # the simulator labelled them: said so
     assert any(o.label == "box" for o in found.objects)
 
 
@@ -121,7 +122,7 @@ def test_owlvit_backend_loads_a_local_checkpoint_and_lifts_its_boxes(scenes, tmp
         "detect.backend=owlvit", f"detect.owlvit.model={model}", "detect.owlvit.threshold=0"])
     run_stage(get_stage("detect"), run, config)
     art = load_artifact(run, DetectionsArtifact)
-    assert art.model_extra["backend"] == "owlvit"
+    assert art.backend == "owlvit" and not art.oracle
     assert art.model_extra["instruction_nouns"] == ["teddy bear"]
     assert any(o.model_extra["label_source"] == "owlvit" and o.label == "teddy bear"
                for o in art.objects)
