@@ -70,14 +70,32 @@ reconstruct:
   densify: {from: 100, until: 300, every: 100, grad_threshold: 0.0002, percent_dense: 0.01,
             prune_opacity: 0.005, prune_scale: 0.2}
 detect:
-  # sim: the simulator's instance masks and labels; owlvit: an open-vocabulary detector from
-  # local weights; geometric: clusters only, the subject named after the instruction's noun.
-  backend: auto              # sim for sim runs, owlvit when owlvit.model is set, else geometric
+  # sim: the simulator's instance masks and labels (an oracle: detections.json records
+  # oracle: true); learned: the geometric clusters named by a model trained on renders of
+  # the embedded world; owlvit, owlv2, grounding_dino: an open-vocabulary detector
+  # (transformers) asked for the instruction's nouns; geometric: clusters only, the subject
+  # named after the instruction's noun.
+  backend: auto              # sim for sim runs, else the first of owlvit, owlv2, grounding_dino
+                             # whose model is set, else geometric
+  learned:
+    model: null              # a folder with model.pt and model.json; null: data/models/perception
+  # model: a local checkpoint directory, or a Hugging Face model id that transformers
+  # downloads on first use (google/owlvit-base-patch32, google/owlv2-base-patch16-ensemble,
+  # IDEA-Research/grounding-dino-tiny)
   owlvit:
-    model: null              # a local OWL-ViT checkpoint directory (never downloaded)
+    model: null
     threshold: 0.1
     queries: []              # labels to look for besides the instruction's nouns
-  faces: true                # OpenCV frontal + profile cascades, head yaw, facing
+  owlv2:
+    model: null
+    threshold: 0.1
+    queries: []
+  grounding_dino:
+    model: null
+    threshold: 0.35          # a box is kept when its best query token scores above this,
+    text_threshold: 0.25     # and named when it scores above this (the original demo's values)
+    queries: []
+  faces: true                # MediaPipe FaceMesh (Haar cascades without it): head yaw, facing
   min_pixels: 30             # fewer mask pixels in a view: the object is not seen there
   discovery:                 # support planes (RANSAC) and clusters (DBSCAN)
     focus_radius_fraction: 0.6   # points within this share of the camera distance of the focus

@@ -144,6 +144,9 @@ class DetectedObject(_Record):
     center_world: Vec3
     extent: Annotated[list[Annotated[float, Field(ge=0)]], Field(min_length=3, max_length=3)]
     facing_yaw_deg: Degrees | None = None
+    # World (m): the face's surface at its centre, from the faces found on the object
+    # (detect), the anchor for a portrait; None without a face or depth on it.
+    head_world: Vec3 | None = None
     in_reference_view: bool = True  # False: behind the reference camera (no box)
     truncated: bool = False  # cut by the reference view's frame
 

@@ -140,9 +140,17 @@ class ReconstructSection(_Section):
 
 
 class OwlVitSection(_Section):
-    model: NonEmptyText | None
+    model: NonEmptyText | None  # a local checkpoint directory or a Hugging Face model id
     threshold: Fraction
     queries: list[NonEmptyText]
+
+
+class Owlv2Section(OwlVitSection):
+    """The same keys as owlvit's."""
+
+
+class GroundingDinoSection(OwlVitSection):
+    text_threshold: Fraction  # the score of the prompt token that names a box
 
 
 class DiscoverySection(_Section):
@@ -158,9 +166,16 @@ class DiscoverySection(_Section):
     min_cluster_points: PositiveInt
 
 
+class LearnedSection(_Section):
+    model: NonEmptyText | None  # a folder with model.pt and model.json
+
+
 class DetectSection(_Section):
-    backend: Literal["auto", "sim", "owlvit", "geometric"]
+    backend: Literal["auto", "sim", "learned", "owlvit", "owlv2", "grounding_dino", "geometric"]
+    learned: LearnedSection
     owlvit: OwlVitSection
+    owlv2: Owlv2Section
+    grounding_dino: GroundingDinoSection
     faces: bool
     min_pixels: PositiveInt
     discovery: DiscoverySection

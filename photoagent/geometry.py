@@ -466,3 +466,32 @@ def write_transforms_json(
             for path, T in frames
         ],
     }
+
+
+def azimuth_to_camera(point: np.ndarray, T_world_cam: np.ndarray) -> float:
+    """The yaw (world xy-plane, radians) of the direction from `point` [3] to the camera."""
+    to_camera = camera_center(T_world_cam)[:2] - np.asarray(point)[:2]
+    return math.atan2(float(to_camera[1]), float(to_camera[0]))
+
+
+def facing_relative(facing_yaw: float, point: np.ndarray, T_world_cam: np.ndarray) -> float:
+    """A facing yaw relative to the camera: the facing minus the azimuth from `point` [3]
+    (the object) to the camera, wrapped to [-pi, pi); 0 when it faces the camera."""
+    return wrap_angle(facing_yaw - azimuth_to_camera(point, T_world_cam))
+
+
+def facing_from_relative(relative: float, point: np.ndarray, T_world_cam: np.ndarray) -> float:
+    """The world facing yaw of an object at `point` [3] facing `relative` to the camera."""
+    return wrap_angle(relative + azimuth_to_camera(point, T_world_cam))
+
+
+def trimmed_bounds(points: np.ndarray, floor_z: float | None = None, trim: float = 0.005
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(low [3], high [3]) of world points [N, 3] with the `trim` share cut at each end of
+    each axis; `floor_z`, the top of what the points rest on, lowers the bottom to it when
+    they stop within 5 cm of it (views never see an underside)."""
+    lo = np.quantile(points, trim, axis=0)
+    hi = np.quantile(points, 1.0 - trim, axis=0)
+    if floor_z is not None and lo[2] - floor_z < 0.05:
+        lo[2] = floor_z
+    return lo, hi

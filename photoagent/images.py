@@ -56,3 +56,27 @@ def read_depth(path: Path, size: tuple[int, int] | None = None) -> np.ndarray:
         raise InputError(f"{path}: expected a single-channel uint16 depth PNG in millimetres")
     _check_size(path, mm, size)
     return mm.astype(np.float32) / 1000.0
+
+
+def crop_box(mask: np.ndarray, pad: float = 0.15) -> tuple[int, int, int, int]:
+    """A square box (x0, y0, x1, y1) in pixels around the mask's pixels, padded; it may
+    reach past the image, where crops are filled with zeros."""
+    ys, xs = np.nonzero(mask)
+    cx, cy = (xs.min() + xs.max()) / 2, (ys.min() + ys.max()) / 2
+    half = (1 + pad) * max(xs.max() - xs.min(), ys.max() - ys.min(), 8) / 2
+    return (int(round(cx - half)), int(round(cy - half)), int(round(cx + half)) + 1,
+            int(round(cy + half)) + 1)
+
+
+def crop(image: np.ndarray, box: tuple[int, int, int, int], size: int) -> np.ndarray:
+    """`image` [H, W, ...] inside `box`, zero outside the image, resized to size x size."""
+    import cv2
+
+    x0, y0, x1, y1 = box
+    h, w = image.shape[:2]
+    out = np.zeros((y1 - y0, x1 - x0, *image.shape[2:]), dtype=image.dtype)
+    sx0, sy0, sx1, sy1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
+    if sx1 > sx0 and sy1 > sy0:
+        out[sy0 - y0:sy1 - y0, sx0 - x0:sx1 - x0] = image[sy0:sy1, sx0:sx1]
+    interpolation = cv2.INTER_AREA if out.dtype == np.uint8 else cv2.INTER_NEAREST
+    return cv2.resize(out, (size, size), interpolation=interpolation)

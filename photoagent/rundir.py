@@ -80,13 +80,19 @@ def sha256_file(path: Path) -> str:
     return _DIGESTS[key]
 
 
-def output_digests(run_dir: Path, folder: Path, artifact_name: str) -> dict[str, str]:
-    """sha256 of every file in a stage's output `folder` but its artifact, keyed by the
-    path it will have once the folder is the stage's (`<stage>/...`, relative to run_dir)."""
+def output_digests(folder: Path, artifact_name: str, judge_only: tuple[str, ...] = ()
+                   ) -> dict[str, str]:
+    """sha256 of every file in a stage's output `folder` but its artifact and the
+    sub-folders `judge_only` (the simulator's truth, which no stage of the agent reads),
+    keyed by the path it will have once the folder is the stage's (`<stage>/...`)."""
     stage = Path(artifact_name).parent
-    return {str(stage / p.relative_to(folder)): sha256_file(p)
-            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != Path(
-                artifact_name).name}
+    kept = {}
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(folder)
+        if p.is_file() and rel != Path(Path(artifact_name).name) and rel.parts[0] not in (
+                judge_only):
+            kept[str(stage / rel)] = sha256_file(p)
+    return kept
 
 
 # --------------------------------------------------------------------- run.yaml

@@ -127,4 +127,5 @@ STAGE = register(Stage(
     main=main,
     run_fields=("scene", "source", "seed"),
     config_sections=("camera", "robot"),
+    judge_only=("truth",),
 ))

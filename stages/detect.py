@@ -27,6 +27,8 @@ from photoagent.views import capture_views, load_depth_views
 from stages.registry import Stage, register
 
 FOLDER = "detect"
+# The perception model trained on renders of the embedded world (`make train-perception`).
+LEARNED_MODEL = Path(__file__).resolve().parent.parent / "data" / "models" / "perception"
 
 
 def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> DetectionsArtifact:
@@ -51,16 +53,22 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
     if backend == "sim":
         observations = _sim_observations(capture, inputs, list(views), K)
         objects = d.from_masks(observations, views, K, discovery, dc["min_pixels"])
-    elif backend == "owlvit":
-        from photoagent.perception.owlvit import OwlViT
+    elif backend == "learned":
+        from photoagent.perception.classify import from_learned
+        from photoagent.perception.learned import Classifier
 
-        detector = OwlViT(Path(dc["owlvit"]["model"]).expanduser(), dc["owlvit"]["threshold"])
-        queries = list(dict.fromkeys(nouns + list(dc["owlvit"]["queries"])))
+        classifier = Classifier.load(_learned_model(dc["learned"]["model"]))
+        objects = from_learned(classifier, discovery.clusters, views, K, dc["min_pixels"])
+    elif backend in ("owlvit", "owlv2", "grounding_dino"):
+        from photoagent.perception.open_vocabulary import make_detector
+
+        detector = make_detector(backend, dc[backend])
+        queries = list(dict.fromkeys(nouns + list(dc[backend]["queries"])))
         if not queries:
-            raise InputError("detect: the owlvit backend needs something to look for: an "
-                             "instruction naming an object, or detect.owlvit.queries")
+            raise InputError(f"detect: the {backend} backend needs something to look for: "
+                             f"an instruction naming an object, or detect.{backend}.queries")
         observations = [o for i, v in views.items() for o in detector.observe(v.rgb, queries, i)]
-        objects = d.from_boxes(observations, views, K, discovery.clusters, "owlvit")
+        objects = d.from_boxes(observations, views, K, discovery.clusters, backend)
         objects += d.from_clusters(discovery.clusters, objects)
     else:
         objects = d.from_clusters(discovery.clusters, [])
@@ -119,14 +127,18 @@ def _backend(dc: dict[str, Any], capture: CaptureArtifact) -> str:
     if choice == "auto":
         if capture.truth:
             return "sim"
-        return "owlvit" if dc["owlvit"]["model"] else "geometric"
+        # The first open-vocabulary backend with a model configured.
+        return next((b for b in ("owlvit", "owlv2", "grounding_dino") if dc[b]["model"]),
+                    "geometric")
     if choice == "sim" and not capture.truth:
         raise InputError("config detect.backend is 'sim' but the capture is not simulated "
                          "(no capture/truth/)")
-    if choice not in ("sim", "owlvit", "geometric"):
-        raise InputError(f"config detect.backend: expected auto, sim, owlvit or geometric, "
-                         f"got {choice!r}")
     return choice
+
+
+def _learned_model(configured: str | None) -> Path:
+    """The configured model folder, or the one trained for the embedded world."""
+    return Path(configured).expanduser() if configured else LEARNED_MODEL
 
 
 def _sim_observations(capture: CaptureArtifact, inputs: StageInputs, frames: list[int],

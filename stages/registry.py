@@ -55,6 +55,9 @@ class Stage:
     # Flags without a value: {"--yes": "execute.confirmed"} makes `--yes` mean
     # `-o execute.confirmed=true`.
     switches: tuple[tuple[str, str], ...] = ()
+    # Sub-folders written for the judge alone (capture's truth/ of a sim run): not part of
+    # the agent's record, so not hashed; a stage of the agent never reads them.
+    judge_only: tuple[str, ...] = ()
 
 
 _REGISTRY: dict[str, Stage] = {}
@@ -148,7 +151,8 @@ def run_stage(stage: Stage, run_dir: Path, config: dict[str, Any], force: bool =
             artifact = artifact.model_copy(
                 update={
                     "inputs": dict(sorted(inputs.digests.items())),
-                    "outputs": output_digests(run_dir, output_dir, stage.artifact.FILE),
+                    "outputs": output_digests(output_dir, stage.artifact.FILE,
+                                              stage.judge_only),
                     "config": conf,
                     "versions": software_versions(),
                     "started": started.isoformat(timespec="seconds"),

@@ -29,7 +29,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # The run-directory contract: nothing below it knows the run directory.
     ("photoagent.rundir",),
     ("photoagent.artifacts",),
-    ("photoagent.reasoning", "photoagent.views", "photoagent.report"),
+    ("photoagent.reasoning", "photoagent.views", "photoagent.report", "photoagent.training"),
     ("photoagent.bench",),
     ("stages", "stages.registry", "stages.guard"),
     # "stages.*": every stage module (the registry finds them by name, never imports them).

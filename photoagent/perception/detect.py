@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from photoagent.geometry import Intrinsics
+from photoagent.geometry import Intrinsics, backproject
 from photoagent.perception.faces import Face, facing_yaw_world, mean_yaw
 from photoagent.perception.geometric import (
     Cluster,
@@ -59,6 +59,9 @@ class Object3D:
     facing_yaw: float | None = None  # radians
     faces: list[tuple[int, Face]] = field(default_factory=list)  # (frame, face)
     likely_subject: bool = False
+    # [3] world: the face's surface at its centre, lifted with depth (attach_faces); where
+    # a portrait of this object aims. None: no face, or no depth on it.
+    head_world: np.ndarray | None = None
 
 
 def discover_clusters(views: dict[int, View], K: Intrinsics, focus: np.ndarray, radius: float,
@@ -150,10 +153,10 @@ def mark_subject(objects: list[Object3D], focus: np.ndarray) -> None:
 def attach_faces(objects: list[Object3D], faces: list[tuple[int, Face]],
                  views: dict[int, View], K: Intrinsics) -> None:
     """Give each face to the object whose projected box holds its centre in that view,
-    and set the object's facing from its faces (when no backend gave one)."""
+    set the object's facing from its faces (when no backend gave one) and its
+    `head_world` from the depth on them."""
     for view, face in faces:
-        cx = K.to_normalized(np.array([(face.box_px[0] + face.box_px[2]) / 2,
-                                       (face.box_px[1] + face.box_px[3]) / 2]))
+        cx = K.to_normalized(np.array(face.center))
         owners = []
         for o in objects:
             placed = box_in_view(o.box, views[view].T_world_cam, K)
@@ -164,9 +167,39 @@ def attach_faces(objects: list[Object3D], faces: list[tuple[int, Face]],
         if owners:
             min(owners, key=lambda o: float(np.prod(o.box.extent))).faces.append((view, face))
     for o in objects:
-        if o.faces and o.facing_yaw is None:
-            o.facing_yaw = mean_yaw([facing_yaw_world(f.yaw_deg, views[v].T_world_cam)
-                                     for v, f in o.faces])
+        if not o.faces:
+            continue
+        if o.facing_yaw is None:
+            # A head yaw is relative to the ray to the face (faces.py): its pixel's ray.
+            o.facing_yaw = mean_yaw([facing_yaw_world(
+                f.yaw_deg, views[v].T_world_cam,
+                np.array([(f.center[0] - K.cx) / K.fx, (f.center[1] - K.cy) / K.fy, 1.0]))
+                for v, f in o.faces])
+        o.head_world = _head_world(o, views, K)
+
+
+HEAD_MARGIN = 0.1  # m: how far outside its object's box a face's lifted centre may lie
+
+
+def _head_world(o: Object3D, views: dict[int, View], K: Intrinsics) -> np.ndarray | None:
+    """The median over `o`'s faces of each face's centre lifted with its depth: the
+    median of the known depths (> 0) in the face box's middle half, which the background
+    at the box's edges does not reach. A point farther than HEAD_MARGIN outside the
+    object's box took the depth of something else (what is behind) and is left out."""
+    points = []
+    for v, f in o.faces:
+        depth = views[v].depth
+        x0, y0, x1, y1 = f.box_px
+        qx, qy = (x1 - x0) / 4, (y1 - y0) / 4
+        patch = depth[max(0, int(y0 + qy)):max(0, math.ceil(y1 - qy)),
+                      max(0, int(x0 + qx)):max(0, math.ceil(x1 - qx))]
+        valid = patch[np.isfinite(patch) & (patch > 0)]
+        if valid.size == 0:
+            continue
+        p = backproject(np.array(f.center), np.median(valid), views[v].T_world_cam, K)[0]
+        if np.all(np.abs(p - o.box.center) <= o.box.extent / 2 + HEAD_MARGIN):
+            points.append(p)
+    return np.median(points, axis=0) if points else None
 
 
 def to_records(objects: list[Object3D], T_reference: np.ndarray, K: Intrinsics
@@ -192,14 +225,23 @@ def to_records(objects: list[Object3D], T_reference: np.ndarray, K: Intrinsics
                     "extent": [round(float(v), 5) for v in o.box.obb_extent]},
             "facing_yaw_deg": None if o.facing_yaw is None else round(math.degrees(
                 o.facing_yaw), 2),
-            "faces": [{"view": v, "box_px": [int(c) for c in f.box_px], "kind": f.kind,
-                       "head_yaw_deg": round(f.yaw_deg, 1)} for v, f in o.faces],
+            "head_world": None if o.head_world is None else [
+                round(float(v), 5) for v in o.head_world],
+            "faces": [_face_record(v, f) for v, f in o.faces],
             "views": sorted(o.views),
             "points": len(o.points),
             "truncated": o.truncated,
             "likely_subject": o.likely_subject,
         })
     return records
+
+
+def _face_record(view: int, f: Face) -> dict[str, Any]:
+    """One face in detections.json: pixels of its capture frame, degrees (faces.py)."""
+    return {"view": view, "box_px": [int(c) for c in f.box_px], "kind": f.kind,
+            "head_yaw_deg": round(f.yaw_deg, 1),
+            "head_pitch_deg": None if f.pitch_deg is None else round(f.pitch_deg, 1),
+            "center_px": [round(float(c), 1) for c in f.center], "detector": f.source}
 
 
 def _touches_border(mask: np.ndarray) -> bool:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from photoagent.geometry import Intrinsics, backproject, project
+from photoagent.geometry import Intrinsics, backproject, project, trimmed_bounds
 
 
 @dataclass(frozen=True)
@@ -46,10 +46,7 @@ def robust_box(points: np.ndarray, floor_z: float | None = None, trim: float = 0
     of each axis. `floor_z`, the top of the surface the object rests on, bounds the box
     from below: the views never see an object's underside, so its points stop short of
     the support."""
-    lo = np.quantile(points, trim, axis=0)
-    hi = np.quantile(points, 1.0 - trim, axis=0)
-    if floor_z is not None and lo[2] - floor_z < 0.05:
-        lo[2] = floor_z
+    lo, hi = trimmed_bounds(points, floor_z, trim)
     xy = points[:, :2] - np.median(points[:, :2], axis=0)
     cov = np.cov(xy.T) if len(points) > 2 else np.eye(2)
     _, vectors = np.linalg.eigh(cov)

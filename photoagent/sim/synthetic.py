@@ -1,0 +1,209 @@
+"""Training data for the perception model: random layouts drawn from the object library,
+rendered from capture-like arcs, with each object's mask, label and facing as targets.
+
+Layouts are drawn, not taken from data/scenes: the scene files are the test set and never
+go into training. The library names each kind by what a person would call it (a noun of
+photoagent/vocabulary.py) from its shape and size alone, never from a scene's story: a
+humanoid under a metre tall is a doll, a taller one a person. Distractors are kinds that
+appear in no scene file, so the model also learns what is none of the named kinds.
+
+Frames: world z up; the camera poses are OpenCV T_world_cam; facings are yaws in the
+world xy-plane (DESIGN.md §3), and `facing_rel` is the facing minus the azimuth from the
+object to the camera (0: the object faces the camera).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from photoagent.geometry import (
+    Intrinsics,
+    Spherical,
+    backproject,
+    facing_relative,
+    spherical_to_look_at,
+    trimmed_bounds,
+)
+from photoagent.images import crop, crop_box
+from photoagent.sim.scene import (
+    CaptureSpec,
+    LightSpec,
+    ObjectSpec,
+    RobotSpec,
+    SceneSpec,
+    SupportSpec,
+)
+
+Params = Callable[[np.random.Generator], dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class Kind:
+    """One kind of object of the library, and how to draw an instance of it."""
+
+    name: str  # what the model learns to call it
+    draw: Params  # ObjectSpec fields (asset or shape, params, scale, upright, front)
+    large: bool = False  # stands on the floor of a room, not on a table
+    distractor: bool = False  # in no scene file: the model learns to tell it apart
+
+
+def _u(rng: np.random.Generator, lo: float, hi: float) -> float:
+    return float(rng.uniform(lo, hi))
+
+
+def _humanoid(lo: float, hi: float) -> Params:
+    return lambda r: {"shape": "humanoid", "front_deg": 0.0,
+                      "params": {"height": _u(r, lo, hi), "seated": bool(r.random() < 0.2)}}
+
+
+LIBRARY: tuple[Kind, ...] = (
+    Kind("teddy bear", lambda r: {"asset": "teddy_vhacd.urdf", "scale": _u(r, 2.2, 3.6),
+                                  "upright_rpy_deg": [90.0, 0.0, 0.0], "front_deg": 90.0}),
+    Kind("cup", lambda r: {"asset": "objects/mug.urdf", "scale": _u(r, 0.8, 1.3)}),
+    Kind("duck", lambda r: {"asset": "duck_vhacd.urdf", "scale": _u(r, 0.8, 1.3),
+                            "upright_rpy_deg": [90.0, 0.0, 0.0]}),
+    Kind("tray", lambda r: {"asset": "tray/traybox.urdf", "scale": _u(r, 0.3, 0.6)}),
+    Kind("can", lambda r: {"shape": "can", "params": {"radius": _u(r, 0.025, 0.05),
+                                                      "height": _u(r, 0.08, 0.16)}}),
+    Kind("bucket", lambda r: {"shape": "can", "params": {"radius": _u(r, 0.08, 0.13),
+                                                         "height": _u(r, 0.2, 0.32)}}),
+    Kind("book", lambda r: {"shape": "book", "params": {"size": [_u(r, 0.12, 0.2),
+                                                                 _u(r, 0.17, 0.27),
+                                                                 _u(r, 0.015, 0.05)]}}),
+    Kind("banana", lambda r: {"shape": "banana", "params": {"length": _u(r, 0.15, 0.22),
+                                                            "bend_deg": _u(r, 40, 75)}}),
+    Kind("block", lambda r: {"shape": "block", "params": {"size": [_u(r, 0.04, 0.12)] * 3}}),
+    Kind("napkin", lambda r: {"shape": "block", "params": {
+        "size": [_u(r, 0.14, 0.26), _u(r, 0.14, 0.26), _u(r, 0.002, 0.006)]}}),
+    Kind("box", lambda r: {"shape": "open_box", "params": {
+        "size": [_u(r, 0.16, 0.3), _u(r, 0.14, 0.24), _u(r, 0.08, 0.16)],
+        "wall": _u(r, 0.006, 0.012)}}),
+    Kind("debris", lambda r: {"shape": "debris", "params": {
+        "spread": _u(r, 0.08, 0.16), "count": int(r.integers(4, 8)),
+        "seed": int(r.integers(1 << 16))}}),
+    Kind("doll", _humanoid(0.22, 0.45)),
+    Kind("person", _humanoid(1.45, 1.9), large=True),
+    Kind("truck", lambda r: {"shape": "truck", "front_deg": 0.0,
+                             "params": {"length": _u(r, 0.45, 0.8)}}, large=True),
+    Kind("shelf", lambda r: {"shape": "shelf", "params": {
+        "size": [_u(r, 0.8, 1.2), _u(r, 0.3, 0.45), _u(r, 1.4, 2.0)],
+        "seed": int(r.integers(1 << 16))}}, large=True),
+    Kind("whiteboard", lambda r: {"shape": "whiteboard", "params": {
+        "width": _u(r, 1.0, 1.6), "height": _u(r, 0.7, 1.0), "bottom": _u(r, 0.7, 0.9)}},
+        large=True),
+    Kind("cleaning robot", lambda r: {"shape": "cleaning_robot", "front_deg": 0.0, "params": {
+        "radius": _u(r, 0.14, 0.2), "height": _u(r, 0.06, 0.1)}}, large=True),
+    Kind("robot dog", lambda r: {"asset": "laikago/laikago_toes_zup.urdf", "front_deg": 0.0,
+                                 "scale": _u(r, 0.85, 1.15)}, large=True),
+    Kind("crate", lambda r: {"shape": "block", "params": {"size": [_u(r, 0.28, 0.5)] * 3}},
+         large=True),
+    Kind("pallet", lambda r: {"shape": "block", "params": {
+        "size": [_u(r, 0.7, 1.0), _u(r, 0.5, 0.7), _u(r, 0.1, 0.15)]}}, large=True),
+    # Distractors: kinds of no scene file.
+    Kind("ball", lambda r: {"asset": "soccerball.urdf", "scale": _u(r, 0.08, 0.16)},
+         distractor=True),
+    Kind("toy brick", lambda r: {"asset": "lego/lego.urdf", "scale": _u(r, 1.5, 3.0)},
+         distractor=True),
+    Kind("toy robot", lambda r: {"asset": "r2d2.urdf", "scale": _u(r, 0.25, 0.45)},
+         distractor=True),
+)
+KIND_NAMES: tuple[str, ...] = tuple(k.name for k in LIBRARY)
+FACING_KINDS: frozenset[str] = frozenset(
+    k.name for k in LIBRARY if "front_deg" in k.draw(np.random.default_rng(0)))
+
+
+def _color(rng: np.random.Generator) -> list[float]:
+    return rng.uniform(0.08, 0.95, 3).round(3).tolist()
+
+
+def random_layout(rng: np.random.Generator, index: int) -> SceneSpec:
+    """A table top with 3 to 8 small objects, or a room floor with 1 to 3 large ones and
+    up to 4 small ones beside them; random colours, lights and capture arc."""
+    small = [k for k in LIBRARY if not k.large]
+    large = [k for k in LIBRARY if k.large]
+    on_floor = rng.random() < 0.4
+    kinds = ([large[i] for i in rng.integers(len(large), size=int(rng.integers(1, 4)))]
+             + [small[i] for i in rng.integers(len(small), size=int(rng.integers(0, 5)))]
+             if on_floor else
+             [small[i] for i in rng.integers(len(small), size=int(rng.integers(3, 9)))])
+    half = np.array([2.2, 2.2]) if on_floor else rng.uniform([0.45, 0.3], [0.7, 0.45])
+    placed: list[tuple[np.ndarray, float]] = []
+    objects = []
+    for kind in kinds:
+        fields = kind.draw(rng)
+        room = 0.5 if kind.large else 0.09  # rough footprint radius (m)
+        for _ in range(30):  # rejection sampling for a free spot
+            xy = rng.uniform(-half + room, half - room) * (0.55 if on_floor else 0.9)
+            if all(np.linalg.norm(xy - p) > room + r for p, r in placed):
+                break
+        else:
+            continue
+        placed.append((xy, room))
+        color = None if fields.get("asset") in ("soccerball.urdf", "r2d2.urdf") else _color(rng)
+        objects.append(ObjectSpec(label=kind.name, position=xy.round(3).tolist(),
+                                  yaw_deg=_u(rng, -180, 180), color=color, **fields))
+    height = 0.0 if on_floor else _u(rng, 0.6, 0.8)
+    support = SupportSpec(kind="floor" if on_floor else "table", height=height,
+                          size=(2 * half).round(3).tolist(), color=_color(rng),
+                          wall_color=_color(rng))
+    lights = LightSpec(direction=[_u(rng, -1, 1), _u(rng, -1, 1), _u(rng, 0.5, 1.5)],
+                       ambient=_u(rng, 0.4, 0.75), diffuse=_u(rng, 0.3, 0.6),
+                       specular=_u(rng, 0.0, 0.15))
+    focus = objects[int(rng.integers(len(objects)))]
+    capture = CaptureSpec(focus=[*focus.position[:2], height + (0.5 if on_floor else 0.1)],
+                          radius=_u(rng, 1.8, 3.2) if on_floor else _u(rng, 0.55, 1.1),
+                          elevation_deg=_u(rng, 8, 45), azimuth_deg=_u(rng, -180, 180))
+    return SceneSpec(name=f"synthetic-{index:05d}", subject=objects[0].label, support=support,
+                     lights=lights, robot=RobotSpec(base=[5.0, 5.0, 0.0]), capture=capture,
+                     objects=objects, seed=index)
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One object in one rendered view."""
+
+    rgb: np.ndarray  # [S, S, 3] uint8, the crop around the object's visible pixels
+    mask: np.ndarray  # [S, S] bool, its visible pixels in the crop
+    extent: np.ndarray  # [3] the size (m, world x, y, z) of the box of its seen surface
+    label: str  # a KIND_NAMES entry
+    facing_rel: float | None  # radians: its facing minus the azimuth to the camera
+
+
+def samples(scene: SceneSpec, intrinsics: Intrinsics, views: int, rng: np.random.Generator,
+            size: int = 64, min_pixels: int = 60) -> Iterator[Sample]:
+    """Every object seen by at least `min_pixels` pixels, in each of `views` views on an
+    arc around the scene's capture focus (azimuths over 90 deg, elevations jittered)."""
+    from photoagent.sim.world import SimWorld
+
+    spec = scene.capture
+    focus = np.array(spec.focus)
+    with SimWorld(scene) as world:
+        for _ in range(views):
+            x = Spherical(spec.radius * _u(rng, 0.8, 1.25),
+                          math.radians(spec.azimuth_deg + _u(rng, -45, 45)),
+                          math.radians(float(np.clip(spec.elevation_deg + _u(rng, -10, 10),
+                                                     3, 70))))
+            T = spherical_to_look_at(focus, x, 0.0)
+            render = world.render(T, intrinsics)
+            for index, obj in enumerate(world.objects):
+                mask = render.instance == index
+                if mask.sum() < min_pixels:
+                    continue
+                box = crop_box(mask)
+                facing = (None if obj.facing_yaw_deg is None else
+                          facing_relative(math.radians(obj.facing_yaw_deg), obj.center, T))
+                v, u = np.nonzero(mask & np.isfinite(render.depth))
+                seen = backproject(np.stack([u + 0.5, v + 0.5], 1), render.depth[v, u], T,
+                                   intrinsics)
+                # as the detector measures a cluster: its seen points, down to its support
+                bottom = float(obj.center[2] - obj.extent[2] / 2)
+                lo, hi = trimmed_bounds(seen, bottom)
+                extent = hi - lo
+                yield Sample(crop(render.rgb, box, size), crop(mask.astype(np.uint8), box,
+                                                                size).astype(bool),
+                             extent.astype(np.float32), obj.label, facing)

@@ -1,0 +1,143 @@
+"""Perception against the truth on the 11 scene files x 5 seeds, none seen in training:
+the learned backend (the default model in data/models/perception) beside the `sim`
+oracle, on the same captures.
+
+For each truth object that some capture view sees by at least 200 pixels (the truth's
+instance masks), the nearest unmatched detection whose centre lies within half the
+object's largest side (at least 10 cm) is its match. Printed per backend: label accuracy
+of the matched detections (labels compared through photoagent/vocabulary.py, so "mug"
+matches "cup"), the share of truth objects missed, the facing error (median, 90th
+percentile) of matched objects that have a front, and the 3D centre error (median).
+
+    python tests/benchmarks/bench_perception.py [--seeds 5] [--json OUT]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repo root: tests.*
+
+from photoagent.artifacts import DetectionsArtifact  # noqa: E402
+from photoagent.config import load_config  # noqa: E402
+from photoagent.rundir import RunSpec, load_artifact  # noqa: E402
+from photoagent.sim.scene import scene_names  # noqa: E402
+from photoagent.vocabulary import same_object  # noqa: E402
+from stages.registry import get_stage, run_stage  # noqa: E402
+from tests.conftest import TINY_WORLD, detected_run, worker_pool  # noqa: E402
+
+BACKENDS = ("learned", "sim")
+MIN_TRUTH_PIXELS = 200
+
+
+def measure(run: Path, spec: RunSpec) -> dict[str, list[dict]]:
+    """Capture and a tiny world once, then detect with each backend; per backend, one
+    record per visible truth object."""
+    detected_run(run, spec, ["detect.backend=sim"])
+    truth = json.loads((run / "capture/truth/scene.json").read_text())
+    pixels = np.zeros(len(truth["objects"]), int)
+    for path in sorted((run / "capture/truth/instance").glob("*.png")):
+        ids = cv2.imread(str(path), cv2.IMREAD_UNCHANGED).astype(int) - 1
+        counts = np.bincount(ids[ids >= 0].ravel(), minlength=len(pixels))
+        pixels = np.maximum(pixels, counts[:len(pixels)])
+    visible = [o for o in truth["objects"] if pixels[o["index"]] >= MIN_TRUTH_PIXELS]
+    out = {}
+    for backend in BACKENDS:
+        copy = run.parent / f"{run.name}-{backend}"
+        shutil.copytree(run, copy)
+        config = load_config(cli_overrides=[*TINY_WORLD, f"detect.backend={backend}"])
+        run_stage(get_stage("detect"), copy, config, force=True)
+        out[backend] = match(visible, load_artifact(copy, DetectionsArtifact).objects)
+    return out
+
+
+def match(truth: list[dict], detected: list) -> list[dict]:
+    """Greedy nearest matching of truth objects to detections (by centre distance)."""
+    pairs = sorted((float(np.linalg.norm(np.subtract(d.center_world, t["center"]))), ti, di)
+                   for ti, t in enumerate(truth) for di, d in enumerate(detected))
+    taken_t, taken_d, found = set(), set(), {}
+    for distance, ti, di in pairs:
+        gate = max(0.5 * max(truth[ti]["extent"]), 0.1)
+        if ti in taken_t or di in taken_d or distance > gate:
+            continue
+        taken_t.add(ti)
+        taken_d.add(di)
+        found[ti] = (di, distance)
+    records = []
+    for ti, t in enumerate(truth):
+        record = {"label": t["label"], "found": ti in found}
+        if ti in found:
+            d = detected[found[ti][0]]
+            record.update(detected=d.label, label_ok=same_object(d.label, t["label"]),
+                          centre_error_m=found[ti][1])
+            if t.get("facing_yaw_deg") is not None:
+                record["facing_error_deg"] = (
+                    None if d.facing_yaw_deg is None else
+                    abs((d.facing_yaw_deg - t["facing_yaw_deg"] + 180) % 360 - 180))
+        records.append(record)
+    return records
+
+
+def summary(records: list[dict]) -> dict[str, float | None]:
+    found = [r for r in records if r["found"]]
+    facing = [r["facing_error_deg"] for r in found if "facing_error_deg" in r]
+    facing = [180.0 if f is None else f for f in facing]  # no facing given: the worst
+    centre = [r["centre_error_m"] for r in found]
+    return {
+        "truth_objects": len(records),
+        "label_accuracy": round(sum(r["label_ok"] for r in found) / max(len(found), 1), 4),
+        "missed": round(1 - len(found) / max(len(records), 1), 4),
+        "facing_median_deg": round(float(np.median(facing)), 1) if facing else None,
+        "facing_p90_deg": round(float(np.percentile(facing, 90)), 1) if facing else None,
+        "centre_median_m": round(float(np.median(centre)), 4) if centre else None,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--json", type=Path, help="write every record here")
+    args = parser.parse_args()
+    jobs = [(name, seed) for name in scene_names() for seed in range(args.seeds)]
+    with tempfile.TemporaryDirectory() as tmp, worker_pool() as pool:
+        root = Path(tmp)
+        results = list(pool.map(measure, [root / f"{n}-s{s}" for n, s in jobs],
+                                [RunSpec(scene=n, seed=s) for n, s in jobs]))
+    model = json.loads((Path(__file__).resolve().parents[2] / "data/models/perception"
+                        / "model.json").read_text())
+    print(f"perception on {len(scene_names())} scene files x {args.seeds} seeds "
+          f"(model trained {model['seconds']['total']:.0f} s on {model['data']['layouts']} "
+          "random layouts, no scene file)")
+    for backend in BACKENDS:
+        records = [r for result in results for r in result[backend]]
+        s = summary(records)
+        name = "sim (oracle)" if backend == "sim" else backend
+        print(f"  {name:<13} label accuracy {100 * s['label_accuracy']:5.1f}%, missed "
+              f"{100 * s['missed']:4.1f}% of {s['truth_objects']}, facing median "
+              f"{s['facing_median_deg']} deg / p90 {s['facing_p90_deg']} deg, centre median "
+              f"{100 * s['centre_median_m']:.1f} cm")
+        wrong: dict[str, int] = {}
+        for r in records:
+            if r["found"] and not r["label_ok"]:
+                key = f"{r['label']} -> {r['detected']}"
+                wrong[key] = wrong.get(key, 0) + 1
+        if wrong:
+            print("    mislabelled: " + ", ".join(f"{k} x{v}" for k, v in
+                                                   sorted(wrong.items(), key=lambda kv: -kv[1])))
+        missed = sorted({r["label"] for r in records if not r["found"]})
+        if missed:
+            print(f"    missed kinds: {', '.join(missed)}")
+    if args.json:
+        args.json.write_text(json.dumps({"jobs": jobs, "results": results}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
