@@ -2,12 +2,15 @@
 
 Backends (`detect.backend`): `sim` reads the simulator's instance masks and labels
 (capture/truth/instance, the equivalent of Isaac Sim's annotators) and the persons'
-facings; `owlvit` runs an open-vocabulary detector from local weights; `geometric`
-labels nothing and names the capture-focus cluster after the instruction's subject noun
-(`label_source: assumed`). `auto` picks sim for sim runs, owlvit when a model is
-configured, else geometric. Every backend's objects are lifted with depth (the capture's,
-else the world model's rendered depth), merged across views, and checked against the
-geometric clusters. Writes detections.json and overlay.png.
+facings, an oracle that detections.json records as `oracle: true`; `learned` names the
+geometric clusters with the model trained on renders of the embedded world
+(data/models/perception); `owlvit`, `owlv2` and `grounding_dino` run an open-vocabulary
+detector (transformers); `geometric` labels nothing and names the capture-focus cluster
+after the instruction's subject noun (`label_source: assumed`). `auto` picks sim for sim
+runs, else the first open-vocabulary backend with a model configured, else geometric.
+Every backend's objects are lifted with depth (the capture's, else the world model's
+rendered depth), merged across views, and checked against the geometric clusters. Only
+the `sim` backend reads capture/truth. Writes detections.json and overlay.png.
 """
 
 from __future__ import annotations

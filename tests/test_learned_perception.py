@@ -136,3 +136,4 @@ def test_the_pipeline_runs_to_execute_with_the_truth_moved_away(scenes, tmp_path
     assert judged.exit_code == 0, judged.output
     cup = json.loads(judged.output)["objects"]["cup"]
     assert cup["in_frame"] and abs(cup["center_uv"][0] - 0.5) < 0.15, cup
+

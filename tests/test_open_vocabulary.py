@@ -207,3 +207,15 @@ def test_the_stage_passes_the_thresholds_on(captured, tiny, tmp_path, name, key)
     with pytest.raises(InputError, match=f"names 'teddy bear', but the {name} backend "
                                          "found only: object"):
         detect_with(captured, tmp_path, name, tiny[name], f"detect.{name}.{key}=1")
+
+
+def test_a_box_reaching_past_the_image_edge_still_lifts_its_pixels():
+    from photoagent.geometry import Intrinsics, look_at
+    from photoagent.perception.detect import Observation, View, from_boxes
+
+    K = Intrinsics.from_fov(80, 60, 42.0)
+    T = look_at(np.array([0.0, -1.0, 0.0]), np.zeros(3))
+    view = View(np.zeros((60, 80, 3), np.uint8), np.full((60, 80), 1.0, np.float32), T)
+    seen = Observation(view=0, label="cup", score=0.9, box_px=(-30.0, -20.0, 30.0, 40.0))
+    objects = from_boxes([seen], {0: view}, K, [], "owlv2")
+    assert len(objects) == 1 and len(objects[0].points) > 50

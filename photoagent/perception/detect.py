@@ -110,7 +110,9 @@ def from_boxes(observations: list[Observation], views: dict[int, View], K: Intri
         x0, y0, x1, y1 = o.box_px
         cx, cy, hw, hh = (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 4, (y1 - y0) / 4
         mask = np.zeros(views[o.view].depth.shape, bool)
-        mask[int(cy - hh):int(cy + hh) + 1, int(cx - hw):int(cx + hw) + 1] = True
+        # clipped at 0: a negative start would wrap around and empty the slice
+        mask[max(int(cy - hh), 0):max(int(cy + hh) + 1, 0),
+             max(int(cx - hw), 0):max(int(cx + hw) + 1, 0)] = True
         points = mask_points(mask, views[o.view].depth, views[o.view].T_world_cam, K, 0)
         if len(points) < 10:
             continue
