@@ -1,6 +1,7 @@
 """Tools beside the pipeline: `photoagent render` (the world model at any pose), and for
 simulated runs `photoagent sim render`, `photoagent sim sheet` and `photoagent eval`, which
-read the capture's truth/ folder; stages never do."""
+read the capture's truth/ folder; of the stages only detect's `sim` backend, an oracle it
+records as one, does."""
 
 from __future__ import annotations
 
