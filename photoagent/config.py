@@ -107,8 +107,8 @@ def validate_config(config: dict[str, Any], origins: dict[str, str]) -> dict[str
 
 
 def _declared_key(loc: tuple[Any, ...]) -> str:
-    """The dotted config key of a pydantic error location, without list indices or the
-    union branch names pydantic adds ('int', 'literal[...]', 'list[...]')."""
+    """The dotted config key of a pydantic error location, list indices as `[i]`, without
+    the union branch names pydantic adds ('int', 'literal[...]', 'list[...]')."""
     parts: list[str] = []
     for part in loc:
         if isinstance(part, int):

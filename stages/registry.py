@@ -55,8 +55,8 @@ class Stage:
     # Flags without a value: {"--yes": "execute.confirmed"} makes `--yes` mean
     # `-o execute.confirmed=true`.
     switches: tuple[tuple[str, str], ...] = ()
-    # Sub-folders written for the judge alone (capture's truth/ of a sim run): not part of
-    # the agent's record, so not hashed; a stage of the agent never reads them.
+    # Sub-folders written for the judge (capture's truth/ of a sim run): not part of the
+    # agent's record, so not hashed; only detect's `sim` oracle reads them.
     judge_only: tuple[str, ...] = ()
 
 
@@ -165,7 +165,7 @@ def run_stage(stage: Stage, run_dir: Path, config: dict[str, Any], force: bool =
 
 def _writable(run_dir: Path) -> bool:
     """Whether this process can create files in the run directory (a new one counts);
-    tried, not read from the mode bits, which root and read-only mounts ignore."""
+    tried, since the mode bits tell neither of a read-only mount nor of root."""
     if not run_dir.exists():
         return True
     try:
