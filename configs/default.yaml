@@ -75,8 +75,8 @@ detect:
   # the embedded world; owlvit, owlv2, grounding_dino: an open-vocabulary detector
   # (transformers) asked for the instruction's nouns; geometric: clusters only, the subject
   # named after the instruction's noun.
-  backend: auto              # sim for sim runs, else the first of owlvit, owlv2, grounding_dino
-                             # whose model is set, else geometric
+  backend: auto              # learned for sim runs (sim only when named), else the first of
+                             # owlvit, owlv2, grounding_dino whose model is set, else geometric
   learned:
     model: null              # a folder with model.pt and model.json; null: data/models/perception
   # model: a local checkpoint directory, or a Hugging Face model id that transformers

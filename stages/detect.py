@@ -6,8 +6,9 @@ facings, an oracle that detections.json records as `oracle: true`; `learned` nam
 geometric clusters with the model trained on renders of the embedded world
 (data/models/perception); `owlvit`, `owlv2` and `grounding_dino` run an open-vocabulary
 detector (transformers); `geometric` labels nothing and names the capture-focus cluster
-after the instruction's subject noun (`label_source: assumed`). `auto` picks sim for sim
-runs, else the first open-vocabulary backend with a model configured, else geometric.
+after the instruction's subject noun (`label_source: assumed`). `auto` picks learned for
+sim runs (the oracle `sim` only when named), else the first open-vocabulary backend with a
+model configured, else geometric.
 Every backend's objects are lifted with depth (the capture's, else the world model's
 rendered depth), merged across views, and checked against the geometric clusters. Only
 the `sim` backend reads capture/truth. Writes detections.json and overlay.png.
@@ -128,8 +129,8 @@ def _in_world_units(conf: dict[str, Any], world: ReconstructArtifact, distance: 
 def _backend(dc: dict[str, Any], capture: CaptureArtifact) -> str:
     choice = dc["backend"]
     if choice == "auto":
-        if capture.truth:
-            return "sim"
+        if capture.source == "sim":
+            return "learned"  # never the oracle: the truth stays with the judge
         # The first open-vocabulary backend with a model configured.
         return next((b for b in ("owlvit", "owlv2", "grounding_dino") if dc[b]["model"]),
                     "geometric")

@@ -17,11 +17,17 @@ from stages.registry import get_stage, run_stage
 
 TINY_WORLD = ["reconstruct.max_side=80", "reconstruct.iterations=2",
               "reconstruct.densify.from=100"]
+# The simulator's labels, named explicitly (detections record oracle: true): the tests of
+# the stages after detect start from known objects, apart from what perception gets wrong.
+ORACLE = ["detect.backend=sim"]
 
 
 def detected_run(run: Path, spec: RunSpec, overrides: list[str] = ()) -> DetectionsArtifact:
+    """capture, reconstruct (a tiny world model) and detect; a sim scene is detected by
+    the oracle."""
     save_run_spec(run, spec)
-    config = load_config(cli_overrides=TINY_WORLD + list(overrides))
+    oracle = ORACLE if spec.scene is not None else []
+    config = load_config(cli_overrides=TINY_WORLD + oracle + list(overrides))
     for stage in ("capture", "reconstruct", "detect"):
         run_stage(get_stage(stage), run, config)
     return load_artifact(run, DetectionsArtifact)

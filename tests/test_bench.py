@@ -14,7 +14,7 @@ from photoagent import bench
 from photoagent.errors import InputError
 from photoagent.rundir import load_artifact
 from tests.chat_server import ChatServer, completion
-from tests.conftest import TINY_WORLD
+from tests.conftest import ORACLE, TINY_WORLD
 
 DEFS = bench.load_definitions()
 
@@ -65,7 +65,7 @@ def banana_run(tmp_path_factory):
     """One easy-task job run by the bench, tiny world model, no LMM."""
     out = tmp_path_factory.mktemp("bench")
     job = bench.Job("task", "easy", "banana", 3)
-    bench.run_jobs([job], out, 1, TINY_WORLD)
+    bench.run_jobs([job], out, 1, TINY_WORLD + ORACLE)
     return out, job
 
 
@@ -81,7 +81,7 @@ def test_a_sweep_judges_each_method_by_the_truth_and_resumes(banana_run, monkeyp
     assert bench.collect(out, bench.load_definitions())["perception"] == ["oracle"]
     called = []
     monkeypatch.setattr(bench, "_run_job", lambda *a: called.append(a))
-    bench.run_jobs([job], out, 1, TINY_WORLD)
+    bench.run_jobs([job], out, 1, TINY_WORLD + ORACLE)
     assert called == []  # finished: skipped
 
 

@@ -18,7 +18,7 @@ from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics, project
 from photoagent.rundir import RunSpec, load_artifact, save_run_spec
 from stages.registry import get_stage, run_stage
-from tests.conftest import TINY_WORLD, detected_run
+from tests.conftest import ORACLE, TINY_WORLD, detected_run
 
 FOX = Path(__file__).resolve().parents[2] / "shared" / "data" / "fox"
 def whole_in_some_view(obj: dict, capture: dict) -> bool:
@@ -38,7 +38,7 @@ def test_contents_of_a_found_object_are_unseen_not_absent(scenes, tmp_path):
     shutil.copytree(scenes["robodog_factory"], run)
     save_run_spec(run, RunSpec(scene="robodog_factory", instruction="Carefully photograph "
                                "the contents of the box on the robotic dog."))
-    run_stage(get_stage("detect"), run, load_config(cli_overrides=TINY_WORLD))
+    run_stage(get_stage("detect"), run, load_config(cli_overrides=TINY_WORLD + ORACLE))
     found = load_artifact(run, DetectionsArtifact)
     assert found.model_extra["unseen_nouns"] == ["contents"]
     assert found.backend == "sim" and found.oracle  # the simulator labelled them: said so
@@ -94,7 +94,7 @@ def test_an_instruction_naming_an_absent_object_is_refused(scenes, tmp_path):
     spec = RunSpec(scene="teddy_lab", instruction="Photograph the cat next to the teddy.")
     save_run_spec(run, spec)
     with pytest.raises(InputError, match="names 'cat'.*found only: book, can, duck"):
-        run_stage(get_stage("detect"), run, load_config(cli_overrides=TINY_WORLD))
+        run_stage(get_stage("detect"), run, load_config(cli_overrides=TINY_WORLD + ORACLE))
     assert (run / "detect/detections.json").read_bytes() == before
 
 

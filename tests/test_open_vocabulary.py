@@ -144,7 +144,8 @@ def test_a_checkpoint_of_another_family_is_refused(tiny):
 def test_auto_takes_the_first_open_vocabulary_backend_with_a_model():
     from stages.detect import _backend
 
-    real, sim = SimpleNamespace(truth=None), SimpleNamespace(truth="capture/truth/truth.json")
+    real = SimpleNamespace(source="folder:photos", truth=None)
+    sim = SimpleNamespace(source="sim", truth="capture/truth/truth.json")
 
     def auto(*overrides: str) -> str:
         return _backend(load_config(cli_overrides=list(overrides))["detect"], real)
@@ -154,7 +155,7 @@ def test_auto_takes_the_first_open_vocabulary_backend_with_a_model():
     assert auto("detect.grounding_dino.model=models/gd") == "grounding_dino"
     assert auto("detect.grounding_dino.model=a/b", "detect.owlvit.model=c/d") == "owlvit"
     dc = load_config(cli_overrides=["detect.owlv2.model=a/b"])["detect"]
-    assert _backend(dc, sim) == "sim"  # sim runs keep their annotator
+    assert _backend(dc, sim) == "learned"  # sim runs: the model, never the oracle unasked
 
 
 def test_the_new_keys_are_declared():

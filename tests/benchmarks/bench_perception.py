@@ -41,7 +41,7 @@ MIN_TRUTH_PIXELS = 200
 def measure(run: Path, spec: RunSpec) -> dict[str, list[dict]]:
     """Capture and a tiny world once, then detect with each backend; per backend, one
     record per visible truth object."""
-    detected_run(run, spec, ["detect.backend=sim"])
+    detected_run(run, spec)  # the sim oracle first
     truth = json.loads((run / "capture/truth/scene.json").read_text())
     pixels = np.zeros(len(truth["objects"]), int)
     for path in sorted((run / "capture/truth/instance").glob("*.png")):
