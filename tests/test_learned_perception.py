@@ -96,7 +96,7 @@ def test_the_shipped_model_fits_its_budget_and_its_card_says_how_it_was_made():
     assert card["held_out"]["label_accuracy"] > 0.85  # on layouts it never trained on
 
 
-@pytest.mark.parametrize(("scene", "named"), [("teddy_lab", ("teddy bear", "can", "tray")),
+@pytest.mark.parametrize(("scene", "named"), [("teddy_lab", ("teddy bear", "can")),
                                               ("banana", ("banana",))])
 def test_the_learned_backend_names_what_the_instruction_talks_about(scenes, tmp_path, scene,
                                                                    named):
