@@ -78,7 +78,8 @@ detect:
   backend: auto              # learned for sim runs (sim only when named), else the first of
                              # owlvit, owlv2, grounding_dino whose model is set, else geometric
   learned:
-    model: null              # a folder with model.pt and model.json; null: data/models/perception
+    model: null              # a folder with segmenter.pt, classifier.pt, model.json;
+                             # null: data/models/perception
   # model: a local checkpoint directory, or a Hugging Face model id that transformers
   # downloads on first use (google/owlvit-base-patch32, google/owlv2-base-patch16-ensemble,
   # IDEA-Research/grounding-dino-tiny)

@@ -167,7 +167,7 @@ class DiscoverySection(_Section):
 
 
 class LearnedSection(_Section):
-    model: NonEmptyText | None  # a folder with model.pt and model.json
+    model: NonEmptyText | None  # a folder with segmenter.pt, classifier.pt and model.json
 
 
 class DetectSection(_Section):

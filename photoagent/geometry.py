@@ -489,9 +489,9 @@ def trimmed_bounds(points: np.ndarray, floor_z: float | None = None, trim: float
                    ) -> tuple[np.ndarray, np.ndarray]:
     """(low [3], high [3]) of world points [N, 3] with the `trim` share cut at each end of
     each axis; `floor_z`, the top of what the points rest on, lowers the bottom to it when
-    they stop within 5 cm of it (views never see an underside)."""
+    they stop within 5 cm of it (views never see an underside) and reach above it."""
     lo = np.quantile(points, trim, axis=0)
     hi = np.quantile(points, 1.0 - trim, axis=0)
-    if floor_z is not None and lo[2] - floor_z < 0.05:
+    if floor_z is not None and lo[2] - floor_z < 0.05 and hi[2] > floor_z:
         lo[2] = floor_z
     return lo, hi

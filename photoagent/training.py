@@ -1,13 +1,14 @@
-"""Train the perception model (photoagent/perception/learned.py) on renders of random
-layouts of the embedded world (photoagent/sim/synthetic.py), from a fixed seed, on the
-CPU: `make train-perception` or `python -m photoagent.training OUT`.
+"""Train the perception model, the segmenter (photoagent/perception/learned.py) and the
+crop classifier (photoagent/perception/crop_classifier.py), on renders of random layouts
+of the embedded world (photoagent/sim/synthetic.py), from a fixed seed, on the CPU:
+`make train-perception` or `python -m photoagent.training OUT`.
 
-Writes OUT/model.pt (weights), OUT/model.json (the model card: classes, data, seed,
-training time, accuracy on held-out layouts) and OUT/README.md (the same card in words).
+Writes OUT/segmenter.pt and OUT/classifier.pt (weights), OUT/model.json (the model card:
+classes, data, seed, training time, accuracy on held-out layouts) and OUT/README.md (the
+same card in words).
 Layouts are split by index: the last `val_share` of them are never trained on and give
-the card's accuracy. The scene files
-of data/scenes are not used at all; tests/benchmarks/bench_perception.py measures on
-them.
+the card's accuracy. The scene files of data/scenes are not used at all;
+tests/benchmarks/bench_perception.py measures on them.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import argparse
 import io
 import json
 import math
+import multiprocessing
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,64 +27,210 @@ import torch
 from torch import nn
 
 from photoagent.geometry import Intrinsics
-from photoagent.perception.learned import CropNet, crop_tensor, size_features
+from photoagent.perception.crop_classifier import CROP, CropNet, crop_tensor, size_features
+from photoagent.perception.learned import (
+    MODEL,
+    NET_SIZE,
+    OUT_STRIDE,
+    SegNet,
+    at_cell_centres,
+    net_inputs,
+)
 from photoagent.progress import progress_bar
 from photoagent.rundir import atomic_write_bytes, atomic_write_text
-from photoagent.sim.synthetic import FACING_KINDS, KIND_NAMES, random_layout, samples
+from photoagent.sim.synthetic import (
+    FACING_KINDS,
+    KIND_NAMES,
+    Sample,
+    frames,
+    random_layout,
+    samples,
+)
+
+OUT_SIZE = (NET_SIZE[0] // OUT_STRIDE, NET_SIZE[1] // OUT_STRIDE)
+SEGMENTER_WIDTH = 24
+CLASSIFIER_WIDTH = 32
 
 
 @dataclass
 class Data:
-    rgb: np.ndarray  # [N, S, S, 3] uint8
-    mask: np.ndarray  # [N, S, S] bool
-    size: np.ndarray  # [N, 3] size features
-    label: np.ndarray  # [N] index into KIND_NAMES
-    facing: np.ndarray  # [N] radians relative to the camera; nan where the kind has none
-
-    def subset(self, keep: np.ndarray) -> Data:
-        return Data(self.rgb[keep], self.mask[keep], self.size[keep], self.label[keep],
-                    self.facing[keep])
+    inputs: np.ndarray  # [N, CHANNELS, h, w] float16 net inputs
+    labels: np.ndarray  # [N, h/2, w/2] uint8: 0 background, 1 + KIND_NAMES index
+    facing: np.ndarray  # [N, h/2, w/2] float16 radians relative to the camera, nan: none
 
 
-def generate(layouts: range, views: int, seed: int, intrinsics: Intrinsics) -> Data:
-    """Samples of the layouts `layouts` (indices; each layout is drawn from its own seed,
-    so a layout is the same whichever range it is generated in)."""
-    rgb, mask, extent, label, facing = [], [], [], [], []
-    with progress_bar("render layouts", len(layouts)) as advance:
-        for index in layouts:
-            rng = np.random.default_rng([seed, index])
-            for s in samples(random_layout(rng, index), intrinsics, views, rng):
-                rgb.append(s.rgb)
-                mask.append(s.mask)
-                extent.append(s.extent)
-                label.append(KIND_NAMES.index(s.label))
-                facing.append(np.nan if s.facing_rel is None else s.facing_rel)
+@dataclass
+class Crops:
+    rgb: np.ndarray  # [M, S, S, 3] uint8
+    mask: np.ndarray  # [M, S, S] bool
+    size: np.ndarray  # [M, 2] size features
+    label: np.ndarray  # [M] KIND_NAMES index
+    facing: np.ndarray  # [M] radians relative to the camera; nan where the kind has none
+
+
+def _layout(job: tuple[int, int, int, tuple[int, int]]) -> tuple[list, list[Sample]]:
+    """The segmenter's inputs and targets of every view of one layout, and its objects'
+    crops (a worker's job)."""
+    seed, index, views, image_size = job
+    torch.set_num_threads(1)
+    intrinsics = Intrinsics.from_fov(*image_size, 42.0)
+    rng = np.random.default_rng([seed, index])
+    rows, crops = [], []
+    for f in frames(random_layout(rng, index), intrinsics, views, rng):
+        rows.append((net_inputs(f.rgb, f.depth, f.T_world_cam, intrinsics,
+                                f.support_z + rng.normal(0, 0.01)).astype(np.float16),
+                     at_cell_centres(f.labels, OUT_SIZE).astype(np.uint8),
+                     at_cell_centres(f.facing_rel, OUT_SIZE).astype(np.float16)))
+        crops += samples(f, intrinsics, CROP)
+    return rows, crops
+
+
+def generate(layouts: range, views: int, seed: int, image_size: tuple[int, int],
+             workers: int = 2) -> tuple[Data, Crops]:
+    """The views and crops of the layouts `layouts` (indices; each layout is drawn from
+    its own seed, so a layout is the same whichever range or worker renders it)."""
+    jobs = [(seed, index, views, image_size) for index in layouts]
+    rows: list[tuple[np.ndarray, ...]] = []
+    crops: list[Sample] = []
+    with (multiprocessing.get_context("spawn").Pool(workers) as pool,
+          progress_bar("render layouts", len(jobs)) as advance):
+        for layout_rows, layout_crops in pool.imap(_layout, jobs):
+            rows += layout_rows
+            crops += layout_crops
             advance()
-    return Data(np.stack(rgb), np.stack(mask), size_features(np.stack(extent)),
-                np.array(label), np.array(facing, dtype=np.float32))
+    inputs, labels, facing = (np.stack(column) for column in zip(*rows, strict=True))
+    return Data(inputs, labels, facing), Crops(
+        np.stack([c.rgb for c in crops]), np.stack([c.mask for c in crops]),
+        size_features(np.stack([c.extent for c in crops])),
+        np.array([c.kind - 1 for c in crops]), np.array([c.facing_rel for c in crops],
+                                                        np.float32))
 
 
-def _batch(data: Data, index: np.ndarray, rng: np.random.Generator | None):
-    """Tensors of one batch; with `rng`, a random half is mirrored (the facing too)."""
+def _view_batch(data: Data, index: np.ndarray, rng: np.random.Generator | None):
+    """Tensors of one batch; with `rng`, a random half is mirrored (the facing too) and
+    the brightness of each view is scaled."""
+    inputs = data.inputs[index].astype(np.float32)
+    labels = data.labels[index].astype(np.int64)
+    facing = data.facing[index].astype(np.float32)
+    if rng is not None:
+        flip = rng.random(len(index)) < 0.5
+        inputs[flip], labels[flip] = inputs[flip, :, :, ::-1], labels[flip, :, ::-1]
+        facing[flip] = -facing[flip, :, ::-1]  # a mirror turns a face to the camera's other side
+        inputs[:, :3] = np.clip(inputs[:, :3] * rng.uniform(0.75, 1.25, (len(index), 1, 1, 1)),
+                                0, 1)
+    return torch.from_numpy(inputs), torch.from_numpy(labels), torch.from_numpy(facing)
+
+
+def _crop_batch(data: Crops, index: np.ndarray, rng: np.random.Generator | None):
+    """Tensors of one batch of crops; with `rng`, a random half is mirrored and most masks
+    are grown by a few pixels, as the fused masks of photoagent/perception/fuse.py take in
+    some of what the object stands on."""
+    import cv2
+
     rgb, mask, facing = data.rgb[index], data.mask[index], data.facing[index].copy()
     if rng is not None:
         flip = rng.random(len(index)) < 0.5
         rgb, mask = rgb.copy(), mask.copy()
         rgb[flip], mask[flip] = rgb[flip, :, ::-1], mask[flip, :, ::-1]
-        facing[flip] = -facing[flip]  # a mirror turns a face to the camera's other side
+        facing[flip] = -facing[flip]
+        for n, grow in enumerate(rng.integers(0, 5, len(index))):
+            if grow:
+                kernel = np.ones((2 * grow + 1, 2 * grow + 1), np.uint8)
+                mask[n] = cv2.dilate(mask[n].astype(np.uint8), kernel).astype(bool)
     return (crop_tensor(rgb, mask), torch.from_numpy(data.size[index]),
             torch.from_numpy(data.label[index]), torch.from_numpy(facing))
 
 
-def evaluate(net: CropNet, data: Data) -> dict[str, float]:
-    """Label accuracy, and the median / 90th percentile facing error (deg) where the
-    true kind has a front."""
+def _facing_loss(pred: torch.Tensor, facing: torch.Tensor) -> torch.Tensor:
+    """MSE of predicted (cos, sin) [N, 2] against angles [N] where they are known."""
+    has = ~torch.isnan(facing)
+    if not has.any():
+        return pred.sum() * 0
+    target = torch.stack([torch.cos(facing[has]), torch.sin(facing[has])], 1)
+    return nn.functional.mse_loss(pred[has], target)
+
+
+def _segmenter_loss(net: SegNet, batch, class_weights: torch.Tensor) -> torch.Tensor:
+    inputs, labels, facing = batch
+    logits, pred = net(inputs)
+    return (nn.functional.cross_entropy(logits, labels, weight=class_weights)
+            + _facing_loss(pred.permute(0, 2, 3, 1).reshape(-1, 2), facing.reshape(-1)))
+
+
+def _classifier_loss(net: CropNet, batch) -> torch.Tensor:
+    crops, sizes, labels, facing = batch
+    logits, pred = net(crops, sizes)
+    return (nn.functional.cross_entropy(logits, labels, label_smoothing=0.05)
+            + _facing_loss(pred, facing))
+
+
+def _fit(net: nn.Module, epochs: int, n: int, batch_size: int, loss_of, rng, name: str
+         ) -> None:
+    """AdamW with a one-cycle schedule over `epochs` passes of `n` samples;
+    `loss_of(indices)` gives a batch's loss."""
+    optimiser = torch.optim.AdamW(net.parameters(), lr=3e-3, weight_decay=1e-4)
+    batches = math.ceil(n / batch_size)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, 3e-3, total_steps=epochs * batches)
+    with progress_bar(name, epochs * batches) as advance:
+        for _ in range(epochs):
+            net.train()
+            order = rng.permutation(n)
+            for b in range(batches):
+                loss = loss_of(order[b * batch_size:(b + 1) * batch_size])
+                optimiser.zero_grad()
+                loss.backward()
+                optimiser.step()
+                schedule.step()
+                advance()
+
+
+def evaluate_segmenter(net: SegNet, data: Data, min_pixels: int = 20) -> dict[str, float]:
+    """Per (view, kind seen in it by at least `min_pixels` output pixels): is the
+    majority of its pixels given that kind, is most of it taken for background (missed),
+    and the facing error (deg) of its mean predicted facing where the kind has a front."""
+    net.eval()
+    correct, missed, total, errors = 0, 0, 0, []
+    with torch.no_grad():
+        for start in range(0, len(data.labels), 16):
+            index = np.arange(start, min(start + 16, len(data.labels)))
+            inputs, labels, facing = _view_batch(data, index, None)
+            logits, pred = net(inputs)
+            guess = logits.argmax(1)
+            angle = torch.atan2(pred[:, 1], pred[:, 0])
+            for b in range(len(index)):
+                for kind in labels[b].unique().tolist():
+                    if kind == 0:
+                        continue
+                    pixels = labels[b] == kind
+                    if int(pixels.sum()) < min_pixels:
+                        continue
+                    total += 1
+                    votes = torch.bincount(guess[b][pixels], minlength=len(KIND_NAMES) + 1)
+                    missed += int(votes[0] * 2 > pixels.sum())
+                    votes[0] = 0
+                    correct += int(votes.argmax() == kind)
+                    truth = facing[b][pixels]
+                    if not torch.isnan(truth).all():
+                        mean = torch.atan2(torch.sin(angle[b][pixels]).mean(),
+                                           torch.cos(angle[b][pixels]).mean())
+                        diff = torch.remainder(mean - truth[0] + math.pi, 2 * math.pi) - math.pi
+                        errors.append(math.degrees(abs(float(diff))))
+    return {"label_accuracy": round(correct / max(total, 1), 4),
+            "missed": round(missed / max(total, 1), 4),
+            "facing_median_deg": round(float(np.median(errors)), 2) if errors else None,
+            "facing_p90_deg": round(float(np.percentile(errors, 90)), 2) if errors else None,
+            "objects": total}
+
+
+def evaluate_classifier(net: CropNet, data: Crops) -> dict[str, float]:
+    """Label accuracy of the crops, and the median / 90th percentile facing error (deg)
+    where the true kind has a front."""
     net.eval()
     correct, errors = 0, []
     with torch.no_grad():
         for start in range(0, len(data.label), 256):
             index = np.arange(start, min(start + 256, len(data.label)))
-            crops, sizes, labels, facing = _batch(data, index, None)
+            crops, sizes, labels, facing = _crop_batch(data, index, None)
             logits, pred = net(crops, sizes)
             correct += int((logits.argmax(1) == labels).sum())
             has = ~torch.isnan(facing)
@@ -92,60 +240,54 @@ def evaluate(net: CropNet, data: Data) -> dict[str, float]:
     return {"label_accuracy": round(correct / max(len(data.label), 1), 4),
             "facing_median_deg": round(float(np.median(errors)), 2) if errors else None,
             "facing_p90_deg": round(float(np.percentile(errors, 90)), 2) if errors else None,
-            "samples": len(data.label)}
+            "crops": len(data.label)}
 
 
-def train(out: Path, seed: int = 0, layouts: int = 700, views: int = 4, epochs: int = 24,
-          width: int = 32, val_share: float = 0.15, image_size: tuple[int, int] = (320, 240)
-          ) -> dict:
-    """Generate, train, evaluate on the held-out layouts, write the weights and the card."""
+def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
+          segmenter_epochs: int = 10, classifier_epochs: int = 20, val_share: float = 0.1,
+          image_size: tuple[int, int] = (320, 240), workers: int = 2) -> dict:
+    """Generate, train both networks, evaluate on the held-out layouts, write the weights
+    and the card."""
     t0 = time.perf_counter()
     torch.manual_seed(seed)
-    intrinsics = Intrinsics.from_fov(*image_size, 42.0)
-    split = int(round(layouts * (1 - val_share)))
-    train_data = generate(range(split), views, seed, intrinsics)
-    val_data = generate(range(split, layouts), views, seed, intrinsics)
-    generated = time.perf_counter() - t0
-    net = CropNet(len(KIND_NAMES), width)
-    optimiser = torch.optim.AdamW(net.parameters(), lr=3e-3, weight_decay=1e-4)
-    batches = math.ceil(len(train_data.label) / 128)
-    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, 3e-3, total_steps=epochs * batches)
     rng = np.random.default_rng(seed)
-    cross_entropy = nn.CrossEntropyLoss(label_smoothing=0.05)
-    with progress_bar("train perception", epochs) as advance:
-        for _ in range(epochs):
-            net.train()
-            order = rng.permutation(len(train_data.label))
-            for b in range(batches):
-                crops, sizes, labels, facing = _batch(train_data, order[b * 128:(b + 1) * 128],
-                                                      rng)
-                logits, pred = net(crops, sizes)
-                loss = cross_entropy(logits, labels)
-                has = ~torch.isnan(facing)
-                if has.any():
-                    target = torch.stack([torch.cos(facing[has]), torch.sin(facing[has])], 1)
-                    loss = loss + nn.functional.mse_loss(pred[has], target)
-                optimiser.zero_grad()
-                loss.backward()
-                optimiser.step()
-                schedule.step()
-            advance()
-    held_out = evaluate(net, val_data)
+    split = int(round(layouts * (1 - val_share)))
+    views_train, crops_train = generate(range(split), views, seed, image_size, workers)
+    views_val, crops_val = generate(range(split, layouts), views, seed, image_size, workers)
+    generated = time.perf_counter() - t0
+    segmenter = SegNet(len(KIND_NAMES), SEGMENTER_WIDTH)
+    # rare kinds count more, by the inverse square root of their share of the pixels
+    share = np.bincount(views_train.labels.ravel(), minlength=len(KIND_NAMES) + 1) + 1.0
+    weights = torch.from_numpy(np.minimum((share.max() / share) ** 0.5, 10.0)).float()
+    _fit(segmenter, segmenter_epochs, len(views_train.labels), 16,
+         lambda i: _segmenter_loss(segmenter, _view_batch(views_train, i, rng), weights), rng,
+         "train segmenter")
+    classifier = CropNet(len(KIND_NAMES), CLASSIFIER_WIDTH)
+    _fit(classifier, classifier_epochs, len(crops_train.label), 128,
+         lambda i: _classifier_loss(classifier, _crop_batch(crops_train, i, rng)), rng,
+         "train classifier")
     card = {
-        "model": "CropNet", "width": width, "crop": 64, "classes": list(KIND_NAMES),
-        "facing_classes": sorted(FACING_KINDS), "seed": seed,
+        "model": MODEL, "net_size": list(NET_SIZE), "crop": CROP,
+        "classes": list(KIND_NAMES), "facing_classes": sorted(FACING_KINDS), "seed": seed,
         "data": {"generator": "photoagent/sim/synthetic.py", "layouts": layouts,
                  "views_per_layout": views, "image_size": list(image_size),
-                 "train_samples": len(train_data.label), "held_out_layouts": layouts - split,
+                 "train_views": len(views_train.labels),
+                 "train_crops": len(crops_train.label), "held_out_layouts": layouts - split,
                  "scene_files_used": 0},
-        "epochs": epochs, "seconds": {"generate": round(generated, 1),
-                                      "total": round(time.perf_counter() - t0, 1)},
-        "held_out": held_out, "parameters": sum(p.numel() for p in net.parameters()),
+        "segmenter": {"width": SEGMENTER_WIDTH, "epochs": segmenter_epochs,
+                      "parameters": sum(p.numel() for p in segmenter.parameters()),
+                      "held_out": evaluate_segmenter(segmenter, views_val)},
+        "classifier": {"width": CLASSIFIER_WIDTH, "epochs": classifier_epochs,
+                       "parameters": sum(p.numel() for p in classifier.parameters()),
+                       "held_out": evaluate_classifier(classifier, crops_val)},
+        "seconds": {"generate": round(generated, 1),
+                    "total": round(time.perf_counter() - t0, 1)},
     }
     out.mkdir(parents=True, exist_ok=True)
-    buffer = io.BytesIO()
-    torch.save(net.state_dict(), buffer)
-    atomic_write_bytes(out / "model.pt", buffer.getvalue())
+    for name, net in (("segmenter.pt", segmenter), ("classifier.pt", classifier)):
+        buffer = io.BytesIO()
+        torch.save(net.state_dict(), buffer)
+        atomic_write_bytes(out / name, buffer.getvalue())
     atomic_write_text(out / "model.json", json.dumps(card, indent=2) + "\n")
     atomic_write_text(out / "README.md", model_card(card))
     return card
@@ -153,25 +295,36 @@ def train(out: Path, seed: int = 0, layouts: int = 700, views: int = 4, epochs: 
 
 def model_card(card: dict) -> str:
     """The card as a page a person reads."""
-    held, data = card["held_out"], card["data"]
+    seg, cls, data = card["segmenter"], card["classifier"], card["data"]
     return "\n".join([
         "# Perception model of the embedded world", "",
-        "A small CNN (photoagent/perception/learned.py) that names a geometric cluster from "
-        "its image crops and its size, and gives the facing of the kinds with a front. "
-        "Made by `make train-perception` (photoagent/training.py).", "",
+        "Two small networks, made by `make train-perception` (photoagent/training.py): a "
+        "segmenter (photoagent/perception/learned.py) that labels each pixel with the kind "
+        "of object it shows, whose labels photoagent/perception/fuse.py fuses over the views "
+        "into objects in 3D, and a crop classifier (photoagent/perception/crop_classifier.py) "
+        "that names each object, and gives the kinds with a front their facing, from its "
+        "full-resolution crops and its size.", "",
         f"- Classes ({len(card['classes'])}): {', '.join(card['classes'])}.",
         f"- Kinds with a facing: {', '.join(card['facing_classes'])}.",
         f"- Data: {data['layouts']} random layouts of the object library "
-        f"(photoagent/sim/synthetic.py), {data['views_per_layout']} views each at "
-        f"{data['image_size'][0]}x{data['image_size'][1]}, {data['train_samples']} training "
-        f"crops; {data['held_out_layouts']} layouts held out; scene files used: "
+        f"(photoagent/sim/synthetic.py), {data['views_per_layout']} views each rendered at "
+        f"{data['image_size'][0]}x{data['image_size'][1]}: {data['train_views']} training "
+        f"views (the segmenter sees {card['net_size'][0]}x{card['net_size'][1]}), "
+        f"{data['train_crops']} training crops ({card['crop']}x{card['crop']}); "
+        f"{data['held_out_layouts']} layouts held out; scene files used: "
         f"{data['scene_files_used']}.",
-        f"- Seed {card['seed']}; {card['epochs']} epochs; {card['parameters']} parameters.",
+        f"- Seed {card['seed']}; segmenter {seg['epochs']} epochs, {seg['parameters']} "
+        f"parameters; classifier {cls['epochs']} epochs, {cls['parameters']} parameters.",
         f"- Time on the 2-core CPU: {card['seconds']['total']:.0f} s "
         f"({card['seconds']['generate']:.0f} s of it rendering).",
-        f"- Held-out layouts: label accuracy {100 * held['label_accuracy']:.1f}% over "
-        f"{held['samples']} crops; facing error median {held['facing_median_deg']} deg, "
-        f"90th percentile {held['facing_p90_deg']} deg.",
+        f"- Held-out layouts, segmenter, per object seen in a view "
+        f"({seg['held_out']['objects']}): majority label right "
+        f"{100 * seg['held_out']['label_accuracy']:.1f}%, mostly taken for background "
+        f"{100 * seg['held_out']['missed']:.1f}%.",
+        f"- Held-out layouts, classifier, per crop ({cls['held_out']['crops']}): label "
+        f"accuracy {100 * cls['held_out']['label_accuracy']:.1f}%; facing error median "
+        f"{cls['held_out']['facing_median_deg']} deg, 90th percentile "
+        f"{cls['held_out']['facing_p90_deg']} deg.",
         "- On the scene files (never trained on): tests/benchmarks/bench_perception.py.", ""])
 
 
@@ -179,12 +332,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("out", type=Path)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--layouts", type=int, default=700)
+    parser.add_argument("--layouts", type=int, default=1200)
     parser.add_argument("--views", type=int, default=4)
-    parser.add_argument("--epochs", type=int, default=24)
+    parser.add_argument("--segmenter-epochs", type=int, default=10)
+    parser.add_argument("--classifier-epochs", type=int, default=20)
     args = parser.parse_args()
-    card = train(args.out, args.seed, args.layouts, args.views, args.epochs)
-    print(json.dumps({k: card[k] for k in ("held_out", "seconds", "parameters")}, indent=2))
+    card = train(args.out, args.seed, args.layouts, args.views, args.segmenter_epochs,
+                 args.classifier_epochs)
+    print(json.dumps({k: card[k] for k in ("segmenter", "classifier", "seconds")}, indent=2))
 
 
 if __name__ == "__main__":

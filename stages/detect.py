@@ -2,13 +2,14 @@
 
 Backends (`detect.backend`): `sim` reads the simulator's instance masks and labels
 (capture/truth/instance, the equivalent of Isaac Sim's annotators) and the persons'
-facings, an oracle that detections.json records as `oracle: true`; `learned` names the
-geometric clusters with the model trained on renders of the embedded world
-(data/models/perception); `owlvit`, `owlv2` and `grounding_dino` run an open-vocabulary
-detector (transformers); `geometric` labels nothing and names the capture-focus cluster
-after the instruction's subject noun (`label_source: assumed`). `auto` picks learned for
-sim runs (the oracle `sim` only when named), else the first open-vocabulary backend with a
-model configured, else geometric.
+facings, an oracle that detections.json records as `oracle: true`; `learned` finds
+the objects by the per-pixel labels of a segmenter trained on renders of the embedded
+world (data/models/perception), fused over the views in 3D, and names each with a crop
+classifier trained on the same renders; `owlvit`, `owlv2` and `grounding_dino` run an
+open-vocabulary detector (transformers); `geometric` labels nothing and names the
+capture-focus cluster after the instruction's subject noun (`label_source: assumed`).
+`auto` picks learned for sim runs (the oracle `sim` only when named), else the first
+open-vocabulary backend with a model configured, else geometric.
 Every backend's objects are lifted with depth (the capture's, else the world model's
 rendered depth), merged across views, and checked against the geometric clusters. Only
 the `sim` backend reads capture/truth. Writes detections.json and overlay.png.
@@ -58,11 +59,15 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
         observations = _sim_observations(capture, inputs, list(views), K)
         objects = d.from_masks(observations, views, K, discovery, dc["min_pixels"])
     elif backend == "learned":
-        from photoagent.perception.classify import from_learned
-        from photoagent.perception.learned import Classifier
+        from photoagent.perception.crop_classifier import Classifier
+        from photoagent.perception.fuse import from_segmentation
+        from photoagent.perception.learned import Segmenter
 
-        classifier = Classifier.load(_learned_model(dc["learned"]["model"]))
-        objects = from_learned(classifier, discovery.clusters, views, K, dc["min_pixels"])
+        folder = _learned_model(dc["learned"]["model"])
+        objects = from_segmentation(Segmenter.load(folder), Classifier.load(folder), views, K,
+                                    discovery, focus,
+                                    _in_world_units(dc["discovery"], world, distance),
+                                    dc["min_pixels"])
     elif backend in ("owlvit", "owlv2", "grounding_dino"):
         from photoagent.perception.open_vocabulary import make_detector
 

@@ -1,7 +1,7 @@
 """The learned perception of the embedded world: its training data are random layouts of
 the object library (never a scene file), the shipped model loads and fits the size
-budget, a cluster is seen only where nothing hides it, and on scene files the model
-names the objects a photo instruction talks about."""
+budget, the views' labels fuse into one object per thing seen, and on scene files the
+model names the objects a photo instruction talks about."""
 
 from __future__ import annotations
 
@@ -15,15 +15,45 @@ import pytest
 
 from photoagent.artifacts import DetectionsArtifact
 from photoagent.config import load_config
-from photoagent.geometry import Intrinsics, facing_from_relative, facing_relative, look_at
-from photoagent.perception.classify import cluster_mask
-from photoagent.perception.detect import View
-from photoagent.perception.geometric import Cluster
-from photoagent.perception.learned import Classifier
-from photoagent.perception.lift import Box3D
+from photoagent.errors import InputError
+from photoagent.geometry import (
+    Intrinsics,
+    Spherical,
+    facing_from_relative,
+    facing_relative,
+    look_at,
+    spherical_to_look_at,
+)
+from photoagent.perception.crop_classifier import CROP, Classifier, CropNet, Prediction
+from photoagent.perception.detect import View, discover_clusters
+from photoagent.perception.fuse import from_segmentation, surface_mask
+from photoagent.perception.learned import (
+    CHANNELS,
+    NET_SIZE,
+    Segmentation,
+    Segmenter,
+    SegNet,
+    at_cell_centres,
+    net_inputs,
+)
 from photoagent.rundir import load_artifact
-from photoagent.sim.scene import load_scene, scene_names
-from photoagent.sim.synthetic import FACING_KINDS, KIND_NAMES, LIBRARY, random_layout, samples
+from photoagent.sim.scene import (
+    CaptureSpec,
+    ObjectSpec,
+    RobotSpec,
+    SceneSpec,
+    SupportSpec,
+    load_scene,
+    scene_names,
+)
+from photoagent.sim.synthetic import (
+    FACING_KINDS,
+    KIND_NAMES,
+    LIBRARY,
+    frames,
+    random_layout,
+    samples,
+)
 from photoagent.training import train
 from photoagent.vocabulary import same_object
 from stages.registry import get_stage, run_stage
@@ -45,14 +75,23 @@ def test_layouts_are_drawn_from_the_library_and_repeat_with_their_seed():
     assert {k.name for k in LIBRARY if k.distractor}.isdisjoint(scene_labels)
 
 
-def test_samples_carry_a_crop_its_mask_and_a_facing_only_for_kinds_with_a_front():
+def test_frames_label_each_pixel_with_its_kind_and_give_a_facing_only_to_kinds_with_a_front():
     rng = np.random.default_rng(3)
-    found = list(samples(random_layout(rng, 0), Intrinsics.from_fov(160, 120, 42.0), 2, rng))
-    assert found
-    for s in found:
-        assert s.rgb.shape == (64, 64, 3) and s.mask.shape == (64, 64) and s.mask.any()
-        assert (s.facing_rel is not None) == (s.label in FACING_KINDS)
-        assert s.facing_rel is None or -math.pi <= s.facing_rel < math.pi
+    scene = random_layout(rng, 0)
+    kinds = {KIND_NAMES.index(o.label) + 1 for o in scene.objects}
+    found = list(frames(scene, Intrinsics.from_fov(160, 120, 42.0), 2, rng))
+    assert len(found) == 2
+    for f in found:
+        seen = set(np.unique(f.labels).tolist()) - {0}
+        assert seen and seen <= kinds
+        fronted = np.isin(f.labels, [KIND_NAMES.index(k) + 1 for k in FACING_KINDS])
+        assert np.array_equal(np.isfinite(f.facing_rel), fronted)
+        assert np.all(np.abs(f.facing_rel[fronted]) <= math.pi)
+        assert np.all(np.isfinite(f.depth[f.labels > 0]))
+        for sample in samples(f, Intrinsics.from_fov(160, 120, 42.0), 32, min_pixels=20):
+            assert sample.rgb.shape == (32, 32, 3) and sample.mask.any()
+            assert sample.kind in seen and np.all(sample.extent > 0)
+            assert np.isfinite(sample.facing_rel) == (KIND_NAMES[sample.kind - 1] in FACING_KINDS)
 
 
 def test_a_facing_relative_to_the_camera_turns_back_into_the_world_facing():
@@ -65,35 +104,132 @@ def test_a_facing_relative_to_the_camera_turns_back_into_the_world_facing():
     assert abs(facing_relative(toward, np.array([0.2, 0.1, 0.5]), T)) < 1e-9
 
 
-def test_a_cluster_is_seen_only_where_nothing_hides_it():
+def test_the_height_channel_is_the_surface_height_above_the_support():
+    K = Intrinsics.from_fov(64, 48, 42.0)
+    T = look_at(np.array([0.0, -1.0, 1.5]), np.array([0.0, 0.0, 0.7]))
+    # the depth of the plane z = 0.7 along each pixel's ray
+    u, v = np.meshgrid(np.arange(64) + 0.5, np.arange(48) + 0.5)
+    rays = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1) @ T[:3, :3].T
+    depth = ((0.7 - T[2, 3]) / rays[..., 2]).astype(np.float32)
+    depth[:4] = np.inf  # the top rows see nothing
+    rgb = np.zeros((48, 64, 3), np.uint8)
+    on_plane = net_inputs(rgb, depth, T, K, support_z=0.7)
+    assert on_plane.shape == (CHANNELS, NET_SIZE[1], NET_SIZE[0])
+    assert np.abs(on_plane[3, 20:]).max() < 0.02
+    below = net_inputs(rgb, depth, T, K, support_z=0.2)
+    assert np.allclose(below[3, 20:], 0.5, atol=0.02)
+    assert np.all(on_plane[4, :8] == 0)  # no depth: no inverse depth either
+
+
+class ColourClassifier(Classifier):
+    """The crop classifier replaced by one that names a red crop a can and any other a
+    cup, to test how objects are found and voted on."""
+
+    def __init__(self) -> None:
+        super().__init__(CropNet(len(KIND_NAMES), 4), list(KIND_NAMES), sorted(FACING_KINDS))
+
+    def predict(self, rgb: np.ndarray, mask: np.ndarray, extent: np.ndarray) -> Prediction:
+        probabilities = np.full((len(rgb), len(KIND_NAMES)), 0.01)
+        for n, (crop, seen) in enumerate(zip(rgb, mask, strict=True)):
+            r, g, _ = crop[seen].mean(0)
+            probabilities[n, KIND_NAMES.index("can" if r > 2 * g else "cup")] = 0.9
+        return Prediction(probabilities, np.zeros(len(rgb)))
+
+
+class TruthSegmenter(Segmenter):
+    """The model replaced by each view's true labels, one of them wrong where asked, to
+    test how the views are fused."""
+
+    def __init__(self, truth: list[np.ndarray], wrong: dict[int, int]) -> None:
+        super().__init__(SegNet(len(KIND_NAMES), 4), list(KIND_NAMES), sorted(FACING_KINDS), {})
+        self.truth, self.wrong, self.calls = truth, wrong, 0
+
+    def segment(self, inputs: np.ndarray) -> Segmentation:
+        w, h = NET_SIZE[0] // 2, NET_SIZE[1] // 2
+        labels = at_cell_centres(self.truth[self.calls], (w, h)).copy()
+        for true, said in self.wrong.items() if self.calls == 0 else ():
+            labels[labels == true] = said
+        self.calls += 1
+        probabilities = np.full((len(KIND_NAMES) + 1, h, w), 0.01)
+        probabilities[labels, np.arange(h)[:, None], np.arange(w)[None]] = 0.9
+        return Segmentation(probabilities, np.zeros((h, w)))
+
+
+def test_fused_views_give_one_object_per_thing_seen_even_where_one_view_is_wrong():
+    from photoagent.sim.world import SimWorld
+
+    scene = SceneSpec(
+        name="two-touching", subject="cup", support=SupportSpec(kind="table", height=0.7),
+        robot=RobotSpec(base=[5.0, 5.0, 0.0]),
+        capture=CaptureSpec(focus=[0.0, 0.0, 0.78], radius=0.8, elevation_deg=25),
+        objects=[ObjectSpec(label="cup", asset="objects/mug.urdf", position=[0.0, -0.02],
+                            jitter=False, color=[0.9, 0.9, 0.9]),
+                 ObjectSpec(label="can", shape="can", position=[0.0, 0.09], jitter=False,
+                            params={"radius": 0.035, "height": 0.12}, color=[0.8, 0.1, 0.1])])
+    K = Intrinsics.from_fov(320, 240, 42.0)
+    views, truth = {}, []
+    with SimWorld(scene) as world:
+        kind = np.array([KIND_NAMES.index(o.label) + 1 for o in world.objects] + [0])
+        for i, azimuth in enumerate((-30, 0, 30)):
+            T = spherical_to_look_at(np.array([0.0, 0.0, 0.78]),
+                                     Spherical(0.8, math.radians(azimuth), math.radians(25)), 0.0)
+            render = world.render(T, K)
+            views[i] = View(render.rgb, np.where(np.isfinite(render.depth), render.depth, 0), T)
+            truth.append(kind[render.instance])
+        centres = {o.label: o.center for o in world.objects}
+    conf = load_config()["detect"]["discovery"]
+    discovery = discover_clusters(views, K, np.array([0.0, 0.0, 0.78]), 0.5, conf)
+    cup, can = KIND_NAMES.index("cup") + 1, KIND_NAMES.index("can") + 1
+    # the first view takes the cup for a can: the two others outvote it
+    objects = from_segmentation(TruthSegmenter(truth, {cup: can}), ColourClassifier(), views,
+                                K, discovery, np.array([0.0, 0.0, 0.78]), conf, min_pixels=30)
+    assert sorted(o.label for o in objects) == ["can", "cup"]
+    for o in objects:
+        assert np.linalg.norm(o.box.center - centres[o.label]) < 0.03, o.label
+        assert o.views == [0, 1, 2] and not o.truncated
+
+
+def test_an_object_is_seen_only_where_nothing_hides_it():
     K = Intrinsics.from_fov(80, 60, 42.0)
     T = look_at(np.array([0.0, -2.0, 0.0]), np.zeros(3))
     grid = np.stack(np.meshgrid(np.linspace(-0.2, 0.2, 30), [0.0], np.linspace(-0.2, 0.2, 30)),
                     -1).reshape(-1, 3)
-    cluster = Cluster(grid, Box3D(np.zeros(3), np.full(3, 0.4), 0.0, np.full(3, 0.4)))
     depth = np.full((60, 80), 2.0, np.float32)
-    assert cluster_mask(cluster, View(np.zeros((60, 80, 3), np.uint8), depth, T), K).sum() > 50
+    assert surface_mask(grid, View(np.zeros((60, 80, 3), np.uint8), depth, T), K).sum() > 50
     depth[:, :40] = 1.0  # something nearer covers the left half
-    half = cluster_mask(cluster, View(np.zeros((60, 80, 3), np.uint8), depth, T), K)
+    half = surface_mask(grid, View(np.zeros((60, 80, 3), np.uint8), depth, T), K)
     assert half[:, 45:].any() and not half[:, :38].any()
 
 
 def test_training_writes_a_model_the_detector_loads(tmp_path):
-    card = train(tmp_path / "model", seed=1, layouts=8, views=1, epochs=1,
-                 image_size=(160, 120))
+    card = train(tmp_path / "model", seed=1, layouts=6, views=1, segmenter_epochs=1,
+                 classifier_epochs=1, image_size=(160, 120), workers=1)
     assert card["data"]["scene_files_used"] == 0 and card["classes"] == list(KIND_NAMES)
-    classifier = Classifier.load(tmp_path / "model")
-    crops = np.zeros((2, 64, 64, 3), np.uint8)
-    out = classifier.predict(crops, np.ones((2, 64, 64), bool), np.full((2, 3), 0.1))
-    assert out.probabilities.shape == (2, len(KIND_NAMES)) and out.facing_rel.shape == (2,)
-    assert np.allclose(out.probabilities.sum(1), 1, atol=1e-5)
+    out = Segmenter.load(tmp_path / "model").segment(np.zeros((CHANNELS, 120, 160), np.float32))
+    assert out.probabilities.shape == (len(KIND_NAMES) + 1, 60, 80)
+    assert out.facing_rel.shape == (60, 80)
+    assert np.allclose(out.probabilities.sum(0), 1, atol=1e-5)
+    named = Classifier.load(tmp_path / "model").predict(
+        np.zeros((2, CROP, CROP, 3), np.uint8), np.ones((2, CROP, CROP), bool),
+        np.full((2, 3), 0.1))
+    assert named.probabilities.shape == (2, len(KIND_NAMES)) and named.facing_rel.shape == (2,)
+
+
+def test_a_model_of_another_kind_is_refused_with_what_to_do(tmp_path):
+    (tmp_path / "segmenter.pt").write_bytes(b"")
+    (tmp_path / "model.json").write_text(json.dumps({"model": "CropNet"}))
+    with pytest.raises(InputError, match="model.json: field 'model' is 'CropNet'"):
+        Segmenter.load(tmp_path)
 
 
 def test_the_shipped_model_fits_its_budget_and_its_card_says_how_it_was_made():
     card = json.loads((MODEL / "model.json").read_text())
-    assert (MODEL / "model.pt").stat().st_size < 20 * 2**20
+    weights = sum((MODEL / name).stat().st_size for name in ("segmenter.pt", "classifier.pt"))
+    assert weights < 20 * 2**20
     assert card["data"]["scene_files_used"] == 0 and card["seconds"]["total"] < 30 * 60
-    assert card["held_out"]["label_accuracy"] > 0.85  # on layouts it never trained on
+    # on layouts it never trained on
+    assert card["classifier"]["held_out"]["label_accuracy"] > 0.85
+    assert card["segmenter"]["held_out"]["missed"] < 0.1
 
 
 @pytest.mark.parametrize(("scene", "named"), [("teddy_lab", ("teddy bear", "can")),
@@ -112,9 +248,9 @@ def test_the_learned_backend_names_what_the_instruction_talks_about(scenes, tmp_
 
 
 def test_the_pipeline_runs_to_execute_with_the_truth_moved_away(scenes, tmp_path):
-    """Nothing of the agent reads capture/truth: with it gone, a backend that works from
-    pixels (here the geometric one) detects and the arm takes the photo; the judge, given
-    the truth back, finds the subject in it."""
+    """Nothing of the agent reads capture/truth: with it gone, the default pipeline (the
+    learned backend) detects and the arm takes the photo; the judge, given the truth
+    back, finds the subject centred in it."""
     from typer.testing import CliRunner
 
     from stages.cli import app
@@ -123,13 +259,13 @@ def test_the_pipeline_runs_to_execute_with_the_truth_moved_away(scenes, tmp_path
     shutil.copytree(scenes["cup_can"], run)
     hidden = tmp_path / "truth-kept-by-the-judge"
     (run / "capture/truth").rename(hidden)
-    overrides = [arg for o in [*TINY_WORLD, "detect.backend=geometric"] for arg in ("-o", o)]
+    overrides = [arg for o in TINY_WORLD for arg in ("-o", o)]
     result = CliRunner().invoke(app, ["run", str(run), "--instruction",
                                       "Center the cup.", *overrides])
     assert result.exit_code == 0, result.output
     assert not (run / "capture/truth").exists()
     detections = load_artifact(run, DetectionsArtifact)
-    assert not detections.oracle and detections.backend == "geometric"
+    assert not detections.oracle and detections.backend == "learned"
     assert not any("truth" in key for key in detections.inputs)
     hidden.rename(run / "capture/truth")
     judged = CliRunner().invoke(app, ["eval", str(run), "--json"])

@@ -126,7 +126,7 @@ def random_layout(rng: np.random.Generator, index: int) -> SceneSpec:
     up to 4 small ones beside them; random colours, lights and capture arc."""
     small = [k for k in LIBRARY if not k.large]
     large = [k for k in LIBRARY if k.large]
-    on_floor = rng.random() < 0.4
+    on_floor = rng.random() < 0.5
     kinds = ([large[i] for i in rng.integers(len(large), size=int(rng.integers(1, 4)))]
              + [small[i] for i in rng.integers(len(small), size=int(rng.integers(0, 5)))]
              if on_floor else
@@ -144,7 +144,10 @@ def random_layout(rng: np.random.Generator, index: int) -> SceneSpec:
         else:
             continue
         placed.append((xy, room))
-        color = None if fields.get("asset") in ("soccerball.urdf", "r2d2.urdf") else _color(rng)
+        # a third keep the asset's own look (texture, colours); the rest get a random one
+        color = (None if fields.get("asset") and (rng.random() < 0.33 or fields["asset"] in
+                                                 ("soccerball.urdf", "r2d2.urdf"))
+                 else _color(rng))
         objects.append(ObjectSpec(label=kind.name, position=xy.round(3).tolist(),
                                   yaw_deg=_u(rng, -180, 180), color=color, **fields))
     height = 0.0 if on_floor else _u(rng, 0.6, 0.8)
@@ -155,55 +158,83 @@ def random_layout(rng: np.random.Generator, index: int) -> SceneSpec:
                        ambient=_u(rng, 0.4, 0.75), diffuse=_u(rng, 0.3, 0.6),
                        specular=_u(rng, 0.0, 0.15))
     focus = objects[int(rng.integers(len(objects)))]
-    capture = CaptureSpec(focus=[*focus.position[:2], height + (0.5 if on_floor else 0.1)],
-                          radius=_u(rng, 1.8, 3.2) if on_floor else _u(rng, 0.55, 1.1),
-                          elevation_deg=_u(rng, 8, 45), azimuth_deg=_u(rng, -180, 180))
+    aim = _u(rng, 0.1, 1.3) if on_floor else _u(rng, 0.02, 0.2)  # a body's middle to a head
+    capture = CaptureSpec(focus=[*focus.position[:2], height + aim],
+                          # from near enough for a close-up of one thing to far enough
+                          # for the whole room
+                          radius=_u(rng, 0.7, 3.2) if on_floor else _u(rng, 0.45, 1.1),
+                          elevation_deg=_u(rng, 2, 45), azimuth_deg=_u(rng, -180, 180))
     return SceneSpec(name=f"synthetic-{index:05d}", subject=objects[0].label, support=support,
                      lights=lights, robot=RobotSpec(base=[5.0, 5.0, 0.0]), capture=capture,
                      objects=objects, seed=index)
 
 
 @dataclass(frozen=True)
+class Frame:
+    """One rendered view of a layout and its per-pixel targets."""
+
+    rgb: np.ndarray  # [H, W, 3] uint8
+    depth: np.ndarray  # [H, W] m along the optical axis, inf where nothing is
+    T_world_cam: np.ndarray  # [4, 4] OpenCV camera pose
+    support_z: float  # world height of the top of what the objects stand on
+    labels: np.ndarray  # [H, W] int64: 0 background, 1 + the KIND_NAMES index of the kind seen
+    facing_rel: np.ndarray  # [H, W] float32 radians (facing minus the azimuth to the camera)
+    #                         on the pixels of kinds with a front, nan elsewhere
+    instance: np.ndarray  # [H, W] int32: the object seen (index of the layout's), -1 none
+    bottoms: np.ndarray  # [objects] world height of each object's underside
+
+
+@dataclass(frozen=True)
 class Sample:
-    """One object in one rendered view."""
+    """One object in one rendered view, as the crop classifier sees it."""
 
     rgb: np.ndarray  # [S, S, 3] uint8, the crop around the object's visible pixels
     mask: np.ndarray  # [S, S] bool, its visible pixels in the crop
     extent: np.ndarray  # [3] the size (m, world x, y, z) of the box of its seen surface
-    label: str  # a KIND_NAMES entry
-    facing_rel: float | None  # radians: its facing minus the azimuth to the camera
+    kind: int  # 1 + its KIND_NAMES index
+    facing_rel: float  # radians, nan where the kind has no front
 
 
-def samples(scene: SceneSpec, intrinsics: Intrinsics, views: int, rng: np.random.Generator,
-            size: int = 64, min_pixels: int = 60) -> Iterator[Sample]:
-    """Every object seen by at least `min_pixels` pixels, in each of `views` views on an
-    arc around the scene's capture focus (azimuths over 90 deg, elevations jittered)."""
+def samples(frame: Frame, intrinsics: Intrinsics, size: int, min_pixels: int = 60
+            ) -> Iterator[Sample]:
+    """Every object of `frame` seen by at least `min_pixels` pixels."""
+    for index, bottom in enumerate(frame.bottoms):
+        mask = frame.instance == index
+        if mask.sum() < min_pixels:
+            continue
+        v, u = np.nonzero(mask & np.isfinite(frame.depth))
+        seen = backproject(np.stack([u + 0.5, v + 0.5], 1), frame.depth[v, u],
+                           frame.T_world_cam, intrinsics)
+        # as the detector measures an object: its seen points, down to its support
+        lo, hi = trimmed_bounds(seen, float(bottom))
+        box = crop_box(mask)
+        yield Sample(crop(frame.rgb, box, size),
+                     crop(mask.astype(np.uint8), box, size).astype(bool),
+                     (hi - lo).astype(np.float32), int(frame.labels[v[0], u[0]]),
+                     float(frame.facing_rel[v[0], u[0]]))
+
+
+def frames(scene: SceneSpec, intrinsics: Intrinsics, views: int, rng: np.random.Generator
+           ) -> Iterator[Frame]:
+    """`views` renders on an arc around the scene's capture focus (azimuths over 90 deg,
+    radius and elevation jittered), as capture takes them."""
     from photoagent.sim.world import SimWorld
 
     spec = scene.capture
     focus = np.array(spec.focus)
     with SimWorld(scene) as world:
+        # indexed by the render's instance ids; the last entry answers id -1 (no object)
+        kind = np.array([KIND_NAMES.index(o.label) + 1 for o in world.objects] + [0])
+        bottoms = np.array([o.center[2] - o.extent[2] / 2 for o in world.objects])
         for _ in range(views):
             x = Spherical(spec.radius * _u(rng, 0.8, 1.25),
                           math.radians(spec.azimuth_deg + _u(rng, -45, 45)),
                           math.radians(float(np.clip(spec.elevation_deg + _u(rng, -10, 10),
-                                                     3, 70))))
+                                                     0, 70))))
             T = spherical_to_look_at(focus, x, 0.0)
             render = world.render(T, intrinsics)
-            for index, obj in enumerate(world.objects):
-                mask = render.instance == index
-                if mask.sum() < min_pixels:
-                    continue
-                box = crop_box(mask)
-                facing = (None if obj.facing_yaw_deg is None else
-                          facing_relative(math.radians(obj.facing_yaw_deg), obj.center, T))
-                v, u = np.nonzero(mask & np.isfinite(render.depth))
-                seen = backproject(np.stack([u + 0.5, v + 0.5], 1), render.depth[v, u], T,
-                                   intrinsics)
-                # as the detector measures a cluster: its seen points, down to its support
-                bottom = float(obj.center[2] - obj.extent[2] / 2)
-                lo, hi = trimmed_bounds(seen, bottom)
-                extent = hi - lo
-                yield Sample(crop(render.rgb, box, size), crop(mask.astype(np.uint8), box,
-                                                                size).astype(bool),
-                             extent.astype(np.float32), obj.label, facing)
+            facing = np.array([np.nan if o.facing_yaw_deg is None else
+                               facing_relative(math.radians(o.facing_yaw_deg), o.center, T)
+                               for o in world.objects] + [np.nan], np.float32)
+            yield Frame(render.rgb, render.depth, T, world.support_top, kind[render.instance],
+                        facing[render.instance], render.instance, bottoms)

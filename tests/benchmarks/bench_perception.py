@@ -5,9 +5,11 @@ oracle, on the same captures.
 For each truth object that some capture view sees by at least 200 pixels (the truth's
 instance masks), the nearest unmatched detection whose centre lies within half the
 object's largest side (at least 10 cm) is its match. Printed per backend: label accuracy
-of the matched detections (labels compared through photoagent/vocabulary.py, so "mug"
-matches "cup"), the share of truth objects missed, the facing error (median, 90th
-percentile) of matched objects that have a front, and the 3D centre error (median).
+of the matched detections whose truth label names a kind of the object library
+(labels compared through photoagent/vocabulary.py, so "mug" matches "cup"; a scene's
+story names, such as the cabin that is an open box, are listed apart), the share of
+truth objects missed, the facing error (median, 90th percentile) of matched objects that
+have a front, and the 3D centre error (median).
 
     python tests/benchmarks/bench_perception.py [--seeds 5] [--json OUT]
 """
@@ -30,6 +32,7 @@ from photoagent.artifacts import DetectionsArtifact  # noqa: E402
 from photoagent.config import load_config  # noqa: E402
 from photoagent.rundir import RunSpec, load_artifact  # noqa: E402
 from photoagent.sim.scene import scene_names  # noqa: E402
+from photoagent.sim.synthetic import KIND_NAMES  # noqa: E402
 from photoagent.vocabulary import same_object  # noqa: E402
 from stages.registry import get_stage, run_stage  # noqa: E402
 from tests.conftest import TINY_WORLD, detected_run, worker_pool  # noqa: E402
@@ -86,14 +89,22 @@ def match(truth: list[dict], detected: list) -> list[dict]:
     return records
 
 
+def in_library(label: str) -> bool:
+    """Whether a truth label names a kind the model knows; a scene's story names (a box
+    called the robot's cabin, a panel called a backdrop) it cannot be asked to say."""
+    return any(same_object(label, kind) for kind in KIND_NAMES)
+
+
 def summary(records: list[dict]) -> dict[str, float | None]:
     found = [r for r in records if r["found"]]
+    named = [r for r in found if in_library(r["label"])]
     facing = [r["facing_error_deg"] for r in found if "facing_error_deg" in r]
     facing = [180.0 if f is None else f for f in facing]  # no facing given: the worst
     centre = [r["centre_error_m"] for r in found]
     return {
         "truth_objects": len(records),
-        "label_accuracy": round(sum(r["label_ok"] for r in found) / max(len(found), 1), 4),
+        "label_accuracy": round(sum(r["label_ok"] for r in named) / max(len(named), 1), 4),
+        "labelled": len(named),
         "missed": round(1 - len(found) / max(len(records), 1), 4),
         "facing_median_deg": round(float(np.median(facing)), 1) if facing else None,
         "facing_p90_deg": round(float(np.percentile(facing, 90)), 1) if facing else None,
@@ -120,13 +131,18 @@ def main() -> None:
         records = [r for result in results for r in result[backend]]
         s = summary(records)
         name = "sim (oracle)" if backend == "sim" else backend
-        print(f"  {name:<13} label accuracy {100 * s['label_accuracy']:5.1f}%, missed "
+        print(f"  {name:<13} label accuracy {100 * s['label_accuracy']:5.1f}% of "
+              f"{s['labelled']}, missed "
               f"{100 * s['missed']:4.1f}% of {s['truth_objects']}, facing median "
               f"{s['facing_median_deg']} deg / p90 {s['facing_p90_deg']} deg, centre median "
               f"{100 * s['centre_median_m']:.1f} cm")
+        story = sorted({f"{r['label']} -> {r['detected']}" for r in records
+                        if r["found"] and not in_library(r["label"])})
+        if story:
+            print("    scene story names, not scored: " + ", ".join(story))
         wrong: dict[str, int] = {}
         for r in records:
-            if r["found"] and not r["label_ok"]:
+            if r["found"] and not r["label_ok"] and in_library(r["label"]):
                 key = f"{r['label']} -> {r['detected']}"
                 wrong[key] = wrong.get(key, 0) + 1
         if wrong:

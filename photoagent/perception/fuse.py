@@ -1,0 +1,202 @@
+"""The `learned` detect backend: objects in 3D found by the segmenter's per-pixel labels
+(photoagent/perception/learned.py) fused over the views, each named by the crop
+classifier (photoagent/perception/crop_classifier.py).
+
+Every pixel some view labels as an object is lifted with its depth into voxels. Each voxel
+then sums the class probabilities of every view that sees it, those whose depth at its
+pixel agrees with its distance within `SURFACE_TOLERANCE`: a view that mislabels a surface
+is outvoted by the others, and a view where something hides the voxel has no say. The
+object voxels are grouped by DBSCAN; a group is cut by kind when the votes give two kinds
+each a large share of it (a cup touching a can), and is otherwise kept whole whatever its
+labels say (the pieces of one person stay one). Each group is then seen in each view at
+the pixels whose depth lies on its voxels (what hides it is left out), those crops are
+classified at the camera's full resolution, and the views vote, weighted by how much of
+the object each sees. The facing of a kind with a front is the weighted circular mean of
+each view's, turned from the camera's frame into the world's.
+
+Frames: points and boxes in the world frame (z up); T_world_cam OpenCV (DESIGN.md §3).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from photoagent.geometry import Intrinsics, backproject, facing_from_relative, project
+from photoagent.images import crop, crop_box
+from photoagent.perception.crop_classifier import CROP, Classifier
+from photoagent.perception.detect import Object3D, View
+from photoagent.perception.geometric import Discovery, support_below
+from photoagent.perception.learned import Segmentation, Segmenter, circular_mean, net_inputs
+from photoagent.perception.lift import robust_box
+
+SURFACE_TOLERANCE = 0.02  # m: a voxel centre lies within this of the surface that made it
+MASK_TOLERANCE = 0.015  # m: a pixel's surface point this near a voxel centre shows it
+SPLIT_SHARE = 0.3  # a group is cut by kind when two kinds each win this share of it
+# Object voxels within this many cluster_eps are one group: the views leave gaps in the
+# surface (where a limb meets the body, where the segmenter hesitates) wider than the
+# depth clusters' reach.
+GROUP_REACH = 2.0
+BORDER_PX = 2  # an object this close to the image border is cut by it
+
+
+def support_height(discovery: Discovery, views: dict[int, View], K: Intrinsics,
+                   focus: np.ndarray) -> float:
+    """The world height the objects at `focus` stand on: the highest mostly-filled
+    horizontal plane at or below it, else the lowest surface the views see."""
+    heights = [p["height"] for p in discovery.planes if p["horizontal"] and p["fill"] >= 0.5
+               and p["height"] <= focus[2]]
+    if heights:
+        return float(max(heights))
+    return float(np.quantile(np.concatenate([_lift(v, K, np.ones(v.depth[::2, ::2].shape, bool))
+                                             for v in views.values()])[:, 2], 0.02))
+
+
+def _lift(view: View, K: Intrinsics, keep: np.ndarray) -> np.ndarray:
+    """World points [N, 3] of every other pixel of `view` where `keep` [H/2, W/2] holds
+    and the depth is known."""
+    z = view.depth[::2, ::2].astype(np.float64)
+    v, u = np.nonzero(keep & np.isfinite(z) & (z > 0))
+    return backproject(np.stack([2 * u + 0.5, 2 * v + 0.5], 1), z[v, u], view.T_world_cam, K)
+
+
+def _cells(uv: np.ndarray, K: Intrinsics, segmentation: Segmentation) -> tuple[np.ndarray, ...]:
+    """The (row, column) of the segmentation cell under each pixel position [N, 2]."""
+    h, w = segmentation.facing_rel.shape
+    column = np.clip((uv[:, 0] * w / K.width).astype(int), 0, w - 1)
+    row = np.clip((uv[:, 1] * h / K.height).astype(int), 0, h - 1)
+    return row, column
+
+
+def _voxel_centres(points: np.ndarray, voxel: float) -> np.ndarray:
+    """The mean [M, 3] of the points [N, 3] in each occupied voxel."""
+    _, inverse, counts = np.unique(np.floor(points / voxel).astype(np.int64), axis=0,
+                                   return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    sums = np.zeros((len(counts), 3))
+    np.add.at(sums, inverse, points)
+    return sums / counts[:, None]
+
+
+def from_segmentation(segmenter: Segmenter, classifier: Classifier, views: dict[int, View],
+                      K: Intrinsics, discovery: Discovery, focus: np.ndarray,
+                      conf: dict[str, Any], min_pixels: int) -> list[Object3D]:
+    """Objects seen by at least `min_pixels` pixels in some view; `conf` is
+    detect.discovery in world units (voxel, cluster_eps, cluster_min_points,
+    min_cluster_points)."""
+    support = support_height(discovery, views, K, focus)
+    segmentations = {i: segmenter.segment(net_inputs(v.rgb, v.depth, v.T_world_cam, K, support))
+                     for i, v in views.items()}
+    lifted = []
+    for i, view in views.items():
+        s = segmentations[i]
+        rows, cols = np.mgrid[0:view.depth.shape[0]:2, 0:view.depth.shape[1]:2]
+        cell = _cells(np.stack([cols.ravel() + 0.5, rows.ravel() + 0.5], 1), K, s)
+        lifted.append(_lift(view, K, (s.probabilities.argmax(0)[cell] > 0).reshape(rows.shape)))
+    points = np.concatenate(lifted)
+    if not len(points):
+        return []
+    points = _voxel_centres(points, conf["voxel"])
+    votes = np.zeros((len(points), len(segmenter.classes) + 1))
+    for i, view in views.items():
+        uv, z = project(points, view.T_world_cam, K)
+        inside = np.flatnonzero((z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < K.width)
+                                & (uv[:, 1] >= 0) & (uv[:, 1] < K.height))
+        measured = view.depth[uv[inside, 1].astype(int), uv[inside, 0].astype(int)]
+        seen = inside[np.abs(measured - z[inside]) < SURFACE_TOLERANCE]
+        cell = _cells(uv[seen], K, segmentations[i])
+        votes[seen] += segmentations[i].probabilities[:, cell[0], cell[1]].T
+    kind = votes.argmax(1)
+    objects = []
+    for group in _groups(points, kind, conf):
+        found = _named(classifier, points[group], views, discovery, K, min_pixels)
+        if found is not None:
+            objects.append(found)
+    return objects
+
+
+def _dbscan(points: np.ndarray, conf: dict[str, Any], eps: float) -> list[np.ndarray]:
+    """Indices into `points` of each DBSCAN group of at least min_cluster_points."""
+    import open3d as o3d
+
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    labels = np.asarray(cloud.cluster_dbscan(eps, conf["cluster_min_points"]))
+    groups = [np.flatnonzero(labels == g) for g in range(labels.max() + 1)]
+    return [g for g in groups if len(g) >= conf["min_cluster_points"]]
+
+
+def _groups(points: np.ndarray, kind: np.ndarray, conf: dict[str, Any]) -> list[np.ndarray]:
+    """The object voxels (kind > 0) grouped; a group where two kinds each win at least
+    `SPLIT_SHARE` of the voxels is cut by kind."""
+    objects = np.flatnonzero(kind > 0)
+    out = []
+    for group in _dbscan(points[objects], conf, GROUP_REACH * conf["cluster_eps"]):
+        members = objects[group]
+        counts = np.bincount(kind[members])
+        large = np.flatnonzero(counts >= max(SPLIT_SHARE * len(members),
+                                             conf["min_cluster_points"]))
+        if len(large) < 2:
+            out.append(members)
+            continue
+        for k in large:
+            of_kind = members[kind[members] == k]
+            out += [of_kind[g] for g in _dbscan(points[of_kind], conf, conf["cluster_eps"])]
+    return out
+
+
+def surface_mask(points: np.ndarray, view: View, K: Intrinsics) -> np.ndarray:
+    """[H, W] bool: the pixels of `view` whose depth puts them within `MASK_TOLERANCE` of
+    one of the object's voxel centres `points` [N, 3] world."""
+    from scipy.spatial import cKDTree
+
+    mask = np.zeros((K.height, K.width), bool)
+    uv, z = project(points, view.T_world_cam, K)
+    uv = uv[z > 0]
+    if not len(uv):
+        return mask
+    x0, y0 = np.clip(np.floor(uv.min(0)).astype(int) - 2, 0, [K.width, K.height])
+    x1, y1 = np.clip(np.ceil(uv.max(0)).astype(int) + 3, 0, [K.width, K.height])
+    depth = view.depth[y0:y1, x0:x1]
+    v, u = np.nonzero(np.isfinite(depth) & (depth > 0))
+    if not len(u):
+        return mask
+    pixels = backproject(np.stack([u + x0 + 0.5, v + y0 + 0.5], 1), depth[v, u],
+                         view.T_world_cam, K)
+    near = cKDTree(points).query(pixels, distance_upper_bound=MASK_TOLERANCE)[0] < MASK_TOLERANCE
+    mask[v[near] + y0, u[near] + x0] = True
+    return mask
+
+
+def _named(classifier: Classifier, members: np.ndarray, views: dict[int, View],
+           discovery: Discovery, K: Intrinsics, min_pixels: int) -> Object3D | None:
+    """The object of voxel centres `members` [N, 3], named by its crops' votes; None when
+    no view sees `min_pixels` pixels of it."""
+    box = robust_box(members, support_below(members, discovery.planes))
+    crops, masks, seen_in, weights, truncated = [], [], [], [], []
+    for i, view in views.items():
+        mask = surface_mask(members, view, K)
+        if mask.sum() < min_pixels:
+            continue
+        window = crop_box(mask)
+        crops.append(crop(view.rgb, window, CROP))
+        masks.append(crop(mask.astype(np.uint8), window, CROP).astype(bool))
+        seen_in.append(i)
+        weights.append(float(mask.sum()))
+        truncated.append(bool(mask[:BORDER_PX].any() or mask[-BORDER_PX:].any()
+                              or mask[:, :BORDER_PX].any() or mask[:, -BORDER_PX:].any()))
+    if not crops:
+        return None
+    w = np.array(weights) / np.sum(weights)
+    prediction = classifier.predict(np.stack(crops), np.stack(masks),
+                                    np.repeat(box.extent[None], len(crops), 0))
+    votes = w @ prediction.probabilities
+    best = int(np.argmax(votes))
+    label = classifier.classes[best]
+    facing = None
+    if label in classifier.facing_classes:
+        yaws = np.array([facing_from_relative(float(r), box.center, views[i].T_world_cam)
+                         for r, i in zip(prediction.facing_rel, seen_in, strict=True)])
+        facing = circular_mean(yaws, w * prediction.probabilities[:, best])
+    return Object3D(label, float(votes[best]), "learned", members, box, seen_in,
+                    truncated=all(truncated), facing_yaw=facing)
