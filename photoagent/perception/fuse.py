@@ -6,12 +6,11 @@ Every pixel some view labels as an object is lifted with its depth into voxels. 
 then sums the class probabilities of every view that sees it, those whose depth at its
 pixel agrees with its distance within `SURFACE_TOLERANCE`: a view that mislabels a surface
 is outvoted by the others, and a view where something hides the voxel has no say. The
-object voxels are grouped by DBSCAN; a group is cut by kind when the votes give two kinds
-each a large share of it (a cup touching a can), and is otherwise kept whole whatever its
-labels say (the pieces of one person stay one). Each group is then seen in each view at
-the pixels whose depth lies on its voxels (what hides it is left out), those crops are
-classified at the camera's full resolution, and the views vote, weighted by how much of
-the object each sees. The facing of a kind with a front is the weighted circular mean of
+object voxels are grouped by DBSCAN, whatever kind each won (the pieces of one person stay
+one), and the voxels on the support bridge no two objects. Each group is then seen in
+each view at the pixels whose depth lies on its voxels (what hides it is left out), those
+crops are classified at the camera's full resolution, and the views vote, weighted by
+how much of the object each sees. The facing of a kind with a front is the weighted circular mean of
 each view's, turned from the camera's frame into the world's.
 
 Frames: points and boxes in the world frame (z up); T_world_cam OpenCV (DESIGN.md §3).
@@ -33,7 +32,6 @@ from photoagent.perception.lift import robust_box
 
 SURFACE_TOLERANCE = 0.02  # m: a voxel centre lies within this of the surface that made it
 MASK_TOLERANCE = 0.015  # m: a pixel's surface point this near a voxel centre shows it
-SPLIT_SHARE = 0.3  # a group is cut by kind when two kinds each win this share of it
 # Object voxels within this many cluster_eps are one group: the views leave gaps in the
 # surface (where a limb meets the body, where the segmenter hesitates) wider than the
 # depth clusters' reach.
@@ -61,12 +59,20 @@ def _lift(view: View, K: Intrinsics, keep: np.ndarray) -> np.ndarray:
     return backproject(np.stack([2 * u + 0.5, 2 * v + 0.5], 1), z[v, u], view.T_world_cam, K)
 
 
-def _cells(uv: np.ndarray, K: Intrinsics, segmentation: Segmentation) -> tuple[np.ndarray, ...]:
-    """The (row, column) of the segmentation cell under each pixel position [N, 2]."""
-    h, w = segmentation.facing_rel.shape
-    column = np.clip((uv[:, 0] * w / K.width).astype(int), 0, w - 1)
-    row = np.clip((uv[:, 1] * h / K.height).astype(int), 0, h - 1)
-    return row, column
+def _probabilities_at(uv: np.ndarray, K: Intrinsics, segmentation: Segmentation
+                      ) -> np.ndarray:
+    """[N, C + 1] the segmentation's class probabilities at pixel positions uv [N, 2] of
+    the view, interpolated bilinearly between cell centres: an object's edge falls between
+    cells, not on a cell's border (a cell spans several camera pixels)."""
+    probabilities = segmentation.probabilities
+    h, w = probabilities.shape[1:]
+    x = np.clip(uv[:, 0] * w / K.width - 0.5, 0, w - 1)
+    y = np.clip(uv[:, 1] * h / K.height - 0.5, 0, h - 1)
+    x0, y0 = np.minimum(x.astype(int), w - 2), np.minimum(y.astype(int), h - 2)
+    fx, fy = x - x0, y - y0
+    return ((probabilities[:, y0, x0] * (1 - fx) + probabilities[:, y0, x0 + 1] * fx) * (1 - fy)
+            + (probabilities[:, y0 + 1, x0] * (1 - fx)
+               + probabilities[:, y0 + 1, x0 + 1] * fx) * fy).T
 
 
 def _voxel_centres(points: np.ndarray, voxel: float) -> np.ndarray:
@@ -83,8 +89,8 @@ def from_segmentation(segmenter: Segmenter, classifier: Classifier, views: dict[
                       K: Intrinsics, discovery: Discovery, focus: np.ndarray,
                       conf: dict[str, Any], min_pixels: int) -> list[Object3D]:
     """Objects seen by at least `min_pixels` pixels in some view; `conf` is
-    detect.discovery in world units (voxel, cluster_eps, cluster_min_points,
-    min_cluster_points)."""
+    detect.discovery in world units (voxel, plane_distance, cluster_eps,
+    cluster_min_points, min_cluster_points)."""
     support = support_height(discovery, views, K, focus)
     segmentations = {i: segmenter.segment(net_inputs(v.rgb, v.depth, v.T_world_cam, K, support))
                      for i, v in views.items()}
@@ -92,8 +98,8 @@ def from_segmentation(segmenter: Segmenter, classifier: Classifier, views: dict[
     for i, view in views.items():
         s = segmentations[i]
         rows, cols = np.mgrid[0:view.depth.shape[0]:2, 0:view.depth.shape[1]:2]
-        cell = _cells(np.stack([cols.ravel() + 0.5, rows.ravel() + 0.5], 1), K, s)
-        lifted.append(_lift(view, K, (s.probabilities.argmax(0)[cell] > 0).reshape(rows.shape)))
+        at = _probabilities_at(np.stack([cols.ravel() + 0.5, rows.ravel() + 0.5], 1), K, s)
+        lifted.append(_lift(view, K, (at.argmax(1) > 0).reshape(rows.shape)))
     points = np.concatenate(lifted)
     if not len(points):
         return []
@@ -105,11 +111,10 @@ def from_segmentation(segmenter: Segmenter, classifier: Classifier, views: dict[
                                 & (uv[:, 1] >= 0) & (uv[:, 1] < K.height))
         measured = view.depth[uv[inside, 1].astype(int), uv[inside, 0].astype(int)]
         seen = inside[np.abs(measured - z[inside]) < SURFACE_TOLERANCE]
-        cell = _cells(uv[seen], K, segmentations[i])
-        votes[seen] += segmentations[i].probabilities[:, cell[0], cell[1]].T
+        votes[seen] += _probabilities_at(uv[seen], K, segmentations[i])
     kind = votes.argmax(1)
     objects = []
-    for group in _groups(points, kind, conf):
+    for group in _groups(points, kind, support, conf):
         found = _named(classifier, points[group], views, discovery, K, min_pixels)
         if found is not None:
             objects.append(found)
@@ -126,23 +131,34 @@ def _dbscan(points: np.ndarray, conf: dict[str, Any], eps: float) -> list[np.nda
     return [g for g in groups if len(g) >= conf["min_cluster_points"]]
 
 
-def _groups(points: np.ndarray, kind: np.ndarray, conf: dict[str, Any]) -> list[np.ndarray]:
-    """The object voxels (kind > 0) grouped; a group where two kinds each win at least
-    `SPLIT_SHARE` of the voxels is cut by kind."""
+def _groups(points: np.ndarray, kind: np.ndarray, support: float, conf: dict[str, Any]
+            ) -> list[np.ndarray]:
+    """The object voxels (kind > 0) grouped, whatever kind each won: the segmenter's
+    labels are least sure on small things and part by part, so they name no object and
+    cut none (the crop classifier names the groups).
+
+    The voxels within plane_distance of the support join no two objects: where the
+    segmenter's labels spill onto the table around two neighbours, they would bridge them.
+    Such a voxel joins an object within cluster_eps, and those with none (a napkin, a
+    sheet of paper) are grouped among themselves."""
+    from scipy.spatial import cKDTree
+
     objects = np.flatnonzero(kind > 0)
-    out = []
-    for group in _dbscan(points[objects], conf, GROUP_REACH * conf["cluster_eps"]):
-        members = objects[group]
-        counts = np.bincount(kind[members])
-        large = np.flatnonzero(counts >= max(SPLIT_SHARE * len(members),
-                                             conf["min_cluster_points"]))
-        if len(large) < 2:
-            out.append(members)
-            continue
-        for k in large:
-            of_kind = members[kind[members] == k]
-            out += [of_kind[g] for g in _dbscan(points[of_kind], conf, conf["cluster_eps"])]
-    return out
+    low = points[objects, 2] - support < conf["plane_distance"]
+    above, band = objects[~low], objects[low]
+    groups = [above[g] for g in _dbscan(points[above], conf, GROUP_REACH * conf["cluster_eps"])]
+    owner = np.full(len(points), -1)
+    for n, g in enumerate(groups):
+        owner[g] = n
+    if len(above) and len(band):
+        reach = conf["cluster_eps"]
+        distance, nearest = cKDTree(points[above]).query(points[band], distance_upper_bound=reach)
+        joins = distance < reach
+        band_owner = owner[above[np.minimum(nearest, len(above) - 1)]]
+        for n, g in enumerate(groups):
+            groups[n] = np.concatenate([g, band[joins & (band_owner == n)]])
+        band = band[~joins | (band_owner < 0)]
+    return groups + [band[g] for g in _dbscan(points[band], conf, conf["cluster_eps"])]
 
 
 def surface_mask(points: np.ndarray, view: View, K: Intrinsics) -> np.ndarray:
