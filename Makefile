@@ -145,7 +145,7 @@ bench-agent: $(STAMP)
 	$(PA) bench $(BENCH_OUT) -j $(JOBS) $(BENCH_ARGS)
 
 # The perception model of the embedded world, from renders of random layouts (fixed seed;
-# about 25 min on 2 cores): data/models/perception/{segmenter.pt,classifier.pt,model.json,
+# about 20 min on 2 cores): data/models/perception/{segmenter.pt,classifier.pt,model.json,
 # README.md}.
 train-perception: $(STAMP)
 	$(BIN)/python -m photoagent.training data/models/perception

@@ -67,7 +67,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
         objects = from_segmentation(Segmenter.load(folder), Classifier.load(folder), views, K,
                                     discovery, focus,
                                     _in_world_units(dc["discovery"], world, distance),
-                                    dc["min_pixels"])
+                                    dc["min_pixels"], nouns)
     elif backend in ("owlvit", "owlv2", "grounding_dino"):
         from photoagent.perception.open_vocabulary import make_detector
 

@@ -25,8 +25,8 @@ from photoagent.geometry import (
     spherical_to_look_at,
 )
 from photoagent.perception.crop_classifier import CROP, Classifier, CropNet, Prediction
-from photoagent.perception.detect import View, discover_clusters
-from photoagent.perception.fuse import from_segmentation, surface_mask
+from photoagent.perception.detect import Object3D, View, discover_clusters
+from photoagent.perception.fuse import expect_named, from_segmentation, surface_mask
 from photoagent.perception.learned import (
     CHANNELS,
     NET_SIZE,
@@ -36,6 +36,7 @@ from photoagent.perception.learned import (
     at_cell_centres,
     net_inputs,
 )
+from photoagent.perception.lift import Box3D
 from photoagent.rundir import load_artifact
 from photoagent.sim.scene import (
     CaptureSpec,
@@ -183,11 +184,36 @@ def test_fused_views_give_one_object_per_thing_seen_even_where_one_view_is_wrong
     cup, can = KIND_NAMES.index("cup") + 1, KIND_NAMES.index("can") + 1
     # the first view takes the cup for a can: the two others outvote it
     objects = from_segmentation(TruthSegmenter(truth, {cup: can}), ColourClassifier(), views,
-                                K, discovery, np.array([0.0, 0.0, 0.78]), conf, min_pixels=30)
+                                K, discovery, np.array([0.0, 0.0, 0.78]), conf, min_pixels=30,
+                                named=["cup"])
     assert sorted(o.label for o in objects) == ["can", "cup"]
     for o in objects:
         assert np.linalg.norm(o.box.center - centres[o.label]) < 0.03, o.label
         assert o.views == [0, 1, 2] and not o.truncated
+
+
+def test_a_kind_the_instruction_names_goes_to_the_object_plausibly_one():
+    def objects() -> list[Object3D]:
+        box = Box3D(np.zeros(3), np.full(3, 0.1), 0.0, np.full(3, 0.1))
+        return [Object3D(label, 0.5, "learned", np.zeros((1, 3)), box, [0])
+                for label in ("can", "book", "duck")]
+
+    classes = ["cup", "can", "book", "duck", "banana"]
+    votes = np.array([[0.30, 0.60, 0.05, 0.0, 0.05],   # a can, or the cup
+                      [0.20, 0.00, 0.55, 0.0, 0.25],   # a book, or a cup, or a banana
+                      [0.05, 0.00, 0.00, 0.9, 0.05]])  # a duck
+    found = objects()
+    expect_named(found, votes, classes, ["cup", "can"])
+    # the can is named too, so it keeps its name; the book is plausibly the cup
+    assert [o.label for o in found] == ["can", "cup", "duck"]
+    assert found[1].score == pytest.approx(0.2)
+    found = objects()
+    expect_named(found, votes, classes, ["banana"])
+    assert [o.label for o in found] == ["can", "banana", "duck"]
+    found = objects()
+    expect_named(found, votes, classes, ["duck", "cup", "teddy bear"])
+    # no object is plausibly a teddy bear (nor a kind the model knows): nothing renamed
+    assert [o.label for o in found] == ["cup", "book", "duck"]
 
 
 def test_an_object_is_seen_only_where_nothing_hides_it():

@@ -10,8 +10,10 @@ object voxels are grouped by DBSCAN, whatever kind each won (the pieces of one p
 one), and the voxels on the support bridge no two objects. Each group is then seen in
 each view at the pixels whose depth lies on its voxels (what hides it is left out), those
 crops are classified at the camera's full resolution, and the views vote, weighted by
-how much of the object each sees. The facing of a kind with a front is the weighted circular mean of
-each view's, turned from the camera's frame into the world's.
+how much of the object each sees. The facing of a kind with a front is the weighted
+circular mean of each view's, turned from the camera's frame into the world's. A kind
+the instruction names but no object won goes to the object likeliest to be one, if it is
+plausibly one.
 
 Frames: points and boxes in the world frame (z up); T_world_cam OpenCV (DESIGN.md §3).
 """
@@ -29,6 +31,7 @@ from photoagent.perception.detect import Object3D, View
 from photoagent.perception.geometric import Discovery, support_below
 from photoagent.perception.learned import Segmentation, Segmenter, circular_mean, net_inputs
 from photoagent.perception.lift import robust_box
+from photoagent.vocabulary import same_object
 
 SURFACE_TOLERANCE = 0.02  # m: a voxel centre lies within this of the surface that made it
 MASK_TOLERANCE = 0.015  # m: a pixel's surface point this near a voxel centre shows it
@@ -37,6 +40,7 @@ MASK_TOLERANCE = 0.015  # m: a pixel's surface point this near a voxel centre sh
 # depth clusters' reach.
 GROUP_REACH = 2.0
 BORDER_PX = 2  # an object this close to the image border is cut by it
+NAMED_PLAUSIBLE = 0.15  # the least vote for a kind the instruction names to take its name
 
 
 def support_height(discovery: Discovery, views: dict[int, View], K: Intrinsics,
@@ -87,10 +91,12 @@ def _voxel_centres(points: np.ndarray, voxel: float) -> np.ndarray:
 
 def from_segmentation(segmenter: Segmenter, classifier: Classifier, views: dict[int, View],
                       K: Intrinsics, discovery: Discovery, focus: np.ndarray,
-                      conf: dict[str, Any], min_pixels: int) -> list[Object3D]:
+                      conf: dict[str, Any], min_pixels: int, named: list[str]
+                      ) -> list[Object3D]:
     """Objects seen by at least `min_pixels` pixels in some view; `conf` is
     detect.discovery in world units (voxel, plane_distance, cluster_eps,
-    cluster_min_points, min_cluster_points)."""
+    cluster_min_points, min_cluster_points). `named`: the nouns of the instruction, which
+    says these things are there (see `expect_named`)."""
     support = support_height(discovery, views, K, focus)
     segmentations = {i: segmenter.segment(net_inputs(v.rgb, v.depth, v.T_world_cam, K, support))
                      for i, v in views.items()}
@@ -113,12 +119,34 @@ def from_segmentation(segmenter: Segmenter, classifier: Classifier, views: dict[
         seen = inside[np.abs(measured - z[inside]) < SURFACE_TOLERANCE]
         votes[seen] += _probabilities_at(uv[seen], K, segmentations[i])
     kind = votes.argmax(1)
-    objects = []
+    objects, object_votes = [], []
     for group in _groups(points, kind, support, conf):
         found = _named(classifier, points[group], views, discovery, K, min_pixels)
         if found is not None:
-            objects.append(found)
+            objects.append(found[0])
+            object_votes.append(found[1])
+    if objects:
+        expect_named(objects, np.stack(object_votes), classifier.classes, named)
     return objects
+
+
+def expect_named(objects: list[Object3D], votes: np.ndarray, classes: list[str],
+                 named: list[str]) -> None:
+    """Name after each noun of the instruction that no object has the object the
+    classifier found likeliest to be one, when it gave that at least `NAMED_PLAUSIBLE`
+    (`votes` [objects, classes]): the person who asks for the banana says a banana is
+    there, and the classifier's second thought is then the better guess. A noun no object
+    is plausibly is left missing."""
+    for noun in named:
+        kinds = [c for c, name in enumerate(classes) if same_object(name, noun)]
+        if not kinds or any(same_object(o.label, noun) for o in objects):
+            continue
+        taken = {o.label for o in objects if any(same_object(o.label, n) for n in named)}
+        best, kind = max(((i, c) for i in range(len(objects)) for c in kinds
+                          if objects[i].label not in taken), key=lambda ic: votes[ic],
+                         default=(None, None))
+        if best is not None and votes[best, kind] >= NAMED_PLAUSIBLE:
+            objects[best].label, objects[best].score = classes[kind], float(votes[best, kind])
 
 
 def _dbscan(points: np.ndarray, conf: dict[str, Any], eps: float) -> list[np.ndarray]:
@@ -185,9 +213,10 @@ def surface_mask(points: np.ndarray, view: View, K: Intrinsics) -> np.ndarray:
 
 
 def _named(classifier: Classifier, members: np.ndarray, views: dict[int, View],
-           discovery: Discovery, K: Intrinsics, min_pixels: int) -> Object3D | None:
-    """The object of voxel centres `members` [N, 3], named by its crops' votes; None when
-    no view sees `min_pixels` pixels of it."""
+           discovery: Discovery, K: Intrinsics, min_pixels: int
+           ) -> tuple[Object3D, np.ndarray] | None:
+    """The object of voxel centres `members` [N, 3], named by its crops' votes, and the
+    votes [classes]; None when no view sees `min_pixels` pixels of it."""
     box = robust_box(members, support_below(members, discovery.planes))
     crops, masks, seen_in, weights, truncated = [], [], [], [], []
     for i, view in views.items():
@@ -215,4 +244,4 @@ def _named(classifier: Classifier, members: np.ndarray, views: dict[int, View],
                          for r, i in zip(prediction.facing_rel, seen_in, strict=True)])
         facing = circular_mean(yaws, w * prediction.probabilities[:, best])
     return Object3D(label, float(votes[best]), "learned", members, box, seen_in,
-                    truncated=all(truncated), facing_yaw=facing)
+                    truncated=all(truncated), facing_yaw=facing), votes
