@@ -1,12 +1,15 @@
-"""The learned perception model of the embedded world: a small fully convolutional network
-that labels every pixel of a view with the kind of object it shows (or background), and
-for the kinds that have a front, which way that object faces relative to the camera.
+"""The segmenter of the learned perception model of the embedded world: a small fully
+convolutional network that labels every pixel of a view with the kind of object it shows
+(or background), and for the kinds that have a front, which way that object faces
+relative to the camera.
 
-It segments rather than classifying the geometric clusters because depth clusters cut one
-person in pieces and join a cup to the can it touches; per-pixel labels fused over views
-(photoagent/perception/fuse.py) split and join them by what they are. Trained on renders
-of random layouts (photoagent/sim/synthetic.py, photoagent/training.py), never on
-data/scenes.
+It finds the objects where the geometric clusters fail (RANSAC takes a truck's flat top
+for a plane, DBSCAN cuts a person in pieces): its labels, fused over the views
+(photoagent/perception/fuse.py), say which surfaces belong to some object. Its kinds are
+weak on small things, so fusion uses them only as object-or-background, and the crop
+classifier (photoagent/perception/crop_classifier.py) names the objects; its facing head
+is trained alongside and not read. Trained on renders of random layouts
+(photoagent/sim/synthetic.py, photoagent/training.py), never on data/scenes.
 
 Inputs per view, at `NET_SIZE` whatever the camera's resolution (the field of view stays):
 RGB in [0, 1], the height of each pixel's surface above the support the objects stand on
