@@ -9,7 +9,8 @@ of the matched detections whose truth label names a kind of the object library
 (labels compared through photoagent/vocabulary.py, so "mug" matches "cup"; a scene's
 story names, such as the cabin that is an open box, are listed apart), the share of
 truth objects missed, the facing error (median, 90th percentile) of matched objects that
-have a front, and the 3D centre error (median).
+have a front, the 3D centre error (median), and the detections no visible truth object
+matched (phantoms, or an object's second piece).
 
     python tests/benchmarks/bench_perception.py [--seeds 5] [--json OUT]
 """
@@ -58,7 +59,10 @@ def measure(run: Path, spec: RunSpec) -> dict[str, list[dict]]:
         shutil.copytree(run, copy)
         config = load_config(cli_overrides=[*TINY_WORLD, f"detect.backend={backend}"])
         run_stage(get_stage("detect"), copy, config, force=True)
-        out[backend] = match(visible, load_artifact(copy, DetectionsArtifact).objects)
+        detected = load_artifact(copy, DetectionsArtifact).objects
+        out[backend] = match(visible, detected)
+        # what no visible truth object took: a phantom, or the second piece of one
+        out[f"{backend}-extra"] = len(detected) - sum(r["found"] for r in out[backend])
     return out
 
 
@@ -131,8 +135,9 @@ def main() -> None:
         records = [r for result in results for r in result[backend]]
         s = summary(records)
         name = "sim (oracle)" if backend == "sim" else backend
+        extra = sum(result[f"{backend}-extra"] for result in results)
         print(f"  {name:<13} label accuracy {100 * s['label_accuracy']:5.1f}% of "
-              f"{s['labelled']}, missed "
+              f"{s['labelled']}, extra detections {extra} in {len(results)} captures, missed "
               f"{100 * s['missed']:4.1f}% of {s['truth_objects']}, facing median "
               f"{s['facing_median_deg']} deg / p90 {s['facing_p90_deg']} deg, centre median "
               f"{100 * s['centre_median_m']:.1f} cm")
