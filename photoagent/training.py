@@ -209,11 +209,11 @@ def evaluate_segmenter(net: SegNet, data: Data, min_pixels: int = 20) -> dict[st
                     missed += int(votes[0] * 2 > pixels.sum())
                     votes[0] = 0
                     correct += int(votes.argmax() == kind)
-                    truth = facing[b][pixels]
-                    if not torch.isnan(truth).all():
+                    target = facing[b][pixels]
+                    if not torch.isnan(target).all():
                         mean = torch.atan2(torch.sin(angle[b][pixels]).mean(),
                                            torch.cos(angle[b][pixels]).mean())
-                        diff = torch.remainder(mean - truth[0] + math.pi, 2 * math.pi) - math.pi
+                        diff = torch.remainder(mean - target[0] + math.pi, 2 * math.pi) - math.pi
                         errors.append(math.degrees(abs(float(diff))))
     return {"label_accuracy": round(correct / max(total, 1), 4),
             "missed": round(missed / max(total, 1), 4),

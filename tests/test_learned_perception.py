@@ -181,9 +181,10 @@ def test_fused_views_give_one_object_per_thing_seen_even_where_one_view_is_wrong
         centres = {o.label: o.center for o in world.objects}
     conf = load_config()["detect"]["discovery"]
     discovery = discover_clusters(views, K, np.array([0.0, 0.0, 0.78]), 0.5, conf)
-    cup, can = KIND_NAMES.index("cup") + 1, KIND_NAMES.index("can") + 1
-    # the first view takes the cup for a can: the two others outvote it
-    objects = from_segmentation(TruthSegmenter(truth, {cup: can}), ColourClassifier(), views,
+    cup = KIND_NAMES.index("cup") + 1
+    # the first view takes the cup for background (fusion reads the kinds only as object
+    # or not): the two others outvote it
+    objects = from_segmentation(TruthSegmenter(truth, {cup: 0}), ColourClassifier(), views,
                                 K, discovery, np.array([0.0, 0.0, 0.78]), conf, min_pixels=30,
                                 named=["cup"])
     assert sorted(o.label for o in objects) == ["can", "cup"]
