@@ -45,6 +45,7 @@ from photoagent.sim.synthetic import (
     frames,
     random_layout,
     samples,
+    support_samples,
 )
 
 OUT_SIZE = (NET_SIZE[0] // OUT_STRIDE, NET_SIZE[1] // OUT_STRIDE)
@@ -56,7 +57,6 @@ CLASSIFIER_WIDTH = 32
 class Data:
     inputs: np.ndarray  # [N, CHANNELS, h, w] float16 net inputs
     labels: np.ndarray  # [N, h/2, w/2] uint8: 0 background, 1 + KIND_NAMES index
-    facing: np.ndarray  # [N, h/2, w/2] float16 radians relative to the camera, nan: none
 
 
 @dataclass
@@ -64,13 +64,13 @@ class Crops:
     rgb: np.ndarray  # [M, S, S, 3] uint8
     mask: np.ndarray  # [M, S, S] bool
     size: np.ndarray  # [M, 2] size features
-    label: np.ndarray  # [M] KIND_NAMES index
+    label: np.ndarray  # [M] 0 no object (a patch of the support), 1 + KIND_NAMES index
     facing: np.ndarray  # [M] radians relative to the camera; nan where the kind has none
 
 
 def _layout(job: tuple[int, int, int, tuple[int, int]]) -> tuple[list, list[Sample]]:
-    """The segmenter's inputs and targets of every view of one layout, and its objects'
-    crops (a worker's job)."""
+    """The segmenter's inputs and targets of every view of one layout, and the crops of
+    its objects and of patches of its support (a worker's job)."""
     seed, index, views, image_size = job
     torch.set_num_threads(1)
     intrinsics = Intrinsics.from_fov(*image_size, 42.0)
@@ -79,9 +79,9 @@ def _layout(job: tuple[int, int, int, tuple[int, int]]) -> tuple[list, list[Samp
     for f in frames(random_layout(rng, index), intrinsics, views, rng):
         rows.append((net_inputs(f.rgb, f.depth, f.T_world_cam, intrinsics,
                                 f.support_z + rng.normal(0, 0.01)).astype(np.float16),
-                     at_cell_centres(f.labels, OUT_SIZE).astype(np.uint8),
-                     at_cell_centres(f.facing_rel, OUT_SIZE).astype(np.float16)))
+                     at_cell_centres(f.labels, OUT_SIZE).astype(np.uint8)))
         crops += samples(f, intrinsics, CROP)
+        crops += support_samples(f, intrinsics, CROP, rng)
     return rows, crops
 
 
@@ -98,27 +98,25 @@ def generate(layouts: range, views: int, seed: int, image_size: tuple[int, int],
             rows += layout_rows
             crops += layout_crops
             advance()
-    inputs, labels, facing = (np.stack(column) for column in zip(*rows, strict=True))
-    return Data(inputs, labels, facing), Crops(
+    inputs, labels = (np.stack(column) for column in zip(*rows, strict=True))
+    return Data(inputs, labels), Crops(
         np.stack([c.rgb for c in crops]), np.stack([c.mask for c in crops]),
         size_features(np.stack([c.extent for c in crops])),
-        np.array([c.kind - 1 for c in crops]), np.array([c.facing_rel for c in crops],
+        np.array([c.kind for c in crops]), np.array([c.facing_rel for c in crops],
                                                         np.float32))
 
 
 def _view_batch(data: Data, index: np.ndarray, rng: np.random.Generator | None):
-    """Tensors of one batch; with `rng`, a random half is mirrored (the facing too) and
-    the brightness of each view is scaled."""
+    """Tensors of one batch; with `rng`, a random half is mirrored and the brightness of
+    each view is scaled."""
     inputs = data.inputs[index].astype(np.float32)
     labels = data.labels[index].astype(np.int64)
-    facing = data.facing[index].astype(np.float32)
     if rng is not None:
         flip = rng.random(len(index)) < 0.5
         inputs[flip], labels[flip] = inputs[flip, :, :, ::-1], labels[flip, :, ::-1]
-        facing[flip] = -facing[flip, :, ::-1]  # a mirror turns a face to the camera's other side
         inputs[:, :3] = np.clip(inputs[:, :3] * rng.uniform(0.75, 1.25, (len(index), 1, 1, 1)),
                                 0, 1)
-    return torch.from_numpy(inputs), torch.from_numpy(labels), torch.from_numpy(facing)
+    return torch.from_numpy(inputs), torch.from_numpy(labels)
 
 
 def _crop_batch(data: Crops, index: np.ndarray, rng: np.random.Generator | None):
@@ -132,7 +130,7 @@ def _crop_batch(data: Crops, index: np.ndarray, rng: np.random.Generator | None)
         flip = rng.random(len(index)) < 0.5
         rgb, mask = rgb.copy(), mask.copy()
         rgb[flip], mask[flip] = rgb[flip, :, ::-1], mask[flip, :, ::-1]
-        facing[flip] = -facing[flip]
+        facing[flip] = -facing[flip]  # a mirror turns a face to the camera's other side
         for n, grow in enumerate(rng.integers(0, 5, len(index))):
             if grow:
                 kernel = np.ones((2 * grow + 1, 2 * grow + 1), np.uint8)
@@ -151,10 +149,8 @@ def _facing_loss(pred: torch.Tensor, facing: torch.Tensor) -> torch.Tensor:
 
 
 def _segmenter_loss(net: SegNet, batch, class_weights: torch.Tensor) -> torch.Tensor:
-    inputs, labels, facing = batch
-    logits, pred = net(inputs)
-    return (nn.functional.cross_entropy(logits, labels, weight=class_weights)
-            + _facing_loss(pred.permute(0, 2, 3, 1).reshape(-1, 2), facing.reshape(-1)))
+    inputs, labels = batch
+    return nn.functional.cross_entropy(net(inputs), labels, weight=class_weights)
 
 
 def _classifier_loss(net: CropNet, batch) -> torch.Tensor:
@@ -186,61 +182,53 @@ def _fit(net: nn.Module, epochs: int, n: int, batch_size: int, loss_of, rng, nam
 
 def evaluate_segmenter(net: SegNet, data: Data, min_pixels: int = 20) -> dict[str, float]:
     """Per (view, kind seen in it by at least `min_pixels` output pixels): is the
-    majority of its pixels given that kind, is most of it taken for background (missed),
-    and the facing error (deg) of its mean predicted facing where the kind has a front."""
+    majority of its pixels given that kind, and is most of it taken for background
+    (missed)."""
     net.eval()
-    correct, missed, total, errors = 0, 0, 0, []
+    correct, missed, total = 0, 0, 0
     with torch.no_grad():
         for start in range(0, len(data.labels), 16):
             index = np.arange(start, min(start + 16, len(data.labels)))
-            inputs, labels, facing = _view_batch(data, index, None)
-            logits, pred = net(inputs)
-            guess = logits.argmax(1)
-            angle = torch.atan2(pred[:, 1], pred[:, 0])
+            inputs, labels = _view_batch(data, index, None)
+            guess = net(inputs).argmax(1)
             for b in range(len(index)):
                 for kind in labels[b].unique().tolist():
-                    if kind == 0:
-                        continue
                     pixels = labels[b] == kind
-                    if int(pixels.sum()) < min_pixels:
+                    if kind == 0 or int(pixels.sum()) < min_pixels:
                         continue
                     total += 1
                     votes = torch.bincount(guess[b][pixels], minlength=len(KIND_NAMES) + 1)
                     missed += int(votes[0] * 2 > pixels.sum())
                     votes[0] = 0
                     correct += int(votes.argmax() == kind)
-                    target = facing[b][pixels]
-                    if not torch.isnan(target).all():
-                        mean = torch.atan2(torch.sin(angle[b][pixels]).mean(),
-                                           torch.cos(angle[b][pixels]).mean())
-                        diff = torch.remainder(mean - target[0] + math.pi, 2 * math.pi) - math.pi
-                        errors.append(math.degrees(abs(float(diff))))
     return {"label_accuracy": round(correct / max(total, 1), 4),
-            "missed": round(missed / max(total, 1), 4),
-            "facing_median_deg": round(float(np.median(errors)), 2) if errors else None,
-            "facing_p90_deg": round(float(np.percentile(errors, 90)), 2) if errors else None,
-            "objects": total}
+            "missed": round(missed / max(total, 1), 4), "objects": total}
 
 
 def evaluate_classifier(net: CropNet, data: Crops) -> dict[str, float]:
-    """Label accuracy of the crops, and the median / 90th percentile facing error (deg)
-    where the true kind has a front."""
+    """On the objects' crops: label accuracy, the share called no object, and the median
+    / 90th percentile facing error (deg) where the true kind has a front; on the support
+    patches: the share called no object."""
     net.eval()
-    correct, errors = 0, []
+    guesses, errors = [], []
     with torch.no_grad():
         for start in range(0, len(data.label), 256):
             index = np.arange(start, min(start + 256, len(data.label)))
             crops, sizes, labels, facing = _crop_batch(data, index, None)
             logits, pred = net(crops, sizes)
-            correct += int((logits.argmax(1) == labels).sum())
+            guesses.append(logits.argmax(1).numpy())
             has = ~torch.isnan(facing)
             angle = torch.atan2(pred[has, 1], pred[has, 0])
             diff = torch.remainder(angle - facing[has] + math.pi, 2 * math.pi) - math.pi
             errors += torch.rad2deg(diff.abs()).tolist()
-    return {"label_accuracy": round(correct / max(len(data.label), 1), 4),
+    guess = np.concatenate(guesses)
+    objects, patches = data.label > 0, data.label == 0
+    return {"label_accuracy": round(float(np.mean(guess[objects] == data.label[objects])), 4),
+            "objects_called_none": round(float(np.mean(guess[objects] == 0)), 4),
+            "patches_called_none": round(float(np.mean(guess[patches] == 0)), 4),
             "facing_median_deg": round(float(np.median(errors)), 2) if errors else None,
             "facing_p90_deg": round(float(np.percentile(errors, 90)), 2) if errors else None,
-            "crops": len(data.label)}
+            "crops": int(objects.sum()), "patches": int(patches.sum())}
 
 
 def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
@@ -272,7 +260,9 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
         "data": {"generator": "photoagent/sim/synthetic.py", "layouts": layouts,
                  "views_per_layout": views, "image_size": list(image_size),
                  "train_views": len(views_train.labels),
-                 "train_crops": len(crops_train.label), "held_out_layouts": layouts - split,
+                 "train_crops": len(crops_train.label),
+                 "train_patches": int(np.sum(crops_train.label == 0)),
+                 "held_out_layouts": layouts - split,
                  "scene_files_used": 0},
         "segmenter": {"width": SEGMENTER_WIDTH, "epochs": segmenter_epochs,
                       "parameters": sum(p.numel() for p in segmenter.parameters()),
@@ -310,7 +300,8 @@ def model_card(card: dict) -> str:
         f"(photoagent/sim/synthetic.py), {data['views_per_layout']} views each rendered at "
         f"{data['image_size'][0]}x{data['image_size'][1]}: {data['train_views']} training "
         f"views (the segmenter sees {card['net_size'][0]}x{card['net_size'][1]}), "
-        f"{data['train_crops']} training crops ({card['crop']}x{card['crop']}); "
+        f"{data['train_crops']} training crops ({card['crop']}x{card['crop']}, "
+        f"{data['train_patches']} of them patches of the support, no object); "
         f"{data['held_out_layouts']} layouts held out; scene files used: "
         f"{data['scene_files_used']}.",
         f"- Seed {card['seed']}; segmenter {seg['epochs']} epochs, {seg['parameters']} "
@@ -321,10 +312,13 @@ def model_card(card: dict) -> str:
         f"({seg['held_out']['objects']}): majority label right "
         f"{100 * seg['held_out']['label_accuracy']:.1f}%, mostly taken for background "
         f"{100 * seg['held_out']['missed']:.1f}%.",
-        f"- Held-out layouts, classifier, per crop ({cls['held_out']['crops']}): label "
-        f"accuracy {100 * cls['held_out']['label_accuracy']:.1f}%; facing error median "
+        f"- Held-out layouts, classifier, per object crop ({cls['held_out']['crops']}): "
+        f"label accuracy {100 * cls['held_out']['label_accuracy']:.1f}%, called no object "
+        f"{100 * cls['held_out']['objects_called_none']:.1f}%; facing error median "
         f"{cls['held_out']['facing_median_deg']} deg, 90th percentile "
-        f"{cls['held_out']['facing_p90_deg']} deg.",
+        f"{cls['held_out']['facing_p90_deg']} deg; support patches "
+        f"({cls['held_out']['patches']}) called no object "
+        f"{100 * cls['held_out']['patches_called_none']:.1f}%.",
         "- On the scene files (never trained on): tests/benchmarks/bench_perception.py.", ""])
 
 

@@ -51,9 +51,11 @@ from photoagent.sim.synthetic import (
     FACING_KINDS,
     KIND_NAMES,
     LIBRARY,
+    SUPPORT_BAND,
     frames,
     random_layout,
     samples,
+    support_samples,
 )
 from photoagent.training import train
 from photoagent.vocabulary import same_object
@@ -95,6 +97,17 @@ def test_frames_label_each_pixel_with_its_kind_and_give_a_facing_only_to_kinds_w
             assert np.isfinite(sample.facing_rel) == (KIND_NAMES[sample.kind - 1] in FACING_KINDS)
 
 
+def test_support_patches_beside_objects_lie_on_the_support_and_are_no_object():
+    K = Intrinsics.from_fov(160, 120, 42.0)
+    rng = np.random.default_rng(5)
+    patches = [p for i in range(3) for f in frames(random_layout(rng, i), K, 2, rng)
+               for p in support_samples(f, K, 32, rng, min_pixels=20)]
+    assert patches
+    for patch in patches:
+        assert patch.kind == 0 and math.isnan(patch.facing_rel) and patch.mask.any()
+        assert patch.extent[2] <= 2 * SUPPORT_BAND  # flat: of the support, not an object
+
+
 def test_a_facing_relative_to_the_camera_turns_back_into_the_world_facing():
     T = look_at(np.array([1.0, 2.0, 1.0]), np.array([0.2, 0.1, 0.5]))
     for yaw in np.linspace(-3, 3, 7):
@@ -123,18 +136,20 @@ def test_the_height_channel_is_the_surface_height_above_the_support():
 
 
 class ColourClassifier(Classifier):
-    """The crop classifier replaced by one that names a red crop a can and any other a
-    cup, to test how objects are found and voted on."""
+    """The crop classifier replaced by one that names a red crop a can (or no object)
+    and any other a cup, to test how objects are found and voted on."""
 
-    def __init__(self) -> None:
+
+    def __init__(self, red_is_an_object: bool = True) -> None:
         super().__init__(CropNet(len(KIND_NAMES), 4), list(KIND_NAMES), sorted(FACING_KINDS))
+        self.red = 1 + KIND_NAMES.index("can") if red_is_an_object else 0
 
     def predict(self, rgb: np.ndarray, mask: np.ndarray, extent: np.ndarray) -> Prediction:
-        probabilities = np.full((len(rgb), len(KIND_NAMES)), 0.01)
+        probabilities = np.full((len(rgb), len(KIND_NAMES) + 1), 0.01)
         for n, (crop, seen) in enumerate(zip(rgb, mask, strict=True)):
             r, g, _ = crop[seen].mean(0)
-            probabilities[n, KIND_NAMES.index("can" if r > 2 * g else "cup")] = 0.9
-        return Prediction(probabilities, np.zeros(len(rgb)))
+            probabilities[n, self.red if r > 2 * g else 1 + KIND_NAMES.index("cup")] = 0.9
+        return Prediction(probabilities, np.zeros(len(rgb)), np.ones(len(rgb)))
 
 
 class TruthSegmenter(Segmenter):
@@ -142,7 +157,7 @@ class TruthSegmenter(Segmenter):
     test how the views are fused."""
 
     def __init__(self, truth: list[np.ndarray], wrong: dict[int, int]) -> None:
-        super().__init__(SegNet(len(KIND_NAMES), 4), list(KIND_NAMES), sorted(FACING_KINDS), {})
+        super().__init__(SegNet(len(KIND_NAMES), 4), list(KIND_NAMES), {})
         self.truth, self.wrong, self.calls = truth, wrong, 0
 
     def segment(self, inputs: np.ndarray) -> Segmentation:
@@ -153,7 +168,7 @@ class TruthSegmenter(Segmenter):
         self.calls += 1
         probabilities = np.full((len(KIND_NAMES) + 1, h, w), 0.01)
         probabilities[labels, np.arange(h)[:, None], np.arange(w)[None]] = 0.9
-        return Segmentation(probabilities, np.zeros((h, w)))
+        return Segmentation(probabilities)
 
 
 def test_fused_views_give_one_object_per_thing_seen_even_where_one_view_is_wrong():
@@ -191,6 +206,11 @@ def test_fused_views_give_one_object_per_thing_seen_even_where_one_view_is_wrong
     for o in objects:
         assert np.linalg.norm(o.box.center - centres[o.label]) < 0.03, o.label
         assert o.views == [0, 1, 2] and not o.truncated
+    # what the classifier calls no object is dropped
+    objects = from_segmentation(TruthSegmenter(truth, {}), ColourClassifier(False), views, K,
+                                discovery, np.array([0.0, 0.0, 0.78]), conf, min_pixels=30,
+                                named=["cup"])
+    assert [o.label for o in objects] == ["cup"]
 
 
 def test_a_kind_the_instruction_names_goes_to_the_object_plausibly_one():
@@ -235,12 +255,13 @@ def test_training_writes_a_model_the_detector_loads(tmp_path):
     assert card["data"]["scene_files_used"] == 0 and card["classes"] == list(KIND_NAMES)
     out = Segmenter.load(tmp_path / "model").segment(np.zeros((CHANNELS, 120, 160), np.float32))
     assert out.probabilities.shape == (len(KIND_NAMES) + 1, 60, 80)
-    assert out.facing_rel.shape == (60, 80)
     assert np.allclose(out.probabilities.sum(0), 1, atol=1e-5)
     named = Classifier.load(tmp_path / "model").predict(
         np.zeros((2, CROP, CROP, 3), np.uint8), np.ones((2, CROP, CROP), bool),
         np.full((2, 3), 0.1))
-    assert named.probabilities.shape == (2, len(KIND_NAMES)) and named.facing_rel.shape == (2,)
+    assert named.probabilities.shape == (2, len(KIND_NAMES) + 1)
+    assert named.facing_rel.shape == named.facing_certainty.shape == (2,)
+    assert np.all((named.facing_certainty >= 0) & (named.facing_certainty <= 1))
 
 
 def test_a_model_of_another_kind_is_refused_with_what_to_do(tmp_path):

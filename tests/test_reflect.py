@@ -104,6 +104,24 @@ def test_the_critic_sees_occlusion_placement_scale_and_required_objects():
     assert 1 <= bad.score < good.score <= 5 and "subject hidden" in bad.explanation
 
 
+def test_what_rests_on_the_subject_is_part_of_it_not_in_its_way():
+    """Seen from straight above, a bin on a robot covers the robot's top: no occlusion.
+    The same bin held 10 cm above the robot is in the way."""
+    K = Intrinsics.from_fov(320, 240, 42.0)
+    robot = (np.array([-0.15, -0.15, 0.0]), np.array([0.15, 0.15, 0.1]))
+    criteria = Criteria(shot="medium", target_fill=0.5, anchor_whole=True)
+    T = look_at(np.array([0.0, 0.001, 1.0]), np.zeros(3))
+    alpha = np.ones((240, 320), np.float32)
+    resting = (np.array([-0.08, -0.08, 0.1]), np.array([0.08, 0.08, 0.22]))
+    lifted = (np.array([-0.08, -0.08, 0.2]), np.array([0.08, 0.08, 0.32]))
+    for box, hides in ((resting, False), (lifted, True)):
+        depth = np.full((240, 320), 0.9, np.float32)  # the robot's top
+        depth[90:150, 120:200] = 1.0 - box[1][2]  # the bin's top is seen instead
+        scene = critic.CriticScene("robot", {"robot": robot, "bin": box}, criteria, K)
+        assert (critic.measure(scene, T, depth, alpha)["occluded"] > 0.05) == hides
+    assert critic.with_what_rests_on_it(robot, [resting])[1][2] == pytest.approx(0.22)
+
+
 def occluded_teddy(tmp_path) -> str:
     """teddy_lab with a block 0.28 m from the teddy at azimuth -30 deg (the teddy faces
     +x, where the capture arc is): it hides the teddy from there, not from the arc's

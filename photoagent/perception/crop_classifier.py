@@ -9,9 +9,10 @@ mug's handle or a duck's bill is more than the few pixels the segmenter sees.
 Inputs per crop: RGB [S, S, 3] uint8 and the object's visible pixels [S, S] bool (S =
 CROP), and the size of the box of its seen surface: the longer horizontal side and the
 height, in metres (the shorter side is left out: the views see the front of an object,
-so its depth is what they measure worst). Outputs: class probabilities over `classes`,
-and the facing (radians) minus the azimuth from the object to the camera, meaningful for
-`facing_classes` only.
+so its depth is what they measure worst). Outputs: probabilities over "no object" (a
+patch of the support, where the segmenter's labels spilled past an object or onto its
+shadow) and then `classes`, and the facing (radians) minus the azimuth from the object to
+the camera, meaningful for `facing_classes` only.
 """
 
 from __future__ import annotations
@@ -56,19 +57,23 @@ class CropNet(nn.Module):
         self.features = nn.Sequential(*layers, nn.AdaptiveAvgPool2d(1), nn.Flatten())
         self.head = nn.Sequential(nn.Linear(channels[-1] + SIZE_FEATURES, 128),
                                   nn.ReLU(inplace=True))
-        self.classify = nn.Linear(128, n_classes)
+        self.classify = nn.Linear(128, n_classes + 1)  # 0: no object
         self.facing = nn.Linear(128, 2)  # (cos, sin) of the relative facing
 
     def forward(self, crops: Tensor, sizes: Tensor) -> tuple[Tensor, Tensor]:
-        """crops [B, 4, S, S], sizes [B, 2] -> logits [B, C], facing [B, 2] (unnormalised)."""
+        """crops [B, 4, S, S], sizes [B, 2] -> logits [B, C + 1] (0: no object), facing [B, 2]
+        (unnormalised)."""
         h = self.head(torch.cat([self.features(crops), sizes], dim=1))
         return self.classify(h), self.facing(h)
 
 
 @dataclass
 class Prediction:
-    probabilities: np.ndarray  # [N, C] over Classifier.classes
+    probabilities: np.ndarray  # [N, C + 1]: no object, then Classifier.classes
     facing_rel: np.ndarray  # [N] radians, the facing minus the azimuth to the camera
+    # [N] in [0, 1]: the length of the predicted (cos, sin), trained toward the mean of
+    # the facings a crop could show, so short where the crop leaves the facing in doubt
+    facing_certainty: np.ndarray
 
 
 class Classifier:
@@ -89,8 +94,18 @@ class Classifier:
 
     @torch.no_grad()
     def predict(self, rgb: np.ndarray, mask: np.ndarray, extent: np.ndarray) -> Prediction:
-        """Crops [N, S, S, 3] uint8, masks [N, S, S] bool, box sizes [N, 3] m."""
-        logits, facing = self.net(crop_tensor(rgb, mask),
-                                  torch.from_numpy(size_features(extent)))
-        return Prediction(torch.softmax(logits, dim=1).numpy(),
-                          torch.atan2(facing[:, 1], facing[:, 0]).numpy())
+        """Crops [N, S, S, 3] uint8, masks [N, S, S] bool, box sizes [N, 3] m. Each crop
+        is read as it is and mirrored (the mirror's facing turned back), and the two
+        answers averaged: the network's errors on an object and on its mirror image
+        differ, and their mean errs less."""
+        n = len(rgb)
+        crops = crop_tensor(np.concatenate([rgb, rgb[:, :, ::-1]]),
+                            np.concatenate([mask, mask[:, :, ::-1]]))
+        sizes = torch.from_numpy(size_features(np.concatenate([extent, extent])))
+        logits, facing = self.net(crops, sizes)
+        probabilities = torch.softmax(logits, dim=1)
+        cos = (facing[:n, 0] + facing[n:, 0]) / 2
+        sin = (facing[:n, 1] - facing[n:, 1]) / 2  # a mirror negates the relative facing
+        return Prediction(((probabilities[:n] + probabilities[n:]) / 2).numpy(),
+                          torch.atan2(sin, cos).numpy(),
+                          torch.hypot(cos, sin).clamp(max=1.0).numpy())

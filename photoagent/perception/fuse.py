@@ -10,9 +10,11 @@ object voxels are grouped by DBSCAN, whatever kind each won (the pieces of one p
 one), and the voxels on the support bridge no two objects. Each group is then seen in
 each view at the pixels whose depth lies on its voxels (what hides it is left out), those
 crops are classified at the camera's full resolution, and the views vote, weighted by
-how much of the object each sees. The facing of a kind with a front is the weighted
-circular mean of each view's, turned from the camera's frame into the world's. A kind
-the instruction names but no object won goes to the object likeliest to be one, if it is
+how much of the object each sees; a group they call no object (where the segmenter's
+labels spilled onto the support, often an object's shadow) is dropped. The facing of a
+kind with a front is the circular mean of each view's, turned from the camera's frame
+into the world's, weighted by how much each view sees and how sure it is. A kind the
+instruction names but no object won goes to the object likeliest to be one, if it is
 plausibly one.
 
 Frames: points and boxes in the world frame (z up); T_world_cam OpenCV (DESIGN.md §3).
@@ -216,7 +218,8 @@ def _named(classifier: Classifier, members: np.ndarray, views: dict[int, View],
            discovery: Discovery, K: Intrinsics, min_pixels: int
            ) -> tuple[Object3D, np.ndarray] | None:
     """The object of voxel centres `members` [N, 3], named by its crops' votes, and the
-    votes [classes]; None when no view sees `min_pixels` pixels of it."""
+    votes [classes]; None when no view sees `min_pixels` pixels of it, or when the votes
+    say it is no object (a patch of the support the segmenter took for one)."""
     box = robust_box(members, support_below(members, discovery.planes))
     crops, masks, seen_in, weights, truncated = [], [], [], [], []
     for i, view in views.items():
@@ -237,11 +240,14 @@ def _named(classifier: Classifier, members: np.ndarray, views: dict[int, View],
                                     np.repeat(box.extent[None], len(crops), 0))
     votes = w @ prediction.probabilities
     best = int(np.argmax(votes))
-    label = classifier.classes[best]
+    if best == 0:
+        return None
+    label = classifier.classes[best - 1]
     facing = None
     if label in classifier.facing_classes:
         yaws = np.array([facing_from_relative(float(r), box.center, views[i].T_world_cam)
                          for r, i in zip(prediction.facing_rel, seen_in, strict=True)])
-        facing = circular_mean(yaws, w * prediction.probabilities[:, best])
+        facing = circular_mean(yaws, w * prediction.probabilities[:, best]
+                               * prediction.facing_certainty)
     return Object3D(label, float(votes[best]), "learned", members, box, seen_in,
-                    truncated=all(truncated), facing_yaw=facing), votes
+                    truncated=all(truncated), facing_yaw=facing), votes[1:]

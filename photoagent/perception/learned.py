@@ -1,22 +1,20 @@
 """The segmenter of the learned perception model of the embedded world: a small fully
 convolutional network that labels every pixel of a view with the kind of object it shows
-(or background), and for the kinds that have a front, which way that object faces
-relative to the camera.
+(or background).
 
 It finds the objects where the geometric clusters fail (RANSAC takes a truck's flat top
 for a plane, DBSCAN cuts a person in pieces): its labels, fused over the views
 (photoagent/perception/fuse.py), say which surfaces belong to some object. Its kinds are
 weak on small things, so fusion uses them only as object-or-background, and the crop
-classifier (photoagent/perception/crop_classifier.py) names the objects; its facing head
-is trained alongside and not read. Trained on renders of random layouts
+classifier (photoagent/perception/crop_classifier.py) names the objects and tells their
+facing. Trained on renders of random layouts
 (photoagent/sim/synthetic.py, photoagent/training.py), never on data/scenes.
 
 Inputs per view, at `NET_SIZE` whatever the camera's resolution (the field of view stays):
 RGB in [0, 1], the height of each pixel's surface above the support the objects stand on
 (metres, from depth and the camera pose: the scale cue that tells a can from a bucket and
 a doll from a person) and the inverse depth. Outputs at half that size: logits over
-background + `classes`, and (cos, sin) of the facing minus the azimuth from the object to
-the camera, meaningful on the pixels of `facing_classes` only.
+background + `classes`.
 """
 
 from __future__ import annotations
@@ -91,7 +89,6 @@ class SegNet(nn.Module):
         self.up2 = _block(c3 + c2, c2)
         self.up1 = _block(c2 + c1, c1)
         self.classify = nn.Conv2d(c1, n_classes + 1, 1)  # channel 0: background
-        self.facing = nn.Conv2d(c1, 2, 1)  # (cos, sin) of the relative facing
 
     @staticmethod
     def _up(x: Tensor, skip: Tensor) -> Tensor:
@@ -99,14 +96,14 @@ class SegNet(nn.Module):
                                       align_corners=False)
         return torch.cat([x, skip], dim=1)
 
-    def forward(self, x: Tensor) -> tuple[Tensor, Tensor]:
-        """x [B, CHANNELS, h, w] -> logits [B, C + 1, h/2, w/2], facing [B, 2, h/2, w/2]."""
+    def forward(self, x: Tensor) -> Tensor:
+        """x [B, CHANNELS, h, w] -> logits [B, C + 1, h/2, w/2]."""
         d1 = self.down1(x)
         d2 = self.down2(d1)
         d3 = self.down3(d2)
         d4 = self.down4(d3)
         u = self.up1(self._up(self.up2(self._up(self.up3(self._up(d4, d3)), d2)), d1))
-        return self.classify(u), self.facing(u)
+        return self.classify(u)
 
 
 @dataclass
@@ -114,10 +111,9 @@ class Segmentation:
     """One view's per-pixel answer, at NET_SIZE / OUT_STRIDE."""
 
     probabilities: np.ndarray  # [C + 1, h, w]; channel 0 background, then Segmenter.classes
-    facing_rel: np.ndarray  # [h, w] radians, the facing minus the azimuth to the camera
 
 
-MODEL = "SegNet+CropNet"  # model.json's `model`: the two networks this code reads
+MODEL = "SegNet+CropNet v2"  # model.json's `model`: the two networks this code reads
 
 
 def read_card(folder: Path, weights: str) -> tuple[dict, Path]:
@@ -135,13 +131,11 @@ def read_card(folder: Path, weights: str) -> tuple[dict, Path]:
 
 class Segmenter:
     """The trained segmenter as the detect stage uses it: `segmenter.pt` (weights) beside
-    `model.json` (classes, the kinds with a front, training record)."""
+    `model.json` (classes, training record)."""
 
-    def __init__(self, net: SegNet, classes: list[str], facing_classes: list[str],
-                 card: dict) -> None:
+    def __init__(self, net: SegNet, classes: list[str], card: dict) -> None:
         self.net = net.eval()
         self.classes = classes
-        self.facing_classes = frozenset(facing_classes)
         self.card = card
 
     @classmethod
@@ -149,14 +143,13 @@ class Segmenter:
         card, weights = read_card(folder, "segmenter.pt")
         net = SegNet(len(card["classes"]), card["segmenter"]["width"])
         net.load_state_dict(torch.load(weights, map_location="cpu", weights_only=True))
-        return cls(net, card["classes"], card["facing_classes"], card)
+        return cls(net, card["classes"], card)
 
     @torch.no_grad()
     def segment(self, inputs: np.ndarray) -> Segmentation:
         """`net_inputs` of one view -> its Segmentation."""
-        logits, facing = self.net(torch.from_numpy(inputs)[None])
-        return Segmentation(torch.softmax(logits[0], dim=0).numpy(),
-                            torch.atan2(facing[0, 1], facing[0, 0]).numpy())
+        logits = self.net(torch.from_numpy(inputs)[None])
+        return Segmentation(torch.softmax(logits[0], dim=0).numpy())
 
 
 def circular_mean(angles: np.ndarray, weights: np.ndarray) -> float:

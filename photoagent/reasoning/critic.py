@@ -13,13 +13,15 @@ direction to climb from a hidden subject).
 | placement | a placed object's centre: distance from its region (`Placement.miss`) | 4 per unit |
 | scale | abs(ln(span / target fill)) of the anchor's projected box | 2 per unit |
 | cut | share of the anchor's box corners outside the frame (when it must be whole) | 2 |
-| occluded | share of the anchor's pixels whose rendered depth is in front of it | 3 |
+| occluded | share of the anchor's pixels whose rendered depth is in front of it (*) | 3 |
 | placed hidden | the same share for each placed object other than the anchor, summed | 2 |
 | distractors | other objects cut by the frame edge | 0.25 each, at most 1 |
 | required | objects due in frame and not; due out of frame and in | 1; 0.5 each |
 | render confidence | share of the frame not covered (alpha < 0.5), past 10% | 3 |
 | horizon | camera roll | 1 per 10 deg |
 | elevation | degrees below the criteria's minimum elevation (views from above) | 1 per 10 deg |
+
+(*) What rests on the anchor (`with_what_rests_on_it`) counts as part of it.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ WEIGHTS = {"placement": 4.0, "scale": 2.0, "cut": 2.0, "occluded": 3.0, "placed_
            "distractors": 0.25,
            "required": 1.0, "render_confidence": 3.0, "horizon": 0.1, "elevation": 0.1}
 _OCCLUSION_MARGIN = 0.03  # m in front of the anchor's nearest corner
+REST_GAP = 0.03  # m: a box whose bottom is this near another's top rests on it
 _COVERAGE_SLACK = 0.1
 
 
@@ -61,6 +64,27 @@ def corners(box: Box) -> np.ndarray:
     low, high = box
     return np.array([np.where(np.array(s) > 0, high, low)
                      for s in itertools.product((0, 1), repeat=3)])
+
+
+def with_what_rests_on_it(anchor: Box, boxes: list[Box]) -> Box:
+    """The anchor's box grown to take in every box resting on it, and on those in turn
+    (its bottom within REST_GAP of the top below, its centre over that top's footprint):
+    the cabin on a robot, the book on a table are in the picture of the thing they lie
+    on, not in its way."""
+    low, high = anchor[0].copy(), anchor[1].copy()
+    stack = [anchor]
+    rest = list(boxes)
+    while True:
+        on = [b for b in rest if any(
+            abs(b[0][2] - top[1][2]) < REST_GAP
+            and np.all((b[0][:2] + b[1][:2]) / 2 >= top[0][:2])
+            and np.all((b[0][:2] + b[1][:2]) / 2 <= top[1][:2]) for top in stack)]
+        if not on:
+            return low, high
+        for b in on:
+            low, high = np.minimum(low, b[0]), np.maximum(high, b[1])
+        stack += on
+        rest = [b for b in rest if not any(b is o for o in on)]
 
 
 def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndarray
@@ -87,7 +111,9 @@ def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndar
     span = float((visible.max(0) - visible.min(0)).max()) if len(visible) else 0.0
     scale = abs(math.log(max(span, 1e-3) / c.target_fill))
     cut = float(1 - inside.mean()) if c.anchor_whole else 0.0
-    occluded = _occluded_share(uv, z, depth, alpha, K)
+    others = [box for oid, box in scene.boxes.items() if oid != scene.anchor]
+    occluded = _occluded_share(*project(corners(with_what_rests_on_it(anchor_box, others)), T, K),
+                               depth, alpha, K)
     distractors = 0
     required = 0.0
     for oid, box in scene.boxes.items():

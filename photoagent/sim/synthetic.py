@@ -118,7 +118,11 @@ FACING_KINDS: frozenset[str] = frozenset(
 
 
 def _color(rng: np.random.Generator) -> list[float]:
-    return rng.uniform(0.08, 0.95, 3).round(3).tolist()
+    """A random colour, a quarter of them greys from near black to near white: much of
+    what people own is white, grey or black."""
+    if rng.random() < 0.25:
+        return [round(_u(rng, 0.05, 0.97), 3)] * 3
+    return rng.uniform(0.05, 0.97, 3).round(3).tolist()
 
 
 def random_layout(rng: np.random.Generator, index: int) -> SceneSpec:
@@ -144,10 +148,11 @@ def random_layout(rng: np.random.Generator, index: int) -> SceneSpec:
         else:
             continue
         placed.append((xy, room))
-        # a third keep the asset's own look (texture, colours); the rest get a random one
-        color = (None if fields.get("asset") and (rng.random() < 0.33 or fields["asset"] in
-                                                 ("soccerball.urdf", "r2d2.urdf"))
-                 else _color(rng))
+        # a third keep their own look (an asset's texture, a shape's own colours), as a
+        # scene shows them when it names no colour; the rest get a random one
+        own_look = rng.random() < 1 / 3 or fields.get("asset") in ("soccerball.urdf",
+                                                                    "r2d2.urdf")
+        color = None if own_look else _color(rng)
         objects.append(ObjectSpec(label=kind.name, position=xy.round(3).tolist(),
                                   yaw_deg=_u(rng, -180, 180), color=color, **fields))
     height = 0.0 if on_floor else _u(rng, 0.6, 0.8)
@@ -191,7 +196,7 @@ class Sample:
     rgb: np.ndarray  # [S, S, 3] uint8, the crop around the object's visible pixels
     mask: np.ndarray  # [S, S] bool, its visible pixels in the crop
     extent: np.ndarray  # [3] the size (m, world x, y, z) of the box of its seen surface
-    kind: int  # 1 + its KIND_NAMES index
+    kind: int  # 1 + its KIND_NAMES index; 0 for a patch of the support (no object)
     facing_rel: float  # radians, nan where the kind has no front
 
 
@@ -212,6 +217,44 @@ def samples(frame: Frame, intrinsics: Intrinsics, size: int, min_pixels: int = 6
                      crop(mask.astype(np.uint8), box, size).astype(bool),
                      (hi - lo).astype(np.float32), int(frame.labels[v[0], u[0]]),
                      float(frame.facing_rel[v[0], u[0]]))
+
+
+SUPPORT_BAND = 0.012  # m: a patch of the support lies this near its top
+
+
+def support_samples(frame: Frame, intrinsics: Intrinsics, size: int,
+                    rng: np.random.Generator, min_pixels: int = 60) -> Iterator[Sample]:
+    """Patches of the support on one side of about half the objects of `frame` (where
+    their shadows fall, or where a segmenter's labels spill past their edge), as kind 0:
+    fusion makes such a patch a group of its own, and the classifier learns that it is
+    no object."""
+    import cv2
+
+    free = (frame.instance < 0) & np.isfinite(frame.depth)
+    for index in range(len(frame.bottoms)):
+        mask = frame.instance == index
+        if mask.sum() < min_pixels or rng.random() < 0.5:
+            continue
+        reach = int(rng.integers(4, 16))
+        ring = free & cv2.dilate(mask.astype(np.uint8),
+                                 np.ones((2 * reach + 1, 2 * reach + 1), np.uint8)).astype(bool)
+        v, u = np.nonzero(ring)
+        rows, cols = np.nonzero(mask)
+        angle = rng.uniform(0, 2 * math.pi)
+        side = (u - cols.mean()) * math.cos(angle) + (v - rows.mean()) * math.sin(angle) > 0
+        v, u = v[side], u[side]
+        points = backproject(np.stack([u + 0.5, v + 0.5], 1), frame.depth[v, u],
+                             frame.T_world_cam, intrinsics)
+        on_support = np.abs(points[:, 2] - frame.support_z) < SUPPORT_BAND
+        if on_support.sum() < min_pixels:
+            continue
+        patch = np.zeros_like(mask)
+        patch[v[on_support], u[on_support]] = True
+        lo, hi = trimmed_bounds(points[on_support])
+        box = crop_box(patch)
+        yield Sample(crop(frame.rgb, box, size),
+                     crop(patch.astype(np.uint8), box, size).astype(bool),
+                     (hi - lo).astype(np.float32), 0, float("nan"))
 
 
 def frames(scene: SceneSpec, intrinsics: Intrinsics, views: int, rng: np.random.Generator
