@@ -157,7 +157,7 @@ class TruthSegmenter(Segmenter):
     test how the views are fused."""
 
     def __init__(self, truth: list[np.ndarray], wrong: dict[int, int]) -> None:
-        super().__init__(SegNet(len(KIND_NAMES), 4), list(KIND_NAMES), {})
+        super().__init__(SegNet(len(KIND_NAMES), 4), list(KIND_NAMES))
         self.truth, self.wrong, self.calls = truth, wrong, 0
 
     def segment(self, inputs: np.ndarray) -> Segmentation:

@@ -133,17 +133,16 @@ class Segmenter:
     """The trained segmenter as the detect stage uses it: `segmenter.pt` (weights) beside
     `model.json` (classes, training record)."""
 
-    def __init__(self, net: SegNet, classes: list[str], card: dict) -> None:
+    def __init__(self, net: SegNet, classes: list[str]) -> None:
         self.net = net.eval()
         self.classes = classes
-        self.card = card
 
     @classmethod
     def load(cls, folder: Path) -> Segmenter:
         card, weights = read_card(folder, "segmenter.pt")
         net = SegNet(len(card["classes"]), card["segmenter"]["width"])
         net.load_state_dict(torch.load(weights, map_location="cpu", weights_only=True))
-        return cls(net, card["classes"], card)
+        return cls(net, card["classes"])
 
     @torch.no_grad()
     def segment(self, inputs: np.ndarray) -> Segmentation:
