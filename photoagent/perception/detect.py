@@ -91,7 +91,7 @@ def from_masks(observations: list[Observation], views: dict[int, View], K: Intri
         objects.append(Object3D(
             label=mine[0].label, score=max(o.score for o in mine), source="sim",
             points=points, box=robust_box(points, support), views=[o.view for o in mine],
-            truncated=all(_touches_border(o.mask) for o in mine),
+            truncated=all(touches_border(o.mask) for o in mine),
             facing_yaw=mine[0].facing_yaw))
     return objects
 
@@ -246,5 +246,7 @@ def _face_record(view: int, f: Face) -> dict[str, Any]:
             "center_px": [round(float(c), 1) for c in f.center], "detector": f.source}
 
 
-def _touches_border(mask: np.ndarray) -> bool:
-    return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
+def touches_border(mask: np.ndarray, margin: int = 1) -> bool:
+    """Whether the mask [H, W] has a pixel within `margin` pixels of the image border."""
+    return bool(mask[:margin].any() or mask[-margin:].any() or mask[:, :margin].any()
+                or mask[:, -margin:].any())

@@ -29,7 +29,7 @@ import numpy as np
 from photoagent.geometry import Intrinsics, backproject, facing_from_relative, project
 from photoagent.images import crop, crop_box
 from photoagent.perception.crop_classifier import CROP, Classifier
-from photoagent.perception.detect import Object3D, View
+from photoagent.perception.detect import Object3D, View, touches_border
 from photoagent.perception.geometric import Discovery, support_below
 from photoagent.perception.learned import Segmentation, Segmenter, circular_mean, net_inputs
 from photoagent.perception.lift import robust_box
@@ -231,8 +231,7 @@ def _named(classifier: Classifier, members: np.ndarray, views: dict[int, View],
         masks.append(crop(mask.astype(np.uint8), window, CROP).astype(bool))
         seen_in.append(i)
         weights.append(float(mask.sum()))
-        truncated.append(bool(mask[:BORDER_PX].any() or mask[-BORDER_PX:].any()
-                              or mask[:, :BORDER_PX].any() or mask[:, -BORDER_PX:].any()))
+        truncated.append(touches_border(mask, BORDER_PX))
     if not crops:
         return None
     w = np.array(weights) / np.sum(weights)
