@@ -27,7 +27,16 @@ import torch
 from torch import nn
 
 from photoagent.geometry import Intrinsics
-from photoagent.perception.crop_classifier import CROP, CropNet, crop_tensor, size_features
+from photoagent.perception.crop_classifier import (
+    BIN_CENTRES,
+    CROP,
+    CropNet,
+    FacingNet,
+    NameNet,
+    crop_tensor,
+    facing_target,
+    size_features,
+)
 from photoagent.perception.learned import (
     MODEL,
     NET_SIZE,
@@ -139,25 +148,29 @@ def _crop_batch(data: Crops, index: np.ndarray, rng: np.random.Generator | None)
             torch.from_numpy(data.label[index]), torch.from_numpy(facing))
 
 
-def _facing_loss(pred: torch.Tensor, facing: torch.Tensor) -> torch.Tensor:
-    """MSE of predicted (cos, sin) [N, 2] against angles [N] where they are known."""
-    has = ~torch.isnan(facing)
-    if not has.any():
-        return pred.sum() * 0
-    target = torch.stack([torch.cos(facing[has]), torch.sin(facing[has])], 1)
-    return nn.functional.mse_loss(pred[has], target)
-
-
 def _segmenter_loss(net: SegNet, batch, class_weights: torch.Tensor) -> torch.Tensor:
     inputs, labels = batch
     return nn.functional.cross_entropy(net(inputs), labels, weight=class_weights)
 
 
-def _classifier_loss(net: CropNet, batch) -> torch.Tensor:
+def _names_loss(net: NameNet, batch) -> torch.Tensor:
+    """Cross-entropy of the names, plus the MSE of the (cos, sin) of the facing where the
+    kind has one (NameNet's second task)."""
     crops, sizes, labels, facing = batch
-    logits, pred = net(crops, sizes)
-    return (nn.functional.cross_entropy(logits, labels, label_smoothing=0.05)
-            + _facing_loss(pred, facing))
+    logits, direction = net(crops, sizes)
+    loss = nn.functional.cross_entropy(logits, labels, label_smoothing=0.05)
+    has = ~torch.isnan(facing)
+    if has.any():
+        target = torch.stack([torch.cos(facing[has]), torch.sin(facing[has])], 1)
+        loss = loss + nn.functional.mse_loss(direction[has], target)
+    return loss
+
+
+def _facing_loss(net: FacingNet, batch) -> torch.Tensor:
+    """Cross-entropy against the soft bins of the true relative facing (every crop of the
+    batch is of a kind with a front)."""
+    crops, sizes, _, facing = batch
+    return -(facing_target(facing) * torch.log_softmax(net(crops, sizes), dim=1)).sum(1).mean()
 
 
 def _fit(net: nn.Module, epochs: int, n: int, batch_size: int, loss_of, rng, name: str
@@ -218,7 +231,7 @@ def evaluate_classifier(net: CropNet, data: Crops) -> dict[str, float]:
             logits, pred = net(crops, sizes)
             guesses.append(logits.argmax(1).numpy())
             has = ~torch.isnan(facing)
-            angle = torch.atan2(pred[has, 1], pred[has, 0])
+            angle = torch.from_numpy(BIN_CENTRES).float()[pred[has].argmax(1)]
             diff = torch.remainder(angle - facing[has] + math.pi, 2 * math.pi) - math.pi
             errors += torch.rad2deg(diff.abs()).tolist()
     guess = np.concatenate(guesses)
@@ -232,7 +245,8 @@ def evaluate_classifier(net: CropNet, data: Crops) -> dict[str, float]:
 
 
 def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
-          segmenter_epochs: int = 10, classifier_epochs: int = 20, val_share: float = 0.1,
+          segmenter_epochs: int = 10, classifier_epochs: int = 20, facing_epochs: int = 60,
+          val_share: float = 0.1,
           image_size: tuple[int, int] = (320, 240), workers: int = 2) -> dict:
     """Generate, train both networks, evaluate on the held-out layouts, write the weights
     and the card."""
@@ -251,9 +265,14 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
          lambda i: _segmenter_loss(segmenter, _view_batch(views_train, i, rng), weights), rng,
          "train segmenter")
     classifier = CropNet(len(KIND_NAMES), CLASSIFIER_WIDTH)
-    _fit(classifier, classifier_epochs, len(crops_train.label), 128,
-         lambda i: _classifier_loss(classifier, _crop_batch(crops_train, i, rng)), rng,
+    _fit(classifier.names, classifier_epochs, len(crops_train.label), 128,
+         lambda i: _names_loss(classifier.names, _crop_batch(crops_train, i, rng)), rng,
          "train classifier")
+    # the facing trunk sees only the crops of kinds with a front, so more passes of them
+    fronted = np.flatnonzero(~np.isnan(crops_train.facing))
+    _fit(classifier.facing, facing_epochs, len(fronted), 128,
+         lambda i: _facing_loss(classifier.facing, _crop_batch(crops_train, fronted[i], rng)),
+         rng, "train facing")
     card = {
         "model": MODEL, "net_size": list(NET_SIZE), "crop": CROP,
         "classes": list(KIND_NAMES), "facing_classes": sorted(FACING_KINDS), "seed": seed,
@@ -268,6 +287,7 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
                       "parameters": sum(p.numel() for p in segmenter.parameters()),
                       "held_out": evaluate_segmenter(segmenter, views_val)},
         "classifier": {"width": CLASSIFIER_WIDTH, "epochs": classifier_epochs,
+                       "facing_epochs": facing_epochs, "facing_crops": len(fronted),
                        "parameters": sum(p.numel() for p in classifier.parameters()),
                        "held_out": evaluate_classifier(classifier, crops_val)},
         "seconds": {"generate": round(generated, 1),
@@ -305,7 +325,9 @@ def model_card(card: dict) -> str:
         f"{data['held_out_layouts']} layouts held out; scene files used: "
         f"{data['scene_files_used']}.",
         f"- Seed {card['seed']}; segmenter {seg['epochs']} epochs, {seg['parameters']} "
-        f"parameters; classifier {cls['epochs']} epochs, {cls['parameters']} parameters.",
+        f"parameters; classifier {cls['epochs']} epochs, its facing trunk "
+        f"{cls['facing_epochs']} epochs of the {cls['facing_crops']} crops of kinds with a "
+        f"front, {cls['parameters']} parameters.",
         f"- Time on the 2-core CPU: {card['seconds']['total']:.0f} s "
         f"({card['seconds']['generate']:.0f} s of it rendering).",
         f"- Held-out layouts, segmenter, per object seen in a view "
@@ -330,9 +352,10 @@ def main() -> None:
     parser.add_argument("--views", type=int, default=4)
     parser.add_argument("--segmenter-epochs", type=int, default=10)
     parser.add_argument("--classifier-epochs", type=int, default=20)
+    parser.add_argument("--facing-epochs", type=int, default=60)
     args = parser.parse_args()
     card = train(args.out, args.seed, args.layouts, args.views, args.segmenter_epochs,
-                 args.classifier_epochs)
+                 args.classifier_epochs, args.facing_epochs)
     print(json.dumps({k: card[k] for k in ("segmenter", "classifier", "seconds")}, indent=2))
 
 

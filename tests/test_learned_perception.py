@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from photoagent.artifacts import DetectionsArtifact
 from photoagent.config import load_config
@@ -23,8 +24,19 @@ from photoagent.geometry import (
     facing_relative,
     look_at,
     spherical_to_look_at,
+    wrap_angle,
 )
-from photoagent.perception.crop_classifier import CROP, Classifier, CropNet, Prediction
+from photoagent.perception.crop_classifier import (
+    CROP,
+    FACING_BINS,
+    MIRRORED_BINS,
+    Classifier,
+    CropNet,
+    Prediction,
+    facing_target,
+    von_mises_bins,
+    world_facing,
+)
 from photoagent.perception.detect import Object3D, View, discover_clusters
 from photoagent.perception.fuse import expect_named, from_segmentation, surface_mask
 from photoagent.perception.learned import (
@@ -118,6 +130,34 @@ def test_a_facing_relative_to_the_camera_turns_back_into_the_world_facing():
     assert abs(facing_relative(toward, np.array([0.2, 0.1, 0.5]), T)) < 1e-9
 
 
+def test_the_views_facing_distributions_agree_on_the_world_facing():
+    """Three cameras around an object that faces 40 degrees; one of them takes its back for
+    its front, sure of it. The two that agree carry the facing."""
+    true = math.radians(40.0)
+    azimuths = np.radians([0.0, 90.0, 200.0])
+    relative = torch.tensor([wrap_angle(true - a) for a in azimuths]).float()
+    facing = facing_target(relative).numpy()
+    assert math.isclose(world_facing(facing, azimuths, np.ones(3)), true, abs_tol=1e-6)
+    facing[2] = facing_target(relative[2:] + math.pi).numpy()[0]
+    assert abs(wrap_angle(world_facing(facing, azimuths, np.ones(3)) - true)) < math.radians(5)
+    # the weights decide between two views that disagree
+    two = world_facing(facing[1:], azimuths[1:], np.array([1.0, 3.0]))
+    assert abs(wrap_angle(two - true - math.pi)) < math.radians(5)
+
+
+def test_a_mean_direction_becomes_a_distribution_as_sure_as_its_length():
+    sure, unsure = von_mises_bins(np.array([[0.0, 0.9], [0.0, 0.2]]))
+    assert np.allclose([sure.sum(), unsure.sum()], 1)
+    assert sure.argmax() == unsure.argmax() == FACING_BINS // 4  # sin = 1: 90 degrees
+    assert sure.max() > 3 * unsure.max()
+
+
+def test_a_mirrored_crop_faces_the_other_way():
+    facing = torch.tensor([math.radians(50.0)])
+    mirrored = facing_target(-facing)[0].numpy()
+    assert np.allclose(facing_target(facing)[0].numpy(), mirrored[MIRRORED_BINS], atol=1e-6)
+
+
 def test_the_height_channel_is_the_surface_height_above_the_support():
     K = Intrinsics.from_fov(64, 48, 42.0)
     T = look_at(np.array([0.0, -1.0, 1.5]), np.array([0.0, 0.0, 0.7]))
@@ -149,7 +189,7 @@ class ColourClassifier(Classifier):
         for n, (crop, seen) in enumerate(zip(rgb, mask, strict=True)):
             r, g, _ = crop[seen].mean(0)
             probabilities[n, self.red if r > 2 * g else 1 + KIND_NAMES.index("cup")] = 0.9
-        return Prediction(probabilities, np.zeros(len(rgb)), np.ones(len(rgb)))
+        return Prediction(probabilities, np.full((len(rgb), FACING_BINS), 1 / FACING_BINS))
 
 
 class TruthSegmenter(Segmenter):
@@ -260,8 +300,8 @@ def test_training_writes_a_model_the_detector_loads(tmp_path):
         np.zeros((2, CROP, CROP, 3), np.uint8), np.ones((2, CROP, CROP), bool),
         np.full((2, 3), 0.1))
     assert named.probabilities.shape == (2, len(KIND_NAMES) + 1)
-    assert named.facing_rel.shape == named.facing_certainty.shape == (2,)
-    assert np.all((named.facing_certainty >= 0) & (named.facing_certainty <= 1))
+    assert named.facing.shape == (2, FACING_BINS)
+    assert np.allclose(named.facing.sum(1), 1, atol=1e-5)
 
 
 def test_a_model_of_another_kind_is_refused_with_what_to_do(tmp_path):

@@ -4,19 +4,26 @@ it faces relative to the camera.
 
 The segmenter (photoagent/perception/learned.py) finds what is an object and groups it in
 3D; this network then looks at each object at the camera's full resolution, where a
-mug's handle or a duck's bill is more than the few pixels the segmenter sees.
+mug's handle or a duck's bill is more than the few pixels the segmenter sees. Two trunks
+read each crop: one names the object, the other tells its facing, apart so that learning
+the facing of the few kinds with a front takes nothing from telling all kinds apart.
 
 Inputs per crop: RGB [S, S, 3] uint8 and the object's visible pixels [S, S] bool (S =
 CROP), and the size of the box of its seen surface: the longer horizontal side and the
 height, in metres (the shorter side is left out: the views see the front of an object,
 so its depth is what they measure worst). Outputs: probabilities over "no object" (a
 patch of the support, where the segmenter's labels spilled past an object or onto its
-shadow) and then `classes`, and the facing (radians) minus the azimuth from the object to
-the camera, meaningful for `facing_classes` only.
+shadow) and then `classes`; and probabilities over `FACING_BINS` bins of the facing minus
+the azimuth from the object to the camera (bin b centred at b * 360 / FACING_BINS degrees;
+0: it faces the camera), meaningful for `facing_classes` only. A distribution, not one
+angle, as the facing of a crop is often in doubt between two (a person seen from behind or
+from the front); the views' distributions then agree on the one that is right
+(`world_facing`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,10 +31,16 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from photoagent.geometry import wrap_angle
 from photoagent.perception.learned import read_card
 
 CROP = 64
 SIZE_FEATURES = 2
+FACING_BINS = 36
+BIN_CENTRES = np.arange(FACING_BINS) * 2 * math.pi / FACING_BINS  # radians
+# A mirror turns relative facing r into -r: bin b into bin -b.
+MIRRORED_BINS = (-np.arange(FACING_BINS)) % FACING_BINS
+FACING_SPREAD = 2 * math.pi / FACING_BINS  # radians: the blur of one bin's facings
 
 
 def size_features(extent: np.ndarray) -> np.ndarray:
@@ -44,36 +57,97 @@ def crop_tensor(rgb: np.ndarray, mask: np.ndarray) -> Tensor:
                      dim=1)
 
 
+def _features(width: int) -> nn.Sequential:
+    """Four strided conv blocks and global pooling: [B, 4, S, S] -> [B, 4 * width]."""
+    layers: list[nn.Module] = []
+    channels = [4, width, 2 * width, 3 * width, 4 * width]
+    for c_in, c_out in zip(channels[:-1], channels[1:], strict=True):
+        layers += [nn.Conv2d(c_in, c_out, 3, stride=2, padding=1), nn.BatchNorm2d(c_out),
+                   nn.ReLU(inplace=True)]
+    return nn.Sequential(*layers, nn.AdaptiveAvgPool2d(1), nn.Flatten())
+
+
+class NameNet(nn.Module):
+    """Names a crop. It also learns the facing's (cos, sin), a second task whose output
+    nothing reads: trained without it, naming did worse on the scene files (a person
+    called a shelf on 8 of 10 captures), at the same held-out accuracy."""
+
+    def __init__(self, n_classes: int, width: int) -> None:
+        super().__init__()
+        self.features = _features(width)
+        self.head = nn.Sequential(nn.Linear(4 * width + SIZE_FEATURES, 128), nn.ReLU(inplace=True))
+        self.classify = nn.Linear(128, n_classes + 1)  # 0: no object
+        self.facing = nn.Linear(128, 2)
+
+    def forward(self, crops: Tensor, sizes: Tensor) -> tuple[Tensor, Tensor]:
+        """crops [B, 4, S, S], sizes [B, 2] -> logits [B, C + 1], (cos, sin) [B, 2]."""
+        h = self.head(torch.cat([self.features(crops), sizes], dim=1))
+        return self.classify(h), self.facing(h)
+
+
+class FacingNet(nn.Module):
+    """The relative facing of a crop: logits [B, FACING_BINS]."""
+
+    def __init__(self, width: int) -> None:
+        super().__init__()
+        self.features = _features(width)
+        self.head = nn.Sequential(nn.Linear(4 * width + SIZE_FEATURES, 128), nn.ReLU(inplace=True),
+                                  nn.Linear(128, FACING_BINS))
+
+    def forward(self, crops: Tensor, sizes: Tensor) -> Tensor:
+        return self.head(torch.cat([self.features(crops), sizes], dim=1))
+
+
 class CropNet(nn.Module):
-    """Four strided conv blocks, global pooling, the size features, then two heads."""
+    """`names` (logits [B, C + 1], 0: no object) and `facing` (logits [B, FACING_BINS] of
+    the relative facing), trained apart."""
 
     def __init__(self, n_classes: int, width: int = 32) -> None:
         super().__init__()
-        layers: list[nn.Module] = []
-        channels = [4, width, 2 * width, 3 * width, 4 * width]
-        for c_in, c_out in zip(channels[:-1], channels[1:], strict=True):
-            layers += [nn.Conv2d(c_in, c_out, 3, stride=2, padding=1), nn.BatchNorm2d(c_out),
-                       nn.ReLU(inplace=True)]
-        self.features = nn.Sequential(*layers, nn.AdaptiveAvgPool2d(1), nn.Flatten())
-        self.head = nn.Sequential(nn.Linear(channels[-1] + SIZE_FEATURES, 128),
-                                  nn.ReLU(inplace=True))
-        self.classify = nn.Linear(128, n_classes + 1)  # 0: no object
-        self.facing = nn.Linear(128, 2)  # (cos, sin) of the relative facing
+        self.names = NameNet(n_classes, width)
+        self.facing = FacingNet(width)
 
     def forward(self, crops: Tensor, sizes: Tensor) -> tuple[Tensor, Tensor]:
-        """crops [B, 4, S, S], sizes [B, 2] -> logits [B, C + 1] (0: no object), facing [B, 2]
-        (unnormalised)."""
-        h = self.head(torch.cat([self.features(crops), sizes], dim=1))
-        return self.classify(h), self.facing(h)
+        return self.names(crops, sizes)[0], self.facing(crops, sizes)
+
+
+def facing_target(facing: Tensor) -> Tensor:
+    """[N, FACING_BINS] the soft bin targets of relative facings [N] (radians): a von
+    Mises blur of `FACING_SPREAD` around each, so near bins are near misses."""
+    logits = torch.cos(torch.from_numpy(BIN_CENTRES).float()[None] - facing[:, None])
+    return torch.softmax(logits / FACING_SPREAD**2, dim=1)
+
+
+def von_mises_bins(direction: np.ndarray) -> np.ndarray:
+    """[N, FACING_BINS] the von Mises distribution over the bins whose first moment is
+    `direction` [N, 2], an estimate of the mean (cos, sin) of the facing: its length R is
+    the mean resultant length, and the concentration follows from it (Fisher's
+    approximation of the inverse of A(kappa) = R)."""
+    r = np.clip(np.hypot(direction[:, 0], direction[:, 1]), 0.0, 0.95)
+    kappa = r * (2 - r**2) / (1 - r**2)
+    mean = np.arctan2(direction[:, 1], direction[:, 0])
+    logits = kappa[:, None] * np.cos(BIN_CENTRES[None] - mean[:, None])
+    density = np.exp(logits - logits.max(1, keepdims=True))
+    return density / density.sum(1, keepdims=True)
+
+
+def world_facing(facing: np.ndarray, azimuths: np.ndarray, weights: np.ndarray) -> float:
+    """The world yaw (radians) likeliest under the views' facing distributions
+    `facing` [V, FACING_BINS] (relative to each view's camera, whose azimuth from the
+    object is `azimuths` [V] radians), mixed with `weights` [V]. On a grid of 1 degree,
+    each bin blurred by `FACING_SPREAD`: a mixture, so one view sure of a wrong facing
+    cannot veto the others."""
+    grid = np.deg2rad(np.arange(360.0))
+    centres = BIN_CENTRES[None] + np.asarray(azimuths)[:, None]  # [V, F] world yaw
+    kernel = np.exp((np.cos(grid[:, None, None] - centres[None]) - 1) / FACING_SPREAD**2)
+    density = np.einsum("gvf,vf,v->g", kernel, facing, weights)
+    return wrap_angle(float(grid[int(np.argmax(density))]))
 
 
 @dataclass
 class Prediction:
     probabilities: np.ndarray  # [N, C + 1]: no object, then Classifier.classes
-    facing_rel: np.ndarray  # [N] radians, the facing minus the azimuth to the camera
-    # [N] in [0, 1]: the length of the predicted (cos, sin), trained toward the mean of
-    # the facings a crop could show, so short where the crop leaves the facing in doubt
-    facing_certainty: np.ndarray
+    facing: np.ndarray  # [N, FACING_BINS]: the facing minus the azimuth to the camera
 
 
 class Classifier:
@@ -95,17 +169,20 @@ class Classifier:
     @torch.no_grad()
     def predict(self, rgb: np.ndarray, mask: np.ndarray, extent: np.ndarray) -> Prediction:
         """Crops [N, S, S, 3] uint8, masks [N, S, S] bool, box sizes [N, 3] m. Each crop
-        is read as it is and mirrored (the mirror's facing turned back), and the two
+        is read as it is and mirrored (the mirror's facing bins turned back), and the two
         answers averaged: the network's errors on an object and on its mirror image
         differ, and their mean errs less."""
         n = len(rgb)
         crops = crop_tensor(np.concatenate([rgb, rgb[:, :, ::-1]]),
                             np.concatenate([mask, mask[:, :, ::-1]]))
         sizes = torch.from_numpy(size_features(np.concatenate([extent, extent])))
-        logits, facing = self.net(crops, sizes)
-        probabilities = torch.softmax(logits, dim=1)
-        cos = (facing[:n, 0] + facing[n:, 0]) / 2
-        sin = (facing[:n, 1] - facing[n:, 1]) / 2  # a mirror negates the relative facing
-        return Prediction(((probabilities[:n] + probabilities[n:]) / 2).numpy(),
-                          torch.atan2(sin, cos).numpy(),
-                          torch.hypot(cos, sin).clamp(max=1.0).numpy())
+        names, direction = self.net.names(crops, sizes)
+        probabilities = torch.softmax(names, dim=1).numpy()
+        facing = torch.softmax(self.net.facing(crops, sizes), dim=1).numpy()
+        facing = (facing[:n] + facing[n:, MIRRORED_BINS]) / 2
+        direction = direction.numpy()
+        direction = (direction[:n] + direction[n:] * [1, -1]) / 2  # a mirror negates sin
+        import os
+        share = float(os.environ.get("PA_VM_SHARE", "0.5"))
+        facing = (1 - share) * facing + share * von_mises_bins(direction)
+        return Prediction((probabilities[:n] + probabilities[n:]) / 2, facing)

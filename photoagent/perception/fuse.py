@@ -12,8 +12,9 @@ each view at the pixels whose depth lies on its voxels (what hides it is left ou
 crops are classified at the camera's full resolution, and the views vote, weighted by
 how much of the object each sees; a group they call no object (where the segmenter's
 labels spilled onto the support, often an object's shadow) is dropped. The facing of a
-kind with a front is the circular mean of each view's, turned from the camera's frame
-into the world's, weighted by how much each view sees and how sure it is. A kind the
+kind with a front is the world yaw likeliest under the mixture of the views' facing
+distributions, each turned from its camera's frame into the world's and weighted by how
+much of the object the view sees and how sure it is of the kind. A kind the
 instruction names but no object won goes to the object likeliest to be one, if it is
 plausibly one.
 
@@ -26,12 +27,12 @@ from typing import Any
 
 import numpy as np
 
-from photoagent.geometry import Intrinsics, backproject, facing_from_relative, project
+from photoagent.geometry import Intrinsics, azimuth_to_camera, backproject, project
 from photoagent.images import crop, crop_box
-from photoagent.perception.crop_classifier import CROP, Classifier
+from photoagent.perception.crop_classifier import CROP, Classifier, world_facing
 from photoagent.perception.detect import Object3D, View, touches_border
 from photoagent.perception.geometric import Discovery, support_below
-from photoagent.perception.learned import Segmentation, Segmenter, circular_mean, net_inputs
+from photoagent.perception.learned import Segmentation, Segmenter, net_inputs
 from photoagent.perception.lift import robust_box
 from photoagent.vocabulary import same_object
 
@@ -244,9 +245,8 @@ def _named(classifier: Classifier, members: np.ndarray, views: dict[int, View],
     label = classifier.classes[best - 1]
     facing = None
     if label in classifier.facing_classes:
-        yaws = np.array([facing_from_relative(float(r), box.center, views[i].T_world_cam)
-                         for r, i in zip(prediction.facing_rel, seen_in, strict=True)])
-        facing = circular_mean(yaws, w * prediction.probabilities[:, best]
-                               * prediction.facing_certainty)
+        azimuths = np.array([azimuth_to_camera(box.center, views[i].T_world_cam)
+                             for i in seen_in])
+        facing = world_facing(prediction.facing, azimuths, w * prediction.probabilities[:, best])
     return Object3D(label, float(votes[best]), "learned", members, box, seen_in,
                     truncated=all(truncated), facing_yaw=facing), votes[1:]

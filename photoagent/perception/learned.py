@@ -20,7 +20,6 @@ background + `classes`.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -113,7 +112,7 @@ class Segmentation:
     probabilities: np.ndarray  # [C + 1, h, w]; channel 0 background, then Segmenter.classes
 
 
-MODEL = "SegNet+CropNet v2"  # model.json's `model`: the two networks this code reads
+MODEL = "SegNet+CropNet v3"  # model.json's `model`: the two networks this code reads
 
 
 def read_card(folder: Path, weights: str) -> tuple[dict, Path]:
@@ -150,8 +149,3 @@ class Segmenter:
         logits = self.net(torch.from_numpy(inputs)[None])
         return Segmentation(torch.softmax(logits[0], dim=0).numpy())
 
-
-def circular_mean(angles: np.ndarray, weights: np.ndarray) -> float:
-    """The weighted mean direction of angles (radians)."""
-    return math.atan2(float(np.sum(weights * np.sin(angles))),
-                      float(np.sum(weights * np.cos(angles))))
