@@ -60,6 +60,7 @@ from photoagent.sim.scene import (
     scene_names,
 )
 from photoagent.sim.synthetic import (
+    BY_NAME,
     FACING_KINDS,
     KIND_NAMES,
     LIBRARY,
@@ -86,6 +87,9 @@ def test_layouts_are_drawn_from_the_library_and_repeat_with_their_seed():
     labels = {o.label for s in drawn for o in s.objects}
     assert labels <= kinds and len(labels) > 0.8 * len(kinds)
     assert any(k.distractor and k.name in labels for k in LIBRARY)
+    stacked = [(s, o) for s in drawn for o in s.objects if o.rests_on]
+    assert stacked  # some things rest on others, as a bin on a cleaning robot
+    assert all(BY_NAME[o.rests_on].holds for _, o in stacked)
     scene_labels = {o.label for n in scene_names() for o in load_scene(n).objects}
     assert {k.name for k in LIBRARY if k.distractor}.isdisjoint(scene_labels)
 

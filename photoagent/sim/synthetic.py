@@ -50,6 +50,7 @@ class Kind:
     draw: Params  # ObjectSpec fields (asset or shape, params, scale, upright, front)
     large: bool = False  # stands on the floor of a room, not on a table
     distractor: bool = False  # in no scene file: the model learns to tell it apart
+    holds: bool = False  # has a top (or a floor inside) that small things rest on
 
 
 def _u(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -67,22 +68,25 @@ LIBRARY: tuple[Kind, ...] = (
     Kind("cup", lambda r: {"asset": "objects/mug.urdf", "scale": _u(r, 0.8, 1.3)}),
     Kind("duck", lambda r: {"asset": "duck_vhacd.urdf", "scale": _u(r, 0.8, 1.3),
                             "upright_rpy_deg": [90.0, 0.0, 0.0]}),
-    Kind("tray", lambda r: {"asset": "tray/traybox.urdf", "scale": _u(r, 0.3, 0.6)}),
+    Kind("tray", lambda r: {"asset": "tray/traybox.urdf", "scale": _u(r, 0.3, 0.6)},
+         holds=True),
     Kind("can", lambda r: {"shape": "can", "params": {"radius": _u(r, 0.025, 0.05),
                                                       "height": _u(r, 0.08, 0.16)}}),
     Kind("bucket", lambda r: {"shape": "can", "params": {"radius": _u(r, 0.08, 0.13),
                                                          "height": _u(r, 0.2, 0.32)}}),
     Kind("book", lambda r: {"shape": "book", "params": {"size": [_u(r, 0.12, 0.2),
                                                                  _u(r, 0.17, 0.27),
-                                                                 _u(r, 0.015, 0.05)]}}),
+                                                                 _u(r, 0.015, 0.05)]}},
+         holds=True),
     Kind("banana", lambda r: {"shape": "banana", "params": {"length": _u(r, 0.15, 0.22),
                                                             "bend_deg": _u(r, 40, 75)}}),
-    Kind("block", lambda r: {"shape": "block", "params": {"size": [_u(r, 0.04, 0.12)] * 3}}),
+    Kind("block", lambda r: {"shape": "block", "params": {"size": [_u(r, 0.04, 0.12)] * 3}},
+         holds=True),
     Kind("napkin", lambda r: {"shape": "block", "params": {
         "size": [_u(r, 0.14, 0.26), _u(r, 0.14, 0.26), _u(r, 0.002, 0.006)]}}),
     Kind("box", lambda r: {"shape": "open_box", "params": {
         "size": [_u(r, 0.16, 0.3), _u(r, 0.14, 0.24), _u(r, 0.08, 0.16)],
-        "wall": _u(r, 0.006, 0.012)}}),
+        "wall": _u(r, 0.006, 0.012)}}, holds=True),
     Kind("debris", lambda r: {"shape": "debris", "params": {
         "spread": _u(r, 0.08, 0.16), "count": int(r.integers(4, 8)),
         "seed": int(r.integers(1 << 16))}}),
@@ -97,13 +101,14 @@ LIBRARY: tuple[Kind, ...] = (
         "width": _u(r, 1.0, 1.6), "height": _u(r, 0.7, 1.0), "bottom": _u(r, 0.7, 0.9)}},
         large=True),
     Kind("cleaning robot", lambda r: {"shape": "cleaning_robot", "front_deg": 0.0, "params": {
-        "radius": _u(r, 0.14, 0.2), "height": _u(r, 0.06, 0.1)}}, large=True),
+        "radius": _u(r, 0.14, 0.2), "height": _u(r, 0.06, 0.1)}}, large=True, holds=True),
     Kind("robot dog", lambda r: {"asset": "laikago/laikago_toes_zup.urdf", "front_deg": 0.0,
-                                 "scale": _u(r, 0.85, 1.15)}, large=True),
+                                 "scale": _u(r, 0.85, 1.15)}, large=True, holds=True),
     Kind("crate", lambda r: {"shape": "block", "params": {"size": [_u(r, 0.28, 0.5)] * 3}},
-         large=True),
+         large=True, holds=True),
     Kind("pallet", lambda r: {"shape": "block", "params": {
-        "size": [_u(r, 0.7, 1.0), _u(r, 0.5, 0.7), _u(r, 0.1, 0.15)]}}, large=True),
+        "size": [_u(r, 0.7, 1.0), _u(r, 0.5, 0.7), _u(r, 0.1, 0.15)]}}, large=True,
+         holds=True),
     # Distractors: kinds of no scene file.
     Kind("ball", lambda r: {"asset": "soccerball.urdf", "scale": _u(r, 0.08, 0.16)},
          distractor=True),
@@ -113,6 +118,7 @@ LIBRARY: tuple[Kind, ...] = (
          distractor=True),
 )
 KIND_NAMES: tuple[str, ...] = tuple(k.name for k in LIBRARY)
+BY_NAME: dict[str, Kind] = {k.name: k for k in LIBRARY}
 FACING_KINDS: frozenset[str] = frozenset(
     k.name for k in LIBRARY if "front_deg" in k.draw(np.random.default_rng(0)))
 
@@ -127,7 +133,9 @@ def _color(rng: np.random.Generator) -> list[float]:
 
 def random_layout(rng: np.random.Generator, index: int) -> SceneSpec:
     """A table top with 3 to 8 small objects, or a room floor with 1 to 3 large ones and
-    up to 4 small ones beside them; random colours, lights and capture arc."""
+    up to 4 small ones beside them; a quarter of the small ones rest on an object that
+    holds things (a bin on a cleaning robot, a can on a crate), if there is one; random
+    colours, lights and capture arc."""
     small = [k for k in LIBRARY if not k.large]
     large = [k for k in LIBRARY if k.large]
     on_floor = rng.random() < 0.5
@@ -140,21 +148,31 @@ def random_layout(rng: np.random.Generator, index: int) -> SceneSpec:
     objects = []
     for kind in kinds:
         fields = kind.draw(rng)
-        room = 0.5 if kind.large else 0.09  # rough footprint radius (m)
-        for _ in range(30):  # rejection sampling for a free spot
-            xy = rng.uniform(-half + room, half - room) * (0.55 if on_floor else 0.9)
-            if all(np.linalg.norm(xy - p) > room + r for p, r in placed):
-                break
+        # a scene names what an object rests on by label: only the first of a label hosts
+        hosts = [o for i, o in enumerate(objects) if BY_NAME[o.label].holds
+                 and all(p.label != o.label for p in objects[:i])]
+        rests_on = None
+        if not kind.large and hosts and rng.random() < 0.25:
+            host = hosts[int(rng.integers(len(hosts)))]
+            rests_on = host.label
+            xy = np.array(host.position) + rng.uniform(-0.03, 0.03, 2)
         else:
-            continue
-        placed.append((xy, room))
+            room = 0.5 if kind.large else 0.09  # rough footprint radius (m)
+            for _ in range(30):  # rejection sampling for a free spot
+                xy = rng.uniform(-half + room, half - room) * (0.55 if on_floor else 0.9)
+                if all(np.linalg.norm(xy - p) > room + r for p, r in placed):
+                    break
+            else:
+                continue
+            placed.append((xy, room))
         # a third keep their own look (an asset's texture, a shape's own colours), as a
         # scene shows them when it names no colour; the rest get a random one
         own_look = rng.random() < 1 / 3 or fields.get("asset") in ("soccerball.urdf",
                                                                     "r2d2.urdf")
         color = None if own_look else _color(rng)
         objects.append(ObjectSpec(label=kind.name, position=xy.round(3).tolist(),
-                                  yaw_deg=_u(rng, -180, 180), color=color, **fields))
+                                  yaw_deg=_u(rng, -180, 180), color=color, rests_on=rests_on,
+                                  **fields))
     height = 0.0 if on_floor else _u(rng, 0.6, 0.8)
     support = SupportSpec(kind="floor" if on_floor else "table", height=height,
                           size=(2 * half).round(3).tolist(), color=_color(rng),
