@@ -60,6 +60,7 @@ from photoagent.sim.synthetic import (
 OUT_SIZE = (NET_SIZE[0] // OUT_STRIDE, NET_SIZE[1] // OUT_STRIDE)
 SEGMENTER_WIDTH = 24
 CLASSIFIER_WIDTH = 32
+FACING_LAYOUTS = 100_000  # the first index of the facing layouts
 
 
 @dataclass
@@ -85,7 +86,11 @@ def _layout(job: tuple[int, int, int, tuple[int, int]]) -> tuple[list, list[Samp
     intrinsics = Intrinsics.from_fov(*image_size, 42.0)
     rng = np.random.default_rng([seed, index])
     rows, crops = [], []
-    for f in frames(random_layout(rng, index), intrinsics, views, rng):
+    # facing layouts (FACING_LAYOUTS onward): the kinds with a front, half of the small
+    # things resting on what holds things
+    layout = (random_layout(rng, index, rest_share=0.5, fronted_only=True)
+              if index >= FACING_LAYOUTS else random_layout(rng, index))
+    for f in frames(layout, intrinsics, views, rng):
         rows.append((net_inputs(f.rgb, f.depth, f.T_world_cam, intrinsics,
                                 f.support_z + rng.normal(0, 0.01)).astype(np.float16),
                      at_cell_centres(f.labels, OUT_SIZE).astype(np.uint8)))
@@ -246,7 +251,7 @@ def evaluate_classifier(net: CropNet, data: Crops) -> dict[str, float]:
 
 def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
           segmenter_epochs: int = 10, classifier_epochs: int = 20, facing_epochs: int = 60,
-          val_share: float = 0.1,
+          facing_layouts: int = 400, val_share: float = 0.1,
           image_size: tuple[int, int] = (320, 240), workers: int = 2) -> dict:
     """Generate, train both networks, evaluate on the held-out layouts, write the weights
     and the card."""
@@ -256,6 +261,8 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
     split = int(round(layouts * (1 - val_share)))
     views_train, crops_train = generate(range(split), views, seed, image_size, workers)
     views_val, crops_val = generate(range(split, layouts), views, seed, image_size, workers)
+    _, crops_fronted = generate(range(FACING_LAYOUTS, FACING_LAYOUTS + facing_layouts), views,
+                                seed, image_size, workers)
     generated = time.perf_counter() - t0
     segmenter = SegNet(len(KIND_NAMES), SEGMENTER_WIDTH)
     # rare kinds count more, by the inverse square root of their share of the pixels
@@ -268,11 +275,19 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
     _fit(classifier.names, classifier_epochs, len(crops_train.label), 128,
          lambda i: _names_loss(classifier.names, _crop_batch(crops_train, i, rng)), rng,
          "train classifier")
-    # the facing trunk sees only the crops of kinds with a front, so more passes of them
-    fronted = np.flatnonzero(~np.isnan(crops_train.facing))
+    # the facing trunk sees only the crops of kinds with a front (of the naming layouts and
+    # of the facing layouts), so more passes of them; its own generators, so that it is
+    # the same whatever the other two networks consumed
+    facing_crops = Crops(*(np.concatenate([getattr(crops_train, f), getattr(crops_fronted, f)])
+                           for f in ("rgb", "mask", "size", "label", "facing")))
+    fronted = np.flatnonzero(~np.isnan(facing_crops.facing))
+    torch.manual_seed(seed + 1)
+    classifier.facing = FacingNet(CLASSIFIER_WIDTH)
+    facing_rng = np.random.default_rng(seed + 1)
     _fit(classifier.facing, facing_epochs, len(fronted), 128,
-         lambda i: _facing_loss(classifier.facing, _crop_batch(crops_train, fronted[i], rng)),
-         rng, "train facing")
+         lambda i: _facing_loss(classifier.facing, _crop_batch(facing_crops, fronted[i],
+                                                               facing_rng)),
+         facing_rng, "train facing")
     card = {
         "model": MODEL, "net_size": list(NET_SIZE), "crop": CROP,
         "classes": list(KIND_NAMES), "facing_classes": sorted(FACING_KINDS), "seed": seed,

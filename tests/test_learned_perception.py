@@ -295,7 +295,8 @@ def test_an_object_is_seen_only_where_nothing_hides_it():
 
 def test_training_writes_a_model_the_detector_loads(tmp_path):
     card = train(tmp_path / "model", seed=1, layouts=6, views=1, segmenter_epochs=1,
-                 classifier_epochs=1, image_size=(160, 120), workers=1)
+                 classifier_epochs=1, facing_epochs=1, facing_layouts=2,
+                 image_size=(160, 120), workers=1)
     assert card["data"]["scene_files_used"] == 0 and card["classes"] == list(KIND_NAMES)
     out = Segmenter.load(tmp_path / "model").segment(np.zeros((CHANNELS, 120, 160), np.float32))
     assert out.probabilities.shape == (len(KIND_NAMES) + 1, 60, 80)

@@ -131,7 +131,8 @@ def _color(rng: np.random.Generator) -> list[float]:
     return rng.uniform(0.05, 0.97, 3).round(3).tolist()
 
 
-def random_layout(rng: np.random.Generator, index: int) -> SceneSpec:
+def random_layout(rng: np.random.Generator, index: int, rest_share: float = 0.0,
+                  fronted_only: bool = False) -> SceneSpec:
     """A table top with 3 to 8 small objects, or a room floor with 1 to 3 large ones and
     up to 4 small ones beside them; a quarter of the small ones rest on an object that
     holds things (a bin on a cleaning robot, a can on a crate), if there is one; random
@@ -139,10 +140,15 @@ def random_layout(rng: np.random.Generator, index: int) -> SceneSpec:
     small = [k for k in LIBRARY if not k.large]
     large = [k for k in LIBRARY if k.large]
     on_floor = rng.random() < 0.5
-    kinds = ([large[i] for i in rng.integers(len(large), size=int(rng.integers(1, 4)))]
-             + [small[i] for i in rng.integers(len(small), size=int(rng.integers(0, 5)))]
-             if on_floor else
-             [small[i] for i in rng.integers(len(small), size=int(rng.integers(3, 9)))])
+    if fronted_only:  # the kinds with a front first, then things that may rest on them
+        first = [k for k in (large if on_floor else small) if k.name in FACING_KINDS]
+        kinds = ([first[i] for i in rng.integers(len(first), size=int(rng.integers(1, 3)))]
+                 + [small[i] for i in rng.integers(len(small), size=int(rng.integers(0, 4)))])
+    else:
+        kinds = ([large[i] for i in rng.integers(len(large), size=int(rng.integers(1, 4)))]
+                 + [small[i] for i in rng.integers(len(small), size=int(rng.integers(0, 5)))]
+                 if on_floor else
+                 [small[i] for i in rng.integers(len(small), size=int(rng.integers(3, 9)))])
     half = np.array([2.2, 2.2]) if on_floor else rng.uniform([0.45, 0.3], [0.7, 0.45])
     placed: list[tuple[np.ndarray, float]] = []
     objects = []
@@ -152,7 +158,7 @@ def random_layout(rng: np.random.Generator, index: int) -> SceneSpec:
         hosts = [o for i, o in enumerate(objects) if BY_NAME[o.label].holds
                  and all(p.label != o.label for p in objects[:i])]
         rests_on = None
-        if not kind.large and hosts and rng.random() < 0.25:
+        if rest_share and not kind.large and hosts and rng.random() < rest_share:
             host = hosts[int(rng.integers(len(hosts)))]
             rests_on = host.label
             xy = np.array(host.position) + rng.uniform(-0.03, 0.03, 2)
