@@ -296,7 +296,7 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
                  "train_views": len(views_train.labels),
                  "train_crops": len(crops_train.label),
                  "train_patches": int(np.sum(crops_train.label == 0)),
-                 "held_out_layouts": layouts - split,
+                 "held_out_layouts": layouts - split, "facing_layouts": facing_layouts,
                  "scene_files_used": 0},
         "segmenter": {"width": SEGMENTER_WIDTH, "epochs": segmenter_epochs,
                       "parameters": sum(p.numel() for p in segmenter.parameters()),
@@ -342,7 +342,9 @@ def model_card(card: dict) -> str:
         f"- Seed {card['seed']}; segmenter {seg['epochs']} epochs, {seg['parameters']} "
         f"parameters; classifier {cls['epochs']} epochs, its facing trunk "
         f"{cls['facing_epochs']} epochs of the {cls['facing_crops']} crops of kinds with a "
-        f"front, {cls['parameters']} parameters.",
+        f"front (with those of {data['facing_layouts']} facing layouts: the kinds with a "
+        "front, half the small things resting on what holds things), "
+        f"{cls['parameters']} parameters.",
         f"- Time on the 2-core CPU: {card['seconds']['total']:.0f} s "
         f"({card['seconds']['generate']:.0f} s of it rendering).",
         f"- Held-out layouts, segmenter, per object seen in a view "
@@ -368,9 +370,10 @@ def main() -> None:
     parser.add_argument("--segmenter-epochs", type=int, default=10)
     parser.add_argument("--classifier-epochs", type=int, default=20)
     parser.add_argument("--facing-epochs", type=int, default=60)
+    parser.add_argument("--facing-layouts", type=int, default=400)
     args = parser.parse_args()
     card = train(args.out, args.seed, args.layouts, args.views, args.segmenter_epochs,
-                 args.classifier_epochs, args.facing_epochs)
+                 args.classifier_epochs, args.facing_epochs, args.facing_layouts)
     print(json.dumps({k: card[k] for k in ("segmenter", "classifier", "seconds")}, indent=2))
 
 

@@ -34,7 +34,6 @@ from photoagent.perception.crop_classifier import (
     CropNet,
     Prediction,
     facing_target,
-    von_mises_bins,
     world_facing,
 )
 from photoagent.perception.detect import Object3D, View, discover_clusters
@@ -87,9 +86,13 @@ def test_layouts_are_drawn_from_the_library_and_repeat_with_their_seed():
     labels = {o.label for s in drawn for o in s.objects}
     assert labels <= kinds and len(labels) > 0.8 * len(kinds)
     assert any(k.distractor and k.name in labels for k in LIBRARY)
-    stacked = [(s, o) for s in drawn for o in s.objects if o.rests_on]
-    assert stacked  # some things rest on others, as a bin on a cleaning robot
-    assert all(BY_NAME[o.rests_on].holds for _, o in stacked)
+    assert not any(o.rests_on for s in drawn for o in s.objects)
+    # the facing layouts: the kinds with a front, and things resting on what holds things
+    fronted = [random_layout(np.random.default_rng([0, i]), i, rest_share=0.5,
+                             fronted_only=True) for i in range(40)]
+    assert all(s.objects[0].label in FACING_KINDS for s in fronted)
+    stacked = [o for s in fronted for o in s.objects if o.rests_on]
+    assert stacked and all(BY_NAME[o.rests_on].holds for o in stacked)
     scene_labels = {o.label for n in scene_names() for o in load_scene(n).objects}
     assert {k.name for k in LIBRARY if k.distractor}.isdisjoint(scene_labels)
 
@@ -147,13 +150,6 @@ def test_the_views_facing_distributions_agree_on_the_world_facing():
     # the weights decide between two views that disagree
     two = world_facing(facing[1:], azimuths[1:], np.array([1.0, 3.0]))
     assert abs(wrap_angle(two - true - math.pi)) < math.radians(5)
-
-
-def test_a_mean_direction_becomes_a_distribution_as_sure_as_its_length():
-    sure, unsure = von_mises_bins(np.array([[0.0, 0.9], [0.0, 0.2]]))
-    assert np.allclose([sure.sum(), unsure.sum()], 1)
-    assert sure.argmax() == unsure.argmax() == FACING_BINS // 4  # sin = 1: 90 degrees
-    assert sure.max() > 3 * unsure.max()
 
 
 def test_a_mirrored_crop_faces_the_other_way():

@@ -118,19 +118,6 @@ def facing_target(facing: Tensor) -> Tensor:
     return torch.softmax(logits / FACING_SPREAD**2, dim=1)
 
 
-def von_mises_bins(direction: np.ndarray) -> np.ndarray:
-    """[N, FACING_BINS] the von Mises distribution over the bins whose first moment is
-    `direction` [N, 2], an estimate of the mean (cos, sin) of the facing: its length R is
-    the mean resultant length, and the concentration follows from it (Fisher's
-    approximation of the inverse of A(kappa) = R)."""
-    r = np.clip(np.hypot(direction[:, 0], direction[:, 1]), 0.0, 0.95)
-    kappa = r * (2 - r**2) / (1 - r**2)
-    mean = np.arctan2(direction[:, 1], direction[:, 0])
-    logits = kappa[:, None] * np.cos(BIN_CENTRES[None] - mean[:, None])
-    density = np.exp(logits - logits.max(1, keepdims=True))
-    return density / density.sum(1, keepdims=True)
-
-
 def world_facing(facing: np.ndarray, azimuths: np.ndarray, weights: np.ndarray) -> float:
     """The world yaw (radians) likeliest under the views' facing distributions
     `facing` [V, FACING_BINS] (relative to each view's camera, whose azimuth from the
@@ -176,13 +163,8 @@ class Classifier:
         crops = crop_tensor(np.concatenate([rgb, rgb[:, :, ::-1]]),
                             np.concatenate([mask, mask[:, :, ::-1]]))
         sizes = torch.from_numpy(size_features(np.concatenate([extent, extent])))
-        names, direction = self.net.names(crops, sizes)
+        names, facing = self.net(crops, sizes)
         probabilities = torch.softmax(names, dim=1).numpy()
-        facing = torch.softmax(self.net.facing(crops, sizes), dim=1).numpy()
+        facing = torch.softmax(facing, dim=1).numpy()
         facing = (facing[:n] + facing[n:, MIRRORED_BINS]) / 2
-        direction = direction.numpy()
-        direction = (direction[:n] + direction[n:] * [1, -1]) / 2  # a mirror negates sin
-        import os
-        share = float(os.environ.get("PA_VM_SHARE", "0.5"))
-        facing = (1 - share) * facing + share * von_mises_bins(direction)
         return Prediction((probabilities[:n] + probabilities[n:]) / 2, facing)

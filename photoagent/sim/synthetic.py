@@ -134,9 +134,12 @@ def _color(rng: np.random.Generator) -> list[float]:
 def random_layout(rng: np.random.Generator, index: int, rest_share: float = 0.0,
                   fronted_only: bool = False) -> SceneSpec:
     """A table top with 3 to 8 small objects, or a room floor with 1 to 3 large ones and
-    up to 4 small ones beside them; a quarter of the small ones rest on an object that
-    holds things (a bin on a cleaning robot, a can on a crate), if there is one; random
-    colours, lights and capture arc."""
+    up to 4 small ones beside them; random colours, lights and capture arc.
+
+    `fronted_only`: a facing layout, 1 or 2 kinds with a front (on the floor, the large
+    ones) and up to 3 small things. `rest_share`: the share of the small things that rest
+    on an earlier object that holds things (a bin on a cleaning robot, a box on a robot
+    dog), where there is one."""
     small = [k for k in LIBRARY if not k.large]
     large = [k for k in LIBRARY if k.large]
     on_floor = rng.random() < 0.5
