@@ -69,8 +69,8 @@ def _features(width: int) -> nn.Sequential:
 
 class NameNet(nn.Module):
     """Names a crop. It also learns the facing's (cos, sin), a second task whose output
-    nothing reads: trained without it, naming did worse on the scene files (a person
-    called a shelf on 8 of 10 captures), at the same held-out accuracy."""
+    nothing reads: trained without it, naming did worse on the scene files (labels 89.1%
+    against 96.4%, a person called a shelf 8 times), at the same held-out accuracy."""
 
     def __init__(self, n_classes: int, width: int) -> None:
         super().__init__()
