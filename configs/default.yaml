@@ -29,8 +29,47 @@ robot:
   ik_restarts: 20
   ik_iterations: 60
   clearance_m: 0.01          # minimum distance to the scene and the base
+  planning_scene:            # the obstacles it knows: voxels of the world model's points
+    voxel_m: 0.03
+    min_points: 2            # fewer points in a voxel: noise, not an obstacle
+    floor_margin_m: 0.02     # points this near the floor are the floor (its own model)
+    footprint_height_m: 1.5  # the base keeps off floor cells under anything seen below this
+  motion:                    # joint-space planning (robots/trajectory.py: OMPL RRT-Connect)
+    timeout_s: 5.0
+    resolution: 0.005        # collision checks along each edge, share of the space's extent
+    dt_s: 0.01               # trajectory samples (each one checked, and followed)
+    speed_scale: 0.5         # of the limits below
+    joint_velocity: [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]   # Panda datasheet (rad/s)
+    joint_acceleration: [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]   # (rad/s^2)
+    base_velocity: [0.5, 0.5, 1.0]         # x, y (m/s), yaw (rad/s)
+    base_acceleration: [0.5, 0.5, 1.0]
+    base_margin_m: 0.5       # the base may leave the box of its start and goal by this
+  pose_errors:               # the sim robot's belief of its own pose vs the truth (sim/pose_errors.py)
+    enabled: true
+    hand_eye_m: [0.001, 0.002]     # camera off the calibrated mount: a length drawn in this range
+    hand_eye_deg: [0.2, 0.5]       # ... and a turn; fixed per run
+    encoder_sigma_deg: 0.01        # joint encoder noise at each reached configuration
+    odometry_m_per_m: 0.015        # base drift per metre driven (standard deviations)
+    odometry_deg_per_m: 1.0
 
 capture:
+  # The sim camera's errors (photoagent/sim/sensor.py): d435, a D435-class active-stereo
+  # RGB-D camera; ideal, the exact renders (an ablation).
+  sensor: d435
+  d435:
+    baseline_m: 0.05           # between the two imagers
+    disparity_noise_px: 0.08   # sigma_z = z^2 * this / (f * baseline)
+    min_depth_m: 0.28          # nearer: no depth
+    max_depth_m: 10.0
+    dark_below: 0.06           # grey level (0-1) under which the pattern is lost ...
+    dark_hole_share: 0.5       # ... on this share of the pixels
+    saturated_at: 250          # specular highlights (every channel this bright): no depth
+    jump_fraction: 0.05        # a depth jump of this share in a 3x3 window ...
+    flying_share: 0.5          # ... gives this share of its pixels a depth in between
+    exposure_sigma: 0.08       # per-frame log gain
+    white_balance_sigma: 0.02  # per-frame, per-channel log gain
+    colour_noise: 2.0          # per-pixel standard deviation (levels of 255)
+    intrinsics_error: 0.005    # calibration vs lens: share of f, and of the size for cx, cy
   views: 6                   # the paper uses 5-7 initial views
   arc_deg: 70.0              # azimuth span of the initialisation arc around the focus
   elevation_spread_deg: 10.0 # the arc rises and falls by this much, for parallax in height

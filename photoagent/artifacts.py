@@ -75,6 +75,10 @@ class ArmView(_Record):
     joints: Annotated[list[float], Field(min_length=1)]  # rad
     pos_err_m: float = Field(ge=0)  # IK: the camera's distance from the view asked for
     rot_err_deg: float = Field(ge=0)
+    # The base's planar lidar there: obstacle hits [x, y] world (m), placed with the base
+    # pose the robot believes.
+    base_scan: list[Annotated[list[float], Field(min_length=2, max_length=2)]] = Field(
+        default_factory=list)
 
 
 class CaptureArtifact(Artifact):

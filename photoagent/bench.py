@@ -179,25 +179,29 @@ def evaluate_run(run: Path, job: Job, defs: dict[str, Any], direct: Path | None 
         IntentArtifact,
         SolveArtifact,
     )
-    from photoagent.geometry import Intrinsics
     from photoagent.rundir import load_artifact
-    from photoagent.sim.evaluate import check, evaluate_pose
+    from photoagent.sim.evaluate import check, evaluate_pose, true_cameras
     from photoagent.sim.scene import load_scene
 
     capture = load_artifact(run, CaptureArtifact)
-    K = Intrinsics.from_json(capture.intrinsics.model_dump())
-    reference = np.array(capture.frames[capture.reference_view or 0].T_world_cam)
+    cameras = true_cameras(run, capture, json.loads((run / capture.truth).read_text()))
+    K = cameras.lens
+    reference = cameras.views[capture.reference_view or 0]
     scene = load_scene(capture.scene, capture.seed)
     intent = load_artifact(run, IntentArtifact)
-    poses = {"baseline": capture.frames[0].T_world_cam,
+    if load_artifact(run, ExecuteArtifact).T_reached is None or cameras.executed is None:
+        raise InputError(f"{run}: execute made no photo to judge")
+    # `solve` is the analytical pose as if executed perfectly; the others where the
+    # camera really was.
+    poses = {"baseline": cameras.views[0],
              "solve": load_artifact(run, SolveArtifact).T_star,
-             "solve+reflect": load_artifact(run, ExecuteArtifact).T_reached}
+             "solve+reflect": cameras.executed}
     steps = dict(STEPS)
     for method in DIRECT_METHODS if direct is not None else ():
         path = direct / f"{job.key}.{method}.json"
         if path.exists():
             result = json.loads(path.read_text())
-            poses[method], steps[method] = result["final_T_world_cam"], result["steps"]
+            poses[method], steps[method] = result["final_T_world_cam_true"], result["steps"]
     truth = {m: evaluate_pose(scene, np.array(T), K, reference)["objects"]
              for m, T in poses.items()}
     base = truth["baseline"]
@@ -400,7 +404,7 @@ def run_direct(run: Path, out_file: Path, reflection: bool, overrides: list[str]
     objects = [{"id": o.id, "label": o.label, "center_world": o.center_world,
                 "size": o.extent} for o in load_artifact(run, DetectionsArtifact).objects]
     points = read_points(run / "reconstruct/points.ply")
-    robot = open_robot("sim", config, sim_arm_start(capture))
+    robot = open_robot("sim", config, sim_arm_start(capture), run / "reconstruct/points.ply")
     limits = Limits.from_config(config["execute"]["safety"])
     lmm = LMM(config["lmm"], out_file.with_suffix("").with_name(out_file.stem + "-lmm"))
     with robot:
@@ -409,10 +413,10 @@ def run_direct(run: Path, out_file: Path, reflection: bool, overrides: list[str]
             lmm, spec.instruction or "", objects, robot,
             lambda T: execute(robot, check_motion(robot, T, limits, clearance)),
             read_rgb(run / capture.frames[-1].rgb), reflection)
-        final = robot.camera_pose()
+        final, really = robot.camera_pose(), robot.true_camera_pose()
     atomic_write_text(out_file, json.dumps({
         "reflection": reflection, "steps": sum(m.executed for m in moves),
-        "final_T_world_cam": final.tolist(),
+        "final_T_world_cam": final.tolist(), "final_T_world_cam_true": really.tolist(),
         "moves": [{"T_world_cam": m.T_world_cam.tolist(), "executed": m.executed,
                    "note": m.note} for m in moves]}, indent=1))
 

@@ -68,6 +68,50 @@ class CameraSection(_Section):
     vertical_fov_deg: Annotated[float, Field(gt=0, lt=180)]
 
 
+NonNegativeRange = Annotated[list[NonNegative], Field(min_length=2, max_length=2)]
+
+
+class PoseErrorsSection(_Section):
+    enabled: bool
+    hand_eye_m: NonNegativeRange
+    hand_eye_deg: NonNegativeRange
+    encoder_sigma_deg: NonNegative
+    odometry_m_per_m: NonNegative
+    odometry_deg_per_m: NonNegative
+
+    @model_validator(mode="after")
+    def _ordered(self) -> PoseErrorsSection:
+        for name in ("hand_eye_m", "hand_eye_deg"):
+            low, high = getattr(self, name)
+            if low > high:
+                raise ValueError(f"{name}: expected [low, high] with low <= high, got "
+                                 f"[{low}, {high}]")
+        return self
+
+
+class PlanningSceneSection(_Section):
+    voxel_m: Positive
+    min_points: PositiveInt
+    floor_margin_m: NonNegative
+    footprint_height_m: Positive
+
+
+Vec3Positive = Annotated[list[Positive], Field(min_length=3, max_length=3)]
+Vec7Positive = Annotated[list[Positive], Field(min_length=7, max_length=7)]
+
+
+class MotionSection(_Section):
+    timeout_s: Positive
+    resolution: OpenFraction
+    dt_s: Positive
+    speed_scale: Annotated[float, Field(gt=0, le=1)]
+    joint_velocity: Vec7Positive
+    joint_acceleration: Vec7Positive
+    base_velocity: Vec3Positive
+    base_acceleration: Vec3Positive
+    base_margin_m: NonNegative
+
+
 class RobotSection(_Section):
     base_height: Positive
     base_size: Annotated[list[Positive], Field(min_length=2, max_length=2)]
@@ -80,9 +124,30 @@ class RobotSection(_Section):
     ik_restarts: NonNegativeInt
     ik_iterations: PositiveInt
     clearance_m: NonNegative
+    planning_scene: PlanningSceneSection
+    motion: MotionSection
+    pose_errors: PoseErrorsSection
+
+
+class D435Section(_Section):
+    baseline_m: Positive
+    disparity_noise_px: NonNegative
+    min_depth_m: NonNegative
+    max_depth_m: Positive
+    dark_below: Fraction
+    dark_hole_share: Fraction
+    saturated_at: Annotated[int, Field(ge=0, le=256)]
+    jump_fraction: Positive
+    flying_share: Fraction
+    exposure_sigma: NonNegative
+    white_balance_sigma: NonNegative
+    colour_noise: NonNegative
+    intrinsics_error: Annotated[float, Field(ge=0, lt=0.2)]
 
 
 class CaptureSection(_Section):
+    sensor: Literal["d435", "ideal"]
+    d435: D435Section
     views: Annotated[int, Field(ge=2)]
     arc_deg: Annotated[float, Field(ge=0, le=360)]
     elevation_spread_deg: Annotated[float, Field(ge=0, le=45)]

@@ -100,7 +100,7 @@ def render_report(run_dir: Path) -> str:
              f"<p class=meta>{_e(str(run_dir))} &middot; "
              f"{_e(spec.get('scene') or spec.get('source') or 'no scene')}</p>",
              _photos(run_dir, execute, reflect), _detections(run_dir, a["detect"]),
-             _intent(intent), _reflection(run_dir, reflect), _execution(execute),
+             _intent(intent), _reflection(run_dir, reflect), _execution(run_dir, execute),
              _timings(a)]
     return _PAGE.format(title=_e(instruction or "PhotoAgent run"), body="\n".join(parts))
 
@@ -206,7 +206,7 @@ def _reflection(run_dir: Path, reflect: dict | None) -> str:
             + "</section>")
 
 
-def _execution(execute: dict | None) -> str:
+def _execution(run_dir: Path, execute: dict | None) -> str:
     if execute is None:
         return ""
     if execute["dry_run"]:
@@ -218,9 +218,15 @@ def _execution(execute: dict | None) -> str:
         f"<tr><td>{w['waypoint']}</td><td>{_e(_fmt(w['camera_m']))}</td>"
         f"<td>{_clearance(w['clearance_m'])}</td>"
         f"<td>{_e(w.get('validation', ''))}</td></tr>" for w in execute.get("waypoints", []))
+    planned = ""
+    if execute.get("trajectory"):
+        t = execute["trajectory"]
+        planned = (f"<p>{_e(t['planner'])}: {t['states']} states, {t['duration_s']:.2f} s "
+                   f"within the joint limits, {t['samples']} samples checked</p>"
+                   + _figure(run_dir, execute.get("path_figure"), "the planned path"))
     return (f"<section><h2>Execution ({_e(execute['driver'])} arm)</h2><p>{_e(outcome)}</p>"
-            "<table><tr><th>waypoint</th><th>camera (world, m)</th><th>clearance</th>"
-            f"<th>validation</th></tr>{rows}</table></section>")
+            f"{planned}<table><tr><th>waypoint</th><th>camera (world, m)</th>"
+            f"<th>clearance</th><th>validation</th></tr>{rows}</table></section>")
 
 
 def _clearance(metres: float | None) -> str:

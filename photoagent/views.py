@@ -86,12 +86,13 @@ def load_depth_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: C
 
 def sim_arm_start(capture: CaptureArtifact) -> SimStart | None:
     """Where the sim driver's arm starts (photoagent/robots/sim.py): the capture's scene,
-    and the base and joints of its last view; None when the capture is not simulated."""
+    the bases of its views (the last is where the arm is) and the joints of its last
+    view; None when the capture is not simulated."""
     from photoagent.robots.sim import SimStart
 
     if capture.source != "sim" or capture.scene is None or not capture.views:
         return None
-    last = capture.views[-1]
-    return SimStart(capture.scene, capture.seed,
-                    np.array([last.base[0], last.base[1], math.radians(last.base[2])]),
-                    np.array(last.joints))
+    bases = [np.array([v.base[0], v.base[1], math.radians(v.base[2])]) for v in capture.views]
+    scan = np.array([hit for v in capture.views for hit in v.base_scan]).reshape(-1, 2)
+    return SimStart(capture.scene, capture.seed, bases, np.array(capture.views[-1].joints),
+                    scan)

@@ -2,8 +2,10 @@
 `folder:DIR`, `realsense`, `opencv:N`.
 
 Writes capture.json, rgb/*.png and depth/*.png (uint16 millimetres, 0 where unknown). In
-sim runs the instance masks and the scene's ground truth go to truth/, which only
-evaluation and the explicit `sim` detector backend read.
+sim runs the frames are what the sensor model reports and the poses what the robot
+believes (photoagent/sim/sensor.py, pose_errors.py); the instance masks, the exact
+depth, the true camera poses and lens and the scene's ground truth go to truth/, which
+only evaluation and the explicit `sim` detector backend read.
 """
 
 from __future__ import annotations
@@ -83,11 +85,14 @@ def _capture_sim(scene_name: str, seed: int, conf: dict[str, Any], output_dir: P
         raise InputError(f"scene {scene.name}: no view of the capture arc is reachable ({reasons})")
     truth_dir = output_dir / "truth"
     (truth_dir / "instance").mkdir(parents=True)
+    (truth_dir / "depth").mkdir()
     for i, frame in enumerate(sim.frames):
         mask = (frame.render.instance + 1).astype(np.uint16)  # 0: support, floor, robot
         cv2.imwrite(str(truth_dir / "instance" / f"{i:04d}.png"), mask)
+        write_depth(truth_dir / "depth" / f"{i:04d}.png",
+                    np.where(np.isfinite(frame.render.depth), frame.render.depth, 0.0))
     (truth_dir / "scene.json").write_text(json.dumps(sim.truth, indent=2) + "\n")
-    frames = [CapturedFrame(f.render.rgb, f.render.depth, f.T_world_cam, f"view {i}")
+    frames = [CapturedFrame(f.sensed.rgb, f.sensed.depth, f.T_world_cam, f"view {i}")
               for i, f in enumerate(sim.frames)]
     captured = CapturedFrames(sim.intrinsics, frames, metric=True, skipped=sim.skipped)
     extra = {

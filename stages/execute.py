@@ -7,6 +7,7 @@ reached pose) and baseline.png (the first captured view, the baseline of Sec. IV
 
 from __future__ import annotations
 
+import json
 import shutil
 import time
 from pathlib import Path
@@ -33,6 +34,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
     from photoagent.robots import driver_name, open_robot
     from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
     from photoagent.robots.safety import rotation_deg as turned
+    from photoagent.robots.trajectory_figure import trajectory_figure
     from photoagent.sources import grab_photo
     from photoagent.views import sim_arm_start
     from photoagent.world.gaussians import read_points
@@ -51,7 +53,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
     points = read_points(points_file)
     shutil.copyfile(inputs.file(capture.frames[0].rgb), output_dir / "baseline.png")
 
-    robot = open_robot(name, conf, sim_start)
+    robot = open_robot(name, conf, sim_start, points_file)
     clearance = SceneClearance(points, robot.T_flange_cam, str(points_file))
     if robot.hardware and ec["camera"]:
         robot.grab = lambda: grab_photo(ec["camera"], conf)
@@ -72,6 +74,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
             return ExecuteArtifact(driver=name, dry_run=True, T_target=T_target.tolist(),
                                    **record, note="dry run: validated, nothing moved; "
                                    "add --yes to move the arm")
+        if motion.trajectory is not None:
+            record["trajectory"] = _trajectory_record(motion.trajectory)
+            write_rgb(output_dir / "path.png", trajectory_figure(
+                motion.trajectory, robot.planning_scene.centres()))
+            record["path_figure"] = f"{FOLDER}/path.png"
         t = time.perf_counter()
         execute(robot, motion)
         timing["move_s"] = time.perf_counter() - t
@@ -82,6 +89,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
         timing["photo_s"] = time.perf_counter() - t
         if name == "sim":
             record["base"] = robot.base().tolist()
+            (output_dir / "truth").mkdir()
+            (output_dir / "truth" / "pose.json").write_text(json.dumps(
+                {"T_world_cam": robot.true_camera_pose().tolist()}, indent=1) + "\n")
     if photo is not None:
         write_rgb(output_dir / "photo.png", photo)
     return ExecuteArtifact(
@@ -92,6 +102,14 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
         photo=None if photo is None else f"{FOLDER}/photo.png", **record)
 
 
+def _trajectory_record(trajectory: Any) -> dict[str, Any]:
+    """The planned path (its states and when each is passed) and how it was planned."""
+    return {"names": list(trajectory.names), "duration_s": round(trajectory.duration_s, 4),
+            "samples": len(trajectory.times), **trajectory.detail,
+            "path": np.round(trajectory.path, 5).tolist(),
+            "path_times_s": np.round(trajectory.times[trajectory.path_samples], 4).tolist()}
+
+
 STAGE = register(Stage(
     name="execute",
     summary="Check and send T* to the arm, take the photo: execute.json, photo.png.",
@@ -100,4 +118,5 @@ STAGE = register(Stage(
     main=main,
     config_sections=("robot", "camera", "capture", "arm"),
     switches=(("--yes", "execute.confirmed"),),
+    judge_only=("truth",),
 ))

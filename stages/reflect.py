@@ -74,7 +74,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
     t0 = time.perf_counter()
     sim_start = sim_arm_start(capture)
     arm = driver_name(conf["solve"]["arm"], sim_start is not None, "solve.arm")
-    with (open_robot(arm, conf, sim_start) if arm is not None
+    with (open_robot(arm, conf, sim_start, inputs.file(world.points)) if arm is not None
           else contextlib.nullcontext()) as robot:
         evaluate = WorldModelEvaluation(
             frame=frame, placement=(intent.g.u, intent.g.v), intrinsics=views.intrinsics,

@@ -59,7 +59,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     x_star, result, reach = x0, servo, {"checked": False, "arm": None,
                                         "reason": "no arm configured (solve.arm)"}
     if arm is not None:
-        with open_robot(arm, conf, sim_start) as robot:
+        with open_robot(arm, conf, sim_start, inputs.file(world.points)) as robot:
             tried = []
             for change, x in [("as solved", x0), *reachable_alternatives(
                     x0, sc["alternatives_rho_fraction"], sc["alternatives_phi_deg"],

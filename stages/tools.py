@@ -67,16 +67,16 @@ def render(
     pose: Annotated[Path, typer.Option(help="JSON with T_world_cam or T_star.")],
     out: Annotated[Path, typer.Option(help="PNG to write.")],
 ) -> None:
-    """Render the true scene at any camera pose, with the capture's intrinsics."""
+    """Render the true scene at any camera pose, through the camera's true lens."""
 
     def body() -> None:
         from photoagent.images import write_rgb
         from photoagent.sim.world import SimWorld
 
-        capture, truth = sim_truth(run)
+        _, truth = sim_truth(run)
         T = read_pose_file(pose)
         with SimWorld(true_scene(truth)) as world:
-            image = world.render(T, Intrinsics.from_json(capture.intrinsics.model_dump()))
+            image = world.render(T, Intrinsics.from_json(truth["intrinsics"]))
         out.parent.mkdir(parents=True, exist_ok=True)
         write_rgb(out, image.rgb)
         typer.echo(str(out))
@@ -123,20 +123,20 @@ def evaluate(
     """Evaluate a camera pose against the simulated scene's ground truth."""
 
     def body() -> None:
-        from photoagent.sim.evaluate import evaluate_pose
+        from photoagent.sim.evaluate import evaluate_pose, true_cameras
 
         capture, truth = sim_truth(run)
+        cameras = true_cameras(run, capture, truth)
         if pose is None:
-            executed = load_artifact(run, ExecuteArtifact)
-            if executed.T_reached is None:
+            load_artifact(run, ExecuteArtifact)
+            if cameras.executed is None:
                 raise InputError(f"{run / ExecuteArtifact.FILE}: a dry run has no reached pose")
-            T = np.array(executed.T_reached)
+            T = cameras.executed  # where the camera really was
         else:
-            T = read_pose_file(pose)
-        reference = np.array(capture.frames[capture.reference_view or 0].T_world_cam)
-        result = evaluate_pose(true_scene(truth), T,
-                               Intrinsics.from_json(capture.intrinsics.model_dump()),
-                               reference, _anchor_label(run))
+            T = read_pose_file(pose)  # as if the arm took it exactly
+        reference = cameras.views[capture.reference_view or 0]
+        result = evaluate_pose(true_scene(truth), T, cameras.lens, reference,
+                               _anchor_label(run))
         if as_json:
             typer.echo(json.dumps(result, indent=2))
             return

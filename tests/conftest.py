@@ -17,6 +17,10 @@ from stages.registry import get_stage, run_stage
 
 TINY_WORLD = ["reconstruct.max_side=80", "reconstruct.iterations=2",
               "reconstruct.densify.from=100"]
+# Exact sensing: the shared runs test each stage apart from what the sensor and the
+# robot's pose belief get wrong (tests/test_sensor.py and test_motion.py test those, and
+# `photoagent bench` measures the whole pipeline with them on).
+EXACT = ["capture.sensor=ideal", "robot.pose_errors.enabled=false"]
 # The simulator's labels, named explicitly (detections record oracle: true): the tests of
 # the stages after detect start from known objects, apart from what perception gets wrong.
 ORACLE = ["detect.backend=sim"]
@@ -27,7 +31,7 @@ def detected_run(run: Path, spec: RunSpec, overrides: list[str] = ()) -> Detecti
     the oracle."""
     save_run_spec(run, spec)
     oracle = ORACLE if spec.scene is not None else []
-    config = load_config(cli_overrides=TINY_WORLD + oracle + list(overrides))
+    config = load_config(cli_overrides=TINY_WORLD + EXACT + oracle + list(overrides))
     for stage in ("capture", "reconstruct", "detect"):
         run_stage(get_stage(stage), run, config)
     return load_artifact(run, DetectionsArtifact)

@@ -100,13 +100,18 @@ def test_an_edited_scene_file_makes_the_capture_stale(tmp_path):
 
 def test_sim_render_and_eval_tools(teddy, tmp_path):
     run, art = teddy
+    truth = json.loads((run / "capture/truth/scene.json").read_text())
     pose = tmp_path / "pose.json"
-    pose.write_text(json.dumps({"T_star": art.frames[1].T_world_cam}))
+    pose.write_text(json.dumps({"T_star": truth["cameras"][1]["T_world_cam"]}))
     out = tmp_path / "render.png"
     result = runner.invoke(app, ["sim", "render", str(run), "--pose", str(pose), "--out", str(out)])
     assert result.exit_code == 0, result.output
-    captured = read_rgb(run / art.frames[1].rgb).astype(int)
-    assert np.abs(read_rgb(out).astype(int) - captured).mean() < 3  # same scene, same pose
+    captured = read_rgb(run / art.frames[1].rgb).astype(float)
+    rendered = read_rgb(out).astype(float)
+    # Same scene, same true pose and lens: what is left is the sensor's exposure, white
+    # balance and noise.
+    gain = captured.mean(axis=(0, 1)) / rendered.mean(axis=(0, 1))
+    assert np.abs(rendered * gain - captured).mean() < 4
     result = runner.invoke(app, ["eval", str(run), "--pose", str(pose), "--json"])
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)

@@ -77,7 +77,7 @@ def sim_arm(run):
     capture = load_artifact(run, CaptureArtifact)
     points = read_points(run / "reconstruct/points.ply")
     T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
-    return (open_robot("sim", config, sim_arm_start(capture)),
+    return (open_robot("sim", config, sim_arm_start(capture), run / "reconstruct/points.ply"),
             Limits.from_config(config["execute"]["safety"]),
             SceneClearance(points, T_flange_cam, "points.ply"))
 
@@ -86,14 +86,15 @@ def test_unreachable_and_colliding_poses_are_refused_before_any_motion(reflected
     robot, limits, clearance = sim_arm(reflected)
     teddy = np.array(json.loads((reflected / "parse-intent/intent.json").read_text())
                      ["anchor_point_world"])
-    beyond_reach = look_at(teddy + [0.3, 0.0, 1.2], teddy)  # 1.9 m up: the arm is shorter
+    beyond_reach = look_at(np.array([teddy[0] + 0.3, teddy[1], 1.98]), teddy)  # too high
     inside_teddy = look_at(teddy + [0.01, 0.0, 0.0], teddy)
-    under_table = look_at(teddy + [0.25, 0.0, -0.3], teddy)  # the arm would pass the top
+    # The camera in the table's top (0.7 m), which the world model's points hold.
+    in_table_top = look_at(np.array([teddy[0] + 0.25, teddy[1], 0.69]), teddy)
     with robot:
         start, base = robot.camera_pose(), robot.base()
         for target, why in [(beyond_reach, "cannot take it"),
                             (inside_teddy, "from the scene's points"),
-                            (under_table, "cannot take it|from the scene's points")]:
+                            (in_table_top, "from the scene's points")]:
             with pytest.raises(Refused, match=why):
                 check_motion(robot, target, limits, clearance)
             assert np.allclose(robot.camera_pose(), start) and np.allclose(robot.base(), base)

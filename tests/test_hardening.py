@@ -128,7 +128,8 @@ def test_a_target_pose_that_is_not_finite_and_rigid_is_refused(run):
     scaled[:3, :3] *= 2
     nan = good.copy()
     nan[0, 3] = np.nan
-    with open_robot("sim", config, sim_arm_start(capture)) as robot:
+    with open_robot("sim", config, sim_arm_start(capture),
+                    run / "reconstruct/points.ply") as robot:
         before = robot.joints()
         limits = Limits.from_config(config["execute"]["safety"])
         clearance = SceneClearance(np.array([[5.0, 5.0, 5.0]]), robot.T_flange_cam, "test")

@@ -72,7 +72,7 @@ from photoagent.sim.synthetic import (
 from photoagent.training import train
 from photoagent.vocabulary import same_object
 from stages.registry import get_stage, run_stage
-from tests.conftest import TINY_WORLD
+from tests.conftest import EXACT, TINY_WORLD
 
 MODEL = Path(__file__).resolve().parent.parent / "data" / "models" / "perception"
 
@@ -351,7 +351,7 @@ def test_the_pipeline_runs_to_execute_with_the_truth_moved_away(scenes, tmp_path
     shutil.copytree(scenes["teddy_lab"], run)
     hidden = tmp_path / "truth-kept-by-the-judge"
     (run / "capture/truth").rename(hidden)
-    overrides = [arg for o in TINY_WORLD for arg in ("-o", o)]
+    overrides = [arg for o in TINY_WORLD + EXACT for arg in ("-o", o)]  # the same capture
     result = CliRunner().invoke(app, ["run", str(run), "--instruction",
                                       "Center the teddy bear.", *overrides])
     assert result.exit_code == 0, result.output

@@ -32,7 +32,9 @@ SMALL = ["reconstruct.max_side=160", "reconstruct.iterations=40",
 @pytest.fixture(scope="module")
 def world(tmp_path_factory) -> Path:
     run = tmp_path_factory.mktemp("runs") / "t"
-    assert runner.invoke(app, ["capture", str(run), "--scene", "teddy_lab"]).exit_code == 0
+    # Exact colours: the held-out figure measures the model, not the sensor's exposure.
+    assert runner.invoke(app, ["capture", str(run), "--scene", "teddy_lab",
+                               "-o", "capture.sensor=ideal"]).exit_code == 0
     args = ["reconstruct", str(run)] + [a for o in SMALL for a in ("-o", o)]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output

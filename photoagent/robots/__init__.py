@@ -4,6 +4,7 @@ simulated mobile Panda), `ur` (ur_rtde), `xarm` (xarm-python-sdk), `rosbridge`
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -38,18 +39,27 @@ def driver_name(choice: str, simulated: bool, key: str) -> str | None:
     return choice
 
 
-def open_robot(name: str, config: dict[str, Any], sim_start: SimStart | None) -> Robot:
+def open_robot(name: str, config: dict[str, Any], sim_start: SimStart | None,
+               points_file: Path | None = None) -> Robot:
     """The driver `name`, configured (not yet connected). Hand-eye: `robot.camera_mount`;
     the arm's base in the world: `arm.base_in_world`; the driver's own section:
-    `arm.<name>`. The sim arm reads `robot` and `camera` and starts at `sim_start` (a sim
-    capture's, photoagent/views.py); the other drivers ignore it."""
+    `arm.<name>`. The sim arm reads `robot`, `camera` and `capture`, starts at
+    `sim_start` (a sim capture's, photoagent/views.py) and plans around the world
+    model's points in `points_file` (its planning scene); the other drivers ignore both."""
     T_flange_cam = transform_from_config(config["robot"]["camera_mount"])
     if name == "sim":
+        from photoagent.robots.planning_scene import PlanningScene
         from photoagent.robots.sim import SimRobot
+        from photoagent.world.gaussians import read_points
 
         if sim_start is None:
             raise InputError("the sim driver needs a simulated capture to start from")
-        return SimRobot(config, T_flange_cam, np.eye(4), sim_start)
+        if points_file is None:
+            raise InputError("the sim driver needs the world model's points "
+                             "(reconstruct/points.ply) for its planning scene")
+        scene = PlanningScene.from_points(read_points(points_file),
+                                          config["robot"]["planning_scene"], str(points_file))
+        return SimRobot(config, T_flange_cam, np.eye(4), sim_start, scene)
     T_world_base = transform_from_config(config["arm"]["base_in_world"])
     return DRIVERS[name](config["arm"][name], T_flange_cam, T_world_base)
 

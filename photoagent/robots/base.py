@@ -5,7 +5,9 @@ the rest of PhotoAgent and convert to their arm's flange pose, units and angle
 convention at their own boundary (photoagent/handeye.py).
 
 Drivers never check safety themselves: `photoagent/robots/safety.py` validates every
-waypoint of a motion before the first one is sent, and stops the arm on Ctrl-C.
+waypoint of a motion before the first one is sent, and stops the arm on Ctrl-C. A driver
+that plans its own joint-space motion (`plans_motion`, the sim arm) gives safety.py the
+whole timed trajectory to check before it follows it.
 """
 
 from __future__ import annotations
@@ -13,11 +15,14 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from photoagent.errors import PhotoAgentError
+
+if TYPE_CHECKING:
+    from photoagent.robots.trajectory import Trajectory
 
 
 class RobotError(PhotoAgentError):
@@ -44,6 +49,7 @@ class Robot(ABC):
 
     name: ClassVar[str]
     hardware: ClassVar[bool]  # a real arm: dry run unless the user says --yes
+    plans_motion: ClassVar[bool] = False  # plans joint trajectories (plan, follow)
 
     def __init__(self, conf: dict[str, Any], T_flange_cam: np.ndarray,
                  T_world_base: np.ndarray,
@@ -73,6 +79,17 @@ class Robot(ABC):
     @abstractmethod
     def move_to(self, T_world_cam: np.ndarray) -> None:
         """Move (blocking) to a pose `validate` accepted. Call through safety.execute."""
+
+    def plan(self, T_world_cam: np.ndarray, allowed: Callable[[np.ndarray], bool]
+             ) -> Trajectory:
+        """A timed joint-space trajectory from now to a pose `validate` accepted, every
+        camera pose on it accepted by `allowed` (drivers with `plans_motion`)."""
+        raise RobotError(f"{self.name}: this driver moves along checked Cartesian waypoints; "
+                         "it does not plan joint trajectories")
+
+    def follow(self, trajectory: Trajectory) -> None:
+        """Follow a trajectory from `plan` (blocking). Call through safety.execute."""
+        raise RobotError(f"{self.name}: this driver does not follow joint trajectories")
 
     def capture(self) -> np.ndarray | None:
         """The photo [H, W, 3] uint8 RGB from where the camera is, None without a camera."""

@@ -1,11 +1,17 @@
-"""Safety in one place, for every driver: a motion to a camera pose is split into
-waypoints no longer than the maximum step (on a straight path, or up and over when that
-one fails), and every waypoint of the path is checked before the first one is sent: the
-camera centre inside the workspace box, the camera body clear of the scene's points
-(the world model's point cloud) by the minimum clearance, and the driver's own
-validation (reachability, joint limits, collisions). A refused motion says which check
-failed, where, and on which paths. Ctrl-C during a motion calls the driver's stop
-before it propagates.
+"""Safety in one place, for every driver. Every camera pose a motion passes through is
+checked before anything moves: the camera centre inside the workspace box, the camera
+body clear of the scene's points (the world model's point cloud) by the minimum
+clearance, and the driver's own validation (reachability, joint limits, collisions).
+
+- A driver that plans its own joint-space motion (`Robot.plans_motion`: the sim arm)
+  validates the target, plans with these checks as a constraint, and every sample of
+  the timed trajectory is checked again here before it is followed.
+- Other drivers (their controllers interpolate in Cartesian space) get the motion split
+  into waypoints no longer than the maximum step (on a straight path, or up and over
+  when that one fails), each checked and validated.
+
+A refused motion says which check failed, where, and on which paths. Ctrl-C during a
+motion calls the driver's stop before it propagates.
 
 No check is ever vacuous: a collision model without points, or with non-finite ones,
 and a target or start pose that is not a finite rigid transform are refused before any
@@ -22,6 +28,7 @@ import numpy as np
 from photoagent.errors import PhotoAgentError
 from photoagent.geometry import camera_center
 from photoagent.robots.base import Robot, Validation
+from photoagent.robots.trajectory import NoPath, Trajectory
 
 
 class Refused(PhotoAgentError):
@@ -49,12 +56,14 @@ class Limits:
 @dataclass
 class Motion:
     """A checked motion: the waypoints (T_world_cam [4, 4], the last is the target) and
-    what each check found."""
+    what each check found; for a planning driver, the trajectory (its waypoints are the
+    camera poses of the planned path's states)."""
 
     start: np.ndarray
     waypoints: list[np.ndarray]
     checks: list[dict[str, Any]]
     validations: list[Validation]
+    trajectory: Trajectory | None = None
 
 
 def rotation_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
@@ -129,11 +138,12 @@ class SceneClearance:
 
 def check_motion(robot: Robot, T_target: np.ndarray, limits: Limits,
                  clearance: SceneClearance) -> Motion:
-    """Every waypoint from where the camera is now to T_target, checked; Refused (and
-    nothing moved) when every path fails. Paths tried: the straight one, then up and
-    over (lift the camera, cross at that height, come down) for the lifts configured."""
+    """Every camera pose from where the camera is now to T_target, checked; Refused (and
+    nothing moved) when no motion passes."""
     T_target = require_pose(T_target, "the target camera pose")
     start = require_pose(robot.camera_pose(), f"the {robot.name} arm's current camera pose")
+    if robot.plans_motion:
+        return _check_trajectory(robot, start, T_target, limits, clearance)
     tried = []
     for lift in (0.0, *limits.lifts_m):
         path = _path(start, T_target, lift, limits)
@@ -144,6 +154,48 @@ def check_motion(robot: Robot, T_target: np.ndarray, limits: Limits,
             continue
         return Motion(start, path, checks, validations)
     raise Refused("motion refused before moving: " + "; ".join(tried))
+
+
+def _check_trajectory(robot: Robot, start: np.ndarray, T_target: np.ndarray, limits: Limits,
+                      clearance: SceneClearance) -> Motion:
+    """Validate the target, plan to it within the camera checks, check every sample."""
+    try:
+        _check_camera(T_target, "the target", limits, clearance)
+    except _Blocked as e:
+        raise Refused(f"motion refused before moving: {e}") from None
+    target = robot.validate(T_target)
+    if not target.ok:
+        raise Refused(f"motion refused before moving: the target: the {robot.name} arm "
+                      f"cannot take it: {target.reason}")
+
+    def allowed(T: np.ndarray) -> bool:
+        try:
+            _check_camera(T, "", limits, clearance)
+        except _Blocked:
+            return False
+        return True
+
+    try:
+        trajectory = robot.plan(T_target, allowed)
+    except NoPath as e:
+        raise Refused(f"motion refused before moving: no joint-space path: {e}") from None
+    assert trajectory.camera_poses is not None
+    poses = trajectory.camera_poses
+    checks = []
+    for i, T in enumerate(poses):
+        where = (f"trajectory sample {i + 1}/{len(poses)} (t = {trajectory.times[i]:.2f} s, "
+                 f"camera at {np.round(T[:3, 3], 3).tolist()} m)")
+        try:
+            checks.append(_check_camera(T, where, limits, clearance))
+        except _Blocked as e:
+            raise Refused(f"motion refused before moving: {e}") from None
+    states = trajectory.path_samples.tolist()
+    records = [{"waypoint": k + 1, "t_s": round(float(trajectory.times[i]), 3), **checks[i],
+                "valid": True, "validation": f"planned state {k + 1}/{len(states)}; "
+                f"{len(poses)} samples checked, clearance >= "
+                f"{min(c['clearance_m'] for c in checks):.3f} m"}
+               for k, i in enumerate(states)]
+    return Motion(start, [poses[i] for i in states], records, [target], trajectory)
 
 
 def _path(start: np.ndarray, target: np.ndarray, lift: float, limits: Limits
@@ -163,25 +215,31 @@ class _Blocked(Exception):
     """One path failed a check."""
 
 
+def _check_camera(T: np.ndarray, where: str, limits: Limits, clearance: SceneClearance
+                  ) -> dict[str, Any]:
+    """The workspace box and the camera body's clearance for one camera pose."""
+    c = camera_center(T)
+    inside = bool(np.all(c >= limits.workspace_min) and np.all(c <= limits.workspace_max))
+    distance, point = clearance.nearest(T)
+    if not inside:
+        raise _Blocked(f"{where} is outside the workspace box "
+                       f"{limits.workspace_min.tolist()} - {limits.workspace_max.tolist()} "
+                       "(execute.safety.workspace_min/max)")
+    if distance < limits.clearance_m:
+        raise _Blocked(f"{where} comes {100 * distance:.1f} cm from the scene's points (at "
+                       f"{np.round(point, 3).tolist()}); the clearance is "
+                       f"{100 * limits.clearance_m:.1f} cm (execute.safety.clearance_m)")
+    return {"camera_m": np.round(c, 4).tolist(), "in_workspace": inside,
+            "clearance_m": round(distance, 4)}
+
+
 def _check_path(robot: Robot, path: list[np.ndarray], limits: Limits,
                 clearance: SceneClearance) -> tuple[list[dict[str, Any]], list[Validation]]:
     checks, validations = [], []
     for i, T in enumerate(path):
         where = f"waypoint {i + 1}/{len(path)} (camera at {np.round(T[:3, 3], 3).tolist()} m)"
-        c = camera_center(T)
-        inside = bool(np.all(c >= limits.workspace_min) and np.all(c <= limits.workspace_max))
-        distance, point = clearance.nearest(T)
-        check = {"waypoint": i + 1, "camera_m": np.round(c, 4).tolist(), "in_workspace": inside,
-                 "clearance_m": round(distance, 4)}
+        check = {"waypoint": i + 1, **_check_camera(T, where, limits, clearance)}
         checks.append(check)
-        if not inside:
-            raise _Blocked(f"{where} is outside the workspace box "
-                           f"{limits.workspace_min.tolist()} - {limits.workspace_max.tolist()} "
-                           "(execute.safety.workspace_min/max)")
-        if distance < limits.clearance_m:
-            raise _Blocked(f"{where} comes {100 * distance:.1f} cm from the scene's points (at "
-                           f"{np.round(point, 3).tolist()}); the clearance is "
-                           f"{100 * limits.clearance_m:.1f} cm (execute.safety.clearance_m)")
         validation = robot.validate(T)
         check.update({"valid": validation.ok, "validation": validation.reason})
         validations.append(validation)
@@ -191,8 +249,12 @@ def _check_path(robot: Robot, path: list[np.ndarray], limits: Limits,
 
 
 def execute(robot: Robot, motion: Motion) -> None:
-    """Send the checked waypoints in order; Ctrl-C stops the arm, then propagates."""
+    """Follow the checked trajectory, or send the checked waypoints in order; Ctrl-C
+    stops the arm, then propagates."""
     try:
+        if motion.trajectory is not None:
+            robot.follow(motion.trajectory)
+            return
         for T in motion.waypoints:
             robot.move_to(T)
     except KeyboardInterrupt:

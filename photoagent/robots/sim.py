@@ -1,18 +1,45 @@
-"""The `sim` driver: the pybullet mobile Panda of the simulated world, where the capture
-left it (the last view's base and joints). Validation is whole-body IK with joint limits
-and self- and scene-collision checks; the photo is rendered from the reached camera pose
-by the true scene renderer."""
+"""The `sim` driver: the pybullet mobile Panda, where the capture left it (the last view's
+base and joints).
+
+It knows what a real robot knows. Validation is whole-body IK with joint limits and
+self-collision, and collision checks against its planning scene (built from the world
+model: photoagent/robots/planning_scene.py), in a pybullet client holding only the
+robot, the floor and that scene (`PlanningWorld`). Motions are planned in joint space
+(base x, y, yaw and the 7 joints) by RRT-Connect in the same client and timed within the
+Panda's limits (photoagent/robots/trajectory.py). Every pose it reports is its belief:
+forward kinematics of its encoder readings, with its calibrated mount, from the base its
+odometry reports.
+
+The true world (the scene's meshes, the pose errors of photoagent/sim/pose_errors.py,
+the true lens and sensor of photoagent/sim/sensor.py) is loaded only to move and to take
+the photo: the trajectory is followed there, a contact stops it (`Collided`), and the
+photo is rendered from where the camera really is.
+"""
 
 from __future__ import annotations
 
 import contextlib
-from dataclasses import dataclass
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from photoagent.robots import register
 from photoagent.robots.base import Robot, RobotError, Validation
+from photoagent.robots.planning_scene import PlanningScene, PlanningWorld
+from photoagent.robots.trajectory import Trajectory, plan_path, time_parametrise
+
+BASE_NAMES = ("base_x", "base_y", "base_yaw")
+JOINT_NAMES = tuple(f"panda_joint{j + 1}" for j in range(7))
+_EXECUTE_SALT = 1  # execute's encoder draws, apart from the capture's
+
+
+class Collided(RobotError):
+    """The arm touched the true scene while following its trajectory and stopped."""
+
+    exit_code = 7
 
 
 @dataclass(frozen=True)
@@ -20,39 +47,55 @@ class SimStart:
     """Where the simulated arm starts: in its scene, where the capture left it."""
 
     scene: str  # a scene name or YAML path (photoagent/sim/scene.py)
-    seed: int  # the scene variant
-    base: np.ndarray  # [3] the mobile base: x, y (m), yaw (rad), in the world frame
-    joints: np.ndarray  # [7] the arm joints (rad)
+    seed: int  # the scene variant, which also seeds the pose and sensor errors
+    bases: list[np.ndarray]  # [3] each: the believed base x, y (m), yaw (rad) of every
+    #                          captured view in order; the last is where the arm is
+    joints: np.ndarray  # [7] the encoders' reading at the last view (rad)
+    base_scan: np.ndarray  # [S, 2] world: the base lidar's hits at the captured views
 
 
 @register
 class SimRobot(Robot):
     name = "sim"
     hardware = False
+    plans_motion = True
 
     def __init__(self, config: dict[str, Any], T_flange_cam: np.ndarray,
-                 T_world_base: np.ndarray, start: SimStart) -> None:
+                 T_world_base: np.ndarray, start: SimStart,
+                 planning_scene: PlanningScene) -> None:
         super().__init__(config["robot"], T_flange_cam, T_world_base)
-        self.camera_conf = config["camera"]
+        self.config = config  # camera and capture (the lens, the sensor) for the photo
+        self.motion_conf = config["robot"]["motion"]
         self.start = start
+        self.planning_scene = planning_scene
         self._stack = contextlib.ExitStack()
         self._solutions: dict[bytes, Any] = {}  # IK of validated poses, by pose bytes
-        self.arm = None
+        self.arm = None  # the robot's model of itself, in its planning world
+        self._body = None  # the arm in the true world, loaded to move or photograph
+        self._moves = 0
 
     def connect(self) -> None:
+        from photoagent.sim.capture import start_base
+        from photoagent.sim.pose_errors import PoseErrors
         from photoagent.sim.robot import MobilePanda
         from photoagent.sim.scene import load_scene
-        from photoagent.sim.world import SimWorld
 
         start = self.start
-        self.world = self._stack.enter_context(SimWorld(load_scene(start.scene, start.seed)))
-        self.arm = MobilePanda(self.world, start.base.copy(), self.conf)
+        self.scene = load_scene(start.scene, start.seed)
+        self.planning_scene = self.planning_scene.with_scan(start.base_scan)
+        world = self._stack.enter_context(PlanningWorld(self.planning_scene))
+        self.arm = MobilePanda(world, start.bases[-1].copy(), self.conf)
         self.arm.set_configuration(self.arm.base, start.joints.copy())
         self.arm.joints = start.joints.copy()
+        self.errors = PoseErrors.from_config(self.conf["pose_errors"], start.seed)
+        self._driven = [start_base(self.scene), *start.bases]  # odometry replays these
+        for base in self._driven:  # where it stood is floor it knows
+            world.stood |= self.planning_scene.cells_under(self.arm.footprint(base))
+        self._true_joints = self.errors.true_joints(start.joints, len(start.bases) - 1)
 
     def disconnect(self) -> None:
         self._stack.close()
-        self.arm = None
+        self.arm = self._body = None
 
     def _connected(self):
         if self.arm is None:
@@ -63,29 +106,147 @@ class SimRobot(Robot):
         return self._connected().joints.copy()
 
     def base(self) -> np.ndarray:
-        """[3] the mobile base: x, y (m), yaw (rad)."""
+        """[3] the mobile base as the robot believes it: x, y (m), yaw (rad)."""
         return self._connected().base.copy()
 
     def camera_pose(self) -> np.ndarray:
         return self._connected().camera_pose(self._connected().joints)
 
+    def true_camera_pose(self) -> np.ndarray:
+        """T_world_cam [4, 4] where the camera really is (for the judge only)."""
+        from photoagent.sim.pose_errors import true_camera_pose
+
+        return true_camera_pose(self._connected(), self.errors, self._offset(),
+                                self._true_joints)
+
     def validate(self, T_world_cam: np.ndarray) -> Validation:
         ik = self._connected().solve(T_world_cam)
         if ik.reachable:
             self._solutions[np.asarray(T_world_cam, float).tobytes()] = ik
-        return Validation(ik.reachable, ik.reason or "whole-body IK, joint limits, collisions",
-                          ik.joints, ik.to_json())
+        return Validation(ik.reachable, ik.reason or "whole-body IK, joint limits, "
+                          "collisions with the planning scene", ik.joints, ik.to_json())
+
+    # ------------------------------------------------------------------ motion
+
+    def plan(self, T_world_cam: np.ndarray, allowed: Callable[[np.ndarray], bool]
+             ) -> Trajectory:
+        """Through configurations clear of the planning scene (NoPath when the planner
+        finds none in `robot.motion.timeout_s`)."""
+        arm = self._connected()
+        ik = self._solutions.get(np.asarray(T_world_cam, float).tobytes())
+        if ik is None:
+            ik = arm.solve(T_world_cam)
+            if not ik.reachable:
+                raise RobotError(f"sim: the target is not reachable: {ik.reason}")
+        start_base, start_joints = arm.base.copy(), arm.joints.copy()
+        goal_base = ik.base.copy()
+        goal_base[2] = start_base[2] + math.remainder(goal_base[2] - start_base[2], math.tau)
+        moves_base = bool(np.linalg.norm(goal_base - start_base) > 1e-9)
+        mc = self.motion_conf
+
+        def pose_of(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return (q[:3], q[3:]) if moves_base else (start_base, q)
+
+        def valid(q: np.ndarray) -> bool:
+            base, joints = pose_of(q)
+            arm.set_configuration(base, joints)
+            if moves_base and arm.platform_collides(base):
+                return False
+            return arm.collision(joints) is None and allowed(arm.camera_pose())
+
+        if moves_base:
+            reach = float(mc["base_margin_m"])
+            lo_xy = np.minimum(start_base[:2], goal_base[:2]) - reach
+            hi_xy = np.maximum(start_base[:2], goal_base[:2]) + reach
+            lower = np.concatenate([lo_xy, [min(start_base[2], goal_base[2]) - math.pi],
+                                    arm.lower])
+            upper = np.concatenate([hi_xy, [max(start_base[2], goal_base[2]) + math.pi],
+                                    arm.upper])
+            start, goal = (np.concatenate([start_base, start_joints]),
+                           np.concatenate([goal_base, ik.joints]))
+            names = BASE_NAMES + JOINT_NAMES
+            v_max = np.concatenate([mc["base_velocity"], mc["joint_velocity"]])
+            a_max = np.concatenate([mc["base_acceleration"], mc["joint_acceleration"]])
+        else:
+            lower, upper, start, goal = arm.lower, arm.upper, start_joints, ik.joints.copy()
+            names = JOINT_NAMES
+            v_max, a_max = np.array(mc["joint_velocity"]), np.array(mc["joint_acceleration"])
+        try:
+            path, detail = plan_path(start, goal, lower, upper, valid, mc["timeout_s"],
+                                     mc["resolution"], 1 + self.start.seed + self._moves)
+        finally:
+            arm.set_configuration(start_base, start_joints)
+        scale = float(mc["speed_scale"])
+        trajectory = time_parametrise(names, path, scale * v_max, scale * a_max, mc["dt_s"],
+                                      {**detail, "base_moves": moves_base})
+        poses = []
+        for q in trajectory.positions:
+            base, joints = pose_of(q)
+            arm.set_configuration(base, joints)
+            poses.append(arm.camera_pose())
+        arm.set_configuration(start_base, start_joints)
+        return replace(trajectory, camera_poses=np.array(poses))
+
+    def follow(self, trajectory: Trajectory) -> None:
+        """Follow the trajectory in the true world; a contact stops the arm there."""
+        from photoagent.sim.robot import MobilePanda
+        from photoagent.sim.world import SimWorld
+
+        arm = self._connected()
+        if self._body is None:
+            world = self._stack.enter_context(SimWorld(self.scene))
+            self._world = world
+            self._body = MobilePanda(world, arm.base.copy(), self.conf)
+        moves_base = trajectory.names[0] == BASE_NAMES[0]
+        start_base = arm.base.copy()
+        start_offset = self._offset()
+        end = trajectory.positions[-1]
+        end_base = end[:3] if moves_base else start_base
+        end_offset = (self.errors.base_offsets([*self._driven, end_base])[-1]
+                      if moves_base else start_offset)
+        travel = float(np.linalg.norm(end_base[:2] - start_base[:2]))
+        for t, q in zip(trajectory.times, trajectory.positions, strict=True):
+            base, joints = (q[:3], q[3:]) if moves_base else (start_base, q)
+            share = (float(np.linalg.norm(base[:2] - start_base[:2])) / travel
+                     if travel > 1e-9 else 1.0)
+            offset = start_offset + share * (end_offset - start_offset)
+            self._body.set_configuration(base + offset, joints)
+            contact = self._body.contact(joints)
+            if contact is not None:
+                arm.set_configuration(base, joints)
+                arm.base, arm.joints = base.copy(), joints.copy()
+                if moves_base:
+                    self._driven.append(base.copy())
+                raise Collided(f"sim: stopped at t = {t:.2f} s of {trajectory.duration_s:.2f} s "
+                               f"on contact with the true scene ({contact})")
+        self._moves += 1
+        arm.base, arm.joints = end_base.copy(), (end[3:] if moves_base else end).copy()
+        arm.set_configuration(arm.base, arm.joints)
+        if moves_base:
+            self._driven.append(end_base.copy())
+        self._true_joints = self.errors.true_joints(arm.joints, self._moves, _EXECUTE_SALT)
+        self._body.set_configuration(arm.base + self._offset(), self._true_joints)
 
     def move_to(self, T_world_cam: np.ndarray) -> None:
-        key = np.asarray(T_world_cam, float).tobytes()
-        ik = self._solutions.get(key) or self._connected().solve(T_world_cam)
-        self._connected().move_to(ik)  # refuses an unreachable solution itself
+        """Plan and follow a trajectory to a validated pose (safety.execute sends the
+        trajectory it checked instead)."""
+        self.follow(self.plan(T_world_cam, lambda T: True))
+
+    def _offset(self) -> np.ndarray:
+        return self.errors.base_offsets(self._driven)[-1]
 
     def capture(self) -> np.ndarray:
         from photoagent.sim.capture import camera_intrinsics
+        from photoagent.sim.sensor import sense, sensor_rng, true_intrinsics
 
-        K = camera_intrinsics(self.camera_conf)
-        return self.world.render(self.camera_pose(), K).rgb
+        if self._body is None:
+            raise RobotError("sim: the photo is taken after a motion (follow first)")
+        sensing = self.config["capture"]
+        K = camera_intrinsics(self.config["camera"])
+        lens = true_intrinsics(K, sensing, sensor_rng(self.start.seed))
+        render = self._world.render(self.true_camera_pose(), lens)
+        rng = np.random.default_rng([self.start.seed, 0xD435, 1 + self._moves])
+        return sense(render.rgb, render.depth, lens.fx, sensing, rng).rgb
 
     def stop(self) -> None:
-        """The simulated arm moves in one step: nothing is left in motion."""
+        """Each trajectory sample is applied in one step: nothing is left in motion."""

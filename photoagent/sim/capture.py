@@ -1,7 +1,10 @@
 """Capture in the simulated world: the initialisation arc of wrist-camera views around
 the scene's capture focus, each checked for reachability and collision and replaced by
-the nearest reachable alternative when needed; the frames are rendered from the poses
-the arm actually reached (forward kinematics)."""
+the nearest reachable alternative when needed. Each frame is rendered where the camera
+really is (the true base, joints and mount: photoagent/sim/pose_errors.py) through the
+true lens and passed through the sensor model (photoagent/sim/sensor.py); the frame
+carries the pose the robot believes (forward kinematics of its encoder readings with its
+calibration, from the base its odometry reports), the truth goes to `SimCapture.truth`."""
 
 from __future__ import annotations
 
@@ -12,21 +15,26 @@ from typing import Any
 import numpy as np
 
 from photoagent.geometry import Intrinsics, Spherical, spherical_to_look_at
+from photoagent.sim.pose_errors import PoseErrors, true_camera_pose
 from photoagent.sim.robot import MobilePanda
 from photoagent.sim.scene import SceneSpec, unique_labels
+from photoagent.sim.sensor import SensedFrame, sense, sensor_rng, true_intrinsics
 from photoagent.sim.world import Render, SimWorld
 
 
 @dataclass
 class SimFrame:
-    render: Render
-    T_world_cam: np.ndarray  # [4, 4] reached, from forward kinematics
+    render: Render  # exact, from the true pose through the true lens
+    sensed: SensedFrame  # what the camera reports
+    T_world_cam: np.ndarray  # [4, 4] believed: forward kinematics, calibrated mount
+    T_world_cam_true: np.ndarray  # [4, 4] where the camera was
     report: dict[str, Any]  # requested and used view, IK figures, replacement reason
 
 
 @dataclass
 class SimCapture:
-    intrinsics: Intrinsics
+    intrinsics: Intrinsics  # the calibration the robot holds
+    true_intrinsics: Intrinsics  # the lens the frames were rendered with
     frames: list[SimFrame] = field(default_factory=list)
     skipped: list[dict[str, Any]] = field(default_factory=list)  # no reachable alternative
     truth: dict[str, Any] = field(default_factory=dict)
@@ -84,11 +92,14 @@ def capture_sim(scene: SceneSpec, config: dict[str, Any], progress=None) -> SimC
     """Move the arm through the arc and take a photo at each reached pose."""
     conf = config["capture"]
     intrinsics = camera_intrinsics(config["camera"])
+    rng = sensor_rng(scene.seed)
+    lens = true_intrinsics(intrinsics, conf, rng)
+    errors = PoseErrors.from_config(config["robot"]["pose_errors"], scene.seed)
     focus = np.array(scene.capture.focus)
     with SimWorld(scene) as world:
-        x, y, yaw = scene.robot.base
-        robot = MobilePanda(world, np.array([x, y, math.radians(yaw)]), config["robot"])
-        result = SimCapture(intrinsics, truth=scene_truth(world, scene))
+        robot = MobilePanda(world, start_base(scene), config["robot"])
+        result = SimCapture(intrinsics, lens, truth=scene_truth(world, scene))
+        bases = [robot.base.copy()]  # believed, in the order driven (odometry replays it)
         for i, requested in enumerate(arc_views(scene, conf)):
             used, ik, tried = None, None, 0
             for candidate in [requested, *alternatives(requested, conf)]:
@@ -106,14 +117,36 @@ def capture_sim(scene: SceneSpec, config: dict[str, Any], progress=None) -> SimC
                 continue
             if used is not requested:
                 report["replaced_by"] = _describe(used)
-            T_reached = robot.move_to(ik)
+            T_believed = robot.move_to(ik)
+            bases.append(robot.base.copy())
+            offset = errors.base_offsets(bases)[-1]
+            T_true = true_camera_pose(robot, errors, offset,
+                                      errors.true_joints(ik.joints, len(result.frames)))
             report.update({"pos_err_m": ik.pos_err_m, "rot_err_deg": ik.rot_err_deg,
                            "base": ik.to_json()["base"], "base_moved": ik.base_moved,
                            "joints": ik.joints.tolist()})
-            result.frames.append(SimFrame(world.render(T_reached, intrinsics), T_reached, report))
+            report["base_scan"] = np.round(robot.base_scan(
+                robot.base + offset, robot.base, rng), 4).tolist()
+            render = world.render(T_true, lens)
+            sensed = sense(render.rgb, render.depth, lens.fx, conf, rng)
+            result.frames.append(SimFrame(render, sensed, T_believed, T_true, report))
             if progress:
                 progress()
+    result.truth.update({
+        "sensor": conf["sensor"], "intrinsics": lens.to_json(),
+        "pose_errors": errors.to_json(),
+        "cameras": [{"T_world_cam": f.T_world_cam_true.tolist(),
+                     "base_offset": [float(v) for v in offset]}
+                    for f, offset in zip(result.frames, errors.base_offsets(bases)[1:],
+                                         strict=True)],
+    })
     return result
+
+
+def start_base(scene: SceneSpec) -> np.ndarray:
+    """[3] where the robot was localised when the capture began: x, y (m), yaw (rad)."""
+    x, y, yaw = scene.robot.base
+    return np.array([x, y, math.radians(yaw)])
 
 
 def scene_truth(world: SimWorld, scene: SceneSpec) -> dict[str, Any]:

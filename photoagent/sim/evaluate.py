@@ -12,7 +12,10 @@ named criterion (tests and `photoagent bench` share it).
 from __future__ import annotations
 
 import itertools
+import json
 import math
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -164,3 +167,23 @@ def _silhouette_alone(world: SimWorld, index: int, T: np.ndarray, K: Intrinsics
     finally:
         for b, (pos, orn) in zip(others, saved, strict=True):
             pb.resetBasePositionAndOrientation(b, pos, orn, physicsClientId=c)
+
+
+@dataclass(frozen=True)
+class TrueCameras:
+    """Where a sim run's camera really was, for the judge (the agent's poses are its
+    belief: photoagent/sim/pose_errors.py): the lens, each captured view, and the
+    executed photo (None before execute or on a dry run)."""
+
+    lens: Intrinsics
+    views: list[np.ndarray]  # T_world_cam [4, 4] per captured frame
+    executed: np.ndarray | None
+
+
+def true_cameras(run: Path, capture: Any, truth: dict[str, Any]) -> TrueCameras:
+    """From the capture's truth/ (and execute's, when it ran) of the run in `run`."""
+    poses = [np.array(c["T_world_cam"]) for c in truth["cameras"]]
+    executed_file = run / "execute" / "truth" / "pose.json"
+    executed = (np.array(json.loads(executed_file.read_text())["T_world_cam"])
+                if executed_file.exists() else None)
+    return TrueCameras(Intrinsics.from_json(truth["intrinsics"]), poses, executed)

@@ -31,6 +31,7 @@ HAND_LINK = 8  # panda_hand: the flange frame the camera is mounted on
 FINGER_JOINTS = (9, 10)
 _SHOULDER_HEIGHT = 0.333  # panda joint 2 above the arm's base (m)
 _REACH = 0.95  # shoulder to camera, arm stretched, with the camera mount (m)
+LIDAR_HEIGHT, LIDAR_RANGE = 0.2, 6.0  # the base's planar lidar (m)
 # Link pairs that touch by construction (neighbours through the wrist's fixed links and
 # the gripper); everything else must keep clear.
 _ALLOWED_SELF = {(5, 7), (6, 8), (5, 8), (6, 9), (6, 10), (8, 9), (8, 10), (9, 10), (7, 9),
@@ -98,14 +99,18 @@ class MobilePanda:
             pb.resetJointState(self.arm, j, float(joints[j]), physicsClientId=c)
 
     def camera_pose(self, joints: np.ndarray | None = None) -> np.ndarray:
-        """T_world_cam by forward kinematics (sets the joints when given)."""
+        """T_world_cam by forward kinematics with the calibrated mount (sets the joints
+        when given)."""
+        return handeye.camera_pose(self.flange_pose(joints), self.T_flange_cam)
+
+    def flange_pose(self, joints: np.ndarray | None = None) -> np.ndarray:
+        """T_world_flange [4, 4] by forward kinematics (sets the joints when given)."""
         if joints is not None:
             for j in range(ARM_JOINTS):
                 self.pb.resetJointState(self.arm, j, float(joints[j]), physicsClientId=self.c)
         state = self.pb.getLinkState(self.arm, HAND_LINK, computeForwardKinematics=True,
                                      physicsClientId=self.c)
-        T_world_flange = se3(quat_wxyz_to_matrix(quat_xyzw_to_wxyz(state[5])), state[4])
-        return handeye.camera_pose(T_world_flange, self.T_flange_cam)
+        return se3(quat_wxyz_to_matrix(quat_xyzw_to_wxyz(state[5])), state[4])
 
     def move_to(self, result: IKResult) -> np.ndarray:
         """Apply a reachable solution; returns the reached T_world_cam."""
@@ -160,7 +165,7 @@ class MobilePanda:
                    ) -> IKResult:
         pb, c = self.pb, self.c
         self.set_configuration(base, self.joints)
-        if self._platform_collides():
+        if self.platform_collides(base):
             return self._result(False, self.joints, base, math.inf, math.inf,
                                 "the base would collide with the scene here")
         T_flange = handeye.flange_target(T_world_cam, self.T_flange_cam)
@@ -234,9 +239,41 @@ class MobilePanda:
         bodies = [b for o in self.world.objects for b in o.bodies]
         return bodies + self.world.support_bodies
 
-    def _platform_collides(self) -> bool:
+    def base_scan(self, true_base: np.ndarray, believed_base: np.ndarray,
+                  rng: np.random.Generator) -> np.ndarray:
+        """[S, 2] world: the hits of the base's planar lidar (at `LIDAR_HEIGHT`, 1 deg
+        apart, to `LIDAR_RANGE`, 1 cm noise) from where the base truly is, placed as the
+        robot would: from the base pose it believes."""
+        pb, c = self.pb, self.c
+        angles = np.radians(np.arange(360.0))
+        directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        clear = 0.5 * float(np.linalg.norm(self.conf["base_size"])) + 0.01  # off its body
+        starts = np.column_stack([true_base[:2] + clear * _rotate(directions, true_base[2]),
+                                  np.full(len(angles), LIDAR_HEIGHT)])
+        ends = np.column_stack([true_base[:2] + LIDAR_RANGE * _rotate(directions,
+                                                                       true_base[2]),
+                                np.full(len(angles), LIDAR_HEIGHT)])
+        hits = pb.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=c)
+        ranges = np.array([clear + h[2] * (LIDAR_RANGE - clear) for h in hits])
+        seen = np.array([h[0] >= 0 and h[0] not in (self.arm, self.platform) for h in hits])
+        ranges = ranges[seen] + 0.01 * rng.standard_normal(int(seen.sum()))
+        local = directions[seen] * ranges[:, None]
+        return believed_base[:2] + _rotate(local, believed_base[2])
+
+    def footprint(self, base: np.ndarray) -> np.ndarray:
+        """[4, 2] world: the corners of the base's footprint at `base` (x, y, yaw)."""
+        hx, hy = np.array(self.conf["base_size"]) / 2
+        c, s = math.cos(base[2]), math.sin(base[2])
+        local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+        return local @ np.array([[c, s], [-s, c]]) + np.asarray(base[:2])
+
+    def platform_collides(self, base: np.ndarray) -> bool:
+        """Whether the base at `base` (where the platform is set) hits the scene or
+        stands on floor the world's map blocks."""
         margin = self.conf["clearance_m"]
         floor = self.world.support_bodies[0]
+        if not self.world.base_allowed(self.footprint(base)):
+            return True
         for body in self._scene_bodies():
             if body == floor:
                 continue  # the base rests on the floor
@@ -270,11 +307,35 @@ class MobilePanda:
                 return f"collision: arm link {link} with the mobile base"
         return None
 
+    def contact(self, joints: np.ndarray) -> str | None:
+        """What the arm or its base touches in the world (distance zero), or None: the
+        physical check while moving, where `collision` is the planning check with its
+        clearance."""
+        pb, c = self.pb, self.c
+        self.camera_pose(joints)
+        floor = self.world.support_bodies[0]
+        for body in self._scene_bodies():
+            if body != floor and pb.getClosestPoints(self.platform, body, 0.0,
+                                                     physicsClientId=c):
+                return f"the mobile base touched {self._body_name(body)}"
+            for link in range(-1, pb.getNumJoints(self.arm, physicsClientId=c)):
+                if link <= 0 and body == floor:
+                    continue
+                if pb.getClosestPoints(self.arm, body, 0.0, linkIndexA=link,
+                                       physicsClientId=c):
+                    return f"arm link {link} touched {self._body_name(body)}"
+        return None
+
     def _body_name(self, body: int) -> str:
         for o in self.world.objects:
             if body in o.bodies:
                 return f"'{o.label}'"
         return "the support"
+
+
+def _rotate(xy: np.ndarray, yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return xy @ np.array([[c, s], [-s, c]])
 
 
 def pose_error(T: np.ndarray, T_target: np.ndarray) -> np.ndarray:

@@ -67,6 +67,10 @@ class SimWorld:
         for body, index in self._body_to_object.items():
             self._instance_of_body[body] = index
 
+    def base_allowed(self, corners: np.ndarray) -> bool:
+        """In the true world the base may go anywhere; contacts are what stop it."""
+        return True
+
     def close(self) -> None:
         if self.client is not None:
             self.pb.disconnect(self.client)
@@ -247,3 +251,4 @@ def _scaled(part: Part, scale: float) -> Part:
         size = (size[0] * scale, size[1] * scale)
     return Part(part.geom, size, tuple(p * scale for p in part.position), part.rgba,
                 part.quat_wxyz, part.mesh_file, part.collide)
+

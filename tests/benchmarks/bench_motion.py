@@ -1,0 +1,117 @@
+"""Motion benchmark: random camera targets around the 11 scenes, each planned by the sim
+arm in its own knowledge and followed in the true world.
+
+Per scene: the default sim capture (sensor and pose errors on); the robot's planning
+scene is its capture's depth lifted with the poses it believes (what reconstruct's
+points.ply starts from). Targets are camera poses looking at the capture focus from
+random distances (0.2-2.5 m), azimuths and elevations (-20 to 85 deg), so some are out of
+reach, some inside objects and some need the base to move. Each goes through the safety
+module (photoagent/robots/safety.py) as execute's does, from where the last one left
+the arm; a target is `reached`, `refused` (nothing moved) or a `collision` (a contact in
+the true world stopped the arm: the failure this benchmark exists to count).
+
+    python tests/benchmarks/bench_motion.py --targets 1000
+
+prints one JSON line: targets, reached, refused, collisions, seconds_median (one
+target's validation, planning and motion) and the refusals' reasons by kind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from collections import Counter
+
+import numpy as np
+
+from photoagent import handeye
+from photoagent.config import load_config
+from photoagent.geometry import Spherical, backproject, spherical_to_look_at
+from photoagent.progress import progress_bar
+from photoagent.robots.base import RobotError
+from photoagent.robots.planning_scene import PlanningScene
+from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion, execute
+from photoagent.robots.sim import Collided, SimRobot, SimStart
+from photoagent.sim.capture import capture_sim
+from photoagent.sim.scene import load_scene, scene_names
+
+
+def robot_knowledge(capture, stride: int = 4) -> np.ndarray:
+    """[N, 3] world: every `stride`-th pixel's sensed depth, lifted with the believed pose."""
+    points = []
+    for frame in capture.frames:
+        depth = frame.sensed.depth[::stride, ::stride]
+        v, u = np.nonzero(depth > 0)
+        uv = np.stack([u, v], axis=1) * stride
+        points.append(backproject(uv, depth[v, u], frame.T_world_cam, capture.intrinsics))
+    return np.concatenate(points)
+
+
+def random_target(focus: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    x = Spherical(rng.uniform(0.2, 2.5), rng.uniform(-math.pi, math.pi),
+                  math.radians(rng.uniform(-20, 85)))
+    return spherical_to_look_at(focus, x, 0.0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--targets", type=int, default=110)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    config = load_config()
+    names = scene_names()
+    per_scene = [args.targets // len(names) + (i < args.targets % len(names))
+                 for i in range(len(names))]
+    outcome: Counter[str] = Counter()
+    reasons: Counter[str] = Counter()
+    seconds = []
+    limits = Limits.from_config(config["execute"]["safety"])
+    T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
+    rng = np.random.default_rng(args.seed)
+    with progress_bar("targets", args.targets) as advance:
+        for name, count in zip(names, per_scene, strict=True):
+            if count == 0:
+                continue
+            scene = load_scene(name, args.seed)
+            capture = capture_sim(scene, config)
+            points = robot_knowledge(capture)
+            planning = PlanningScene.from_points(points, config["robot"]["planning_scene"],
+                                                 f"{name} capture")
+            clearance = SceneClearance(points, T_flange_cam, f"{name} capture")
+            views = [f.report for f in capture.frames]
+            start = SimStart(name, args.seed,
+                             [np.array([v["base"][0], v["base"][1], math.radians(v["base"][2])])
+                              for v in views], np.array(views[-1]["joints"]),
+                             np.array([h for v in views for h in v["base_scan"]]).reshape(-1, 2))
+            with SimRobot(config, T_flange_cam, np.eye(4), start, planning) as robot:
+                for _ in range(count):
+                    T = random_target(np.array(scene.capture.focus), rng)
+                    t = time.perf_counter()
+                    try:
+                        execute(robot, check_motion(robot, T, limits, clearance))
+                        outcome["reached"] += 1
+                    except Collided:
+                        outcome["collisions"] += 1
+                    except (Refused, RobotError) as e:
+                        outcome["refused"] += 1
+                        reasons[_kind(str(e))] += 1
+                    seconds.append(time.perf_counter() - t)
+                    advance()
+    print(json.dumps({"targets": args.targets, "reached": outcome["reached"],
+                      "refused": outcome["refused"], "collisions": outcome["collisions"],
+                      "seconds_median": round(float(np.median(seconds)), 3),
+                      "refused_because": dict(reasons.most_common())}))
+
+
+def _kind(reason: str) -> str:
+    for key in ("workspace", "scene's points", "no joint-space path", "unreachable",
+                "collision", "cannot take"):
+        if key in reason:
+            return key
+    return reason[:60]
+
+
+if __name__ == "__main__":
+    main()

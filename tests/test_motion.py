@@ -1,0 +1,110 @@
+"""Motion as the robot knows it: the planning scene from the world model's points, joint
+paths from RRT-Connect timed within the limits, and the sim arm that plans in its own
+knowledge and moves in the true world, where a contact stops it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from photoagent import handeye
+from photoagent.artifacts import CaptureArtifact
+from photoagent.config import load_config
+from photoagent.geometry import look_at
+from photoagent.robots import open_robot
+from photoagent.robots.planning_scene import PlanningScene
+from photoagent.robots.sim import Collided, SimRobot
+from photoagent.robots.trajectory import NoPath, plan_path, time_parametrise
+from photoagent.rundir import load_artifact
+from photoagent.views import sim_arm_start
+
+CONF = load_config()["robot"]["planning_scene"]
+
+
+def test_the_timed_trajectory_keeps_to_the_limits_and_passes_every_waypoint():
+    path = np.array([[0.0, 0.0], [1.0, 0.2], [1.0, -0.5], [0.3, 0.0]])
+    v_max, a_max = np.array([0.5, 1.0]), np.array([1.0, 3.0])
+    traj = time_parametrise(("a", "b"), path, v_max, a_max, 0.001)
+    dt = np.diff(traj.times)[:, None]
+    velocity = np.diff(traj.positions, axis=0) / dt
+    acceleration = np.diff(velocity, axis=0) / dt[1:]
+    assert np.all(np.abs(velocity) <= v_max * 1.01)
+    assert np.all(np.abs(acceleration) <= a_max * 1.05)
+    assert np.allclose(traj.positions[traj.path_samples], path)
+    assert np.all(np.abs(velocity[[0, -1]]) < 0.02 * v_max)  # starts and ends at rest
+    # One coordinate at its limit sets the segment's time: not slower than it must be.
+    single = time_parametrise(("a",), np.array([[0.0], [4.0]]), np.array([0.5]),
+                              np.array([100.0]), 0.01)
+    assert single.duration_s == pytest.approx(1.5 * 4.0 / 0.5)
+
+
+def test_rrt_connect_goes_around_an_obstacle_and_refuses_a_colliding_goal():
+    def valid(q: np.ndarray) -> bool:
+        return not (abs(q[0]) < 0.2 and q[1] < 0.8)  # a wall open only at the top
+
+    lower, upper = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    path, detail = plan_path(np.array([-0.6, 0.0]), np.array([0.6, 0.0]), lower, upper,
+                             valid, 2.0, 0.002, seed=3)
+    assert detail["planner"] == "ompl RRTConnect" and np.allclose(path[[0, -1]],
+                                                                   [[-0.6, 0], [0.6, 0]])
+    dense = np.concatenate([np.linspace(a, b, 200) for a, b in zip(path[:-1], path[1:],
+                                                                  strict=True)])
+    assert all(valid(q) for q in dense) and dense[:, 1].max() >= 0.8
+    with pytest.raises(NoPath, match="goal"):
+        plan_path(np.array([-0.6, 0.0]), np.array([0.0, 0.0]), lower, upper, valid, 0.5,
+                  0.002, seed=3)
+
+
+def test_the_planning_scene_keeps_seen_obstacles_drops_strays_and_blocks_floor_under_them():
+    rng = np.random.default_rng(0)
+    top = np.column_stack([rng.uniform(-0.5, 0.5, 4000), rng.uniform(-0.3, 0.3, 4000),
+                           np.full(4000, 0.7)])  # a table top seen from above
+    xs = np.arange(-2, 2, 0.01)
+    floor = np.column_stack([np.repeat(xs, len(xs)), np.tile(xs, len(xs)),
+                             np.zeros(len(xs) ** 2)])  # seen all around
+    stray = np.array([[1.5, 1.5, 1.0]])
+    scene = PlanningScene.from_points(np.vstack([top, floor, stray]), CONF, "test")
+    centres = scene.centres()
+    assert np.all(np.abs(centres[:, 2] - 0.7) < 0.03)  # the top; the floor and stray gone
+    square = np.array([[0.2, 0.2], [-0.2, 0.2], [-0.2, -0.2], [0.2, -0.2]])
+    assert not scene.base_cells_free(square, set())  # under the table: never seen
+    assert scene.base_cells_free(square + [1.2, 0.0], set())
+    assert not scene.base_cells_free(square + [0.6, 0.0], set())  # its edge under the top
+    assert scene.base_cells_free(square, scene.cells_under(square))  # it stood there
+
+
+@pytest.fixture()
+def teddy_arm(scenes):
+    run = scenes["teddy_lab"]
+    config = load_config()
+    return run, config, sim_arm_start(load_artifact(run, CaptureArtifact))
+
+
+def test_the_sim_arm_plans_in_its_knowledge_and_reports_its_belief(teddy_arm):
+    run, config, start = teddy_arm
+    capture = load_artifact(run, CaptureArtifact)
+    target = np.array(capture.frames[0].T_world_cam)  # a view it took
+    with open_robot("sim", config, start, run / "reconstruct/points.ply") as robot:
+        assert robot.validate(target).ok
+        trajectory = robot.plan(target, lambda T: True)
+        assert trajectory.names[-1] == "panda_joint7" and trajectory.duration_s > 0.2
+        assert np.allclose(trajectory.camera_poses[-1], target, atol=2e-3)
+        robot.follow(trajectory)
+        believed, really = robot.camera_pose(), robot.true_camera_pose()
+        assert np.linalg.norm(believed[:3, 3] - target[:3, 3]) < 2e-3
+        assert 3e-4 < np.linalg.norm(really[:3, 3] - believed[:3, 3]) < 0.02
+        # Into the world model's points: refused by the planning scene.
+        inside = look_at(np.array([0.0, 0.0, 0.85]), np.array([0.0, 0.0, 0.0]))
+        assert not robot.validate(inside).ok
+
+
+def test_a_contact_in_the_true_world_stops_the_motion(teddy_arm):
+    run, config, start = teddy_arm
+    nothing = PlanningScene.from_points(np.array([[9.0, 9.0, 9.0]] * 3), CONF, "far away")
+    T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
+    # The camera into the table's top, which the planning scene does not hold.
+    into_table = look_at(np.array([0.5, 0.0, 0.68]), np.array([0.3, 0.0, 0.0]))
+    with SimRobot(config, T_flange_cam, np.eye(4), start, nothing) as robot:
+        assert robot.validate(into_table).ok
+        with pytest.raises(Collided, match="touched the support"):
+            robot.follow(robot.plan(into_table, lambda T: True))
