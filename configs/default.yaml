@@ -32,8 +32,11 @@ robot:
   planning_scene:            # the obstacles it knows: voxels of the world model's points
     voxel_m: 0.03
     min_points: 2            # fewer points in a voxel: noise, not an obstacle
-    floor_margin_m: 0.02     # points this near the floor are the floor (its own model)
-    footprint_height_m: 1.5  # the base keeps off floor cells under anything seen below this
+    floor_margin_m: 0.05     # points this near the floor are the floor (its own model; the
+                             # sensor puts floor points 2-3 cm off it at 3 m)
+    footprint_height_m: 0.6  # the base keeps off floor under anything seen below this (its
+                             # top is base_height 0.55: it may go under a table top; the
+                             # lidar sees the legs)
   motion:                    # joint-space planning (robots/trajectory.py: OMPL RRT-Connect)
     timeout_s: 5.0
     resolution: 0.005        # collision checks along each edge, share of the space's extent

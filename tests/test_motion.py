@@ -58,19 +58,22 @@ def test_rrt_connect_goes_around_an_obstacle_and_refuses_a_colliding_goal():
 def test_the_planning_scene_keeps_seen_obstacles_drops_strays_and_blocks_floor_under_them():
     rng = np.random.default_rng(0)
     top = np.column_stack([rng.uniform(-0.5, 0.5, 4000), rng.uniform(-0.3, 0.3, 4000),
-                           np.full(4000, 0.7)])  # a table top seen from above
+                           np.full(4000, 0.5)])  # a low table top seen from above
     xs = np.arange(-2, 2, 0.01)
     floor = np.column_stack([np.repeat(xs, len(xs)), np.tile(xs, len(xs)),
                              np.zeros(len(xs) ** 2)])  # seen all around
     stray = np.array([[1.5, 1.5, 1.0]])
     scene = PlanningScene.from_points(np.vstack([top, floor, stray]), CONF, "test")
     centres = scene.centres()
-    assert np.all(np.abs(centres[:, 2] - 0.7) < 0.03)  # the top; the floor and stray gone
+    assert np.all(np.abs(centres[:, 2] - 0.5) < 0.03)  # the top; the floor and stray gone
     square = np.array([[0.2, 0.2], [-0.2, 0.2], [-0.2, -0.2], [0.2, -0.2]])
     assert not scene.base_cells_free(square, set())  # under the table: never seen
     assert scene.base_cells_free(square + [1.2, 0.0], set())
     assert not scene.base_cells_free(square + [0.6, 0.0], set())  # its edge under the top
     assert scene.base_cells_free(square, scene.cells_under(square))  # it stood there
+    high = PlanningScene.from_points(top + [0, 0, 0.3], CONF, "a table top at 0.8 m")
+    assert high.base_cells_free(square, set())  # the base fits under it
+    assert not high.with_scan(np.array([[0.1, 0.1]])).base_cells_free(square, set())  # a leg
 
 
 @pytest.fixture()

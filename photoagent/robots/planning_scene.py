@@ -9,11 +9,12 @@ pybullet the occupied voxels become one static triangle mesh, so the arm's colli
 checks (photoagent/sim/robot.py) treat it as any other body.
 
 The mobile base gets a 2-D map, as a base's costmap: a floor cell is blocked under any
-occupied voxel lower than `footprint_height_m` (what is under a seen table top, its
-legs, was never seen), and under every hit of the base's planar lidar (`with_scan`: what
-it saw at 20 cm from each captured view's base pose), except where the robot itself
-stood. Floor neither saw is taken as free; an obstacle there is met at execute, where
-the true world stops the motion and the run fails.
+occupied voxel lower than `footprint_height_m` (a little above the base's top, so it
+may slide under a table's top), and under every hit of the base's planar lidar
+(`with_scan`: what it saw at 20 cm from each captured view's base pose, such as the
+legs of that table, which no camera view shows), except where the robot itself stood.
+Floor neither saw is taken as free; an obstacle there is met at execute, where the true
+world stops the motion and the run fails.
 """
 
 from __future__ import annotations
