@@ -32,8 +32,9 @@ robot:
   planning_scene:            # the obstacles it knows: voxels of the world model's points
     voxel_m: 0.03
     min_points: 2            # fewer points in a voxel: noise, not an obstacle
-    floor_margin_m: 0.05     # points this near the floor are the floor (its own model; the
-                             # sensor puts floor points 2-3 cm off it at 3 m)
+    floor_margin_m: 0.015    # points this near the floor are the floor (its own model) ...
+    floor_noise_sigmas: 3.0  # ... or nearer than this many times the depth noise there,
+    floor_tile_m: 0.25       # measured per tile from the points below the floor
     footprint_height_m: 0.6  # the base keeps off floor under anything seen below this (its
                              # top is base_height 0.55: it may go under a table top; the
                              # lidar sees the legs)
@@ -47,6 +48,7 @@ robot:
     base_velocity: [0.5, 0.5, 1.0]         # x, y (m/s), yaw (rad/s)
     base_acceleration: [0.5, 0.5, 1.0]
     base_margin_m: 0.5       # the base may leave the box of its start and goal by this
+    scan_every_m: 0.1        # the base lidar scans while driving: a blocked path stops it
   pose_errors:               # the sim robot's belief of its own pose vs the truth (sim/pose_errors.py)
     enabled: true
     hand_eye_m: [0.001, 0.002]     # camera off the calibrated mount: a length drawn in this range

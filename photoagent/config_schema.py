@@ -93,6 +93,8 @@ class PlanningSceneSection(_Section):
     voxel_m: Positive
     min_points: PositiveInt
     floor_margin_m: NonNegative
+    floor_noise_sigmas: NonNegative
+    floor_tile_m: Positive
     footprint_height_m: Positive
 
 
@@ -110,6 +112,7 @@ class MotionSection(_Section):
     base_velocity: Vec3Positive
     base_acceleration: Vec3Positive
     base_margin_m: NonNegative
+    scan_every_m: Positive
 
 
 class RobotSection(_Section):

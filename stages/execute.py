@@ -63,7 +63,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
     with robot:
         timing["connect_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        motion = check_motion(robot, T_target, Limits.from_config(ec["safety"]), clearance)
+        limits = Limits.from_config(ec["safety"])
+        motion = check_motion(robot, T_target, limits, clearance)
         timing["check_s"] = time.perf_counter() - t
         record: dict[str, Any] = {
             "start": motion.start.tolist(), "waypoints": motion.checks,
@@ -80,8 +81,13 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
                 motion.trajectory, robot.planning_scene.centres()))
             record["path_figure"] = f"{FOLDER}/path.png"
         t = time.perf_counter()
-        execute(robot, motion)
+        made = execute(robot, motion, lambda: check_motion(robot, T_target, limits, clearance))
         timing["move_s"] = time.perf_counter() - t
+        if len(made) > 1:  # the base lidar stopped a motion short: record what was followed
+            record["replanned"] = len(made) - 1
+            record["waypoints"] = [c for m in made for c in m.checks]
+            if made[-1].trajectory is not None:
+                record["trajectory"] = _trajectory_record(made[-1].trajectory)
         T_reached = robot.camera_pose()
         joints = robot.joints()
         t = time.perf_counter()

@@ -4,6 +4,8 @@ knowledge and moves in the true world, where a contact stops it."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -12,11 +14,14 @@ from photoagent.artifacts import CaptureArtifact
 from photoagent.config import load_config
 from photoagent.geometry import look_at
 from photoagent.robots import open_robot
+from photoagent.robots.base import PathBlocked
 from photoagent.robots.planning_scene import PlanningScene
+from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
 from photoagent.robots.sim import Collided, SimRobot
 from photoagent.robots.trajectory import NoPath, plan_path, time_parametrise
 from photoagent.rundir import load_artifact
 from photoagent.views import sim_arm_start
+from photoagent.world.gaussians import read_points
 
 CONF = load_config()["robot"]["planning_scene"]
 
@@ -111,3 +116,53 @@ def test_a_contact_in_the_true_world_stops_the_motion(teddy_arm):
         assert robot.validate(into_table).ok
         with pytest.raises(Collided, match="touched the support"):
             robot.follow(robot.plan(into_table, lambda T: True))
+
+
+def test_the_base_lidar_stops_a_drive_toward_what_the_robot_did_not_know(teddy_arm):
+    run, config, start = teddy_arm
+    blind = replace(start, base_scan=np.zeros((0, 2)))  # nothing scanned at capture
+    nothing = PlanningScene.from_points(np.array([[9.0, 9.0, 9.0]] * 3), CONF, "far away")
+    T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
+    with SimRobot(config, T_flange_cam, np.eye(4), blind, nothing) as robot:
+        here = np.concatenate([robot.base(), robot.joints()])
+        # Straight past the table's corner, whose leg no camera view saw.
+        there = here.copy()
+        there[:3] = [0.40, -0.74, here[2] + np.radians(30)]
+        names = tuple(f"q{i}" for i in range(10))
+        trajectory = time_parametrise(("base_x", *names[1:]), np.stack([here, there]),
+                                      np.full(10, 0.25), np.full(10, 0.5), 0.01)
+        with pytest.raises(PathBlocked, match="lidar saw the path blocked"):
+            robot.follow(trajectory)
+        assert robot._body.contact(robot.joints()) is None  # stopped clear
+
+
+class _Recorder(SimRobot):
+    """A sim arm whose first motion is stopped short by its lidar."""
+
+    def follow(self, trajectory):
+        self.followed = getattr(self, "followed", 0) + 1
+        if self.followed == 1:
+            raise PathBlocked("stopped short")
+
+
+def test_a_motion_stopped_short_is_planned_again_from_where_it_stopped(teddy_arm):
+    run, config, start = teddy_arm
+    capture = load_artifact(run, CaptureArtifact)
+    target = np.array(capture.frames[0].T_world_cam)
+    limits = Limits.from_config(config["execute"]["safety"])
+    points = read_points(run / "reconstruct/points.ply")
+    scene = PlanningScene.from_points(points, CONF, "points.ply")
+    T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
+    with _Recorder(config, T_flange_cam, np.eye(4), start, scene) as robot:
+        clearance = SceneClearance(points, T_flange_cam, "points.ply")
+        plans = []
+
+        def replan():
+            plans.append(check_motion(robot, target, limits, clearance))
+            return plans[-1]
+
+        made = execute(robot, replan(), replan)
+        assert len(made) == 2 and robot.followed == 2 and len(plans) == 2
+        robot.followed = 0
+        with pytest.raises(PathBlocked):
+            execute(robot, replan(), None)  # nothing to plan with: the stop is reported

@@ -31,6 +31,13 @@ class RobotError(PhotoAgentError):
     exit_code = 8
 
 
+class PathBlocked(RobotError):
+    """The driver's own sensors saw the rest of a motion's path blocked and stopped the
+    arm short of it, clear of everything: a new plan from there may go around."""
+
+    exit_code = 7
+
+
 @dataclass(frozen=True)
 class Validation:
     """Whether the arm can take a camera pose: reachable, within joint limits, clear of

@@ -3,16 +3,22 @@
 depth camera (an occupancy map), never from the simulator's meshes.
 
 The points are binned into cubic voxels; a voxel with at least `min_points` points is
-occupied (one stray point is noise, not an obstacle). Points within `floor_margin_m` of
-the floor are left out: the floor is part of the robot's own model, it stands on it. In
+occupied (one stray point is noise, not an obstacle). Points on the floor are left out:
+the floor is part of the robot's own model, it stands on it. How far above it a point
+is still floor depends on the depth noise there, which grows with the distance from the
+camera: in each `floor_tile_m` tile the noise is measured from the points that fell
+below the floor (only noise puts them there), and a point is floor up to
+`floor_noise_sigmas` of it above, never less than `floor_margin_m` (so a book lying
+near the cameras stays an obstacle while the noisy far floor does not). In
 pybullet the occupied voxels become one static triangle mesh, so the arm's collision
 checks (photoagent/sim/robot.py) treat it as any other body.
 
 The mobile base gets a 2-D map, as a base's costmap: a floor cell is blocked under any
 occupied voxel lower than `footprint_height_m` (a little above the base's top, so it
 may slide under a table's top), and under every hit of the base's planar lidar
-(`with_scan`: what it saw at 20 cm from each captured view's base pose, such as the
-legs of that table, which no camera view shows), except where the robot itself stood.
+and its floor-facing depth ring (`with_scan`: at each captured view's base pose and,
+while driving, every `robot.motion.scan_every_m`: the legs of that table, which no
+camera view shows, a book lying on the floor), except where the robot itself stood.
 Floor neither saw is taken as free; an obstacle there is met at execute, where the true
 world stops the motion and the run fails.
 """
@@ -51,7 +57,8 @@ class PlanningScene:
             raise InputError(f"{source}: the world model's points are not all finite; "
                              "rebuild it: `photoagent reconstruct RUN --force`")
         size = float(conf["voxel_m"])
-        on_floor = points[:, 2] <= floor_z + conf["floor_margin_m"]
+        on_floor = points[:, 2] <= floor_z + floor_margin(points[:, :2], points[:, 2] - floor_z,
+                                                         conf)
         keys, counts = np.unique(np.floor(points[~on_floor] / size).astype(np.int64), axis=0,
                                  return_counts=True)
         occupied = keys[counts >= conf["min_points"]]
@@ -103,6 +110,19 @@ class PlanningScene:
                                         flags=pb.GEOM_FORCE_CONCAVE_TRIMESH,
                                         physicsClientId=client)
         return pb.createMultiBody(0, shape, physicsClientId=client)
+
+
+def floor_margin(xy: np.ndarray, height: np.ndarray, conf: dict[str, Any]) -> np.ndarray:
+    """[N] how far above the floor each point [N, 2] (its `height` [N] above the floor)
+    still counts as floor, from the noise of its tile (see above)."""
+    tiles = np.floor(xy / conf["floor_tile_m"]).astype(np.int64)
+    _, tile = np.unique(tiles, axis=0, return_inverse=True)
+    tile = tile.reshape(-1)
+    below = height < 0
+    count = np.bincount(tile, weights=below.astype(float))
+    square = np.bincount(tile, weights=np.where(below, height**2, 0.0))
+    sigma = np.sqrt(square / np.maximum(count, 1.0))
+    return np.maximum(conf["floor_margin_m"], conf["floor_noise_sigmas"] * sigma)[tile]
 
 
 def _boxes(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

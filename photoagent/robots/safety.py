@@ -20,6 +20,7 @@ path is planned."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,7 +28,7 @@ import numpy as np
 
 from photoagent.errors import PhotoAgentError
 from photoagent.geometry import camera_center
-from photoagent.robots.base import Robot, Validation
+from photoagent.robots.base import PathBlocked, Robot, Validation
 from photoagent.robots.trajectory import NoPath, Trajectory
 
 
@@ -248,15 +249,27 @@ def _check_path(robot: Robot, path: list[np.ndarray], limits: Limits,
     return checks, validations
 
 
-def execute(robot: Robot, motion: Motion) -> None:
-    """Follow the checked trajectory, or send the checked waypoints in order; Ctrl-C
-    stops the arm, then propagates."""
+def execute(robot: Robot, motion: Motion, replan: Callable[[], Motion] | None = None,
+            attempts: int = 3) -> list[Motion]:
+    """Follow the checked trajectory, or send the checked waypoints in order. When the
+    driver stops short because its sensors saw the path blocked (PathBlocked), `replan`
+    checks a new motion from there, up to `attempts` motions in all. Returns the motions
+    made. Ctrl-C stops the arm, then propagates."""
+    made = []
     try:
-        if motion.trajectory is not None:
-            robot.follow(motion.trajectory)
-            return
-        for T in motion.waypoints:
-            robot.move_to(T)
+        while True:
+            made.append(motion)
+            try:
+                if motion.trajectory is not None:
+                    robot.follow(motion.trajectory)
+                else:
+                    for T in motion.waypoints:
+                        robot.move_to(T)
+                return made
+            except PathBlocked:
+                if replan is None or len(made) >= attempts:
+                    raise
+                motion = replan()
     except KeyboardInterrupt:
         robot.stop()
         raise

@@ -27,13 +27,14 @@ from typing import Any
 import numpy as np
 
 from photoagent.robots import register
-from photoagent.robots.base import Robot, RobotError, Validation
+from photoagent.robots.base import PathBlocked, Robot, RobotError, Validation
 from photoagent.robots.planning_scene import PlanningScene, PlanningWorld
 from photoagent.robots.trajectory import Trajectory, plan_path, time_parametrise
 
 BASE_NAMES = ("base_x", "base_y", "base_yaw")
 JOINT_NAMES = tuple(f"panda_joint{j + 1}" for j in range(7))
 _EXECUTE_SALT = 1  # execute's encoder draws, apart from the capture's
+_AHEAD_STRIDE = 5  # base poses ahead checked after a scan: every 5th sample (~1 cm apart)
 
 
 class Collided(RobotError):
@@ -73,6 +74,7 @@ class SimRobot(Robot):
         self.arm = None  # the robot's model of itself, in its planning world
         self._body = None  # the arm in the true world, loaded to move or photograph
         self._moves = 0
+        self._scans = 0
 
     def connect(self) -> None:
         from photoagent.sim.capture import start_base
@@ -188,7 +190,10 @@ class SimRobot(Robot):
         return replace(trajectory, camera_poses=np.array(poses))
 
     def follow(self, trajectory: Trajectory) -> None:
-        """Follow the trajectory in the true world; a contact stops the arm there."""
+        """Follow the trajectory in the true world. While the base moves, its lidar scans
+        every `robot.motion.scan_every_m`; when a scan shows the rest of the path
+        blocked, the arm stops there, clear (PathBlocked: plan again). A contact stops it
+        where it touched (Collided)."""
         from photoagent.sim.robot import MobilePanda
         from photoagent.sim.world import SimWorld
 
@@ -205,7 +210,8 @@ class SimRobot(Robot):
         end_offset = (self.errors.base_offsets([*self._driven, end_base])[-1]
                       if moves_base else start_offset)
         travel = float(np.linalg.norm(end_base[:2] - start_base[:2]))
-        for t, q in zip(trajectory.times, trajectory.positions, strict=True):
+        scanned_at = None
+        for i, (t, q) in enumerate(zip(trajectory.times, trajectory.positions, strict=True)):
             base, joints = (q[:3], q[3:]) if moves_base else (start_base, q)
             share = (float(np.linalg.norm(base[:2] - start_base[:2])) / travel
                      if travel > 1e-9 else 1.0)
@@ -213,12 +219,18 @@ class SimRobot(Robot):
             self._body.set_configuration(base + offset, joints)
             contact = self._body.contact(joints)
             if contact is not None:
-                arm.set_configuration(base, joints)
-                arm.base, arm.joints = base.copy(), joints.copy()
-                if moves_base:
-                    self._driven.append(base.copy())
+                self._stop_at(base, joints, moves_base)
                 raise Collided(f"sim: stopped at t = {t:.2f} s of {trajectory.duration_s:.2f} s "
                                f"on contact with the true scene ({contact})")
+            if moves_base and (scanned_at is None or np.linalg.norm(base[:2] - scanned_at)
+                               >= self.motion_conf["scan_every_m"]):
+                scanned_at = base[:2].copy()
+                blocked = self._scan_ahead(base, offset, trajectory.positions[i + 1:, :3])
+                if blocked is not None:
+                    self._stop_at(base, joints, moves_base)
+                    raise PathBlocked(f"sim: stopped at t = {t:.2f} s of "
+                                      f"{trajectory.duration_s:.2f} s: the base lidar saw the "
+                                      f"path blocked at {np.round(blocked[:2], 2).tolist()}")
         self._moves += 1
         arm.base, arm.joints = end_base.copy(), (end[3:] if moves_base else end).copy()
         arm.set_configuration(arm.base, arm.joints)
@@ -226,6 +238,31 @@ class SimRobot(Robot):
             self._driven.append(end_base.copy())
         self._true_joints = self.errors.true_joints(arm.joints, self._moves, _EXECUTE_SALT)
         self._body.set_configuration(arm.base + self._offset(), self._true_joints)
+
+    def _stop_at(self, base: np.ndarray, joints: np.ndarray, moved_base: bool) -> None:
+        """The arm stands here now (its belief: the commanded configuration)."""
+        arm = self._connected()
+        self._moves += 1
+        arm.base, arm.joints = base.copy(), joints.copy()
+        arm.set_configuration(arm.base, arm.joints)
+        if moved_base:
+            self._driven.append(base.copy())
+        self._true_joints = self.errors.true_joints(arm.joints, self._moves, _EXECUTE_SALT)
+
+    def _scan_ahead(self, base: np.ndarray, offset: np.ndarray, ahead: np.ndarray
+                    ) -> np.ndarray | None:
+        """Scan with the base lidar from here, add the hits to the planning scene, and
+        return the first base pose [3] of `ahead` [K, 3] that the map now blocks."""
+        rng = np.random.default_rng([self.start.seed, 0x11DA, self._moves, self._scans])
+        self._scans += 1
+        hits = self._body.base_scan(base + offset, base, rng)
+        self.planning_scene = self.planning_scene.with_scan(hits)
+        world = self._connected().world
+        world.planning_scene = self.planning_scene
+        for pose in ahead[::_AHEAD_STRIDE]:
+            if not world.base_allowed(self._connected().footprint(pose)):
+                return pose
+        return None
 
     def move_to(self, T_world_cam: np.ndarray) -> None:
         """Plan and follow a trajectory to a validated pose (safety.execute sends the

@@ -23,6 +23,8 @@ import numpy as np
 
 from photoagent.errors import PhotoAgentError
 
+_SEEDED: list[int] = []
+
 
 class NoPath(PhotoAgentError):
     """The planner found no collision-free path in its time."""
@@ -50,13 +52,16 @@ def plan_path(start: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.
               valid: Callable[[np.ndarray], bool], timeout_s: float, resolution: float,
               seed: int) -> tuple[np.ndarray, dict[str, Any]]:
     """[K, D] a collision-free path from `start` [D] to `goal` [D] inside the box
-    `lower`..`upper` [D]; NoPath when none is found in `timeout_s`."""
+    `lower`..`upper` [D]; NoPath when none is found in `timeout_s`. `seed` seeds OMPL's
+    generator at the process's first plan (a run's stage plans from a fresh process)."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
 
     ou.setLogLevel(ou.LOG_WARN)
-    ou.RNG.setSeed(seed)
+    if not _SEEDED:  # OMPL's generator is one per process and takes its seed once
+        ou.RNG.setSeed(seed)
+        _SEEDED.append(seed)
     dims = len(start)
     for name, q in (("start", start), ("goal", goal)):
         if not valid(q):

@@ -32,6 +32,7 @@ FINGER_JOINTS = (9, 10)
 _SHOULDER_HEIGHT = 0.333  # panda joint 2 above the arm's base (m)
 _REACH = 0.95  # shoulder to camera, arm stretched, with the camera mount (m)
 LIDAR_HEIGHT, LIDAR_RANGE = 0.2, 6.0  # the base's planar lidar (m)
+FLOOR_SCAN_HEIGHT, FLOOR_SCAN_RANGE, FLOOR_SCAN_MIN = 0.3, 1.5, 0.01  # its floor-facing ring
 # Link pairs that touch by construction (neighbours through the wrist's fixed links and
 # the gripper); everything else must keep clear.
 _ALLOWED_SELF = {(5, 7), (6, 8), (5, 8), (6, 9), (6, 10), (8, 9), (8, 10), (9, 10), (7, 9),
@@ -242,8 +243,8 @@ class MobilePanda:
     def base_scan(self, true_base: np.ndarray, believed_base: np.ndarray,
                   rng: np.random.Generator) -> np.ndarray:
         """[S, 2] world: the hits of the base's planar lidar (at `LIDAR_HEIGHT`, 1 deg
-        apart, to `LIDAR_RANGE`, 1 cm noise) from where the base truly is, placed as the
-        robot would: from the base pose it believes."""
+        apart, to `LIDAR_RANGE`, 1 cm noise) and of its floor-facing depth ring, from
+        where the base truly is, placed as the robot would: from the pose it believes."""
         pb, c = self.pb, self.c
         angles = np.radians(np.arange(360.0))
         directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
@@ -258,6 +259,32 @@ class MobilePanda:
         seen = np.array([h[0] >= 0 and h[0] not in (self.arm, self.platform) for h in hits])
         ranges = ranges[seen] + 0.01 * rng.standard_normal(int(seen.sum()))
         local = directions[seen] * ranges[:, None]
+        return np.concatenate([believed_base[:2] + _rotate(local, believed_base[2]),
+                               self._floor_scan(true_base, believed_base, clear, rng)])
+
+    def _floor_scan(self, true_base: np.ndarray, believed_base: np.ndarray, clear: float,
+                    rng: np.random.Generator) -> np.ndarray:
+        """[S, 2] world: what the base's floor-facing depth ring sees standing on the
+        floor (higher than `FLOOR_SCAN_MIN`) from FLOOR_SCAN_HEIGHT, every 5 deg around
+        and every 0.1 m from the base's edge to FLOOR_SCAN_RANGE: low things the planar
+        lidar passes over, such as a book lying on the floor."""
+        angles = np.radians(np.arange(0.0, 360.0, 5.0))
+        reach = np.arange(clear + 0.1, FLOOR_SCAN_RANGE + 1e-9, 0.1)
+        directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        world_dirs = _rotate(directions, true_base[2])
+        start_xy = true_base[:2] + clear * world_dirs
+        ends_xy = (true_base[:2] + world_dirs[:, None, :] * reach[None, :, None]).reshape(-1, 2)
+        starts = np.column_stack([np.repeat(start_xy, len(reach), axis=0),
+                                  np.full(len(ends_xy), FLOOR_SCAN_HEIGHT)])
+        ends = np.column_stack([ends_xy, np.full(len(ends_xy), -0.01)])
+        hits = self.pb.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=self.c)
+        floor = self.world.support_bodies[0]
+        found = [h[3][:2] for h in hits if h[0] >= 0 and h[0] not in (
+            self.arm, self.platform, floor) and h[3][2] > FLOOR_SCAN_MIN]
+        if not found:
+            return np.zeros((0, 2))
+        local_true = _rotate(np.array(found) - true_base[:2], -true_base[2])
+        local = local_true + 0.01 * rng.standard_normal(local_true.shape)
         return believed_base[:2] + _rotate(local, believed_base[2])
 
     def footprint(self, base: np.ndarray) -> np.ndarray:

@@ -12,8 +12,11 @@ the true world stopped the arm: the failure this benchmark exists to count).
 
     python tests/benchmarks/bench_motion.py --targets 1000
 
-prints one JSON line: targets, reached, refused, collisions, seconds_median (one
-target's validation, planning and motion) and the refusals' reasons by kind.
+prints one JSON line: targets, reached, replanned (motions the base lidar stopped short
+and a new plan finished), refused (before any motion), stopped (moved, stopped clear by
+the lidar, no new plan got through), collisions, seconds_median (one target's
+validation, planning and motion) and `why`: the refusals by kind, each collision's
+message.
 """
 
 from __future__ import annotations
@@ -21,8 +24,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing
 import time
 from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -30,7 +35,7 @@ from photoagent import handeye
 from photoagent.config import load_config
 from photoagent.geometry import Spherical, backproject, spherical_to_look_at
 from photoagent.progress import progress_bar
-from photoagent.robots.base import RobotError
+from photoagent.robots.base import PathBlocked, RobotError
 from photoagent.robots.planning_scene import PlanningScene
 from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion, execute
 from photoagent.robots.sim import Collided, SimRobot, SimStart
@@ -55,59 +60,82 @@ def random_target(focus: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return spherical_to_look_at(focus, x, 0.0)
 
 
+def run_scene(name: str, count: int, seed: int) -> tuple[Counter, Counter, list[float]]:
+    """Capture one scene and try `count` random targets around it, in order."""
+    config = load_config()
+    limits = Limits.from_config(config["execute"]["safety"])
+    T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
+    rng = np.random.default_rng([seed, scene_names().index(name)])
+    outcome: Counter[str] = Counter()
+    reasons: Counter[str] = Counter()
+    seconds: list[float] = []
+    scene = load_scene(name, seed)
+    capture = capture_sim(scene, config)
+    points = robot_knowledge(capture)
+    planning = PlanningScene.from_points(points, config["robot"]["planning_scene"],
+                                         f"{name} capture")
+    clearance = SceneClearance(points, T_flange_cam, f"{name} capture")
+    views = [f.report for f in capture.frames]
+    start = SimStart(name, seed, [np.array([v["base"][0], v["base"][1],
+                                            math.radians(v["base"][2])]) for v in views],
+                     np.array(views[-1]["joints"]),
+                     np.array([h for v in views for h in v["base_scan"]]).reshape(-1, 2))
+    with SimRobot(config, T_flange_cam, np.eye(4), start, planning) as robot:
+        for _ in range(count):
+            T = random_target(np.array(scene.capture.focus), rng)
+            t = time.perf_counter()
+            try:
+                def motion(T=T):
+                    return check_motion(robot, T, limits, clearance)
+
+                made = execute(robot, motion(), motion)
+                outcome["reached"] += 1
+                outcome["replanned"] += len(made) - 1
+            except Collided as e:
+                outcome["collisions"] += 1
+                reasons[f"collision in {name}: {e}"] += 1
+            except PathBlocked as e:  # moved, then stopped clear: no plan got through
+                outcome["stopped"] += 1
+                reasons[_kind(str(e))] += 1
+            except (Refused, RobotError) as e:
+                outcome["refused"] += 1
+                reasons[_kind(str(e))] += 1
+            seconds.append(time.perf_counter() - t)
+    return outcome, reasons, seconds
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--targets", type=int, default=110)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--jobs", type=int, default=2, help="scenes run side by side")
     args = parser.parse_args()
-    config = load_config()
     names = scene_names()
     per_scene = [args.targets // len(names) + (i < args.targets % len(names))
                  for i in range(len(names))]
     outcome: Counter[str] = Counter()
     reasons: Counter[str] = Counter()
-    seconds = []
-    limits = Limits.from_config(config["execute"]["safety"])
-    T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
-    rng = np.random.default_rng(args.seed)
-    with progress_bar("targets", args.targets) as advance:
-        for name, count in zip(names, per_scene, strict=True):
-            if count == 0:
-                continue
-            scene = load_scene(name, args.seed)
-            capture = capture_sim(scene, config)
-            points = robot_knowledge(capture)
-            planning = PlanningScene.from_points(points, config["robot"]["planning_scene"],
-                                                 f"{name} capture")
-            clearance = SceneClearance(points, T_flange_cam, f"{name} capture")
-            views = [f.report for f in capture.frames]
-            start = SimStart(name, args.seed,
-                             [np.array([v["base"][0], v["base"][1], math.radians(v["base"][2])])
-                              for v in views], np.array(views[-1]["joints"]),
-                             np.array([h for v in views for h in v["base_scan"]]).reshape(-1, 2))
-            with SimRobot(config, T_flange_cam, np.eye(4), start, planning) as robot:
-                for _ in range(count):
-                    T = random_target(np.array(scene.capture.focus), rng)
-                    t = time.perf_counter()
-                    try:
-                        execute(robot, check_motion(robot, T, limits, clearance))
-                        outcome["reached"] += 1
-                    except Collided:
-                        outcome["collisions"] += 1
-                    except (Refused, RobotError) as e:
-                        outcome["refused"] += 1
-                        reasons[_kind(str(e))] += 1
-                    seconds.append(time.perf_counter() - t)
-                    advance()
+    seconds: list[float] = []
+    context = multiprocessing.get_context("spawn")  # fresh interpreters: pybullet, OMPL
+    with (ProcessPoolExecutor(args.jobs, mp_context=context) as pool,
+          progress_bar("scenes", len(names)) as advance):
+        for done, why, took in pool.map(run_scene, names, per_scene,
+                                        [args.seed] * len(names)):
+            outcome.update(done)
+            reasons.update(why)
+            seconds += took
+            advance()
     print(json.dumps({"targets": args.targets, "reached": outcome["reached"],
-                      "refused": outcome["refused"], "collisions": outcome["collisions"],
+                      "replanned": outcome["replanned"],
+                      "refused": outcome["refused"], "stopped": outcome["stopped"],
+                      "collisions": outcome["collisions"],
                       "seconds_median": round(float(np.median(seconds)), 3),
-                      "refused_because": dict(reasons.most_common())}))
+                      "why": dict(reasons.most_common())}))
 
 
 def _kind(reason: str) -> str:
     for key in ("workspace", "scene's points", "no joint-space path", "unreachable",
-                "collision", "cannot take"):
+                "collision", "lidar", "cannot take"):
         if key in reason:
             return key
     return reason[:60]
