@@ -84,7 +84,9 @@ class ArmView(_Record):
 class CaptureArtifact(Artifact):
     STAGE = "capture"
     FILE = "capture/capture.json"
-    VERSION = 2  # 2: the scene file is an input; `calibrated`, `reference_view`, `views`
+    VERSION = 3  # 2: the scene file is an input; `calibrated`, `reference_view`, `views`
+    #             3: sim frames as the sensor reports them, poses as the robot believes
+    #                them (truth/ holds the true ones), `views[].base_scan`
 
     intrinsics: IntrinsicsRecord
     frames: list[CaptureFrame] = Field(min_length=1)
@@ -343,7 +345,7 @@ class ReflectArtifact(Artifact):
 class ExecuteArtifact(Artifact):
     STAGE = "execute"
     FILE = "execute/execute.json"
-    VERSION = 1
+    VERSION = 2  # 2: sim: a planned trajectory, execute/truth/pose.json for the judge
 
     driver: str
     dry_run: bool

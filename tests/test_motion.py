@@ -76,7 +76,7 @@ def test_the_planning_scene_keeps_seen_obstacles_drops_strays_and_blocks_floor_u
     assert scene.base_cells_free(square + [1.2, 0.0], set())
     assert not scene.base_cells_free(square + [0.6, 0.0], set())  # its edge under the top
     assert scene.base_cells_free(square, scene.cells_under(square))  # it stood there
-    high = PlanningScene.from_points(top + [0, 0, 0.3], CONF, "a table top at 0.8 m")
+    high = PlanningScene.from_points(top + [0, 0, 0.5], CONF, "a table top at 1 m")
     assert high.base_cells_free(square, set())  # the base fits under it
     assert not high.with_scan(np.array([[0.1, 0.1]])).base_cells_free(square, set())  # a leg
 

@@ -114,6 +114,13 @@ class SimRobot(Robot):
     def camera_pose(self) -> np.ndarray:
         return self._connected().camera_pose(self._connected().joints)
 
+    @property
+    def driven_m(self) -> float:
+        """How far the base has driven since it was localised (its odometry drift grows
+        with it)."""
+        bases = np.array(self._driven)[:, :2]
+        return float(np.linalg.norm(np.diff(bases, axis=0), axis=1).sum())
+
     def true_camera_pose(self) -> np.ndarray:
         """T_world_cam [4, 4] where the camera really is (for the judge only)."""
         from photoagent.sim.pose_errors import true_camera_pose

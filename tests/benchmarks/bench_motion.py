@@ -6,9 +6,10 @@ scene is its capture's depth lifted with the poses it believes (what reconstruct
 points.ply starts from). Targets are camera poses looking at the capture focus from
 random distances (0.2-2.5 m), azimuths and elevations (-20 to 85 deg), so some are out of
 reach, some inside objects and some need the base to move. Each goes through the safety
-module (photoagent/robots/safety.py) as execute's does, from where the last one left
-the arm; a target is `reached`, `refused` (nothing moved) or a `collision` (a contact in
-the true world stopped the arm: the failure this benchmark exists to count).
+module (photoagent/robots/safety.py) as execute's does, from where the capture left the
+arm (as a run's execute starts: the odometry drift is the capture's and this motion's);
+a target is `reached`, `refused` (nothing moved) or a `collision` (a contact in the true
+world stopped the arm: the failure this benchmark exists to count).
 
     python tests/benchmarks/bench_motion.py --targets 1000
 
@@ -80,10 +81,10 @@ def run_scene(name: str, count: int, seed: int) -> tuple[Counter, Counter, list[
                                             math.radians(v["base"][2])]) for v in views],
                      np.array(views[-1]["joints"]),
                      np.array([h for v in views for h in v["base_scan"]]).reshape(-1, 2))
-    with SimRobot(config, T_flange_cam, np.eye(4), start, planning) as robot:
-        for _ in range(count):
-            T = random_target(np.array(scene.capture.focus), rng)
-            t = time.perf_counter()
+    for _ in range(count):
+        T = random_target(np.array(scene.capture.focus), rng)
+        t = time.perf_counter()
+        with SimRobot(config, T_flange_cam, np.eye(4), start, planning) as robot:
             try:
                 def motion(T=T):
                     return check_motion(robot, T, limits, clearance)
@@ -93,14 +94,14 @@ def run_scene(name: str, count: int, seed: int) -> tuple[Counter, Counter, list[
                 outcome["replanned"] += len(made) - 1
             except Collided as e:
                 outcome["collisions"] += 1
-                reasons[f"collision in {name}: {e}"] += 1
+                reasons[f"collision in {name} after {robot.driven_m:.2f} m driven: {e}"] += 1
             except PathBlocked as e:  # moved, then stopped clear: no plan got through
                 outcome["stopped"] += 1
                 reasons[_kind(str(e))] += 1
             except (Refused, RobotError) as e:
                 outcome["refused"] += 1
                 reasons[_kind(str(e))] += 1
-            seconds.append(time.perf_counter() - t)
+        seconds.append(time.perf_counter() - t)
     return outcome, reasons, seconds
 
 
