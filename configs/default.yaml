@@ -35,9 +35,9 @@ robot:
     floor_margin_m: 0.015    # points this near the floor are the floor (its own model) ...
     floor_noise_sigmas: 3.0  # ... or nearer than this many times the depth noise there,
     floor_tile_m: 0.25       # measured per tile from the points below the floor
-    footprint_height_m: 0.8  # the base keeps off floor under anything seen below this (its
-                             # top, 0.55 m, and the arm's first link on it, 0.14 m, clear;
-                             # higher tops it may go under: the lidar sees their legs)
+    footprint_height_m: 0.6  # the base keeps off floor under anything seen below this (its
+                             # top is 0.55 m; the arm's first link, to 0.69 m, is checked
+                             # against the voxels; the lidar sees table legs)
   motion:                    # joint-space planning (robots/trajectory.py: OMPL RRT-Connect)
     timeout_s: 5.0
     resolution: 0.005        # collision checks along each edge, share of the space's extent

@@ -108,7 +108,7 @@ def test_foreign_schema_version_is_refused(run_dir):
     path.write_text(json.dumps(data))
     with pytest.raises(InputError) as e:
         run_stage(RECONSTRUCT, run_dir, CONFIG)
-    assert "field 'schema' is 'photoagent.capture/99', expected 'photoagent.capture/2'" in str(
+    assert "field 'schema' is 'photoagent.capture/99', expected 'photoagent.capture/3'" in str(
         e.value
     )
 
