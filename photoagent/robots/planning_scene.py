@@ -14,8 +14,8 @@ pybullet the occupied voxels become one static triangle mesh, so the arm's colli
 checks (photoagent/sim/robot.py) treat it as any other body.
 
 The mobile base gets a 2-D map, as a base's costmap: a floor cell is blocked under any
-occupied voxel lower than `footprint_height_m` (above the base and the arm's first link
-on it; it may slide under anything higher), and under every hit of the base's planar lidar
+occupied voxel lower than `footprint_height_m` (a little above the base's top: it may
+slide under a table's top, the arm's links are checked against the voxels), and under every hit of the base's planar lidar
 and its floor-facing depth ring (`with_scan`: at each captured view's base pose and,
 while driving, every `robot.motion.scan_every_m`: the legs of that table, which no
 camera view shows, a book lying on the floor), except where the robot itself stood.
