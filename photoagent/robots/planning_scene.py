@@ -15,10 +15,11 @@ checks (photoagent/sim/robot.py) treat it as any other body.
 
 The mobile base gets a 2-D map, as a base's costmap: a floor cell is blocked under any
 occupied voxel lower than `footprint_height_m` (a little above the base's top: it may
-slide under a table's top, the arm's links are checked against the voxels), and under every hit of the base's planar lidar
-and its floor-facing depth ring (`with_scan`: at each captured view's base pose and,
-while driving, every `robot.motion.scan_every_m`: the legs of that table, which no
-camera view shows, a book lying on the floor), except where the robot itself stood.
+slide under a table's top, the arm's links are checked against the voxels), and under
+every hit of the base's planar lidar and its floor-facing depth ring (`with_scan`: at
+each captured view's base pose and, while driving, every `robot.motion.scan_every_m`:
+the legs of that table, which no camera view shows, a book lying on the floor), except
+where the robot itself stood.
 Floor neither saw is taken as free; an obstacle there is met at execute, where the true
 world stops the motion and the run fails.
 """
