@@ -184,7 +184,7 @@ def evaluate_run(run: Path, job: Job, defs: dict[str, Any], direct: Path | None 
     from photoagent.sim.scene import load_scene
 
     capture = load_artifact(run, CaptureArtifact)
-    cameras = true_cameras(run, capture, json.loads((run / capture.truth).read_text()))
+    cameras = true_cameras(run, json.loads((run / capture.truth).read_text()))
     K = cameras.lens
     reference = cameras.views[capture.reference_view or 0]
     scene = load_scene(capture.scene, capture.seed)

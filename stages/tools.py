@@ -126,7 +126,7 @@ def evaluate(
         from photoagent.sim.evaluate import evaluate_pose, true_cameras
 
         capture, truth = sim_truth(run)
-        cameras = true_cameras(run, capture, truth)
+        cameras = true_cameras(run, truth)
         if pose is None:
             load_artifact(run, ExecuteArtifact)
             if cameras.executed is None:

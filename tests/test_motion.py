@@ -17,7 +17,7 @@ from photoagent.robots import open_robot
 from photoagent.robots.base import PathBlocked
 from photoagent.robots.planning_scene import PlanningScene
 from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
-from photoagent.robots.sim import Collided, SimRobot
+from photoagent.robots.sim import BASE_NAMES, JOINT_NAMES, Collided, SimRobot
 from photoagent.robots.trajectory import NoPath, plan_path, time_parametrise
 from photoagent.rundir import load_artifact
 from photoagent.views import sim_arm_start
@@ -128,8 +128,7 @@ def test_the_base_lidar_stops_a_drive_toward_what_the_robot_did_not_know(teddy_a
         # Straight past the table's corner, whose leg no camera view saw.
         there = here.copy()
         there[:3] = [0.40, -0.74, here[2] + np.radians(30)]
-        names = tuple(f"q{i}" for i in range(10))
-        trajectory = time_parametrise(("base_x", *names[1:]), np.stack([here, there]),
+        trajectory = time_parametrise(BASE_NAMES + JOINT_NAMES, np.stack([here, there]),
                                       np.full(10, 0.25), np.full(10, 0.5), 0.01)
         with pytest.raises(PathBlocked, match="lidar saw the path blocked"):
             robot.follow(trajectory)

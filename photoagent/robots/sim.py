@@ -153,11 +153,8 @@ class SimRobot(Robot):
         moves_base = bool(np.linalg.norm(goal_base - start_base) > 1e-9)
         mc = self.motion_conf
 
-        def pose_of(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return (q[:3], q[3:]) if moves_base else (start_base, q)
-
         def valid(q: np.ndarray) -> bool:
-            base, joints = pose_of(q)
+            base, joints = _split(q, moves_base, start_base)
             arm.set_configuration(base, joints)
             if moves_base and arm.platform_collides(base):
                 return False
@@ -190,7 +187,7 @@ class SimRobot(Robot):
                                       {**detail, "base_moves": moves_base})
         poses = []
         for q in trajectory.positions:
-            base, joints = pose_of(q)
+            base, joints = _split(q, moves_base, start_base)
             arm.set_configuration(base, joints)
             poses.append(arm.camera_pose())
         arm.set_configuration(start_base, start_joints)
@@ -219,7 +216,7 @@ class SimRobot(Robot):
         travel = float(np.linalg.norm(end_base[:2] - start_base[:2]))
         scanned_at = None
         for i, (t, q) in enumerate(zip(trajectory.times, trajectory.positions, strict=True)):
-            base, joints = (q[:3], q[3:]) if moves_base else (start_base, q)
+            base, joints = _split(q, moves_base, start_base)
             share = (float(np.linalg.norm(base[:2] - start_base[:2])) / travel
                      if travel > 1e-9 else 1.0)
             offset = start_offset + share * (end_offset - start_offset)
@@ -294,3 +291,10 @@ class SimRobot(Robot):
 
     def stop(self) -> None:
         """Each trajectory sample is applied in one step: nothing is left in motion."""
+
+
+def _split(q: np.ndarray, moves_base: bool, still_base: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """A trajectory's configuration as base [3] and joints [7]; without base coordinates
+    the base stands at `still_base`."""
+    return (q[:3], q[3:]) if moves_base else (still_base, q)

@@ -180,8 +180,9 @@ class TrueCameras:
     executed: np.ndarray | None
 
 
-def true_cameras(run: Path, capture: Any, truth: dict[str, Any]) -> TrueCameras:
-    """From the capture's truth/ (and execute's, when it ran) of the run in `run`."""
+def true_cameras(run: Path, truth: dict[str, Any]) -> TrueCameras:
+    """From the capture's `truth` (its truth/scene.json) and execute's truth/, when it ran,
+    of the run in `run`."""
     poses = [np.array(c["T_world_cam"]) for c in truth["cameras"]]
     executed_file = run / "execute" / "truth" / "pose.json"
     executed = (np.array(json.loads(executed_file.read_text())["T_world_cam"])
