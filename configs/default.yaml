@@ -35,6 +35,14 @@ robot:
     floor_margin_m: 0.015    # points this near the floor are the floor (its own model) ...
     floor_noise_sigmas: 3.0  # ... or nearer than this many times the depth noise there,
     floor_tile_m: 0.25       # measured per tile from the points below the floor
+    occluded_depth_m: 0.5    # behind each surface the depth camera measured, this much is
+                             # hidden; hidden from every view, crossed free by none: solid
+    lidar_column_m: 2.0      # above a lidar hit, solid to this height where no ray went
+    continuation_m: 0.2      # a seen surface goes on this far sideways into unseen space
+    unseen_range_m: 2.0      # ... all this within 2 m (sideways) of the capture's cameras
+    carve_margin_m: 0.03     # a ray is free up to this short of its surface (depth noise)
+    ray_stride_px: 4         # every 4th pixel's ray, each way
+    base_inflation_m: 0.05   # the base keeps this off blocked floor (its odometry drifts)
     footprint_height_m: 0.6  # the base keeps off floor under anything seen below this (its
                              # top is 0.55 m; the arm's first link, to 0.69 m, is checked
                              # against the voxels; the lidar sees table legs)
@@ -75,6 +83,16 @@ capture:
     white_balance_sigma: 0.02  # per-frame, per-channel log gain
     colour_noise: 2.0          # per-pixel standard deviation (levels of 255)
     intrinsics_error: 0.005    # calibration vs lens: share of f, and of the size for cx, cy
+  # Every source's depth goes through the camera pipeline's edge filter before it is
+  # written (photoagent/depth_filter.py): mixed pixels at depth jumps out.
+  depth_filter:
+    enabled: true
+    window_px: 5
+    max_incidence_deg: 80.0    # a surface seen more obliquely than this counts as a jump
+    noise_sigmas: 6.0          # ... beyond this much of the depth noise
+    near_tolerance_m: 0.005    # at a jump, pixels this near the nearest depth stay (edges)
+    baseline_m: 0.05           # the depth camera's datasheet (a D435): stereo baseline
+    disparity_noise_px: 0.08   # and subpixel disparity noise: sigma_z = z^2 * this / (f * b)
   views: 6                   # the paper uses 5-7 initial views
   arc_deg: 70.0              # azimuth span of the initialisation arc around the focus
   elevation_spread_deg: 10.0 # the arc rises and falls by this much, for parallax in height

@@ -404,7 +404,7 @@ def run_direct(run: Path, out_file: Path, reflection: bool, overrides: list[str]
     objects = [{"id": o.id, "label": o.label, "center_world": o.center_world,
                 "size": o.extent} for o in load_artifact(run, DetectionsArtifact).objects]
     points = read_points(run / "reconstruct/points.ply")
-    robot = open_robot("sim", config, sim_arm_start(capture), run / "reconstruct/points.ply")
+    robot = open_robot("sim", config, sim_arm_start(capture, run), run / "reconstruct/points.ply")
     limits = Limits.from_config(config["execute"]["safety"])
     lmm = LMM(config["lmm"], out_file.with_suffix("").with_name(out_file.stem + "-lmm"))
     with robot:

@@ -95,6 +95,13 @@ class PlanningSceneSection(_Section):
     floor_margin_m: NonNegative
     floor_noise_sigmas: NonNegative
     floor_tile_m: Positive
+    occluded_depth_m: NonNegative
+    lidar_column_m: NonNegative
+    continuation_m: NonNegative
+    unseen_range_m: NonNegative
+    carve_margin_m: NonNegative
+    ray_stride_px: PositiveInt
+    base_inflation_m: NonNegative
     footprint_height_m: Positive
 
 
@@ -148,9 +155,20 @@ class D435Section(_Section):
     intrinsics_error: Annotated[float, Field(ge=0, lt=0.2)]
 
 
+class DepthFilterSection(_Section):
+    enabled: bool
+    window_px: Annotated[int, Field(ge=3)]
+    max_incidence_deg: Annotated[float, Field(gt=0, lt=90)]
+    noise_sigmas: NonNegative
+    near_tolerance_m: NonNegative
+    baseline_m: Positive
+    disparity_noise_px: NonNegative
+
+
 class CaptureSection(_Section):
     sensor: Literal["d435", "ideal"]
     d435: D435Section
+    depth_filter: DepthFilterSection
     views: Annotated[int, Field(ge=2)]
     arc_deg: Annotated[float, Field(ge=0, le=360)]
     elevation_spread_deg: Annotated[float, Field(ge=0, le=45)]

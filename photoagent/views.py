@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -84,15 +85,20 @@ def load_depth_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: C
     return views, K, "world model"
 
 
-def sim_arm_start(capture: CaptureArtifact) -> SimStart | None:
+def sim_arm_start(capture: CaptureArtifact, run_dir: Path) -> SimStart | None:
     """Where the sim driver's arm starts (photoagent/robots/sim.py): the capture's scene,
-    the bases of its views (the last is where the arm is) and the joints of its last
-    view; None when the capture is not simulated."""
+    the bases and joints of its views (the last is where the arm is) and what it saw (the depth of the capture in `run_dir`, with the poses it believes);
+    None when the capture is not simulated."""
+    from photoagent.images import read_depth
+    from photoagent.robots.occlusion import DepthView
     from photoagent.robots.sim import SimStart
 
     if capture.source != "sim" or capture.scene is None or not capture.views:
         return None
     bases = [np.array([v.base[0], v.base[1], math.radians(v.base[2])]) for v in capture.views]
     scan = np.array([hit for v in capture.views for hit in v.base_scan]).reshape(-1, 2)
-    return SimStart(capture.scene, capture.seed, bases, np.array(capture.views[-1].joints),
-                    scan)
+    K = Intrinsics.from_json(capture.intrinsics.model_dump())
+    views = [DepthView(read_depth(run_dir / f.depth, capture.intrinsics.size), np.array(f.T_world_cam), K)
+             for f in capture.frames if f.depth is not None and f.T_world_cam is not None]
+    joints = [np.array(v.joints) for v in capture.views]
+    return SimStart(capture.scene, capture.seed, bases, joints, scan, views)

@@ -1,8 +1,9 @@
 """capture: take the initial views. Sources: the simulated world (a scene, the default),
 `folder:DIR`, `realsense`, `opencv:N`.
 
-Writes capture.json, rgb/*.png and depth/*.png (uint16 millimetres, 0 where unknown). In
-sim runs the frames are what the sensor model reports and the poses what the robot
+Writes capture.json, rgb/*.png and depth/*.png (uint16 millimetres, 0 where unknown),
+every source's depth through the camera pipeline's edge filter (`capture.depth_filter`,
+photoagent/depth_filter.py: mixed pixels at depth jumps out). In sim runs the frames are what the sensor model reports and the poses what the robot
 believes (photoagent/sim/sensor.py, pose_errors.py); the instance masks, the exact
 depth, the true camera poses and lens and the scene's ground truth go to truth/, which
 only evaluation and the explicit `sim` detector backend read.
@@ -18,6 +19,7 @@ import numpy as np
 
 from photoagent.artifacts import CaptureArtifact
 from photoagent.errors import InputError
+from photoagent.depth_filter import drop_mixed_pixels
 from photoagent.images import write_depth, write_rgb
 from photoagent.progress import progress_bar
 from photoagent.rundir import StageInputs
@@ -58,7 +60,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Capture
     else:
         raise InputError(f"run.yaml: field 'source' is {source_text!r}; expected sim, "
                          "folder:DIR, realsense or opencv:N")
-    frames = _write_frames(captured.frames, output_dir)
+    frames = _write_frames(captured.frames, captured.intrinsics.fx,
+                           conf["capture"]["depth_filter"], output_dir)
     return CaptureArtifact(
         intrinsics=captured.intrinsics.to_json(),
         frames=frames,
@@ -104,7 +107,10 @@ def _capture_sim(scene_name: str, seed: int, conf: dict[str, Any], output_dir: P
     return captured, extra
 
 
-def _write_frames(frames: list[CapturedFrame], output_dir: Path) -> list[dict[str, Any]]:
+def _write_frames(frames: list[CapturedFrame], fx: float, depth_filter: dict[str, Any],
+                  output_dir: Path) -> list[dict[str, Any]]:
+    """The frames' images; depth through the camera pipeline's edge filter
+    (photoagent/depth_filter.py)."""
     (output_dir / "rgb").mkdir()
     records = []
     for i, frame in enumerate(frames):
@@ -118,7 +124,7 @@ def _write_frames(frames: list[CapturedFrame], output_dir: Path) -> list[dict[st
         if frame.depth_m is not None:
             (output_dir / "depth").mkdir(exist_ok=True)
             depth = f"depth/{i:04d}.png"
-            write_depth(output_dir / depth, frame.depth_m)
+            write_depth(output_dir / depth, drop_mixed_pixels(frame.depth_m, fx, depth_filter))
             record["depth"] = f"{FOLDER}/{depth}"
         records.append(record)
     return records

@@ -43,7 +43,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
     capture = inputs.artifact(CaptureArtifact)
     world = inputs.artifact(ReconstructArtifact)
     reflected = inputs.artifact(ReflectArtifact)
-    sim_start = sim_arm_start(capture)
+    sim_start = sim_arm_start(capture, inputs.run_dir)
     name = driver_name(ec["driver"], sim_start is not None, "execute.driver")
     if name is None:
         raise InputError("config execute.driver: this capture is not simulated; name the arm "

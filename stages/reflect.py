@@ -72,7 +72,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         return f"{FOLDER}/candidates/{name}"
 
     t0 = time.perf_counter()
-    sim_start = sim_arm_start(capture)
+    sim_start = sim_arm_start(capture, inputs.run_dir)
     arm = driver_name(conf["solve"]["arm"], sim_start is not None, "solve.arm")
     with (open_robot(arm, conf, sim_start, inputs.file(world.points)) if arm is not None
           else contextlib.nullcontext()) as robot:

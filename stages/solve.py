@@ -54,7 +54,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     T_look, servo = pose_at(frame, x0, uv, K, sc["servo"])
     T0 = servo.T_world_cam
 
-    sim_start = sim_arm_start(capture)
+    sim_start = sim_arm_start(capture, inputs.run_dir)
     arm = driver_name(sc["arm"], sim_start is not None, "solve.arm")
     x_star, result, reach = x0, servo, {"checked": False, "arm": None,
                                         "reason": "no arm configured (solve.arm)"}

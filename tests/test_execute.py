@@ -77,7 +77,7 @@ def sim_arm(run):
     capture = load_artifact(run, CaptureArtifact)
     points = read_points(run / "reconstruct/points.ply")
     T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
-    return (open_robot("sim", config, sim_arm_start(capture), run / "reconstruct/points.ply"),
+    return (open_robot("sim", config, sim_arm_start(capture, run), run / "reconstruct/points.ply"),
             Limits.from_config(config["execute"]["safety"]),
             SceneClearance(points, T_flange_cam, "points.ply"))
 

@@ -128,7 +128,7 @@ def test_a_target_pose_that_is_not_finite_and_rigid_is_refused(run):
     scaled[:3, :3] *= 2
     nan = good.copy()
     nan[0, 3] = np.nan
-    with open_robot("sim", config, sim_arm_start(capture),
+    with open_robot("sim", config, sim_arm_start(capture, run),
                     run / "reconstruct/points.ply") as robot:
         before = robot.joints()
         limits = Limits.from_config(config["execute"]["safety"])

@@ -12,10 +12,11 @@ import pytest
 from photoagent import handeye
 from photoagent.artifacts import CaptureArtifact
 from photoagent.config import load_config
-from photoagent.geometry import look_at
+from photoagent.geometry import Intrinsics, look_at
 from photoagent.robots import open_robot
 from photoagent.robots.base import PathBlocked
-from photoagent.robots.planning_scene import PlanningScene
+from photoagent.robots.occlusion import DepthView
+from photoagent.robots.planning_scene import PlanningScene, PlanningWorld
 from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
 from photoagent.robots.sim import BASE_NAMES, JOINT_NAMES, Collided, SimRobot
 from photoagent.robots.trajectory import NoPath, plan_path, time_parametrise
@@ -68,24 +69,87 @@ def test_the_planning_scene_keeps_seen_obstacles_drops_strays_and_blocks_floor_u
     floor = np.column_stack([np.repeat(xs, len(xs)), np.tile(xs, len(xs)),
                              np.zeros(len(xs) ** 2)])  # seen all around
     stray = np.array([[1.5, 1.5, 1.0]])
-    scene = PlanningScene.from_points(np.vstack([top, floor, stray]), CONF, "test")
+    conf = {**CONF, "continuation_m": 0.0}  # the points alone, no guess past them
+    scene = PlanningScene.from_points(np.vstack([top, floor, stray]), conf, "test")
     centres = scene.centres()
     assert np.all(np.abs(centres[:, 2] - 0.5) < 0.03)  # the top; the floor and stray gone
     square = np.array([[0.2, 0.2], [-0.2, 0.2], [-0.2, -0.2], [0.2, -0.2]])
     assert not scene.base_cells_free(square, set())  # under the table: never seen
     assert scene.base_cells_free(square + [1.2, 0.0], set())
     assert not scene.base_cells_free(square + [0.6, 0.0], set())  # its edge under the top
-    assert scene.base_cells_free(square, scene.cells_under(square))  # it stood there
-    high = PlanningScene.from_points(top + [0, 0, 0.5], CONF, "a table top at 1 m")
+    assert scene.base_cells_free(square, scene.cells_under(square, scene.inflation))  # stood
+    # 2 cm off the top's edge: clear, but not by the inflation its odometry drift needs.
+    assert not scene.base_cells_free(square + [0.73, 0.0], set())
+    assert replace(scene, inflation=0.0).base_cells_free(square + [0.73, 0.0], set())
+    high = PlanningScene.from_points(top + [0, 0, 0.5], conf, "a table top at 1 m")
     assert high.base_cells_free(square, set())  # the base fits under it
     assert not high.with_scan(np.array([[0.1, 0.1]])).base_cells_free(square, set())  # a leg
+
+
+def _table_view(eye: np.ndarray, K: Intrinsics) -> DepthView:
+    """The depth a camera at `eye` looking at the origin measures of a table top (z =
+    0.5, |x| < 0.5, |y| < 0.3, 4 cm thick, no legs) over the floor."""
+    T = look_at(eye, np.array([0.0, 0.0, 0.3]))
+    v, u = np.mgrid[0:K.height, 0:K.width]
+    rays = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u, float)], -1)
+    world = rays @ T[:3, :3].T  # per unit of camera depth
+    hits = []
+    for z in (0.5, 0.46, 0.0):  # the top, its underside, the floor
+        with np.errstate(divide="ignore"):
+            t = (z - eye[2]) / world[..., 2]
+        x, y = eye[0] + t * world[..., 0], eye[1] + t * world[..., 1]
+        on_table = (np.abs(x) < 0.5) & (np.abs(y) < 0.3)
+        hits.append(np.where((t > 0) & (on_table if z > 0 else True), t, np.inf))
+    depth = np.min(hits, axis=0)
+    return DepthView(np.where(np.isfinite(depth), depth, 0.0), T, K)
+
+
+def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_robot_stood_there():
+    K = Intrinsics.from_fov(160, 120, 60.0)
+    above = _table_view(np.array([1.0, 0.0, 1.3]), K)
+    low = _table_view(np.array([1.4, 0.0, 0.3]), K)  # sees under the top, from the side
+    top = np.column_stack([np.random.default_rng(0).uniform(-0.5, 0.5, (3000, 2)) * [1, 0.6],
+                           np.full(3000, 0.5)])
+    conf = {**CONF, "ray_stride_px": 1}
+
+    def solid_at(scene: PlanningScene, point: list[float]) -> bool:
+        return bool((scene.solid() == np.floor(np.array(point) / scene.size)).all(1).any())
+
+    one = PlanningScene.from_points(top, conf, "test", [above])
+    assert solid_at(one, [0.0, 0.0, 0.2]) and solid_at(one, [-0.3, 0.1, 0.2])  # under it
+    assert not solid_at(one, [0.0, 0.0, 0.7]) and not solid_at(one, [0.8, 0.0, 0.3])
+    assert not solid_at(one, [0.0, 0.0, 0.005])  # nothing hides in the floor
+    seen_only = PlanningScene.from_points(top, {**conf, "occluded_depth_m": 0.0}, "", [above])
+    assert not solid_at(seen_only, [0.0, 0.0, 0.2])
+    both = PlanningScene.from_points(top, conf, "test", [above, low])
+    assert not solid_at(both, [0.0, 0.0, 0.2])  # the low view saw through under the top
+    assert solid_at(both, [0.0, 0.0, 0.48])  # the top's thickness: hidden from both
+    # The top seen goes on sideways into what no view saw, not into what one saw free.
+    narrow = _table_view(np.array([1.0, 0.0, 1.3]), Intrinsics.from_fov(160, 120, 20.0))
+    part = PlanningScene.from_points(top[np.abs(top[:, 1]) < 0.05], conf, "", [narrow])
+    assert solid_at(part, [0.0, 0.15, 0.5]) and not solid_at(part, [0.0, 0.35, 0.5])
+    assert not solid_at(part, [0.0, 0.0, 0.6])
+    # The lidar met something 20 cm up: how tall it is, no camera saw.
+    leg = PlanningScene.from_points(top, conf, "", [above], np.array([[1.5, 1.5]]))
+    assert solid_at(leg, [1.5, 1.5, 0.2]) and solid_at(leg, [1.5, 1.5, 1.9])
+    assert not solid_at(leg, [1.5, 1.5, 2.1]) and not solid_at(leg, [1.5, 1.5, 0.01])
+    assert not leg.base_cells_free(np.array([[1.6, 1.6], [1.4, 1.6], [1.4, 1.4], [1.6, 1.4]]),
+                                   set())
+    # Where the robot's body was, nothing was.
+    cleared = one.clear_of(np.array([[0.0, 0.0, 0.2]]))
+    assert not solid_at(cleared, [0.0, 0.0, 0.2]) and not solid_at(cleared, [0.03, 0, 0.2])
+    assert solid_at(cleared, [-0.3, 0.1, 0.2])
+    world = PlanningWorld()
+    world.load(both)
+    assert len(world.objects[0].bodies) == 1
+    world.close()
 
 
 @pytest.fixture()
 def teddy_arm(scenes):
     run = scenes["teddy_lab"]
     config = load_config()
-    return run, config, sim_arm_start(load_artifact(run, CaptureArtifact))
+    return run, config, sim_arm_start(load_artifact(run, CaptureArtifact), run)
 
 
 def test_the_sim_arm_plans_in_its_knowledge_and_reports_its_belief(teddy_arm):

@@ -12,6 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 from photoagent.config import load_config
+from photoagent.depth_filter import drop_mixed_pixels
 from photoagent.geometry import Intrinsics
 from photoagent.images import read_depth
 from photoagent.sim.pose_errors import PoseErrors, true_from_believed
@@ -76,6 +77,43 @@ def test_a_near_edge_casts_a_stereo_shadow_to_its_left_and_flying_pixels_at_its_
     assert np.mean(out[:, 40:60] > 0) > 0.99 and np.mean(out[:, 90:150] > 0) > 0.99
     edge = out[:, 80][out[:, 80] > 0]
     assert np.any((edge > 1.1) & (edge < 1.9))  # between the two surfaces
+
+
+def test_the_edge_filter_drops_the_mixed_pixels_and_keeps_edges_slopes_and_noise():
+    conf = capture_conf()
+    filter_conf = conf["depth_filter"]
+    rng = np.random.default_rng(4)
+    depth = np.full((120, 160), 2.0, np.float32)
+    depth[40:80, 60:100] = 1.0  # a box in front of a wall
+    rows = np.arange(120, dtype=np.float32)[:, None]
+    depth[:, :40] = 1.0 + rows / 120 * 0.5 * np.ones((1, 40))  # a floor-like slope
+    edge = np.zeros_like(depth, bool)
+    edge[40:80, [59, 100]] = True  # mixed: between the box and the wall
+    depth[edge] = rng.uniform(1.1, 1.9, int(edge.sum()))
+    sigma = depth**2 * filter_conf["disparity_noise_px"] / (F * filter_conf["baseline_m"])
+    noisy = depth + sigma * rng.standard_normal(depth.shape).astype(np.float32)
+    out = drop_mixed_pixels(noisy, F, filter_conf)
+    assert np.all(out[edge] == 0)
+    assert np.all(out[42:78, 60:100] > 0)  # the box, its own edge columns included
+    assert np.mean(out[:, 2:38] > 0) > 0.99 and np.mean(out[:, 110:150] > 0) > 0.99
+    assert np.mean(out[~edge] > 0) > 0.95
+    assert np.array_equal(drop_mixed_pixels(noisy, F, {**filter_conf, "enabled": False}),
+                          noisy)
+
+
+def test_the_edge_filter_leaves_few_of_the_sensor_models_flying_pixels():
+    conf = capture_conf()
+    depth = np.full((240, 320), 2.0, np.float32)
+    depth[60:180, 100:220] = 0.9
+    sensed = sense(grey(240, 320), depth, F, conf, np.random.default_rng(5)).depth
+    sigma = depth**2 * conf["d435"]["disparity_noise_px"] / (F * conf["d435"]["baseline_m"])
+
+    def flying(d: np.ndarray) -> int:
+        return int(np.sum((d > 0) & (np.abs(d - depth) > np.maximum(0.02, 5 * sigma))))
+
+    kept = drop_mixed_pixels(sensed, F, conf["depth_filter"])
+    assert flying(sensed) > 50 and flying(kept) < 0.1 * flying(sensed)
+    assert np.sum(kept > 0) > 0.97 * np.sum(sensed > 0)
 
 
 def test_colour_changes_by_exposure_and_noise_and_the_lens_is_off_by_about_half_a_percent():

@@ -26,29 +26,36 @@ world stops the motion and the run fails.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from photoagent.errors import InputError
+from photoagent.robots.occlusion import DepthView, unseen_solid
+from photoagent.robots.voxel_mesh import surface_mesh
 
-_CORNERS = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
-_FACES = np.array([(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1),
-                   (2, 3, 7), (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)])
+_QUADS_PER_BODY = 30000
+_NEIGHBOURS = np.array([[i, j, k] for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)])
 
 
 @dataclass(frozen=True)
 class PlanningScene:
     voxels: np.ndarray  # [M, 3] int, occupied voxel indices: world corner = index * size
+    unseen: np.ndarray  # [U, 3] int, unseen voxels an obstacle may fill (occlusion.py)
     blocked_cells: np.ndarray  # [B, 2] int, floor cells (x, y indices) the base keeps off
     size: float  # voxel side (m)
+    inflation: float  # the base keeps this far (m) off blocked cells
     source: str  # the points file it was built from
 
     @classmethod
     def from_points(cls, points: np.ndarray, conf: dict[str, Any], source: str,
+                    views: Sequence[DepthView] = (), scan: np.ndarray | None = None,
                     floor_z: float = 0.0) -> PlanningScene:
-        """`points` [N, 3] world; `conf` the `robot.planning_scene` config section."""
+        """`points` [N, 3] world; `conf` the `robot.planning_scene` config section;
+        `views` the captured depth and `scan` [S, 2] world the base lidar's hits, for
+        what they leave unseen."""
         points = np.asarray(points, dtype=float)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
             raise InputError(f"{source}: the planning scene needs points [N, 3], got an "
@@ -58,59 +65,100 @@ class PlanningScene:
             raise InputError(f"{source}: the world model's points are not all finite; "
                              "rebuild it: `photoagent reconstruct RUN --force`")
         size = float(conf["voxel_m"])
-        on_floor = points[:, 2] <= floor_z + floor_margin(points[:, :2], points[:, 2] - floor_z,
-                                                         conf)
-        keys, counts = np.unique(np.floor(points[~on_floor] / size).astype(np.int64), axis=0,
-                                 return_counts=True)
+
+        def on_floor(p: np.ndarray) -> np.ndarray:
+            return p[:, 2] <= floor_z + floor_margin(p[:, :2], p[:, 2] - floor_z, conf)
+
+        keys, counts = np.unique(np.floor(points[~on_floor(points)] / size).astype(np.int64),
+                                 axis=0, return_counts=True)
         occupied = keys[counts >= conf["min_points"]]
-        low = occupied[occupied[:, 2] * size < conf["footprint_height_m"]]
-        return cls(occupied, np.unique(low[:, :2], axis=0).reshape(-1, 2), size, source)
+        scan = np.zeros((0, 2)) if scan is None else np.asarray(scan, float).reshape(-1, 2)
+        unseen = unseen_solid(list(views), occupied, scan, size, floor_z, on_floor, conf)
+        unseen = unseen[~_member(unseen, occupied)]
+        solid = np.concatenate([occupied, unseen])
+        low = solid[solid[:, 2] * size < conf["footprint_height_m"]]
+        scene = cls(occupied, unseen, np.unique(low[:, :2], axis=0).reshape(-1, 2), size,
+                    float(conf["base_inflation_m"]), source)
+        return scene.with_scan(scan)
+
+    def clear_of(self, body: np.ndarray) -> PlanningScene:
+        """This scene with no unseen voxel within one voxel of the robot's body points
+        [P, 3] world (where it stood during the capture, nothing was)."""
+        cells = np.unique(np.floor(np.asarray(body, float) / self.size).astype(np.int64), axis=0)
+        grown = (cells[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3)
+        return replace(self, unseen=self.unseen[~_member(self.unseen, grown)])
 
     def with_scan(self, hits: np.ndarray) -> PlanningScene:
         """This scene with the floor cells of the base lidar's hits [S, 2] world blocked."""
         cells = np.floor(np.asarray(hits, dtype=float).reshape(-1, 2) / self.size)
         blocked = np.unique(np.concatenate([self.blocked_cells, cells.astype(np.int64)]),
                             axis=0)
-        return PlanningScene(self.voxels, blocked, self.size, self.source)
+        return replace(self, blocked_cells=blocked)
 
     def base_cells_free(self, corners: np.ndarray, stood: set[tuple[int, int]]) -> bool:
         """Whether a base footprint, the convex quadrilateral `corners` [4, 2] world,
-        keeps off the blocked cells (those in `stood`, where the robot stood, are free)."""
+        keeps `inflation` off the blocked cells (those in `stood`, the cells under where
+        the robot stood and its inflation, are free)."""
         blocked = self.__dict__.get("_blocked")
         if blocked is None:
             blocked = {tuple(c) for c in self.blocked_cells.tolist()}
             object.__setattr__(self, "_blocked", blocked)
-        return not any(c in blocked and c not in stood for c in self.cells_under(corners))
+        return not any(c in blocked and c not in stood
+                       for c in self.cells_under(corners, self.inflation))
 
-    def cells_under(self, corners: np.ndarray) -> set[tuple[int, int]]:
-        """The cells a footprint `corners` [4, 2] world covers."""
-        lo = np.floor(corners.min(axis=0) / self.size).astype(int)
-        hi = np.floor(corners.max(axis=0) / self.size).astype(int)
+    def cells_under(self, corners: np.ndarray, grow: float = 0.0) -> set[tuple[int, int]]:
+        """The cells a footprint `corners` [4, 2] world, grown by `grow` (m), covers."""
+        lo = np.floor((corners.min(axis=0) - grow) / self.size).astype(int)
+        hi = np.floor((corners.max(axis=0) + grow) / self.size).astype(int)
         ii, jj = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1),
                              indexing="ij")
         cells = np.stack([ii.ravel(), jj.ravel()], axis=1)
         return {tuple(c) for c in cells[_in_convex(corners, (cells + 0.5) * self.size,
-                                                   self.size)].tolist()}
+                                                   self.size + grow)].tolist()}
+
+    def solid(self) -> np.ndarray:
+        """[S, 3] int: the voxels the robot keeps out of, occupied or hidden."""
+        return np.concatenate([self.voxels, self.unseen])
 
     def centres(self) -> np.ndarray:
-        """[M, 3] world: the occupied voxels' centres."""
-        return (self.voxels + 0.5) * self.size
+        """[S, 3] world: the solid voxels' centres."""
+        return (self.solid() + 0.5) * self.size
 
     def mesh(self) -> tuple[np.ndarray, np.ndarray]:
-        """The occupied voxels' surfaces: vertices [8M, 3] world and triangles [12M, 3]."""
-        lower = self.voxels * self.size
-        return _boxes(lower, lower + self.size)
+        """The solid voxels' surface (voxel_mesh.py): vertices [4Q, 3] world and
+        triangles [2Q, 3]."""
+        return surface_mesh(self.solid(), self.size)
 
-    def add_to(self, pb: Any, client: int) -> int | None:
-        """Add the voxels to a pybullet client as one static body; None when empty."""
-        if len(self.voxels) == 0:
-            return None
+    def solid_at(self, points: np.ndarray) -> np.ndarray:
+        """[N] bool: which points [N, 3] world lie in a solid voxel."""
+        cached = self.__dict__.get("_grid")
+        if cached is None:  # built once: the planner asks for every configuration it tries
+            solid = self.solid()
+            lower = solid.min(axis=0) if len(solid) else np.zeros(3, np.int64)
+            grid = np.zeros((solid.max(axis=0) - lower + 1) if len(solid) else (0, 0, 0), bool)
+            grid[tuple((solid - lower).T)] = True
+            cached = (lower, grid)
+            object.__setattr__(self, "_grid", cached)
+        lower, grid = cached
+        cells = np.floor(np.asarray(points, float).reshape(-1, 3) / self.size).astype(int) - lower
+        inside = np.all((cells >= 0) & (cells < grid.shape), axis=1)
+        found = np.zeros(len(cells), bool)
+        found[inside] = grid[tuple(cells[inside].T)]
+        return found
+
+    def add_to(self, pb: Any, client: int) -> list[int]:
+        """Add the solid voxels' surface to a pybullet client as static bodies, at most
+        `_QUADS_PER_BODY` rectangles each (a pybullet mesh takes 131072 vertices)."""
         vertices, triangles = self.mesh()
-        shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=vertices.tolist(),
-                                        indices=triangles.reshape(-1).tolist(),
-                                        flags=pb.GEOM_FORCE_CONCAVE_TRIMESH,
-                                        physicsClientId=client)
-        return pb.createMultiBody(0, shape, physicsClientId=client)
+        bodies = []
+        for first in range(0, len(triangles) // 2, _QUADS_PER_BODY):
+            part = triangles[2 * first:2 * (first + _QUADS_PER_BODY)] - 4 * first
+            shape = pb.createCollisionShape(
+                pb.GEOM_MESH, vertices=vertices[4 * first:4 * first + part.max() + 1].tolist(),
+                indices=part.reshape(-1).tolist(), flags=pb.GEOM_FORCE_CONCAVE_TRIMESH,
+                physicsClientId=client)
+            bodies.append(pb.createMultiBody(0, shape, physicsClientId=client))
+        return bodies
 
 
 def floor_margin(xy: np.ndarray, height: np.ndarray, conf: dict[str, Any]) -> np.ndarray:
@@ -126,11 +174,14 @@ def floor_margin(xy: np.ndarray, height: np.ndarray, conf: dict[str, Any]) -> np
     return np.maximum(conf["floor_margin_m"], conf["floor_noise_sigmas"] * sigma)[tile]
 
 
-def _boxes(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Axis-aligned boxes [B, 3] corner to corner as vertices [8B, 3], triangles [12B, 3]."""
-    vertices = (lower[:, None, :] + _CORNERS[None] * (upper - lower)[:, None, :]).reshape(-1, 3)
-    triangles = np.arange(len(lower))[:, None, None] * 8 + _FACES[None]
-    return vertices, triangles.reshape(-1, 3)
+def _member(cells: np.ndarray, of: np.ndarray) -> np.ndarray:
+    """[C] bool: which voxels `cells` [C, 3] int are among `of` [O, 3] int."""
+    if len(cells) == 0 or len(of) == 0:
+        return np.zeros(len(cells), bool)
+    lower = np.minimum(cells.min(axis=0), of.min(axis=0))
+    span = np.maximum(cells.max(axis=0), of.max(axis=0)) - lower + 1
+    return np.isin(np.ravel_multi_index((cells - lower).T, span),
+                   np.ravel_multi_index((of - lower).T, span))
 
 
 def _in_convex(corners: np.ndarray, points: np.ndarray, grow: float) -> np.ndarray:
@@ -151,33 +202,45 @@ class PlanningWorld:
     """The world as the robot knows it, for its own collision checks: a pybullet client
     with the floor it stands on and its planning scene (photoagent/robots/
     this module), no object of the true scene. `MobilePanda` plans in it as in a
-    SimWorld."""
+    SimWorld. The scene is loaded after the robot (`load`): the robot's own body
+    clears it first (PlanningScene.clear_of)."""
 
-    def __init__(self, planning_scene: PlanningScene) -> None:
+    def __init__(self) -> None:
         import pybullet_data
 
         from photoagent.sim import import_pybullet
-        from photoagent.sim.world import SimObject
 
         pb = import_pybullet()
         self.pb = pb
         self.client = pb.connect(pb.DIRECT)
         pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=self.client)
         self.support_bodies = [pb.loadURDF("plane.urdf", physicsClientId=self.client)]
-        self.planning_scene = planning_scene
+        self.planning_scene: PlanningScene | None = None
         self.stood: set[tuple[int, int]] = set()  # floor cells the base stood on
         self.objects: list[Any] = []  # SimObject
-        body = planning_scene.add_to(pb, self.client)
-        if body is not None:
+
+    def load(self, planning_scene: PlanningScene) -> None:
+        """Add the scene's solid voxels (once)."""
+        from photoagent.sim.world import SimObject
+
+        self.planning_scene = planning_scene
+        bodies = planning_scene.add_to(self.pb, self.client)
+        if bodies:
             centres = planning_scene.centres()
             lo, hi = centres.min(axis=0), centres.max(axis=0)
             self.objects.append(SimObject(f"the planning scene ({planning_scene.source})",
-                                          [body], None, (lo + hi) / 2, hi - lo, float(hi[2])))
+                                          bodies, None, (lo + hi) / 2, hi - lo, float(hi[2])))
+
+    def buried(self, points: np.ndarray) -> bool:
+        """Whether any of the points [N, 3] world lies inside the scene's solid voxels
+        (the mesh is their surface only: a link wholly inside touches none of it)."""
+        return self.planning_scene is not None and bool(self.planning_scene.solid_at(points).any())
 
     def base_allowed(self, corners: np.ndarray) -> bool:
         """The base's map (above): a footprint `corners` [4, 2] world only
         on floor seen free or stood on."""
-        return self.planning_scene.base_cells_free(corners, self.stood)
+        return (self.planning_scene is None
+                or self.planning_scene.base_cells_free(corners, self.stood))
 
     def close(self) -> None:
         if self.client is not None:

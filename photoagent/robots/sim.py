@@ -28,6 +28,7 @@ import numpy as np
 
 from photoagent.robots import register
 from photoagent.robots.base import PathBlocked, Robot, RobotError, Validation
+from photoagent.robots.occlusion import DepthView
 from photoagent.robots.planning_scene import PlanningScene, PlanningWorld
 from photoagent.robots.trajectory import Trajectory, plan_path, time_parametrise
 
@@ -51,8 +52,9 @@ class SimStart:
     seed: int  # the scene variant, which also seeds the pose and sensor errors
     bases: list[np.ndarray]  # [3] each: the believed base x, y (m), yaw (rad) of every
     #                          captured view in order; the last is where the arm is
-    joints: np.ndarray  # [7] the encoders' reading at the last view (rad)
+    joints: list[np.ndarray]  # [7] each: the encoders' reading at every view (rad)
     base_scan: np.ndarray  # [S, 2] world: the base lidar's hits at the captured views
+    views: list[DepthView]  # the captured depth, with the poses it believes
 
 
 @register
@@ -84,16 +86,20 @@ class SimRobot(Robot):
 
         start = self.start
         self.scene = load_scene(start.scene, start.seed)
-        self.planning_scene = self.planning_scene.with_scan(start.base_scan)
-        world = self._stack.enter_context(PlanningWorld(self.planning_scene))
+        world = self._stack.enter_context(PlanningWorld())
         self.arm = MobilePanda(world, start.bases[-1].copy(), self.conf)
-        self.arm.set_configuration(self.arm.base, start.joints.copy())
-        self.arm.joints = start.joints.copy()
+        body = [self.arm.body_points(base, joints)
+                for base, joints in zip(start.bases, start.joints, strict=True)]
+        self.planning_scene = self.planning_scene.clear_of(np.concatenate(body))
+        world.load(self.planning_scene)
+        self.arm.joints = start.joints[-1].copy()
+        self.arm.set_configuration(self.arm.base, self.arm.joints)
         self.errors = PoseErrors.from_config(self.conf["pose_errors"], start.seed)
         self._driven = [start_base(self.scene), *start.bases]  # odometry replays these
         for base in self._driven:  # where it stood is floor it knows
-            world.stood |= self.planning_scene.cells_under(self.arm.footprint(base))
-        self._true_joints = self.errors.true_joints(start.joints, len(start.bases) - 1)
+            world.stood |= self.planning_scene.cells_under(self.arm.footprint(base),
+                                                            self.planning_scene.inflation)
+        self._true_joints = self.errors.true_joints(start.joints[-1], len(start.bases) - 1)
 
     def disconnect(self) -> None:
         self._stack.close()

@@ -31,6 +31,7 @@ HAND_LINK = 8  # panda_hand: the flange frame the camera is mounted on
 FINGER_JOINTS = (9, 10)
 _SHOULDER_HEIGHT = 0.333  # panda joint 2 above the arm's base (m)
 _REACH = 0.95  # shoulder to camera, arm stretched, with the camera mount (m)
+_BODY_SAMPLES = 600  # points filling each link's hull (body_points)
 LIDAR_HEIGHT, LIDAR_RANGE = 0.2, 6.0  # the base's planar lidar (m)
 FLOOR_SCAN_HEIGHT, FLOOR_SCAN_RANGE, FLOOR_SCAN_MIN = 0.3, 1.5, 0.01  # its floor-facing ring
 # Link pairs that touch by construction (neighbours through the wrist's fixed links and
@@ -85,6 +86,7 @@ class MobilePanda:
         self.set_configuration(self.base, self.joints)
         self._rng = np.random.default_rng(0)
         self._moved: IKResult | None = None  # the last solution that moved the base
+        self._link_samples: dict[int, np.ndarray] | None = None  # body_points' fill
 
     # -------------------------------------------------------------- kinematics
 
@@ -287,6 +289,31 @@ class MobilePanda:
         local = local_true + 0.01 * rng.standard_normal(local_true.shape)
         return believed_base[:2] + _rotate(local, believed_base[2])
 
+    def body_points(self, base: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        """[P, 3] world: points filling the arm's links (the convex hulls pybullet
+        collides, `_BODY_SAMPLES` points each) and the platform, 1.5 cm apart, at this
+        configuration (which stays set)."""
+        pb, c = self.pb, self.c
+        if self._link_samples is None:
+            self._link_samples = _fill_links(pb, c, self.arm)
+        self.set_configuration(base, joints)
+        filled = []
+        for link, local in self._link_samples.items():  # vertices in the link's COM frame
+            if link < 0:
+                position, orientation = pb.getBasePositionAndOrientation(self.arm,
+                                                                         physicsClientId=c)
+            else:
+                position, orientation = pb.getLinkState(self.arm, link,
+                                                        computeForwardKinematics=True,
+                                                        physicsClientId=c)[:2]
+            R = quat_wxyz_to_matrix(quat_xyzw_to_wxyz(np.array(orientation)))
+            filled.append(local @ R.T + np.array(position))
+        hx, hy = np.array(self.conf["base_size"]) / 2
+        grid = np.mgrid[-hx:hx + 1e-9:0.015, -hy:hy + 1e-9:0.015,
+                        0:self.base_height + 1e-9:0.015].reshape(3, -1).T
+        filled.append(np.column_stack([_rotate(grid[:, :2], base[2]) + base[:2], grid[:, 2]]))
+        return np.concatenate(filled)
+
     def footprint(self, base: np.ndarray) -> np.ndarray:
         """[4, 2] world: the corners of the base's footprint at `base` (x, y, yaw)."""
         hx, hy = np.array(self.conf["base_size"]) / 2
@@ -332,6 +359,10 @@ class MobilePanda:
             if pb.getClosestPoints(self.arm, self.platform, 0.0, linkIndexA=link,
                                    physicsClientId=c):
                 return f"collision: arm link {link} with the mobile base"
+        states = pb.getLinkStates(self.arm, list(links)[1:], computeForwardKinematics=True,
+                                  physicsClientId=c)
+        if self.world.buried(np.array([state[0] for state in states])):
+            return "collision: an arm link inside the solid space of the planning scene"
         return None
 
     def contact(self, joints: np.ndarray) -> str | None:
@@ -358,6 +389,23 @@ class MobilePanda:
             if body in o.bodies:
                 return f"'{o.label}'"
         return "the support"
+
+
+def _fill_links(pb: Any, client: int, arm: int) -> dict[int, np.ndarray]:
+    """Per link with a collision hull: its vertices and `_BODY_SAMPLES` random points
+    between them ([P, 3], the link's COM frame, where pybullet gives them)."""
+    rng = np.random.default_rng(0)
+    filled = {}
+    for link in range(-1, pb.getNumJoints(arm, physicsClientId=client)):
+        count, vertices = pb.getMeshData(arm, link, physicsClientId=client)
+        if count == 0:
+            continue
+        vertices = np.array(vertices)
+        pairs = rng.integers(0, len(vertices), (_BODY_SAMPLES, 2))
+        share = rng.uniform(0, 1, (_BODY_SAMPLES, 1))
+        between = vertices[pairs[:, 0]] * share + vertices[pairs[:, 1]] * (1 - share)
+        filled[link] = np.vstack([vertices, between])  # inside: the hull is convex
+    return filled
 
 
 def _rotate(xy: np.ndarray, yaw: float) -> np.ndarray:

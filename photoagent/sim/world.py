@@ -71,6 +71,10 @@ class SimWorld:
         """In the true world the base may go anywhere; contacts are what stop it."""
         return True
 
+    def buried(self, points: np.ndarray) -> bool:
+        """The true bodies are solid: their contacts find whatever is inside them."""
+        return False
+
     def close(self) -> None:
         if self.client is not None:
             self.pb.disconnect(self.client)

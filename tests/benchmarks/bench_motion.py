@@ -2,8 +2,9 @@
 arm in its own knowledge and followed in the true world.
 
 Per scene: the default sim capture (sensor and pose errors on); the robot's planning
-scene is its capture's depth lifted with the poses it believes (what reconstruct's
-points.ply starts from). Targets are camera poses looking at the capture focus from
+scene is its capture's depth (through capture's edge filter) lifted with the poses it
+believes (what reconstruct's points.ply starts from), and what that depth and the base's
+lidar leave unseen (photoagent/robots/occlusion.py). Targets are camera poses looking at the capture focus from
 random distances (0.2-2.5 m), azimuths and elevations (-20 to 85 deg), so some are out of
 reach, some inside objects and some need the base to move. Each goes through the safety
 module (photoagent/robots/safety.py) as execute's does, from where the capture left the
@@ -34,9 +35,11 @@ import numpy as np
 
 from photoagent import handeye
 from photoagent.config import load_config
+from photoagent.depth_filter import drop_mixed_pixels
 from photoagent.geometry import Spherical, backproject, spherical_to_look_at
 from photoagent.progress import progress_bar
 from photoagent.robots.base import PathBlocked, RobotError
+from photoagent.robots.occlusion import DepthView
 from photoagent.robots.planning_scene import PlanningScene
 from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion, execute
 from photoagent.robots.sim import Collided, SimRobot, SimStart
@@ -44,14 +47,14 @@ from photoagent.sim.capture import capture_sim
 from photoagent.sim.scene import load_scene, scene_names
 
 
-def robot_knowledge(capture, stride: int = 4) -> np.ndarray:
-    """[N, 3] world: every `stride`-th pixel's sensed depth, lifted with the believed pose."""
+def robot_knowledge(views: list[DepthView], stride: int = 4) -> np.ndarray:
+    """[N, 3] world: every `stride`-th pixel's depth, lifted with the believed pose."""
     points = []
-    for frame in capture.frames:
-        depth = frame.sensed.depth[::stride, ::stride]
+    for view in views:
+        depth = view.depth[::stride, ::stride]
         v, u = np.nonzero(depth > 0)
         uv = np.stack([u, v], axis=1) * stride
-        points.append(backproject(uv, depth[v, u], frame.T_world_cam, capture.intrinsics))
+        points.append(backproject(uv, depth[v, u], view.T_world_cam, view.intrinsics))
     return np.concatenate(points)
 
 
@@ -72,15 +75,19 @@ def run_scene(name: str, count: int, seed: int) -> tuple[Counter, Counter, list[
     seconds: list[float] = []
     scene = load_scene(name, seed)
     capture = capture_sim(scene, config)
-    points = robot_knowledge(capture)
+    K = capture.intrinsics
+    views = [DepthView(drop_mixed_pixels(f.sensed.depth, K.fx,
+                                         config["capture"]["depth_filter"]), f.T_world_cam, K)
+             for f in capture.frames]
+    points = robot_knowledge(views)
+    reports = [f.report for f in capture.frames]
+    scan = np.array([h for v in reports for h in v["base_scan"]]).reshape(-1, 2)
     planning = PlanningScene.from_points(points, config["robot"]["planning_scene"],
-                                         f"{name} capture")
+                                         f"{name} capture", views, scan)
     clearance = SceneClearance(points, T_flange_cam, f"{name} capture")
-    views = [f.report for f in capture.frames]
     start = SimStart(name, seed, [np.array([v["base"][0], v["base"][1],
-                                            math.radians(v["base"][2])]) for v in views],
-                     np.array(views[-1]["joints"]),
-                     np.array([h for v in views for h in v["base_scan"]]).reshape(-1, 2))
+                                            math.radians(v["base"][2])]) for v in reports],
+                     [np.array(v["joints"]) for v in reports], scan, views)
     for _ in range(count):
         T = random_target(np.array(scene.capture.focus), rng)
         t = time.perf_counter()

@@ -1,0 +1,121 @@
+"""What the capture did not see but an obstacle may fill. A planning scene of the
+measured points alone lets the arm plan through the unseen parts of what it saw: the
+table under its top, a shelf's back, the near edge of a table below the cameras, the
+upper part of a shelf whose foot only the base's lidar met. In the true world the arm then
+hits them. So a voxel is solid, though no point fell in it, when it is
+
+- hidden: within `occluded_depth_m` behind a surface a depth ray measured (rays that
+  ended on the floor hide nothing: nothing stands below it);
+- above a lidar hit: the base's lidar saw something at its height, how tall it is only a
+  camera can tell, so the column above is solid up to `lidar_column_m`;
+- a seen surface's continuation: within `continuation_m` sideways of a seen occupied
+  voxel (a table top goes on past the cameras' view);
+
+and no depth ray crossed it, and the robot's own body was not in it during the capture
+(`body`: where it stood, it knows nothing was). Space no view looked at and no lidar met
+stays free, as an occupancy map's unknown cells: the true world's contacts guard it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.ndimage import binary_dilation
+
+from photoagent.geometry import Intrinsics, backproject, camera_center
+
+
+@dataclass(frozen=True)
+class DepthView:
+    """One captured view as the robot has it."""
+
+    depth: np.ndarray  # [H, W] metres along the optical axis, 0 where the sensor gave none
+    T_world_cam: np.ndarray  # [4, 4] the pose the robot believes
+    intrinsics: Intrinsics  # its calibration
+
+
+def unseen_solid(views: list[DepthView], occupied: np.ndarray, scan: np.ndarray,
+                 size: float, floor_z: float, on_floor: Callable[[np.ndarray], np.ndarray],
+                 conf: dict[str, Any]) -> np.ndarray:
+    """[U, 3] int voxel indices (world corner = index * size), the unseen solid above.
+
+    occupied: [M, 3] int, the voxels seen occupied. scan: [S, 2] world, the lidar's hits.
+    on_floor: which surface points [N, 3] world are floor ([N] bool). conf: the
+    `robot.planning_scene` section."""
+    behind, stride = float(conf["occluded_depth_m"]), int(conf["ray_stride_px"])
+    margin, step = float(conf["carve_margin_m"]), size / 2
+    low_k = int(np.floor((floor_z + conf["floor_margin_m"]) / size)) + 1  # above the floor
+    top_k = int(np.floor((floor_z + conf["lidar_column_m"]) / size))
+    rays = [r for r in (_rays(v, stride) for v in views) if len(r[2])]
+    if not rays:
+        return np.zeros((0, 3), np.int64)
+    # The region modelled: around the cameras, from the floor to the columns' top.
+    cameras = np.array([origin for origin, _, _ in rays])
+    lower = np.floor((cameras.min(axis=0) - conf["unseen_range_m"]) / size).astype(int)
+    upper = np.floor((cameras.max(axis=0) + conf["unseen_range_m"]) / size).astype(int)
+    lower[2], upper[2] = low_k - 1, max(top_k, upper[2])
+    shape = tuple(upper - lower + 1)
+    seen_free = np.zeros(shape, bool)
+    solid = np.zeros(shape, bool)
+
+    floor = on_floor(np.concatenate([o + d * t[:, None] for o, d, t in rays])) if rays else []
+    first = 0
+    for origin, direction, t in rays:
+        standing = ~floor[first:first + len(t)]
+        first += len(t)
+        seen_free[_index(_samples(origin, direction, np.zeros_like(t), t - margin, step),
+                         size, lower, upper)] = True
+        behind_surface = _samples(origin, direction[standing], t[standing] - margin,
+                                  t[standing] + behind, step)
+        solid[_index(behind_surface, size, lower, upper)] = True
+
+    for i, j in _within(np.unique(np.floor(scan / size).astype(int), axis=0), lower[:2],
+                        upper[:2]) - lower[:2]:
+        solid[i, j, low_k - lower[2]:top_k - lower[2] + 1] = True
+    reach = int(np.ceil(conf["continuation_m"] / size))
+    if reach and len(occupied):
+        seen = np.zeros(shape, bool)
+        seen[tuple((_within(occupied, lower, upper) - lower).T)] = True
+        sideways = np.zeros((3, 3, 1), bool)
+        sideways[:, :, 0] = True
+        solid |= binary_dilation(seen, sideways, iterations=reach)
+    solid[:, :, :low_k - lower[2]] = False
+    return np.argwhere(solid & ~seen_free) + lower
+
+
+def _rays(view: DepthView, stride: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The camera centre [3] and, for every `stride`-th pixel with depth, its unit ray
+    [R, 3] world and the distance along it to the measured surface [R]."""
+    depth = view.depth[::stride, ::stride]
+    v, u = np.nonzero(depth > 0)
+    uv = np.stack([u, v], axis=1) * stride
+    origin = camera_center(view.T_world_cam)
+    offset = backproject(uv, depth[v, u], view.T_world_cam, view.intrinsics) - origin
+    distance = np.linalg.norm(offset, axis=1)
+    return origin, offset / distance[:, None], distance
+
+
+def _samples(origin: np.ndarray, direction: np.ndarray, start: np.ndarray,
+             stop: np.ndarray, step: float) -> np.ndarray:
+    """[S, 3] world: points every `step` along each ray from `start` to `stop` [R]."""
+    count = np.maximum(np.ceil((stop - start) / step).astype(int) + 1, 0)
+    ray = np.repeat(np.arange(len(count)), count)
+    first = np.cumsum(count) - count
+    along = np.minimum(start[ray] + (np.arange(len(ray)) - first[ray]) * step, stop[ray])
+    return origin + direction[ray] * along[:, None]
+
+
+def _index(points: np.ndarray, size: float, lower: np.ndarray, upper: np.ndarray
+           ) -> tuple[np.ndarray, ...]:
+    """The grid index (its cell 0 is voxel `lower`, its last `upper`) of each point
+    [N, 3] world inside the grid."""
+    cells = _within(np.floor(points / size).astype(int), lower, upper)
+    return tuple((cells - lower).T)
+
+
+def _within(cells: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The voxels [N, D] int from `lower` to `upper` [D] (inclusive)."""
+    return cells[np.all((cells >= lower) & (cells <= upper), axis=1)]
