@@ -129,10 +129,13 @@ def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_rob
     part = PlanningScene.from_points(top[np.abs(top[:, 1]) < 0.05], conf, "", [narrow])
     assert solid_at(part, [0.0, 0.15, 0.5]) and not solid_at(part, [0.0, 0.35, 0.5])
     assert not solid_at(part, [0.0, 0.0, 0.6])
-    # The lidar met something 20 cm up: how tall it is, no camera saw.
-    leg = PlanningScene.from_points(top, conf, "", [above], np.array([[1.5, 1.5]]))
+    # The lidar met something 20 cm up: how tall it is, no camera saw; under the table
+    # top, a camera saw the top of it.
+    legs = np.array([[1.5, 1.5], [0.4, 0.25]])
+    leg = PlanningScene.from_points(top, conf, "", [narrow], legs)
     assert solid_at(leg, [1.5, 1.5, 0.2]) and solid_at(leg, [1.5, 1.5, 1.9])
     assert not solid_at(leg, [1.5, 1.5, 2.1]) and not solid_at(leg, [1.5, 1.5, 0.01])
+    assert solid_at(leg, [0.4, 0.25, 0.3]) and not solid_at(leg, [0.4, 0.25, 1.0])
     assert not leg.base_cells_free(np.array([[1.6, 1.6], [1.4, 1.6], [1.4, 1.4], [1.6, 1.4]]),
                                    set())
     # Where the robot's body was, nothing was.

@@ -7,7 +7,8 @@ hits them. So a voxel is solid, though no point fell in it, when it is
 - hidden: within `occluded_depth_m` behind a surface a depth ray measured (rays that
   ended on the floor hide nothing: nothing stands below it);
 - above a lidar hit: the base's lidar saw something at its height, how tall it is only a
-  camera can tell, so the column above is solid up to `lidar_column_m`;
+  camera can tell, so the column above is solid up to the highest voxel a camera saw in
+  it or next to it, and where none did, up to `lidar_column_m`;
 - a seen surface's continuation: within `continuation_m` sideways of a seen occupied
   voxel (a table top goes on past the cameras' view);
 
@@ -23,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import binary_dilation
+from scipy.ndimage import binary_dilation, maximum_filter
 
 from photoagent.geometry import Intrinsics, backproject, camera_center
 
@@ -72,13 +73,18 @@ def unseen_solid(views: list[DepthView], occupied: np.ndarray, scan: np.ndarray,
                                   t[standing] + behind, step)
         solid[_index(behind_surface, size, lower, upper)] = True
 
+    seen = np.zeros(shape, bool)
+    seen[tuple((_within(occupied, lower, upper) - lower).T)] = True
+    # A column's top: the highest voxel seen in it or next to it (a camera saw the top of
+    # what the lidar met); none seen, `lidar_column_m`.
+    highest = np.where(seen.any(axis=2), shape[2] - 1 - np.argmax(seen[:, :, ::-1], axis=2), -1)
+    highest = maximum_filter(highest, size=3)
     for i, j in _within(np.unique(np.floor(scan / size).astype(int), axis=0), lower[:2],
                         upper[:2]) - lower[:2]:
-        solid[i, j, low_k - lower[2]:top_k - lower[2] + 1] = True
+        top = highest[i, j] if highest[i, j] >= 0 else top_k - lower[2]
+        solid[i, j, low_k - lower[2]:top + 1] = True
     reach = int(np.ceil(conf["continuation_m"] / size))
-    if reach and len(occupied):
-        seen = np.zeros(shape, bool)
-        seen[tuple((_within(occupied, lower, upper) - lower).T)] = True
+    if reach:
         sideways = np.zeros((3, 3, 1), bool)
         sideways[:, :, 0] = True
         solid |= binary_dilation(seen, sideways, iterations=reach)

@@ -95,10 +95,9 @@ class SimRobot(Robot):
         self.arm.joints = start.joints[-1].copy()
         self.arm.set_configuration(self.arm.base, self.arm.joints)
         self.errors = PoseErrors.from_config(self.conf["pose_errors"], start.seed)
-        self._driven = [start_base(self.scene), *start.bases]  # odometry replays these
-        for base in self._driven:  # where it stood is floor it knows
-            world.stood |= self.planning_scene.cells_under(self.arm.footprint(base),
-                                                            self.planning_scene.inflation)
+        self._driven: list[np.ndarray] = []  # where it stood: odometry replays these
+        for base in [start_base(self.scene), *start.bases]:
+            self._stood_at(base)
         self._true_joints = self.errors.true_joints(start.joints[-1], len(start.bases) - 1)
 
     def disconnect(self) -> None:
@@ -245,7 +244,7 @@ class SimRobot(Robot):
         arm.base, arm.joints = end_base.copy(), (end[3:] if moves_base else end).copy()
         arm.set_configuration(arm.base, arm.joints)
         if moves_base:
-            self._driven.append(end_base.copy())
+            self._stood_at(end_base)
         self._true_joints = self.errors.true_joints(arm.joints, self._moves, _EXECUTE_SALT)
         self._body.set_configuration(arm.base + self._offset(), self._true_joints)
 
@@ -256,8 +255,16 @@ class SimRobot(Robot):
         arm.base, arm.joints = base.copy(), joints.copy()
         arm.set_configuration(arm.base, arm.joints)
         if moved_base:
-            self._driven.append(base.copy())
+            self._stood_at(base)
         self._true_joints = self.errors.true_joints(arm.joints, self._moves, _EXECUTE_SALT)
+
+    def _stood_at(self, base: np.ndarray) -> None:
+        """The base stood at `base` [3]: its odometry counts it, and the floor under it
+        (with the map's inflation) is floor it knows is free."""
+        self._driven.append(base.copy())
+        world = self._connected().world
+        world.stood |= self.planning_scene.cells_under(self.arm.footprint(base),
+                                                       self.planning_scene.inflation)
 
     def _scan_ahead(self, base: np.ndarray, offset: np.ndarray, ahead: np.ndarray
                     ) -> np.ndarray | None:
