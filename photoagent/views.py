@@ -87,18 +87,21 @@ def load_depth_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: C
 
 def sim_arm_start(capture: CaptureArtifact, run_dir: Path) -> SimStart | None:
     """Where the sim driver's arm starts (photoagent/robots/sim.py): the capture's scene,
-    the bases and joints of its views (the last is where the arm is) and what it saw (the depth of the capture in `run_dir`, with the poses it believes);
+    the bases and joints of its views (the last is where the arm is) and what it saw
+    (the capture's depth in `run_dir` with the poses it believes, the base lidar's scans);
     None when the capture is not simulated."""
     from photoagent.images import read_depth
-    from photoagent.robots.occlusion import DepthView
+    from photoagent.robots.occlusion import DepthView, LidarScan
     from photoagent.robots.sim import SimStart
 
     if capture.source != "sim" or capture.scene is None or not capture.views:
         return None
     bases = [np.array([v.base[0], v.base[1], math.radians(v.base[2])]) for v in capture.views]
-    scan = np.array([hit for v in capture.views for hit in v.base_scan]).reshape(-1, 2)
+    scans = [LidarScan(base[:2], np.array(v.base_scan).reshape(-1, 2))
+             for base, v in zip(bases, capture.views, strict=True)]
     K = Intrinsics.from_json(capture.intrinsics.model_dump())
-    views = [DepthView(read_depth(run_dir / f.depth, capture.intrinsics.size), np.array(f.T_world_cam), K)
+    views = [DepthView(read_depth(run_dir / f.depth, capture.intrinsics.size),
+                       np.array(f.T_world_cam), K)
              for f in capture.frames if f.depth is not None and f.T_world_cam is not None]
     joints = [np.array(v.joints) for v in capture.views]
-    return SimStart(capture.scene, capture.seed, bases, joints, scan, views)
+    return SimStart(capture.scene, capture.seed, bases, joints, scans, views)

@@ -3,10 +3,11 @@
 
 Writes capture.json, rgb/*.png and depth/*.png (uint16 millimetres, 0 where unknown),
 every source's depth through the camera pipeline's edge filter (`capture.depth_filter`,
-photoagent/depth_filter.py: mixed pixels at depth jumps out). In sim runs the frames are what the sensor model reports and the poses what the robot
-believes (photoagent/sim/sensor.py, pose_errors.py); the instance masks, the exact
-depth, the true camera poses and lens and the scene's ground truth go to truth/, which
-only evaluation and the explicit `sim` detector backend read.
+photoagent/depth_filter.py: mixed pixels at depth jumps out). In sim runs the frames are
+what the sensor model reports and the poses what the robot believes
+(photoagent/sim/sensor.py, pose_errors.py); the instance masks, the exact depth, the true
+camera poses and lens and the scene's ground truth go to truth/, which only evaluation
+and the explicit `sim` detector backend read.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from photoagent.artifacts import CaptureArtifact
-from photoagent.errors import InputError
 from photoagent.depth_filter import drop_mixed_pixels
+from photoagent.errors import InputError
 from photoagent.images import write_depth, write_rgb
 from photoagent.progress import progress_bar
 from photoagent.rundir import StageInputs

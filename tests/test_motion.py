@@ -15,7 +15,7 @@ from photoagent.config import load_config
 from photoagent.geometry import Intrinsics, look_at
 from photoagent.robots import open_robot
 from photoagent.robots.base import PathBlocked
-from photoagent.robots.occlusion import DepthView
+from photoagent.robots.occlusion import DepthView, LidarScan
 from photoagent.robots.planning_scene import PlanningScene, PlanningWorld
 from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
 from photoagent.robots.sim import BASE_NAMES, JOINT_NAMES, Collided, SimRobot
@@ -129,14 +129,17 @@ def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_rob
     part = PlanningScene.from_points(top[np.abs(top[:, 1]) < 0.05], conf, "", [narrow])
     assert solid_at(part, [0.0, 0.15, 0.5]) and not solid_at(part, [0.0, 0.35, 0.5])
     assert not solid_at(part, [0.0, 0.0, 0.6])
-    # The lidar met something 20 cm up: how tall it is, no camera saw; under the table
-    # top, a camera saw the top of it.
-    legs = np.array([[1.5, 1.5], [0.4, 0.25]])
-    leg = PlanningScene.from_points(top, conf, "", [narrow], legs)
-    assert solid_at(leg, [1.5, 1.5, 0.2]) and solid_at(leg, [1.5, 1.5, 1.9])
-    assert not solid_at(leg, [1.5, 1.5, 2.1]) and not solid_at(leg, [1.5, 1.5, 0.01])
+    # The lidar (at the origin) met something 20 cm up: how tall and how deep it is, no
+    # camera saw; under the table top, a camera saw the top of it.
+    scan = LidarScan(np.zeros(2), np.array([[1.5, 1.0], [0.4, 0.25]]))
+    leg = PlanningScene.from_points(top, conf, "", [narrow], [scan])
+    assert solid_at(leg, [1.5, 1.0, 0.2]) and solid_at(leg, [1.5, 1.0, 1.9])
+    assert not solid_at(leg, [1.5, 1.0, 2.1]) and not solid_at(leg, [1.5, 1.0, 0.01])
+    ray = np.array([1.5, 1.0]) / np.linalg.norm([1.5, 1.0])
+    assert solid_at(leg, [*([1.5, 1.0] + 0.3 * ray), 1.0])  # behind what it met
+    assert not solid_at(leg, [*([1.5, 1.0] + 0.7 * ray), 1.0])
     assert solid_at(leg, [0.4, 0.25, 0.3]) and not solid_at(leg, [0.4, 0.25, 1.0])
-    assert not leg.base_cells_free(np.array([[1.6, 1.6], [1.4, 1.6], [1.4, 1.4], [1.6, 1.4]]),
+    assert not leg.base_cells_free(np.array([[1.6, 1.1], [1.4, 1.1], [1.4, 0.9], [1.6, 0.9]]),
                                    set())
     # Where the robot's body was, nothing was.
     cleared = one.clear_of(np.array([[0.0, 0.0, 0.2]]))
@@ -187,10 +190,10 @@ def test_a_contact_in_the_true_world_stops_the_motion(teddy_arm):
 
 def test_the_base_lidar_stops_a_drive_toward_what_the_robot_did_not_know(teddy_arm):
     run, config, start = teddy_arm
-    blind = replace(start, base_scan=np.zeros((0, 2)))  # nothing scanned at capture
+    # A planning scene of nothing: not even the lidar's scans at the capture.
     nothing = PlanningScene.from_points(np.array([[9.0, 9.0, 9.0]] * 3), CONF, "far away")
     T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
-    with SimRobot(config, T_flange_cam, np.eye(4), blind, nothing) as robot:
+    with SimRobot(config, T_flange_cam, np.eye(4), start, nothing) as robot:
         here = np.concatenate([robot.base(), robot.joints()])
         # Straight past the table's corner, whose leg no camera view saw.
         there = here.copy()

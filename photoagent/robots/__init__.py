@@ -59,7 +59,7 @@ def open_robot(name: str, config: dict[str, Any], sim_start: SimStart | None,
                              "(reconstruct/points.ply) for its planning scene")
         scene = PlanningScene.from_points(read_points(points_file),
                                           config["robot"]["planning_scene"], str(points_file),
-                                          sim_start.views, sim_start.base_scan)
+                                          sim_start.views, sim_start.scans)
         return SimRobot(config, T_flange_cam, np.eye(4), sim_start, scene)
     T_world_base = transform_from_config(config["arm"]["base_in_world"])
     return DRIVERS[name](config["arm"][name], T_flange_cam, T_world_base)

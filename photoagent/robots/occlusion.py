@@ -6,9 +6,10 @@ hits them. So a voxel is solid, though no point fell in it, when it is
 
 - hidden: within `occluded_depth_m` behind a surface a depth ray measured (rays that
   ended on the floor hide nothing: nothing stands below it);
-- above a lidar hit: the base's lidar saw something at its height, how tall it is only a
-  camera can tell, so the column above is solid up to the highest voxel a camera saw in
-  it or next to it, and where none did, up to `lidar_column_m`;
+- above a lidar hit or the `occluded_depth_m` behind it: the base's lidar saw something at
+  its height, how tall and how deep it is only a camera can tell, so those columns are
+  solid up to the highest voxel a camera saw in them or next to them, and where none did,
+  up to `lidar_column_m`;
 - a seen surface's continuation: within `continuation_m` sideways of a seen occupied
   voxel (a table top goes on past the cameras' view);
 
@@ -38,14 +39,21 @@ class DepthView:
     intrinsics: Intrinsics  # its calibration
 
 
-def unseen_solid(views: list[DepthView], occupied: np.ndarray, scan: np.ndarray,
+@dataclass(frozen=True)
+class LidarScan:
+    """One scan of the base's planar lidar as the robot has it."""
+
+    origin: np.ndarray  # [2] world: where it believed the base stood
+    hits: np.ndarray  # [S, 2] world
+
+
+def unseen_solid(views: list[DepthView], occupied: np.ndarray, scans: list[LidarScan],
                  size: float, floor_z: float, on_floor: Callable[[np.ndarray], np.ndarray],
                  conf: dict[str, Any]) -> np.ndarray:
     """[U, 3] int voxel indices (world corner = index * size), the unseen solid above.
 
-    occupied: [M, 3] int, the voxels seen occupied. scan: [S, 2] world, the lidar's hits.
-    on_floor: which surface points [N, 3] world are floor ([N] bool). conf: the
-    `robot.planning_scene` section."""
+    occupied: [M, 3] int, the voxels seen occupied. on_floor: which surface points [N, 3]
+    world are floor ([N] bool). conf: the `robot.planning_scene` section."""
     behind, stride = float(conf["occluded_depth_m"]), int(conf["ray_stride_px"])
     margin, step = float(conf["carve_margin_m"]), size / 2
     low_k = int(np.floor((floor_z + conf["floor_margin_m"]) / size)) + 1  # above the floor
@@ -79,7 +87,9 @@ def unseen_solid(views: list[DepthView], occupied: np.ndarray, scan: np.ndarray,
     # what the lidar met); none seen, `lidar_column_m`.
     highest = np.where(seen.any(axis=2), shape[2] - 1 - np.argmax(seen[:, :, ::-1], axis=2), -1)
     highest = maximum_filter(highest, size=3)
-    for i, j in _within(np.unique(np.floor(scan / size).astype(int), axis=0), lower[:2],
+    met = [_lidar_shadow(scan, behind, step) for scan in scans if len(scan.hits)]
+    met = np.concatenate(met) if met else np.zeros((0, 2))
+    for i, j in _within(np.unique(np.floor(met / size).astype(int), axis=0), lower[:2],
                         upper[:2]) - lower[:2]:
         top = highest[i, j] if highest[i, j] >= 0 else top_k - lower[2]
         solid[i, j, low_k - lower[2]:top + 1] = True
@@ -90,6 +100,14 @@ def unseen_solid(views: list[DepthView], occupied: np.ndarray, scan: np.ndarray,
         solid |= binary_dilation(seen, sideways, iterations=reach)
     solid[:, :, :low_k - lower[2]] = False
     return np.argwhere(solid & ~seen_free) + lower
+
+
+def _lidar_shadow(scan: LidarScan, behind: float, step: float) -> np.ndarray:
+    """[P, 2] world: each hit and the `behind` beyond it along its ray, every `step`."""
+    offset = scan.hits - scan.origin
+    direction = offset / np.maximum(np.linalg.norm(offset, axis=1, keepdims=True), 1e-9)
+    along = np.arange(0.0, behind + 1e-9, step)
+    return (scan.hits[:, None, :] + direction[:, None, :] * along[None, :, None]).reshape(-1, 2)
 
 
 def _rays(view: DepthView, stride: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

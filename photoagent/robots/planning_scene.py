@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from photoagent.errors import InputError
-from photoagent.robots.occlusion import DepthView, unseen_solid
+from photoagent.robots.occlusion import DepthView, LidarScan, unseen_solid
 from photoagent.robots.voxel_mesh import surface_mesh
 
 _QUADS_PER_BODY = 30000
@@ -51,11 +51,11 @@ class PlanningScene:
 
     @classmethod
     def from_points(cls, points: np.ndarray, conf: dict[str, Any], source: str,
-                    views: Sequence[DepthView] = (), scan: np.ndarray | None = None,
+                    views: Sequence[DepthView] = (), scans: Sequence[LidarScan] = (),
                     floor_z: float = 0.0) -> PlanningScene:
         """`points` [N, 3] world; `conf` the `robot.planning_scene` config section;
-        `views` the captured depth and `scan` [S, 2] world the base lidar's hits, for
-        what they leave unseen."""
+        `views` the captured depth and `scans` the base lidar's, for what they leave
+        unseen; the base keeps off the lidar's hits."""
         points = np.asarray(points, dtype=float)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
             raise InputError(f"{source}: the planning scene needs points [N, 3], got an "
@@ -72,14 +72,13 @@ class PlanningScene:
         keys, counts = np.unique(np.floor(points[~on_floor(points)] / size).astype(np.int64),
                                  axis=0, return_counts=True)
         occupied = keys[counts >= conf["min_points"]]
-        scan = np.zeros((0, 2)) if scan is None else np.asarray(scan, float).reshape(-1, 2)
-        unseen = unseen_solid(list(views), occupied, scan, size, floor_z, on_floor, conf)
+        unseen = unseen_solid(list(views), occupied, list(scans), size, floor_z, on_floor, conf)
         unseen = unseen[~_member(unseen, occupied)]
         solid = np.concatenate([occupied, unseen])
         low = solid[solid[:, 2] * size < conf["footprint_height_m"]]
         scene = cls(occupied, unseen, np.unique(low[:, :2], axis=0).reshape(-1, 2), size,
                     float(conf["base_inflation_m"]), source)
-        return scene.with_scan(scan)
+        return scene.with_scan(np.concatenate([np.zeros((0, 2)), *[s.hits for s in scans]]))
 
     def clear_of(self, body: np.ndarray) -> PlanningScene:
         """This scene with no unseen voxel within one voxel of the robot's body points
@@ -95,16 +94,17 @@ class PlanningScene:
                             axis=0)
         return replace(self, blocked_cells=blocked)
 
-    def base_cells_free(self, corners: np.ndarray, stood: set[tuple[int, int]]) -> bool:
+    def base_cells_free(self, corners: np.ndarray, stood: set[tuple[int, int]],
+                        inflation: float | None = None) -> bool:
         """Whether a base footprint, the convex quadrilateral `corners` [4, 2] world,
-        keeps `inflation` off the blocked cells (those in `stood`, the cells under where
-        the robot stood and its inflation, are free)."""
+        keeps `inflation` (default: the scene's) off the blocked cells (those in `stood`,
+        the cells under where the robot stood and its inflation, are free)."""
         blocked = self.__dict__.get("_blocked")
         if blocked is None:
             blocked = {tuple(c) for c in self.blocked_cells.tolist()}
             object.__setattr__(self, "_blocked", blocked)
-        return not any(c in blocked and c not in stood
-                       for c in self.cells_under(corners, self.inflation))
+        grow = self.inflation if inflation is None else inflation
+        return not any(c in blocked and c not in stood for c in self.cells_under(corners, grow))
 
     def cells_under(self, corners: np.ndarray, grow: float = 0.0) -> set[tuple[int, int]]:
         """The cells a footprint `corners` [4, 2] world, grown by `grow` (m), covers."""

@@ -28,7 +28,7 @@ import numpy as np
 
 from photoagent.robots import register
 from photoagent.robots.base import PathBlocked, Robot, RobotError, Validation
-from photoagent.robots.occlusion import DepthView
+from photoagent.robots.occlusion import DepthView, LidarScan
 from photoagent.robots.planning_scene import PlanningScene, PlanningWorld
 from photoagent.robots.trajectory import Trajectory, plan_path, time_parametrise
 
@@ -53,7 +53,7 @@ class SimStart:
     bases: list[np.ndarray]  # [3] each: the believed base x, y (m), yaw (rad) of every
     #                          captured view in order; the last is where the arm is
     joints: list[np.ndarray]  # [7] each: the encoders' reading at every view (rad)
-    base_scan: np.ndarray  # [S, 2] world: the base lidar's hits at the captured views
+    scans: list[LidarScan]  # the base lidar's at every view
     views: list[DepthView]  # the captured depth, with the poses it believes
 
 
@@ -269,15 +269,19 @@ class SimRobot(Robot):
     def _scan_ahead(self, base: np.ndarray, offset: np.ndarray, ahead: np.ndarray
                     ) -> np.ndarray | None:
         """Scan with the base lidar from here, add the hits to the planning scene, and
-        return the first base pose [3] of `ahead` [K, 3] that the map now blocks."""
+        return the first base pose [3] of `ahead` [K, 3] that the map now blocks by half
+        its inflation (the plan kept the whole: the lidar's noise alone should not stop a
+        drive the plan gave room for)."""
         rng = np.random.default_rng([self.start.seed, 0x11DA, self._moves, self._scans])
         self._scans += 1
         hits = self._body.base_scan(base + offset, base, rng)
         self.planning_scene = self.planning_scene.with_scan(hits)
         world = self._connected().world
         world.planning_scene = self.planning_scene
+        scene = self.planning_scene
         for pose in ahead[::_AHEAD_STRIDE]:
-            if not world.base_allowed(self._connected().footprint(pose)):
+            if not scene.base_cells_free(self._connected().footprint(pose), world.stood,
+                                         scene.inflation / 2):
                 return pose
         return None
 

@@ -4,13 +4,14 @@ arm in its own knowledge and followed in the true world.
 Per scene: the default sim capture (sensor and pose errors on); the robot's planning
 scene is its capture's depth (through capture's edge filter) lifted with the poses it
 believes (what reconstruct's points.ply starts from), and what that depth and the base's
-lidar leave unseen (photoagent/robots/occlusion.py). Targets are camera poses looking at the capture focus from
-random distances (0.2-2.5 m), azimuths and elevations (-20 to 85 deg), so some are out of
-reach, some inside objects and some need the base to move. Each goes through the safety
-module (photoagent/robots/safety.py) as execute's does, from where the capture left the
-arm (as a run's execute starts: the odometry drift is the capture's and this motion's);
-a target is `reached`, `refused` (nothing moved) or a `collision` (a contact in the true
-world stopped the arm: the failure this benchmark exists to count).
+lidar leave unseen (photoagent/robots/occlusion.py). Targets are camera poses looking at
+the capture focus from random distances (0.2-2.5 m), azimuths and elevations (-20 to 85
+deg), so some are out of reach, some inside objects and some need the base to move.
+Each goes through the safety module (photoagent/robots/safety.py) as execute's does,
+from where the capture left the arm (as a run's execute starts: the odometry drift is the
+capture's and this motion's); a target is `reached`, `refused` (nothing moved) or a
+`collision` (a contact in the true world stopped the arm: the failure this benchmark
+exists to count).
 
     python tests/benchmarks/bench_motion.py --targets 1000
 
@@ -39,7 +40,7 @@ from photoagent.depth_filter import drop_mixed_pixels
 from photoagent.geometry import Spherical, backproject, spherical_to_look_at
 from photoagent.progress import progress_bar
 from photoagent.robots.base import PathBlocked, RobotError
-from photoagent.robots.occlusion import DepthView
+from photoagent.robots.occlusion import DepthView, LidarScan
 from photoagent.robots.planning_scene import PlanningScene
 from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion, execute
 from photoagent.robots.sim import Collided, SimRobot, SimStart
@@ -81,13 +82,15 @@ def run_scene(name: str, count: int, seed: int) -> tuple[Counter, Counter, list[
              for f in capture.frames]
     points = robot_knowledge(views)
     reports = [f.report for f in capture.frames]
-    scan = np.array([h for v in reports for h in v["base_scan"]]).reshape(-1, 2)
+    bases = [np.array([v["base"][0], v["base"][1], math.radians(v["base"][2])])
+             for v in reports]
+    scans = [LidarScan(base[:2], np.array(v["base_scan"]).reshape(-1, 2))
+             for base, v in zip(bases, reports, strict=True)]
     planning = PlanningScene.from_points(points, config["robot"]["planning_scene"],
-                                         f"{name} capture", views, scan)
+                                         f"{name} capture", views, scans)
     clearance = SceneClearance(points, T_flange_cam, f"{name} capture")
-    start = SimStart(name, seed, [np.array([v["base"][0], v["base"][1],
-                                            math.radians(v["base"][2])]) for v in reports],
-                     [np.array(v["joints"]) for v in reports], scan, views)
+    start = SimStart(name, seed, bases, [np.array(v["joints"]) for v in reports], scans,
+                     views)
     for _ in range(count):
         T = random_target(np.array(scene.capture.focus), rng)
         t = time.perf_counter()
