@@ -35,8 +35,8 @@ robot:
     floor_margin_m: 0.015    # points this near the floor are the floor (its own model) ...
     floor_noise_sigmas: 3.0  # ... or nearer than this many times the depth noise there,
     floor_tile_m: 0.25       # measured per tile from the points below the floor
-    occluded_depth_m: 0.5    # behind each surface the depth camera measured, this much is
-                             # hidden; hidden from every view, crossed free by none: solid
+    occluded_depth_m: 0.25   # behind each surface the depth camera or the lidar measured,
+                             # this much is hidden; from every view, crossed by no ray: solid
     lidar_column_m: 2.0      # above a lidar hit, solid to this height where no ray went
     continuation_m: 0.2      # a seen surface goes on this far sideways into unseen space
     unseen_range_m: 2.0      # ... all this within 2 m (sideways) of the capture's cameras

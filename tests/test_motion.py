@@ -110,7 +110,7 @@ def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_rob
     low = _table_view(np.array([1.4, 0.0, 0.3]), K)  # sees under the top, from the side
     top = np.column_stack([np.random.default_rng(0).uniform(-0.5, 0.5, (3000, 2)) * [1, 0.6],
                            np.full(3000, 0.5)])
-    conf = {**CONF, "ray_stride_px": 1}
+    conf = {**CONF, "ray_stride_px": 1, "occluded_depth_m": 0.5}
 
     def solid_at(scene: PlanningScene, point: list[float]) -> bool:
         return bool((scene.solid() == np.floor(np.array(point) / scene.size)).all(1).any())
@@ -147,7 +147,8 @@ def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_rob
     assert solid_at(cleared, [-0.3, 0.1, 0.2])
     world = PlanningWorld()
     world.load(both)
-    assert len(world.objects[0].bodies) == 1
+    assert [len(o.bodies) for o in world.objects] == [1, 1]
+    assert world.arm_only_bodies == world.objects[1].bodies  # the unseen: the arm's only
     world.close()
 
 

@@ -74,8 +74,7 @@ class PlanningScene:
         occupied = keys[counts >= conf["min_points"]]
         unseen = unseen_solid(list(views), occupied, list(scans), size, floor_z, on_floor, conf)
         unseen = unseen[~_member(unseen, occupied)]
-        solid = np.concatenate([occupied, unseen])
-        low = solid[solid[:, 2] * size < conf["footprint_height_m"]]
+        low = occupied[occupied[:, 2] * size < conf["footprint_height_m"]]
         scene = cls(occupied, unseen, np.unique(low[:, :2], axis=0).reshape(-1, 2), size,
                     float(conf["base_inflation_m"]), source)
         return scene.with_scan(np.concatenate([np.zeros((0, 2)), *[s.hits for s in scans]]))
@@ -124,11 +123,6 @@ class PlanningScene:
         """[S, 3] world: the solid voxels' centres."""
         return (self.solid() + 0.5) * self.size
 
-    def mesh(self) -> tuple[np.ndarray, np.ndarray]:
-        """The solid voxels' surface (voxel_mesh.py): vertices [4Q, 3] world and
-        triangles [2Q, 3]."""
-        return surface_mesh(self.solid(), self.size)
-
     def solid_at(self, points: np.ndarray) -> np.ndarray:
         """[N] bool: which points [N, 3] world lie in a solid voxel."""
         cached = self.__dict__.get("_grid")
@@ -146,10 +140,11 @@ class PlanningScene:
         found[inside] = grid[tuple(cells[inside].T)]
         return found
 
-    def add_to(self, pb: Any, client: int) -> list[int]:
-        """Add the solid voxels' surface to a pybullet client as static bodies, at most
-        `_QUADS_PER_BODY` rectangles each (a pybullet mesh takes 131072 vertices)."""
-        vertices, triangles = self.mesh()
+    def add_to(self, pb: Any, client: int, cells: np.ndarray) -> list[int]:
+        """Add the surface of `cells` [C, 3] int (voxel_mesh.py) to a pybullet client as
+        static bodies, at most `_QUADS_PER_BODY` rectangles each (a pybullet mesh takes
+        131072 vertices)."""
+        vertices, triangles = surface_mesh(cells, self.size)
         bodies = []
         for first in range(0, len(triangles) // 2, _QUADS_PER_BODY):
             part = triangles[2 * first:2 * (first + _QUADS_PER_BODY)] - 4 * first
@@ -218,18 +213,24 @@ class PlanningWorld:
         self.planning_scene: PlanningScene | None = None
         self.stood: set[tuple[int, int]] = set()  # floor cells the base stood on
         self.objects: list[Any] = []  # SimObject
+        self.arm_only_bodies: list[int] = []  # the unseen voxels: the base's lidar guards it
 
     def load(self, planning_scene: PlanningScene) -> None:
         """Add the scene's solid voxels (once)."""
         from photoagent.sim.world import SimObject
 
         self.planning_scene = planning_scene
-        bodies = planning_scene.add_to(self.pb, self.client)
-        if bodies:
-            centres = planning_scene.centres()
+        for cells, what in ((planning_scene.voxels, "seen"), (planning_scene.unseen, "unseen")):
+            bodies = planning_scene.add_to(self.pb, self.client, cells)
+            if not bodies:
+                continue
+            centres = (cells + 0.5) * planning_scene.size
             lo, hi = centres.min(axis=0), centres.max(axis=0)
-            self.objects.append(SimObject(f"the planning scene ({planning_scene.source})",
-                                          bodies, None, (lo + hi) / 2, hi - lo, float(hi[2])))
+            self.objects.append(SimObject(
+                f"the planning scene's {what} voxels ({planning_scene.source})", bodies, None,
+                (lo + hi) / 2, hi - lo, float(hi[2])))
+            if what == "unseen":
+                self.arm_only_bodies += bodies
 
     def buried(self, points: np.ndarray) -> bool:
         """Whether any of the points [N, 3] world lies inside the scene's solid voxels

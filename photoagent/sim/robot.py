@@ -329,7 +329,7 @@ class MobilePanda:
         if not self.world.base_allowed(self.footprint(base)):
             return True
         for body in self._scene_bodies():
-            if body == floor:
+            if body == floor or body in self.world.arm_only_bodies:
                 continue  # the base rests on the floor
             if self.pb.getClosestPoints(self.platform, body, margin, physicsClientId=self.c):
                 return True

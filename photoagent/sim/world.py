@@ -58,6 +58,7 @@ class SimWorld:
         self.objects: list[SimObject] = []
         self._body_to_object: dict[int, int] = {}
         self.support_bodies: list[int] = []
+        self.arm_only_bodies: list[int] = []  # none here: every body stops the base too
         self._build_support()
         for spec in scene.objects:
             self._add_object(spec)
