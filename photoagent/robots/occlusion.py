@@ -14,8 +14,9 @@ hits them. So a voxel is solid, though no point fell in it, when it is
   voxel (a table top goes on past the cameras' view);
 
 and no depth ray crossed it, and the robot's own body was not in it during the capture
-(`body`: where it stood, it knows nothing was). Space no view looked at and no lidar met
-stays free, as an occupancy map's unknown cells: the true world's contacts guard it.
+(PlanningScene.clear_of: where it stood, nothing was), all within `unseen_range_m`
+sideways of the capture's cameras. Space no view looked at and no lidar met stays free,
+as an occupancy map's unknown cells: the true world's contacts guard it.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """The planning scene: the obstacles the robot knows of, built from its own world model
-(reconstruct's points.ply), as a real controller's planning scene is built from its
-depth camera (an occupancy map), never from the simulator's meshes.
+(reconstruct's points.ply) and its capture's depth and lidar, as a real controller's
+planning scene is built from its sensors (an occupancy map), never from the simulator's
+meshes.
 
 The points are binned into cubic voxels; a voxel with at least `min_points` points is
 occupied (one stray point is noise, not an obstacle). Points on the floor are left out:
@@ -9,9 +10,12 @@ is still floor depends on the depth noise there, which grows with the distance f
 camera: in each `floor_tile_m` tile the noise is measured from the points that fell
 below the floor (only noise puts them there), and a point is floor up to
 `floor_noise_sigmas` of it above, never less than `floor_margin_m` (so a book lying
-near the cameras stays an obstacle while the noisy far floor does not). In
-pybullet the occupied voxels become one static triangle mesh, so the arm's collision
-checks (photoagent/sim/robot.py) treat it as any other body.
+near the cameras stays an obstacle while the noisy far floor does not). The voxels the
+capture left unseen but an obstacle may fill (photoagent/robots/occlusion.py: behind
+measured surfaces, above and behind the lidar's hits, a seen surface's continuation) are
+solid for the arm. In pybullet both become static meshes of their surfaces
+(photoagent/robots/voxel_mesh.py), so the arm's collision checks (photoagent/sim/robot.py)
+treat them as any other body; a link wholly inside them is caught by `solid_at`.
 
 The mobile base gets a 2-D map, as a base's costmap: a floor cell is blocked under any
 occupied voxel lower than `footprint_height_m` (a little above the base's top: it may
@@ -19,9 +23,10 @@ slide under a table's top, the arm's links are checked against the voxels), and 
 every hit of the base's planar lidar and its floor-facing depth ring (`with_scan`: at
 each captured view's base pose and, while driving, every `robot.motion.scan_every_m`:
 the legs of that table, which no camera view shows, a book lying on the floor), except
-where the robot itself stood.
-Floor neither saw is taken as free; an obstacle there is met at execute, where the true
-world stops the motion and the run fails.
+where the robot itself stood. The base keeps `base_inflation_m` off blocked cells (its
+odometry drifts). The unseen voxels do not stop the base: its lidar guards the floor,
+and floor neither saw is taken as free; an obstacle there is met at execute, where the
+true world stops the motion and the run fails.
 """
 
 from __future__ import annotations
@@ -116,7 +121,7 @@ class PlanningScene:
                                                    self.size + grow)].tolist()}
 
     def solid(self) -> np.ndarray:
-        """[S, 3] int: the voxels the robot keeps out of, occupied or hidden."""
+        """[S, 3] int: the voxels the arm keeps out of, occupied or unseen."""
         return np.concatenate([self.voxels, self.unseen])
 
     def centres(self) -> np.ndarray:
