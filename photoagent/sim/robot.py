@@ -330,7 +330,7 @@ class MobilePanda:
             return True
         for body in self._scene_bodies():
             if body == floor or body in self.world.arm_only_bodies:
-                continue  # the base rests on the floor
+                continue  # it rests on the floor; its lidar, not the unseen voxels, guards it
             if self.pb.getClosestPoints(self.platform, body, margin, physicsClientId=self.c):
                 return True
         return False
