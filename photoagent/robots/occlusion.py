@@ -51,7 +51,8 @@ class LidarScan:
 def unseen_solid(views: list[DepthView], occupied: np.ndarray, scans: list[LidarScan],
                  size: float, floor_z: float, on_floor: Callable[[np.ndarray], np.ndarray],
                  conf: dict[str, Any]) -> np.ndarray:
-    """[U, 3] int voxel indices (world corner = index * size), the unseen solid above.
+    """[U, 3] int voxel indices (world corner = index * size), the unseen solid above
+    (none of them among `occupied`).
 
     occupied: [M, 3] int, the voxels seen occupied. on_floor: which surface points [N, 3]
     world are floor ([N] bool). conf: the `robot.planning_scene` section."""
@@ -71,7 +72,7 @@ def unseen_solid(views: list[DepthView], occupied: np.ndarray, scans: list[Lidar
     seen_free = np.zeros(shape, bool)
     solid = np.zeros(shape, bool)
 
-    floor = on_floor(np.concatenate([o + d * t[:, None] for o, d, t in rays])) if rays else []
+    floor = on_floor(np.concatenate([o + d * t[:, None] for o, d, t in rays]))
     first = 0
     for origin, direction, t in rays:
         standing = ~floor[first:first + len(t)]
@@ -100,7 +101,7 @@ def unseen_solid(views: list[DepthView], occupied: np.ndarray, scans: list[Lidar
         sideways[:, :, 0] = True
         solid |= binary_dilation(seen, sideways, iterations=reach)
     solid[:, :, :low_k - lower[2]] = False
-    return np.argwhere(solid & ~seen_free) + lower
+    return np.argwhere(solid & ~seen_free & ~seen) + lower  # seen occupied: not unseen
 
 
 def _lidar_shadow(scan: LidarScan, behind: float, step: float) -> np.ndarray:

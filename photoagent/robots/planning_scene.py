@@ -78,7 +78,6 @@ class PlanningScene:
                                  axis=0, return_counts=True)
         occupied = keys[counts >= conf["min_points"]]
         unseen = unseen_solid(list(views), occupied, list(scans), size, floor_z, on_floor, conf)
-        unseen = unseen[~_member(unseen, occupied)]
         low = occupied[occupied[:, 2] * size < conf["footprint_height_m"]]
         scene = cls(occupied, unseen, np.unique(low[:, :2], axis=0).reshape(-1, 2), size,
                     float(conf["base_inflation_m"]), source)
