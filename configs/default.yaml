@@ -57,6 +57,17 @@ robot:
     base_acceleration: [0.5, 0.5, 1.0]
     base_margin_m: 0.5       # the base may leave the box of its start and goal by this
     scan_every_m: 0.1        # the base lidar scans while driving: a blocked path stops it
+  localisation:              # each lidar scan while driving is matched to the capture's
+    enabled: true            # (robots/localisation.py); off: odometry alone, drift grows
+    match_m: 0.1             # a hit pairs with the nearest map hit this near
+    line_m: 0.05             # map hits this near each other make the line a hit lies on
+    noise_m: 0.01            # the lidar's range noise (Huber weights beyond it)
+    prior_m: 0.05            # the odometry's pose as a prior: this sure ...
+    prior_deg: 3.0
+    iterations: 20
+    min_matches: 30          # fewer paired hits: no fix, the odometry stands
+    max_correction_m: 0.15   # a fix further than this from the odometry is not believed
+    max_correction_deg: 5.0
   pose_errors:               # the sim robot's belief of its own pose vs the truth (sim/pose_errors.py)
     enabled: true
     hand_eye_m: [0.001, 0.002]     # camera off the calibrated mount: a length drawn in this range
@@ -221,6 +232,19 @@ execute:
     max_step_m: 0.25     # a motion is split into waypoints this far apart at most
     max_step_deg: 30.0
     lifts_m: [0.2, 0.4]  # when the straight path fails: lift, cross at that height, come down
+  registration:        # before the photo, the wrist camera's depth is registered to the
+    enabled: true      # world model (world/registration.py): a camera further than the
+    voxel_m: 0.005     # tolerance from T* moves by the difference, checked like any motion
+    max_pair_m: 0.03   # ICP pairs a view point with a model point this near
+    max_depth_m: 1.2   # view pixels nearer than this (the depth noise grows with z^2)
+    iterations: 30
+    min_points: 500    # fewer depth pixels: nothing to register
+    min_fitness: 0.5   # less overlap with the model: not believed
+    max_shift_m: 0.05  # a registration further than this from the belief: not believed
+    max_turn_deg: 3.0
+    tolerance_m: 0.003 # nearer than this to T*, and turned less: no correction
+    tolerance_deg: 0.3
+    attempts: 2        # corrections at most
 
 arm:
   # The real arms' drivers (execute.driver, solve.arm); hand-eye is robot.camera_mount.

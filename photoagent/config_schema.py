@@ -122,6 +122,19 @@ class MotionSection(_Section):
     scan_every_m: Positive
 
 
+class LocalisationSection(_Section):
+    enabled: bool
+    match_m: Positive
+    line_m: Positive
+    noise_m: Positive
+    prior_m: Positive
+    prior_deg: Positive
+    iterations: PositiveInt
+    min_matches: PositiveInt
+    max_correction_m: Positive
+    max_correction_deg: Positive
+
+
 class RobotSection(_Section):
     base_height: Positive
     base_size: Annotated[list[Positive], Field(min_length=2, max_length=2)]
@@ -136,6 +149,7 @@ class RobotSection(_Section):
     clearance_m: NonNegative
     planning_scene: PlanningSceneSection
     motion: MotionSection
+    localisation: LocalisationSection
     pose_errors: PoseErrorsSection
 
 
@@ -325,11 +339,27 @@ class SafetySection(_Section):
         return self
 
 
+class RegistrationSection(_Section):
+    enabled: bool
+    voxel_m: Positive
+    max_pair_m: Positive
+    max_depth_m: Positive
+    iterations: PositiveInt
+    min_points: PositiveInt
+    min_fitness: Annotated[float, Field(ge=0, le=1)]
+    max_shift_m: Positive
+    max_turn_deg: PositiveDegrees
+    tolerance_m: Positive
+    tolerance_deg: PositiveDegrees
+    attempts: NonNegativeInt
+
+
 class ExecuteSection(_Section):
     driver: NonEmptyText
     confirmed: bool
     camera: NonEmptyText | None
     safety: SafetySection
+    registration: RegistrationSection
 
 
 class UrSection(_Section):

@@ -2,8 +2,11 @@
 `execute.driver` (auto: the simulated arm for sim captures); the safety checks of
 photoagent/robots/safety.py pass every waypoint before anything moves. A real arm moves
 only with `--yes` (`execute.confirmed`); without it the run is a dry run that connects,
-validates and stops. Writes execute.json, photo.png (what the wrist camera took at the
-reached pose) and baseline.png (the first captured view, the baseline of Sec. IV-B)."""
+validates and stops. Before the photo, a driver with a depth camera registers its view
+to the world model and corrects the camera onto T* (`execute.registration`); T_reached
+is then where the registration places the camera (`reached_by`). Writes execute.json,
+photo.png (what the wrist camera took at the reached pose) and baseline.png (the first
+captured view, the baseline of Sec. IV-B)."""
 
 from __future__ import annotations
 
@@ -88,7 +91,15 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
             record["waypoints"] = [c for m in made for c in m.checks]
             if made[-1].trajectory is not None:
                 record["trajectory"] = _trajectory_record(made[-1].trajectory)
+        if ec["registration"]["enabled"]:
+            record["registration"] = _register_and_correct(
+                robot, T_target, _registration_model(capture, world, inputs),
+                ec["registration"], lambda T: check_motion(robot, T, limits, clearance))
         T_reached = robot.camera_pose()
+        registered = [r for r in record.get("registration", []) if r["registered"]]
+        if registered:  # where the world model places the camera: its frame is T*'s
+            T_reached = np.array(registered[-1]["T_registered"])
+        record["reached_by"] = "registration" if registered else "kinematics"
         joints = robot.joints()
         t = time.perf_counter()
         photo = robot.capture()
@@ -106,6 +117,55 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
         pos_err_m=float(np.linalg.norm(camera_center(T_reached) - camera_center(T_target))),
         rot_err_deg=turned(T_reached[:3, :3], T_target[:3, :3]),
         photo=None if photo is None else f"{FOLDER}/photo.png", **record)
+
+
+def _registration_model(capture: CaptureArtifact, world: ReconstructArtifact,
+                        inputs: StageInputs) -> np.ndarray:
+    """[N, 3] world: the views the world model was built from, lifted."""
+    from photoagent.views import capture_views, load_depth_views
+    from photoagent.world.registration import lifted_depth
+
+    views, K, _ = load_depth_views(capture, world, capture_views(capture, world), inputs)
+    return lifted_depth([(v.depth, v.T_world_cam) for v in views.values()], K)
+
+
+def _register_and_correct(robot: Any, T_target: np.ndarray, points: np.ndarray,
+                          conf: dict[str, Any], checked: Any) -> list[dict[str, Any]]:
+    """Register the wrist camera's depth to the world model; while the camera is off the
+    target by more than the tolerance, move by the difference (`checked(T)` checks the
+    motion like the first one), at most `attempts` times. One record per registration."""
+    from photoagent.geometry import invert
+    from photoagent.robots.safety import Refused, execute
+    from photoagent.robots.safety import rotation_deg as turned
+    from photoagent.world.registration import register_view
+
+    records: list[dict[str, Any]] = []
+    while True:
+        view = robot.capture_depth()
+        if view is None:
+            return [{"registered": False, "reason": f"{robot.name}: no depth camera"}]
+        T_believed = robot.camera_pose()
+        found = register_view(view[0], view[1], T_believed, points, conf)
+        off_m = float(np.linalg.norm(found.T_world_cam[:3, 3] - T_target[:3, 3]))
+        off_deg = turned(found.T_world_cam[:3, :3], T_target[:3, :3])
+        records.append({"registered": found.accepted, "reason": found.reason,
+                        "fitness": round(found.fitness, 3),
+                        "rmse_mm": round(1000 * found.rmse_m, 2),
+                        "T_registered": found.T_world_cam.tolist(),
+                        "off_target_mm": round(1000 * off_m, 2),
+                        "off_target_deg": round(off_deg, 3)})
+        if (not found.accepted or len(records) > conf["attempts"]
+                or (off_m <= conf["tolerance_m"] and off_deg <= conf["tolerance_deg"])):
+            return records
+        # The camera is where the model says; the arm's belief is off it by `error`.
+        error = found.T_world_cam @ invert(T_believed)
+        T_command = invert(error) @ T_target
+        try:
+            execute(robot, checked(T_command), lambda T=T_command: checked(T))
+        except Refused as e:
+            records[-1]["correction"] = f"refused: {e}"
+            return records
+        records[-1]["correction"] = "moved"
 
 
 def _trajectory_record(trajectory: Any) -> dict[str, Any]:

@@ -22,6 +22,7 @@ import numpy as np
 from photoagent.errors import PhotoAgentError
 
 if TYPE_CHECKING:
+    from photoagent.geometry import Intrinsics
     from photoagent.robots.trajectory import Trajectory
 
 
@@ -101,6 +102,11 @@ class Robot(ABC):
     def capture(self) -> np.ndarray | None:
         """The photo [H, W, 3] uint8 RGB from where the camera is, None without a camera."""
         return None if self.grab is None else self.grab()
+
+    def capture_depth(self) -> tuple[np.ndarray, Intrinsics] | None:
+        """The wrist camera's depth now, [H, W] metres (0: none), with its calibrated
+        intrinsics; None where the driver has no depth camera."""
+        return None
 
     @abstractmethod
     def stop(self) -> None:

@@ -8,7 +8,8 @@ robot, the floor and that scene (`PlanningWorld`). Motions are planned in joint 
 (base x, y, yaw and the 7 joints) by RRT-Connect in the same client and timed within the
 Panda's limits (photoagent/robots/trajectory.py). Every pose it reports is its belief:
 forward kinematics of its encoder readings, with its calibrated mount, from the base its
-odometry reports.
+odometry reports; while the base drives, it localises against the capture's lidar scans
+(photoagent/robots/localisation.py) and steers out the drift.
 
 The true world (the scene's meshes, the pose errors of photoagent/sim/pose_errors.py,
 the true lens and sensor of photoagent/sim/sensor.py) is loaded only to move and to take
@@ -22,15 +23,20 @@ import contextlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from photoagent.geometry import Intrinsics
 from photoagent.robots import register
 from photoagent.robots.base import PathBlocked, Robot, RobotError, Validation
+from photoagent.robots.localisation import ScanMap, localise, to_base_frame, to_world
 from photoagent.robots.occlusion import DepthView, LidarScan
 from photoagent.robots.planning_scene import PlanningScene, PlanningWorld
 from photoagent.robots.trajectory import Trajectory, plan_path, time_parametrise
+
+if TYPE_CHECKING:
+    from photoagent.sim.sensor import SensedFrame
 
 BASE_NAMES = ("base_x", "base_y", "base_yaw")
 JOINT_NAMES = tuple(f"panda_joint{j + 1}" for j in range(7))
@@ -96,6 +102,11 @@ class SimRobot(Robot):
         self.arm.set_configuration(self.arm.base, self.arm.joints)
         self.errors = PoseErrors.from_config(self.conf["pose_errors"], start.seed)
         self._driven: list[np.ndarray] = []  # where it stood: odometry replays these
+        self._correction = np.zeros(3)  # how far localising has steered it off its odometry
+        hits = [scan.hits for scan in start.scans if len(scan.hits)]
+        localising = self.conf["localisation"]
+        self._map = (ScanMap.from_hits(np.concatenate(hits), localising["line_m"])
+                     if localising["enabled"] and hits else None)
         for base in [start_base(self.scene), *start.bases]:
             self._stood_at(base)
         self._true_joints = self.errors.true_joints(start.joints[-1], len(start.bases) - 1)
@@ -121,8 +132,7 @@ class SimRobot(Robot):
 
     @property
     def driven_m(self) -> float:
-        """How far the base has driven since it was localised (its odometry drift grows
-        with it)."""
+        """How far the base has driven since the capture began."""
         bases = np.array(self._driven)[:, :2]
         return float(np.linalg.norm(np.diff(bases, axis=0), axis=1).sum())
 
@@ -200,9 +210,10 @@ class SimRobot(Robot):
 
     def follow(self, trajectory: Trajectory) -> None:
         """Follow the trajectory in the true world. While the base moves, its lidar scans
-        every `robot.motion.scan_every_m`; when a scan shows the rest of the path
-        blocked, the arm stops there, clear (PathBlocked: plan again). A contact stops it
-        where it touched (Collided)."""
+        every `robot.motion.scan_every_m` (and once where it stops): each scan localises
+        it against the capture's (`robot.localisation`); when a scan shows the rest of
+        the path blocked, the arm stops there, clear (PathBlocked: plan again). A contact
+        stops it where it touched (Collided)."""
         from photoagent.sim.robot import MobilePanda
         from photoagent.sim.world import SimWorld
 
@@ -213,18 +224,19 @@ class SimRobot(Robot):
             self._body = MobilePanda(world, arm.base.copy(), self.conf)
         moves_base = trajectory.names[0] == BASE_NAMES[0]
         start_base = arm.base.copy()
-        start_offset = self._offset()
         end = trajectory.positions[-1]
         end_base = end[:3] if moves_base else start_base
-        end_offset = (self.errors.base_offsets([*self._driven, end_base])[-1]
-                      if moves_base else start_offset)
+        # The odometry's drift over the drive, spread along it by the distance driven.
+        drift_start = self.errors.base_offsets(self._driven)[-1]
+        drift_end = (self.errors.base_offsets([*self._driven, end_base])[-1] if moves_base
+                     else drift_start)
         travel = float(np.linalg.norm(end_base[:2] - start_base[:2]))
         scanned_at = None
         for i, (t, q) in enumerate(zip(trajectory.times, trajectory.positions, strict=True)):
             base, joints = _split(q, moves_base, start_base)
             share = (float(np.linalg.norm(base[:2] - start_base[:2])) / travel
                      if travel > 1e-9 else 1.0)
-            offset = start_offset + share * (end_offset - start_offset)
+            offset = drift_start + share * (drift_end - drift_start) - self._correction
             self._body.set_configuration(base + offset, joints)
             contact = self._body.contact(joints)
             if contact is not None:
@@ -234,12 +246,15 @@ class SimRobot(Robot):
             if moves_base and (scanned_at is None or np.linalg.norm(base[:2] - scanned_at)
                                >= self.motion_conf["scan_every_m"]):
                 scanned_at = base[:2].copy()
-                blocked = self._scan_ahead(base, offset, trajectory.positions[i + 1:, :3])
+                self._scan(base, offset)
+                blocked = self._blocked_ahead(trajectory.positions[i + 1:, :3])
                 if blocked is not None:
                     self._stop_at(base, joints, moves_base)
                     raise PathBlocked(f"sim: stopped at t = {t:.2f} s of "
                                       f"{trajectory.duration_s:.2f} s: the base lidar saw the "
                                       f"path blocked at {np.round(blocked[:2], 2).tolist()}")
+        if moves_base:  # where it stopped, it localises once more
+            self._scan(end_base, drift_end - self._correction)
         self._moves += 1
         arm.base, arm.joints = end_base.copy(), (end[3:] if moves_base else end).copy()
         arm.set_configuration(arm.base, arm.joints)
@@ -266,18 +281,29 @@ class SimRobot(Robot):
         world.stood |= self.planning_scene.cells_under(self.arm.footprint(base),
                                                        self.planning_scene.inflation)
 
-    def _scan_ahead(self, base: np.ndarray, offset: np.ndarray, ahead: np.ndarray
-                    ) -> np.ndarray | None:
-        """Scan with the base lidar from here, add the hits to the planning scene, and
-        return the first base pose [3] of `ahead` [K, 3] that the map now blocks by half
-        its inflation (the plan kept the whole: the lidar's noise alone should not stop a
-        drive the plan gave room for)."""
+    def _scan(self, base: np.ndarray, offset: np.ndarray) -> None:
+        """Scan with the base lidar, standing at `base` [3] as it believes and `offset`
+        [3] off it in truth; localise against the capture's scans, steering the base
+        back onto its believed pose (a base controller tracking its localised pose), and
+        add the hits, placed from where it found itself, to the planning scene."""
         rng = np.random.default_rng([self.start.seed, 0x11DA, self._moves, self._scans])
         self._scans += 1
         hits = self._body.base_scan(base + offset, base, rng)
+        if self._map is not None:
+            local = to_base_frame(hits, base)
+            found = localise(local, base, self._map, self.conf["localisation"])
+            if found is not None:
+                found[2] = base[2] + math.remainder(found[2] - base[2], math.tau)
+                self._correction = self._correction + (found - base)
+                hits = to_world(local, found)
         self.planning_scene = self.planning_scene.with_scan(hits)
+        self._connected().world.planning_scene = self.planning_scene
+
+    def _blocked_ahead(self, ahead: np.ndarray) -> np.ndarray | None:
+        """The first base pose [3] of `ahead` [K, 3] that the map now blocks by half its
+        inflation (the plan kept the whole: the lidar's noise alone should not stop a
+        drive the plan gave room for), or None."""
         world = self._connected().world
-        world.planning_scene = self.planning_scene
         scene = self.planning_scene
         for pose in ahead[::_AHEAD_STRIDE]:
             if not scene.base_cells_free(self._connected().footprint(pose), world.stood,
@@ -291,20 +317,35 @@ class SimRobot(Robot):
         self.follow(self.plan(T_world_cam, lambda T: True))
 
     def _offset(self) -> np.ndarray:
-        return self.errors.base_offsets(self._driven)[-1]
+        """[3] the true base minus the believed one now."""
+        return self.errors.base_offsets(self._driven)[-1] - self._correction
 
     def capture(self) -> np.ndarray:
+        return self._sense().rgb
+
+    def capture_depth(self) -> tuple[np.ndarray, Intrinsics]:
+        """The depth as capture keeps it (its edge filter applied), with the calibrated
+        intrinsics (the true lens is off them by the calibration error)."""
+        from photoagent.depth_filter import drop_mixed_pixels
+        from photoagent.sim.capture import camera_intrinsics
+
+        K = camera_intrinsics(self.config["camera"])
+        depth = self._sense().depth
+        return drop_mixed_pixels(depth, K.fx, self.config["capture"]["depth_filter"]), K
+
+    def _sense(self) -> SensedFrame:
+        """What the wrist camera senses from where it truly is."""
         from photoagent.sim.capture import camera_intrinsics
         from photoagent.sim.sensor import sense, sensor_rng, true_intrinsics
 
         if self._body is None:
-            raise RobotError("sim: the photo is taken after a motion (follow first)")
+            raise RobotError("sim: the camera is read after a motion (follow first)")
         sensing = self.config["capture"]
         K = camera_intrinsics(self.config["camera"])
         lens = true_intrinsics(K, sensing, sensor_rng(self.start.seed))
         render = self._world.render(self.true_camera_pose(), lens)
         rng = np.random.default_rng([self.start.seed, 0xD435, 1 + self._moves])
-        return sense(render.rgb, render.depth, lens.fx, sensing, rng).rgb
+        return sense(render.rgb, render.depth, lens.fx, sensing, rng)
 
     def stop(self) -> None:
         """Each trajectory sample is applied in one step: nothing is left in motion."""

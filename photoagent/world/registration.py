@@ -1,0 +1,80 @@
+"""Where the camera is, found from what it sees: one depth view registered to the world
+model (the capture's depth, or the model's rendered depth, lifted with the poses the
+model was built with; point-to-plane ICP, open3d), from where the arm believes the
+camera is.
+
+A mobile arm's belief drifts (odometry, hand-eye, encoders); the world model, and every
+pose the planner solved in it, lives in the frame of the capture's views. Registering a
+new view to that model measures the camera pose in that same frame, which is the one a
+framing was solved in, whatever the truth is (`execute.registration`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from photoagent.geometry import Intrinsics, backproject
+
+
+@dataclass(frozen=True)
+class Registration:
+    T_world_cam: np.ndarray  # [4, 4] the camera as the world model places it
+    fitness: float  # share of the view's points with a model point within reach
+    rmse_m: float  # of those pairs
+    accepted: bool  # enough overlap, and no further from the belief than allowed
+    reason: str
+
+
+def lifted_depth(depths: list[tuple[np.ndarray, np.ndarray]], intrinsics: Intrinsics,
+                 stride: int = 2) -> np.ndarray:
+    """[N, 3] world: every `stride`-th pixel of each (depth [H, W] m, T_world_cam [4, 4])
+    lifted with its pose: the model the views are registered to."""
+    points = []
+    for depth, T_world_cam in depths:
+        sub = depth[::stride, ::stride]
+        v, u = np.nonzero(sub > 0)
+        points.append(backproject(np.stack([u, v], axis=1) * stride, sub[v, u], T_world_cam,
+                                  intrinsics))
+    return np.concatenate(points) if points else np.zeros((0, 3))
+
+
+def register_view(depth: np.ndarray, intrinsics: Intrinsics, T_believed: np.ndarray,
+                  model_points: np.ndarray, conf: dict[str, Any]) -> Registration:
+    """Register `depth` [H, W] (m, 0 = no depth) seen with `intrinsics` to `model_points`
+    [N, 3] world, starting at `T_believed` [4, 4] (T_world_cam). Only depth within
+    `max_depth_m` counts: a stereo camera's noise grows with the square of the depth."""
+    import open3d as o3d
+
+    v, u = np.nonzero((depth > 0) & (depth <= conf["max_depth_m"]))
+    if len(u) < conf["min_points"]:
+        return Registration(T_believed, 0.0, 0.0, False,
+                            f"the view has {len(u)} depth pixels within max_depth_m (< min_points)")
+    in_camera = backproject(np.stack([u, v], axis=1).astype(float), depth[v, u], np.eye(4),
+                            intrinsics)
+    view = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(in_camera))
+    view = view.voxel_down_sample(conf["voxel_m"])
+    model = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(
+        np.asarray(model_points, float)))
+    model = model.voxel_down_sample(conf["voxel_m"])
+    model.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(
+        radius=4 * conf["voxel_m"], max_nn=30))
+    result = o3d.pipelines.registration.registration_icp(
+        view, model, conf["max_pair_m"], np.asarray(T_believed, float),
+        o3d.pipelines.registration.TransformationEstimationPointToPlane(),
+        o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=conf["iterations"]))
+    T = np.array(result.transformation)
+    shift = float(np.linalg.norm(T[:3, 3] - T_believed[:3, 3]))
+    cos = (np.trace(T[:3, :3].T @ T_believed[:3, :3]) - 1) / 2
+    turn = float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    fitness, rmse = float(result.fitness), float(result.inlier_rmse)
+    if fitness < conf["min_fitness"]:
+        reason = f"overlap {fitness:.2f} < min_fitness {conf['min_fitness']}"
+    elif shift > conf["max_shift_m"] or turn > conf["max_turn_deg"]:
+        reason = (f"{1000 * shift:.1f} mm, {turn:.2f} deg from the belief (more than "
+                  f"max_shift_m / max_turn_deg)")
+    else:
+        reason = ""
+    return Registration(T, fitness, rmse, not reason, reason or "registered")
