@@ -241,6 +241,9 @@ execute:
     min_points: 500    # fewer depth pixels: nothing to register
     min_fitness: 0.5   # less overlap with the model: not believed
     max_shift_m: 0.05  # a registration further than this from the belief: not believed
+    probe_m: 0.01      # repeatable: from this far off (and as many degrees as cm turned)
+    repeat_m: 0.002    # ... it ends this near the first registration, else not believed
+    repeat_deg: 0.2    # (a plane, or a shape the camera can slide along)
     max_turn_deg: 3.0
     tolerance_m: 0.003 # nearer than this to T*, and turned less: no correction
     tolerance_deg: 0.3

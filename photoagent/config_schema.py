@@ -349,6 +349,9 @@ class RegistrationSection(_Section):
     min_fitness: Annotated[float, Field(ge=0, le=1)]
     max_shift_m: Positive
     max_turn_deg: PositiveDegrees
+    probe_m: Positive
+    repeat_m: Positive
+    repeat_deg: PositiveDegrees
     tolerance_m: Positive
     tolerance_deg: PositiveDegrees
     attempts: NonNegativeInt

@@ -67,6 +67,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
         timing["connect_s"] = time.perf_counter() - t
         t = time.perf_counter()
         limits = Limits.from_config(ec["safety"])
+        if reflected.model_extra.get("validation"):  # how reflect's arm took T*
+            robot.seed_ik(T_target, reflected.model_extra["validation"])
         motion = check_motion(robot, T_target, limits, clearance)
         timing["check_s"] = time.perf_counter() - t
         record: dict[str, Any] = {

@@ -106,6 +106,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         iterations=iterations, x_star=best.x.to_json(), T_star=best.extra["T"].tolist(),
         chosen={"image": best.extra["image"], "score": best.score,
                 "explanation": best.explanation},
+        validation=best.extra["validation"],
         initial_score=first.score if isinstance(first, Scored) else None,
         stopped=result.stopped, critic=rc["critic"], sheet=f"{FOLDER}/sheet.png",
         reflect_seconds=round(seconds, 3), render_seconds=round(evaluate.render_seconds, 3),

@@ -70,6 +70,12 @@ def test_the_sim_arm_reaches_the_reflected_pose_and_takes_the_photo(reflected, t
     assert teddy["occluded_frac"] < 0.05, teddy
     assert check("close-up", teddy, baseline_truth["teddy bear"]), teddy
     assert all(w["valid"] and w["in_workspace"] for w in executed.model_extra["waypoints"])
+    # Before the photo, its depth was registered to the world model: on T* by then.
+    registered = executed.model_extra["registration"]
+    assert executed.model_extra["reached_by"] == "registration"
+    assert registered[-1]["registered"] and registered[-1]["fitness"] > 0.8
+    assert registered[-1]["off_target_mm"] <= 1000 * load_config()[
+        "execute"]["registration"]["tolerance_m"] + 1e-9
 
 
 def sim_arm(run):

@@ -138,7 +138,12 @@ def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_rob
     ray = np.array([1.5, 1.0]) / np.linalg.norm([1.5, 1.0])
     assert solid_at(leg, [*([1.5, 1.0] + 0.3 * ray), 1.0])  # behind what it met
     assert not solid_at(leg, [*([1.5, 1.0] + 0.7 * ray), 1.0])
-    assert solid_at(leg, [0.4, 0.25, 0.3]) and not solid_at(leg, [0.4, 0.25, 1.0])
+    # Under the table top: a camera saw the top of what the lidar met there, and its
+    # rays passed above it. Where no ray passed above the highest seen voxel (the view
+    # ended below, as a shelf runs out of the frame), the column goes on up.
+    capped = PlanningScene.from_points(top, conf, "", [above], [scan])
+    assert solid_at(capped, [0.4, 0.25, 0.4]) and not solid_at(capped, [0.4, 0.25, 1.0])
+    assert solid_at(leg, [0.4, 0.25, 0.3]) and solid_at(leg, [0.4, 0.25, 1.0])
     assert not leg.base_cells_free(np.array([[1.6, 1.1], [1.4, 1.1], [1.4, 0.9], [1.6, 0.9]]),
                                    set())
     # Where the robot's body was, nothing was.

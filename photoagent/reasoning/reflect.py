@@ -99,7 +99,8 @@ class WorldModelEvaluation:
             judged = critic.Judgement(float(answer.score), answer.explanation, judged.terms)
         image = self.save_image(view.rgb)
         return Scored(x, judged.score, judged.explanation,
-                      {"image": image, "terms": judged.terms, "T": T, "rgb": view.rgb})
+                      {"image": image, "terms": judged.terms, "T": T, "rgb": view.rgb,
+                       "validation": check.detail if self.robot is not None else None})
 
 
 def perturbations(x: Spherical, d_rho_fraction: float, d_theta: float, d_phi: float

@@ -88,6 +88,12 @@ class Robot(ABC):
     def move_to(self, T_world_cam: np.ndarray) -> None:
         """Move (blocking) to a pose `validate` accepted. Call through safety.execute."""
 
+    def seed_ik(self, T_world_cam: np.ndarray, solution: dict[str, Any]) -> None:
+        """A solution found for this pose before (another stage's `Validation.detail`):
+        a driver that solves IK tries it first; validation still decides. Others ignore
+        it."""
+        return None
+
     def plan(self, T_world_cam: np.ndarray, allowed: Callable[[np.ndarray], bool]
              ) -> Trajectory:
         """A timed joint-space trajectory from now to a pose `validate` accepted, every

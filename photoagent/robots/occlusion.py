@@ -85,15 +85,18 @@ def unseen_solid(views: list[DepthView], occupied: np.ndarray, scans: list[Lidar
 
     seen = np.zeros(shape, bool)
     seen[tuple((_within(occupied, lower, upper) - lower).T)] = True
-    # A column's top: the highest voxel seen in it or next to it (a camera saw the top of
-    # what the lidar met); none seen, `lidar_column_m`.
+    # A column's top: the highest voxel seen in it or next to it, where a ray passed
+    # above it (a camera saw the top of what the lidar met); else `lidar_column_m` (the
+    # views may have ended below the top).
     highest = np.where(seen.any(axis=2), shape[2] - 1 - np.argmax(seen[:, :, ::-1], axis=2), -1)
     highest = maximum_filter(highest, size=3)
     met = [_lidar_shadow(scan, behind, step) for scan in scans if len(scan.hits)]
     met = np.concatenate(met) if met else np.zeros((0, 2))
     for i, j in _within(np.unique(np.floor(met / size).astype(int), axis=0), lower[:2],
                         upper[:2]) - lower[:2]:
-        top = highest[i, j] if highest[i, j] >= 0 else top_k - lower[2]
+        top = highest[i, j]
+        if top < 0 or not seen_free[i, j, min(top + 1, shape[2] - 1)]:
+            top = top_k - lower[2]
         solid[i, j, low_k - lower[2]:top + 1] = True
     reach = int(np.ceil(conf["continuation_m"] / size))
     if reach:

@@ -79,6 +79,7 @@ class SimRobot(Robot):
         self.planning_scene = planning_scene
         self._stack = contextlib.ExitStack()
         self._solutions: dict[bytes, Any] = {}  # IK of validated poses, by pose bytes
+        self._seeds: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # from seed_ik
         self.arm = None  # the robot's model of itself, in its planning world
         self._body = None  # the arm in the true world, loaded to move or photograph
         self._moves = 0
@@ -143,10 +144,18 @@ class SimRobot(Robot):
         return true_camera_pose(self._connected(), self.errors, self._offset(),
                                 self._true_joints)
 
+    def seed_ik(self, T_world_cam: np.ndarray, solution: dict[str, Any]) -> None:
+        """`solution`: a Validation.detail of this driver (base x, y m, yaw deg; joints)."""
+        if solution.get("reachable"):
+            base = np.array([*solution["base"][:2], math.radians(solution["base"][2])])
+            self._seeds[np.asarray(T_world_cam, float).tobytes()] = (
+                base, np.array(solution["joints"], float))
+
     def validate(self, T_world_cam: np.ndarray) -> Validation:
-        ik = self._connected().solve(T_world_cam)
+        key = np.asarray(T_world_cam, float).tobytes()
+        ik = self._connected().solve(T_world_cam, self._seeds.get(key))
         if ik.reachable:
-            self._solutions[np.asarray(T_world_cam, float).tobytes()] = ik
+            self._solutions[key] = ik
         return Validation(ik.reachable, ik.reason or "whole-body IK, joint limits, "
                           "collisions with the planning scene", ik.joints, ik.to_json())
 

@@ -125,13 +125,23 @@ class MobilePanda:
 
     # --------------------------------------------------------------------- IK
 
-    def solve(self, T_world_cam: np.ndarray) -> IKResult:
+    def solve(self, T_world_cam: np.ndarray,
+              found: tuple[np.ndarray, np.ndarray] | None = None) -> IKResult:
         """Whole-body IK: the arm from the current base first, then base moves. Poses
         are often asked in clusters (reflect's candidates, a motion's waypoints): the
-        base a previous pose moved to is tried first, seeded with its joints."""
-        if self._moved is not None and self.conf["allow_base_motion"]:
-            result = self._solve_arm(T_world_cam, self._moved.base, 2, self._moved.joints)
+        base a previous pose moved to is tried first, seeded with its joints. `found`,
+        a base [3] and joints [7] found for this pose before (another stage's
+        validation), goes before all of these."""
+        tried_first = [found] if found is not None else []
+        if self._moved is not None:
+            tried_first.append((self._moved.base, self._moved.joints))
+        for base, joints in tried_first:
+            if not self.conf["allow_base_motion"] and np.linalg.norm(base - self.base) > 1e-9:
+                continue
+            result = self._solve_arm(T_world_cam, base, 2, joints)
             if result.reachable:
+                if result.base_moved:
+                    self._moved = result
                 self.set_configuration(self.base, self.joints)
                 return result
         best = self._solve_arm(T_world_cam, self.base)

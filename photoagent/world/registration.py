@@ -11,12 +11,14 @@ framing was solved in, whatever the truth is (`execute.registration`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from photoagent.geometry import Intrinsics, backproject
+from photoagent.geometry import Intrinsics, backproject, se3
 
 
 @dataclass(frozen=True)
@@ -45,13 +47,18 @@ def register_view(depth: np.ndarray, intrinsics: Intrinsics, T_believed: np.ndar
                   model_points: np.ndarray, conf: dict[str, Any]) -> Registration:
     """Register `depth` [H, W] (m, 0 = no depth) seen with `intrinsics` to `model_points`
     [N, 3] world, starting at `T_believed` [4, 4] (T_world_cam). Only depth within
-    `max_depth_m` counts: a stereo camera's noise grows with the square of the depth."""
+    `max_depth_m` counts: a stereo camera's noise grows with the square of the depth.
+
+    Believed only when it is repeatable: from a start `probe_m` off the belief (along
+    the camera's x and y, and turned by as many degrees as centimetres) it must end within
+    `repeat_m` and `repeat_deg` of the first. A view of one plane, or of a shape that
+    lets the camera slide, ends elsewhere each time."""
     import open3d as o3d
 
     v, u = np.nonzero((depth > 0) & (depth <= conf["max_depth_m"]))
     if len(u) < conf["min_points"]:
-        return Registration(T_believed, 0.0, 0.0, False,
-                            f"the view has {len(u)} depth pixels within max_depth_m (< min_points)")
+        return Registration(T_believed, 0.0, 0.0, False, f"the view has {len(u)} depth "
+                            "pixels within max_depth_m (< min_points)")
     in_camera = backproject(np.stack([u, v], axis=1).astype(float), depth[v, u], np.eye(4),
                             intrinsics)
     view = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(in_camera))
@@ -61,20 +68,41 @@ def register_view(depth: np.ndarray, intrinsics: Intrinsics, T_believed: np.ndar
     model = model.voxel_down_sample(conf["voxel_m"])
     model.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(
         radius=4 * conf["voxel_m"], max_nn=30))
-    result = o3d.pipelines.registration.registration_icp(
-        view, model, conf["max_pair_m"], np.asarray(T_believed, float),
-        o3d.pipelines.registration.TransformationEstimationPointToPlane(),
-        o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=conf["iterations"]))
+
+    def icp(start: np.ndarray) -> Any:
+        return o3d.pipelines.registration.registration_icp(
+            view, model, conf["max_pair_m"], start,
+            o3d.pipelines.registration.TransformationEstimationPointToPlane(),
+            o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=conf["iterations"]))
+
+    T_believed = np.asarray(T_believed, float)
+    result = icp(T_believed)
     T = np.array(result.transformation)
-    shift = float(np.linalg.norm(T[:3, 3] - T_believed[:3, 3]))
-    cos = (np.trace(T[:3, :3].T @ T_believed[:3, :3]) - 1) / 2
-    turn = float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    probe = float(conf["probe_m"])
+    nudge = se3(Rotation.from_rotvec([0.0, 0.0, math.radians(100 * probe)]).as_matrix(),
+                [probe, probe, 0.0])
+    again = np.array(icp(T_believed @ nudge).transformation)
     fitness, rmse = float(result.fitness), float(result.inlier_rmse)
     if fitness < conf["min_fitness"]:
         reason = f"overlap {fitness:.2f} < min_fitness {conf['min_fitness']}"
-    elif shift > conf["max_shift_m"] or turn > conf["max_turn_deg"]:
-        reason = (f"{1000 * shift:.1f} mm, {turn:.2f} deg from the belief (more than "
-                  f"max_shift_m / max_turn_deg)")
+    elif (_distance_m(T, again) > conf["repeat_m"]
+          or _angle_deg(T, again) > conf["repeat_deg"]):
+        reason = (f"not repeatable: from {100 * probe:.0f} cm off it ends "
+                  f"{1000 * _distance_m(T, again):.1f} mm, {_angle_deg(T, again):.2f} deg away")
+    elif (_distance_m(T, T_believed) > conf["max_shift_m"]
+          or _angle_deg(T, T_believed) > conf["max_turn_deg"]):
+        reason = (f"{1000 * _distance_m(T, T_believed):.1f} mm, "
+                  f"{_angle_deg(T, T_believed):.2f} deg from the belief (more than "
+                  "max_shift_m / max_turn_deg)")
     else:
         reason = ""
     return Registration(T, fitness, rmse, not reason, reason or "registered")
+
+
+def _distance_m(A: np.ndarray, B: np.ndarray) -> float:
+    return float(np.linalg.norm(A[:3, 3] - B[:3, 3]))
+
+
+def _angle_deg(A: np.ndarray, B: np.ndarray) -> float:
+    cos = (np.trace(A[:3, :3].T @ B[:3, :3]) - 1) / 2
+    return math.degrees(math.acos(float(np.clip(cos, -1.0, 1.0))))

@@ -1,0 +1,54 @@
+"""A depth view registered to the world model (photoagent/world/registration.py), on
+teddy_lab's captured depth (the D435 model's noise, holes and edges)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from photoagent.artifacts import CaptureArtifact
+from photoagent.config import load_config
+from photoagent.geometry import Intrinsics, se3
+from photoagent.images import read_depth
+from photoagent.rundir import load_artifact
+from photoagent.world.registration import lifted_depth, register_view
+
+CONF = load_config()["execute"]["registration"]
+
+
+def _views(run):
+    capture = load_artifact(run, CaptureArtifact)
+    K = Intrinsics.from_json(capture.intrinsics.model_dump())
+    return [(read_depth(run / f.depth, capture.intrinsics.size), np.array(f.T_world_cam))
+            for f in capture.frames], K
+
+
+def test_a_view_off_its_belief_is_placed_where_the_model_says(scenes):
+    views, K = _views(scenes["teddy_lab"])
+    (depth, T_view), others = views[0], views[1:]
+    model = lifted_depth(others, K)
+    # The belief 2 cm and 1 degree off where the view was taken.
+    error = se3(Rotation.from_rotvec(np.radians([0.6, -0.5, 0.6])).as_matrix(),
+                [0.012, -0.01, 0.012])
+    found = register_view(depth, K, error @ T_view, model, CONF)
+    assert found.accepted and found.fitness > 0.8, found.reason
+    assert np.linalg.norm(found.T_world_cam[:3, 3] - T_view[:3, 3]) < 0.003
+    turned = Rotation.from_matrix(found.T_world_cam[:3, :3] @ T_view[:3, :3].T).magnitude()
+    assert math.degrees(turned) < 0.3
+
+
+def test_a_view_of_something_else_is_not_believed(scenes):
+    views, K = _views(scenes["teddy_lab"])
+    depth, T_view = views[0]
+    elsewhere = lifted_depth(views[1:], K) + np.array([3.0, 0.0, 0.0])
+    found = register_view(depth, K, T_view, elsewhere, CONF)
+    assert not found.accepted and "overlap" in found.reason
+
+
+def test_a_view_without_depth_is_not_registered(scenes):
+    views, K = _views(scenes["teddy_lab"])
+    found = register_view(np.zeros_like(views[0][0]), K, views[0][1],
+                          lifted_depth(views[1:], K), CONF)
+    assert not found.accepted and "depth pixels" in found.reason
