@@ -26,7 +26,7 @@ class Registration:
     T_world_cam: np.ndarray  # [4, 4] the camera as the world model places it
     fitness: float  # share of the view's points with a model point within reach
     rmse_m: float  # of those pairs
-    accepted: bool  # enough overlap, and no further from the belief than allowed
+    accepted: bool  # enough overlap, repeatable, no further from the belief than allowed
     reason: str
 
 

@@ -17,7 +17,7 @@ exists to count).
 
 prints one JSON line: targets, reached, replanned (motions the base lidar stopped short
 and a new plan finished), refused (before any motion), stopped (moved, stopped clear by
-the lidar, no new plan got through), collisions, seconds_median (one target's
+the lidar, and no new plan got through or one was refused), collisions, seconds_median (one target's
 validation, planning and motion) and `why`: the refusals by kind, each collision's
 message.
 """
@@ -105,12 +105,12 @@ def run_scene(name: str, count: int, seed: int) -> tuple[Counter, Counter, list[
             except Collided as e:
                 outcome["collisions"] += 1
                 reasons[f"collision in {name} after {robot.driven_m:.2f} m driven: {e}"] += 1
-            except PathBlocked as e:  # moved, then stopped clear: no plan got through
-                outcome["stopped"] += 1
-                reasons[_kind(str(e))] += 1
-            except (Refused, RobotError) as e:
-                outcome["refused"] += 1
-                reasons[_kind(str(e))] += 1
+            except (PathBlocked, Refused, RobotError) as e:
+                # After a lidar stop, a refused replan is a stop too: the arm had moved.
+                moved = not (np.allclose(robot.base(), bases[-1])
+                             and np.allclose(robot.joints(), reports[-1]["joints"]))
+                outcome["stopped" if moved else "refused"] += 1
+                reasons[f"{_kind(str(e))}{' (after a stop)' if moved else ''}"] += 1
         seconds.append(time.perf_counter() - t)
     return outcome, reasons, seconds
 
