@@ -70,6 +70,10 @@ def test_the_sim_arm_reaches_the_reflected_pose_and_takes_the_photo(reflected, t
     assert teddy["occluded_frac"] < 0.05, teddy
     assert check("close-up", teddy, baseline_truth["teddy bear"]), teddy
     assert all(w["valid"] and w["in_workspace"] for w in executed.model_extra["waypoints"])
+    # It took T* as reflect's arm did (reflect.json records that base and those joints).
+    took = load_artifact(run, ReflectArtifact).model_extra["validation"]
+    assert took["reachable"]
+    assert np.allclose(executed.model_extra["base"][:2], took["base"][:2], atol=1e-6)
     # Before the photo, its depth was registered to the world model: on T* by then.
     registered = executed.model_extra["registration"]
     assert executed.model_extra["reached_by"] == "registration"
