@@ -181,6 +181,12 @@ class Spherical:
         return cls(float(d["rho"]), math.radians(d["theta_deg"]), math.radians(d["phi_deg"]))
 
 
+def rotation_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """The angle (deg) of the rotation between R_a and R_b [3, 3]."""
+    cos = (np.trace(R_a.T @ R_b) - 1) / 2
+    return math.degrees(math.acos(float(np.clip(cos, -1.0, 1.0))))
+
+
 def wrap_angle(a: float) -> float:
     """Wrap an angle to [-pi, pi)."""
     return (a + math.pi) % (2 * math.pi) - math.pi

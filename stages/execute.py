@@ -33,10 +33,10 @@ FOLDER = "execute"
 
 def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> ExecuteArtifact:
     from photoagent.geometry import camera_center
+    from photoagent.geometry import rotation_deg as turned
     from photoagent.images import write_rgb
     from photoagent.robots import driver_name, open_robot
     from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
-    from photoagent.robots.safety import rotation_deg as turned
     from photoagent.robots.trajectory_figure import trajectory_figure
     from photoagent.sources import grab_photo
     from photoagent.views import sim_arm_start
@@ -95,7 +95,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
                 record["trajectory"] = _trajectory_record(made[-1].trajectory)
         if ec["registration"]["enabled"]:
             record["registration"] = _register_and_correct(
-                robot, T_target, _registration_model(capture, world, inputs),
+                robot, T_target, _registration_model(capture, world, inputs,
+                                                     ec["registration"]),
                 ec["registration"], lambda T: check_motion(robot, T, limits, clearance))
         T_reached = robot.camera_pose()
         registered = [r for r in record.get("registration", []) if r["registered"]]
@@ -122,23 +123,24 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
 
 
 def _registration_model(capture: CaptureArtifact, world: ReconstructArtifact,
-                        inputs: StageInputs) -> np.ndarray:
-    """[N, 3] world: the views the world model was built from, lifted."""
+                        inputs: StageInputs, conf: dict[str, Any]) -> Any:
+    """The views the world model was built from, lifted (world/registration.py)."""
     from photoagent.views import capture_views, load_depth_views
-    from photoagent.world.registration import lifted_depth
+    from photoagent.world.registration import lifted_depth, model_cloud
 
     views, K, _ = load_depth_views(capture, world, capture_views(capture, world), inputs)
-    return lifted_depth([(v.depth, v.T_world_cam) for v in views.values()], K)
+    return model_cloud(lifted_depth([(v.depth, v.T_world_cam) for v in views.values()], K),
+                       conf["voxel_m"])
 
 
-def _register_and_correct(robot: Any, T_target: np.ndarray, points: np.ndarray,
+def _register_and_correct(robot: Any, T_target: np.ndarray, model: Any,
                           conf: dict[str, Any], checked: Any) -> list[dict[str, Any]]:
     """Register the wrist camera's depth to the world model; while the camera is off the
     target by more than the tolerance, move by the difference (`checked(T)` checks the
     motion like the first one), at most `attempts` times. One record per registration."""
     from photoagent.geometry import invert
+    from photoagent.geometry import rotation_deg as turned
     from photoagent.robots.safety import Refused, execute
-    from photoagent.robots.safety import rotation_deg as turned
     from photoagent.world.registration import register_view
 
     records: list[dict[str, Any]] = []
@@ -147,7 +149,7 @@ def _register_and_correct(robot: Any, T_target: np.ndarray, points: np.ndarray,
         if view is None:
             return [{"registered": False, "reason": f"{robot.name}: no depth camera"}]
         T_believed = robot.camera_pose()
-        found = register_view(view[0], view[1], T_believed, points, conf)
+        found = register_view(view[0], view[1], T_believed, model, conf)
         off_m = float(np.linalg.norm(found.T_world_cam[:3, 3] - T_target[:3, 3]))
         off_deg = turned(found.T_world_cam[:3, :3], T_target[:3, :3])
         records.append({"registered": found.accepted, "reason": found.reason,

@@ -182,6 +182,19 @@ def test_the_sim_arm_plans_in_its_knowledge_and_reports_its_belief(teddy_arm):
         assert not robot.validate(inside).ok
 
 
+def test_the_sim_arm_takes_a_pose_as_the_solution_it_is_given(teddy_arm):
+    run, config, start = teddy_arm
+    target = np.array(load_artifact(run, CaptureArtifact).frames[0].T_world_cam)
+    with open_robot("sim", config, start, run / "reconstruct/points.ply") as robot:
+        mine = robot.validate(target).detail  # from where it stands
+        # Another stage's arm took it from a base 4 cm aside (no base it would try itself).
+        given = {**mine, "base": [mine["base"][0] + 0.04, *mine["base"][1:]]}
+    with open_robot("sim", config, start, run / "reconstruct/points.ply") as robot:
+        robot.seed_ik(target, given)
+        taken = robot.validate(target)
+    assert taken.ok and np.allclose(taken.detail["base"], given["base"], atol=1e-9)
+
+
 def test_a_contact_in_the_true_world_stops_the_motion(teddy_arm):
     run, config, start = teddy_arm
     nothing = PlanningScene.from_points(np.array([[9.0, 9.0, 9.0]] * 3), CONF, "far away")

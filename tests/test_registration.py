@@ -13,7 +13,7 @@ from photoagent.config import load_config
 from photoagent.geometry import Intrinsics, se3
 from photoagent.images import read_depth
 from photoagent.rundir import load_artifact
-from photoagent.world.registration import lifted_depth, register_view
+from photoagent.world.registration import lifted_depth, model_cloud, register_view
 
 CONF = load_config()["execute"]["registration"]
 
@@ -28,7 +28,7 @@ def _views(run):
 def test_a_view_off_its_belief_is_placed_where_the_model_says(scenes):
     views, K = _views(scenes["teddy_lab"])
     (depth, T_view), others = views[0], views[1:]
-    model = lifted_depth(others, K)
+    model = model_cloud(lifted_depth(others, K), CONF["voxel_m"])
     # The belief 2 cm and 1 degree off where the view was taken.
     error = se3(Rotation.from_rotvec(np.radians([0.6, -0.5, 0.6])).as_matrix(),
                 [0.012, -0.01, 0.012])
@@ -42,7 +42,8 @@ def test_a_view_off_its_belief_is_placed_where_the_model_says(scenes):
 def test_a_view_of_something_else_is_not_believed(scenes):
     views, K = _views(scenes["teddy_lab"])
     depth, T_view = views[0]
-    elsewhere = lifted_depth(views[1:], K) + np.array([3.0, 0.0, 0.0])
+    elsewhere = model_cloud(lifted_depth(views[1:], K) + np.array([3.0, 0.0, 0.0]),
+                            CONF["voxel_m"])
     found = register_view(depth, K, T_view, elsewhere, CONF)
     assert not found.accepted and "overlap" in found.reason
 
@@ -50,5 +51,5 @@ def test_a_view_of_something_else_is_not_believed(scenes):
 def test_a_view_without_depth_is_not_registered(scenes):
     views, K = _views(scenes["teddy_lab"])
     found = register_view(np.zeros_like(views[0][0]), K, views[0][1],
-                          lifted_depth(views[1:], K), CONF)
+                          model_cloud(lifted_depth(views[1:], K), CONF["voxel_m"]), CONF)
     assert not found.accepted and "depth pixels" in found.reason

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from photoagent.errors import PhotoAgentError
-from photoagent.geometry import camera_center
+from photoagent.geometry import camera_center, rotation_deg
 from photoagent.robots.base import PathBlocked, Robot, Validation
 from photoagent.robots.trajectory import NoPath, Trajectory
 
@@ -65,11 +65,6 @@ class Motion:
     checks: list[dict[str, Any]]
     validations: list[Validation]
     trajectory: Trajectory | None = None
-
-
-def rotation_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    cos = (np.trace(R_a.T @ R_b) - 1) / 2
-    return math.degrees(math.acos(float(np.clip(cos, -1.0, 1.0))))
 
 
 def waypoints(T_from: np.ndarray, T_to: np.ndarray, max_step_m: float,

@@ -302,7 +302,6 @@ class SimRobot(Robot):
             local = to_base_frame(hits, base)
             found = localise(local, base, self._map, self.conf["localisation"])
             if found is not None:
-                found[2] = base[2] + math.remainder(found[2] - base[2], math.tau)
                 self._correction = self._correction + (found - base)
                 hits = to_world(local, found)
         self.planning_scene = self.planning_scene.with_scan(hits)

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from photoagent.geometry import Intrinsics, backproject, se3
+from photoagent.geometry import Intrinsics, backproject, rotation_deg, se3
 
 
 @dataclass(frozen=True)
@@ -43,10 +43,22 @@ def lifted_depth(depths: list[tuple[np.ndarray, np.ndarray]], intrinsics: Intrin
     return np.concatenate(points) if points else np.zeros((0, 3))
 
 
+def model_cloud(points: np.ndarray, voxel_m: float) -> Any:
+    """The model `points` [N, 3] world as the open3d cloud views are registered to:
+    `voxel_m` apart, with normals (built once for all of a run's registrations)."""
+    import open3d as o3d
+
+    model = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, float)))
+    model = model.voxel_down_sample(voxel_m)
+    model.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=4 * voxel_m,
+                                                                max_nn=30))
+    return model
+
+
 def register_view(depth: np.ndarray, intrinsics: Intrinsics, T_believed: np.ndarray,
-                  model_points: np.ndarray, conf: dict[str, Any]) -> Registration:
-    """Register `depth` [H, W] (m, 0 = no depth) seen with `intrinsics` to `model_points`
-    [N, 3] world, starting at `T_believed` [4, 4] (T_world_cam). Only depth within
+                  model: Any, conf: dict[str, Any]) -> Registration:
+    """Register `depth` [H, W] (m, 0 = no depth) seen with `intrinsics` to `model` (from
+    `model_cloud`), starting at `T_believed` [4, 4] (T_world_cam). Only depth within
     `max_depth_m` counts: a stereo camera's noise grows with the square of the depth.
 
     Believed only when it is repeatable: from a start `probe_m` off the belief (along
@@ -63,11 +75,6 @@ def register_view(depth: np.ndarray, intrinsics: Intrinsics, T_believed: np.ndar
                             intrinsics)
     view = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(in_camera))
     view = view.voxel_down_sample(conf["voxel_m"])
-    model = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(
-        np.asarray(model_points, float)))
-    model = model.voxel_down_sample(conf["voxel_m"])
-    model.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(
-        radius=4 * conf["voxel_m"], max_nn=30))
 
     def icp(start: np.ndarray) -> Any:
         return o3d.pipelines.registration.registration_icp(
@@ -99,10 +106,10 @@ def register_view(depth: np.ndarray, intrinsics: Intrinsics, T_believed: np.ndar
     return Registration(T, fitness, rmse, not reason, reason or "registered")
 
 
+
 def _distance_m(A: np.ndarray, B: np.ndarray) -> float:
     return float(np.linalg.norm(A[:3, 3] - B[:3, 3]))
 
 
 def _angle_deg(A: np.ndarray, B: np.ndarray) -> float:
-    cos = (np.trace(A[:3, :3].T @ B[:3, :3]) - 1) / 2
-    return math.degrees(math.acos(float(np.clip(cos, -1.0, 1.0))))
+    return rotation_deg(A[:3, :3], B[:3, :3])

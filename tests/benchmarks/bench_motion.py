@@ -37,7 +37,7 @@ import numpy as np
 from photoagent import handeye
 from photoagent.config import load_config
 from photoagent.depth_filter import drop_mixed_pixels
-from photoagent.geometry import Spherical, backproject, spherical_to_look_at
+from photoagent.geometry import Spherical, spherical_to_look_at
 from photoagent.progress import progress_bar
 from photoagent.robots.base import PathBlocked, RobotError
 from photoagent.robots.occlusion import DepthView, LidarScan
@@ -46,17 +46,7 @@ from photoagent.robots.safety import Limits, Refused, SceneClearance, check_moti
 from photoagent.robots.sim import Collided, SimRobot, SimStart
 from photoagent.sim.capture import capture_sim
 from photoagent.sim.scene import load_scene, scene_names
-
-
-def robot_knowledge(views: list[DepthView], stride: int = 4) -> np.ndarray:
-    """[N, 3] world: every `stride`-th pixel's depth, lifted with the believed pose."""
-    points = []
-    for view in views:
-        depth = view.depth[::stride, ::stride]
-        v, u = np.nonzero(depth > 0)
-        uv = np.stack([u, v], axis=1) * stride
-        points.append(backproject(uv, depth[v, u], view.T_world_cam, view.intrinsics))
-    return np.concatenate(points)
+from photoagent.world.registration import lifted_depth
 
 
 def random_target(focus: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -80,7 +70,7 @@ def run_scene(name: str, count: int, seed: int) -> tuple[Counter, Counter, list[
     views = [DepthView(drop_mixed_pixels(f.sensed.depth, K.fx,
                                          config["capture"]["depth_filter"]), f.T_world_cam, K)
              for f in capture.frames]
-    points = robot_knowledge(views)
+    points = lifted_depth([(v.depth, v.T_world_cam) for v in views], K, stride=4)
     reports = [f.report for f in capture.frames]
     bases = [np.array([v["base"][0], v["base"][1], math.radians(v["base"][2])])
              for v in reports]
