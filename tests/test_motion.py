@@ -83,7 +83,7 @@ def test_the_planning_scene_keeps_seen_obstacles_drops_strays_and_blocks_floor_u
     assert replace(scene, inflation=0.0).base_cells_free(square + [0.73, 0.0], set())
     high = PlanningScene.from_points(top + [0, 0, 0.5], conf, "a table top at 1 m")
     assert high.base_cells_free(square, set())  # the base fits under it
-    assert not high.with_scan(np.array([[0.1, 0.1]])).base_cells_free(square, set())  # a leg
+    assert not high.with_hits(np.array([[0.1, 0.1]])).base_cells_free(square, set())  # a leg
 
 
 def _table_view(eye: np.ndarray, K: Intrinsics) -> DepthView:
@@ -146,6 +146,19 @@ def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_rob
     assert solid_at(leg, [0.4, 0.25, 0.3]) and solid_at(leg, [0.4, 0.25, 1.0])
     assert not leg.base_cells_free(np.array([[1.6, 1.1], [1.4, 1.1], [1.4, 0.9], [1.6, 0.9]]),
                                    set())
+    # A scan while driving adds the columns on the cells it met first, by the same rule,
+    # after the scene's own, except where the robot's body is. Beyond the region the
+    # cameras were modelled in, no camera saw a column's top.
+    later = LidarScan(np.array([0.0, 1.0]), np.array([[0.4, 1.6], [1.5, 1.0], [4.0, 4.0]]))
+    driven = leg.with_scan(later, np.array([[0.4, 1.6, 1.0]]))
+    assert (driven.unseen[:len(leg.unseen)] == leg.unseen).all()
+    assert solid_at(driven, [0.4, 1.6, 0.5]) and solid_at(driven, [0.4, 1.6, 1.9])
+    assert not solid_at(leg, [0.4, 1.6, 0.5])
+    assert not solid_at(driven, [0.4, 1.6, 1.0])  # the robot's body is there
+    assert solid_at(driven, [4.0, 4.0, 1.9]) and not solid_at(driven, [4.0, 4.0, 2.1])
+    assert len(driven.with_scan(later, np.zeros((1, 3))).unseen) == len(driven.unseen)
+    assert not driven.base_cells_free(np.array([[4.1, 4.1], [3.9, 4.1], [3.9, 3.9],
+                                                [4.1, 3.9]]), set())
     # Where the robot's body was, nothing was.
     cleared = one.clear_of(np.array([[0.0, 0.0, 0.2]]))
     assert not solid_at(cleared, [0.0, 0.0, 0.2]) and not solid_at(cleared, [0.03, 0, 0.2])
@@ -154,6 +167,8 @@ def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_rob
     world.load(both)
     assert [len(o.bodies) for o in world.objects] == [1, 1]
     assert world.arm_only_bodies == world.objects[1].bodies  # the unseen: the arm's only
+    added = world.add_unseen(both.with_scan(later, np.zeros((1, 3))))
+    assert added and world.arm_only_bodies == world.objects[1].bodies + added
     world.close()
 
 
@@ -207,21 +222,42 @@ def test_a_contact_in_the_true_world_stops_the_motion(teddy_arm):
             robot.follow(robot.plan(into_table, lambda T: True))
 
 
+def _drive_past_the_table(robot: SimRobot) -> np.ndarray:
+    """A trajectory straight past teddy_lab's table corner, the arm as the capture left
+    it (over the table)."""
+    here = np.concatenate([robot.base(), robot.joints()])
+    there = here.copy()
+    there[:3] = [0.40, -0.74, here[2] + np.radians(30)]
+    return time_parametrise(BASE_NAMES + JOINT_NAMES, np.stack([here, there]),
+                            np.full(10, 0.25), np.full(10, 0.5), 0.01)
+
+
 def test_the_base_lidar_stops_a_drive_toward_what_the_robot_did_not_know(teddy_arm):
     run, config, start = teddy_arm
-    # A planning scene of nothing: not even the lidar's scans at the capture.
+    # A planning scene of nothing: not even the lidar's scans at the capture. Its columns
+    # above what the lidar meets stay below the arm: here the base's map is on trial.
+    low = {**CONF, "lidar_column_m": 0.3}
+    nothing = PlanningScene.from_points(np.array([[9.0, 9.0, 9.0]] * 3), low, "far away")
+    T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
+    with SimRobot(config, T_flange_cam, np.eye(4), start, nothing) as robot:
+        with pytest.raises(PathBlocked, match="lidar saw the path blocked"):
+            robot.follow(_drive_past_the_table(robot))  # into the leg no view saw
+        assert robot._body.contact(robot.joints()) is None  # stopped clear
+
+
+def test_what_the_lidar_meets_while_driving_is_solid_for_the_arm_above_it(teddy_arm):
+    run, config, start = teddy_arm
+    # Nothing known, and no camera saw how tall the table's legs are: above each, the
+    # arm keeps out up to lidar_column_m, and the arm over the table passes there.
     nothing = PlanningScene.from_points(np.array([[9.0, 9.0, 9.0]] * 3), CONF, "far away")
     T_flange_cam = handeye.transform_from_config(config["robot"]["camera_mount"])
     with SimRobot(config, T_flange_cam, np.eye(4), start, nothing) as robot:
-        here = np.concatenate([robot.base(), robot.joints()])
-        # Straight past the table's corner, whose leg no camera view saw.
-        there = here.copy()
-        there[:3] = [0.40, -0.74, here[2] + np.radians(30)]
-        trajectory = time_parametrise(BASE_NAMES + JOINT_NAMES, np.stack([here, there]),
-                                      np.full(10, 0.25), np.full(10, 0.5), 0.01)
-        with pytest.raises(PathBlocked, match="lidar saw the path blocked"):
-            robot.follow(trajectory)
-        assert robot._body.contact(robot.joints()) is None  # stopped clear
+        bodies = len(robot.arm.world.arm_only_bodies)
+        with pytest.raises(PathBlocked, match="under the arm's path"):
+            robot.follow(_drive_past_the_table(robot))
+        assert len(robot.arm.world.arm_only_bodies) > bodies  # the columns, for the arm
+        assert robot._body.contact(robot.joints()) is None
+        assert robot.arm.collision(robot.joints()) is None  # where it stands is clear
 
 
 class _Recorder(SimRobot):

@@ -9,14 +9,15 @@ hits them. So a voxel is solid, though no point fell in it, when it is
 - above a lidar hit or the `occluded_depth_m` behind it: the base's lidar saw something at
   its height, how tall and how deep it is only a camera can tell, so those columns are
   solid up to the highest voxel a camera saw in them or next to them, and where none did,
-  up to `lidar_column_m`;
+  up to `lidar_column_m` (`LidarColumns`; the scans taken while driving add theirs);
 - a seen surface's continuation: within `continuation_m` sideways of a seen occupied
   voxel (a table top goes on past the cameras' view);
 
-and no depth ray crossed it, and the robot's own body was not in it during the capture
-(PlanningScene.clear_of: where it stood, nothing was), all within `unseen_range_m`
-sideways of the capture's cameras. Space no view looked at and no lidar met stays free,
-as an occupancy map's unknown cells: the true world's contacts guard it.
+and no depth ray crossed it, and the robot's own body was not in it (PlanningScene.
+clear_of: where it stood, nothing was). The hidden and the continued voxels are looked
+for within `unseen_range_m` sideways of the capture's cameras, the columns wherever the
+lidar met something. Space no view looked at and no lidar met stays free, as an
+occupancy map's unknown cells: the true world's contacts guard it.
 """
 
 from __future__ import annotations
@@ -48,11 +49,52 @@ class LidarScan:
     hits: np.ndarray  # [S, 2] world
 
 
+@dataclass(frozen=True)
+class LidarColumns:
+    """The rule for what stands above the base lidar's hits (see above), with what the
+    capture's cameras saw around them: kept with the planning scene, so a scan taken
+    while driving adds its columns as the capture's did. Beyond the grid no camera
+    looked: a column there goes up to `lidar_column_m`."""
+
+    size: float  # voxel side (m)
+    behind: float  # the lidar's shadow behind each hit (m): occluded_depth_m
+    low_k: int  # the first voxel above the floor
+    top_k: int  # the voxel at lidar_column_m
+    lower: np.ndarray  # [3] int, the voxel at the grid's cell 0
+    tops: np.ndarray  # [X, Y] int, the voxel each column of the grid ends at (inclusive)
+    seen: np.ndarray  # [X, Y, Z] bool, crossed by a depth ray or seen occupied: not unseen
+
+    def cells(self, scans: list[LidarScan]) -> np.ndarray:
+        """[C, 2] int floor cells (x, y voxel indices), unique: the scans' hits and their
+        shadows, where the columns stand."""
+        met = [_lidar_shadow(scan, self.behind, self.size / 2) for scan in scans
+               if len(scan.hits)]
+        if not met:
+            return np.zeros((0, 2), np.int64)
+        return np.unique(np.floor(np.concatenate(met) / self.size).astype(np.int64), axis=0)
+
+    def voxels(self, cells: np.ndarray) -> np.ndarray:
+        """[V, 3] int voxel indices: the columns standing on `cells` [C, 2] int."""
+        grid = cells - self.lower[:2]
+        inside = np.all((grid >= 0) & (grid < self.tops.shape), axis=1)
+        tops = np.full(len(cells), self.top_k)
+        tops[inside] = self.tops[tuple(grid[inside].T)]
+        heights = np.maximum(tops - self.low_k + 1, 0)
+        first = np.cumsum(heights) - heights
+        k = self.low_k + np.arange(heights.sum()) - np.repeat(first, heights)
+        voxels = np.column_stack([np.repeat(cells, heights, axis=0), k]).astype(np.int64)
+        local = voxels - self.lower
+        in_grid = np.all((local >= 0) & (local < self.seen.shape), axis=1)
+        keep = np.ones(len(voxels), bool)
+        keep[in_grid] = ~self.seen[tuple(local[in_grid].T)]
+        return voxels[keep]
+
+
 def unseen_solid(views: list[DepthView], occupied: np.ndarray, scans: list[LidarScan],
                  size: float, floor_z: float, on_floor: Callable[[np.ndarray], np.ndarray],
-                 conf: dict[str, Any]) -> np.ndarray:
+                 conf: dict[str, Any]) -> tuple[np.ndarray, LidarColumns]:
     """[U, 3] int voxel indices (world corner = index * size), the unseen solid above
-    (none of them among `occupied`).
+    (none of them among `occupied`), and the lidar columns' rule for later scans.
 
     occupied: [M, 3] int, the voxels seen occupied. on_floor: which surface points [N, 3]
     world are floor ([N] bool). conf: the `robot.planning_scene` section."""
@@ -61,8 +103,10 @@ def unseen_solid(views: list[DepthView], occupied: np.ndarray, scans: list[Lidar
     low_k = int(np.floor((floor_z + conf["floor_margin_m"]) / size)) + 1  # above the floor
     top_k = int(np.floor((floor_z + conf["lidar_column_m"]) / size))
     rays = [r for r in (_rays(v, stride) for v in views) if len(r[2])]
-    if not rays:
-        return np.zeros((0, 3), np.int64)
+    if not rays:  # no camera saw anything: every column goes up to lidar_column_m
+        columns = LidarColumns(size, behind, low_k, top_k, np.zeros(3, np.int64),
+                               np.zeros((0, 0), np.int64), np.zeros((0, 0, 0), bool))
+        return columns.voxels(columns.cells(scans)), columns
     # The region modelled: around the cameras, from the floor to the columns' top.
     cameras = np.array([origin for origin, _, _ in rays])
     lower = np.floor((cameras.min(axis=0) - conf["unseen_range_m"]) / size).astype(int)
@@ -90,21 +134,19 @@ def unseen_solid(views: list[DepthView], occupied: np.ndarray, scans: list[Lidar
     # views may have ended below the top).
     highest = np.where(seen.any(axis=2), shape[2] - 1 - np.argmax(seen[:, :, ::-1], axis=2), -1)
     highest = maximum_filter(highest, size=3)
-    met = [_lidar_shadow(scan, behind, step) for scan in scans if len(scan.hits)]
-    met = np.concatenate(met) if met else np.zeros((0, 2))
-    for i, j in _within(np.unique(np.floor(met / size).astype(int), axis=0), lower[:2],
-                        upper[:2]) - lower[:2]:
-        top = highest[i, j]
-        if top < 0 or not seen_free[i, j, min(top + 1, shape[2] - 1)]:
-            top = top_k - lower[2]
-        solid[i, j, low_k - lower[2]:top + 1] = True
+    i, j = np.indices(highest.shape)
+    above_free = seen_free[i, j, np.minimum(highest + 1, shape[2] - 1)]
+    tops = np.where((highest >= 0) & above_free, highest + lower[2], top_k)
+    columns = LidarColumns(size, behind, low_k, top_k, lower, tops, seen_free | seen)
     reach = int(np.ceil(conf["continuation_m"] / size))
     if reach:
         sideways = np.zeros((3, 3, 1), bool)
         sideways[:, :, 0] = True
         solid |= binary_dilation(seen, sideways, iterations=reach)
     solid[:, :, :low_k - lower[2]] = False
-    return np.argwhere(solid & ~seen_free & ~seen) + lower  # seen occupied: not unseen
+    hidden = np.argwhere(solid & ~seen_free & ~seen) + lower  # seen occupied: not unseen
+    return (np.unique(np.concatenate([hidden, columns.voxels(columns.cells(scans))]), axis=0),
+            columns)
 
 
 def _lidar_shadow(scan: LidarScan, behind: float, step: float) -> np.ndarray:

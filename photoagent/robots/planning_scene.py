@@ -13,15 +13,17 @@ below the floor (only noise puts them there), and a point is floor up to
 near the cameras stays an obstacle while the noisy far floor does not). The voxels the
 capture left unseen but an obstacle may fill (photoagent/robots/occlusion.py: behind
 measured surfaces, above and behind the lidar's hits, a seen surface's continuation) are
-solid for the arm. In pybullet both become static meshes of their surfaces
-(photoagent/robots/voxel_mesh.py), so the arm's collision checks (photoagent/sim/robot.py)
-treat them as any other body; a link wholly inside them is caught by `solid_at`.
+solid for the arm; each scan the base takes while driving adds the columns above its
+hits (`with_scan`, `PlanningWorld.add_unseen`). In pybullet both become static meshes
+of their surfaces (photoagent/robots/voxel_mesh.py), so the arm's collision checks
+(photoagent/sim/robot.py) treat them as any other body; a link wholly inside them is
+caught by `solid_at`.
 
 The mobile base gets a 2-D map, as a base's costmap: a floor cell is blocked under any
 occupied voxel lower than `footprint_height_m` (a little above the base's top: it may
 slide under a table's top, the arm's links are checked against the voxels), and under
-every hit of the base's planar lidar and its floor-facing depth ring (`with_scan`: at
-each captured view's base pose and, while driving, every `robot.motion.scan_every_m`:
+every hit of the base's planar lidar and its floor-facing depth ring (at each captured
+view's base pose and, while driving, every `robot.motion.scan_every_m`:
 the legs of that table, which no camera view shows, a book lying on the floor), except
 where the robot itself stood. The base keeps `base_inflation_m` off blocked cells (its
 odometry drifts). The unseen voxels do not stop the base: its lidar guards the floor,
@@ -38,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from photoagent.errors import InputError
-from photoagent.robots.occlusion import DepthView, LidarScan, unseen_solid
+from photoagent.robots.occlusion import DepthView, LidarColumns, LidarScan, unseen_solid
 from photoagent.robots.voxel_mesh import surface_mesh
 
 _QUADS_PER_BODY = 30000
@@ -53,6 +55,8 @@ class PlanningScene:
     size: float  # voxel side (m)
     inflation: float  # the base keeps this far (m) off blocked cells
     source: str  # the points file it was built from
+    columns: LidarColumns  # what stands above a lidar hit, for the scans while driving
+    column_cells: np.ndarray  # [C, 2] int, the floor cells whose columns are in `unseen`
 
     @classmethod
     def from_points(cls, points: np.ndarray, conf: dict[str, Any], source: str,
@@ -77,25 +81,43 @@ class PlanningScene:
         keys, counts = np.unique(np.floor(points[~on_floor(points)] / size).astype(np.int64),
                                  axis=0, return_counts=True)
         occupied = keys[counts >= conf["min_points"]]
-        unseen = unseen_solid(list(views), occupied, list(scans), size, floor_z, on_floor, conf)
+        unseen, columns = unseen_solid(list(views), occupied, list(scans), size, floor_z,
+                                       on_floor, conf)
         low = occupied[occupied[:, 2] * size < conf["footprint_height_m"]]
-        scene = cls(occupied, unseen, np.unique(low[:, :2], axis=0).reshape(-1, 2), size,
-                    float(conf["base_inflation_m"]), source)
-        return scene.with_scan(np.concatenate([np.zeros((0, 2)), *[s.hits for s in scans]]))
+        scene = cls(occupied, unseen[~_member(unseen, occupied)],
+                    np.unique(low[:, :2], axis=0).reshape(-1, 2), size,
+                    float(conf["base_inflation_m"]), source, columns, columns.cells(list(scans)))
+        return scene.with_hits(np.concatenate([np.zeros((0, 2)), *[s.hits for s in scans]]))
 
     def clear_of(self, body: np.ndarray) -> PlanningScene:
         """This scene with no unseen voxel within one voxel of the robot's body points
         [P, 3] world (where it stood during the capture, nothing was)."""
-        cells = np.unique(np.floor(np.asarray(body, float) / self.size).astype(np.int64), axis=0)
-        grown = (cells[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3)
-        return replace(self, unseen=self.unseen[~_member(self.unseen, grown)])
+        return replace(self, unseen=self.unseen[~_member(self.unseen, _grown(body, self.size))])
 
-    def with_scan(self, hits: np.ndarray) -> PlanningScene:
+    def with_hits(self, hits: np.ndarray) -> PlanningScene:
         """This scene with the floor cells of the base lidar's hits [S, 2] world blocked."""
         cells = np.floor(np.asarray(hits, dtype=float).reshape(-1, 2) / self.size)
         blocked = np.unique(np.concatenate([self.blocked_cells, cells.astype(np.int64)]),
                             axis=0)
         return replace(self, blocked_cells=blocked)
+
+    def with_scan(self, scan: LidarScan, body: np.ndarray) -> PlanningScene:
+        """This scene with a scan taken while driving: its hits blocked for the base, the
+        columns (`LidarColumns`) on the floor cells it met first solid for the arm,
+        except within one voxel of the robot's body points [P, 3] world (where it stands,
+        nothing is). The unseen voxels it adds come last in `unseen`."""
+        cells = self.columns.cells([scan])
+        cells = cells[~_member(cells, self.column_cells)]
+        columns = self.columns.voxels(cells)
+        new = columns[~self.solid_at((columns + 0.5) * self.size)]
+        body_cells = np.unique(np.floor(np.asarray(body, float) / self.size).astype(np.int64),
+                               axis=0)
+        near_body = np.zeros(len(new), bool)
+        for step in _NEIGHBOURS:
+            near_body |= _member(new + step, body_cells)
+        return replace(self.with_hits(scan.hits),
+                       unseen=np.concatenate([self.unseen, new[~near_body]]),
+                       column_cells=np.concatenate([self.column_cells, cells]))
 
     def base_cells_free(self, corners: np.ndarray, stood: set[tuple[int, int]],
                         inflation: float | None = None) -> bool:
@@ -173,6 +195,12 @@ def floor_margin(xy: np.ndarray, height: np.ndarray, conf: dict[str, Any]) -> np
     return np.maximum(conf["floor_margin_m"], conf["floor_noise_sigmas"] * sigma)[tile]
 
 
+def _grown(points: np.ndarray, size: float) -> np.ndarray:
+    """[C, 3] int: the voxels of `points` [P, 3] world and their 26 neighbours."""
+    cells = np.unique(np.floor(np.asarray(points, float) / size).astype(np.int64), axis=0)
+    return np.unique((cells[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3), axis=0)
+
+
 def _member(cells: np.ndarray, of: np.ndarray) -> np.ndarray:
     """[C] bool: which voxels `cells` [C, 3] int are among `of` [O, 3] int."""
     if len(cells) == 0 or len(of) == 0:
@@ -221,20 +249,32 @@ class PlanningWorld:
 
     def load(self, planning_scene: PlanningScene) -> None:
         """Add the scene's solid voxels (once)."""
+        self.planning_scene = planning_scene
+        self._add(planning_scene.voxels, "seen")
+        self._add(planning_scene.unseen, "unseen")
+
+    def add_unseen(self, planning_scene: PlanningScene) -> list[int]:
+        """Take `planning_scene`, the loaded one with more unseen voxels after its own
+        (PlanningScene.with_scan), and add those; returns the bodies added."""
+        assert self.planning_scene is not None, "load a planning scene first"
+        new = planning_scene.unseen[len(self.planning_scene.unseen):]
+        self.planning_scene = planning_scene
+        return self._add(new, "unseen")
+
+    def _add(self, cells: np.ndarray, what: str) -> list[int]:
         from photoagent.sim.world import SimObject
 
-        self.planning_scene = planning_scene
-        for cells, what in ((planning_scene.voxels, "seen"), (planning_scene.unseen, "unseen")):
-            bodies = planning_scene.add_to(self.pb, self.client, cells)
-            if not bodies:
-                continue
-            centres = (cells + 0.5) * planning_scene.size
+        scene = self.planning_scene
+        bodies = scene.add_to(self.pb, self.client, cells)
+        if bodies:
+            centres = (cells + 0.5) * scene.size
             lo, hi = centres.min(axis=0), centres.max(axis=0)
-            self.objects.append(SimObject(
-                f"the planning scene's {what} voxels ({planning_scene.source})", bodies, None,
-                (lo + hi) / 2, hi - lo, float(hi[2])))
+            self.objects.append(SimObject(f"the planning scene's {what} voxels "
+                                          f"({scene.source})", bodies, None, (lo + hi) / 2,
+                                          hi - lo, float(hi[2])))
             if what == "unseen":
                 self.arm_only_bodies += bodies
+        return bodies
 
     def buried(self, points: np.ndarray) -> bool:
         """Whether any of the points [N, 3] world lies inside the scene's solid voxels

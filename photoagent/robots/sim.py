@@ -255,15 +255,14 @@ class SimRobot(Robot):
             if moves_base and (scanned_at is None or np.linalg.norm(base[:2] - scanned_at)
                                >= self.motion_conf["scan_every_m"]):
                 scanned_at = base[:2].copy()
-                self._scan(base, offset)
-                blocked = self._blocked_ahead(trajectory.positions[i + 1:, :3])
+                added = self._scan(base, offset, joints)
+                blocked = self._blocked_ahead(trajectory.positions[i + 1:], added)
                 if blocked is not None:
                     self._stop_at(base, joints, moves_base)
                     raise PathBlocked(f"sim: stopped at t = {t:.2f} s of "
-                                      f"{trajectory.duration_s:.2f} s: the base lidar saw the "
-                                      f"path blocked at {np.round(blocked[:2], 2).tolist()}")
+                                      f"{trajectory.duration_s:.2f} s: {blocked}")
         if moves_base:  # where it stopped, it localises once more
-            self._scan(end_base, drift_end - self._correction)
+            self._scan(end_base, drift_end - self._correction, end[3:])
         self._moves += 1
         arm.base, arm.joints = end_base.copy(), (end[3:] if moves_base else end).copy()
         arm.set_configuration(arm.base, arm.joints)
@@ -290,33 +289,51 @@ class SimRobot(Robot):
         world.stood |= self.planning_scene.cells_under(self.arm.footprint(base),
                                                        self.planning_scene.inflation)
 
-    def _scan(self, base: np.ndarray, offset: np.ndarray) -> None:
+    def _scan(self, base: np.ndarray, offset: np.ndarray, joints: np.ndarray) -> list[int]:
         """Scan with the base lidar, standing at `base` [3] as it believes and `offset`
-        [3] off it in truth; localise against the capture's scans, steering the base
-        back onto its believed pose (a base controller tracking its localised pose), and
-        add the hits, placed from where it found itself, to the planning scene."""
+        [3] off it in truth, the arm at `joints` [7]; localise against the capture's
+        scans, steering the base back onto its believed pose (a base controller tracking
+        its localised pose), and add the scan, placed from where it found itself, to the
+        planning scene (PlanningScene.with_scan). Returns the arm-only bodies it added
+        to the planning world (the columns above what it met that were not known)."""
         rng = np.random.default_rng([self.start.seed, 0x11DA, self._moves, self._scans])
         self._scans += 1
         hits = self._body.base_scan(base + offset, base, rng)
+        origin = base
         if self._map is not None:
             local = to_base_frame(hits, base)
             found = localise(local, base, self._map, self.conf["localisation"])
             if found is not None:
                 self._correction = self._correction + (found - base)
-                hits = to_world(local, found)
-        self.planning_scene = self.planning_scene.with_scan(hits)
-        self._connected().world.planning_scene = self.planning_scene
+                hits, origin = to_world(local, found), found
+        arm = self._connected()
+        body = arm.body_points(origin, joints)
+        self.planning_scene = self.planning_scene.with_scan(LidarScan(origin[:2], hits), body)
+        return arm.world.add_unseen(self.planning_scene)
 
-    def _blocked_ahead(self, ahead: np.ndarray) -> np.ndarray | None:
-        """The first base pose [3] of `ahead` [K, 3] that the map now blocks by half its
+    def _blocked_ahead(self, ahead: np.ndarray, added: list[int]) -> str | None:
+        """What blocks the rest of the trajectory, `ahead` [K, 10] (base, joints), in
+        the map after a scan, or None. The base: a pose the map now blocks by half its
         inflation (the plan kept the whole: the lidar's noise alone should not stop a
-        drive the plan gave room for), or None."""
-        world = self._connected().world
+        drive the plan gave room for). The arm: a configuration that comes within half
+        the clearance of the columns the scan `added` (bodies of the planning world)."""
+        arm = self._connected()
         scene = self.planning_scene
-        for pose in ahead[::_AHEAD_STRIDE]:
-            if not scene.base_cells_free(self._connected().footprint(pose), world.stood,
-                                         scene.inflation / 2):
-                return pose
+        margin = float(self.conf["clearance_m"]) / 2
+        try:
+            for q in ahead[::_AHEAD_STRIDE]:
+                base, joints = q[:3], q[3:]
+                if not scene.base_cells_free(arm.footprint(base), arm.world.stood,
+                                             scene.inflation / 2):
+                    where = np.round(base[:2], 2).tolist()
+                    return f"the base lidar saw the path blocked at {where}"
+                if added:
+                    arm.set_configuration(base, joints)
+                    if arm.comes_near(added, margin):
+                        where = np.round(base[:2], 2).tolist()
+                        return f"the base lidar met something under the arm's path, near {where}"
+        finally:
+            arm.set_configuration(arm.base, arm.joints)
         return None
 
     def move_to(self, T_world_cam: np.ndarray) -> None:

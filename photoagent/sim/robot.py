@@ -375,6 +375,11 @@ class MobilePanda:
             return "collision: an arm link inside the solid space of the planning scene"
         return None
 
+    def comes_near(self, bodies: list[int], margin: float) -> bool:
+        """Whether the arm, as set, comes within `margin` (m) of any of `bodies`."""
+        return any(self.pb.getClosestPoints(self.arm, body, margin, physicsClientId=self.c)
+                   for body in bodies)
+
     def contact(self, joints: np.ndarray) -> str | None:
         """What the arm or its base touches in the world (distance zero), or None: the
         physical check while moving, where `collision` is the planning check with its
