@@ -146,19 +146,24 @@ def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_rob
     assert solid_at(leg, [0.4, 0.25, 0.3]) and solid_at(leg, [0.4, 0.25, 1.0])
     assert not leg.base_cells_free(np.array([[1.6, 1.1], [1.4, 1.1], [1.4, 0.9], [1.6, 0.9]]),
                                    set())
-    # A scan while driving adds the columns on the cells it met first, by the same rule,
-    # after the scene's own, except where the robot's body is. Beyond the region the
-    # cameras were modelled in, no camera saw a column's top.
-    later = LidarScan(np.array([0.0, 1.0]), np.array([[0.4, 1.6], [1.5, 1.0], [4.0, 4.0]]))
+    # A scan while driving adds the columns on the cells it met first within 2 m, by the
+    # same rule, after the scene's own, except where the robot's body is.
+    later = LidarScan(np.array([0.0, 1.0]), np.array([[0.4, 1.6], [1.5, 1.0], [0.4, 4.0]]))
     driven = leg.with_scan(later, np.array([[0.4, 1.6, 1.0]]))
     assert (driven.unseen[:len(leg.unseen)] == leg.unseen).all()
     assert solid_at(driven, [0.4, 1.6, 0.5]) and solid_at(driven, [0.4, 1.6, 1.9])
     assert not solid_at(leg, [0.4, 1.6, 0.5])
     assert not solid_at(driven, [0.4, 1.6, 1.0])  # the robot's body is there
-    assert solid_at(driven, [4.0, 4.0, 1.9]) and not solid_at(driven, [4.0, 4.0, 2.1])
     assert len(driven.with_scan(later, np.zeros((1, 3))).unseen) == len(driven.unseen)
-    assert not driven.base_cells_free(np.array([[4.1, 4.1], [3.9, 4.1], [3.9, 3.9],
-                                                [4.1, 3.9]]), set())
+    again = LidarScan(scan.origin, scan.hits + [0.012, -0.008])  # the lidar's noise
+    assert len(leg.with_scan(again, np.zeros((1, 3))).unseen) == len(leg.unseen)
+    square = np.array([[0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1], [0.1, -0.1]])
+    assert not driven.base_cells_free(square + [0.4, 4.0], set())  # 3 m off: for the base
+    assert not solid_at(driven, [0.4, 4.0, 0.5])  # ... but the arm is far from it
+    # Beyond the region the cameras were modelled in, no camera saw a column's top.
+    far = driven.with_scan(LidarScan(np.array([3.0, 3.5]), np.array([[4.0, 4.0]])),
+                           np.zeros((1, 3)))
+    assert solid_at(far, [4.0, 4.0, 1.9]) and not solid_at(far, [4.0, 4.0, 2.1])
     # Where the robot's body was, nothing was.
     cleared = one.clear_of(np.array([[0.0, 0.0, 0.2]]))
     assert not solid_at(cleared, [0.0, 0.0, 0.2]) and not solid_at(cleared, [0.03, 0, 0.2])

@@ -15,9 +15,9 @@ hits them. So a voxel is solid, though no point fell in it, when it is
 
 and no depth ray crossed it, and the robot's own body was not in it (PlanningScene.
 clear_of: where it stood, nothing was). The hidden and the continued voxels are looked
-for within `unseen_range_m` sideways of the capture's cameras, the columns wherever the
-lidar met something. Space no view looked at and no lidar met stays free, as an
-occupancy map's unknown cells: the true world's contacts guard it.
+for within `unseen_range_m` sideways of the capture's cameras, the columns within
+`unseen_range_m` of where the base scanned. Space no view looked at and no lidar met
+stays free, as an occupancy map's unknown cells: the true world's contacts guard it.
 """
 
 from __future__ import annotations
@@ -53,11 +53,14 @@ class LidarScan:
 class LidarColumns:
     """The rule for what stands above the base lidar's hits (see above), with what the
     capture's cameras saw around them: kept with the planning scene, so a scan taken
-    while driving adds its columns as the capture's did. Beyond the grid no camera
-    looked: a column there goes up to `lidar_column_m`."""
+    while driving adds its columns as the capture's did. A scan's columns stand within
+    `reach` of where it was taken (farther, the arm cannot come before the next scans
+    see it nearer). Beyond the grid no camera looked: a column there goes up to
+    `lidar_column_m`."""
 
     size: float  # voxel side (m)
     behind: float  # the lidar's shadow behind each hit (m): occluded_depth_m
+    reach: float  # the columns of a scan's hits this near its origin (m): unseen_range_m
     low_k: int  # the first voxel above the floor
     top_k: int  # the voxel at lidar_column_m
     lower: np.ndarray  # [3] int, the voxel at the grid's cell 0
@@ -67,7 +70,9 @@ class LidarColumns:
     def cells(self, scans: list[LidarScan]) -> np.ndarray:
         """[C, 2] int floor cells (x, y voxel indices), unique: the scans' hits and their
         shadows, where the columns stand."""
-        met = [_lidar_shadow(scan, self.behind, self.size / 2) for scan in scans
+        near = [LidarScan(scan.origin, scan.hits[np.linalg.norm(scan.hits - scan.origin, axis=1)
+                                                 <= self.reach]) for scan in scans]
+        met = [_lidar_shadow(scan, self.behind, self.size / 2) for scan in near
                if len(scan.hits)]
         if not met:
             return np.zeros((0, 2), np.int64)
@@ -100,11 +105,12 @@ def unseen_solid(views: list[DepthView], occupied: np.ndarray, scans: list[Lidar
     world are floor ([N] bool). conf: the `robot.planning_scene` section."""
     behind, stride = float(conf["occluded_depth_m"]), int(conf["ray_stride_px"])
     margin, step = float(conf["carve_margin_m"]), size / 2
+    reach = float(conf["unseen_range_m"])
     low_k = int(np.floor((floor_z + conf["floor_margin_m"]) / size)) + 1  # above the floor
     top_k = int(np.floor((floor_z + conf["lidar_column_m"]) / size))
     rays = [r for r in (_rays(v, stride) for v in views) if len(r[2])]
     if not rays:  # no camera saw anything: every column goes up to lidar_column_m
-        columns = LidarColumns(size, behind, low_k, top_k, np.zeros(3, np.int64),
+        columns = LidarColumns(size, behind, reach, low_k, top_k, np.zeros(3, np.int64),
                                np.zeros((0, 0), np.int64), np.zeros((0, 0, 0), bool))
         return columns.voxels(columns.cells(scans)), columns
     # The region modelled: around the cameras, from the floor to the columns' top.
@@ -137,7 +143,7 @@ def unseen_solid(views: list[DepthView], occupied: np.ndarray, scans: list[Lidar
     i, j = np.indices(highest.shape)
     above_free = seen_free[i, j, np.minimum(highest + 1, shape[2] - 1)]
     tops = np.where((highest >= 0) & above_free, highest + lower[2], top_k)
-    columns = LidarColumns(size, behind, low_k, top_k, lower, tops, seen_free | seen)
+    columns = LidarColumns(size, behind, reach, low_k, top_k, lower, tops, seen_free | seen)
     reach = int(np.ceil(conf["continuation_m"] / size))
     if reach:
         sideways = np.zeros((3, 3, 1), bool)

@@ -105,9 +105,16 @@ class PlanningScene:
         """This scene with a scan taken while driving: its hits blocked for the base, the
         columns (`LidarColumns`) on the floor cells it met first solid for the arm,
         except within one voxel of the robot's body points [P, 3] world (where it stands,
-        nothing is). The unseen voxels it adds come last in `unseen`."""
+        nothing is). A cell beside one met before is left out: it is the same surface
+        again through the lidar's noise and the localisation's error (about 1 cm each,
+        a third of a cell), and a new thing it met does not end there. The unseen voxels
+        it adds come last in `unseen`."""
         cells = self.columns.cells([scan])
         cells = cells[~_member(cells, self.column_cells)]
+        beside = np.zeros(len(cells), bool)
+        for step in np.unique(_NEIGHBOURS[:, :2], axis=0):
+            beside |= _member(cells + step, self.column_cells)
+        cells = cells[~beside]
         columns = self.columns.voxels(cells)
         new = columns[~self.solid_at((columns + 0.5) * self.size)]
         body_cells = np.unique(np.floor(np.asarray(body, float) / self.size).astype(np.int64),

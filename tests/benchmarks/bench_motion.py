@@ -118,7 +118,8 @@ def main() -> None:
     reasons: Counter[str] = Counter()
     seconds: list[float] = []
     context = multiprocessing.get_context("spawn")  # fresh interpreters: pybullet, OMPL
-    with (ProcessPoolExecutor(args.jobs, mp_context=context) as pool,
+    # one scene a process: pybullet keeps some memory of every client it closed
+    with (ProcessPoolExecutor(args.jobs, mp_context=context, max_tasks_per_child=1) as pool,
           progress_bar("scenes", len(names)) as advance):
         for done, why, took in pool.map(run_scene, names, per_scene,
                                         [args.seed] * len(names)):
