@@ -45,6 +45,7 @@ from photoagent.robots.voxel_mesh import surface_mesh
 
 _QUADS_PER_BODY = 30000
 _NEIGHBOURS = np.array([[i, j, k] for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)])
+_FLOOR_NEIGHBOURS = np.unique(_NEIGHBOURS[:, :2], axis=0)  # a floor cell's 8 and itself
 
 
 @dataclass(frozen=True)
@@ -92,7 +93,8 @@ class PlanningScene:
     def clear_of(self, body: np.ndarray) -> PlanningScene:
         """This scene with no unseen voxel within one voxel of the robot's body points
         [P, 3] world (where it stood during the capture, nothing was)."""
-        return replace(self, unseen=self.unseen[~_member(self.unseen, _grown(body, self.size))])
+        return replace(self, unseen=self.unseen[~_beside(self.unseen, self._cells_of(body),
+                                                         _NEIGHBOURS)])
 
     def with_hits(self, hits: np.ndarray) -> PlanningScene:
         """This scene with the floor cells of the base lidar's hits [S, 2] world blocked."""
@@ -110,21 +112,17 @@ class PlanningScene:
         a third of a cell), and a new thing it met does not end there. The unseen voxels
         it adds come last in `unseen`."""
         cells = self.columns.cells([scan])
-        cells = cells[~_member(cells, self.column_cells)]
-        beside = np.zeros(len(cells), bool)
-        for step in np.unique(_NEIGHBOURS[:, :2], axis=0):
-            beside |= _member(cells + step, self.column_cells)
-        cells = cells[~beside]
+        cells = cells[~_beside(cells, self.column_cells, _FLOOR_NEIGHBOURS)]
         columns = self.columns.voxels(cells)
         new = columns[~self.solid_at((columns + 0.5) * self.size)]
-        body_cells = np.unique(np.floor(np.asarray(body, float) / self.size).astype(np.int64),
-                               axis=0)
-        near_body = np.zeros(len(new), bool)
-        for step in _NEIGHBOURS:
-            near_body |= _member(new + step, body_cells)
-        return replace(self.with_hits(scan.hits),
-                       unseen=np.concatenate([self.unseen, new[~near_body]]),
+        new = new[~_beside(new, self._cells_of(body), _NEIGHBOURS)]
+        return replace(self.with_hits(scan.hits), unseen=np.concatenate([self.unseen, new]),
                        column_cells=np.concatenate([self.column_cells, cells]))
+
+    def _cells_of(self, points: np.ndarray) -> np.ndarray:
+        """[C, 3] int: the voxels of points [P, 3] world."""
+        return np.unique(np.floor(np.asarray(points, float) / self.size).astype(np.int64),
+                         axis=0)
 
     def base_cells_free(self, corners: np.ndarray, stood: set[tuple[int, int]],
                         inflation: float | None = None) -> bool:
@@ -202,14 +200,17 @@ def floor_margin(xy: np.ndarray, height: np.ndarray, conf: dict[str, Any]) -> np
     return np.maximum(conf["floor_margin_m"], conf["floor_noise_sigmas"] * sigma)[tile]
 
 
-def _grown(points: np.ndarray, size: float) -> np.ndarray:
-    """[C, 3] int: the voxels of `points` [P, 3] world and their 26 neighbours."""
-    cells = np.unique(np.floor(np.asarray(points, float) / size).astype(np.int64), axis=0)
-    return np.unique((cells[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3), axis=0)
+def _beside(cells: np.ndarray, of: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """[C] bool: which cells [C, D] int are among `of` [O, D] int or have a neighbour,
+    one of `steps` [N, D] int away, among them."""
+    found = np.zeros(len(cells), bool)
+    for step in steps:
+        found |= _member(cells + step, of)
+    return found
 
 
 def _member(cells: np.ndarray, of: np.ndarray) -> np.ndarray:
-    """[C] bool: which voxels `cells` [C, 3] int are among `of` [O, 3] int."""
+    """[C] bool: which cells `cells` [C, D] int are among `of` [O, D] int."""
     if len(cells) == 0 or len(of) == 0:
         return np.zeros(len(cells), bool)
     lower = np.minimum(cells.min(axis=0), of.min(axis=0))
