@@ -220,9 +220,10 @@ class SimRobot(Robot):
     def follow(self, trajectory: Trajectory) -> None:
         """Follow the trajectory in the true world. While the base moves, its lidar scans
         every `robot.motion.scan_every_m` (and once where it stops): each scan localises
-        it against the capture's (`robot.localisation`); when a scan shows the rest of
-        the path blocked, the arm stops there, clear (PathBlocked: plan again). A contact
-        stops it where it touched (Collided)."""
+        it against the capture's (`robot.localisation`) and adds what it met to the
+        planning scene (`_scan`); when that shows the rest of the path blocked, for the
+        base or the arm (`_blocked_ahead`), the arm stops there, clear (PathBlocked: plan
+        again). A contact stops it where it touched (Collided)."""
         from photoagent.sim.robot import MobilePanda
         from photoagent.sim.world import SimWorld
 
