@@ -106,7 +106,6 @@ def register_view(depth: np.ndarray, intrinsics: Intrinsics, T_believed: np.ndar
     return Registration(T, fitness, rmse, not reason, reason or "registered")
 
 
-
 def _distance_m(A: np.ndarray, B: np.ndarray) -> float:
     return float(np.linalg.norm(A[:3, 3] - B[:3, 3]))
 
