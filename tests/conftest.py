@@ -26,12 +26,14 @@ EXACT = ["capture.sensor=ideal", "robot.pose_errors.enabled=false"]
 ORACLE = ["detect.backend=sim"]
 
 
-def detected_run(run: Path, spec: RunSpec, overrides: list[str] = ()) -> DetectionsArtifact:
+def detected_run(run: Path, spec: RunSpec, overrides: list[str] = (), exact: bool = True
+                 ) -> DetectionsArtifact:
     """capture, reconstruct (a tiny world model) and detect; a sim scene is detected by
-    the oracle."""
+    the oracle. `exact`: ideal sensing and true poses, else the default config's."""
     save_run_spec(run, spec)
     oracle = ORACLE if spec.scene is not None else []
-    config = load_config(cli_overrides=TINY_WORLD + EXACT + oracle + list(overrides))
+    sensing = EXACT if exact else []
+    config = load_config(cli_overrides=TINY_WORLD + sensing + oracle + list(overrides))
     for stage in ("capture", "reconstruct", "detect"):
         run_stage(get_stage(stage), run, config)
     return load_artifact(run, DetectionsArtifact)

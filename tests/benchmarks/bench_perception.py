@@ -12,7 +12,11 @@ truth objects missed, the facing error (median, 90th percentile) of matched obje
 have a front, the 3D centre error (median), and the detections no visible truth object
 matched (phantoms, or an object's second piece).
 
-    python tests/benchmarks/bench_perception.py [--seeds 5] [--json OUT]
+The captures are taken as a pipeline run takes them, with the default config's sensor
+model and pose errors (a D435-class camera, the robot's believed poses); `--exact` takes
+them with ideal sensing and true poses instead.
+
+    python tests/benchmarks/bench_perception.py [--seeds 5] [--exact] [--json OUT]
 """
 
 from __future__ import annotations
@@ -42,10 +46,10 @@ BACKENDS = ("learned", "sim")
 MIN_TRUTH_PIXELS = 200
 
 
-def measure(run: Path, spec: RunSpec) -> dict[str, list[dict]]:
+def measure(run: Path, spec: RunSpec, exact: bool) -> dict[str, list[dict]]:
     """Capture and a tiny world once, then detect with each backend; per backend, one
     record per visible truth object."""
-    detected_run(run, spec)  # the sim oracle first
+    detected_run(run, spec, exact=exact)  # the sim oracle first
     truth = json.loads((run / "capture/truth/scene.json").read_text())
     pixels = np.zeros(len(truth["objects"]), int)
     for path in sorted((run / "capture/truth/instance").glob("*.png")):
@@ -119,18 +123,21 @@ def summary(records: list[dict]) -> dict[str, float | None]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--exact", action="store_true",
+                        help="capture with ideal sensing and true poses")
     parser.add_argument("--json", type=Path, help="write every record here")
     args = parser.parse_args()
     jobs = [(name, seed) for name in scene_names() for seed in range(args.seeds)]
     with tempfile.TemporaryDirectory() as tmp, worker_pool() as pool:
         root = Path(tmp)
         results = list(pool.map(measure, [root / f"{n}-s{s}" for n, s in jobs],
-                                [RunSpec(scene=n, seed=s) for n, s in jobs]))
+                                [RunSpec(scene=n, seed=s) for n, s in jobs],
+                                [args.exact] * len(jobs)))
     model = json.loads((Path(__file__).resolve().parents[2] / "data/models/perception"
                         / "model.json").read_text())
     print(f"perception on {len(scene_names())} scene files x {args.seeds} seeds "
           f"(model trained {model['seconds']['total']:.0f} s on {model['data']['layouts']} "
-          "random layouts, no scene file)")
+          f"random layouts, no scene file); {'exact' if args.exact else 'sensed'} captures")
     for backend in BACKENDS:
         records = [r for result in results for r in result[backend]]
         s = summary(records)
