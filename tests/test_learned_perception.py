@@ -47,7 +47,7 @@ from photoagent.perception.learned import (
     at_cell_centres,
     net_inputs,
 )
-from photoagent.perception.lift import Box3D
+from photoagent.perception.lift import Box3D, box_overlap
 from photoagent.rundir import load_artifact
 from photoagent.sim.scene import (
     CaptureSpec,
@@ -211,18 +211,47 @@ class TruthSegmenter(Segmenter):
         return Segmentation(probabilities)
 
 
-def test_fused_views_give_one_object_per_thing_seen_even_where_one_view_is_wrong():
-    """Two neighbours on a table, 6 cm apart: the table between them joins neither."""
+class RedShareClassifier(Classifier):
+    """Names a crop a can as surely as its pixels are red, else a cup: a crop of two
+    things is named less surely than a crop of either alone."""
+
+    def __init__(self) -> None:
+        super().__init__(CropNet(len(KIND_NAMES), 4), list(KIND_NAMES), sorted(FACING_KINDS))
+
+    def predict(self, rgb: np.ndarray, mask: np.ndarray, extent: np.ndarray) -> Prediction:
+        probabilities = np.zeros((len(rgb), len(KIND_NAMES) + 1))
+        for n, (crop, seen) in enumerate(zip(rgb, mask, strict=True)):
+            pixels = crop[seen].astype(float)
+            red = float(np.mean(pixels[:, 0] > 2 * pixels[:, 1]))
+            probabilities[n, 1 + KIND_NAMES.index("can")] = red
+            probabilities[n, 1 + KIND_NAMES.index("cup")] = 1 - red
+        return Prediction(probabilities, np.full((len(rgb), FACING_BINS), 1 / FACING_BINS))
+
+
+class HalvingSegmenter(TruthSegmenter):
+    """The true labels, but in every view the left half of the cup's pixels called a
+    can: labels that flicker across one object."""
+
+    def segment(self, inputs: np.ndarray) -> Segmentation:
+        labels = self.truth[self.calls]
+        cup, can = KIND_NAMES.index("cup") + 1, KIND_NAMES.index("can") + 1
+        left = labels == cup
+        left[:, int(np.median(np.nonzero(left)[1])):] = False
+        self.truth[self.calls] = np.where(left, can, labels)
+        return super().segment(inputs)
+
+
+def _neighbour_views(objects: list[ObjectSpec]
+                     ) -> tuple[dict[int, View], list[np.ndarray], Intrinsics, dict]:
+    """Three exact views of `objects` on a table, from 30 deg apart, their true labels,
+    the lens, and each object's true centre by label."""
     from photoagent.sim.world import SimWorld
 
     scene = SceneSpec(
-        name="two-neighbours", subject="cup", support=SupportSpec(kind="table", height=0.7),
+        name="neighbours", subject="cup", support=SupportSpec(kind="table", height=0.7),
         robot=RobotSpec(base=[5.0, 5.0, 0.0]),
         capture=CaptureSpec(focus=[0.0, 0.0, 0.78], radius=0.8, elevation_deg=25),
-        objects=[ObjectSpec(label="cup", asset="objects/mug.urdf", position=[0.0, -0.02],
-                            jitter=False, color=[0.9, 0.9, 0.9]),
-                 ObjectSpec(label="can", shape="can", position=[0.0, 0.15], jitter=False,
-                            params={"radius": 0.035, "height": 0.12}, color=[0.8, 0.1, 0.1])])
+        objects=objects)
     K = Intrinsics.from_fov(320, 240, 42.0)
     views, truth = {}, []
     with SimWorld(scene) as world:
@@ -234,6 +263,16 @@ def test_fused_views_give_one_object_per_thing_seen_even_where_one_view_is_wrong
             views[i] = View(render.rgb, np.where(np.isfinite(render.depth), render.depth, 0), T)
             truth.append(kind[render.instance])
         centres = {o.label: o.center for o in world.objects}
+    return views, truth, K, centres
+
+
+def test_fused_views_give_one_object_per_thing_seen_even_where_one_view_is_wrong():
+    """Two neighbours on a table, 6 cm apart: the table between them joins neither."""
+    views, truth, K, centres = _neighbour_views([
+        ObjectSpec(label="cup", asset="objects/mug.urdf", position=[0.0, -0.02], jitter=False,
+                   color=[0.9, 0.9, 0.9]),
+        ObjectSpec(label="can", shape="can", position=[0.0, 0.15], jitter=False,
+                   params={"radius": 0.035, "height": 0.12}, color=[0.8, 0.1, 0.1])])
     conf = load_config()["detect"]["discovery"]
     discovery = discover_clusters(views, K, np.array([0.0, 0.0, 0.78]), 0.5, conf)
     cup = KIND_NAMES.index("cup") + 1
@@ -251,6 +290,39 @@ def test_fused_views_give_one_object_per_thing_seen_even_where_one_view_is_wrong
                                 discovery, np.array([0.0, 0.0, 0.78]), conf, min_pixels=30,
                                 named=["cup"])
     assert [o.label for o in objects] == ["cup"]
+
+
+def test_two_things_that_touch_are_two_objects_and_one_whose_labels_flicker_stays_one():
+    cup = ObjectSpec(label="cup", asset="objects/mug.urdf", position=[0.0, -0.02],
+                     jitter=False, color=[0.9, 0.9, 0.9])
+    can = ObjectSpec(label="can", shape="can", position=[0.0, 0.075], jitter=False,
+                     params={"radius": 0.035, "height": 0.12}, color=[0.8, 0.1, 0.1])
+    conf = load_config()["detect"]["discovery"]
+    focus = np.array([0.0, 0.0, 0.78])
+    views, truth, K, _ = _neighbour_views([cup, can])
+    discovery = discover_clusters(views, K, focus, 0.5, conf)
+    # touching, they make one group; named part by part, each is surer than the whole
+    objects = from_segmentation(TruthSegmenter(truth, {}), RedShareClassifier(), views, K,
+                                discovery, focus, conf, min_pixels=30, named=[])
+    assert sorted(o.label for o in objects) == ["can", "cup"]
+    # one cup whose left half every view calls a can: the classifier names both halves a
+    # cup, so it stays one
+    views, truth, K, _ = _neighbour_views([cup])
+    discovery = discover_clusters(views, K, focus, 0.5, conf)
+    objects = from_segmentation(HalvingSegmenter(truth, {}), RedShareClassifier(), views, K,
+                                discovery, focus, conf, min_pixels=30, named=[])
+    assert [o.label for o in objects] == ["cup"]
+
+
+def test_parts_that_fill_one_box_are_one_thing():
+    def box(center, extent) -> Box3D:
+        return Box3D(np.array(center, float), np.array(extent, float), 0.0,
+                     np.array(extent, float))
+
+    crate = box([0, 0, 0.2], [0.4, 0.4, 0.4])
+    assert box_overlap(crate, box([0.01, 0, 0.2], [0.38, 0.39, 0.38])) > 0.9  # its other half
+    assert box_overlap(crate, box([0.1, 0.1, 0.45], [0.1, 0.1, 0.1])) == pytest.approx(0.0)
+    assert box_overlap(crate, box([0.2, 0, 0.2], [0.2, 0.2, 0.2])) == pytest.approx(0.5)
 
 
 def test_a_kind_the_instruction_names_goes_to_the_object_plausibly_one():

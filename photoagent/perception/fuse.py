@@ -11,10 +11,12 @@ one), and the voxels on the support bridge no two objects. Each group is then se
 each view at the pixels whose depth lies on its voxels (what hides it is left out), those
 crops are classified at the camera's full resolution, and the views vote, weighted by
 how much of the object each sees; a group they call no object (where the segmenter's
-labels spilled onto the support, often an object's shadow) is dropped. The facing of a
-kind with a front is the world yaw likeliest under the mixture of the views' facing
-distributions, each turned from its camera's frame into the world's and weighted by how
-much of the object the view sees and how sure it is of the kind. A kind the
+labels spilled onto the support, often an object's shadow) is dropped. Two things that
+touch make one group: where its two main kinds lie apart and the classifier, shown each
+part alone, names two different things more surely than the whole, it is two. The
+facing of a kind with a front is the world yaw likeliest under the mixture of the views'
+facing distributions, each turned from its camera's frame into the world's and weighted
+by how much of the object the view sees and how sure it is of the kind. A kind the
 instruction names but no object won goes to the object likeliest to be one, if it is
 plausibly one.
 
@@ -33,7 +35,7 @@ from photoagent.perception.crop_classifier import CROP, Classifier, world_facing
 from photoagent.perception.detect import Object3D, View, touches_border
 from photoagent.perception.geometric import Discovery, support_below
 from photoagent.perception.learned import Segmentation, Segmenter, net_inputs
-from photoagent.perception.lift import robust_box
+from photoagent.perception.lift import box_overlap, robust_box
 from photoagent.vocabulary import same_object
 
 SURFACE_TOLERANCE = 0.02  # m: a voxel centre lies within this of the surface that made it
@@ -43,6 +45,10 @@ MASK_TOLERANCE = 0.015  # m: a pixel's surface point this near a voxel centre sh
 # depth clusters' reach.
 GROUP_REACH = 2.0
 BORDER_PX = 2  # an object this close to the image border is cut by it
+# A second kind winning this share of a group's voxels may be a second object touching
+# the first (`_named_parts`).
+SECOND_KIND_SHARE = 0.2
+SHARED_BOX = 0.5  # two parts of one group are two things only where they lie apart
 NAMED_PLAUSIBLE = 0.15  # the least vote for a kind the instruction names to take its name
 
 
@@ -124,8 +130,8 @@ def from_segmentation(segmenter: Segmenter, classifier: Classifier, views: dict[
     kind = votes.argmax(1)
     objects, object_votes = [], []
     for group in _groups(points, kind, support, conf):
-        found = _named(classifier, points[group], views, discovery, K, min_pixels)
-        if found is not None:
+        for found in _named_parts(classifier, points, group, kind, views, discovery, K,
+                                  min_pixels, conf["min_cluster_points"]):
             objects.append(found[0])
             object_votes.append(found[1])
     if objects:
@@ -213,6 +219,49 @@ def surface_mask(points: np.ndarray, view: View, K: Intrinsics) -> np.ndarray:
     near = cKDTree(points).query(pixels, distance_upper_bound=MASK_TOLERANCE)[0] < MASK_TOLERANCE
     mask[v[near] + y0, u[near] + x0] = True
     return mask
+
+
+def _kind_parts(points: np.ndarray, group: np.ndarray, kind: np.ndarray, min_points: int
+                ) -> list[np.ndarray] | None:
+    """The group `group` (indices into `points` [N, 3]) cut in two by the two kinds its
+    voxels won most (`kind` [N]), when the second won at least `SECOND_KIND_SHARE` of
+    them; every other voxel goes with the nearer part. None when there is no such second
+    kind or a part has fewer than `min_points` voxels."""
+    from scipy.spatial import cKDTree
+
+    counts = np.bincount(kind[group])
+    counts[0] = 0  # voxels some view left as background
+    first, second = np.argsort(-counts)[:2]
+    if counts[second] < SECOND_KIND_SHARE * len(group):
+        return None
+    cores = [group[kind[group] == first], group[kind[group] == second]]
+    rest = group[(kind[group] != first) & (kind[group] != second)]
+    distance = [cKDTree(points[core]).query(points[rest])[0] for core in cores]
+    parts = [np.concatenate([cores[0], rest[distance[0] <= distance[1]]]),
+             np.concatenate([cores[1], rest[distance[0] > distance[1]]])]
+    return parts if min(len(p) for p in parts) >= min_points else None
+
+
+def _named_parts(classifier: Classifier, points: np.ndarray, group: np.ndarray,
+                 kind: np.ndarray, views: dict[int, View], discovery: Discovery,
+                 K: Intrinsics, min_pixels: int, min_points: int
+                 ) -> list[tuple[Object3D, np.ndarray]]:
+    """The objects of one group: itself, or its two parts by kind (`_kind_parts`) when
+    they lie apart (the smaller box at most `SHARED_BOX` inside the other) and the crop
+    classifier, shown each part alone, names them two different kinds, each more surely
+    than it names the whole. Two things that touch (a teddy beside a book) make one group
+    and the segmenter's labels tell them apart; but its labels also flicker across one
+    object (half a crate called a truck), and those parts fill the same box."""
+    whole = _named(classifier, points[group], views, discovery, K, min_pixels)
+    parts = _kind_parts(points, group, kind, min_points)
+    if parts is None:
+        return [] if whole is None else [whole]
+    named = [_named(classifier, points[p], views, discovery, K, min_pixels) for p in parts]
+    if (all(n is not None for n in named) and named[0][0].label != named[1][0].label
+            and box_overlap(named[0][0].box, named[1][0].box) <= SHARED_BOX
+            and min(n[0].score for n in named) > (0.0 if whole is None else whole[0].score)):
+        return named
+    return [] if whole is None else [whole]
 
 
 def _named(classifier: Classifier, members: np.ndarray, views: dict[int, View],

@@ -23,6 +23,14 @@ class Box3D:
         return self.center + 0.5 * signs * self.extent
 
 
+def box_overlap(a: Box3D, b: Box3D) -> float:
+    """The share of the smaller axis-aligned box's volume that lies in both."""
+    low = np.maximum(a.center - a.extent / 2, b.center - b.extent / 2)
+    high = np.minimum(a.center + a.extent / 2, b.center + b.extent / 2)
+    both = float(np.prod(np.maximum(high - low, 0)))
+    return both / max(min(float(np.prod(a.extent)), float(np.prod(b.extent))), 1e-12)
+
+
 def mask_points(mask: np.ndarray, depth: np.ndarray, T_world_cam: np.ndarray, K: Intrinsics,
                 erode_px: int = 1) -> np.ndarray:
     """World points [N, 3] of the pixels in `mask` [H, W] bool with a depth [H, W] in
