@@ -60,6 +60,10 @@ from photoagent.sim.synthetic import (
 OUT_SIZE = (NET_SIZE[0] // OUT_STRIDE, NET_SIZE[1] // OUT_STRIDE)
 SEGMENTER_WIDTH = 24
 CLASSIFIER_WIDTH = 32
+# The share of the naming layouts' small things that rest on a thing that holds things:
+# people put a bin on a cleaning robot, a box on a robot dog, a teddy on a book, and a
+# model that never saw one object on another takes the pair for one thing.
+NAMING_REST_SHARE = 0.25
 FACING_LAYOUTS = 100_000  # the first index of the facing layouts
 
 
@@ -89,7 +93,7 @@ def _layout(job: tuple[int, int, int, tuple[int, int]]) -> tuple[list, list[Samp
     # facing layouts (FACING_LAYOUTS onward): the kinds with a front, half of the small
     # things resting on what holds things
     layout = (random_layout(rng, index, rest_share=0.5, fronted_only=True)
-              if index >= FACING_LAYOUTS else random_layout(rng, index))
+              if index >= FACING_LAYOUTS else random_layout(rng, index, NAMING_REST_SHARE))
     for f in frames(layout, intrinsics, views, rng):
         rows.append((net_inputs(f.rgb, f.depth, f.T_world_cam, intrinsics,
                                 f.support_z + rng.normal(0, 0.01)).astype(np.float16),
@@ -263,7 +267,7 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
     views_val, crops_val = generate(range(split, layouts), views, seed, image_size, workers)
     _, crops_fronted = generate(range(FACING_LAYOUTS, FACING_LAYOUTS + facing_layouts), views,
                                 seed, image_size, workers)
-    generated = time.perf_counter() - t0
+    seconds = {"generate": time.perf_counter() - t0}
     segmenter = SegNet(len(KIND_NAMES), SEGMENTER_WIDTH)
     # rare kinds count more, by the inverse square root of their share of the pixels
     share = np.bincount(views_train.labels.ravel(), minlength=len(KIND_NAMES) + 1) + 1.0
@@ -271,10 +275,12 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
     _fit(segmenter, segmenter_epochs, len(views_train.labels), 16,
          lambda i: _segmenter_loss(segmenter, _view_batch(views_train, i, rng), weights), rng,
          "train segmenter")
+    seconds["segmenter"] = time.perf_counter() - t0 - sum(seconds.values())
     classifier = CropNet(len(KIND_NAMES), CLASSIFIER_WIDTH)
     _fit(classifier.names, classifier_epochs, len(crops_train.label), 128,
          lambda i: _names_loss(classifier.names, _crop_batch(crops_train, i, rng)), rng,
          "train classifier")
+    seconds["classifier"] = time.perf_counter() - t0 - sum(seconds.values())
     # the facing trunk sees only the crops of kinds with a front (of the naming layouts and
     # of the facing layouts), so more passes of them; its own generators, so that it is
     # the same whatever the other two networks consumed
@@ -288,6 +294,7 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
          lambda i: _facing_loss(classifier.facing, _crop_batch(facing_crops, fronted[i],
                                                                facing_rng)),
          facing_rng, "train facing")
+    seconds["facing"] = time.perf_counter() - t0 - sum(seconds.values())
     card = {
         "model": MODEL, "net_size": list(NET_SIZE), "crop": CROP,
         "classes": list(KIND_NAMES), "facing_classes": sorted(FACING_KINDS), "seed": seed,
@@ -297,6 +304,7 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
                  "train_crops": len(crops_train.label),
                  "train_patches": int(np.sum(crops_train.label == 0)),
                  "held_out_layouts": layouts - split, "facing_layouts": facing_layouts,
+                 "naming_rest_share": NAMING_REST_SHARE,
                  "scene_files_used": 0},
         "segmenter": {"width": SEGMENTER_WIDTH, "epochs": segmenter_epochs,
                       "parameters": sum(p.numel() for p in segmenter.parameters()),
@@ -305,7 +313,7 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
                        "facing_epochs": facing_epochs, "facing_crops": len(fronted),
                        "parameters": sum(p.numel() for p in classifier.parameters()),
                        "held_out": evaluate_classifier(classifier, crops_val)},
-        "seconds": {"generate": round(generated, 1),
+        "seconds": {**{k: round(v, 1) for k, v in seconds.items()},
                     "total": round(time.perf_counter() - t0, 1)},
     }
     out.mkdir(parents=True, exist_ok=True)
@@ -337,7 +345,9 @@ def model_card(card: dict) -> str:
         f"views (the segmenter sees {card['net_size'][0]}x{card['net_size'][1]}), "
         f"{data['train_crops']} training crops ({card['crop']}x{card['crop']}, "
         f"{data['train_patches']} of them patches of the support, no object); "
-        f"{data['held_out_layouts']} layouts held out; scene files used: "
+        f"{data['held_out_layouts']} layouts held out; a share "
+        f"{data['naming_rest_share']} of the small things rest on a thing that holds things; "
+        f"scene files used: "
         f"{data['scene_files_used']}.",
         f"- Seed {card['seed']}; segmenter {seg['epochs']} epochs, {seg['parameters']} "
         f"parameters; classifier {cls['epochs']} epochs, its facing trunk "
@@ -346,7 +356,9 @@ def model_card(card: dict) -> str:
         "front, half the small things resting on what holds things), "
         f"{cls['parameters']} parameters.",
         f"- Time on the 2-core CPU: {card['seconds']['total']:.0f} s "
-        f"({card['seconds']['generate']:.0f} s of it rendering).",
+        f"(rendering {card['seconds']['generate']:.0f} s, segmenter "
+        f"{card['seconds']['segmenter']:.0f} s, classifier {card['seconds']['classifier']:.0f} "
+        f"s, facing {card['seconds']['facing']:.0f} s).",
         f"- Held-out layouts, segmenter, per object seen in a view "
         f"({seg['held_out']['objects']}): majority label right "
         f"{100 * seg['held_out']['label_accuracy']:.1f}%, mostly taken for background "

@@ -69,7 +69,7 @@ from photoagent.sim.synthetic import (
     samples,
     support_samples,
 )
-from photoagent.training import train
+from photoagent.training import NAMING_REST_SHARE, train
 from photoagent.vocabulary import same_object
 from stages.registry import get_stage, run_stage
 from tests.conftest import EXACT, TINY_WORLD
@@ -87,6 +87,13 @@ def test_layouts_are_drawn_from_the_library_and_repeat_with_their_seed():
     assert labels <= kinds and len(labels) > 0.8 * len(kinds)
     assert any(k.distractor and k.name in labels for k in LIBRARY)
     assert not any(o.rests_on for s in drawn for o in s.objects)
+    # the naming layouts: some small things rest on what holds things, most on the support
+    named = [random_layout(np.random.default_rng([0, i]), i, NAMING_REST_SHARE)
+             for i in range(40)]
+    stacked = [o for s in named for o in s.objects if o.rests_on]
+    loose = [o for s in named for o in s.objects if not o.rests_on]
+    assert len(loose) > 2 * len(stacked) > 0
+    assert all(BY_NAME[o.rests_on].holds and not BY_NAME[o.label].large for o in stacked)
     # the facing layouts: the kinds with a front, and things resting on what holds things
     fronted = [random_layout(np.random.default_rng([0, i]), i, rest_share=0.5,
                              fronted_only=True) for i in range(40)]
