@@ -345,9 +345,9 @@ def model_card(card: dict) -> str:
         f"views (the segmenter sees {card['net_size'][0]}x{card['net_size'][1]}), "
         f"{data['train_crops']} training crops ({card['crop']}x{card['crop']}, "
         f"{data['train_patches']} of them patches of the support, no object); "
-        f"{data['held_out_layouts']} layouts held out; a share "
-        f"{data['naming_rest_share']} of the small things rest on a thing that holds things; "
-        f"scene files used: "
+        f"{data['held_out_layouts']} layouts held out; "
+        f"{100 * data['naming_rest_share']:.0f}% of their small things rest on a thing that "
+        f"holds things; scene files used: "
         f"{data['scene_files_used']}.",
         f"- Seed {card['seed']}; segmenter {seg['epochs']} epochs, {seg['parameters']} "
         f"parameters; classifier {cls['epochs']} epochs, its facing trunk "
