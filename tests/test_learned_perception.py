@@ -397,8 +397,8 @@ def test_the_shipped_model_fits_its_size_budget_and_its_card_says_how_it_was_mad
     assert weights < 20 * 2**20
     assert card["data"]["scene_files_used"] == 0
     # the training time is recorded per phase; the 30-minute budget is a figure of the
-    # machine it ran on (the same recipe took 27 and 52 min on two days), reported in the
-    # card and the notes, not a test's pass or fail
+    # machine it ran on (the same work took 27 min on one day, 52 on another), reported
+    # in the card and the notes, not a test's pass or fail
     phases = ("generate", "segmenter", "classifier", "facing")
     assert all(card["seconds"][k] > 0 for k in phases)
     assert sum(card["seconds"][k] for k in phases) <= card["seconds"]["total"]
