@@ -60,7 +60,8 @@ from photoagent.sim.synthetic import (
 OUT_SIZE = (NET_SIZE[0] // OUT_STRIDE, NET_SIZE[1] // OUT_STRIDE)
 SEGMENTER_WIDTH = 24
 CLASSIFIER_WIDTH = 32
-# The share of the naming layouts' small things that rest on a thing that holds things:
+# The chance that a small thing of a naming layout rests on a thing that holds things
+# (where the layout has one):
 # people put a bin on a cleaning robot, a box on a robot dog, a teddy on a book, and a
 # model that never saw one object on another takes the pair for one thing.
 NAMING_REST_SHARE = 0.25
@@ -345,9 +346,9 @@ def model_card(card: dict) -> str:
         f"views (the segmenter sees {card['net_size'][0]}x{card['net_size'][1]}), "
         f"{data['train_crops']} training crops ({card['crop']}x{card['crop']}, "
         f"{data['train_patches']} of them patches of the support, no object); "
-        f"{data['held_out_layouts']} layouts held out; "
-        f"{100 * data['naming_rest_share']:.0f}% of their small things rest on a thing that "
-        f"holds things; scene files used: "
+        f"{data['held_out_layouts']} layouts held out; each small thing rests, with "
+        f"chance {data['naming_rest_share']}, on a thing that holds things where the layout "
+        f"has one; scene files used: "
         f"{data['scene_files_used']}.",
         f"- Seed {card['seed']}; segmenter {seg['epochs']} epochs, {seg['parameters']} "
         f"parameters; classifier {cls['epochs']} epochs, its facing trunk "
