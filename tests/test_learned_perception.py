@@ -37,7 +37,7 @@ from photoagent.perception.crop_classifier import (
     world_facing,
 )
 from photoagent.perception.detect import Object3D, View, discover_clusters
-from photoagent.perception.fuse import expect_named, from_segmentation, surface_mask
+from photoagent.perception.fuse import _groups, expect_named, from_segmentation, surface_mask
 from photoagent.perception.learned import (
     CHANNELS,
     NET_SIZE,
@@ -319,6 +319,16 @@ def test_two_things_that_touch_are_two_objects_and_one_whose_labels_flicker_stay
     objects = from_segmentation(HalvingSegmenter(truth, {}), RedShareClassifier(), views, K,
                                 discovery, focus, conf, min_pixels=30, named=[])
     assert [o.label for o in objects] == ["cup"]
+
+
+def test_a_flat_thing_alone_on_the_support_is_one_object():
+    """A napkin with nothing standing beside it: every object voxel lies in the support's
+    band, none above, and they still make one group."""
+    conf = load_config()["detect"]["discovery"]
+    u, v = np.meshgrid(np.arange(0, 0.15, 0.01), np.arange(0, 0.12, 0.01))
+    points = np.stack([u.ravel(), v.ravel(), np.full(u.size, 0.703)], 1)
+    groups = _groups(points, np.ones(len(points), int), 0.7, conf)
+    assert [sorted(g) for g in groups] == [list(range(len(points)))]
 
 
 def test_parts_that_fill_one_box_are_one_thing():
