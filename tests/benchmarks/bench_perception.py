@@ -10,7 +10,8 @@ of the matched detections whose truth label names a kind of the object library
 story names, such as the cabin that is an open box, are listed apart), the share of
 truth objects missed, the facing error (median, 90th percentile) of matched objects that
 have a front, the 3D centre error (median), and the detections no visible truth object
-matched (phantoms, or an object's second piece).
+matched (phantoms, or an object's second piece). Where detect finds nothing, every
+visible object of that capture is missed, and the capture is listed.
 
 The captures are taken as a pipeline run takes them, with the default config's sensor
 model and pose errors (a D435-class camera, the robot's believed poses); `--exact` takes
@@ -35,6 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repo root: t
 
 from photoagent.artifacts import DetectionsArtifact  # noqa: E402
 from photoagent.config import load_config  # noqa: E402
+from photoagent.errors import InputError  # noqa: E402
 from photoagent.rundir import RunSpec, load_artifact  # noqa: E402
 from photoagent.sim.scene import scene_names  # noqa: E402
 from photoagent.sim.synthetic import KIND_NAMES  # noqa: E402
@@ -62,8 +64,12 @@ def measure(run: Path, spec: RunSpec, exact: bool) -> dict[str, list[dict]]:
         copy = run.parent / f"{run.name}-{backend}"
         shutil.copytree(run, copy)
         config = load_config(cli_overrides=[*TINY_WORLD, f"detect.backend={backend}"])
-        run_stage(get_stage("detect"), copy, config, force=True)
-        detected = load_artifact(copy, DetectionsArtifact).objects
+        try:
+            run_stage(get_stage("detect"), copy, config, force=True)
+            detected = load_artifact(copy, DetectionsArtifact).objects
+        except InputError:  # detect found nothing: every visible object is missed
+            detected = []
+        out[f"{backend}-empty"] = not detected
         out[backend] = match(visible, detected)
         # what no visible truth object took: a phantom, or the second piece of one
         out[f"{backend}-extra"] = len(detected) - sum(r["found"] for r in out[backend])
@@ -148,6 +154,10 @@ def main() -> None:
               f"{100 * s['missed']:4.1f}% of {s['truth_objects']}, facing median "
               f"{s['facing_median_deg']} deg / p90 {s['facing_p90_deg']} deg, centre median "
               f"{100 * s['centre_median_m']:.1f} cm")
+        empty = [job for job, result in zip(jobs, results, strict=True)
+                 if result[f"{backend}-empty"]]
+        if empty:
+            print("    found nothing in " + ", ".join(f"{n} seed {s}" for n, s in empty))
         story = sorted({f"{r['label']} -> {r['detected']}" for r in records
                         if r["found"] and not in_library(r["label"])})
         if story:
