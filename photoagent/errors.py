@@ -26,6 +26,10 @@ class CorruptOutput(InputError):
     """A file a stage wrote no longer has the sha256 its artifact recorded."""
 
 
+class NothingDetected(InputError):
+    """Detect found no object in the captured views."""
+
+
 class NotImplementedStage(PhotoAgentError):
     """The stage is part of the pipeline but its module is not built yet."""
 

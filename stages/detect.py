@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from photoagent.artifacts import CaptureArtifact, DetectionsArtifact, ReconstructArtifact
-from photoagent.errors import InputError
+from photoagent.errors import InputError, NothingDetected
 from photoagent.geometry import Intrinsics
 from photoagent.rundir import StageInputs
 from photoagent.views import capture_views, load_depth_views
@@ -82,7 +82,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
     else:
         objects = d.from_clusters(discovery.clusters, [])
     if not objects:
-        raise InputError(
+        raise NothingDetected(
             f"detect: no objects found ({backend} backend; {len(discovery.planes)} planes "
             f"removed, {len(discovery.clusters)} clusters within {radius:.2f} m of the capture "
             "focus): is the subject in the captured views, and does the depth cover it?")

@@ -14,7 +14,7 @@ import pytest
 
 from photoagent.artifacts import DetectionsArtifact
 from photoagent.config import load_config
-from photoagent.errors import InputError
+from photoagent.errors import InputError, NothingDetected
 from photoagent.geometry import Intrinsics, project
 from photoagent.rundir import RunSpec, load_artifact, save_run_spec
 from stages.registry import get_stage, run_stage
@@ -104,7 +104,7 @@ def test_no_objects_found_is_a_clear_error(scenes, tmp_path):
     shutil.rmtree(run / "detect")
     config = load_config(cli_overrides=TINY_WORLD + [
         "detect.backend=geometric", "detect.discovery.focus_radius_fraction=0.001"])
-    with pytest.raises(InputError, match="no objects found .*geometric backend"):
+    with pytest.raises(NothingDetected, match="no objects found .*geometric backend"):
         run_stage(get_stage("detect"), run, config)
     assert not (run / "detect").exists()
 

@@ -37,7 +37,7 @@ from photoagent.perception.crop_classifier import (
     world_facing,
 )
 from photoagent.perception.detect import Object3D, View, discover_clusters
-from photoagent.perception.fuse import _groups, expect_named, from_segmentation, surface_mask
+from photoagent.perception.fuse import expect_named, from_segmentation, surface_mask
 from photoagent.perception.learned import (
     CHANNELS,
     NET_SIZE,
@@ -255,7 +255,7 @@ def _neighbour_views(objects: list[ObjectSpec]
     from photoagent.sim.world import SimWorld
 
     scene = SceneSpec(
-        name="neighbours", subject="cup", support=SupportSpec(kind="table", height=0.7),
+        name="neighbours", subject=objects[0].label, support=SupportSpec(kind="table", height=0.7),
         robot=RobotSpec(base=[5.0, 5.0, 0.0]),
         capture=CaptureSpec(focus=[0.0, 0.0, 0.78], radius=0.8, elevation_deg=25),
         objects=objects)
@@ -323,12 +323,17 @@ def test_two_things_that_touch_are_two_objects_and_one_whose_labels_flicker_stay
 
 def test_a_flat_thing_alone_on_the_support_is_one_object():
     """A napkin with nothing standing beside it: every object voxel lies in the support's
-    band, none above, and they still make one group."""
+    band, none above, and they still make one object."""
+    napkin = ObjectSpec(label="napkin", shape="block", position=[0.0, 0.0], jitter=False,
+                        params={"size": [0.2, 0.2, 0.004]}, color=[0.9, 0.9, 0.9])
     conf = load_config()["detect"]["discovery"]
-    u, v = np.meshgrid(np.arange(0, 0.15, 0.01), np.arange(0, 0.12, 0.01))
-    points = np.stack([u.ravel(), v.ravel(), np.full(u.size, 0.703)], 1)
-    groups = _groups(points, np.ones(len(points), int), 0.7, conf)
-    assert [sorted(g) for g in groups] == [list(range(len(points)))]
+    focus = np.array([0.0, 0.0, 0.78])
+    views, truth, K, centres = _neighbour_views([napkin])
+    discovery = discover_clusters(views, K, focus, 0.5, conf)
+    objects = from_segmentation(TruthSegmenter(truth, {}), ColourClassifier(), views, K,
+                                discovery, focus, conf, min_pixels=30, named=[])
+    assert len(objects) == 1
+    assert np.linalg.norm(objects[0].box.center[:2] - centres["napkin"][:2]) < 0.03
 
 
 def test_parts_that_fill_one_box_are_one_thing():

@@ -162,7 +162,7 @@ def _dbscan(points: np.ndarray, conf: dict[str, Any], eps: float) -> list[np.nda
     """Indices into `points` of each DBSCAN group of at least min_cluster_points."""
     import open3d as o3d
 
-    if not len(points):  # every object voxel on the support, or none above it
+    if not len(points):  # no object voxel above the support, or none on it
         return []
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     labels = np.asarray(cloud.cluster_dbscan(eps, conf["cluster_min_points"]))

@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repo root: t
 
 from photoagent.artifacts import DetectionsArtifact  # noqa: E402
 from photoagent.config import load_config  # noqa: E402
-from photoagent.errors import InputError  # noqa: E402
+from photoagent.errors import NothingDetected  # noqa: E402
 from photoagent.rundir import RunSpec, load_artifact  # noqa: E402
 from photoagent.sim.scene import scene_names  # noqa: E402
 from photoagent.sim.synthetic import KIND_NAMES  # noqa: E402
@@ -67,7 +67,7 @@ def measure(run: Path, spec: RunSpec, exact: bool) -> dict[str, list[dict]]:
         try:
             run_stage(get_stage("detect"), copy, config, force=True)
             detected = load_artifact(copy, DetectionsArtifact).objects
-        except InputError:  # detect found nothing: every visible object is missed
+        except NothingDetected:  # every visible object is missed
             detected = []
         out[f"{backend}-empty"] = not detected
         out[backend] = match(visible, detected)
