@@ -146,13 +146,14 @@ def evaluate(
         from rich.table import Table
 
         table = Table(title=f"{run} (anchor: {result['anchor']})")
-        for column in ("object", "center uv", "area", "in frame", "occluded", "azimuth",
+        for column in ("object", "center uv", "area", "whole in frame", "occluded", "azimuth",
                        "elevation", "distance"):
             table.add_column(column)
         for label, o in result["objects"].items():
             uv = "-" if o["center_uv"] is None else "{:.2f}, {:.2f}".format(*o["center_uv"])
-            table.add_row(label, uv, f"{100 * o['area_frac']:.1f}%", "yes" if o["in_frame"]
-                          else "no", f"{100 * o['occluded_frac']:.0f}%",
+            table.add_row(label, uv, f"{100 * o['area_frac']:.1f}%",
+                          "yes" if o["whole_in_frame"] else "no",
+                          f"{100 * o['occluded_frac']:.0f}%",
                           f"{o['azimuth_deg']:.1f}", f"{o['elevation_deg']:.1f}",
                           f"{o['distance_m']:.2f} m")
         console.print(table)

@@ -115,7 +115,7 @@ def test_sim_render_and_eval_tools(teddy, tmp_path):
     result = runner.invoke(app, ["eval", str(run), "--pose", str(pose), "--json"])
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)
-    assert data["objects"]["teddy bear"]["in_frame"] and data["anchor"] is None
+    assert data["objects"]["teddy bear"]["whole_in_frame"] and data["anchor"] is None
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"T_star": [[1, 0, 0], [0, 1, 0]]}))
     result = runner.invoke(app, ["eval", str(run), "--pose", str(bad)])

@@ -463,5 +463,5 @@ def test_the_pipeline_runs_to_execute_with_the_truth_moved_away(scenes, tmp_path
     judged = CliRunner().invoke(app, ["eval", str(run), "--json"])
     assert judged.exit_code == 0, judged.output
     teddy = json.loads(judged.output)["objects"]["teddy bear"]
-    assert teddy["in_frame"] and abs(teddy["center_uv"][0] - 0.5) < 0.15, teddy
+    assert teddy["whole_in_frame"] and abs(teddy["center_uv"][0] - 0.5) < 0.15, teddy
 

@@ -176,7 +176,7 @@ def test_reflection_keeps_a_view_that_is_already_right(scenes, tmp_path):
     shutil.copytree(scenes["teddy_lab"], run)
     solved, reflected = solve_then_reflect(run, "Give the teddy bear a close-up shot.")
     before, after = truth(run, solved.T_star), truth(run, reflected.T_star)
-    assert after["in_frame"] and after["occluded_frac"] <= before["occluded_frac"] + 0.05
+    assert after["whole_in_frame"] and after["occluded_frac"] <= before["occluded_frac"] + 0.05
     offset = [np.hypot(*(np.subtract(m["center_uv"], 0.5))) for m in (before, after)]
     assert offset[1] <= offset[0] + 0.05
     assert after["area_frac"] >= 0.8 * before["area_frac"]

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import itertools
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -159,10 +163,65 @@ def test_eval_reports_the_cameras_angles_around_the_subject(azimuth, elevation):
     assert o["azimuth_deg"] == pytest.approx((azimuth + 180) % 360 - 180, abs=1e-6)
     assert o["elevation_deg"] == pytest.approx(elevation, abs=1e-6)
     assert o["distance_m"] == pytest.approx(2.5, abs=1e-9)
-    assert np.allclose(o["center_uv"], K.to_normalized([K.cx, K.cy]), atol=1e-9)
     assert o["area_frac"] > 0.01 and abs(result["camera"]["roll_deg"]) < 1e-9
-    assert set(o) >= {"center_uv", "area_frac", "in_frame", "occluded_frac", "azimuth_deg",
-                      "elevation_deg", "distance_m"}
+    assert set(o) >= {"center_uv", "area_frac", "whole_in_frame", "occluded_frac",
+                      "azimuth_deg", "elevation_deg", "distance_m", "span"}
+
+
+def test_eval_centres_a_figure_on_its_head():
+    """A portrait that centres the face is centred; one aimed at the body's middle has the
+    head high in the frame."""
+    from photoagent.sim.evaluate import evaluate_pose
+
+    scene = load_scene("girl_portrait")
+    with SimWorld(scene) as world:
+        person = world.objects[0]
+        skull = np.array(world.pb.getBasePositionAndOrientation(
+            person.head_bodies[0], physicsClientId=world.client)[0])
+        facing = math.radians(person.facing_yaw_deg)
+    view = g.Spherical(1.2, 0.0, math.radians(5))
+    at_head = evaluate_pose(scene, g.spherical_to_look_at(skull, view, facing), K, np.eye(4))
+    o = at_head["objects"]["person"]
+    assert o["reference"] == "head" and o["whole_in_frame"] is False  # a head shot crops
+    assert o["center_uv"] == pytest.approx([0.5, 0.5], abs=0.02)
+    at_body = evaluate_pose(scene, g.spherical_to_look_at(person.center, view, facing), K,
+                            np.eye(4))["objects"]["person"]
+    assert at_body["center_uv"][1] < 0.3
+    assert at_body["span"] > 0.9  # the whole figure's silhouette, cut by the frame
+
+
+def test_eval_centre_and_span_are_the_silhouettes_not_the_box():
+    """An object nothing hides: its centre and span are those of its pixels' box in the
+    photo, whatever its 3D box projects to."""
+    from photoagent.sim.evaluate import evaluate_pose
+
+    scene = load_scene("cup_can")
+    with SimWorld(scene) as world:
+        index = next(i for i, o in enumerate(world.objects) if o.label == "cup")
+        cup = world.objects[index]
+        T = g.look_at(cup.center + [0.35, 0.25, 0.3], cup.center)
+        v, u = np.nonzero(world.render(T, K).instance == index)
+        corners = np.array([cup.center + 0.5 * cup.extent * np.array(s)
+                            for s in itertools.product((-1, 1), repeat=3)])
+        box_uv, _ = g.project(corners, T, K)
+    o = evaluate_pose(scene, T, K, T)["objects"]["cup"]
+    assert o["occluded_frac"] < 0.01 and o["reference"] == "silhouette"
+    width, height = (u.max() - u.min() + 1) / K.width, (v.max() - v.min() + 1) / K.height
+    assert o["span"] == pytest.approx(max(width, height), abs=1e-9)
+    assert o["center_uv"] == pytest.approx([(u.min() + u.max() + 1) / 2 / K.width,
+                                            (v.min() + v.max() + 1) / 2 / K.height], abs=1e-9)
+    box_span = ((box_uv.max(0) - box_uv.min(0)) / [K.width, K.height]).max()
+    assert o["span"] < 0.9 * box_span  # the box of a rotated mug is larger than the mug
+
+
+def test_the_judge_imports_nothing_from_the_agent():
+    """The judge's definitions are its own: importing it loads no module of the agent's
+    reasoning or perception."""
+    code = ("import sys, photoagent.sim.evaluate; print(sorted(m for m in sys.modules if "
+            "m.startswith(('photoagent.reasoning', 'photoagent.perception'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=Path(__file__).resolve().parents[1])
+    assert out.stdout.strip() == "[]"
 
 
 def test_eval_sees_the_backdrop_hide_the_person_from_behind():
@@ -174,7 +233,7 @@ def test_eval_sees_the_backdrop_hide_the_person_from_behind():
         T = g.spherical_to_look_at(person.center, g.Spherical(2.5, math.pi, 0.0),
                                    math.radians(person.facing_yaw_deg))
     o = evaluate_pose(scene, T, K, reference_T=T)["objects"]["person"]
-    assert o["area_frac"] == 0 and o["occluded_frac"] == 1.0 and o["in_frame"]
+    assert o["area_frac"] == 0 and o["occluded_frac"] == 1.0 and o["whole_in_frame"]
 
 
 def test_eval_measures_occlusion_and_framing():
@@ -190,7 +249,8 @@ def test_eval_measures_occlusion_and_framing():
     result = evaluate_pose(scene, T, K, reference_T=T)
     assert result["objects"]["book"]["occluded_frac"] > 0.05
     far = evaluate_pose(scene, g.look_at(cup.center + [1.0, 0, 0.6], cup.center), K, T)
-    assert far["objects"]["cup"]["in_frame"] and far["objects"]["cup"]["occluded_frac"] < 0.05
+    cup = far["objects"]["cup"]
+    assert cup["whole_in_frame"] and cup["occluded_frac"] < 0.05
 
 
 def test_the_judges_regions_hold_the_planners_placements():

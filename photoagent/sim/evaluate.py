@@ -1,12 +1,19 @@
 """Ground-truth evaluation of a camera pose in a simulated run: where each object lands
 in the frame, how much of it is seen, and the camera's position relative to it.
 
+The judge measures the photo, not a box: an object's centre and span are those of the
+bounding box of its rendered silhouette (its pixels with nothing in front of it), and for
+a figure (a person or a doll) the centre is its head's, which is what a portrait frames;
+occlusion and objects cut by the frame are counted in pixels. It keeps its own
+definitions and imports nothing from the agent (photoagent/reasoning,
+photoagent/perception; tests/test_sim.py checks this), so a wrong definition of the
+agent's cannot pass unseen.
+
 The result's names are relied on by benchmarks and other tools:
-`{"anchor", "camera": {...}, "objects": {LABEL: {"center_uv", "area_frac", "in_frame",
+`{"anchor", "camera": {...}, "objects": {LABEL: {"center_uv", "reference", "area_frac",
 "occluded_frac", "azimuth_deg", "elevation_deg", "distance_m", "span",
-"whole_in_frame"}}}`; labels are
-made unique with `#2` suffixes in scene order. `check` judges one of them against a
-named criterion (tests and `photoagent bench` share it).
+"whole_in_frame"}}}`; labels are made unique with `#2` suffixes in scene order. `check`
+judges one of them against a named criterion (tests and `photoagent bench` share it).
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ import numpy as np
 
 from photoagent.geometry import Intrinsics, camera_center, project, roll_of, yaw_pitch_of
 from photoagent.sim.scene import SceneSpec, unique_labels
-from photoagent.sim.world import SimWorld
+from photoagent.sim.world import SimObject, SimWorld
 
 _AWAY = [0.0, 0.0, -100.0]  # where other objects go while one is rendered alone
 
@@ -68,16 +75,16 @@ def evaluate_pose(
             corners = np.array([obj.center + 0.5 * obj.extent * np.array(s)
                                 for s in itertools.product((-1, 1), repeat=3)])
             uv, z = project(corners, T_world_cam, intrinsics)
-            in_frame = bool(np.all(z > 0) and np.all(uv >= 0)
-                            and np.all(uv[:, 0] <= intrinsics.width)
-                            and np.all(uv[:, 1] <= intrinsics.height))
-            center_uv, center_z = project(obj.center, T_world_cam, intrinsics)
-            silhouette = (_silhouette_alone(world, index, T_world_cam, intrinsics)
-                          if _may_be_in_view(uv, z, intrinsics) else None)
-            alone = int(np.count_nonzero(silhouette)) if silhouette is not None else 0
-            edge = silhouette is not None and bool(
-                silhouette[0].any() or silhouette[-1].any()
-                or silhouette[:, 0].any() or silhouette[:, -1].any())
+            seen = _may_be_in_view(uv, z, intrinsics)
+            silhouette = (_silhouette_alone(world, index, obj.bodies, T_world_cam, intrinsics)
+                          if seen else np.zeros((intrinsics.height, intrinsics.width), bool))
+            alone = int(np.count_nonzero(silhouette))
+            edge = bool(silhouette[0].any() or silhouette[-1].any()
+                        or silhouette[:, 0].any() or silhouette[:, -1].any())
+            reference = silhouette
+            if obj.head_bodies and alone:
+                reference = _silhouette_alone(world, index, obj.head_bodies, T_world_cam,
+                                              intrinsics)
             offset = position - obj.center
             distance = float(np.linalg.norm(offset))
             psi = obj.facing_yaw_deg
@@ -85,12 +92,10 @@ def evaluate_pose(
                 ref = camera_center(reference_T) - obj.center
                 psi = math.degrees(math.atan2(ref[1], ref[0]))
             azimuth = math.degrees(math.atan2(offset[1], offset[0])) - psi
-            norm = np.clip(intrinsics.to_normalized(uv[z > 0]), 0, 1) if np.any(z > 0) else None
             objects[key] = {
-                "center_uv": (intrinsics.to_normalized(center_uv[0]).tolist()
-                              if center_z[0] > 0 else None),
+                "center_uv": _center_uv(world, obj, reference, T_world_cam, intrinsics),
+                "reference": "head" if obj.head_bodies else "silhouette",
                 "area_frac": visible / pixels,
-                "in_frame": in_frame,  # its 3D box: all eight corners in the frame
                 # its silhouette (with nothing in front) is in the frame, off the edges
                 "whole_in_frame": bool(alone > 0 and not edge and np.all(z > 0)),
                 "occluded_frac": 1.0 - visible / alone if alone else 0.0,
@@ -98,8 +103,8 @@ def evaluate_pose(
                 "elevation_deg": math.degrees(math.asin(offset[2] / distance)),
                 "distance_m": distance,
                 "facing_known": obj.facing_yaw_deg is not None,
-                # the projected box's larger side in the frame (normalised), as the critic
-                "span": float((norm.max(0) - norm.min(0)).max()) if norm is not None else 0.0,
+                # the larger side of its silhouette's box in the frame (normalised)
+                "span": _span(silhouette),
             }
     yaw, pitch = yaw_pitch_of(T_world_cam[:3, :3])
     return {
@@ -113,6 +118,30 @@ def evaluate_pose(
         },
         "objects": objects,
     }
+
+
+def _center_uv(world: SimWorld, obj: SimObject, mask: np.ndarray, T: np.ndarray,
+               K: Intrinsics) -> list[float] | None:
+    """The centre (normalised) of the box of `mask`'s pixels; where none is in the frame,
+    the projection of the object's centre (its head's for a figure), or None behind the
+    camera."""
+    if mask.any():
+        v, u = np.nonzero(mask)
+        return [(u.min() + u.max() + 1) / 2 / K.width, (v.min() + v.max() + 1) / 2 / K.height]
+    point = obj.center
+    if obj.head_bodies:
+        point = np.array(world.pb.getBasePositionAndOrientation(
+            obj.head_bodies[0], physicsClientId=world.client)[0])
+    uv, z = project(point, T, K)
+    return K.to_normalized(uv[0]).tolist() if z[0] > 0 else None
+
+
+def _span(mask: np.ndarray) -> float:
+    """The larger side, as a share of the frame's, of the box of `mask`'s pixels."""
+    if not mask.any():
+        return 0.0
+    v, u = np.nonzero(mask)
+    return max((u.max() - u.min() + 1) / mask.shape[1], (v.max() - v.min() + 1) / mask.shape[0])
 
 
 def check(kind: str, metrics: dict[str, Any], reference: dict[str, Any], region: str = ""
@@ -153,11 +182,12 @@ def _may_be_in_view(uv: np.ndarray, z: np.ndarray, K: Intrinsics) -> bool:
                 and uv[:, 1].max() >= 0 and uv[:, 1].min() <= K.height)
 
 
-def _silhouette_alone(world: SimWorld, index: int, T: np.ndarray, K: Intrinsics
-                      ) -> np.ndarray:
-    """[H, W] bool: the pixels the object would cover with nothing in front of it."""
+def _silhouette_alone(world: SimWorld, index: int, bodies: list[int], T: np.ndarray,
+                      K: Intrinsics) -> np.ndarray:
+    """[H, W] bool: the pixels that `bodies` of object `index` (all of its bodies, or its
+    head) would cover with nothing in front of them."""
     pb, c = world.pb, world.client
-    others = [b for i, o in enumerate(world.objects) if i != index for b in o.bodies]
+    others = [b for o in world.objects for b in o.bodies if b not in bodies]
     others += world.support_bodies
     saved = [pb.getBasePositionAndOrientation(b, physicsClientId=c) for b in others]
     try:

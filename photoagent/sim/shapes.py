@@ -36,6 +36,7 @@ class Part:
 @dataclass
 class Parts:
     parts: list[Part] = field(default_factory=list)
+    head: list[int] = field(default_factory=list)  # a figure's head: indices into parts
 
     def box(self, size, center, rgba, quat=(1.0, 0, 0, 0)) -> None:
         half = tuple(0.5 * float(s) for s in size)
@@ -238,6 +239,7 @@ def humanoid(p: dict[str, Any], color: Color | None) -> Parts:
     neck_z = hip + torso
     parts.cylinder(0.05 * s, 0.08 * s, (0, 0, neck_z + 0.04 * s), skin)
     head_r, head_z = 0.11 * s, neck_z + 0.08 * s + 0.11 * s
+    first = len(parts.parts)
     parts.sphere(head_r, (0, 0, head_z), skin)
     parts.sphere(head_r * 0.97, (-0.03 * s, 0, head_z + 0.025 * s), hair)
     for y in (-0.04 * s, 0.04 * s):
@@ -245,6 +247,7 @@ def humanoid(p: dict[str, Any], color: Color | None) -> Parts:
     parts.sphere(0.02 * s, (head_r, 0, head_z - 0.01 * s), (0.85, 0.6, 0.5, 1))
     parts.box((0.01 * s, 0.05 * s, 0.01 * s), (head_r * 0.9, 0, head_z - 0.05 * s),
               (0.7, 0.3, 0.3, 1))
+    parts.head = list(range(first, len(parts.parts)))
     return parts
 
 

@@ -8,7 +8,7 @@ annotators; only evaluation and the explicit `sim` detector read the mask and th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,6 +37,7 @@ class SimObject:
     center: np.ndarray  # [3] world, centre of its axis-aligned box
     extent: np.ndarray  # [3] size of its axis-aligned box (m)
     rest_height: float  # where an object put `on` it rests: its top, or an open box's floor
+    head_bodies: list[int] = field(default_factory=list)  # a figure's head, its skull first
 
 
 @dataclass(frozen=True)
@@ -158,15 +159,18 @@ class SimWorld:
         base_xy = np.array(spec.position[:2], dtype=float)
         z = self._rest_height(spec)
         bodies: list[int] = []
+        head: list[int] = []
         if spec.shape is not None:
             if spec.shape not in GENERATORS:
                 raise ValueError(f"unknown shape {spec.shape!r}; known: {sorted(GENERATORS)}")
             color = tuple(spec.color) if spec.color is not None else None
             if color is not None and len(color) == 3:
                 color = (*color, 1.0)
-            for part in GENERATORS[spec.shape](spec.params, color).parts:
+            generated = GENERATORS[spec.shape](spec.params, color)
+            for part in generated.parts:
                 scaled = _scaled(part, spec.scale)
                 bodies.append(self._create_body(scaled, R, np.array([*base_xy, z])))
+            head = [bodies[i] for i in generated.head]
         else:
             quat = quat_wxyz_to_xyzw(matrix_to_quat_wxyz(R)).tolist()
             body = pb.loadURDF(spec.asset, [0, 0, 0], quat, globalScaling=spec.scale,
@@ -191,7 +195,7 @@ class SimWorld:
         if spec.shape == "open_box":
             rest = z + spec.scale * spec.params.get("wall", 0.01)
         self.objects.append(SimObject(spec.label, bodies, spec.facing_yaw_deg,
-                                      (lo + hi) / 2, hi - lo, rest))
+                                      (lo + hi) / 2, hi - lo, rest, head))
 
     def _aabb(self, bodies: list[int]) -> tuple[np.ndarray, np.ndarray]:
         pb, c = self.pb, self.client
