@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import math
 import subprocess
 import sys
@@ -193,7 +194,7 @@ def test_eval_centres_a_figure_on_its_head():
 def test_eval_centre_and_span_are_the_silhouettes_not_the_box():
     """An object nothing hides: its centre and span are those of its pixels' box in the
     photo, whatever its 3D box projects to."""
-    from photoagent.sim.evaluate import evaluate_pose
+    from photoagent.sim.evaluate import check, evaluate_pose
 
     scene = load_scene("cup_can")
     with SimWorld(scene) as world:
@@ -212,6 +213,7 @@ def test_eval_centre_and_span_are_the_silhouettes_not_the_box():
                                             (v.min() + v.max() + 1) / 2 / K.height], abs=1e-9)
     box_span = ((box_uv.max(0) - box_uv.min(0)) / [K.width, K.height]).max()
     assert o["span"] < 0.9 * box_span  # the box of a rotated mug is larger than the mug
+    json.dumps([o, check("center", o, o), check("full", o, o)])  # results files hold them
 
 
 def test_the_judge_imports_nothing_from_the_agent():

@@ -127,7 +127,8 @@ def _center_uv(world: SimWorld, obj: SimObject, mask: np.ndarray, T: np.ndarray,
     camera."""
     if mask.any():
         v, u = np.nonzero(mask)
-        return [(u.min() + u.max() + 1) / 2 / K.width, (v.min() + v.max() + 1) / 2 / K.height]
+        return [float(u.min() + u.max() + 1) / 2 / K.width,
+                float(v.min() + v.max() + 1) / 2 / K.height]
     point = obj.center
     if obj.head_bodies:
         point = np.array(world.pb.getBasePositionAndOrientation(
@@ -141,7 +142,8 @@ def _span(mask: np.ndarray) -> float:
     if not mask.any():
         return 0.0
     v, u = np.nonzero(mask)
-    return max((u.max() - u.min() + 1) / mask.shape[1], (v.max() - v.min() + 1) / mask.shape[0])
+    return float(max((u.max() - u.min() + 1) / mask.shape[1],
+                     (v.max() - v.min() + 1) / mask.shape[0]))
 
 
 def check(kind: str, metrics: dict[str, Any], reference: dict[str, Any], region: str = ""
