@@ -177,8 +177,7 @@ def test_eval_centres_a_figure_on_its_head():
     scene = load_scene("girl_portrait")
     with SimWorld(scene) as world:
         person = world.objects[0]
-        skull = np.array(world.pb.getBasePositionAndOrientation(
-            person.head_bodies[0], physicsClientId=world.client)[0])
+        skull = world.head_center(person)
         facing = math.radians(person.facing_yaw_deg)
     view = g.Spherical(1.2, 0.0, math.radians(5))
     at_head = evaluate_pose(scene, g.spherical_to_look_at(skull, view, facing), K, np.eye(4))

@@ -129,11 +129,8 @@ def _center_uv(world: SimWorld, obj: SimObject, mask: np.ndarray, T: np.ndarray,
         v, u = np.nonzero(mask)
         return [float(u.min() + u.max() + 1) / 2 / K.width,
                 float(v.min() + v.max() + 1) / 2 / K.height]
-    point = obj.center
-    if obj.head_bodies:
-        point = np.array(world.pb.getBasePositionAndOrientation(
-            obj.head_bodies[0], physicsClientId=world.client)[0])
-    uv, z = project(point, T, K)
+    head = world.head_center(obj)
+    uv, z = project(obj.center if head is None else head, T, K)
     return K.to_normalized(uv[0]).tolist() if z[0] > 0 else None
 
 

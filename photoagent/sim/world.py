@@ -69,6 +69,14 @@ class SimWorld:
         for body, index in self._body_to_object.items():
             self._instance_of_body[body] = index
 
+    def head_center(self, obj: SimObject) -> np.ndarray | None:
+        """[3] world: the centre of a figure's skull; None for an object with no head."""
+        if not obj.head_bodies:
+            return None
+        position, _ = self.pb.getBasePositionAndOrientation(obj.head_bodies[0],
+                                                            physicsClientId=self.client)
+        return np.array(position)
+
     def base_allowed(self, corners: np.ndarray) -> bool:
         """In the true world the base may go anywhere; contacts are what stop it."""
         return True
