@@ -345,7 +345,8 @@ class ReflectArtifact(Artifact):
 class ExecuteArtifact(Artifact):
     STAGE = "execute"
     FILE = "execute/execute.json"
-    VERSION = 2  # 2: sim: a planned trajectory, execute/truth/pose.json for the judge
+    VERSION = 3  # 2: sim: a planned trajectory, execute/truth/pose.json for the judge;
+    #              3: moves
 
     driver: str
     dry_run: bool
@@ -355,6 +356,8 @@ class ExecuteArtifact(Artifact):
     pos_err_m: float | None = Field(None, ge=0)
     rot_err_deg: float | None = Field(None, ge=0)
     photo: str | None = None
+    # motions sent to the arm: the first, its replans, registration's corrections
+    moves: int = Field(0, ge=0)
 
     def key_figure(self) -> str:
         if self.pos_err_m is None:

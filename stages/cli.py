@@ -274,39 +274,61 @@ def run(
 @app.command()
 def bench(
     out: Annotated[Path, typer.Argument(help="The results folder (runs/, evals/, tables).")],
-    tasks: Annotated[str, typer.Option(help="Comma-separated: easy, medium, hard.")] = (
-        "easy,medium,hard"),
-    seeds: Annotated[int | None, typer.Option(help="Scene seeds a task (default: the "
-                                                   "definitions', 20).")] = None,
-    scenarios: Annotated[bool, typer.Option(help="Also the eight aesthetic scenarios.")] = True,
+    suite: Annotated[str, typer.Option(help="table1 (Table I tasks and the scenarios) or "
+                                            "photobench (PhotoBench-Sim's missions).")] = (
+        "table1"),
+    tasks: Annotated[str, typer.Option(help="table1: comma-separated: easy, medium, hard.")
+                     ] = "easy,medium,hard",
+    seeds: Annotated[int | None, typer.Option(help="table1: scene seeds a task (default: "
+                                                   "the definitions', 20).")] = None,
+    scenarios: Annotated[bool, typer.Option(help="table1: also the eight aesthetic "
+                                                 "scenarios.")] = True,
+    missions: Annotated[int | None, typer.Option(help="photobench: the first N missions "
+                                                      "(default: all defined).")] = None,
+    smoke: Annotated[bool, typer.Option(help="photobench: only the smoke subset CI runs.")
+                     ] = False,
     jobs: Annotated[int, typer.Option("-j", "--jobs", help="Runs at once.")] = 1,
+    executor: Annotated[str, typer.Option(help="local (-j processes here) or ray.")] = "local",
+    address: Annotated[str | None, typer.Option(help="ray: the cluster's address (default: "
+                                                     "start one here).")] = None,
     shard: Annotated[str, typer.Option(help="K/M: only every M-th job from the K-th "
                                             "(spread a sweep over machines).")] = "0/1",
     collect: Annotated[bool, typer.Option(help="Only gather out/evals into the tables.")
                        ] = False,
     override: OverrideOpt = None,
 ) -> None:
-    """The paper's evaluation on the sim scenes (Table I tasks over seeds, the aesthetic
-    scenarios): results.json, results.md and plots in OUT; reruns skip finished runs."""
+    """The paper's evaluation on the sim scenes, judged by the ground truth: results.json,
+    results.md and plots in OUT; reruns skip finished runs."""
 
     def body() -> None:
-        from photoagent import bench as b
+        from photoagent.bench import plan, runner, tables
+        from photoagent.bench.missions import load_suite
         from photoagent.progress import progress_bar
 
-        defs = b.load_definitions()
+        if suite not in plan.SUITES:
+            raise InputError(f"--suite {suite!r}: expected one of {', '.join(plan.SUITES)}")
         try:
             k, m = (int(v) for v in shard.split("/"))
             assert 0 <= k < m
         except (ValueError, AssertionError):
             raise InputError(f"--shard {shard!r}: expected K/M with 0 <= K < M") from None
         load_config(cli_overrides=override or [])  # unknown keys fail here, not in a run
+        if suite == "table1":
+            defs = plan.load_definitions()
+            planned = plan.plan_jobs(defs, [t for t in tasks.split(",") if t],
+                                     seeds if seeds is not None else int(defs["seeds"]),
+                                     scenarios, (k, m))
+        else:
+            suite_defs = load_suite()
+            planned = plan.plan_missions(out, suite_defs["smoke"] if smoke else missions,
+                                         (k, m))
         if not collect:
-            planned = b.plan_jobs(defs, [t for t in tasks.split(",") if t],
-                                  seeds if seeds is not None else int(defs["seeds"]),
-                                  scenarios, (k, m))
             with progress_bar(f"bench: {len(planned)} runs", len(planned)) as advance:
-                b.run_jobs(planned, out, jobs, override or [], advance)
-        for path in b.write_results(out, b.collect(out, defs)):
+                runner.run_jobs(planned, out, jobs, override or [], advance, executor, address)
+        results = (tables.collect_table1(out, defs) if suite == "table1" else
+                   {"suite": "photobench", "suites": {"photobench": tables.collect_photobench(
+                       out, int(suite_defs["missions"]))}})
+        for path in tables.write_results(out, results):
             console.print(f"[green]wrote[/] {path}", highlight=False)
 
     guarded(body)

@@ -98,6 +98,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
                 robot, T_target, _registration_model(capture, world, inputs,
                                                      ec["registration"]),
                 ec["registration"], lambda T: check_motion(robot, T, limits, clearance))
+        moves = len(made) + sum(r.get("correction") == "moved"
+                                for r in record.get("registration", []))
         T_reached = robot.camera_pose()
         registered = [r for r in record.get("registration", []) if r["registered"]]
         if registered:  # where the world model places the camera: its frame is T*'s
@@ -119,7 +121,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
         joints=None if joints is None else joints.tolist(),
         pos_err_m=float(np.linalg.norm(camera_center(T_reached) - camera_center(T_target))),
         rot_err_deg=turned(T_reached[:3, :3], T_target[:3, :3]),
-        photo=None if photo is None else f"{FOLDER}/photo.png", **record)
+        photo=None if photo is None else f"{FOLDER}/photo.png", moves=moves, **record)
 
 
 def _registration_model(capture: CaptureArtifact, world: ReconstructArtifact,

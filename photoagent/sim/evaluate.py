@@ -61,51 +61,51 @@ def evaluate_pose(
     intrinsics: Intrinsics,
     reference_T: np.ndarray,
     anchor: str | None = None,
+    world: SimWorld | None = None,
+    only: set[str] | None = None,
 ) -> dict[str, Any]:
     """Evaluate `T_world_cam` against the true scene. `reference_T` (the reference capture
-    view) gives the azimuth origin of objects without a facing (DESIGN.md §3)."""
-    with SimWorld(scene) as world:
-        full = world.render(T_world_cam, intrinsics)
-        pixels = intrinsics.width * intrinsics.height
-        position = camera_center(T_world_cam)
-        objects: dict[str, Any] = {}
-        for index, (obj, key) in enumerate(zip(world.objects, unique_labels(
-                [o.label for o in world.objects]), strict=True)):
-            visible = int(np.count_nonzero(full.instance == index))
-            corners = np.array([obj.center + 0.5 * obj.extent * np.array(s)
-                                for s in itertools.product((-1, 1), repeat=3)])
-            uv, z = project(corners, T_world_cam, intrinsics)
-            seen = _may_be_in_view(uv, z, intrinsics)
-            silhouette = (_silhouette_alone(world, index, obj.bodies, T_world_cam, intrinsics)
-                          if seen else np.zeros((intrinsics.height, intrinsics.width), bool))
-            alone = int(np.count_nonzero(silhouette))
-            edge = bool(silhouette[0].any() or silhouette[-1].any()
-                        or silhouette[:, 0].any() or silhouette[:, -1].any())
-            reference = silhouette
-            if obj.head_bodies and alone:
-                reference = _silhouette_alone(world, index, obj.head_bodies, T_world_cam,
-                                              intrinsics)
-            offset = position - obj.center
-            distance = float(np.linalg.norm(offset))
-            psi = obj.facing_yaw_deg
-            if psi is None:
-                ref = camera_center(reference_T) - obj.center
-                psi = math.degrees(math.atan2(ref[1], ref[0]))
-            azimuth = math.degrees(math.atan2(offset[1], offset[0])) - psi
-            objects[key] = {
-                "center_uv": _center_uv(world, obj, reference, T_world_cam, intrinsics),
-                "reference": "head" if obj.head_bodies else "silhouette",
-                "area_frac": visible / pixels,
-                # its silhouette (with nothing in front) is in the frame, off the edges
-                "whole_in_frame": bool(alone > 0 and not edge and np.all(z > 0)),
-                "occluded_frac": 1.0 - visible / alone if alone else 0.0,
-                "azimuth_deg": (azimuth + 180.0) % 360.0 - 180.0,
-                "elevation_deg": math.degrees(math.asin(offset[2] / distance)),
-                "distance_m": distance,
-                "facing_known": obj.facing_yaw_deg is not None,
-                # the larger side of its silhouette's box in the frame (normalised)
-                "span": _span(silhouette),
-            }
+    view) gives the azimuth origin of objects without a facing (DESIGN.md §3). `world`:
+    the scene already loaded (a search evaluating many poses loads it once); `only`: the
+    labels to measure (all by default)."""
+    if world is None:
+        with SimWorld(scene) as loaded:
+            return evaluate_pose(scene, T_world_cam, intrinsics, reference_T, anchor, loaded,
+                                 only)
+    full = world.render(T_world_cam, intrinsics)
+    pixels = intrinsics.width * intrinsics.height
+    position = camera_center(T_world_cam)
+    objects: dict[str, Any] = {}
+    for index, (obj, key) in enumerate(zip(world.objects, unique_labels(
+            [o.label for o in world.objects]), strict=True)):
+        if only is not None and key not in only:
+            continue
+        visible = int(np.count_nonzero(full.instance == index))
+        corners = np.array([obj.center + 0.5 * obj.extent * np.array(s)
+                            for s in itertools.product((-1, 1), repeat=3)])
+        uv, z = project(corners, T_world_cam, intrinsics)
+        seen = _may_be_in_view(uv, z, intrinsics)
+        silhouette = (_silhouette_alone(world, index, obj.bodies, T_world_cam, intrinsics)
+                      if seen else np.zeros((intrinsics.height, intrinsics.width), bool))
+        alone = int(np.count_nonzero(silhouette))
+        edge = bool(silhouette[0].any() or silhouette[-1].any()
+                    or silhouette[:, 0].any() or silhouette[:, -1].any())
+        reference = silhouette
+        if obj.head_bodies and alone:
+            reference = _silhouette_alone(world, index, obj.head_bodies, T_world_cam,
+                                          intrinsics)
+        objects[key] = {
+            "center_uv": _center_uv(world, obj, reference, T_world_cam, intrinsics),
+            "reference": "head" if obj.head_bodies else "silhouette",
+            "area_frac": visible / pixels,
+            # its silhouette (with nothing in front) is in the frame, off the edges
+            "whole_in_frame": bool(alone > 0 and not edge and np.all(z > 0)),
+            "occluded_frac": 1.0 - visible / alone if alone else 0.0,
+            **bearing(world, obj, position, reference_T),
+            "facing_known": obj.facing_yaw_deg is not None,
+            # the larger side of its silhouette's box in the frame (normalised)
+            "span": _span(silhouette),
+        }
     yaw, pitch = yaw_pitch_of(T_world_cam[:3, :3])
     return {
         "anchor": anchor,
@@ -118,6 +118,25 @@ def evaluate_pose(
         },
         "objects": objects,
     }
+
+
+def bearing(world: SimWorld, obj: SimObject, position: np.ndarray, reference_T: np.ndarray
+            ) -> dict[str, float]:
+    """Where a camera at `position` [3] world is, seen from the object: `azimuth_deg` from
+    its facing (or, with none, from the reference view), `elevation_deg`, `distance_m`.
+    A figure is seen from its head, so "eye level" means the eyes' height."""
+    head = world.head_center(obj)
+    point = obj.center if head is None else head
+    offset = position - point
+    distance = float(np.linalg.norm(offset))
+    psi = obj.facing_yaw_deg
+    if psi is None:
+        ref = camera_center(reference_T) - obj.center
+        psi = math.degrees(math.atan2(ref[1], ref[0]))
+    azimuth = math.degrees(math.atan2(offset[1], offset[0])) - psi
+    return {"azimuth_deg": (azimuth + 180.0) % 360.0 - 180.0,
+            "elevation_deg": math.degrees(math.asin(offset[2] / distance)),
+            "distance_m": distance}
 
 
 def _center_uv(world: SimWorld, obj: SimObject, mask: np.ndarray, T: np.ndarray,
@@ -143,13 +162,30 @@ def _span(mask: np.ndarray) -> float:
                      (v.max() - v.min() + 1) / mask.shape[0]))
 
 
+def judge_checks(checks: list[list[str]], objects: dict[str, Any], reference: dict[str, Any]
+                 ) -> dict[str, bool]:
+    """Each check [kind, label(, region or a second label)] of `objects` (evaluate_pose's,
+    `reference` those of the reference view) by name: "kind label ..." -> passed."""
+    results = {}
+    for kind, label, *rest in checks:
+        if kind == "left-of":
+            a, b = objects[label]["center_uv"], objects[rest[0]]["center_uv"]
+            passed = a is not None and b is not None and a[0] < b[0]
+        else:
+            passed = check(kind, objects[label], reference[label], *rest)
+        results[" ".join([kind, label, *rest])] = passed
+    return results
+
+
 def check(kind: str, metrics: dict[str, Any], reference: dict[str, Any], region: str = ""
           ) -> bool:
     """Whether one object's metrics meet a criterion: `visible` (seen, less than half
     hidden), `center` (centre within 0.05 of the image centre), `region` (centre in the
-    named region of REGIONS), `top-down` (elevation >= 60 deg), `front`, `side`,
-    `behind` (azimuth), `close-up` (1.5x the reference view's area), `full` (its
-    silhouette whole in the frame)."""
+    named region of REGIONS), `top-down` (elevation >= 60 deg), `high-angle` (25 to 75
+    deg), `eye-level` (within 15 deg of level), `low-angle` (at most 5 deg: at or below
+    it, looking up), `front`, `side`, `behind` (azimuth), `close-up` (1.5x the reference
+    view's area), `full` (its silhouette whole in the frame), `roomy` (whole, with space
+    around: its span at most 0.6 of the frame). Two objects' `left-of` is judge_checks'."""
     uv = metrics["center_uv"]
     if kind == "visible":
         return metrics["area_frac"] > 0 and metrics["occluded_frac"] < 0.5
@@ -160,6 +196,14 @@ def check(kind: str, metrics: dict[str, Any], reference: dict[str, Any], region:
         return uv is not None and u0 <= uv[0] <= u1 and v0 <= uv[1] <= v1
     if kind == "top-down":
         return metrics["elevation_deg"] >= 60
+    if kind == "high-angle":
+        return 25 <= metrics["elevation_deg"] <= 75
+    if kind == "eye-level":
+        return abs(metrics["elevation_deg"]) <= 15
+    if kind == "low-angle":
+        return metrics["elevation_deg"] <= 5
+    if kind == "roomy":
+        return metrics["whole_in_frame"] and metrics["span"] <= 0.6
     if kind == "front":
         return abs(metrics["azimuth_deg"]) <= 15
     if kind == "side":

@@ -1,0 +1,185 @@
+"""The benchmark's judge: every method's pose of a finished run, measured on the ground
+truth (photoagent/sim/evaluate.py) and held to the job's checks.
+
+It imports nothing of the agent (photoagent/reasoning, photoagent/perception; a test
+enforces this): it reads what the run wrote and the simulator's truth. Methods:
+
+- `baseline`: the first captured view, no physical step;
+- `solve`: the analytical pose alone, judged as if the arm reached it exactly (1 step);
+- `solve+reflect`: where the camera really was for the photo; its steps are the motions
+  execute sent the arm (ExecuteArtifact.moves: the first, replans and corrections);
+- `direct-6dof`, `direct-6dof+reflection`: the LMM loops' final poses, where they ran;
+- `oracle` (missions only): a dense search over poses judged by truth (oracle.py), the
+  upper bound; it moves once.
+
+Run as `python -m photoagent.bench.judge OUT KEY`: the job's run record
+(OUT/pending/KEY.json) completed with the judgement goes to OUT/evals/KEY.json.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from photoagent.bench.plan import DIRECT_METHODS, METHODS, Job, load_definitions
+from photoagent.errors import InputError
+
+
+def judge_job(out: Path, key: str) -> None:
+    from photoagent.rundir import atomic_write_text
+
+    record = json.loads((out / "pending" / f"{key}.json").read_text())
+    job = Job(**record["job"])
+    run = out / "runs" / key
+    if job.kind == "mission" and record["exit_code"] != 0:
+        # a run that stopped is still judged on the poses it made (a refused motion
+        # leaves solve's); the methods it did not reach fail with the run's error
+        record["reason"] = f"the run failed: {_last_error(record.get('error', ''))}"
+        if (run / "capture" / "capture.json").exists():
+            record.update(evaluate_run(run, job, out))
+            for result in record["methods"].values():
+                if result.get("no_pose"):
+                    result["reason"] = record["reason"]
+    elif record["exit_code"] == 0:
+        record.update(evaluate_run(run, job, out))
+    atomic_write_text(out / "evals" / f"{key}.json", json.dumps(record, indent=1))
+
+
+def evaluate_run(run: Path, job: Job, out: Path) -> dict[str, Any]:
+    """The ground truth of each method's pose: the task's or mission's checks, or the
+    scenario's composition metrics."""
+    from photoagent.artifacts import (
+        CaptureArtifact,
+        DetectionsArtifact,
+        ExecuteArtifact,
+        IntentArtifact,
+        SolveArtifact,
+    )
+    from photoagent.rundir import load_artifact
+    from photoagent.sim.evaluate import evaluate_pose, judge_checks, true_cameras
+    from photoagent.sim.scene import load_scene
+
+    capture = load_artifact(run, CaptureArtifact)
+    cameras = true_cameras(run, json.loads((run / capture.truth).read_text()))
+    K = cameras.lens
+    reference = cameras.views[capture.reference_view or 0]
+    scene = load_scene(capture.scene, capture.seed)
+    poses = {"baseline": cameras.views[0]}
+    steps = {"baseline": 0}
+    if (run / SolveArtifact.FILE).exists():
+        poses["solve"], steps["solve"] = np.array(load_artifact(run, SolveArtifact).T_star), 1
+    if (run / ExecuteArtifact.FILE).exists():
+        executed = load_artifact(run, ExecuteArtifact)
+        if executed.T_reached is None or cameras.executed is None:
+            raise InputError(f"{run}: execute made no photo to judge")
+        poses["solve+reflect"], steps["solve+reflect"] = cameras.executed, executed.moves
+    elif job.kind != "mission":
+        raise InputError(f"{run}: execute made no photo to judge")
+    for method in DIRECT_METHODS:
+        path = out / "direct" / f"{job.key}.{method}.json"
+        if path.exists():
+            result = json.loads(path.read_text())
+            poses[method] = np.array(result["final_T_world_cam_true"])
+            steps[method] = result["steps"]
+    truth = {m: evaluate_pose(scene, T, K, reference)["objects"] for m, T in poses.items()}
+    base = truth["baseline"]
+    perception = None
+    if (run / DetectionsArtifact.FILE).exists():
+        detections = load_artifact(run, DetectionsArtifact)
+        perception = "oracle" if detections.oracle else detections.backend
+    if job.kind == "scenario":
+        intent = load_artifact(run, IntentArtifact)
+        subject = scene.subject
+        target = (intent.g.u, intent.g.v), intent.criteria.target_fill
+        judged = out / "judged" / f"{job.key}.json"
+        return {"perception": perception, "subject": subject,
+                "instruction": intent.instruction,
+                "baseline": composition(base, subject, *target),
+                "final": composition(truth["solve+reflect"], subject, *target),
+                "judged": json.loads(judged.read_text()) if judged.exists() else None}
+    if job.kind == "task":
+        checks = load_definitions()["tasks"][job.name]["checks"]
+    else:
+        checks = json.loads((out / "missions" / f"{job.key}.json").read_text())["checks"]
+    methods = {m: {"checks": judge_checks(checks, objects, base), "steps": steps[m]}
+               for m, objects in truth.items()}
+    if job.kind == "task":
+        return {"perception": perception, "methods": methods}
+    from photoagent.bench.oracle import oracle_search
+
+    found = oracle_search(scene, checks, K, reference, base)
+    methods["oracle"] = {"checks": found["checks"], "steps": 1,
+                         "rendered": found["rendered"], "candidates": found["candidates"]}
+    for result in methods.values():
+        result["reason"] = failure_reason(result["checks"])
+    for method in METHODS:
+        if method not in methods:  # the run stopped before this method's pose
+            methods[method] = {"checks": {}, "steps": 0, "frame": None, "no_pose": True,
+                               "reason": "no pose: the run stopped before it"}
+    subject = checks[0][1]  # the instruction's first named object, A
+    for m, objects in truth.items():
+        o = objects[subject]
+        methods[m]["frame"] = {"placement_error": _placement(checks, objects),
+                               "occluded": round(o["occluded_frac"], 4),
+                               "cropped": 0.0 if o["whole_in_frame"] else 1.0}
+    return {"perception": perception, "methods": methods,
+            "oracle_T_world_cam": found["T_world_cam"]}
+
+
+def failure_reason(checks: dict[str, bool]) -> str | None:
+    """The first check that failed, in words; None when all passed."""
+    failed = [name for name, ok in checks.items() if not ok]
+    if not checks:
+        return "not judged"
+    return None if not failed else "failed: " + ", ".join(failed)
+
+
+def _placement(checks: list[list[str]], objects: dict[str, Any]) -> float | None:
+    """How far (normalised) the first placed object's centre is from where its check
+    wants it: 0 inside its region, else the distance to it; None with no placement."""
+    from photoagent.sim.evaluate import REGIONS
+
+    for kind, label, *rest in checks:
+        if kind in ("center", "region"):
+            u0, v0, u1, v1 = (0.45, 0.45, 0.55, 0.55) if kind == "center" else REGIONS[rest[0]]
+            uv = objects[label]["center_uv"]
+            if uv is None:
+                return math.sqrt(2)
+            du = max(u0 - uv[0], 0.0, uv[0] - u1)
+            dv = max(v0 - uv[1], 0.0, uv[1] - v1)
+            return round(math.hypot(du, dv), 4)
+    return None
+
+
+def _last_error(log: str) -> str:
+    lines = [line.strip() for line in log.splitlines() if line.strip()]
+    errors = [line for line in lines if "error" in line.lower()]
+    return (errors or lines or ["no log"])[-1][:200]
+
+
+def composition(objects: dict[str, Any], subject: str, target_uv: tuple[float, float],
+                target_fill: float) -> dict[str, float]:
+    """Ground-truth composition of the subject in one view: placement error (distance of
+    its centre from the target, normalised), scale error (|ln(span / target fill)|),
+    cropped (1 when its silhouette is cut by the frame), occluded share, and other
+    objects cut by the frame edge."""
+    o = objects[subject]
+    uv = o["center_uv"]
+    placement = math.hypot(uv[0] - target_uv[0], uv[1] - target_uv[1]) if uv else math.sqrt(2)
+    return {
+        "placement_error": round(placement, 4),
+        "scale_error": round(abs(math.log(max(o["span"], 1e-3) / target_fill)), 4),
+        "cropped": 0.0 if o["whole_in_frame"] else 1.0,
+        "occluded": round(o["occluded_frac"], 4),
+        "distractors_cut": float(sum(1 for k, v in objects.items() if k != subject
+                                     and v["area_frac"] > 0 and not v["whole_in_frame"])),
+    }
+
+
+if __name__ == "__main__":  # python -m photoagent.bench.judge OUT KEY
+    judge_job(Path(sys.argv[1]), sys.argv[2])

@@ -1,0 +1,415 @@
+"""The benchmark's tables and figures from the evaluations in OUT/evals: results.json,
+results.md and plots drawn with matplotlib (and, for PhotoBench-Sim, a contact sheet of
+the worst missions).
+
+- Table I (`collect_table1`): success per task and method, steps, scenario metrics.
+- PhotoBench-Sim (`collect_photobench`): success with 95% Wilson intervals per method
+  and category, the gain of reflection over solve, each mission's failure reason, time
+  per stage, and a VPhotoBench-style composite (placement, adherence, quality) as a
+  secondary figure.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from photoagent.bench.plan import DIRECT_METHODS, METHODS
+
+PHOTOBENCH_METHODS = (*METHODS, *DIRECT_METHODS, "oracle")
+WORST_SHOWN = 12
+
+
+def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95% Wilson score interval of a success rate (0, 0 with no trials)."""
+    if n == 0:
+        return 0.0, 0.0
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return round(max(0.0, centre - half), 4), round(min(1.0, centre + half), 4)
+
+
+def load_evals(out: Path) -> list[dict[str, Any]]:
+    return [json.loads(p.read_text()) for p in sorted((out / "evals").glob("*.json"))]
+
+
+def _succeeded(e: dict[str, Any], method: str) -> bool:
+    result = e.get("methods", {}).get(method)  # a method with no pose has no checks
+    return bool(result and result["checks"] and all(result["checks"].values()))
+
+
+def _timings(evals: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    seconds: dict[str, list[float]] = {}
+    for e in evals:
+        for stage, s in e.get("seconds", {}).items():
+            seconds.setdefault(stage, []).append(s)
+    return {s: {"mean": round(float(np.mean(v)), 3), "std": round(float(np.std(v)), 3)}
+            for s, v in seconds.items()}
+
+
+def _perception(evals: list[dict[str, Any]]) -> list[str]:
+    """Every detector the runs used; `oracle` means the simulator's truth labelled them."""
+    return sorted({e["perception"] for e in evals if e.get("perception")})
+
+
+# ------------------------------------------------------------------------ Table I
+
+
+def collect_table1(out: Path, defs: dict[str, Any]) -> dict[str, Any]:
+    """results.json's content for Table I from every evaluation in out/evals."""
+    evals = [e for e in load_evals(out) if e["job"]["kind"] in ("task", "scenario")]
+    tasks: dict[str, Any] = {}
+    for name in defs["tasks"]:
+        runs = [e for e in evals if e["job"]["kind"] == "task" and e["job"]["name"] == name]
+        if not runs:
+            continue
+        tasks[name] = {}
+        done = [e for e in runs if e["exit_code"] == 0]
+        for method in [m for m in (*METHODS, *DIRECT_METHODS)
+                       if any(m in e["methods"] for e in done) or m in METHODS]:
+            ok = [_succeeded(e, method) for e in runs]
+            steps = [e["methods"][method]["steps"] for e in done if method in e["methods"]]
+            tasks[name][method] = {
+                "n": len(runs), "successes": int(sum(ok)),
+                "success_rate": round(sum(ok) / len(runs), 4),
+                "steps_mean": float(np.mean(steps)) if steps else None,
+                "steps_std": float(np.std(steps)) if steps else None,
+                "failed_runs": [e["job"]["seed"] for e in runs if e["exit_code"] != 0],
+                "failed_checks": _failed_checks(runs, method)}
+    scenarios = {e["job"]["name"]: {k: e.get(k) for k in ("subject", "instruction",
+                                                          "baseline", "final", "judged")}
+                 for e in evals if e["job"]["kind"] == "scenario" and e["exit_code"] == 0}
+    verdicts = [s["judged"]["final_wins"] for s in scenarios.values() if s["judged"]]
+    memory = [e["peak_memory_mb"] for e in evals if e["peak_memory_mb"] is not None]
+    return {
+        "suite": "table1", "perception": _perception(evals),
+        "tasks": tasks, "scenarios": scenarios, "timings": _timings(evals),
+        "peak_memory_mb": ({"mean": round(float(np.mean(memory)), 1),
+                            "max": round(float(np.max(memory)), 1)} if memory else None),
+        "runs": len(evals), "failed": [e["job"] for e in evals if e["exit_code"] != 0],
+        "adherence_win_rate": (round(float(np.mean(verdicts)), 4) if verdicts else
+                               "not run: needs an LMM backend (config lmm) as the judge"),
+        "lmm_baselines": ("run with the configured LMM" if any(
+            m in e.get("methods", {}) for e in evals for m in DIRECT_METHODS)
+            else "not run: Direct-6-DoF needs an LMM backend (config lmm)"),
+    }
+
+
+def _failed_checks(runs: list[dict[str, Any]], method: str) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for e in runs:
+        if e["exit_code"] != 0:
+            continue
+        for name, ok in e["methods"].get(method, {}).get("checks", {}).items():
+            if not ok:
+                counts[name] = counts.get(name, 0) + 1
+    return counts
+
+
+def table1_markdown(results: dict[str, Any]) -> str:
+    lines = ["# PhotoAgent benchmark", "",
+             "## Table I: spatial reasoning (ground truth)", "",
+             f"Perception: {', '.join(results['perception']) or 'unknown'} (`oracle`: the "
+             "simulator's labels and masks, an ablation).", "",
+             "| task | method | success | rate | physical steps |",
+             "| --- | --- | --- | --- | --- |"]
+    for task, methods in results["tasks"].items():
+        for method, r in methods.items():
+            steps = ("-" if r["steps_mean"] is None
+                     else f"{r['steps_mean']:.2f} +- {r['steps_std']:.2f}")
+            lines.append(f"| {task} | {method} | {r['successes']}/{r['n']} | "
+                         f"{100 * r['success_rate']:.0f}% | {steps} |")
+    lines += ["", f"Direct-6-DoF baselines: {results['lmm_baselines']}.", "",
+              "## Scenarios: composition of the subject, baseline view -> final photo", "",
+              "| scenario | subject | placement error | scale error | cropped | occluded | "
+              "objects cut |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for name, s in results["scenarios"].items():
+        b, f = s["baseline"], s["final"]
+        cells = " | ".join(f"{b[k]:.2f} -> {f[k]:.2f}" for k in
+                           ("placement_error", "scale_error", "cropped", "occluded",
+                            "distractors_cut"))
+        lines.append(f"| {name} | {s['subject']} | {cells} |")
+    lines += ["", "Instruction-adherence win rate of the final photo over the baseline "
+              f"(another backend as the judge): {results['adherence_win_rate']}."]
+    lines += _timing_lines(results["timings"])
+    if results["peak_memory_mb"]:
+        m = results["peak_memory_mb"]
+        lines += ["", f"Peak memory a run: {m['mean']:.0f} MB mean, {m['max']:.0f} MB max."]
+    if results["failed"]:
+        lines += ["", "Runs that failed: " + ", ".join(f"{j['name']} seed {j['seed']}"
+                                                      for j in results["failed"])]
+    return "\n".join(lines) + "\n"
+
+
+def _timing_lines(timings: dict[str, dict[str, float]]) -> list[str]:
+    return (["", "## Timings (s a run)", "", "| stage | mean | std |", "| --- | --- | --- |"]
+            + [f"| {s} | {t['mean']:.2f} | {t['std']:.2f} |" for s, t in timings.items()])
+
+
+# ----------------------------------------------------------------- PhotoBench-Sim
+
+
+def collect_photobench(out: Path, missions_defined: int) -> dict[str, Any]:
+    """suites.photobench of results.json from the missions' evaluations in out/evals."""
+    evals = [e for e in load_evals(out) if e["job"]["kind"] == "mission"]
+    definitions = {e["job"]["name"]: json.loads(
+        (out / "missions" / f"{e['job']['name']}.json").read_text()) for e in evals}
+    ran = [m for m in PHOTOBENCH_METHODS if any(m in e.get("methods", {}) for e in evals)]
+    methods = {m: _rate(evals, m) for m in ran}
+    categories: dict[str, Any] = {}
+    for e in evals:
+        categories.setdefault(e["job"]["category"], [])
+    for category in categories:
+        group = [e for e in evals if e["job"]["category"] == category]
+        categories[category] = {m: _rate(group, m) for m in ran}
+    gain = {c: round(100 * (r["solve+reflect"]["success_rate"] - r["solve"]["success_rate"]), 1)
+            for c, r in {"overall": methods, **categories}.items()
+            if "solve" in r and "solve+reflect" in r}
+    missions = {}
+    for e in evals:
+        key = e["job"]["name"]
+        d = definitions[key]
+        missions[key] = {
+            "category": d["category"], "family": d["family"], "meaning": d["meaning"],
+            "instruction": d["instruction"],
+            "success": {m: _succeeded(e, m) for m in ran},
+            "reason": {m: (e["methods"][m]["reason"] if m in e.get("methods", {})
+                           else e.get("reason", "the run failed")) for m in ran},
+            "steps": {m: e["methods"][m]["steps"] for m in e.get("methods", {})},
+        }
+    return {
+        "missions_defined": missions_defined, "missions_run": len(evals),
+        "perception": _perception(evals), "methods": methods, "categories": categories,
+        "reflect_gain_points": gain,
+        "infeasible": sorted(e["job"]["name"] for e in evals if "oracle" in e.get("methods", {})
+                             and not _succeeded(e, "oracle")),
+        "composite": {m: _composite(evals, m) for m in ran if m != "oracle"},
+        "timings": _timings(evals), "missions": missions,
+        "lmm_baselines": ("run with the configured LMM" if any(m in ran for m in DIRECT_METHODS)
+                          else "not run: Direct-6-DoF needs an LMM backend (config lmm)"),
+    }
+
+
+def _rate(evals: list[dict[str, Any]], method: str) -> dict[str, Any]:
+    """A method's successes over the missions; a run that failed fails every agent
+    method, and leaves the oracle (which needs the run's first view) unjudged."""
+    judged = [e for e in evals if method != "oracle" or method in e.get("methods", {})]
+    ok = sum(_succeeded(e, method) for e in judged)
+    steps = [e["methods"][method]["steps"] for e in judged if method in e.get("methods", {})
+             and not e["methods"][method].get("no_pose")]
+    return {"n": len(judged), "successes": int(ok),
+            "success_rate": round(ok / len(judged), 4) if judged else 0.0,
+            "ci95": list(wilson(int(ok), len(judged))),
+            "steps_mean": round(float(np.mean(steps)), 3) if steps else None}
+
+
+def _composite(evals: list[dict[str, Any]], method: str) -> dict[str, float | None]:
+    """VPhotoBench-style scores in [0, 1], means over the judged missions: placement
+    (1 at the placed object's target region, 0 half a frame or more from it; missions
+    with a placement only), adherence (the share of checks passed), quality (1 minus
+    the larger of the subject's hidden share and whether the frame cuts it); the
+    composite is their mean."""
+    placement, adherence, quality = [], [], []
+    for e in evals:
+        result = e.get("methods", {}).get(method)
+        if not result or not result["frame"]:
+            adherence.append(0.0)
+            quality.append(0.0)
+            continue
+        frame = result["frame"]
+        if frame["placement_error"] is not None:
+            placement.append(1 - min(1.0, frame["placement_error"] / 0.5))
+        checks = result["checks"]
+        adherence.append(sum(checks.values()) / len(checks) if checks else 0.0)
+        quality.append(1 - max(frame["occluded"], frame["cropped"]))
+    parts = {"placement": placement, "adherence": adherence, "quality": quality}
+    scores = {k: round(float(np.mean(v)), 4) if v else None for k, v in parts.items()}
+    scores["composite"] = round(float(np.mean([v for v in scores.values() if v is not None])),
+                                4) if any(v is not None for v in scores.values()) else None
+    return scores
+
+
+def photobench_markdown(pb: dict[str, Any]) -> str:
+    def cell(r: dict[str, Any]) -> str:
+        lo, hi = r["ci95"]
+        return (f"{r['successes']}/{r['n']} ({100 * r['success_rate']:.0f}%, "
+                f"{100 * lo:.0f}-{100 * hi:.0f})")
+
+    ran = list(pb["methods"])
+    lines = ["# PhotoBench-Sim", "",
+             f"{pb['missions_run']} of {pb['missions_defined']} missions, judged on the ground "
+             f"truth. Perception: {', '.join(pb['perception']) or 'unknown'} (`oracle`: the "
+             "simulator's labels, an ablation). Cells: successes/n (rate, 95% Wilson "
+             "interval).", "",
+             "| category | " + " | ".join(ran) + " | reflect - solve (points) |",
+             "| --- |" + " --- |" * (len(ran) + 1)]
+    for name, rates in [("**all**", pb["methods"]), *pb["categories"].items()]:
+        key = "overall" if name == "**all**" else name
+        gain = pb["reflect_gain_points"].get(key)
+        lines.append(f"| {name} | " + " | ".join(cell(rates[m]) for m in ran)
+                     + f" | {'-' if gain is None else f'{gain:+.1f}'} |")
+    lines += ["", "Physical steps a mission (mean): " + ", ".join(
+        f"{m} {r['steps_mean']:.2f}" for m, r in pb["methods"].items()
+        if r["steps_mean"] is not None) + ".",
+        f"Direct-6-DoF baselines: {pb['lmm_baselines']}.",
+        "Missions the oracle search could not meet (infeasible): "
+        + (", ".join(pb["infeasible"]) or "none") + ".",
+        "", "## VPhotoBench-style composite (secondary)", "",
+        "| method | placement | adherence | quality | composite |",
+        "| --- | --- | --- | --- | --- |"]
+    for m, s in pb["composite"].items():
+        lines.append(f"| {m} | " + " | ".join("-" if s[k] is None else f"{s[k]:.2f}" for k in
+                                              ("placement", "adherence", "quality", "composite"))
+                     + " |")
+    lines += _timing_lines(pb["timings"])
+    lines += ["", "## Every mission", "",
+              "| mission | category | family | instruction | solve | solve+reflect | why not |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
+    for key, m in pb["missions"].items():
+        mark = {True: "yes", False: "no"}
+        lines.append(f"| {key} | {m['category']} | {m['family']} | {m['instruction']} | "
+                     f"{mark[m['success'].get('solve', False)]} | "
+                     f"{mark[m['success'].get('solve+reflect', False)]} | "
+                     f"{m['reason'].get('solve+reflect') or ''} |")
+    return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------------------ figures
+
+
+def _bars(path: Path, title: str, groups: dict[str, dict[str, float]], top: float,
+          intervals: dict[str, dict[str, tuple[float, float]]] | None = None) -> Path:
+    """Grouped bars: one group a key of `groups`, one bar a method; Wilson intervals as
+    error bars where given."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(groups)
+    methods = list(dict.fromkeys(m for g in groups.values() for m in g))
+    width = 0.8 / max(len(methods), 1)
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(names) * max(len(methods), 1) / 2), 3.6))
+    for i, method in enumerate(methods):
+        x = np.arange(len(names)) + (i - (len(methods) - 1) / 2) * width
+        values = [groups[n].get(method, 0.0) for n in names]
+        errors = None
+        if intervals:
+            lo = [v - intervals[n][method][0] if method in intervals[n] else 0
+                  for n, v in zip(names, values, strict=True)]
+            hi = [intervals[n][method][1] - v if method in intervals[n] else 0
+                  for n, v in zip(names, values, strict=True)]
+            errors = [lo, hi]
+        ax.bar(x, values, width, label=method, yerr=errors, capsize=2)
+    ax.set_xticks(np.arange(len(names)), names, rotation=20)
+    ax.set_ylim(0, top * 1.05)
+    ax.set_title(title)
+    ax.legend(fontsize=7, ncols=min(len(methods), 3))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def worst_missions(pb: dict[str, Any], evals_dir: Path, count: int = WORST_SHOWN
+                   ) -> list[str]:
+    """The missions solve+reflect did worst on: failed ones first, fewest checks passed,
+    then farthest from the placement."""
+    scored = []
+    for key in pb["missions"]:
+        e = json.loads((evals_dir / f"{key}.json").read_text())
+        result = e.get("methods", {}).get("solve+reflect")
+        if not result or not result["frame"]:
+            scored.append((-1.0, 0.0, key))
+            continue
+        checks = result["checks"]
+        passed = sum(checks.values()) / len(checks)
+        placement = result["frame"]["placement_error"] or 0.0
+        scored.append((passed, -placement, key))
+    scored.sort()
+    return [k for _, _, k in scored[:count]]
+
+
+def contact_sheet(out: Path, pb: dict[str, Any], path: Path) -> Path | None:
+    """The worst missions: each the first view and the photo taken, with its id,
+    instruction and why it failed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import textwrap
+
+    import matplotlib.pyplot as plt
+
+    from photoagent.images import read_rgb
+
+    keys = worst_missions(pb, out / "evals")
+    if not keys:
+        return None
+    cols = 3
+    rows = math.ceil(len(keys) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(cols * 4.2, rows * 2.3), squeeze=False)
+    for ax in axes.flat:
+        ax.axis("off")
+    for ax, key in zip(axes.flat, keys, strict=False):
+        run = out / "runs" / key
+        try:
+            first = run / json.loads((run / "capture" / "capture.json").read_text()
+                                     )["frames"][0]["rgb"]
+        except (FileNotFoundError, KeyError, IndexError):
+            first = run / "missing"
+        views = [p for p in (first, run / "execute" / "photo.png") if p.exists()]
+        if views:
+            images = [read_rgb(p) for p in views]
+            h = min(i.shape[0] for i in images)
+            ax.imshow(np.concatenate([i[:h] for i in images], axis=1))
+        m = pb["missions"][key]
+        why = m["reason"].get("solve+reflect") or ""
+        ax.set_title("\n".join(textwrap.wrap(f"{key} ({m['category']}): {m['instruction']}",
+                                             60)[:2] + textwrap.wrap(why, 60)[:2]), fontsize=6)
+    fig.suptitle("PhotoBench-Sim: the worst missions (first view | photo)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_results(out: Path, results: dict[str, Any]) -> list[Path]:
+    """results.json, results.md and the figures of either suite; their paths."""
+    from photoagent.rundir import atomic_write_text
+
+    atomic_write_text(out / "results.json", json.dumps(results, indent=1))
+    paths = [out / "results.json", out / "results.md"]
+    if results["suite"] == "photobench":
+        pb = results["suites"]["photobench"]
+        atomic_write_text(out / "results.md", photobench_markdown(pb))
+        groups = {c: {m: r["success_rate"] for m, r in rates.items()}
+                  for c, rates in [("all", pb["methods"]), *pb["categories"].items()]}
+        intervals = {c: {m: tuple(r["ci95"]) for m, r in rates.items()}
+                     for c, rates in [("all", pb["methods"]), *pb["categories"].items()]}
+        paths.append(_bars(out / "success_by_category.png",
+                           "PhotoBench-Sim success rate (95% Wilson intervals)", groups, 1.0,
+                           intervals))
+        composite = {k: {m: s[k] or 0.0 for m, s in pb["composite"].items()}
+                     for k in ("placement", "adherence", "quality", "composite")}
+        paths.append(_bars(out / "composite.png", "VPhotoBench-style composite", composite,
+                           1.0))
+        sheet = contact_sheet(out, pb, out / "worst_missions.png")
+        paths += [sheet] if sheet else []
+        return paths
+    atomic_write_text(out / "results.md", table1_markdown(results))
+    if results["tasks"]:
+        groups = {t: {m: r[m]["success_rate"] for m in r} for t, r in results["tasks"].items()}
+        paths.append(_bars(out / "success.png", "success rate by task", groups, 1.0))
+    if results["scenarios"]:
+        for metric in ("placement_error", "scale_error"):
+            groups = {n: {"baseline": s["baseline"][metric], "final": s["final"][metric]}
+                      for n, s in results["scenarios"].items()}
+            top = max(v for g in groups.values() for v in g.values()) or 1.0
+            paths.append(_bars(out / f"scenarios_{metric}.png",
+                               f"{metric.replace('_', ' ')} (lower is better)", groups, top))
+    return paths
