@@ -26,7 +26,7 @@ STAMP := $(VENV)/.installed-$(shell printf '%s' '$(TORCH_SPEC) $(MEDIAPIPE_SPEC)
 STAGES := capture reconstruct detect parse-intent solve reflect execute
 DEMO_RUN := runs/demo
 
-.PHONY: FORCE install sysdeps demo test bench bench-agent train-perception all report clean $(STAGES)
+.PHONY: FORCE install sysdeps demo test bench bench-agent bench-photobench bench-smoke train-perception all report clean $(STAGES)
 # Never delete a run's artifacts as make intermediates.
 .SECONDARY:
 
@@ -143,6 +143,22 @@ BENCH_OUT ?= runs/bench
 JOBS ?= 2
 bench-agent: $(STAMP)
 	$(PA) bench $(BENCH_OUT) -j $(JOBS) $(BENCH_ARGS)
+
+# PhotoBench-Sim (data/benchmarks/photobench.yaml): MISSIONS of the 200, truth-free
+# defaults except the world model's size (as Table I's figures were made).
+PHOTOBENCH_OUT ?= runs/photobench
+MISSIONS ?= 200
+SMALL_WORLD := -o reconstruct.max_side=160 -o reconstruct.iterations=100
+bench-photobench: $(STAMP)
+	$(PA) bench $(PHOTOBENCH_OUT) --suite photobench --missions $(MISSIONS) -j $(JOBS) $(SMALL_WORLD) $(BENCH_ARGS)
+
+# CI's smoke subset: the suite's first 12 missions (every category twice), each run,
+# judged and searched by the oracle; fails unless every one was judged.
+SMOKE_OUT ?= /tmp/photobench-smoke
+bench-smoke: $(STAMP)
+	rm -rf $(SMOKE_OUT)
+	$(PA) bench $(SMOKE_OUT) --suite photobench --smoke -j $(JOBS) $(SMALL_WORLD)
+	$(BIN)/python -m photoagent.bench.smoke $(SMOKE_OUT)
 
 # The perception model of the embedded world, from renders of random layouts (fixed seed;
 # about 20 min on 2 cores): data/models/perception/{segmenter.pt,classifier.pt,model.json,

@@ -10,30 +10,31 @@ import shutil
 import numpy as np
 import pytest
 
-from photoagent import bench
+from photoagent.bench import lmm, plan, runner, tables
 from photoagent.errors import InputError
 from photoagent.rundir import load_artifact
 from tests.chat_server import ChatServer, completion
 from tests.conftest import ORACLE, TINY_WORLD
 
-DEFS = bench.load_definitions()
+DEFS = plan.load_definitions()
+STEPS = {"baseline": 0, "solve": 1, "solve+reflect": 1}
 
 
 def test_jobs_cover_tasks_times_seeds_then_scenarios_and_shards_split_them():
-    jobs = bench.plan_jobs(DEFS, ["easy", "hard"], 3, scenarios=True)
+    jobs = plan.plan_jobs(DEFS, ["easy", "hard"], 3, scenarios=True)
     assert [j.key for j in jobs[:4]] == ["easy-s00", "easy-s01", "easy-s02", "hard-s00"]
     assert len(jobs) == 6 + 8 and {j.scene for j in jobs[6:]} == set(DEFS["scenarios"])
-    shards = [bench.plan_jobs(DEFS, ["easy", "hard"], 3, True, (k, 3)) for k in range(3)]
+    shards = [plan.plan_jobs(DEFS, ["easy", "hard"], 3, True, (k, 3)) for k in range(3)]
     assert sorted(j.key for s in shards for j in s) == sorted(j.key for j in jobs)
     with pytest.raises(InputError, match="unknown extreme"):
-        bench.plan_jobs(DEFS, ["extreme"], 1, False)
+        plan.plan_jobs(DEFS, ["extreme"], 1, False)
 
 
 def fake_eval(name: str, seed: int, passed: dict[str, bool], code: int = 0) -> dict:
     return {"job": {"kind": "task", "name": name, "scene": "banana", "seed": seed},
             "exit_code": code, "peak_memory_mb": 800.0 + seed,
             "seconds": {"reconstruct": 30.0 + seed},
-            "methods": {m: {"checks": {"center banana": ok}, "steps": bench.STEPS[m]}
+            "methods": {m: {"checks": {"center banana": ok}, "steps": STEPS[m]}
                         for m, ok in passed.items()} if code == 0 else {}}
 
 
@@ -44,7 +45,7 @@ def test_results_json_has_the_documented_shape(tmp_path):
             fake_eval("easy", 2, {}, code=1)]
     for r in runs:
         (tmp_path / "evals" / f"easy-s{r['job']['seed']:02d}.json").write_text(json.dumps(r))
-    results = bench.collect(tmp_path, DEFS)
+    results = tables.collect_table1(tmp_path, DEFS)
     easy = results["tasks"]["easy"]
     assert easy["solve+reflect"] == {"n": 3, "successes": 2, "success_rate": 0.6667,
                                      "steps_mean": 1.0, "steps_std": 0.0, "failed_runs": [2],
@@ -52,7 +53,7 @@ def test_results_json_has_the_documented_shape(tmp_path):
     assert easy["baseline"]["successes"] == 0 and easy["baseline"]["steps_mean"] == 0
     assert easy["solve"]["failed_checks"] == {"center banana": 1}
     assert results["peak_memory_mb"] == {"mean": 801.0, "max": 802.0}
-    paths = bench.write_results(tmp_path, results)
+    paths = tables.write_results(tmp_path, results)
     assert json.loads((tmp_path / "results.json").read_text()) == results
     table = (tmp_path / "results.md").read_text()
     assert "| easy | solve+reflect | 2/3 | 67% | 1.00 +- 0.00 |" in table
@@ -64,8 +65,8 @@ def test_results_json_has_the_documented_shape(tmp_path):
 def banana_run(tmp_path_factory):
     """One easy-task job run by the bench, tiny world model, no LMM."""
     out = tmp_path_factory.mktemp("bench")
-    job = bench.Job("task", "easy", "banana", 3)
-    bench.run_jobs([job], out, 1, TINY_WORLD + ORACLE)
+    job = plan.Job("task", "easy", "banana", 3)
+    runner.run_jobs([job], out, 1, TINY_WORLD + ORACLE)
     return out, job
 
 
@@ -76,12 +77,16 @@ def test_a_sweep_judges_each_method_by_the_truth_and_resumes(banana_run, monkeyp
     methods = record["methods"]
     assert set(methods) == {"baseline", "solve", "solve+reflect"}
     assert all(methods["solve+reflect"]["checks"].values())  # centred, whole
+    from photoagent.artifacts import ExecuteArtifact
+
+    moves = load_artifact(out / "runs" / job.key, ExecuteArtifact).moves
+    assert moves >= 1 and methods["solve+reflect"]["steps"] == moves  # counted, not assumed
     assert record["peak_memory_mb"] > 100 and record["seconds"]["reconstruct"] > 0
     assert record["perception"] == "oracle"  # the sim backend's truth labels, said so
-    assert bench.collect(out, bench.load_definitions())["perception"] == ["oracle"]
+    assert tables.collect_table1(out, plan.load_definitions())["perception"] == ["oracle"]
     called = []
-    monkeypatch.setattr(bench, "_run_job", lambda *a: called.append(a))
-    bench.run_jobs([job], out, 1, TINY_WORLD + ORACLE)
+    monkeypatch.setattr(runner, "run_job", lambda *a: called.append(a))
+    runner.run_jobs([job], out, 1, TINY_WORLD + ORACLE)
     assert called == []  # finished: skipped
 
 
@@ -105,7 +110,7 @@ def test_direct_6dof_moves_the_arm_where_the_model_says(banana_run, tmp_path):
     replies = [lambda body, a=a: completion(json.dumps(a)) for a in (above, inside, done)]
     with ChatServer(replies) as server:
         result_file = tmp_path / "direct.json"
-        bench.run_direct(run, result_file, True, [f"lmm.base_url={server.base_url}"])
+        lmm.run_direct(run, result_file, True, [f"lmm.base_url={server.base_url}"])
     result = json.loads(result_file.read_text())
     assert [m["executed"] for m in result["moves"]] == [True, False]
     assert result["steps"] == 1 and "refused" in result["moves"][1]["note"]
@@ -131,6 +136,6 @@ def test_the_adherence_judge_sees_both_photos_and_knows_which_is_final(banana_ru
         return completion(json.dumps({"better": letter, "explanation": "centred"}))
 
     with ChatServer([pick_final]) as server:
-        bench.judge_pair(run, tmp_path / "judged.json", [f"lmm.base_url={server.base_url}"])
+        lmm.judge_pair(run, tmp_path / "judged.json", [f"lmm.base_url={server.base_url}"])
     verdict = json.loads((tmp_path / "judged.json").read_text())
     assert verdict["final_wins"] == 1.0 and verdict["better"] == verdict["final_is"]

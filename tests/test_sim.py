@@ -150,6 +150,7 @@ def test_ik_refuses_a_pose_inside_the_table(teddy_robot):
 
 @pytest.mark.parametrize("azimuth, elevation", [(0, 20), (60, 10), (-100, 35), (100, 0)])
 def test_eval_reports_the_cameras_angles_around_the_subject(azimuth, elevation):
+    """A figure's angles are measured from its head: "eye level" is the eyes' height."""
     from photoagent.sim.evaluate import evaluate_pose
 
     scene = load_scene("girl_portrait")
@@ -157,8 +158,8 @@ def test_eval_reports_the_cameras_angles_around_the_subject(azimuth, elevation):
         person = world.objects[0]
         facing = math.radians(person.facing_yaw_deg)
         T = g.spherical_to_look_at(
-            person.center, g.Spherical(2.5, math.radians(azimuth), math.radians(elevation)),
-            facing)
+            world.head_center(person),
+            g.Spherical(2.5, math.radians(azimuth), math.radians(elevation)), facing)
     result = evaluate_pose(scene, T, K, reference_T=T, anchor="person")
     o = result["objects"]["person"]
     assert o["azimuth_deg"] == pytest.approx((azimuth + 180) % 360 - 180, abs=1e-6)
@@ -216,9 +217,12 @@ def test_eval_centre_and_span_are_the_silhouettes_not_the_box():
 
 
 def test_the_judge_imports_nothing_from_the_agent():
-    """The judge's definitions are its own: importing it loads no module of the agent's
-    reasoning or perception."""
-    code = ("import sys, photoagent.sim.evaluate; print(sorted(m for m in sys.modules if "
+    """The judge's definitions are its own: importing it (the truth's evaluation, the
+    benchmark's judge, oracle search, missions and tables) loads no module of the
+    agent's reasoning or perception."""
+    code = ("import sys, photoagent.sim.evaluate, photoagent.bench.judge, "
+            "photoagent.bench.oracle, photoagent.bench.missions, photoagent.bench.tables; "
+            "print(sorted(m for m in sys.modules if "
             "m.startswith(('photoagent.reasoning', 'photoagent.perception'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=Path(__file__).resolve().parents[1])

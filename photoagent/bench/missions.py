@@ -244,16 +244,22 @@ def _redraw(base: SceneSpec, rng: np.random.Generator, category: dict[str, Any],
     height = _height(subject)
     if category.get("edge") and not on_table:  # a wall just behind the subject
         away = s_xy - robot_xy
-        angle = math.atan2(away[1], away[0]) + float(rng.uniform(-1.0, 1.0))
-        gap = r_subject + float(rng.uniform(0.08, 0.25))
-        xy = s_xy + gap * np.array([math.cos(angle), math.sin(angle)])
-        wall = ObjectSpec(label="wall", shape="block", jitter=False,
-                          params={"size": [0.06, max(1.2, 3 * r_subject),
-                                           max(1.0, 1.3 * height)]},
-                          position=np.round(xy, 3).tolist(), yaw_deg=round(math.degrees(angle), 1),
-                          color=_grey(rng))
-        added.append(wall)
-        placed.append((xy, 0.0))  # its length is along the subject's side: keep the ring
+        for _ in range(20):  # turned about the subject until it stands clear of the rest
+            angle = math.atan2(away[1], away[0]) + float(rng.uniform(-1.0, 1.0))
+            gap = r_subject + float(rng.uniform(0.08, 0.25))
+            xy = s_xy + gap * np.array([math.cos(angle), math.sin(angle)])
+            wall = ObjectSpec(label="wall", shape="block", jitter=False,
+                              params={"size": [0.06, max(1.2, 3 * r_subject),
+                                               max(1.0, 1.3 * height)]},
+                              position=np.round(xy, 3).tolist(),
+                              yaw_deg=round(math.degrees(angle), 1))
+            lo, hi = _box(wall)
+            apart = all(np.any(lo > f_hi + 0.01) or np.any(hi < f_lo - 0.01)
+                        for f_lo, f_hi in furniture)
+            if apart and np.linalg.norm(robot_xy - np.clip(robot_xy, lo, hi)) > _ROBOT_CLEARANCE:
+                added.append(wall.model_copy(update={"color": _grey(rng)}))
+                furniture.append((lo, hi))  # what is placed later keeps clear of it
+                break
     if category.get("occluder"):  # a board between the capture arc's middle and the subject
         el, az = math.radians(base.capture.elevation_deg), math.radians(base.capture.azimuth_deg)
         eye = np.array(base.capture.focus) + base.capture.radius * np.array(

@@ -56,7 +56,9 @@ def _run_on_ray(jobs: list[Job], out: Path, overrides: list[str], threads: int,
     if started_here:
         ray.init(address=address, include_dashboard=False, log_to_driver=False)
     try:
-        remote = ray.remote(num_cpus=threads)(run_job)
+        # a job asks for the threads it runs with, never more than the cluster has
+        cpus = min(threads, int(ray.cluster_resources().get("CPU", 1)))
+        remote = ray.remote(num_cpus=cpus)(run_job)
         pending = [remote.remote(j, out, overrides, threads) for j in jobs]
         while pending:
             ready, pending = ray.wait(pending)

@@ -188,11 +188,39 @@ def collect_photobench(out: Path, missions_defined: int) -> dict[str, Any]:
         "reflect_gain_points": gain,
         "infeasible": sorted(e["job"]["name"] for e in evals if "oracle" in e.get("methods", {})
                              and not _succeeded(e, "oracle")),
+        "failure_classes": {m: _failure_classes(missions, m) for m in ran},
         "composite": {m: _composite(evals, m) for m in ran if m != "oracle"},
         "timings": _timings(evals), "missions": missions,
         "lmm_baselines": ("run with the configured LMM" if any(m in ran for m in DIRECT_METHODS)
                           else "not run: Direct-6-DoF needs an LMM backend (config lmm)"),
     }
+
+
+def failure_class(reason: str | None) -> str | None:
+    """A mission's failure reason, grouped by what stopped it: the stage whose error
+    ended the run, or the kinds of the checks the photo failed."""
+    if not reason:
+        return None
+    if reason.startswith("failed: "):
+        kinds = sorted({name.split(" ")[0] for name in reason[len("failed: "):].split(", ")})
+        return "photo fails: " + ", ".join(kinds)
+    for words, group in (("found only", "detect: a named object not found"),
+                         ("no reachable", "solve: no reachable pose"),
+                         ("workspace box", "execute: refused, outside the workspace"),
+                         ("motion refused", "execute: refused, no collision-free path"),
+                         ("refused", "execute: refused")):
+        if words in reason:
+            return group
+    return "run failed: other"
+
+
+def _failure_classes(missions: dict[str, Any], method: str) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for m in missions.values():
+        group = failure_class(m["reason"].get(method))
+        if group and not m["success"].get(method):
+            counts[group] = counts.get(group, 0) + 1
+    return dict(sorted(counts.items(), key=lambda kv: -kv[1]))
 
 
 def _rate(evals: list[dict[str, Any]], method: str) -> dict[str, Any]:
@@ -259,6 +287,9 @@ def photobench_markdown(pb: dict[str, Any]) -> str:
         f"Direct-6-DoF baselines: {pb['lmm_baselines']}.",
         "Missions the oracle search could not meet (infeasible): "
         + (", ".join(pb["infeasible"]) or "none") + ".",
+        "", "## Why solve+reflect failed", "",
+        "| reason | missions |", "| --- | --- |",
+        *(f"| {k} | {v} |" for k, v in pb["failure_classes"].get("solve+reflect", {}).items()),
         "", "## VPhotoBench-style composite (secondary)", "",
         "| method | placement | adherence | quality | composite |",
         "| --- | --- | --- | --- | --- |"]
