@@ -215,3 +215,20 @@ def test_the_bench_cli_plans_the_suite_and_rejects_an_unknown_one(tmp_path):
     assert results["suites"]["photobench"]["missions_defined"] == 200
     result = CliRunner().invoke(app, ["bench", str(tmp_path), "--suite", "table2"])
     assert result.exit_code != 0 and "expected one of table1, photobench" in result.output
+
+
+def test_a_mission_the_agent_failed_is_finished_a_crashed_one_is_not(tmp_path):
+    def record(kind: str, code: int, judged: bool) -> dict:
+        return {"job": {"kind": kind}, "exit_code": code,
+                **({"methods": {"baseline": {}}} if judged else {})}
+
+    cases = {"refused": (record("mission", 1, True), True),
+             "stopped before capture": (record("mission", 1, False), False),
+             "killed": (record("mission", -9, True), False),
+             "table1 run failed": (record("task", 1, False), False),
+             "done": (record("task", 0, True), True)}
+    for name, (content, expected) in cases.items():
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps(content))
+        assert runner.finished(path) is expected, name
+    assert not runner.finished(tmp_path / "missing.json")

@@ -4,8 +4,8 @@
 Executors: `local` runs `-j N` jobs at once on this machine; `ray` sends each job to a
 Ray cluster (`ray.init(address=...)`; no address starts one on this machine), whose
 workers must see the same OUT folder and repository (a shared file system). Either way
-a rerun skips the jobs whose evaluation says their run succeeded and tries the others
-again, so an interrupted sweep loses only the jobs in flight.
+a rerun skips the jobs an evaluation closes (`finished`) and tries the others again, so
+an interrupted sweep loses only the jobs in flight.
 """
 
 from __future__ import annotations
@@ -70,8 +70,13 @@ def _run_on_ray(jobs: list[Job], out: Path, overrides: list[str], threads: int,
 
 
 def finished(path: Path) -> bool:
+    """Whether an evaluation closes its job: its run succeeded, or (a mission) the run
+    stopped with an error of the pipeline's and what it made was judged; an agent that
+    refuses a motion fails the mission, and running it again would only repeat that."""
     try:
-        return json.loads(path.read_text())["exit_code"] == 0
+        record = json.loads(path.read_text())
+        return record["exit_code"] == 0 or (record["job"]["kind"] == "mission"
+                                            and record["exit_code"] > 0 and "methods" in record)
     except (FileNotFoundError, KeyError, json.JSONDecodeError):
         return False
 
