@@ -3,14 +3,15 @@ judged by the ground truth with the mission's own checks.
 
 It knows the true scene (that is what makes it an oracle) and nothing of the agent. The
 candidates are positions on spheres around the aim point (the placed object, or the
-middle of the named ones) at 24 azimuths, 11 elevations from -15 to 89 deg and 11
-distances (the named objects' boxes filling 7 times the frame down to 14% of it), each turned so the
-aim point lands where the checks want it. Positions outside the room, under the floor,
-inside an object or the table top are skipped; the checks the camera's position decides
-(angles, sides) and those the projected centres decide are tried before anything is
-rendered, and the survivors are rendered in turn until one passes every check, its
-placement corrected twice from what the render measured. A mission it cannot meet is
-infeasible: the definitions must change, not the agent.
+middle of the named ones) at 24 azimuths, 11 elevations from -15 to 89 deg and 12
+distances (the named objects' boxes filling 12 times the frame down to 14% of it), each
+turned so the aim point lands where the checks want it. Positions outside the room,
+under the floor, inside an object or the table top are skipped; the checks the camera's
+position decides (angles, sides) and those the projected centres decide are applied
+before anything is rendered. The survivors, in a fixed shuffled order (a close-up's
+nearest first), are rendered until one passes every check (each placement corrected
+twice from what the render measured), at most MAX_RENDERED of them. A mission it cannot
+meet is infeasible: the definitions must change, not the agent.
 
 The arm's reach is not modelled: the oracle bounds what a camera could do in this room,
 and a mission the oracle meets but the arm cannot reach is a failure of the agent's.
@@ -30,9 +31,9 @@ from photoagent.sim.world import SimObject, SimWorld
 
 AZIMUTHS_DEG = tuple(range(0, 360, 15))
 ELEVATIONS_DEG = (-15, -5, 3, 12, 22, 32, 45, 58, 70, 82, 89)
-# the share of the frame the named objects' boxes take, tried in this order (above 1: a
-# part of them, for close-ups)
-FILLS = (0.6, 0.42, 0.85, 0.3, 1.3, 0.2, 2.0, 0.14, 3.0, 4.5, 7.0)
+# the share of the frame the named objects' boxes take (above 1: a part of them, for
+# close-ups)
+FILLS = (0.14, 0.2, 0.3, 0.42, 0.6, 0.85, 1.3, 2.0, 3.0, 4.5, 7.0, 12.0)
 MAX_RENDERED = 80  # candidates rendered before the search gives up
 _POSITIONAL = {"top-down", "high-angle", "eye-level", "low-angle", "front", "side", "behind"}
 
@@ -128,18 +129,21 @@ def _aimed(eye: np.ndarray, aim: np.ndarray, target: tuple[float, float], K: Int
 
 def _candidates(world: SimWorld, aim: np.ndarray, target: tuple[float, float], size: float,
                 K: Intrinsics, close: bool) -> list[np.ndarray]:
-    """Aimed poses in free space, for a close-up the nearest first."""
+    """Aimed poses in free space in a fixed shuffled order, so that the rendering budget
+    spreads over every distance, elevation and azimuth; for a close-up, nearest first."""
     half_fov = math.atan(min(K.width / (2 * K.fx), K.height / (2 * K.fy)))
+    grid = [(fill, el, az) for fill in FILLS for el in ELEVATIONS_DEG for az in AZIMUTHS_DEG]
+    order = np.random.default_rng(0).permutation(len(grid))
+    if close:
+        order = sorted(order, key=lambda i: -grid[i][0])  # stable: shuffled within a fill
     out = []
-    for fill in sorted(FILLS, reverse=True) if close else FILLS:
+    for fill, el, az in (grid[i] for i in order):
         distance = size / (2 * fill * math.tan(half_fov))
-        for el in ELEVATIONS_DEG:
-            for az in AZIMUTHS_DEG:
-                e, a = math.radians(el), math.radians(az)
-                eye = aim + distance * np.array([math.cos(e) * math.cos(a),
-                                                 math.cos(e) * math.sin(a), math.sin(e)])
-                if _free(world, eye):
-                    out.append(_aimed(eye, aim, target, K))
+        e, a = math.radians(el), math.radians(az)
+        eye = aim + distance * np.array([math.cos(e) * math.cos(a),
+                                         math.cos(e) * math.sin(a), math.sin(e)])
+        if _free(world, eye):
+            out.append(_aimed(eye, aim, target, K))
     return out
 
 
