@@ -42,43 +42,6 @@ def contact_sheet(
     return np.vstack(rows)
 
 
-_BAR_COLORS = [(150, 150, 150), (70, 130, 200), (230, 120, 40), (60, 160, 90)]
-
-
-def bar_chart(title: str, groups: list[tuple[str, list[tuple[str, float]]]], top: float,
-              height: int = 360) -> np.ndarray:
-    """A grouped bar chart as an RGB image: one group per label, one bar per series
-    (the same series names in every group), values from 0 to `top`."""
-    import cv2
-
-    series = [name for name, _ in groups[0][1]]
-    bar, gap, left, bottom = 26, 30, 60, 70
-    font = cv2.FONT_HERSHEY_SIMPLEX
-    legend = [cv2.getTextSize(name, font, 0.45, 1)[0][0] + 40 for name in series]
-    width = max(left + len(groups) * (len(series) * bar + gap) + 20, left + sum(legend) + 20)
-    img = np.full((height, width, 3), 255, np.uint8)
-    cv2.putText(img, title, (left, 24), font, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
-    plot_h = height - bottom - 50
-    y0 = height - bottom
-    for k in range(5):
-        y = y0 - round(plot_h * k / 4)
-        cv2.line(img, (left, y), (img.shape[1] - 10, y), (225, 225, 225), 1)
-        cv2.putText(img, f"{top * k / 4:.2g}", (8, y + 4), font, 0.4, (90, 90, 90), 1,
-                    cv2.LINE_AA)
-    for g, (label, bars) in enumerate(groups):
-        x = left + g * (len(series) * bar + gap) + gap // 2
-        for i, (_, value) in enumerate(bars):
-            h = round(plot_h * min(value / top, 1.0)) if top > 0 else 0
-            color = _BAR_COLORS[i % len(_BAR_COLORS)]
-            cv2.rectangle(img, (x + i * bar, y0 - h), (x + (i + 1) * bar - 3, y0), color, -1)
-        cv2.putText(img, label[:14], (x, y0 + 18), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
-    for i, name in enumerate(series):
-        x = left + sum(legend[:i])
-        cv2.rectangle(img, (x, height - 30), (x + 14, height - 16), _BAR_COLORS[i % 4], -1)
-        cv2.putText(img, name, (x + 20, height - 18), font, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
-    return img
-
-
 def write_report(run_dir: Path) -> Path:
     """Write run_dir/report.html from the artifacts present (atomically); its path."""
     from photoagent.rundir import atomic_write_text

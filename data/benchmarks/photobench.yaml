@@ -77,6 +77,9 @@ meanings:
           "Photograph the {A} from its own height, eye level."]
   region:
     checks: [[region, A, R], [full, A]]
+    # a figure is placed by its head: with the head low in the frame the feet fall off its
+    # bottom edge, so a whole figure cannot go there (the oracle found no such photo)
+    not_for_figures: [lower-left quadrant, lower-right quadrant, bottom third]
     say: ["Put the {A} in the {R}.", "Frame it so the {A} sits in the {R}.",
           "Place the {A} in the {R} of the picture.", "I want the {A} in the {R}."]
   front:

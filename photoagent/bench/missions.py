@@ -145,7 +145,10 @@ def _instruct(defs: dict[str, Any], category: dict[str, Any], scene: SceneSpec,
     order = rng.permutation(len(others))
     names = dict(zip(_NAMES, [subject, *(others[i] for i in order)], strict=False))
     names = {k: names[k] for k in _NAMES[:int(meaning.get("objects", 1))]}
-    region = str(rng.choice(list(defs["regions"])))
+    figure = any(o.label == subject and o.shape == "humanoid" for o in scene.objects)
+    regions = [r for r in defs["regions"]
+               if not (figure and r in meaning.get("not_for_figures", []))]
+    region = str(rng.choice(regions))
     said = {**names, "R": str(rng.choice(defs["regions"][region]))}
     phrasing = str(rng.choice(meaning["say"]))
     instruction = phrasing.format(**said)

@@ -3,7 +3,8 @@ in the frame, how much of it is seen, and the camera's position relative to it.
 
 The judge measures the photo, not a box: an object's centre and span are those of the
 bounding box of its rendered silhouette (its pixels with nothing in front of it), and for
-a figure (a person or a doll) the centre is its head's, which is what a portrait frames;
+a figure (a person or a doll) the centre is its head's, which is what a portrait frames,
+and so are the point its angles are measured from (eye level is the eyes' height);
 occlusion and objects cut by the frame are counted in pixels. It keeps its own
 definitions and imports nothing from the agent (photoagent/reasoning,
 photoagent/perception; tests/test_sim.py checks this), so a wrong definition of the
