@@ -132,7 +132,7 @@ def evaluate_run(run: Path, job: Job, out: Path) -> dict[str, Any]:
 
 
 def failure_reason(checks: dict[str, bool]) -> str | None:
-    """The first check that failed, in words; None when all passed."""
+    """The checks that failed, in words; None when all passed."""
     failed = [name for name, ok in checks.items() if not ok]
     if not checks:
         return "not judged"
