@@ -30,7 +30,7 @@ from photoagent.sim.scene import ObjectSpec, SceneSpec, load_scene
 
 SUITE = Path(__file__).resolve().parents[2] / "data" / "benchmarks" / "photobench.yaml"
 _NAMES = ("A", "B", "C")
-_UNNAMED = {"debris", "contents", "board", "wall"}  # never what an instruction is about
+_UNNAMED = {"debris", "contents"}  # never what an instruction is about
 _TABLE_MARGIN = 0.03  # m between a footprint and the table's edge
 _ROBOT_CLEARANCE = 0.6  # m kept free around the arm's base on the floor
 

@@ -161,12 +161,9 @@ def collect_photobench(out: Path, missions_defined: int) -> dict[str, Any]:
         (out / "missions" / f"{e['job']['name']}.json").read_text()) for e in evals}
     ran = [m for m in PHOTOBENCH_METHODS if any(m in e.get("methods", {}) for e in evals)]
     methods = {m: _rate(evals, m) for m in ran}
-    categories: dict[str, Any] = {}
-    for e in evals:
-        categories.setdefault(e["job"]["category"], [])
-    for category in categories:
-        group = [e for e in evals if e["job"]["category"] == category]
-        categories[category] = {m: _rate(group, m) for m in ran}
+    categories = {c: {m: _rate([e for e in evals if e["job"]["category"] == c], m)
+                      for m in ran}
+                  for c in dict.fromkeys(e["job"]["category"] for e in evals)}
     gain = {c: round(100 * (r["solve+reflect"]["success_rate"] - r["solve"]["success_rate"]), 1)
             for c, r in {"overall": methods, **categories}.items()
             if "solve" in r and "solve+reflect" in r}
