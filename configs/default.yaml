@@ -120,7 +120,26 @@ capture:
 reconstruct:
   import_ply: null           # a 3DGS PLY (INRIA, gsplat, nerfstudio, AnySplat) to use instead of training
   max_side: 320              # training and held-out resolution: the longer image side
-  iterations: 400
+  # auto: auto_iterations.passes over every training view, times sqrt(a view's pixels /
+  # reference_pixels), clamped to [min, max]; or an integer
+  iterations: auto
+  auto_iterations: {passes: 8, reference_pixels: 76800, min: 400, max: 3000}
+  # Per-view exposure and white balance: each training view but the one nearest the
+  # held-out view learns an affine colour transform (3x3 + offset, from identity) applied
+  # to its render before the loss; renders of the world model use none.
+  appearance:
+    enabled: true
+    lr: 0.02
+    regularisation: 0.1      # weight of the mean square departure from identity
+  # Sky and far background of captures without depth, which SfM leaves empty: Gaussians on a sphere
+  # radius_factor times as far as the farthest camera or scene point, `pixels` training
+  # pixels apart, coloured from the views along their rays.
+  sky:
+    enabled: true
+    radius_factor: 10.0
+    pixels: 8.0
+    scale_fraction: 0.6      # a Gaussian's scale, as a share of the spacing
+    opacity: 0.9
   seed: 0
   sh_degree: 1
   # Kept out of training: `reference` (the capture's reference view, in the middle of the
@@ -140,7 +159,9 @@ reconstruct:
   lambda_depth: 0.1
   # 3DGS's rates, twice as fast for scales, opacity and colour: 400 iterations, not 30k
   lr: {means: 1.6e-4, means_final: 1.6e-6, quats: 1.0e-3, scales: 1.0e-2, opacity: 0.1, sh: 5.0e-3}
-  densify: {from: 100, until: 300, every: 100, grad_threshold: 0.0002, percent_dense: 0.01,
+  # from, until: iterations, or shares of the iterations (so a longer run, of many sparse
+  # SfM points, keeps densifying through its middle half)
+  densify: {from: 0.25, until: 0.75, every: 100, grad_threshold: 0.0002, percent_dense: 0.01,
             prune_opacity: 0.005, prune_scale: 0.2}
 detect:
   # sim: the simulator's instance masks and labels (an oracle: detections.json records
@@ -210,6 +231,20 @@ solve:
     max_shift_fraction: 0.05   # one update moves the anchor by at most 5% of the image width
     tolerance_px: 0.5
     max_updates: 20
+  # Where the world model can be trusted (photoagent/world/coverage.py): a view's coverage
+  # is the share of its frame whose rendered surface at least min_views capture views saw
+  # (inside their frustum, at the depth they hold there). solve takes the nearest of x*
+  # and its alternatives above with coverage >= min_share; reflect chooses no candidate
+  # below it. When none reaches it, solve.json says so and lists next-best views to
+  # capture (`photoagent capture RUN --more` takes them).
+  coverage:
+    enabled: true
+    min_share: 0.9
+    width: 96                # pixels across a scored view (the camera's aspect)
+    min_views: 2
+    depth_tolerance: 0.05    # a view saw a point within this share of the depth it holds
+    min_alpha: 0.5           # rendered opacity from which a pixel has a surface
+    next_best_views: 4       # at most this many views proposed
 
 reflect:
   critic: offline      # offline (photoagent/reasoning/critic.py), lmm (config lmm), replay

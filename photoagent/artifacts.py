@@ -66,6 +66,8 @@ class CaptureFrame(_Record):
     rgb: RelativePath
     depth: RelativePath | None = None  # uint16 PNG in millimetres, when the source has depth
     T_world_cam: Pose | None = None  # None when the source has no poses (reconstruct estimates)
+    # This frame's camera where a photo set mixes cameras; None: the capture's `intrinsics`
+    intrinsics: IntrinsicsRecord | None = None
 
 
 class ArmView(_Record):
@@ -86,9 +88,11 @@ class CaptureArtifact(Artifact):
     FILE = "capture/capture.json"
     VERSION = 3  # 2: the scene file is an input; `calibrated`, `reference_view`, `views`
     #             3: sim frames as the sensor reports them, poses as the robot believes
-    #                them (truth/ holds the true ones), `views[].base_scan`
+    #                them (truth/ holds the true ones), `views[].base_scan`; optional
+    #                `frames[].intrinsics` and `frames[].camera` (photo sets from several
+    #                cameras) came later, leaving every version 3 file as it was
 
-    intrinsics: IntrinsicsRecord
+    intrinsics: IntrinsicsRecord  # the reference view's camera (every frame's, unless its own)
     frames: list[CaptureFrame] = Field(min_length=1)
     source: str
     scene: str | None = None
@@ -131,9 +135,11 @@ class ReconstructArtifact(Artifact):
     resolution: Annotated[list[Annotated[int, Field(gt=0)]], Field(min_length=2, max_length=2)]
     background: Annotated[list[Unit], Field(min_length=3, max_length=3)]  # RGB
     metric: bool = True  # False: an SfM frame without metric scale
-    # SfM only: poses (by frame index) and intrinsics it estimated
+    # SfM only: poses (by frame index) and intrinsics it estimated: the reference view's
+    # camera, and every registered frame's (by frame index)
     estimated_poses: dict[str, Pose] | None = None
     estimated_intrinsics: IntrinsicsRecord | None = None
+    estimated_cameras: dict[str, IntrinsicsRecord] | None = None
 
     def key_figure(self) -> str:
         seen = (f", {self.heldout.psnr_covisible:.1f} dB where the capture saw"

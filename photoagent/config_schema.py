@@ -213,9 +213,13 @@ class LearningRates(_Section):
     sh: NonNegative
 
 
+# An iteration of the schedule, or a fraction of the iterations.
+ScheduleAt = NonNegativeInt | OpenFraction
+
+
 class Densify(_Section):
-    start: NonNegativeInt = Field(alias="from")
-    until: NonNegativeInt
+    start: ScheduleAt = Field(alias="from")
+    until: ScheduleAt
     every: PositiveInt
     grad_threshold: Positive
     percent_dense: Positive
@@ -223,10 +227,34 @@ class Densify(_Section):
     prune_scale: Positive
 
 
+class AutoIterations(_Section):
+    passes: Positive
+    reference_pixels: PositiveInt
+    min: NonNegativeInt
+    max: NonNegativeInt
+
+
+class AppearanceSection(_Section):
+    enabled: bool
+    lr: NonNegative
+    regularisation: NonNegative
+
+
+class SkySection(_Section):
+    enabled: bool
+    radius_factor: Annotated[float, Field(gt=1)]
+    pixels: Positive
+    scale_fraction: Positive
+    opacity: OpenFraction
+
+
 class ReconstructSection(_Section):
     import_ply: NonEmptyText | None
     max_side: Annotated[int, Field(ge=16)]
-    iterations: NonNegativeInt
+    iterations: NonNegativeInt | Literal["auto"]
+    auto_iterations: AutoIterations
+    appearance: AppearanceSection
+    sky: SkySection
     seed: NonNegativeInt
     sh_degree: Annotated[int, Field(ge=0, le=3)]
     heldout_view: HeldoutView
@@ -305,12 +333,23 @@ class ServoSection(_Section):
     max_updates: PositiveInt
 
 
+class CoverageSection(_Section):
+    enabled: bool
+    min_share: Fraction
+    width: Annotated[int, Field(ge=8)]
+    min_views: PositiveInt
+    depth_tolerance: OpenFraction
+    min_alpha: OpenFraction
+    next_best_views: NonNegativeInt
+
+
 class SolveSection(_Section):
     arm: NonEmptyText
     alternatives_rho_fraction: list[OpenFraction]
     alternatives_phi_deg: list[PositiveDegrees]
     alternatives_theta_deg: list[PositiveDegrees]
     servo: ServoSection
+    coverage: CoverageSection
 
 
 class ReflectSection(_Section):

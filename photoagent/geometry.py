@@ -257,6 +257,10 @@ class Intrinsics:
     def K(self) -> np.ndarray:
         return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
 
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.width, self.height
+
     @classmethod
     def from_fov(cls, width: int, height: int, vertical_fov_deg: float) -> Intrinsics:
         f = 0.5 * height / math.tan(math.radians(vertical_fov_deg) / 2)
@@ -275,6 +279,12 @@ class Intrinsics:
         """The same camera for an image resized to `width` x `height`."""
         sx, sy = width / self.width, height / self.height
         return Intrinsics(width, height, self.fx * sx, self.fy * sy, self.cx * sx, self.cy * sy)
+
+    def within(self, max_side: int) -> Intrinsics:
+        """The same camera for the image shrunk so its longer side is at most `max_side`
+        (never enlarged)."""
+        scale = min(1.0, max_side / max(self.width, self.height))
+        return self.scaled(round(self.width * scale), round(self.height * scale))
 
     def to_normalized(self, uv_px: np.ndarray) -> np.ndarray:
         """Pixel coordinates [..., 2] to the JSON convention: (0,0) top-left, (1,1) bottom-right."""

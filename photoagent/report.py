@@ -63,7 +63,8 @@ def render_report(run_dir: Path) -> str:
              f"<p class=meta>{_e(str(run_dir))} &middot; "
              f"{_e(spec.get('scene') or spec.get('source') or 'no scene')}</p>",
              _photos(run_dir, execute, reflect), _detections(run_dir, a["detect"]),
-             _intent(intent), _reflection(run_dir, reflect), _execution(run_dir, execute),
+             _intent(intent), _reflection(run_dir, reflect),
+             _coverage(run_dir, a["solve"], reflect), _execution(run_dir, execute),
              _timings(a)]
     return _PAGE.format(title=_e(instruction or "PhotoAgent run"), body="\n".join(parts))
 
@@ -169,9 +170,42 @@ def _reflection(run_dir: Path, reflect: dict | None) -> str:
             + "</section>")
 
 
+def _coverage(run_dir: Path, solve: dict | None, reflect: dict | None) -> str:
+    """Where the world model can be trusted: the coverage of T* (reflect's, else solve's)
+    and of T0, whether the instruction was met inside covered space or plainly that it
+    could not be, and the next-best views solve proposes to capture."""
+    solved = (solve or {}).get("coverage") or {}
+    if not solved.get("enabled"):
+        return ""
+    reflected = ((reflect or {}).get("coverage") or {})
+    final = reflected if reflected.get("enabled") else solved
+    share, least = final["T_star"]["share"], solved["min_share"]
+    met = share >= least
+    verdict = (f"met inside covered space: {share:.0%} of T*'s frame was seen by at least "
+               f"{solved['min_views']} capture views (needed {least:.0%})" if met else
+               f"the instruction could not be met inside covered space: {share:.0%} of T*'s "
+               f"frame was seen by at least {solved['min_views']} capture views, below "
+               f"{least:.0%}; what the world model shows there was not seen enough to trust")
+    figures = _figure(run_dir, final.get("figure"), f"T*: coverage {share:.0%} (amber: "
+                      "one view saw it, red: none)")
+    if solved.get("figure_T0"):
+        figures += _figure(run_dir, solved["figure_T0"],
+                           f"T0, as solved: coverage {solved['T0']['share']:.0%}")
+    rows = "".join(f"<tr><td>{i + 1}</td><td>{_e(_fmt(v['camera_world']))}</td>"
+                   f"<td>{_e(v['why'])}</td><td>{v['coverage_after']:.0%}</td></tr>"
+                   for i, v in enumerate(solved.get("next_best_views", [])))
+    views = ("<p>Capture these next (<code>photoagent capture RUN --more</code>), then rerun:"
+             "</p><table><tr><th>#</th><th>camera (world, m)</th><th>view</th>"
+             f"<th>T*'s coverage after</th></tr>{rows}</table>" if rows and not met else "")
+    return (f"<section><h2>Coverage</h2><p><strong>{_e(verdict)}</strong></p>"
+            f"<div class=pair>{figures}</div>{views}</section>")
+
+
 def _execution(run_dir: Path, execute: dict | None) -> str:
     if execute is None:
         return ""
+    if execute.get("guidance"):
+        return _handheld(run_dir, execute)
     if execute["dry_run"]:
         outcome = "dry run: every waypoint validated, nothing moved (add --yes to move)"
     else:
@@ -190,6 +224,25 @@ def _execution(run_dir: Path, execute: dict | None) -> str:
     return (f"<section><h2>Execution ({_e(execute['driver'])} arm)</h2><p>{_e(outcome)}</p>"
             f"{planned}<table><tr><th>waypoint</th><th>camera (world, m)</th>"
             f"<th>clearance</th><th>validation</th></tr>{rows}</table></section>")
+
+
+def _handheld(run_dir: Path, execute: dict) -> str:
+    """No arm: where to stand in words and numbers, the preview at T* and the map."""
+    g = execute["guidance"]
+    unit = "m" if g["unit"] == "m" else "d"
+    rows = "".join(f"<tr><td>{name}</td><td>{g[key]:+.2f} {u}</td></tr>"
+                   for name, key, u in (("right", "right", unit), ("forward", "forward", unit),
+                                        ("up", "up", unit),
+                                        ("turn right", "turn_right_deg", "deg"),
+                                        ("tilt up", "tilt_up_deg", "deg")))
+    return ("<section><h2>Execution (handheld: no arm)</h2>"
+            f"<p><strong>{_e(g['text'])}</strong></p>"
+            "<table><tr><th>from the first photo's camera</th><th></th></tr>"
+            f"{rows}</table><div class=pair>"
+            + _figure(run_dir, execute.get("preview"), "the world model's view from there (T*)")
+            + _figure(run_dir, execute.get("map"), "top view: the capture's cameras, the "
+                      "first photo (blue), the subject (star) and where to stand (red)")
+            + "</div></section>")
 
 
 def _clearance(metres: float | None) -> str:

@@ -80,17 +80,21 @@ def sha256_file(path: Path) -> str:
     return _DIGESTS[key]
 
 
+STAGE_LOG = "log.txt"  # in a stage's folder: what it and its libraries logged (stagelog.py)
+
+
 def output_digests(folder: Path, artifact_name: str, judge_only: tuple[str, ...] = ()
                    ) -> dict[str, str]:
-    """sha256 of every file in a stage's output `folder` but its artifact and the
-    sub-folders `judge_only` (the simulator's truth, which no stage of the agent reads),
-    keyed by the path it will have once the folder is the stage's (`<stage>/...`)."""
+    """sha256 of every file in a stage's output `folder` but its artifact, its log (no
+    stage reads it, and its times differ every run) and the sub-folders `judge_only` (the
+    simulator's truth, which no stage of the agent reads), keyed by the path it will have
+    once the folder is the stage's (`<stage>/...`)."""
     stage = Path(artifact_name).parent
     kept = {}
     for p in sorted(folder.rglob("*")):
         rel = p.relative_to(folder)
-        if p.is_file() and rel != Path(Path(artifact_name).name) and rel.parts[0] not in (
-                judge_only):
+        if p.is_file() and rel not in (Path(Path(artifact_name).name), Path(STAGE_LOG)) \
+                and rel.parts[0] not in judge_only:
             kept[str(stage / rel)] = sha256_file(p)
     return kept
 

@@ -21,9 +21,10 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class CaptureViews:
-    intrinsics: Intrinsics  # the capture's camera (refined by SfM when it was a guess)
+    intrinsics: Intrinsics  # the reference view's camera (refined by SfM when it was a guess)
     poses: list[np.ndarray | None]  # T_world_cam [4, 4] per frame; None: not registered
     reference: int  # the reference view (the baseline photo, azimuth origin)
+    cameras: list[Intrinsics]  # each frame's camera (a photo set may mix cameras)
 
     @property
     def registered(self) -> list[int]:
@@ -40,30 +41,38 @@ class CaptureViews:
 
 
 def capture_views(capture: CaptureArtifact, world: ReconstructArtifact | None) -> CaptureViews:
-    """The views with the poses the world model was built with."""
-    K = Intrinsics.from_json(capture.intrinsics.model_dump())
-    poses = [None if f.T_world_cam is None else np.array(f.T_world_cam) for f in capture.frames]
+    """The views with the poses and cameras the world model was built with."""
+    frames = capture.frames
+    cameras = [Intrinsics.from_json((f.intrinsics or capture.intrinsics).model_dump())
+               for f in frames]
+    poses = [None if f.T_world_cam is None else np.array(f.T_world_cam) for f in frames]
     estimated = world.estimated_poses if world is not None else None
     if estimated:
         poses = [np.array(estimated[str(i)]) if str(i) in estimated else None
-                 for i in range(len(capture.frames))]
-        if world.estimated_intrinsics is not None:
-            K = Intrinsics.from_json(world.estimated_intrinsics.model_dump())
+                 for i in range(len(frames))]
+        refined = world.estimated_cameras or {}
+        cameras = [Intrinsics.from_json(refined[str(i)].model_dump()) if str(i) in refined
+                   else K for i, K in enumerate(cameras)]
+        if world.estimated_intrinsics is not None and not refined:
+            cameras = [Intrinsics.from_json(world.estimated_intrinsics.model_dump())] * len(frames)
     reference = capture.reference_view or 0
     if poses[reference] is None:
         reference = next(i for i, T in enumerate(poses) if T is not None)
-    return CaptureViews(K, poses, reference)
+    return CaptureViews(cameras[reference], poses, reference, cameras)
 
 
 def load_depth_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: CaptureViews,
                      inputs: StageInputs) -> tuple[dict[int, Any], Intrinsics, str]:
-    """The registered views with depth: the capture's, or the world model's rendered
-    depth (at its training resolution) when the capture has none."""
+    """The registered views with depth, and the reference view's camera: the capture's
+    depth, or the world model's rendered depth when the capture has none, each view at
+    the world model's resolution (its longer side; a view of another camera has its own
+    `View.K`)."""
     from photoagent.images import read_depth, read_rgb
     from photoagent.perception.detect import View
 
-    frames, size = capture.frames, capture.intrinsics.size
+    frames = capture.frames
     if all(f.depth is not None for f in frames) and not world.estimated_poses:
+        size = capture.intrinsics.size
         views = {i: View(read_rgb(inputs.file(frames[i].rgb), size),
                          read_depth(inputs.file(frames[i].depth), size), cv.poses[i])
                  for i in cv.registered}
@@ -73,15 +82,15 @@ def load_depth_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: C
     from photoagent.world.model import WorldModel
 
     model = WorldModel.load(inputs, world)
-    width, height = model.resolution
-    K = cv.intrinsics.scaled(width, height)
+    K = cv.intrinsics.scaled(*model.resolution)
     views = {}
     for i in cv.registered:
-        out = model.render(cv.poses[i], K)
+        own = cv.cameras[i].within(max(model.resolution))
+        out = model.render(cv.poses[i], own)
         depth = np.where(out.alpha > 0.7, out.depth, 0.0).astype(np.float32)
-        rgb = cv2.resize(read_rgb(inputs.file(frames[i].rgb), size), (width, height),
+        rgb = cv2.resize(read_rgb(inputs.file(frames[i].rgb), cv.cameras[i].size), own.size,
                          interpolation=cv2.INTER_AREA)
-        views[i] = View(rgb, depth, cv.poses[i])
+        views[i] = View(rgb, depth, cv.poses[i], None if own == K else own)
     return views, K, "world model"
 
 

@@ -24,7 +24,7 @@ OBJECT_NOUNS: dict[str, tuple[str, ...]] = {
     "doll": ("toy", "figure", "figurine", "puppet"),
     "block": ("cube",),
     "person": ("girl", "boy", "man", "woman", "child", "kid", "lady", "guy", "people",
-               "human", "model", "subject", "reader", "speaker", "presenter", "portrait",
+               "human", "model", "reader", "speaker", "presenter", "portrait",
                "men", "women", "children"),
     "shelf": ("bookshelf", "bookcase", "shelving", "rack"),
     "backdrop": ("background", "wall"),
@@ -36,7 +36,7 @@ OBJECT_NOUNS: dict[str, tuple[str, ...]] = {
     "pallet": (),
     "truck": ("lorry", "toy truck", "vehicle", "car"),
     "fox": ("fox figurine", "vixen"),
-    "bottle": (), "chair": ("seat",), "table": ("desk",), "plant": ("flower", "vase"),
+    "bottle": (), "chair": ("seat",), "table": ("desk",), "plant": ("flower",), "vase": (),
     "laptop": ("computer",), "phone": ("smartphone",), "ball": (), "lamp": (),
     "keyboard": (), "cat": ("kitten",), "clock": (), "shoe": ("sneaker",),
 }
@@ -100,6 +100,44 @@ def object_mentions(text: str) -> list[tuple[int, str, str]]:
 def is_plural(words: str) -> bool:
     """Whether the words of a mention ("teddies", "toys") name several objects."""
     return words.lower() in PLURAL_FORMS
+
+
+# Words that stand for the subject without naming it ("center the subject").
+GENERIC_NOUNS = frozenset({"subject", "object", "thing", "item", "one", "it"})
+# What may open a noun phrase: articles, demonstratives, possessives ("grandma's").
+_DETERMINER = re.compile(r"(?<![a-z'])(?:the|a|an|this|that|my|your|our|his|her|their|"
+                         r"[a-z]+'s)\s+")
+_WORD = re.compile(r"[a-z][a-z0-9-]*")
+
+
+def free_noun_phrase(text: str, function_words: frozenset[str]) -> tuple[int, str] | None:
+    """The first noun phrase of `text` (lower case) that names something in the user's own
+    words: an article, demonstrative or possessive ("grandma's"), then the words up to the
+    first of `function_words` (the grammar and photographic words: "of", "from", "shot",
+    "close-up") or punctuation. (character offset, words), e.g. "take a full shot of the
+    red tractor" -> "red tractor" and "photograph grandma's vase" -> "grandma's vase";
+    None when every phrase is empty or generic ("the subject")."""
+    for m in _DETERMINER.finditer(text):
+        opener = m.group(0).strip()
+        words, at = [], m.end()
+        for w in _WORD.finditer(text, m.end()):
+            if text[at:w.start()].strip() or w.group(0) in function_words:
+                break  # punctuation or a function word ends the phrase
+            words.append(w.group(0))
+            at = w.end()
+        if words and words[-1] not in GENERIC_NOUNS:
+            phrase = " ".join(words)
+            if opener.endswith("'s"):
+                return m.start(), f"{opener} {phrase}"
+            return m.end(), phrase
+    return None
+
+
+def label_id(label: str) -> str:
+    """The id stem of a label: its canonical noun in lower case, words joined by '_' and
+    anything but letters and digits dropped ("grandma's vase" -> "grandmas_vase")."""
+    words = re.findall(r"[a-z0-9]+", canonical(label).replace("'", ""))
+    return "_".join(words) or "object"
 
 
 def same_object(label: str, noun: str) -> bool:

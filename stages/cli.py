@@ -24,7 +24,15 @@ from photoagent.errors import (
     NotImplementedStage,
     StaleArtifact,
 )
-from photoagent.rundir import RUN_SPEC, RunSpec, load_artifact, load_run_spec, save_run_spec
+from photoagent.rundir import (
+    RUN_SPEC,
+    STAGE_LOG,
+    RunSpec,
+    load_artifact,
+    load_run_spec,
+    save_run_spec,
+)
+from photoagent.stagelog import warnings_logged
 from stages.guard import console, err_console, guarded, options
 from stages.registry import (
     PIPELINE,
@@ -150,9 +158,12 @@ def _run_one(name: str, run: Path, config_file: Path | None, overrides: list[str
     artifact = load_artifact(run, stage.artifact)
     verb = "done" if ran else "up to date"
     figure = artifact.key_figure()
+    log = run / Path(stage.artifact.FILE).parent / STAGE_LOG
+    warned = warnings_logged(log) if ran else 0
     console.print(
         f"[green]{name}[/] {verb}: {run / stage.artifact.FILE}"
-        + (f" ({figure})" if figure else ""),
+        + (f" ({figure})" if figure else "")
+        + (f" [yellow]{warned} warning{'s' if warned > 1 else ''}[/]: {log}" if warned else ""),
         highlight=False,
     )
 
@@ -175,6 +186,10 @@ def _stage_command(name: str) -> Callable[..., None]:
     ) -> None:
         def body() -> None:
             nonlocal instruction
+            if name == "capture" and "--more" in ctx.args:
+                _capture_more(run, config, [*(override or []), *_flag_overrides(
+                    name, [a for a in ctx.args if a != "--more"])])
+                return
             overrides = [*(override or []), *_flag_overrides(name, ctx.args)]
             own_flags = dict(get_stage(name).flags) if is_implemented(name) else {}
             require_words(instruction)
@@ -189,6 +204,21 @@ def _stage_command(name: str) -> Callable[..., None]:
         guarded(body)
 
     return command
+
+
+def _capture_more(run: Path, config_file: Path | None, overrides: list[str]) -> None:
+    """`photoagent capture RUN --more`: the next-best views solve proposed, taken and
+    added to the capture (stages/capture.py capture_more); the stages after it rerun."""
+    from stages.capture import capture_more
+
+    artifact = capture_more(run, stage_config(run, config_file, overrides))
+    added = artifact.model_extra["more"][-1]
+    console.print(f"[green]capture[/] --more: {len(added['taken'])} of {added['proposed']} "
+                  f"next-best views added ({artifact.key_figure()}); rerun the stages after "
+                  f"it: `photoagent run {run}`", highlight=False)
+    for skipped in added["skipped"]:
+        err_console.print(f"[yellow]skipped[/] view {skipped['view']}: {skipped['reason']}",
+                          highlight=False)
 
 
 def _flag_overrides(name: str, args: list[str]) -> list[str]:
@@ -347,6 +377,43 @@ def _print_results(run: Path) -> None:
     if photo.exists():
         console.print(f"[green]photo[/]: {photo}", highlight=False)
     console.print(f"[green]report[/]: {write_report(run)}", highlight=False)
+
+
+@app.command()
+def view(
+    run: RunArg,
+    port: Annotated[int, typer.Option(help="Port to serve on (the next free one if taken).")
+                    ] = 8080,
+    host: Annotated[str, typer.Option(help="Address to listen on; 0.0.0.0 lets other "
+                                           "machines connect.")] = "127.0.0.1",
+) -> None:
+    """Show the run in a browser (viser): the world model's Gaussians, the capture
+    cameras, T0, T* and the reflect candidates, as far as the run has got. Ctrl-C stops."""
+
+    def body() -> None:
+        import time
+
+        from photoagent.viewer import load_run_scene, show
+
+        scene = load_run_scene(run)
+        for note in scene.notes:
+            err_console.print(f"[yellow]shown as it is:[/] {note}", highlight=False)
+        server = show(scene, host, port)
+        try:
+            left_out = f"; left out: {', '.join(scene.left_out)}" if scene.left_out else ""
+            console.print(f"[green]shown[/]: {', '.join(scene.shown)}{left_out}",
+                          highlight=False)
+            browse = "localhost" if host in ("0.0.0.0", "::") else host
+            console.print(f"[green]view[/]: http://{browse}:{server.get_port()} "
+                          "(Ctrl-C stops)", highlight=False)
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            console.print("viewer stopped")
+        finally:
+            server.stop()
+
+    guarded(body)
 
 
 @app.command()

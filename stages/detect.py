@@ -40,6 +40,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
     from photoagent.images import write_rgb
     from photoagent.perception import detect as d
     from photoagent.perception.overlay import draw_overlay
+    from photoagent.reasoning.offline import normalised, subject_in_own_words
     from photoagent.vocabulary import object_mentions, part_of_found, same_object
 
     dc = conf["detect"]
@@ -53,7 +54,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
     discovery = d.discover_clusters(views, K, focus, radius,
                                     _in_world_units(dc["discovery"], world, distance))
     instruction = inputs.run_field("instruction") or ""
-    nouns = [noun for _, _, noun in object_mentions(instruction)]
+    nouns = [noun for _, _, noun in object_mentions(normalised(instruction))]
+    own = subject_in_own_words(instruction)
+    own_words = own[1] if own else None  # a subject outside the vocabulary, as written
     backend = _backend(dc, capture)
     if backend == "sim":
         observations = _sim_observations(capture, inputs, list(views), K)
@@ -72,7 +75,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
         from photoagent.perception.open_vocabulary import make_detector
 
         detector = make_detector(backend, dc[backend])
-        queries = list(dict.fromkeys(nouns + list(dc[backend]["queries"])))
+        queries = list(dict.fromkeys(nouns + ([own_words] if own_words else [])
+                                     + list(dc[backend]["queries"])))
         if not queries:
             raise InputError(f"detect: the {backend} backend needs something to look for: "
                              f"an instruction naming an object, or detect.{backend}.queries")
@@ -87,10 +91,14 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
             f"removed, {len(discovery.clusters)} clusters within {radius:.2f} m of the capture "
             "focus): is the subject in the captured views, and does the depth cover it?")
     d.mark_subject(objects, focus)
+    subject = next(o for o in objects if o.likely_subject)
     if backend == "geometric":
-        subject = next(o for o in objects if o.likely_subject)
-        subject.label = nouns[0] if nouns else "subject"
+        subject.label = nouns[0] if nouns else own_words or "subject"
         subject.source = "assumed"
+    elif own_words and not any(same_object(o.label, own_words) for o in objects):
+        # No detector could name it: the likely subject takes the user's words.
+        subject.detector_label, subject.label = subject.label, own_words
+        subject.source = "instruction"
     unseen: list[str] = []
     if backend != "geometric":
         labels = [o.label for o in objects]

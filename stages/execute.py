@@ -1,5 +1,7 @@
 """execute: send reflect's T* to the arm and take the photo. The driver is
-`execute.driver` (auto: the simulated arm for sim captures); the safety checks of
+`execute.driver` (auto: the simulated arm for sim captures, handheld for the others:
+no arm, execute.json's `guidance` says where a person should stand and aim, with
+preview.png, the world model's view there, and map.png, a top view); the safety checks of
 photoagent/robots/safety.py pass every waypoint before anything moves. A real arm moves
 only with `--yes` (`execute.confirmed`); without it the run is a dry run that connects,
 validates and stops. Before the photo, a driver with a depth camera registers its view
@@ -20,7 +22,9 @@ import numpy as np
 
 from photoagent.artifacts import (
     CaptureArtifact,
+    DetectionsArtifact,
     ExecuteArtifact,
+    IntentArtifact,
     ReconstructArtifact,
     ReflectArtifact,
 )
@@ -35,7 +39,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
     from photoagent.geometry import camera_center
     from photoagent.geometry import rotation_deg as turned
     from photoagent.images import write_rgb
-    from photoagent.robots import driver_name, open_robot
+    from photoagent.robots import HANDHELD, driver_name, open_robot
     from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
     from photoagent.robots.trajectory_figure import trajectory_figure
     from photoagent.sources import grab_photo
@@ -47,10 +51,13 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
     world = inputs.artifact(ReconstructArtifact)
     reflected = inputs.artifact(ReflectArtifact)
     sim_start = sim_arm_start(capture, inputs.run_dir)
-    name = driver_name(ec["driver"], sim_start is not None, "execute.driver")
+    name = driver_name(ec["driver"], sim_start is not None, "execute.driver", handheld=True)
     if name is None:
-        raise InputError("config execute.driver: this capture is not simulated; name the arm "
-                         "(ur, xarm or rosbridge), set up in config section arm")
+        raise InputError("config execute.driver is none: nothing takes the photo; name "
+                         "handheld (where to stand) or the arm (ur, xarm or rosbridge, set "
+                         "up in config section arm)")
+    if name == HANDHELD:
+        return _handheld(capture, world, reflected, inputs, output_dir)
     T_target = np.array(reflected.T_star)
     points_file = inputs.file(world.points)
     points = read_points(points_file)
@@ -122,6 +129,61 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
         pos_err_m=float(np.linalg.norm(camera_center(T_reached) - camera_center(T_target))),
         rot_err_deg=turned(T_reached[:3, :3], T_target[:3, :3]),
         photo=None if photo is None else f"{FOLDER}/photo.png", moves=moves, **record)
+
+
+def _handheld(capture: CaptureArtifact, world: ReconstructArtifact, reflected: ReflectArtifact,
+              inputs: StageInputs, output_dir: Path) -> ExecuteArtifact:
+    """No arm: where a person should stand for T*, relative to the first photo's camera
+    (photoagent/robots/handheld.py), with the world model's render at T* (preview.png) and
+    a top-down map (map.png). Nothing moves, so no safety check applies."""
+    from photoagent.images import write_rgb
+    from photoagent.robots import HANDHELD
+    from photoagent.robots.handheld import guidance, top_down_map
+    from photoagent.views import capture_views
+    from photoagent.world.gaussians import read_vertices
+    from photoagent.world.model import WorldModel
+
+    T_target = np.array(reflected.T_star)
+    views = capture_views(capture, world)
+    T_ref = views.poses[views.reference]
+    detections = inputs.artifact(DetectionsArtifact)
+    intent = inputs.artifact(IntentArtifact)
+    anchor = detections.object(intent.anchor, str(inputs.run_dir / IntentArtifact.FILE),
+                               "anchor")
+    subject = np.array(anchor.center_world)
+    subject_name = _the(anchor.label)
+    reference_name = ("the first photo" if views.reference == 0
+                      else f"photo {views.reference + 1} (the reference view)")
+    guide = guidance(T_ref, T_target, world.metric, subject, subject_name, reference_name)
+
+    model = WorldModel.load(inputs, world)
+    write_rgb(output_dir / "preview.png",
+              model.render(T_target, views.intrinsics.scaled(*model.resolution)).rgb)
+    vertices = read_vertices(inputs.file(world.points))
+    points = np.stack([vertices[a] for a in "xyz"], axis=1).astype(float)
+    colours = (np.stack([vertices[c] for c in ("red", "green", "blue")], axis=1) / 255.0
+               if "red" in (vertices.dtype.names or ()) else None)
+    top_down_map(output_dir / "map.png", points, colours,
+                 [views.poses[i] for i in views.registered], T_ref, T_target, subject,
+                 subject_name, 1.0 if world.metric else guide.subject_distance,
+                 "m" if world.metric else "d")
+    shutil.copyfile(inputs.file(capture.frames[views.reference].rgb),
+                    output_dir / "baseline.png")
+    return ExecuteArtifact(
+        driver=HANDHELD, dry_run=False, T_target=T_target.tolist(), guidance=guide.to_json(),
+        preview=f"{FOLDER}/preview.png", map=f"{FOLDER}/map.png",
+        baseline=f"{FOLDER}/baseline.png", reference_view=views.reference,
+        subject=anchor.id, note="handheld: nothing moved; stand and aim as guidance says "
+        "and take the photo")
+
+
+def _the(label: str) -> str:
+    """"the fox", but "grandma's vase" and "my car" as they are."""
+    first = label.split()[0].lower() if label.split() else ""
+    if first in ("the", "a", "an", "my", "your", "our", "his", "her", "their") \
+            or first.endswith("'s"):
+        return label
+    return f"the {label}"
 
 
 def _registration_model(capture: CaptureArtifact, world: ReconstructArtifact,

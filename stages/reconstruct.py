@@ -41,8 +41,15 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         fused_points,
         nearest_neighbour_distance,
         resized,
+        with_sky_shell,
     )
-    from photoagent.world.train import View, background_color, train
+    from photoagent.world.train import (
+        View,
+        background_color,
+        nearest_view,
+        planned_iterations,
+        train,
+    )
 
     rc = conf["reconstruct"]
     t0 = time.perf_counter()
@@ -50,26 +57,31 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     path = inputs.run_dir / CaptureArtifact.FILE
     if len(capture.frames) < 3:
         raise InputError(f"{path}: {len(capture.frames)} views, need at least 3")
-    K_full = Intrinsics.from_json(capture.intrinsics.model_dump())
+    cameras = [Intrinsics.from_json((f.intrinsics or capture.intrinsics).model_dump())
+               for f in capture.frames]
     init_report: dict[str, Any] = {}
     frames = capture.frames
     poses = [None if f.T_world_cam is None else np.array(f.T_world_cam) for f in frames]
     if any(T is None for T in poses):
-        poses, K_full, init_report = _estimate_poses(capture, inputs, K_full)
+        poses, cameras, init_report = _estimate_poses(capture, inputs, cameras)
     registered = [i for i, T in enumerate(poses) if T is not None]
     # Depth from a capture whose poses SfM estimated is in another scale: leave it out.
     with_depth = all(f.depth is not None for f in frames) and not init_report
-    K = training_intrinsics(K_full, rc["max_side"])
-    # Everything from here on (fusion, training, the held-out check) works at K.
-    size = capture.intrinsics.size
-    views = [resized(RGBDView(read_rgb(inputs.file(frames[i].rgb), size),
-                              read_depth(inputs.file(frames[i].depth), size) if with_depth
-                              else None,
-                              poses[i]), K) for i in registered]
+    # Everything from here on (fusion, training, the held-out check) works at each view's
+    # training camera; the world model renders at the reference view's.
+    trained = {i: cameras[i].within(rc["max_side"]) for i in registered}
+    reference = capture.reference_view or 0
+    K = trained[reference if reference in trained else registered[0]]
+    views = [resized(RGBDView(read_rgb(inputs.file(frames[i].rgb), cameras[i].size),
+                              read_depth(inputs.file(frames[i].depth), cameras[i].size)
+                              if with_depth else None,
+                              poses[i]), trained[i]) for i in registered]
     wanted = heldout_index(len(frames), rc["heldout_view"], capture, path)
     heldout = registered.index(wanted) if wanted in registered else len(views) // 2
+    K_heldout = trained[registered[heldout]]
     if rc["import_ply"]:
-        return _import(Path(rc["import_ply"]), views, heldout, K, rc, inputs, output_dir)
+        return _import(Path(rc["import_ply"]), views, heldout, K_heldout, K, rc, inputs,
+                       output_dir)
     training = [v for i, v in enumerate(views) if i != heldout]
     # Leave the rest of the budget to densification.
     start_budget = int(rc["init"]["budget_fraction"] * rc["max_gaussians"])
@@ -87,7 +99,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
             points, colors, init_report = _triangulate(
                 inputs.run_dir / Path(frames[0].rgb).parent,
                 [Path(frames[i].rgb).name for i in registered if i != registered[heldout]],
-                training, K_full)
+                training, cameras[registered[0]])
         if len(points) > start_budget:
             keep = np.sort(np.random.default_rng(rc["seed"]).choice(len(points), start_budget,
                                                                     replace=False))
@@ -99,17 +111,25 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     init_count = len(gaussians)
 
     train_views = [View(torch.from_numpy(v.rgb).float() / 255,
-                        None if v.depth is None else torch.from_numpy(v.depth), v.T_world_cam)
-                   for v in training]
+                        None if v.depth is None else torch.from_numpy(v.depth), v.T_world_cam,
+                        trained[i])
+                   for j, (i, v) in enumerate(zip(registered, views, strict=True))
+                   if j != heldout]
     background = background_color(rc["background"], training)
+    sky: dict[str, Any] = {}
+    if rc["sky"]["enabled"] and not with_depth:  # depth says where everything seen lies
+        gaussians, sky = with_sky_shell(gaussians, training, [v.K or K for v in train_views],
+                                        points, rc["sky"])
+    iterations = planned_iterations(rc, train_views)
     t_train = time.perf_counter()
-    with progress_bar("train 3DGS", rc["iterations"]) as advance:
+    with progress_bar("train 3DGS", iterations) as advance:
         result = train(gaussians, train_views, K, rc, background,
-                       progress=lambda loss: advance())
+                       progress=lambda loss: advance(),
+                       anchor=nearest_view(training, views[heldout].T_world_cam))
     train_seconds = time.perf_counter() - t_train
     write_ply(output_dir / "gaussians.ply", result.gaussians)
-    measured = _check_heldout(result.gaussians, views[heldout], K, background, training,
-                              output_dir)
+    measured = _check_heldout(result.gaussians, views[heldout], K_heldout, background,
+                              training, output_dir)
     return ReconstructArtifact(
         num_gaussians=len(result.gaussians),
         heldout={**measured, "views": [registered[heldout]]},
@@ -121,9 +141,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         metric=(init_report["frame"] == "aligned" if "frame" in init_report
                 else capture.metric),
         resolution=[K.width, K.height],
-        train={"iterations": rc["iterations"], "seconds": round(train_seconds, 2),
+        train={"iterations": result.iterations, "seconds": round(train_seconds, 2),
                "final_loss": result.losses[-1] if result.losses else None,
-               "losses_every_10": result.losses, "densified": result.densified},
+               "losses_every_10": result.losses, "densified": result.densified,
+               "appearance": result.appearance},
+        sky=sky,
         gaussians=f"{FOLDER}/gaussians.ply",
         points=f"{FOLDER}/points.ply",
         heldout_image=f"{FOLDER}/heldout.png",
@@ -143,9 +165,10 @@ def _check_heldout(gaussians: Gaussians, view: RGBDView, K: Intrinsics,
     return checked.metrics
 
 
-def _import(ply: Path, views: list, heldout: int, K: Intrinsics, rc: dict[str, Any],
-            inputs: StageInputs, output_dir: Path) -> ReconstructArtifact:
-    """Take a 3DGS PLY another tool made as the world model, checked against the capture."""
+def _import(ply: Path, views: list, heldout: int, K_heldout: Intrinsics, K: Intrinsics,
+            rc: dict[str, Any], inputs: StageInputs, output_dir: Path) -> ReconstructArtifact:
+    """Take a 3DGS PLY another tool made as the world model, checked against the capture
+    at the held-out view's camera `K_heldout`; it renders at `K`."""
     from photoagent.world.gaussians import read_ply, write_ply
     from photoagent.world.train import background_color
 
@@ -157,7 +180,8 @@ def _import(ply: Path, views: list, heldout: int, K: Intrinsics, rc: dict[str, A
     write_ply(output_dir / "gaussians.ply", gaussians)
     training = [v for i, v in enumerate(views) if i != heldout]
     background = background_color(rc["background"], training)
-    measured = _check_heldout(gaussians, views[heldout], K, background, training, output_dir)
+    measured = _check_heldout(gaussians, views[heldout], K_heldout, background, training,
+                              output_dir)
     return ReconstructArtifact(
         num_gaussians=len(gaussians),
         heldout={**measured, "views": [heldout]},
@@ -184,40 +208,51 @@ def _triangulate(image_dir: Path, names: list[str], views: list, K: Intrinsics):
     return tri.points, tri.colors, report
 
 
-def _estimate_poses(capture: CaptureArtifact, inputs: StageInputs, K: Intrinsics
-                    ) -> tuple[list, Intrinsics, dict[str, Any]]:
+def _estimate_poses(capture: CaptureArtifact, inputs: StageInputs, cameras: list[Intrinsics]
+                    ) -> tuple[list, list[Intrinsics], dict[str, Any]]:
     """Poses of views that have none, by incremental SfM over all views (the held-out
-    one included: it needs a pose to be evaluated; it is still not trained on)."""
+    one included: it needs a pose to be evaluated; it is still not trained on), with
+    frame i seen by `cameras[i]`; frames of one physical camera (`frames[].camera`)
+    share its calibration. Returns the poses, the cameras as SfM refined them and the
+    report."""
     import tempfile
 
+    from photoagent.progress import progress_bar
     from photoagent.world.sfm import structure_from_motion
 
     names = [Path(f.rgb).name for f in capture.frames]
+    groups = [str(getattr(f, "camera", None) or "shared") for f in capture.frames]
     image_dir = inputs.run_dir / Path(capture.frames[0].rgb).parent
     locations = {name: np.array(f.position_world) for name, f in zip(names, capture.frames,
                                                                        strict=True)
                  if getattr(f, "position_world", None) is not None}
-    with tempfile.TemporaryDirectory() as work:
+    with tempfile.TemporaryDirectory() as work, \
+            progress_bar("SfM: register views", len(names)) as advance:
         sfm = structure_from_motion(
-            image_dir, names, K, Path(work), min_registered=max(3, len(names) // 2),
-            refine_intrinsics=not capture.calibrated,
-            locations=locations)
+            image_dir, names, cameras, groups, Path(work),
+            min_registered=max(3, len(names) // 2), refine_intrinsics=not capture.calibrated,
+            locations=locations, progress=advance)
     poses = [sfm.poses.get(name) for name in names]
+    fitted = [sfm.cameras.get(name, K) for name, K in zip(names, cameras, strict=True)]
     scale = (f"metric: SfM aligned by Sim(3) to {len(locations)} given camera locations "
              f"(RMS {sfm.alignment_rms_m:.3f} m)" if sfm.frame == "aligned" else
              "normalised by SfM: z along the cameras' mean up, origin at the points' median, "
              "median camera distance 1 (no metric scale)")
+    reference = capture.reference_view or 0
     report = {
         "points": sfm.points, "colors": sfm.colors,
         "registered_views": sfm.registered, "views": len(names),
+        "cameras": len(set(groups)),
         "reprojection_error_px": sfm.reprojection_error_px,
         "scale": scale,
         "frame": sfm.frame,
         "alignment_rms_m": sfm.alignment_rms_m,
         "estimated_poses": {str(i): T.tolist() for i, T in enumerate(poses) if T is not None},
-        "estimated_intrinsics": sfm.intrinsics.to_json(),
+        "estimated_intrinsics": fitted[reference].to_json(),
+        "estimated_cameras": {str(i): K.to_json() for i, (K, T) in
+                              enumerate(zip(fitted, poses, strict=True)) if T is not None},
     }
-    return poses, sfm.intrinsics, report
+    return poses, fitted, report
 
 
 def heldout_index(count: int, choice: int | str, capture: CaptureArtifact, path: Path) -> int:
@@ -231,12 +266,6 @@ def heldout_index(count: int, choice: int | str, capture: CaptureArtifact, path:
         raise InputError(f"config reconstruct.heldout_view: expected 'reference' or a view "
                          f"index below {count} for {path}, got {choice!r}")
     return choice % count
-
-
-def training_intrinsics(K: Intrinsics, max_side: int) -> Intrinsics:
-    """The capture's camera shrunk so its longer side is `max_side` (never enlarged)."""
-    scale = min(1.0, max_side / max(K.width, K.height))
-    return K.scaled(round(K.width * scale), round(K.height * scale))
 
 
 STAGE = register(Stage(

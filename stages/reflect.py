@@ -4,7 +4,9 @@ those the arm cannot take (solve.arm), scores the rest with the critic (`reflect
 `offline`, the composition critic of photoagent/reasoning/critic.py; `lmm`, the model of
 config `lmm` with the critic prompt; `replay`, its records), moves to the best,
 and stops when the gain is below epsilon or after K iterations; the global argmax is T*.
-Writes reflect.json, candidates/*.png and sheet.png."""
+Each candidate's coverage (`solve.coverage`, photoagent/world/coverage.py) is recorded; one
+below `min_share` is chosen only when no covered candidate was scored. Writes
+reflect.json, candidates/*.png, sheet.png and coverage.png (T*'s coverage)."""
 
 from __future__ import annotations
 
@@ -72,6 +74,13 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         return f"{FOLDER}/candidates/{name}"
 
     t0 = time.perf_counter()
+    cc = conf["solve"]["coverage"]
+    cmap = None
+    if cc["enabled"]:
+        from photoagent.world.coverage import CoverageMap, capture_depth_views
+
+        cmap = CoverageMap.from_config(model, capture_depth_views(
+            model, capture, world, views, inputs, cc["width"], cc["min_alpha"])[0], cc)
     sim_start = sim_arm_start(capture, inputs.run_dir)
     arm = driver_name(conf["solve"]["arm"], sim_start is not None, "solve.arm")
     with (open_robot(arm, conf, sim_start, inputs.file(world.points)) if arm is not None
@@ -79,7 +88,10 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         evaluate = WorldModelEvaluation(
             frame=frame, placement=(intent.g.u, intent.g.v), intrinsics=views.intrinsics,
             servo=conf["solve"]["servo"], model=model, render_intrinsics=K, scene=scene,
-            save_image=save_candidate, robot=robot, lmm_critic=lmm_critic)
+            save_image=save_candidate, robot=robot, lmm_critic=lmm_critic,
+            coverage=None if cmap is None else (
+                lambda T: cmap.score(T, views.intrinsics).share),
+            min_coverage=cc["min_share"])
         x0 = pose_to_spherical(np.array(solved.T_star), frame.point, frame.psi)
         result = reflect(x0, evaluate, rc["K"], rc["epsilon"], rc["delta_rho_fraction"],
                          math.radians(rc["delta_theta_deg"]), math.radians(rc["delta_phi_deg"]))
@@ -91,7 +103,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         iterations.append({
             "candidates": [{"x": c.x.to_json(), "score": c.score, "explanation": c.explanation,
                             "image": c.extra["image"], "change": change,
-                            "terms": c.extra["terms"]}
+                            "terms": c.extra["terms"], "coverage": _share(c),
+                            "covered": c.covered}
                            for c, change in zip(it.candidates, it.changes, strict=True)
                            if isinstance(c, Scored)],
             "best": next((j for j, c in enumerate(scored) if c is it.candidates[it.best]), -1)
@@ -102,6 +115,17 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         })
     best = result.best
     first = result.iterations[0].candidates[0]
+    coverage: dict[str, Any] = {"enabled": False}
+    if cmap is not None:
+        from photoagent.world.coverage import coverage_figure
+
+        at_star = cmap.score(best.extra["T"], views.intrinsics)
+        write_rgb(output_dir / "coverage.png", coverage_figure(at_star))
+        every = [c for it in result.iterations for c in it.candidates if isinstance(c, Scored)]
+        coverage = {"enabled": True, "T_star": at_star.to_json(cc["min_share"]),
+                    "figure": f"{FOLDER}/coverage.png",
+                    "uncovered_candidates": sum(not c.covered for c in every),
+                    "met_inside_covered_space": best.covered}
     return ReflectArtifact(
         iterations=iterations, x_star=best.x.to_json(), T_star=best.extra["T"].tolist(),
         chosen={"image": best.extra["image"], "score": best.score,
@@ -111,7 +135,13 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         stopped=result.stopped, critic=rc["critic"], sheet=f"{FOLDER}/sheet.png",
         reflect_seconds=round(seconds, 3), render_seconds=round(evaluate.render_seconds, 3),
         render_share=round(evaluate.render_seconds / max(seconds, 1e-9), 3),
+        coverage=coverage,
     )
+
+
+def _share(c: Any) -> float | None:
+    share = c.extra["coverage"]
+    return None if share is None else round(share, 4)
 
 
 def _boxes(detections: DetectionsArtifact, intent: IntentArtifact
@@ -143,7 +173,8 @@ def _write_sheet(path: Path, result) -> None:
                 if i == it.best:
                     cv2.rectangle(rgb, (0, 0), (rgb.shape[1] - 1, rgb.shape[0] - 1),
                                   (255, 40, 40), max(3, rgb.shape[1] // 60))
-                tiles.append((f"{change}  {c.score:.2f}", rgb))
+                tiles.append((f"{change}  {c.score:.2f}"
+                              + ("" if c.covered else "  uncovered"), rgb))
             else:
                 tiles.append(("skipped: unreachable", blank))
     write_rgb(path, contact_sheet(tiles, columns=7, tile_width=200))

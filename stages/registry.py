@@ -24,6 +24,7 @@ from photoagent.artifacts import PIPELINE_ARTIFACTS
 from photoagent.config import load_config
 from photoagent.errors import CorruptOutput, InputError, NotImplementedStage
 from photoagent.rundir import (
+    STAGE_LOG,
     Artifact,
     StageInputs,
     atomic_write_text,
@@ -34,6 +35,7 @@ from photoagent.rundir import (
     stage_lock,
     staged_folder,
 )
+from photoagent.stagelog import stage_log
 
 PIPELINE: tuple[str, ...] = tuple(PIPELINE_ARTIFACTS)
 
@@ -147,7 +149,8 @@ def run_stage(stage: Stage, run_dir: Path, config: dict[str, Any], force: bool =
         started = datetime.now(UTC)
         t0 = time.perf_counter()
         with staged_folder(run_dir, stage.name) as output_dir:
-            artifact = stage.main(conf, inputs, output_dir)
+            with stage_log(output_dir / STAGE_LOG):
+                artifact = stage.main(conf, inputs, output_dir)
             artifact = artifact.model_copy(
                 update={
                     "inputs": dict(sorted(inputs.digests.items())),

@@ -162,6 +162,44 @@ def test_folder_without_poses_leaves_them_to_reconstruct(tmp_path):
     assert len(art.frames) == 5 and all(f.T_world_cam is None for f in art.frames)
 
 
+def test_a_photo_set_from_several_cameras_keeps_each_photos_camera(tmp_path):
+    """Internet photos: sizes, orientations and cameras mixed; the EXIF 35 mm-equivalent
+    focal length where a photo has one, else a 60 deg field of view across the longer side;
+    one camera group per camera model and size, for SfM."""
+    from PIL import Image
+
+    folder = tmp_path / "photos"
+    folder.mkdir()
+    rng = np.random.default_rng(0)
+
+    def photo(name: str, w: int, h: int, focal_35mm: int | None = None,
+              model: str | None = None) -> None:
+        image = Image.fromarray(rng.integers(0, 255, (h, w, 3), dtype=np.uint8))
+        exif = Image.Exif()
+        if model:
+            exif[0x0110] = model
+        if focal_35mm:
+            exif.get_ifd(0x8769)[0xA405] = focal_35mm
+        image.save(folder / name, exif=exif)
+
+    photo("a.jpg", 400, 300, 28, "Phone X")
+    photo("b.jpg", 400, 300, 28, "Phone X")
+    photo("c.jpg", 300, 400, 28, "Phone X")  # the same phone, held upright
+    photo("d.jpg", 640, 480)  # no EXIF: a guessed field of view
+    art = capture(tmp_path / "run", source=f"folder:{folder}")
+    assert len(art.frames) == 4 and not art.skipped and not art.calibrated
+    cams = [f.intrinsics for f in art.frames]
+    assert [(c.width, c.height) for c in cams] == [(400, 300), (400, 300), (300, 400),
+                                                    (640, 480)]
+    # 28 mm on the 36 x 24 mm diagonal: f = 28 * 500 px / 43.27 mm
+    assert cams[0].fx == pytest.approx(28 * 500 / np.hypot(36, 24), rel=1e-6)
+    assert cams[2].fx == pytest.approx(cams[0].fx) and cams[2].cx == 150
+    assert cams[3].fx == pytest.approx(320 / np.tan(np.radians(30)), rel=1e-6)
+    groups = [f.model_extra["camera"] for f in art.frames]
+    assert groups[0] == groups[1] != groups[2] != groups[3] and "Phone X" in groups[0]
+    assert art.intrinsics == cams[0]  # the reference camera is the first photo's
+
+
 def test_folder_with_too_few_readable_images_is_refused_and_lists_them(tmp_path):
     folder = tmp_path / "views"
     make_folder(folder, n=2, missing=1, unreadable=1)

@@ -168,10 +168,16 @@ def test_unknown_words_are_reported(table):
     assert any("flurbish" in n for n in p.notes)
 
 
-def test_a_subject_outside_the_noun_table_is_flagged(table):
+def test_a_subject_outside_the_noun_table_is_the_likely_subject_in_the_users_words(table):
     p = plan("Photograph the giraffe", table)
-    assert p.unknown_words == ["giraffe"] and p.anchor == "teddy_bear_1"
-    assert any("not in the noun table" in n for n in p.notes)
+    assert p.unknown_words == [] and p.anchor == "teddy_bear_1"
+    assert any("'giraffe'" in n and "likely subject" in n for n in p.notes)
+    # detect named the likely subject in the user's words: the parser finds it by them
+    renamed = [thing("red_tractor_1", "red tractor", (0.0, 0.0), (0.3, 0.2, 0.2)),
+               *table.objects[1:]]
+    scene = PlannerScene(renamed, K, table.T_reference, SERVO, support_heights=(TABLE,))
+    p = plan("Take a full shot of the red tractor.", scene)
+    assert p.anchor == "red_tractor_1" and not any("likely subject" in n for n in p.notes)
 
 
 def test_an_absent_object_is_refused_with_what_was_found(table):

@@ -1,6 +1,13 @@
 """The object-noun table that instruction words and detection labels meet in."""
 
-from photoagent.vocabulary import canonical, object_mentions, same_object
+from photoagent.reasoning.lexicon import PHRASE_WORDS
+from photoagent.vocabulary import (
+    canonical,
+    free_noun_phrase,
+    label_id,
+    object_mentions,
+    same_object,
+)
 
 
 def nouns(text: str) -> list[str]:
@@ -28,3 +35,22 @@ def test_verbs_that_look_like_nouns_are_not_objects():
 
 def test_words_outside_the_table_name_nothing():
     assert nouns("a dramatic low-angle shot, rule of thirds") == []
+
+
+def own_words(text: str) -> str | None:
+    found = free_noun_phrase(text.lower(), PHRASE_WORDS)
+    return found[1] if found else None
+
+
+def test_a_subject_outside_the_table_is_named_in_the_users_words():
+    assert own_words("Take a full shot of the castle.") == "castle"
+    assert own_words("Give the red tractor a close-up shot") == "red tractor"
+    assert own_words("photograph grandma's old teapot from above") == "grandma's old teapot"
+    assert own_words("Photograph the old lighthouse, low angle") == "old lighthouse"
+    assert own_words("center the subject") is None  # names nothing
+    assert own_words("a wide shot from the left") is None
+
+
+def test_ids_are_built_from_the_label():
+    assert label_id("grandma's old teapot") == "grandmas_old_teapot"
+    assert label_id("Red Tractor") == "red_tractor" and label_id("teddies") == "teddy_bear"

@@ -24,14 +24,17 @@ from photoagent.perception.geometric import (
     support_below,
 )
 from photoagent.perception.lift import Box3D, box_in_view, mask_points, robust_box
-from photoagent.vocabulary import canonical
+from photoagent.vocabulary import label_id
 
 
 @dataclass(frozen=True)
 class View:
     rgb: np.ndarray  # [H, W, 3] uint8
-    depth: np.ndarray  # [H, W] metres at the detection intrinsics, 0 where unknown
+    depth: np.ndarray  # [H, W] metres at the view's intrinsics, 0 where unknown
     T_world_cam: np.ndarray  # [4, 4]
+    # This view's camera where a photo set mixes cameras; None: the detection intrinsics
+    # the functions here are given
+    K: Intrinsics | None = None
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,10 @@ class Observation:
 class Object3D:
     label: str
     score: float
-    source: str  # the backend that labelled it: sim, owlvit, assumed, geometric
+    # the backend that labelled it: sim, owlvit, ..., geometric; `assumed` (the geometric
+    # subject, named after the instruction) or `instruction` (named in the user's words,
+    # which no detector's label matched; its label then is `detector_label`)
+    source: str
     points: np.ndarray  # [N, 3] world, the surface seen
     box: Box3D
     views: list[int]  # the capture frames that saw it
@@ -62,6 +68,7 @@ class Object3D:
     # [3] world: the face's surface at its centre, lifted with depth (attach_faces); where
     # a portrait of this object aims. None: no face, or no depth on it.
     head_world: np.ndarray | None = None
+    detector_label: str | None = None
 
 
 def discover_clusters(views: dict[int, View], K: Intrinsics, focus: np.ndarray, radius: float,
@@ -71,7 +78,7 @@ def discover_clusters(views: dict[int, View], K: Intrinsics, focus: np.ndarray, 
     for view in views.values():
         mask = np.zeros(view.depth.shape, bool)
         mask[::2, ::2] = True
-        clouds.append(mask_points(mask, view.depth, view.T_world_cam, K, erode_px=0))
+        clouds.append(mask_points(mask, view.depth, view.T_world_cam, view.K or K, erode_px=0))
     return discover(np.concatenate(clouds), focus, radius, conf)
 
 
@@ -84,7 +91,8 @@ def from_masks(observations: list[Observation], views: dict[int, View], K: Intri
         if not mine:
             continue
         points = np.concatenate([mask_points(o.mask, views[o.view].depth,
-                                             views[o.view].T_world_cam, K) for o in mine])
+                                             views[o.view].T_world_cam, views[o.view].K or K)
+                                 for o in mine])
         if len(points) < min_pixels:
             continue
         support = support_below(points, discovery.planes)
@@ -113,7 +121,8 @@ def from_boxes(observations: list[Observation], views: dict[int, View], K: Intri
         # clipped at 0: a negative start would wrap around and empty the slice
         mask[max(int(cy - hh), 0):max(int(cy + hh) + 1, 0),
              max(int(cx - hw), 0):max(int(cx + hw) + 1, 0)] = True
-        points = mask_points(mask, views[o.view].depth, views[o.view].T_world_cam, K, 0)
+        points = mask_points(mask, views[o.view].depth, views[o.view].T_world_cam,
+                             views[o.view].K or K, 0)
         if len(points) < 10:
             continue
         hits = [int(np.sum(t.query(points, distance_upper_bound=0.02)[0] < 0.02))
@@ -158,10 +167,11 @@ def attach_faces(objects: list[Object3D], faces: list[tuple[int, Face]],
     set the object's facing from its faces (when no backend gave one) and its
     `head_world` from the depth on them."""
     for view, face in faces:
-        cx = K.to_normalized(np.array(face.center))
+        camera = views[view].K or K
+        cx = camera.to_normalized(np.array(face.center))
         owners = []
         for o in objects:
-            placed = box_in_view(o.box, views[view].T_world_cam, K)
+            placed = box_in_view(o.box, views[view].T_world_cam, camera)
             if placed is not None:
                 x0, y0, x1, y1 = placed[0]
                 if x0 <= cx[0] <= x1 and y0 <= cx[1] <= y1:
@@ -174,10 +184,14 @@ def attach_faces(objects: list[Object3D], faces: list[tuple[int, Face]],
         if o.facing_yaw is None:
             # A head yaw is relative to the ray to the face (faces.py): its pixel's ray.
             o.facing_yaw = mean_yaw([facing_yaw_world(
-                f.yaw_deg, views[v].T_world_cam,
-                np.array([(f.center[0] - K.cx) / K.fx, (f.center[1] - K.cy) / K.fy, 1.0]))
+                f.yaw_deg, views[v].T_world_cam, _ray(f.center, views[v].K or K))
                 for v, f in o.faces])
         o.head_world = _head_world(o, views, K)
+
+
+def _ray(pixel: tuple[float, float], K: Intrinsics) -> np.ndarray:
+    """[3] the camera-frame ray (z = 1) through `pixel` (u, v)."""
+    return np.array([(pixel[0] - K.cx) / K.fx, (pixel[1] - K.cy) / K.fy, 1.0])
 
 
 HEAD_MARGIN = 0.1  # m: how far outside its object's box a face's lifted centre may lie
@@ -198,7 +212,8 @@ def _head_world(o: Object3D, views: dict[int, View], K: Intrinsics) -> np.ndarra
         valid = patch[np.isfinite(patch) & (patch > 0)]
         if valid.size == 0:
             continue
-        p = backproject(np.array(f.center), np.median(valid), views[v].T_world_cam, K)[0]
+        p = backproject(np.array(f.center), np.median(valid), views[v].T_world_cam,
+                        views[v].K or K)[0]
         if np.all(np.abs(p - o.box.center) <= o.box.extent / 2 + HEAD_MARGIN):
             points.append(p)
     return np.median(points, axis=0) if points else None
@@ -210,7 +225,7 @@ def to_records(objects: list[Object3D], T_reference: np.ndarray, K: Intrinsics
     counts: dict[str, int] = {}
     records = []
     for o in objects:
-        base = canonical(o.label).replace(" ", "_")
+        base = label_id(o.label)
         counts[base] = counts.get(base, 0) + 1
         placed = box_in_view(o.box, T_reference, K)
         records.append({
@@ -234,6 +249,7 @@ def to_records(objects: list[Object3D], T_reference: np.ndarray, K: Intrinsics
             "points": len(o.points),
             "truncated": o.truncated,
             "likely_subject": o.likely_subject,
+            **({"detector_label": o.detector_label} if o.detector_label else {}),
         })
     return records
 

@@ -19,6 +19,7 @@ first, so "extreme close up" wins over "close up".
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -194,6 +195,11 @@ angle angles camera lens side sides way quadrant corner part
 carefully clearly nicely properly well sharply quickly slowly gently
 full expression visual visually robotic toy little small big large
 """.split())
+
+# The vocabulary's words and the grammar's: a noun phrase in the user's own words ends at
+# the first of them ("the old lighthouse from above" names "old lighthouse").
+PHRASE_WORDS: frozenset[str] = FILLER | frozenset(
+    word for term in TERMS for phrase in term.phrases for word in re.split(r"[ -]", phrase))
 
 # Words that refer to a person without naming one.
 PERSON_PRONOUNS: frozenset[str] = frozenset({"her", "him", "she", "he", "his", "hers"})

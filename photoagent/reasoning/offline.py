@@ -33,13 +33,20 @@ from photoagent.reasoning.intent import Diagnosis, Plan, Reasoning
 from photoagent.reasoning.lexicon import (
     FILLER,
     PERSON_PRONOUNS,
+    PHRASE_WORDS,
     PLACES,
     SHOTS,
     TERMS,
     Term,
 )
 from photoagent.reasoning.solver import AnchorFrame, anchor_frame, pose_at
-from photoagent.vocabulary import canonical, is_plural, object_mentions, same_object
+from photoagent.vocabulary import (
+    canonical,
+    free_noun_phrase,
+    is_plural,
+    object_mentions,
+    same_object,
+)
 
 FIGURES = ("person", "doll")  # labels framed from the top for close shots
 _CLAUSE_BREAK = re.compile(r",|;|\band\b|\bthen\b|\bwhile\b|\bbut\b")
@@ -98,6 +105,7 @@ class _Hit:
     term: Term | None = None  # a lexicon phrase
     noun: str = ""  # an object mention
     words: str = ""
+    own_words: bool = False  # a noun phrase outside the vocabulary ("the old lighthouse")
 
 
 @dataclass
@@ -124,10 +132,26 @@ def fold_to_ascii(text: str) -> str:
     return "".join(out)
 
 
+def normalised(instruction: str) -> str:
+    """The instruction as the parser reads it: ASCII-folded, lower case, hyphens as spaces."""
+    return fold_to_ascii(instruction).lower().replace("-", " ")
+
+
+def subject_in_own_words(instruction: str) -> tuple[int, str] | None:
+    """(offset in `normalised(instruction)`, words) of the subject the user names in
+    their own words, when no noun of the vocabulary names one: "take a full shot of the
+    castle" -> "castle"; None when a known noun is named, or no phrase names anything."""
+    text = normalised(instruction)
+    if object_mentions(text):
+        return None
+    return free_noun_phrase(text, PHRASE_WORDS)
+
+
 def parse(instruction: str) -> _Parsed:
-    """Nouns, lexicon phrases and unknown words of an instruction, with their clauses.
-    Runs of characters outside ASCII that no folding explains are unknown words too."""
-    text = fold_to_ascii(instruction).lower().replace("-", " ")
+    """Nouns (or the subject in the user's own words), lexicon phrases and unknown words
+    of an instruction, with their clauses. Runs of characters outside ASCII that no
+    folding explains are unknown words too."""
+    text = normalised(instruction)
     breaks = [m.start() for m in _CLAUSE_BREAK.finditer(text)]
 
     def clause(at: int) -> int:
@@ -135,6 +159,11 @@ def parse(instruction: str) -> _Parsed:
 
     mentions = [_Hit(start, start + len(words), clause(start), noun=noun, words=words)
                 for start, words, noun in object_mentions(text)]
+    own = subject_in_own_words(instruction)
+    if own is not None:
+        start, words = own
+        mentions = [_Hit(start, start + len(words), clause(start), noun=words, words=words,
+                         own_words=True)]
     phrases = sorted(((p, t) for t in TERMS for p in t.phrases), key=lambda pt: -len(pt[0]))
     taken = [False] * len(text)
     terms = []
@@ -161,6 +190,8 @@ class _Subject:
     members: list[DetectedObject]  # the anchor alone, or a group
     named: str  # how the instruction named it
     not_found: list[str] = field(default_factory=list)
+    # the user's own words named no detection: detect's likely subject stands in for them
+    stands_in: bool = False
 
 
 def _resolve_subject(parsed: _Parsed, objects: list[DetectedObject]) -> _Subject:
@@ -171,6 +202,9 @@ def _resolve_subject(parsed: _Parsed, objects: list[DetectedObject]) -> _Subject
     not_found = []
     for mention in order:
         matches = [o for o in objects if same_object(o.label, mention.noun)]
+        if not matches and mention.own_words:  # no detector could name it: the likely one
+            return _Subject(objects[0], objects[:1], f"{mention.words} (in the user's own "
+                            "words; detect's likely subject)", stands_in=True)
         if not matches:
             not_found.append(mention.noun)
             continue
@@ -229,6 +263,10 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     anchor, members = subject.anchor, subject.members
     group_ids = {o.id for o in members}
     notes: list[str] = []
+    if subject.stands_in:
+        notes.append(f"no detection is labelled as the instruction names its subject "
+                     f"({subject.named.split(' (')[0]!r}): took detect's likely subject, "
+                     f"{anchor.id}")
 
     # Slots from the words: global ones, and placements bound to their clause's object.
     slots = _Slots()

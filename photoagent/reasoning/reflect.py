@@ -5,8 +5,9 @@ From x* = PoseToSpherical(T0), each iteration evaluates the seven candidates
 re-servoes each to (u*, v*)), moves x* to the best one, and stops when the best score
 gains less than epsilon over x*'s or after K iterations. The result is the argmax over
 every candidate scored. Infeasible candidates (the caller returns Skipped) are listed,
-never scored. `WorldModelEvaluation` is the evaluation of the reflect stage: render in
-the world model, critique.
+never scored; a candidate outside covered space (Scored.covered False) is scored and
+listed but ranks below every covered one. `WorldModelEvaluation` is the evaluation of
+the reflect stage: render in the world model, critique.
 """
 
 from __future__ import annotations
@@ -35,6 +36,14 @@ class Scored:
     score: float  # 1-5
     explanation: str
     extra: dict[str, Any] = field(default_factory=dict)  # image path, terms, pose
+    # The view lies in space the capture covered (photoagent/world/coverage.py): a
+    # candidate that is not is chosen only when no covered one was scored.
+    covered: bool = True
+
+    @property
+    def rank(self) -> tuple[bool, float]:
+        """Covered candidates first, then by score."""
+        return self.covered, self.score
 
 
 @dataclass(frozen=True)
@@ -68,7 +77,8 @@ class WorldModelEvaluation:
     scored by the composition critic; with an LMM critic the score and explanation are
     the model's, and the composition terms stay on record. Scored.extra: `image` (what
     `save_image` returned for the render), `terms` (the critic's), `T` (T_world_cam
-    [4, 4]) and `rgb` (the render, [H, W, 3] uint8)."""
+    [4, 4]), `rgb` (the render, [H, W, 3] uint8) and `coverage` (the share of the view
+    the capture covered, None when not measured)."""
 
     frame: AnchorFrame  # the anchor point and the theta = 0 direction (world frame)
     placement: tuple[float, float]  # (u*, v*): the anchor's place, normalised image coords
@@ -80,6 +90,10 @@ class WorldModelEvaluation:
     save_image: Callable[[np.ndarray], str]  # stores a render; returns the path to record
     robot: Robot | None = None  # connected; None: every pose is feasible
     lmm_critic: LMMCritic | None = None
+    # The coverage of a pose T_world_cam [4, 4] (coverage.CoverageMap.score's share);
+    # None: not measured, every candidate counts as covered.
+    coverage: Callable[[np.ndarray], float] | None = None
+    min_coverage: float = 0.0  # a candidate below this share is not covered
     render_seconds: float = 0.0  # the time spent rendering, summed over the candidates
 
     def __call__(self, x: Spherical, change: str, current: Scored | None) -> Scored | Skipped:
@@ -98,9 +112,12 @@ class WorldModelEvaluation:
                                            current.explanation if current else None)
             judged = critic.Judgement(float(answer.score), answer.explanation, judged.terms)
         image = self.save_image(view.rgb)
+        share = self.coverage(T) if self.coverage is not None else None
         return Scored(x, judged.score, judged.explanation,
                       {"image": image, "terms": judged.terms, "T": T, "rgb": view.rgb,
-                       "validation": check.detail if self.robot is not None else None})
+                       "validation": check.detail if self.robot is not None else None,
+                       "coverage": share},
+                      covered=share is None or share >= self.min_coverage)
 
 
 def perturbations(x: Spherical, d_rho_fraction: float, d_theta: float, d_phi: float
@@ -149,9 +166,11 @@ def reflect(x0: Spherical, evaluate: Evaluate, iterations: int, epsilon: float,
             stopped = "no feasible candidate"
             done.append(Iteration(results, [c for c, _ in steps], -1))
             break
-        best_index, best = max(scored, key=lambda ir: ir[1].score)
+        best_index, best = max(scored, key=lambda ir: ir[1].rank)
         done.append(Iteration(results, [c for c, _ in steps], best_index))
-        gain = best.score - current.score if current is not None else math.inf
+        # Into covered space from outside it is progress whatever the score says.
+        gain = (math.inf if current is None or (best.covered and not current.covered)
+                else best.score - current.score)
         previous = best
         if gain < epsilon:
             stopped = f"gain {gain:.2f} < epsilon {epsilon}"
@@ -160,4 +179,4 @@ def reflect(x0: Spherical, evaluate: Evaluate, iterations: int, epsilon: float,
     every = [c for it in done for c in it.candidates if isinstance(c, Scored)]
     if not every:
         raise ValueError("reflect: no candidate could be scored (all infeasible)")
-    return ReflectResult(done, max(every, key=lambda c: c.score), stopped)
+    return ReflectResult(done, max(every, key=lambda c: c.rank), stopped)

@@ -12,6 +12,7 @@ with it. Frames and the spherical parameterisation follow DESIGN.md §3.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -111,3 +112,55 @@ def reachable_alternatives(x: Spherical, rho_steps: list[float], phi_steps_deg: 
             options.append((f"theta {sign * step:+g} deg",
                             Spherical(x.rho, x.theta + math.radians(sign * step), x.phi)))
     return options
+
+
+@dataclass(frozen=True)
+class Tried:
+    """One pose solve considered: the option, its servoed pose, what the arm said and
+    its coverage (the share of its frame at least two capture views saw)."""
+
+    change: str  # what the option changes from x* ("as solved", "rho +10%", ...)
+    x: Spherical
+    result: ServoResult  # the servoed pose (result.T_world_cam)
+    reachable: bool | None  # True without an arm; None: not checked (could not be chosen)
+    reason: str  # the arm's reason ("" without an arm)
+    detail: dict[str, Any]  # the arm's figures (IK)
+    coverage: float | None  # None: coverage not measured
+
+    def to_json(self) -> dict[str, Any]:
+        return {"change": self.change, "x": self.x.to_json(), "reachable": self.reachable,
+                "reason": self.reason,
+                "coverage": None if self.coverage is None else round(self.coverage, 4)}
+
+
+def choose_pose(options: list[tuple[str, Spherical]], pose: Callable[[Spherical], ServoResult],
+                validate: Callable[[np.ndarray], Any] | None,
+                coverage: Callable[[np.ndarray], float] | None, min_coverage: float
+                ) -> tuple[Tried | None, list[Tried]]:
+    """The first of `options` (x* first, then its alternatives, nearest first) the arm can
+    take (`validate(T)` -> a robots.base.Validation; None: no arm) whose coverage
+    (`coverage(T)` of T_world_cam [4, 4]; None: not measured, every pose counts as
+    covered) is at least `min_coverage`; when none meets it, the first the arm can take
+    (the instruction's nearest reachable view). Returns it (None: none reachable) and
+    every option tried, in order (the search stops at the first that meets both)."""
+    tried: list[Tried] = []
+    fallback = None
+    for change, x in options:
+        result = pose(x)
+        share = coverage(result.T_world_cam) if coverage is not None else None
+        covered = share is None or share >= min_coverage
+        if not covered and fallback is not None:  # it could not be chosen: the arm is spared
+            tried.append(Tried(change, x, result, None, "not checked: below the coverage, "
+                               "and a nearer reachable option is known", {}, share))
+            continue
+        check = validate(result.T_world_cam) if validate is not None else None
+        if check is not None and not check.ok:
+            tried.append(Tried(change, x, result, False, check.reason, check.detail, share))
+            continue
+        t = Tried(change, x, result, True, "" if check is None else check.reason,
+                  {} if check is None else check.detail, share)
+        tried.append(t)
+        if share is None or share >= min_coverage:
+            return t, tried
+        fallback = fallback or t
+    return fallback, tried

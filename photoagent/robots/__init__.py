@@ -1,6 +1,8 @@
 """Arm drivers behind one interface (base.Robot), registered by name: `sim` (the
 simulated mobile Panda), `ur` (ur_rtde), `xarm` (xarm-python-sdk), `rosbridge`
-(roslibpy). `open_robot` builds the one a config names; safety.py moves it."""
+(roslibpy). `open_robot` builds the one a config names; safety.py moves it. execute's
+`handheld` (handheld.py: where a person should stand) moves nothing, so it is no Robot
+and not in DRIVERS: solve and reflect, which check T* against an arm, never get it."""
 
 from __future__ import annotations
 
@@ -24,16 +26,24 @@ def register(cls: type[Robot]) -> type[Robot]:
     return cls
 
 
-def driver_name(choice: str, simulated: bool, key: str) -> str | None:
+HANDHELD = "handheld"  # a person with a camera (robots/handheld.py): not a Robot, no arm
+
+
+def driver_name(choice: str, simulated: bool, key: str, handheld: bool = False) -> str | None:
     """The driver config `key` names for a capture (`simulated`: made in the simulated
-    world): `auto` is sim for sim captures and none otherwise; `none` is None."""
+    world): `auto` is sim for sim captures and none otherwise; `none` is None. Where a
+    person may take the photo (`handheld`: execute), `handheld` is accepted and `auto`
+    means it for a capture that is not simulated; a real arm must be named."""
     if choice == "auto":
-        return "sim" if simulated else None
+        return "sim" if simulated else HANDHELD if handheld else None
     if choice == "none":
         return None
+    if handheld and choice == HANDHELD:
+        return choice
     if choice not in DRIVERS:
-        raise InputError(f"config {key}: expected auto, none or one of "
-                         f"{', '.join(DRIVERS)}, got {choice!r}")
+        names = ", ".join([*DRIVERS, *([HANDHELD] if handheld else [])])
+        raise InputError(f"config {key}: expected auto, none or one of {names}, "
+                         f"got {choice!r}")
     if choice == "sim" and not simulated:
         raise InputError(f"config {key} is 'sim' but the capture is not simulated")
     return choice

@@ -164,3 +164,17 @@ def scene_truth(world: SimWorld, scene: SceneSpec) -> dict[str, Any]:
             for i, (o, key) in enumerate(zip(world.objects, labels, strict=True))
         ],
     }
+
+
+def true_renders(scene_name: str, seed: int, poses_true: list[np.ndarray],
+                 config: dict[str, Any]) -> list[Render]:
+    """The exact renders (instance masks, depth) of the scene from where the camera truly
+    was, T_world_cam [4, 4] each, through the true lens: the judge's truth of views taken
+    after the capture's arc (`photoagent capture RUN --more`). Config: `camera`, `capture`."""
+    from photoagent.sim.scene import load_scene
+
+    scene = load_scene(scene_name, seed)
+    lens = true_intrinsics(camera_intrinsics(config["camera"]), config["capture"],
+                           sensor_rng(scene.seed))
+    with SimWorld(scene) as world:
+        return [world.render(T, lens) for T in poses_true]

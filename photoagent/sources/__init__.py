@@ -20,20 +20,29 @@ class CapturedFrame:
     # The camera centre [3] in the world when it is known without the orientation (the
     # arm's forward kinematics, odometry): reconstruct aligns its SfM model to these.
     position: np.ndarray | None = None
+    # This frame's own camera where a photo set mixes cameras (None: the set's), and the
+    # group of frames that share one physical camera (SfM fits one camera per group).
+    intrinsics: Intrinsics | None = None
+    camera: str | None = None
 
 
 @dataclass
 class CapturedFrames:
-    intrinsics: Intrinsics
+    intrinsics: Intrinsics  # the first frame's camera (every frame's, unless its own)
     frames: list[CapturedFrame]
     metric: bool  # poses and depth in metres (False: up to an unknown scale, or no poses)
     skipped: list[dict[str, Any]] = field(default_factory=list)  # what was left out, and why
     calibrated: bool = True  # False: the intrinsics are a guess (reconstruct refines them)
 
 
-def guessed_intrinsics(width: int, height: int) -> Intrinsics:
-    """For an uncalibrated camera: a 60 deg horizontal field of view, centred."""
-    f = 0.5 * width / np.tan(np.radians(30))
+def guessed_intrinsics(width: int, height: int, focal_35mm: float | None = None) -> Intrinsics:
+    """For an uncalibrated camera, centred: the focal length from its 35 mm equivalent
+    (EXIF FocalLengthIn35mmFilm, which is defined on the diagonal of a 36 x 24 mm frame),
+    else a 60 deg field of view across the longer side (portrait or landscape alike)."""
+    if focal_35mm:
+        f = focal_35mm * float(np.hypot(width, height)) / float(np.hypot(36.0, 24.0))
+    else:
+        f = 0.5 * max(width, height) / np.tan(np.radians(30))
     return Intrinsics(width, height, f, f, width / 2, height / 2)
 
 

@@ -1,5 +1,7 @@
 """A folder of images, with poses from a nerfstudio / instant-ngp transforms.json, a
-COLMAP model, or none (reconstruct then estimates them). A `positions.json` beside the
+COLMAP model, or none (reconstruct then estimates them). A photo set without poses may
+mix cameras, sizes and orientations: each image keeps its own camera, its focal length
+from EXIF where the photo has one. A `positions.json` beside the
 images ({"image file name": [x, y, z]}, metres, world frame: the arm's or odometry's
 camera positions) makes the estimated poses metric."""
 
@@ -96,6 +98,9 @@ def undistorted_intrinsics(K: Intrinsics, distortion: np.ndarray) -> Intrinsics:
 
 
 def _load_images(folder, entries, intrinsics, distortion, conf, source) -> CapturedFrames:
+    """Posed views share the one camera their poses were calibrated with, so an image of
+    another size is skipped; a photo set without poses may mix cameras, sizes and
+    orientations, and each image keeps its own camera (from EXIF where it has one)."""
     import cv2
 
     frames, skipped = [], []
@@ -106,33 +111,76 @@ def _load_images(folder, entries, intrinsics, distortion, conf, source) -> Captu
             skipped.append({"file": str(path), "reason": "missing"})
             log.warning("%s: listed but missing; skipped", path)
             continue
+        # IMREAD_COLOR applies the EXIF orientation: a portrait photo comes out upright.
         bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if bgr is None:
             skipped.append({"file": str(path), "reason": "unreadable"})
             log.warning("%s: unreadable; skipped", path)
             continue
         h, w = bgr.shape[:2]
-        if intrinsics is None:
-            intrinsics = guessed_intrinsics(w, h)
+        name = str(path.relative_to(folder))
+        if intrinsics is None:  # a photo set: this image's own camera
+            focal_35mm, model = _exif_camera(path)
+            own = guessed_intrinsics(w, h, focal_35mm)
+            frame = CapturedFrame(bgr[..., ::-1].copy(), None, None, name,
+                                  intrinsics=own, camera=f"{model or 'unknown camera'} "
+                                  f"{w}x{h}" + (f" f35={focal_35mm:g}" if focal_35mm else ""))
+            frames.append(_shrunk(frame, own, max_side))
+            continue
         if (w, h) != (intrinsics.width, intrinsics.height):
-            skipped.append({"file": str(path), "reason": f"size {w}x{h} differs"})
+            skipped.append({"file": str(path), "reason": f"size {w}x{h} differs from the "
+                            f"calibrated {intrinsics.width}x{intrinsics.height}"})
             continue
         if np.any(distortion):
             if distorted is None:
                 distorted, intrinsics = intrinsics, undistorted_intrinsics(intrinsics,
                                                                             distortion)
             bgr = cv2.undistort(bgr, distorted.K, distortion, None, intrinsics.K)
-        frames.append(CapturedFrame(bgr[..., ::-1].copy(), None, T, str(path.relative_to(folder))))
+        frames.append(_shrunk(CapturedFrame(bgr[..., ::-1].copy(), None, T, name),
+                              intrinsics, max_side))
     if len(frames) < conf["min_views"]:
         listed = "; ".join(f"{s['file']} ({s['reason']})" for s in skipped[:10])
         raise InputError(f"{folder}: {len(frames)} readable images, need at least "
                          f"{conf['min_views']}" + (f"; skipped: {listed}" if listed else ""))
-    scale = min(1.0, max_side / max(intrinsics.width, intrinsics.height))
-    if scale < 1.0:
-        size = (round(intrinsics.width * scale), round(intrinsics.height * scale))
-        for frame in frames:
-            frame.rgb = cv2.resize(frame.rgb, size, interpolation=cv2.INTER_AREA)
-        intrinsics = intrinsics.scaled(*size)
-    log.info("%s: %d views from %s", folder, len(frames), source)
-    return CapturedFrames(intrinsics, frames, metric=False, skipped=skipped,
+    if intrinsics is None:
+        first = frames[0].intrinsics
+        if all(f.intrinsics == first for f in frames):  # one camera after all
+            for f in frames:
+                f.intrinsics = None
+        shared = first
+    else:
+        shared = frames[0].intrinsics
+        for f in frames:
+            f.intrinsics = None
+    cameras = len({f.camera for f in frames}) if frames[0].camera else 1
+    log.info("%s: %d views from %s, %d camera%s", folder, len(frames), source, cameras,
+             "s" if cameras > 1 else "")
+    return CapturedFrames(shared, frames, metric=False, skipped=skipped,
                           calibrated=source != "images only")
+
+
+def _shrunk(frame: CapturedFrame, K: Intrinsics, max_side: int) -> CapturedFrame:
+    """The frame with its longer side at most `max_side`, and its camera (`intrinsics`)
+    scaled with it."""
+    import cv2
+
+    shrunk = K.within(max_side)
+    if shrunk.size != K.size:
+        frame.rgb = cv2.resize(frame.rgb, shrunk.size, interpolation=cv2.INTER_AREA)
+    frame.intrinsics = shrunk
+    return frame
+
+
+def _exif_camera(path: Path) -> tuple[float | None, str | None]:
+    """The 35 mm equivalent focal length (mm) and the camera's make and model from a
+    photo's EXIF, None where it has none (PNGs, stripped internet photos)."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as image:
+            exif = image.getexif()
+    except (OSError, UnidentifiedImageError):
+        return None, None
+    focal = exif.get_ifd(0x8769).get(0xA405)  # Exif IFD: FocalLengthIn35mmFilm
+    model = " ".join(str(exif[tag]).strip() for tag in (0x010F, 0x0110) if exif.get(tag))
+    return (float(focal) if focal else None), (model or None)

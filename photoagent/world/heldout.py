@@ -1,16 +1,23 @@
 """The world model checked at a captured view it was not trained on: PSNR and SSIM of its
 render against the capture, and, with depth, the PSNR over the pixels some training view
 saw (the masked PSNR of sparse-view evaluation): what a view uncovers that no capture saw,
-no reconstruction can know."""
+no reconstruction can know.
+
+`psnr` and `ssim` compare the render as it is, with no colour transform (the world model as
+later stages render it); `psnr_appearance` compares it after the affine colour transform
+fitted to this view in least squares, the "appearance-compensated" figure of photo
+collections, where the held-out photo's exposure and white balance cannot be known."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
 
 from photoagent.geometry import Intrinsics, backproject, project
+from photoagent.world.appearance import apply_affine, fit_affine
 from photoagent.world.gaussians import Gaussians
 from photoagent.world.init import RGBDView
 from photoagent.world.rasterize import render
@@ -19,9 +26,11 @@ from photoagent.world.train import psnr, ssim
 
 @dataclass(frozen=True)
 class HeldOutCheck:
-    # reconstruct.json's `heldout` but `views`: psnr, ssim; with depth also covisible (the
-    # share of the view's pixels a training view saw) and psnr_covisible (PSNR over them)
-    metrics: dict[str, float]
+    # reconstruct.json's `heldout` but `views`: psnr, ssim (the render as it is),
+    # psnr_appearance (after the view's fitted colour transform) and `compensation` saying
+    # so; with depth also covisible (the share of the view's pixels a training view saw)
+    # and psnr_covisible (PSNR over them)
+    metrics: dict[str, Any]
     side_by_side: np.ndarray  # [H, 2W, 3] uint8: the render | the captured view
 
 
@@ -34,7 +43,12 @@ def check_heldout(gaussians: Gaussians, view: RGBDView, K: Intrinsics, backgroun
     with torch.no_grad():
         predicted = render(gaussians, view.T_world_cam, K, background).rgb.clamp(0, 1)
     side_by_side = np.hstack([predicted.numpy(), truth.numpy()])
-    metrics = {"psnr": psnr(predicted, truth), "ssim": float(ssim(predicted, truth))}
+    compensated = apply_affine(predicted, fit_affine(predicted, truth)).clamp(0, 1)
+    metrics = {"psnr": psnr(predicted, truth), "ssim": float(ssim(predicted, truth)),
+               "psnr_appearance": psnr(compensated, truth),
+               "compensation": "psnr, ssim: the render with no colour transform; "
+                               "psnr_appearance: after the affine colour transform "
+                               "fitted to this view by least squares"}
     if view.depth is not None and all(v.depth is not None for v in training):
         seen = covisible(view, training, K)
         metrics["covisible"] = round(float(seen.mean()), 4)

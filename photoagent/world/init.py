@@ -15,14 +15,16 @@ flying pixels lie there (simulated depth has none, and its edge pixels are true)
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import cv2
 import numpy as np
+import torch
 
 from photoagent.errors import InputError
-from photoagent.geometry import Intrinsics, backproject
+from photoagent.geometry import Intrinsics, backproject, project
+from photoagent.world.gaussians import Gaussians
 
 _BASE_CELL_M = 1e-3  # cell sides are this times a power of two
 _CELL_GROWTH = 1.25  # coarsening step while the cells do not fit the budget
@@ -107,3 +109,66 @@ def nearest_neighbour_distance(points: np.ndarray, k: int = 3) -> np.ndarray:
 
     distances, _ = cKDTree(points).query(points, k=k + 1)
     return distances[:, 1:].mean(axis=1)
+
+
+@dataclass
+class SkyShell:
+    points: np.ndarray  # [N, 3] world, on the sphere
+    colors: np.ndarray  # [N, 3] in [0, 1]
+    scales: np.ndarray  # [N] metres
+    center: np.ndarray  # [3] world: the cameras' centroid
+    radius: float  # metres
+
+
+def sky_shell(views: list[RGBDView], cameras: list[Intrinsics], points: np.ndarray,
+              conf: dict[str, Any]) -> SkyShell:
+    """Gaussians on a sphere around the cameras' centroid, `radius_factor` times as far as
+    the farthest camera or scene point (the 95th percentile of `points` [M, 3] world), for
+    the sky and far background, which have no SfM points: with nothing there, the
+    background colour shows. Directions are a Fibonacci lattice `pixels` training pixels
+    apart (at the median focal length) that some view sees, or nearly (each at its
+    intrinsics in `cameras`); each takes the mean colour of the views' pixels along it,
+    and a scale of `scale_fraction` of the spacing."""
+    centers = np.stack([v.T_world_cam[:3, 3] for v in views])
+    center = centers.mean(axis=0)
+    reach = np.linalg.norm(centers - center, axis=1).max()
+    if len(points):
+        reach = max(reach, float(np.percentile(np.linalg.norm(points - center, axis=1), 95)))
+    radius = conf["radius_factor"] * max(reach, 1e-3)
+    # radians between neighbouring directions
+    spacing = conf["pixels"] / float(np.median([K.fx for K in cameras]))
+    count = int(4 * np.pi / spacing**2)
+    i = np.arange(count) + 0.5
+    z = 1 - 2 * i / count
+    azimuth = np.pi * (1 + 5**0.5) * i
+    directions = np.stack([np.sqrt(1 - z**2) * np.cos(azimuth),
+                           np.sqrt(1 - z**2) * np.sin(azimuth), z], axis=1)
+    shell = center + radius * directions
+    total, seen = np.zeros((count, 3)), np.zeros(count)
+    margin = int(np.ceil(2 * conf["pixels"]))  # so the frame's border is covered too
+    for view, K in zip(views, cameras, strict=True):
+        uv, depth = project(shell, view.T_world_cam, K)
+        iu, iv = np.floor(uv[:, 0]).astype(int), np.floor(uv[:, 1]).astype(int)
+        inside = ((depth > 0) & (iu >= -margin) & (iv >= -margin) & (iu < K.width + margin)
+                  & (iv < K.height + margin))
+        u, v = np.clip(iu[inside], 0, K.width - 1), np.clip(iv[inside], 0, K.height - 1)
+        total[inside] += view.rgb[v, u] / 255.0
+        seen[inside] += 1
+    kept = seen > 0
+    return SkyShell(shell[kept].astype(np.float32),
+                    (total[kept] / seen[kept, None]).astype(np.float32),
+                    np.full(int(kept.sum()), conf["scale_fraction"] * spacing * radius,
+                            np.float32), center, float(radius))
+
+
+def with_sky_shell(g: Gaussians, views: list[RGBDView], cameras: list[Intrinsics],
+                   points: np.ndarray, conf: dict[str, Any]) -> tuple[Gaussians, dict[str, Any]]:
+    """`g` and, after it, the Gaussians of `sky_shell` (conf: reconstruct.sky) at `g`'s SH
+    degree, and what reconstruct.json records of the shell."""
+    shell = sky_shell(views, cameras, points, conf)
+    sky = Gaussians.from_points(shell.points, shell.colors, shell.scales, g.sh_degree,
+                                conf["opacity"])
+    joined = Gaussians(*(torch.cat([getattr(g, f.name), getattr(sky, f.name)])
+                         for f in fields(Gaussians)))
+    return joined, {"gaussians": len(sky), "radius": round(shell.radius, 4),
+                    "center": np.round(shell.center, 4).tolist()}

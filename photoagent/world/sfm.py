@@ -4,6 +4,7 @@ poses, or incremental SfM when they have none."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,7 +30,8 @@ def triangulate_known_poses(
     (T_world_cam) with the shared pinhole `K`. `work` holds COLMAP's database and models."""
     import pycolmap
 
-    database = _features_and_matches(image_dir, names, K, work, max_image_size)
+    database = _features_and_matches(image_dir, names, [K] * len(names), ["shared"] * len(names),
+                                     work, max_image_size)
     # The model with the given poses, under the database's image and camera ids.
     db = pycolmap.Database.open(str(database))
     try:
@@ -70,31 +72,38 @@ def triangulate_known_poses(
 @dataclass
 class Estimated(Triangulated):
     poses: dict[str, np.ndarray]  # image name -> T_world_cam, for the registered views
-    intrinsics: Intrinsics  # as given, or as refined by bundle adjustment
+    cameras: dict[str, Intrinsics]  # image name -> its camera, as given or as refined
     frame: str  # "aligned" (Sim(3) onto the given camera locations) or "normalised"
     alignment_rms_m: float | None  # camera-centre residual after the alignment
 
 
-def structure_from_motion(image_dir: Path, names: list[str], K: Intrinsics, work: Path,
-                          min_registered: int, refine_intrinsics: bool,
+def structure_from_motion(image_dir: Path, names: list[str], cameras: list[Intrinsics],
+                          groups: list[str], work: Path, min_registered: int,
+                          refine_intrinsics: bool,
                           locations: dict[str, np.ndarray] | None = None,
-                          max_image_size: int = 1024) -> Estimated:
-    """Incremental SfM. With camera `locations` (image name -> [3] world position, from the
-    arm or odometry) for at least 3 registered views, the model is moved by the Sim(3)
-    that best maps its camera centres onto them, so it is metric and in the world frame.
-    Otherwise it is put in a normalised frame (the scale convention, as the views alone
-    give no metric scale): z along the cameras' mean up direction, the origin at the
-    points' median, and a median camera distance of 1. The intrinsics stay fixed unless
-    `refine_intrinsics` (a guessed calibration)."""
+                          max_image_size: int = 1024,
+                          progress: Callable[[], None] | None = None) -> Estimated:
+    """Incremental SfM over `names` (files in `image_dir`), image i seen by `cameras[i]`;
+    images with the same `groups[i]` share one camera (one physical camera at one image
+    size), so bundle adjustment fits one calibration per group. With camera `locations`
+    (image name -> [3] world position, from the arm or odometry) for at least 3 registered
+    views, the model is moved by the Sim(3) that best maps its camera centres onto them, so
+    it is metric and in the world frame. Otherwise it is put in a normalised frame (the
+    scale convention, as the views alone give no metric scale): z along the cameras' mean
+    up direction, the origin at the points' median, and a median camera distance of 1. The
+    focal lengths stay fixed unless `refine_intrinsics` (guessed calibrations). `progress`
+    is called once per registered image."""
     import pycolmap
 
-    database = _features_and_matches(image_dir, names, K, work, max_image_size)
+    database = _features_and_matches(image_dir, names, cameras, groups, work, max_image_size)
     options = pycolmap.IncrementalPipelineOptions()
     options.ba_refine_focal_length = refine_intrinsics
     options.ba_refine_principal_point = False
     options.ba_refine_extra_params = False
     (work / "sfm").mkdir(exist_ok=True)
-    models = pycolmap.incremental_mapping(database, image_dir, work / "sfm", options=options)
+    callbacks = {} if progress is None else {"next_image_callback": progress}
+    models = pycolmap.incremental_mapping(database, image_dir, work / "sfm", options=options,
+                                          **callbacks)
     if not models:
         raise InputError(f"{image_dir}: SfM registered no images (too little overlap or "
                          "texture)")
@@ -102,11 +111,13 @@ def structure_from_motion(image_dir: Path, names: list[str], K: Intrinsics, work
     if best.num_reg_images() < min_registered:
         raise InputError(f"{image_dir}: SfM registered {best.num_reg_images()} of {len(names)} "
                          f"images, need at least {min_registered}")
-    poses = {}
+    poses, fitted = {}, {}
+    given = dict(zip(names, cameras, strict=True))
     for image in best.images.values():
         if image.has_pose:
             pose = image.cam_from_world()
             poses[image.name] = colmap_to_pose(pose.rotation.matrix(), pose.translation)
+            fitted[image.name] = _intrinsics_of(best.cameras[image.camera_id], given[image.name])
     points3d = list(best.points3D.values())
     points = np.array([p.xyz for p in points3d], dtype=np.float64)
     located = [name for name in poses if locations and name in locations]
@@ -127,14 +138,14 @@ def structure_from_motion(image_dir: Path, names: list[str], K: Intrinsics, work
         registered=len(poses),
         reprojection_error_px=float(best.compute_mean_reprojection_error()),
         poses=aligned,
-        intrinsics=_intrinsics_of(best, K),
+        cameras=fitted,
         frame=frame,
         alignment_rms_m=residual,
     )
 
 
-def _intrinsics_of(reconstruction, K: Intrinsics) -> Intrinsics:
-    camera = next(iter(reconstruction.cameras.values()))
+def _intrinsics_of(camera, K: Intrinsics) -> Intrinsics:
+    """A COLMAP camera as our Intrinsics, of the size `K` gives."""
     M = camera.calibration_matrix()
     return Intrinsics(K.width, K.height, float(M[0, 0]), float(M[1, 1]), float(M[0, 2]),
                       float(M[1, 2]))
@@ -183,22 +194,27 @@ def _apply_similarity(S: np.ndarray, scale: float, T: np.ndarray) -> np.ndarray:
     return out
 
 
-def _features_and_matches(image_dir: Path, names: list[str], K: Intrinsics, work: Path,
-                          max_image_size: int) -> Path:
-    """A COLMAP database with SIFT features of `names` (one shared PINHOLE camera `K`) and
-    exhaustive matches."""
+def _features_and_matches(image_dir: Path, names: list[str], cameras: list[Intrinsics],
+                          groups: list[str], work: Path, max_image_size: int) -> Path:
+    """A COLMAP database with SIFT features of `names`, one PINHOLE camera per group of
+    `groups` (image i's calibration `cameras[i]`), and exhaustive matches."""
     import pycolmap
 
     work.mkdir(parents=True, exist_ok=True)
     database = work / "database.db"
     database.unlink(missing_ok=True)
-    reader = pycolmap.ImageReaderOptions()
-    reader.camera_model = "PINHOLE"
-    reader.camera_params = f"{K.fx},{K.fy},{K.cx},{K.cy}"
     extraction = pycolmap.FeatureExtractionOptions()
     extraction.max_image_size = max_image_size
-    pycolmap.extract_features(database, image_dir, image_names=names,
-                              camera_mode=pycolmap.CameraMode.SINGLE, reader_options=reader,
-                              extraction_options=extraction)
+    members: dict[str, list[int]] = {}
+    for i, group in enumerate(groups):
+        members.setdefault(group, []).append(i)
+    for indices in members.values():  # each call makes one camera for its images
+        K = cameras[indices[0]]
+        reader = pycolmap.ImageReaderOptions()
+        reader.camera_model = "PINHOLE"
+        reader.camera_params = f"{K.fx},{K.fy},{K.cx},{K.cy}"
+        pycolmap.extract_features(database, image_dir, image_names=[names[i] for i in indices],
+                                  camera_mode=pycolmap.CameraMode.SINGLE,
+                                  reader_options=reader, extraction_options=extraction)
     pycolmap.match_exhaustive(database)
     return database

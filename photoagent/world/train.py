@@ -1,7 +1,12 @@
 """Optimise Gaussians against the captured views (3DGS training, Kerbl et al. 2023):
 L1 + D-SSIM photometric loss, an L1 depth loss where the capture has depth, Adam with
 per-parameter learning rates, and densification (clone small, split large Gaussians with
-large view-space gradients; prune transparent ones) within a Gaussian budget.
+large view-space gradients; prune transparent ones) within a Gaussian budget. With
+`appearance` on, each view but the anchor learns an affine colour transform applied to
+its render before the loss (photoagent/world/appearance.py).
+
+`iterations: auto` scales the count with the views and their pixels (`planned_iterations`);
+the densification schedule's `from` and `until` are iterations, or fractions of the count.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from torch import Tensor
 
 from photoagent.errors import PhotoAgentError
 from photoagent.geometry import Intrinsics
+from photoagent.world.appearance import Appearance
 from photoagent.world.gaussians import Gaussians
 from photoagent.world.rasterize import composite, project, quat_to_rotmat
 
@@ -33,6 +39,8 @@ class View:
     rgb: Tensor  # [H, W, 3] float in [0, 1]
     depth: Tensor | None  # [H, W] metres, 0 where unknown
     T_world_cam: np.ndarray  # [4, 4]
+    K: Intrinsics | None = None  # this view's camera (a photo set from several cameras);
+    # None: the camera `train` is given
 
 
 @dataclass
@@ -40,6 +48,9 @@ class TrainResult:
     gaussians: Gaussians
     losses: list[float] = field(default_factory=list)  # every 10 iterations
     densified: list[dict[str, int]] = field(default_factory=list)
+    iterations: int = 0
+    # per training view: its colour transform ({matrix, offset}); empty without appearance
+    appearance: list[dict[str, Any]] = field(default_factory=list)
 
 
 def ssim(a: Tensor, b: Tensor) -> Tensor:
@@ -80,6 +91,31 @@ def background_color(choice: str | list[float], views: list[Any]) -> Tensor:
     return torch.tensor(choice, dtype=torch.float32)
 
 
+def planned_iterations(conf: dict[str, Any], views: list[View]) -> int:
+    """`conf["iterations"]`, or for `auto`: `passes` over every view, times the square root
+    of a view's pixels over `reference_pixels` (a larger image has more detail to fit, and
+    costs more per iteration), clamped to [`min`, `max`]."""
+    if conf["iterations"] != "auto":
+        return int(conf["iterations"])
+    auto = conf["auto_iterations"]
+    pixels = float(np.mean([v.rgb.shape[0] * v.rgb.shape[1] for v in views]))
+    count = auto["passes"] * len(views) * math.sqrt(pixels / auto["reference_pixels"])
+    return int(min(max(round(count), auto["min"]), auto["max"]))
+
+
+def nearest_view(views: list[Any], T_world_cam: np.ndarray) -> int:
+    """The index of the view (with `T_world_cam` [4, 4]) whose camera centre is nearest
+    that of `T_world_cam`: the anchor of the colours for a reference view kept out."""
+    centers = np.stack([v.T_world_cam[:3, 3] for v in views])
+    return int(np.argmin(np.linalg.norm(centers - T_world_cam[:3, 3], axis=1)))
+
+
+def _schedule(value: int | float, iterations: int) -> int:
+    """An iteration of the densification schedule: an int as it is, a fraction of
+    `iterations` rounded."""
+    return value if isinstance(value, int) else round(value * iterations)
+
+
 def _optimizer(g: Gaussians, lr: dict[str, float], extent: float) -> torch.optim.Adam:
     groups = [
         {"params": [g.means], "lr": lr["means"] * extent, "name": "means"},
@@ -98,8 +134,10 @@ def train(
     conf: dict[str, Any],
     background: Tensor,
     progress: Callable[[float], None] | None = None,
+    anchor: int = 0,
 ) -> TrainResult:
-    """Optimise `g` in place on `views` (images at the intrinsics `K`)."""
+    """Optimise `g` in place on `views` (images at the intrinsics `K`, or at their own
+    `View.K`); `views[anchor]` keeps the identity colour transform."""
     torch.manual_seed(conf["seed"])
     rng = np.random.default_rng(conf["seed"])
     centers = np.stack([v.T_world_cam[:3, 3] for v in views])
@@ -111,20 +149,30 @@ def train(
     dens = conf["densify"]
     grad_accum = torch.zeros(len(g))
     seen = torch.zeros(len(g))
-    result = TrainResult(g)
-    iterations = conf["iterations"]
+    iterations = planned_iterations(conf, views)
+    result = TrainResult(g, iterations=iterations)
+    colour = conf["appearance"]
+    appearance = Appearance(len(views), anchor) if colour["enabled"] else None
+    colour_opt = (torch.optim.Adam(appearance.parameters(), lr=colour["lr"])
+                  if appearance and len(views) > 1 else None)
+    start, until = _schedule(dens["from"], iterations), _schedule(dens["until"], iterations)
     order: list[int] = []
     for it in range(1, iterations + 1):
         if not order:
             order = list(rng.permutation(len(views)))
-        view = views[order.pop()]
+        index = order.pop()
+        view = views[index]
         decay = (lr["means_final"] / lr["means"]) ** (it / iterations)
         opt.param_groups[0]["lr"] = lr["means"] * extent * decay
-        pg = project(g, view.T_world_cam, K)
+        camera = view.K or K
+        pg = project(g, view.T_world_cam, camera)
         pg.mean2d.retain_grad()
-        out = composite(pg, K.width, K.height, background)
-        loss = (1 - conf["lambda_dssim"]) * (out.rgb - view.rgb).abs().mean() + conf[
-            "lambda_dssim"] * (1 - ssim(out.rgb, view.rgb))
+        out = composite(pg, camera.width, camera.height, background)
+        rgb = appearance.apply(out.rgb, index) if appearance else out.rgb
+        loss = (1 - conf["lambda_dssim"]) * (rgb - view.rgb).abs().mean() + conf[
+            "lambda_dssim"] * (1 - ssim(rgb, view.rgb))
+        if appearance and index != anchor:
+            loss = loss + colour["regularisation"] * appearance.penalty(index)
         if view.depth is not None and conf["lambda_depth"] > 0:
             valid = (view.depth > 0) & (out.alpha.detach() > 0.5)
             if valid.any():
@@ -133,18 +181,22 @@ def train(
             raise TrainingDiverged(
                 f"training diverged: loss is {float(loss.detach())} at iteration {it}")
         opt.zero_grad(set_to_none=True)
+        if colour_opt:
+            colour_opt.zero_grad(set_to_none=True)
         loss.backward()
         with torch.no_grad():
             in_view = pg.radius > 0
             # View-space gradient in NDC units, as the 3DGS threshold expects.
-            scale = torch.tensor([0.5 * K.width, 0.5 * K.height])
+            scale = torch.tensor([0.5 * camera.width, 0.5 * camera.height])
             grad_accum[in_view] += (pg.mean2d.grad[in_view] * scale).norm(dim=-1)
             seen[in_view] += 1
         opt.step()
+        if colour_opt:
+            colour_opt.step()
         if it % 10 == 0:
             result.losses.append(round(float(loss.detach()), 5))
-        if dens["from"] <= it <= dens["until"] and it % dens["every"] == 0:
-            stats = _densify(g, grad_accum / seen.clamp_min(1), extent, dens,
+        if start <= it <= until and it % dens["every"] == 0:
+            stats = _densify(g, grad_accum / seen.clamp_min(1), extent, centers.mean(0), dens,
                              conf["max_gaussians"])
             result.densified.append({"iteration": it, **stats})
             opt = _optimizer(g, lr, extent)
@@ -154,14 +206,18 @@ def train(
             progress(float(loss.detach()))
     for name in PARAMS:
         getattr(g, name).requires_grad_(False)
+    if appearance:
+        result.appearance = appearance.records()
     return result
 
 
 @torch.no_grad()
-def _densify(g: Gaussians, grad: Tensor, extent: float, dens: dict[str, Any], budget: int
-             ) -> dict[str, int]:
-    """Clone and split Gaussians with large view-space gradients, prune transparent ones;
-    the tensors of `g` are replaced (new leaves)."""
+def _densify(g: Gaussians, grad: Tensor, extent: float, center: np.ndarray,
+             dens: dict[str, Any], budget: int) -> dict[str, int]:
+    """Clone and split Gaussians with large view-space gradients, prune transparent ones
+    and ones larger than `prune_scale` of the scene `extent` or, beyond it, of their
+    distance from the cameras' `center` [3] (what looks small from the cameras: a far
+    background's Gaussians are large); the tensors of `g` are replaced (new leaves)."""
     scales = torch.exp(g.log_scales).amax(dim=1)
     candidates = grad >= dens["grad_threshold"]
     room = max(0, budget - len(g))
@@ -188,7 +244,9 @@ def _densify(g: Gaussians, grad: Tensor, extent: float, dens: dict[str, Any], bu
     keep = torch.ones(len(merged["means"]), dtype=torch.bool)
     keep[: len(g)][split] = False  # a split Gaussian is replaced by its two samples
     keep &= torch.sigmoid(merged["opacity_logits"]) >= dens["prune_opacity"]
-    keep &= torch.exp(merged["log_scales"]).amax(dim=1) <= dens["prune_scale"] * extent
+    reach = (merged["means"] - torch.as_tensor(center, dtype=torch.float32)).norm(dim=1)
+    keep &= (torch.exp(merged["log_scales"]).amax(dim=1)
+             <= dens["prune_scale"] * reach.clamp_min(extent))
     for name, t in merged.items():
         setattr(g, name, t[keep].contiguous().requires_grad_(True))
     return {"cloned": int(clone.sum()), "split": int(split.sum()),
