@@ -123,12 +123,13 @@ reconstruct:
   # auto: auto_iterations.passes over every training view, times sqrt(a view's pixels /
   # reference_pixels), clamped to [min, max]; or an integer
   iterations: auto
-  auto_iterations: {passes: 8, reference_pixels: 76800, min: 400, max: 3000}
+  auto_iterations: {passes: 30, reference_pixels: 76800, min: 400, max: 3000}
   # Per-view exposure and white balance: each training view but the one nearest the
   # held-out view learns an affine colour transform (3x3 + offset, from identity) applied
-  # to its render before the loss; renders of the world model use none.
+  # to its render before the loss; renders of the world model use none. auto: for photo
+  # sets without poses (several cameras, times of day), not for one posed camera session
   appearance:
-    enabled: true
+    enabled: auto
     lr: 0.02
     regularisation: 0.1      # weight of the mean square departure from identity
   # Sky and far background of captures without depth, which SfM leaves empty: Gaussians on a sphere
@@ -245,6 +246,9 @@ solve:
     depth_tolerance: 0.05    # a view saw a point within this share of the depth it holds
     min_alpha: 0.5           # rendered opacity from which a pixel has a surface
     next_best_views: 4       # at most this many views proposed
+    toward_captures: 6       # when x* and its alternatives fall short: views a quarter,
+                             # half, three quarters and all the way to this many capture
+                             # views nearest x*, the least departure first
 
 reflect:
   critic: offline      # offline (photoagent/reasoning/critic.py), lmm (config lmm), replay

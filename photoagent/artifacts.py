@@ -366,6 +366,9 @@ class ExecuteArtifact(Artifact):
     moves: int = Field(0, ge=0)
 
     def key_figure(self) -> str:
+        guidance = (self.model_extra or {}).get("guidance")
+        if guidance:  # handheld: what the person holding the camera needs to know
+            return f"{self.driver}: {guidance['text']}"
         if self.pos_err_m is None:
             return f"{self.driver}, dry run"
         return f"{self.driver}, {1000 * self.pos_err_m:.1f} mm, {self.rot_err_deg:.2f} deg"

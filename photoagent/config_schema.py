@@ -235,7 +235,7 @@ class AutoIterations(_Section):
 
 
 class AppearanceSection(_Section):
-    enabled: bool
+    enabled: bool | Literal["auto"]
     lr: NonNegative
     regularisation: NonNegative
 
@@ -341,6 +341,7 @@ class CoverageSection(_Section):
     depth_tolerance: OpenFraction
     min_alpha: OpenFraction
     next_best_views: NonNegativeInt
+    toward_captures: NonNegativeInt
 
 
 class SolveSection(_Section):

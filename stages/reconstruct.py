@@ -62,7 +62,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     init_report: dict[str, Any] = {}
     frames = capture.frames
     poses = [None if f.T_world_cam is None else np.array(f.T_world_cam) for f in frames]
-    if any(T is None for T in poses):
+    estimated = any(T is None for T in poses)  # a photo set: SfM finds the poses
+    if estimated:
         poses, cameras, init_report = _estimate_poses(capture, inputs, cameras)
     registered = [i for i, T in enumerate(poses) if T is not None]
     # Depth from a capture whose poses SfM estimated is in another scale: leave it out.
@@ -120,6 +121,10 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     if rc["sky"]["enabled"] and not with_depth:  # depth says where everything seen lies
         gaussians, sky = with_sky_shell(gaussians, training, [v.K or K for v in train_views],
                                         points, rc["sky"])
+    # Per-view colour transforms for photo sets (`auto`): one posed camera session keeps
+    # its look, and there the transforms cost held-out PSNR (the fox: 28.8 against 30.9 dB)
+    if rc["appearance"]["enabled"] == "auto":
+        rc = {**rc, "appearance": {**rc["appearance"], "enabled": bool(estimated)}}
     iterations = planned_iterations(rc, train_views)
     t_train = time.perf_counter()
     with progress_bar("train 3DGS", iterations) as advance:

@@ -5,8 +5,10 @@ first of x* and its alternatives (along rho, then phi, then theta) that the arm 
 (`solve.arm`: the simulated arm for sim captures, or a driver of photoagent/robots:
 reachability, joint limits, collisions) and whose coverage, the share of its frame at
 least two capture views saw (`solve.coverage`, photoagent/world/coverage.py), reaches
-`min_share`; when none does, the first the arm can take, and solve.json says the
-instruction cannot be met inside covered space and lists the next-best views to capture
+`min_share`, then of views part of the way to the nearest capture views (covered space,
+the least departure from x* first); when none does, the first the arm can take, and
+solve.json says the instruction cannot be met inside covered space and lists the
+next-best views to capture
 (`photoagent capture RUN --more`). Writes solve.json, preview.png (the world model's
 render at T*), coverage.png (T*'s coverage) and coverage_T0.png (T0's, when T* is not T0).
 """
@@ -70,6 +72,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     options = [("as solved", x0), *reachable_alternatives(
         x0, sc["alternatives_rho_fraction"], sc["alternatives_phi_deg"],
         sc["alternatives_theta_deg"])]
+    if trust.enabled:  # then, nearer where the capture looked: covered space
+        from photoagent.world.coverage import toward_captures
+
+        options += toward_captures(x0, [views.poses[i] for i in views.registered],
+                                   frame.point, frame.psi, sc["coverage"]["toward_captures"])
 
     def pose(x: Spherical):
         return servo if x is x0 else pose_at(frame, x, uv, K, sc["servo"])[1]

@@ -37,6 +37,7 @@ def conf(**changes) -> dict:
     rc = load_config()["reconstruct"]
     rc.update(changes)
     rc["densify"] = {**rc["densify"], "from": 10_000, "until": 0}  # no densification
+    rc["appearance"] = {**rc["appearance"], "enabled": True}  # `auto`: for photo sets
     return rc
 
 

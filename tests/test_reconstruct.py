@@ -295,3 +295,20 @@ def test_covisible_pixels_are_those_another_view_saw():
     occluded[:, 90:] = 0.5  # something near the other camera, over its right part
     hidden = covisible(heldout, [_plane_view(occluded, rgb, x=1.0)], K)
     assert hidden[:, 50:140].all() and not hidden[:, 140:].any()
+
+
+def test_posed_views_are_matched_with_their_neighbours_only():
+    """24 cameras on a circle, looking at its centre: each is matched with the views
+    beside it, never with the one across (which sees the subject's other side)."""
+    from photoagent.geometry import look_at
+    from photoagent.world.sfm import overlapping_pairs
+
+    angles = np.radians(np.arange(0, 360, 15))
+    poses = [look_at(np.array([np.cos(a), np.sin(a), 0.3]), np.zeros(3)) for a in angles]
+    names = [f"{i:02d}.png" for i in range(len(poses))]
+    pairs = overlapping_pairs(names, poses, neighbours=4)
+    partners = {name: {b if a == name else a for a, b in pairs if name in (a, b)}
+                for name in names}
+    assert partners["00.png"] >= {"01.png", "02.png", "23.png", "22.png"}
+    assert all("12.png" not in partners[n] for n in ("00.png", "01.png", "23.png"))
+    assert len(pairs) < len(names) * (len(names) - 1) / 2 / 4  # far fewer than every pair

@@ -76,7 +76,8 @@ def test_alternatives_go_along_rho_then_phi_then_theta():
 
 def test_an_out_of_reach_pose_is_replaced_by_the_nearest_reachable_one(scenes, tmp_path):
     """g asks for a view five times farther than the first one: the arm cannot get
-    there, so solve steps along rho and reports what it tried."""
+    there, so solve steps along rho (its alternatives, or toward the capture's distance,
+    where the world model was seen) and reports what it tried."""
     run = tmp_path / "run"
     shutil.copytree(scenes["teddy_lab"], run)
     config = load_config(cli_overrides=["parse-intent.instruction=A close-up of the teddy.",
@@ -89,7 +90,7 @@ def test_an_out_of_reach_pose_is_replaced_by_the_nearest_reachable_one(scenes, t
     run_stage(get_stage("solve"), run, config)
     solved = load_artifact(run, SolveArtifact)
     reach = solved.model_extra["reachability"]
-    assert reach["reachable"] and reach["change"].startswith("rho -")
+    assert reach["reachable"] and reach["change"] != "as solved"
     assert not reach["tried"][0]["reachable"] and reach["tried"][0]["reason"]
     assert solved.x_star.rho < solved.model_extra["x0"]["rho"]
     assert (run / "solve/preview.png").exists()

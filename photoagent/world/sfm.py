@@ -22,6 +22,11 @@ class Triangulated:
     reprojection_error_px: float
 
 
+# With the poses known, each view is matched only with the views most like it: exhaustive
+# matching costs the square of the views (the fox's 49: 1176 pairs, 39 s of a 3 min budget).
+KNOWN_POSE_NEIGHBOURS = 10
+
+
 def triangulate_known_poses(
     image_dir: Path, names: list[str], poses: list[np.ndarray], K: Intrinsics, work: Path,
     max_image_size: int = 1024,
@@ -31,7 +36,8 @@ def triangulate_known_poses(
     import pycolmap
 
     database = _features_and_matches(image_dir, names, [K] * len(names), ["shared"] * len(names),
-                                     work, max_image_size)
+                                     work, max_image_size,
+                                     overlapping_pairs(names, poses, KNOWN_POSE_NEIGHBOURS))
     # The model with the given poses, under the database's image and camera ids.
     db = pycolmap.Database.open(str(database))
     try:
@@ -194,10 +200,28 @@ def _apply_similarity(S: np.ndarray, scale: float, T: np.ndarray) -> np.ndarray:
     return out
 
 
+def overlapping_pairs(names: list[str], poses: list[np.ndarray], neighbours: int
+                      ) -> list[tuple[str, str]]:
+    """The image pairs likely to overlap: each of `names` with the `neighbours` others
+    nearest by the angle between their optical axes (radians) plus the distance between
+    their cameras (in median camera distances); `poses` are T_world_cam [4, 4]."""
+    centres = np.stack([T[:3, 3] for T in poses])
+    axes = np.stack([T[:3, 2] for T in poses])
+    distance = np.linalg.norm(centres[:, None] - centres[None], axis=2)
+    scale = float(np.median(distance[np.triu_indices(len(names), 1)])) or 1.0
+    cost = np.arccos(np.clip(axes @ axes.T, -1.0, 1.0)) + distance / scale
+    np.fill_diagonal(cost, np.inf)
+    pairs = {tuple(sorted((i, int(j)))) for i in range(len(names))
+             for j in np.argsort(cost[i])[:neighbours]}
+    return [(names[i], names[j]) for i, j in sorted(pairs)]
+
+
 def _features_and_matches(image_dir: Path, names: list[str], cameras: list[Intrinsics],
-                          groups: list[str], work: Path, max_image_size: int) -> Path:
+                          groups: list[str], work: Path, max_image_size: int,
+                          pairs: list[tuple[str, str]] | None = None) -> Path:
     """A COLMAP database with SIFT features of `names`, one PINHOLE camera per group of
-    `groups` (image i's calibration `cameras[i]`), and exhaustive matches."""
+    `groups` (image i's calibration `cameras[i]`), and matches of the image `pairs`
+    (None: every pair)."""
     import pycolmap
 
     work.mkdir(parents=True, exist_ok=True)
@@ -216,5 +240,11 @@ def _features_and_matches(image_dir: Path, names: list[str], cameras: list[Intri
         pycolmap.extract_features(database, image_dir, image_names=[names[i] for i in indices],
                                   camera_mode=pycolmap.CameraMode.SINGLE,
                                   reader_options=reader, extraction_options=extraction)
-    pycolmap.match_exhaustive(database)
+    if pairs is None:
+        pycolmap.match_exhaustive(database)
+    else:
+        listed = work / "pairs.txt"
+        listed.write_text("".join(f"{a} {b}\n" for a, b in pairs))
+        pycolmap.match_image_pairs(database, pairing_options=pycolmap.ImportedPairingOptions(
+            match_list_path=str(listed)))
     return database

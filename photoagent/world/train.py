@@ -152,7 +152,7 @@ def train(
     iterations = planned_iterations(conf, views)
     result = TrainResult(g, iterations=iterations)
     colour = conf["appearance"]
-    appearance = Appearance(len(views), anchor) if colour["enabled"] else None
+    appearance = Appearance(len(views), anchor) if colour["enabled"] is True else None
     colour_opt = (torch.optim.Adam(appearance.parameters(), lr=colour["lr"])
                   if appearance and len(views) > 1 else None)
     start, until = _schedule(dens["from"], iterations), _schedule(dens["until"], iterations)
