@@ -193,8 +193,8 @@ def _registration_model(capture: CaptureArtifact, world: ReconstructArtifact,
     from photoagent.world.registration import lifted_depth, model_cloud
 
     views, K, _ = load_depth_views(capture, world, capture_views(capture, world), inputs)
-    return model_cloud(lifted_depth([(v.depth, v.T_world_cam) for v in views.values()], K),
-                       conf["voxel_m"])
+    points = [lifted_depth([(v.depth, v.T_world_cam)], v.K or K) for v in views.values()]
+    return model_cloud(np.concatenate(points), conf["voxel_m"])
 
 
 def _register_and_correct(robot: Any, T_target: np.ndarray, model: Any,

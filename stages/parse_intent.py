@@ -62,8 +62,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
     lmm_summary = None
     if pc["backend"] == "offline":
         depth_views, depth_K, _ = load_depth_views(capture, world, views, inputs)
-        free_space = FreeSpace([(v.T_world_cam, v.depth) for v in depth_views.values()],
-                               depth_K)
+        free_space = FreeSpace([(v.T_world_cam, v.depth, v.K or depth_K)
+                                for v in depth_views.values()])
         result = plan(instruction, dataclasses.replace(scene, free_space=free_space),
                       composition)
     else:

@@ -14,13 +14,12 @@ FREE, HIDDEN, UNOBSERVED = 0, 1, 2
 
 
 class FreeSpace:
-    def __init__(self, depths: list[tuple[np.ndarray, np.ndarray]], K: Intrinsics,
+    def __init__(self, depths: list[tuple[np.ndarray, np.ndarray, Intrinsics]],
                  margin: float = 0.03) -> None:
-        """`depths`: (T_world_cam [4, 4], depth [H, W] metres along z, 0 = none) per view,
-        at the resolution of `K`; a point counts as passed when it is `margin` (m) in front
-        of the surface."""
+        """`depths`: (T_world_cam [4, 4], depth [H, W] metres along z, 0 = none, its camera
+        K at [H, W]) per view; a point counts as passed when it is `margin` (m) in front of
+        the surface."""
         self.depths = depths
-        self.K = K
         self.margin = margin
 
     def classify(self, points: np.ndarray) -> np.ndarray:
@@ -28,11 +27,11 @@ class FreeSpace:
         points = np.atleast_2d(points)
         seen = np.zeros(len(points), dtype=bool)
         free = np.zeros(len(points), dtype=bool)
-        for T, depth in self.depths:
-            uv, z = project(points, T, self.K)
+        for T, depth, K in self.depths:
+            uv, z = project(points, T, K)
             u = np.floor(uv[:, 0]).astype(int)
             v = np.floor(uv[:, 1]).astype(int)
-            inside = (z > 0) & (u >= 0) & (v >= 0) & (u < self.K.width) & (v < self.K.height)
+            inside = (z > 0) & (u >= 0) & (v >= 0) & (u < K.width) & (v < K.height)
             surface = np.zeros(len(points))
             surface[inside] = depth[v[inside], u[inside]]
             measured = inside & (surface > 0)
