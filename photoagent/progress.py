@@ -3,12 +3,33 @@
 from __future__ import annotations
 
 import contextlib
+import sys
 from collections.abc import Callable, Iterator
+from typing import TextIO
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from photoagent.stagelog import terminal
+# The terminal's stderr while a stage's log holds file descriptor 2 (stagelog.py).
+_kept: TextIO | None = None
+
+
+def terminal() -> TextIO:
+    """Where output meant for the user goes: the terminal's stderr, also while a stage's
+    log holds file descriptor 2."""
+    return _kept or sys.stderr
+
+
+def kept_terminal() -> TextIO | None:
+    """The terminal stream a stage log keeps (None: fd 2 is the terminal's own)."""
+    return _kept
+
+
+def keep_terminal(stream: TextIO | None) -> None:
+    """Send the bars to `stream` (a copy of the terminal's stderr) while fd 2 points
+    elsewhere; None: back to sys.stderr."""
+    global _kept
+    _kept = stream
 
 
 @contextlib.contextmanager

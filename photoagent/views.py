@@ -17,6 +17,8 @@ from photoagent.rundir import StageInputs
 
 if TYPE_CHECKING:
     from photoagent.robots.sim import SimStart
+    from photoagent.world.coverage import DepthView
+    from photoagent.world.model import WorldModel
 
 
 @dataclass(frozen=True)
@@ -92,6 +94,36 @@ def load_depth_views(capture: CaptureArtifact, world: ReconstructArtifact, cv: C
                          interpolation=cv2.INTER_AREA)
         views[i] = View(rgb, depth, cv.poses[i], None if own == K else own)
     return views, K, "world model"
+
+
+def coverage_depth_views(model: WorldModel, capture: CaptureArtifact,
+                         world: ReconstructArtifact, cv: CaptureViews, inputs: StageInputs,
+                         width: int, min_alpha: float) -> tuple[list[DepthView], str]:
+    """The registered capture views with the depth coverage checks against, at `width`
+    pixels across, each with its own camera (`cv.cameras`), and where that depth came
+    from. The capture's own depth when every view has it and its poses are the capture's
+    (SfM's poses have their own scale), its holes (dark, shiny, too near) filled by the
+    world model's render at the view; otherwise the world model's render at each view
+    (alpha >= `min_alpha`)."""
+    import cv2
+
+    from photoagent.images import read_depth
+    from photoagent.world.coverage import DepthView, small_camera
+
+    frames = capture.frames
+    measured = (all(frames[i].depth is not None for i in cv.registered)
+                and not world.estimated_poses)
+    views = []
+    for i in cv.registered:
+        small = small_camera(cv.cameras[i], width)
+        rendered = model.render(cv.poses[i], small)
+        depth = np.where(rendered.alpha >= min_alpha, rendered.depth, 0.0).astype(np.float32)
+        if measured:
+            sensed = read_depth(inputs.file(frames[i].depth), cv.cameras[i].size)
+            sensed = cv2.resize(sensed, small.size, interpolation=cv2.INTER_NEAREST)
+            depth = np.where(sensed > 0, sensed, depth)
+        views.append(DepthView(cv.poses[i], small, depth))
+    return views, "capture depth (holes: world model)" if measured else "world model"
 
 
 def sim_arm_start(capture: CaptureArtifact, run_dir: Path) -> SimStart | None:

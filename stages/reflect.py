@@ -77,9 +77,10 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
     cc = conf["solve"]["coverage"]
     cmap = None
     if cc["enabled"]:
-        from photoagent.world.coverage import CoverageMap, capture_depth_views
+        from photoagent.views import coverage_depth_views
+        from photoagent.world.coverage import CoverageMap
 
-        cmap = CoverageMap.from_config(model, capture_depth_views(
+        cmap = CoverageMap.from_config(model, coverage_depth_views(
             model, capture, world, views, inputs, cc["width"], cc["min_alpha"])[0], cc)
     sim_start = sim_arm_start(capture, inputs.run_dir)
     arm = driver_name(conf["solve"]["arm"], sim_start is not None, "solve.arm")

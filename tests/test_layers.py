@@ -20,7 +20,8 @@ PACKAGES = ("photoagent", "stages")
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("photoagent", "photoagent.errors", "photoagent.geometry", "photoagent.config_schema",
      "photoagent.progress", "photoagent.vocabulary"),
-    ("photoagent.config", "photoagent.images", "photoagent.handeye", "photoagent.depth_filter"),
+    ("photoagent.config", "photoagent.images", "photoagent.handeye", "photoagent.depth_filter",
+     "photoagent.stagelog"),
     # The world model, the simulated world (a stand-in for hardware, and the judge of sim
     # runs: it shares no definitions with perception or the planner), camera sources,
     # perception.
@@ -30,7 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("photoagent.rundir",),
     ("photoagent.artifacts",),
     ("photoagent.reasoning", "photoagent.views", "photoagent.report", "photoagent.training"),
-    ("photoagent.bench",),
+    ("photoagent.bench", "photoagent.viewer"),
     ("stages", "stages.registry", "stages.guard"),
     # "stages.*": every stage module (the registry finds them by name, never imports them).
     ("stages.tools", "stages.*"),

@@ -215,3 +215,26 @@ def test_bad_run_yaml_names_the_field(run_dir):
     (run_dir / "run.yaml").write_text("scene: teddy_lab\nsed: 3\n")
     with pytest.raises(InputError, match=r"run.yaml: field 'sed'"):
         run_stage(CAPTURE, run_dir, CONFIG)
+
+
+def test_a_stage_and_its_libraries_log_to_the_stage_log_not_the_terminal(tmp_path, capfd):
+    """What a stage logs, and what a C++ library writes straight to file descriptor 2
+    (pycolmap's glog), goes to <stage>/log.txt; the terminal hears none of it."""
+    import logging
+    import os
+
+    from photoagent.stagelog import stage_log, warnings_logged
+
+    log = tmp_path / "log.txt"
+    with stage_log(log):
+        logging.getLogger("photoagent.sources.folder").warning("image 0003.jpg missing")
+        logging.getLogger("photoagent.world").info("triangulated 12 points")
+        os.write(2, b"I20261222 feature_extraction.cc:498] === Feature extraction ===\n")
+    os.write(2, b"after the stage\n")
+    text = log.read_text()
+    assert "image 0003.jpg missing" in text and "triangulated 12 points" in text
+    assert "Feature extraction" in text and "after the stage" not in text
+    err = capfd.readouterr().err
+    assert "missing" not in err and "Feature extraction" not in err
+    assert "after the stage" in err
+    assert warnings_logged(log) == 1 and warnings_logged(tmp_path / "none.txt") == 0

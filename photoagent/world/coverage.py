@@ -36,9 +36,6 @@ from photoagent.geometry import (
 )
 
 if TYPE_CHECKING:
-    from photoagent.artifacts import CaptureArtifact, ReconstructArtifact
-    from photoagent.rundir import StageInputs
-    from photoagent.views import CaptureViews
     from photoagent.world.model import WorldModel
 
 
@@ -94,8 +91,9 @@ class Coverage:
 class CoverageMap:
     """The capture views' depth, precomputed once, to score the coverage of many poses.
 
-    `views` are the capture views (their depth at a small resolution: `capture_depth_views`);
-    a pose is scored by rendering `model` there at `width` pixels across."""
+    `views` are the capture views (their depth at a small resolution: photoagent/views.py
+    `coverage_depth_views`); a pose is scored by rendering `model` there at `width`
+    pixels across."""
 
     def __init__(self, model: WorldModel, views: list[DepthView], width: int = 96,
                  min_views: int = 2, depth_tolerance: float = 0.05, min_alpha: float = 0.5):
@@ -217,35 +215,6 @@ def surface_normals(points: np.ndarray, surface: np.ndarray, camera: np.ndarray
 def small_camera(K: Intrinsics, width: int) -> Intrinsics:
     """`K` resized to `width` pixels across, its aspect kept."""
     return K.scaled(width, max(1, round(width * K.height / K.width)))
-
-
-def capture_depth_views(model: WorldModel, capture: CaptureArtifact,
-                        world: ReconstructArtifact, cv: CaptureViews, inputs: StageInputs,
-                        width: int, min_alpha: float) -> tuple[list[DepthView], str]:
-    """The registered capture views with the depth coverage checks against, at `width`
-    pixels across, each with its own camera (`cv.cameras`), and where that depth came
-    from. The capture's own depth when every view has it and its poses are the capture's
-    (SfM's poses have their own scale), its holes (dark, shiny, too near) filled by the
-    world model's render at the view; otherwise the world model's render at each view
-    (alpha >= `min_alpha`)."""
-    import cv2
-
-    from photoagent.images import read_depth
-
-    frames = capture.frames
-    measured = (all(frames[i].depth is not None for i in cv.registered)
-                and not world.estimated_poses)
-    views = []
-    for i in cv.registered:
-        small = small_camera(cv.cameras[i], width)
-        rendered = model.render(cv.poses[i], small)
-        depth = np.where(rendered.alpha >= min_alpha, rendered.depth, 0.0).astype(np.float32)
-        if measured:
-            sensed = read_depth(inputs.file(frames[i].depth), cv.cameras[i].size)
-            sensed = cv2.resize(sensed, small.size, interpolation=cv2.INTER_NEAREST)
-            depth = np.where(sensed > 0, sensed, depth)
-        views.append(DepthView(cv.poses[i], small, depth))
-    return views, "capture depth (holes: world model)" if measured else "world model"
 
 
 def coverage_figure(c: Coverage, scale: int = 4) -> np.ndarray:
