@@ -320,6 +320,7 @@ class Candidate(_Record):
     score: float
     explanation: str
     image: str
+    T_world_cam: Pose | None = None  # where it was rendered from (files before it: none)
 
 
 class ReflectIteration(_Record):
@@ -334,6 +335,12 @@ class ReflectIteration(_Record):
         return self
 
 
+class ChosenCandidate(_Record):
+    image: RelativePath  # the world model's render at T*
+    score: float
+    explanation: str
+
+
 class ReflectArtifact(Artifact):
     STAGE = "reflect"
     FILE = "reflect/reflect.json"
@@ -342,6 +349,7 @@ class ReflectArtifact(Artifact):
     iterations: list[ReflectIteration]
     x_star: SphericalRecord
     T_star: Pose
+    chosen: ChosenCandidate
 
     def key_figure(self) -> str:
         best = max((c.score for it in self.iterations for c in it.candidates), default=0.0)

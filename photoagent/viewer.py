@@ -171,13 +171,13 @@ def load_run_scene(run_dir: Path) -> RunScene:
         scene.cameras.append(Camera("/reflect/T_star", np.array(reflected.T_star), K,
                                     T_STAR_COLOR))
         scene.shown.append("T* (reflect)")
-        if intent is not None and detections is not None:
-            candidates = _candidates(run_dir, reflected, intent, detections, views)
-            scene.cameras.extend(candidates)
-            scene.shown.append(f"{len(candidates)} reflect candidates")
-        else:
-            scene.left_out.append("reflect candidates (their poses need detect and "
-                                  "parse-intent)")
+        candidates = _candidates(run_dir, reflected, K)
+        scene.cameras.extend(candidates)
+        scene.shown.append(f"{len(candidates)} reflect candidates")
+        unposed = sum(len(it.candidates) for it in reflected.iterations) - len(candidates)
+        if unposed:
+            scene.left_out.append(f"{unposed} reflect candidates (reflect.json records no "
+                                  f"pose for them: rerun `photoagent reflect {run_dir}`)")
     elif solved is not None:
         scene.cameras.append(Camera("/solve/T_star", np.array(solved.T_star), K, T_STAR_COLOR))
         scene.shown.append("T* (solve; reflect has not refined it)")
@@ -279,32 +279,21 @@ def _thumbnail(path: Path) -> np.ndarray:
     return cv2.resize(rgb, (THUMBNAIL_WIDTH, height), interpolation=cv2.INTER_AREA)
 
 
-def _candidates(run_dir: Path, reflected: ReflectArtifact, intent: IntentArtifact,
-                detections: DetectionsArtifact, views: CaptureViews) -> list[Camera]:
-    """Every scored candidate of every iteration as a small frustum, coloured by score.
-    reflect.json records each candidate's x = (rho, theta, phi), not its pose: the pose is
-    SphericalToPose(x) again, with the anchor frame, placement and servo settings reflect
-    used (its recorded config), so it is the pose the candidate was rendered from."""
-    from photoagent.geometry import Spherical
-    from photoagent.reasoning.solver import intent_frame, pose_at
-
-    frame = intent_frame(intent, detections, views.poses[detections.view],
-                         run_dir / IntentArtifact.FILE)
-    servo = reflected.config.get("solve", {}).get("servo")
-    if servo is None:
-        raise InputError(f"{run_dir / ReflectArtifact.FILE}: no field 'config.solve.servo' "
-                         "(the servo settings its candidates were posed with); rerun "
-                         f"`photoagent reflect {run_dir} --force`")
+def _candidates(run_dir: Path, reflected: ReflectArtifact, K: Intrinsics) -> list[Camera]:
+    """Every scored candidate of every iteration as a small frustum at the pose reflect
+    rendered it from, coloured by score; a candidate of a reflect.json that records no
+    pose (one made before poses were recorded) is left out."""
     scores = [c.score for it in reflected.iterations for c in it.candidates]
     low, high = min(scores, default=0.0), max(scores, default=1.0)
     cameras = []
     for i, it in enumerate(reflected.iterations):
         for j, c in enumerate(it.candidates):
-            T = pose_at(frame, Spherical.from_json(c.x.model_dump()), (intent.g.u, intent.g.v),
-                        views.intrinsics, servo)[1].T_world_cam
+            if c.T_world_cam is None:
+                continue
             share = (c.score - low) / (high - low) if high > low else 1.0
             color = tuple(int(round(a + share * (b - a)))
                           for a, b in zip(CANDIDATE_LOW, CANDIDATE_HIGH, strict=True))
-            cameras.append(Camera(f"/reflect/candidates/{i:02d}_{j}", T, views.intrinsics,
-                                  color, _thumbnail(_file(run_dir, c.image, ReflectArtifact))))
+            cameras.append(Camera(f"/reflect/candidates/{i:02d}_{j}", np.array(c.T_world_cam),
+                                  K, color,
+                                  _thumbnail(_file(run_dir, c.image, ReflectArtifact))))
     return cameras

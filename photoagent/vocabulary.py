@@ -133,6 +133,12 @@ def free_noun_phrase(text: str, function_words: frozenset[str]) -> tuple[int, st
     return None
 
 
+def with_article(phrase: str) -> str:
+    """The phrase as a sentence names it: "the fox", but "grandma's vase" and "my car"
+    keep their own determiner."""
+    return phrase if _DETERMINER.match(phrase.lower()) else f"the {phrase}"
+
+
 def label_id(label: str) -> str:
     """The id stem of a label: its canonical noun in lower case, words joined by '_' and
     anything but letters and digits dropped ("grandma's vase" -> "grandmas_vase")."""

@@ -134,14 +134,13 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
 def _handheld(capture: CaptureArtifact, world: ReconstructArtifact, reflected: ReflectArtifact,
               inputs: StageInputs, output_dir: Path) -> ExecuteArtifact:
     """No arm: where a person should stand for T*, relative to the first photo's camera
-    (photoagent/robots/handheld.py), with the world model's render at T* (preview.png) and
-    a top-down map (map.png). Nothing moves, so no safety check applies."""
-    from photoagent.images import write_rgb
+    (photoagent/robots/handheld.py), with the world model's render at T* (preview.png,
+    reflect's) and a top-down map (map.png). Nothing moves, so no safety check applies."""
     from photoagent.robots import HANDHELD
     from photoagent.robots.handheld import guidance, top_down_map
     from photoagent.views import capture_views
+    from photoagent.vocabulary import with_article
     from photoagent.world.gaussians import read_vertices
-    from photoagent.world.model import WorldModel
 
     T_target = np.array(reflected.T_star)
     views = capture_views(capture, world)
@@ -151,14 +150,12 @@ def _handheld(capture: CaptureArtifact, world: ReconstructArtifact, reflected: R
     anchor = detections.object(intent.anchor, str(inputs.run_dir / IntentArtifact.FILE),
                                "anchor")
     subject = np.array(anchor.center_world)
-    subject_name = _the(anchor.label)
+    subject_name = with_article(anchor.label)
     reference_name = ("the first photo" if views.reference == 0
                       else f"photo {views.reference + 1} (the reference view)")
     guide = guidance(T_ref, T_target, world.metric, subject, subject_name, reference_name)
 
-    model = WorldModel.load(inputs, world)
-    write_rgb(output_dir / "preview.png",
-              model.render(T_target, views.intrinsics.scaled(*model.resolution)).rgb)
+    shutil.copyfile(inputs.file(reflected.chosen.image), output_dir / "preview.png")
     vertices = read_vertices(inputs.file(world.points))
     points = np.stack([vertices[a] for a in "xyz"], axis=1).astype(float)
     colours = (np.stack([vertices[c] for c in ("red", "green", "blue")], axis=1) / 255.0
@@ -175,15 +172,6 @@ def _handheld(capture: CaptureArtifact, world: ReconstructArtifact, reflected: R
         baseline=f"{FOLDER}/baseline.png", reference_view=views.reference,
         subject=anchor.id, note="handheld: nothing moved; stand and aim as guidance says "
         "and take the photo")
-
-
-def _the(label: str) -> str:
-    """"the fox", but "grandma's vase" and "my car" as they are."""
-    first = label.split()[0].lower() if label.split() else ""
-    if first in ("the", "a", "an", "my", "your", "our", "his", "her", "their") \
-            or first.endswith("'s"):
-        return label
-    return f"the {label}"
 
 
 def _registration_model(capture: CaptureArtifact, world: ReconstructArtifact,

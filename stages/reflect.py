@@ -104,6 +104,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         iterations.append({
             "candidates": [{"x": c.x.to_json(), "score": c.score, "explanation": c.explanation,
                             "image": c.extra["image"], "change": change,
+                            "T_world_cam": c.extra["T"].tolist(),
                             "terms": c.extra["terms"], "coverage": _share(c),
                             "covered": c.covered}
                            for c, change in zip(it.candidates, it.changes, strict=True)

@@ -25,6 +25,7 @@ from photoagent.world.coverage import (
     coverage_figure,
     next_best_views,
     toward_captures,
+    view_angle,
 )
 from photoagent.world.gaussians import Gaussians
 from photoagent.world.model import WorldModel
@@ -177,6 +178,11 @@ def test_solve_and_reflect_record_coverage_and_say_when_it_cannot_be_met(behind)
         chosen[0]["coverage"], abs=1e-3)
     assert (run / reflected.model_extra["coverage"]["figure"]).exists()
     assert "could not be met inside covered space" in render_report(run)
+    # Each candidate records the pose it was rendered from (what `photoagent view` draws).
+    point = np.array(load_artifact(run, SolveArtifact).model_extra["anchor_frame"]["point_world"])
+    for c in candidates:
+        eye = np.array(c["T_world_cam"])[:3, 3]
+        assert np.linalg.norm(eye - point) == pytest.approx(c["x"]["rho"], rel=1e-3)
 
 
 def test_capture_more_takes_the_next_best_views_and_reconstruct_reruns(scenes, tmp_path):
@@ -217,18 +223,10 @@ def test_views_toward_the_captures_keep_the_line_of_sight_and_reach_covered_spac
     poses = [v.T_world_cam for v in covered.views]
     options = toward_captures(wanted, poses, SEEN, psi)
     assert covered.score(spherical_to_look_at(SEEN, wanted, psi), K).share < 0.5
-    departures = [abs(math.log(x.rho / wanted.rho)) + math_angle(x, wanted) for _, x in options]
+    departures = [abs(math.log(x.rho / wanted.rho)) + view_angle(x, wanted) for _, x in options]
     assert departures == sorted(departures)
     shares = [covered.score(spherical_to_look_at(SEEN, x, psi), K).share for _, x in options]
     assert max(shares) >= 0.9
     opposite = Spherical(0.6, math.radians(90), math.radians(20))  # the capture looked from -y
-    assert all(math_angle(x, opposite) <= math.radians(30) + 1e-9
+    assert all(view_angle(x, opposite) <= math.radians(30) + 1e-9
                for _, x in toward_captures(opposite, poses, SEEN, psi))
-
-
-def math_angle(a: Spherical, b: Spherical) -> float:
-    """The angle between two view directions around the same point."""
-    def direction(x: Spherical) -> np.ndarray:
-        return np.array([math.cos(x.phi) * math.cos(x.theta),
-                         math.cos(x.phi) * math.sin(x.theta), math.sin(x.phi)])
-    return float(math.acos(np.clip(direction(a) @ direction(b), -1.0, 1.0)))

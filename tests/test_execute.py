@@ -46,6 +46,33 @@ def fresh(reflected, tmp_path):
     return run
 
 
+def test_handheld_says_where_to_stand_and_shows_the_view_and_the_map(reflected, tmp_path):
+    """No arm: nothing moves; the guidance is T* seen from the first photo's camera, the
+    preview is reflect's render at T*, the map and the baseline photo are written."""
+    from photoagent.geometry import camera_center
+    from photoagent.robots.handheld import relative_move
+
+    run = fresh(reflected, tmp_path)
+    run_stage(get_stage("execute"), run, load_config(cli_overrides=["execute.driver=handheld"]))
+    executed = load_artifact(run, ExecuteArtifact)
+    extra = executed.model_extra
+    assert executed.driver == "handheld" and executed.photo is None
+    reflect = load_artifact(run, ReflectArtifact)
+    capture = load_artifact(run, CaptureArtifact)
+    T_first = np.array(capture.frames[capture.reference_view or 0].T_world_cam)
+    right, forward, up, *_ = relative_move(T_first, np.array(reflect.T_star))
+    guidance = extra["guidance"]
+    assert guidance["unit"] == "m" and guidance["text"].startswith("Stand ")
+    assert (guidance["right"], guidance["forward"], guidance["up"]) == pytest.approx(
+        (right, forward, up), abs=1e-4)
+    assert np.linalg.norm([right, forward, up]) == pytest.approx(np.linalg.norm(
+        camera_center(np.array(reflect.T_star)) - camera_center(T_first)), abs=1e-6)
+    assert np.array_equal(read_rgb(run / extra["preview"]), read_rgb(run / reflect.chosen.image))
+    assert read_rgb(run / extra["map"]).shape[2] == 3
+    assert np.array_equal(read_rgb(run / extra["baseline"]),
+                          read_rgb(run / capture.frames[capture.reference_view or 0].rgb))
+
+
 def test_the_sim_arm_reaches_the_reflected_pose_and_takes_the_photo(reflected, tmp_path):
     run = fresh(reflected, tmp_path)
     run_stage(get_stage("execute"), run, load_config())

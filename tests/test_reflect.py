@@ -165,7 +165,7 @@ def test_reflection_uncovers_a_hidden_subject(tmp_path):
     before, after = truth(run, solved.T_star), truth(run, reflected.T_star)
     assert before["occluded_frac"] > 0.3
     assert after["occluded_frac"] < before["occluded_frac"] - 0.2, (before, after)
-    assert reflected.model_extra["chosen"]["score"] > reflected.model_extra["initial_score"]
+    assert reflected.chosen.score > reflected.model_extra["initial_score"]
     assert (run / "reflect/sheet.png").exists()
     images = [c.image for it in reflected.iterations for c in it.candidates]
     assert all((run / image).exists() for image in images)
@@ -211,7 +211,7 @@ def test_the_lmm_critic_scores_explains_and_feeds_its_words_forward(scenes, tmp_
     assert all(r["messages"][1]["content"][1]["type"] == "image_url" for r in server.requests)
     first = reflected.iterations[0]
     assert first.candidates[first.best].model_extra["change"] == "theta +"
-    assert reflected.model_extra["chosen"]["explanation"].startswith("turning left showed")
+    assert reflected.chosen.explanation.startswith("turning left showed")
     assert len(list((run / "reflect/lmm").glob("*.json"))) == 12
 
     config = load_config(cli_overrides=["reflect.critic=replay"])
@@ -239,7 +239,7 @@ def test_the_paper_scenes_are_not_made_worse(scenes, tmp_path, scene, instructio
     target = (intent.g.u, intent.g.v)
     offset = [np.hypot(*(np.subtract(m["center_uv"], target))) for m in (before, after)]
     assert offset[1] <= offset[0] + 0.05
-    assert reflected.model_extra["chosen"]["score"] >= reflected.model_extra["initial_score"]
+    assert reflected.chosen.score >= reflected.model_extra["initial_score"]
 
 
 @pytest.mark.parametrize("scene, instruction, g, label", [
@@ -274,4 +274,4 @@ def test_reflection_moves_a_placed_object_towards_its_region(scenes, tmp_path):
     # Not hidden on the way: the cup's rim may take a sliver (2.1% since the planning scene
     # holds what the capture left unseen and some candidates became unreachable).
     assert after["occluded_frac"] <= before["occluded_frac"] + 0.03
-    assert reflected.model_extra["chosen"]["score"] > reflected.model_extra["initial_score"]
+    assert reflected.chosen.score > reflected.model_extra["initial_score"]

@@ -26,12 +26,7 @@ from photoagent.artifacts import (
     ReflectArtifact,
     SolveArtifact,
 )
-from photoagent.geometry import (
-    Intrinsics,
-    camera_center,
-    look_at,
-    project,
-)
+from photoagent.geometry import look_at
 from photoagent.images import read_rgb, write_rgb
 from photoagent.rundir import Artifact, atomic_write_text
 from photoagent.viewer import (
@@ -48,7 +43,8 @@ viser_transforms = pytest.importorskip("viser.transforms")
 
 INTRINSICS = {"width": 64, "height": 48, "fx": 60.0, "fy": 60.0, "cx": 32.0, "cy": 24.0}
 BALL_RADIUS = 0.3  # m: a red ball of Gaussians at the world origin
-SERVO = {"max_shift_fraction": 0.05, "tolerance_px": 0.5, "max_updates": 20}
+# reflect's candidates: where each was rendered from, and its score
+CANDIDATES = [(np.array([1.1, 0.2, 0.4]), 0.7), (np.array([0.5, -0.6, 0.5]), 0.4)]
 
 
 def _write(run: Path, artifact: Artifact) -> None:
@@ -100,14 +96,16 @@ def _solved_and_reflected(run: Path) -> None:
                               servo={"iterations": 0, "final_error_px": 0.0}))
     (run / "reflect/candidates").mkdir(parents=True)
     candidates = []
-    for j, (x, score) in enumerate([({"rho": 1.2, "theta_deg": 10.0, "phi_deg": 20.0}, 0.7),
-                                    ({"rho": 0.9, "theta_deg": -25.0, "phi_deg": 40.0}, 0.4)]):
+    for j, (eye, score) in enumerate(CANDIDATES):
         write_rgb(run / f"reflect/candidates/{j:02d}.png", np.zeros((48, 64, 3), np.uint8))
-        candidates.append({"x": x, "score": score, "explanation": "",
-                           "image": f"reflect/candidates/{j:02d}.png"})
+        candidates.append({"x": {"rho": float(np.linalg.norm(eye)), "theta_deg": 0.0,
+                                 "phi_deg": 20.0}, "score": score, "explanation": "",
+                           "image": f"reflect/candidates/{j:02d}.png",
+                           "T_world_cam": look_at(eye, np.zeros(3)).tolist()})
     _write(run, ReflectArtifact(iterations=[{"candidates": candidates, "best": 0}],
                                 x_star=candidates[0]["x"], T_star=T0.tolist(),
-                                config={"solve": {"servo": SERVO}}))
+                                chosen={"image": candidates[0]["image"], "score": 0.7,
+                                        "explanation": ""}))
 
 
 def test_a_camera_looking_along_world_x_is_the_viser_quaternion_expected():
@@ -174,23 +172,26 @@ def test_a_run_shows_the_stages_it_has_and_names_those_left_out(tmp_path):
     assert len(scene.notes) == 1 and "solve.json: stale" in scene.notes[0]
 
 
-def test_candidates_are_posed_where_reflect_rendered_them(tmp_path):
+def test_candidates_are_drawn_where_reflect_rendered_them(tmp_path):
     run = tmp_path / "run"
     _reconstructed_run(run)
     _solved_and_reflected(run)
     scene = load_run_scene(run)
     candidates = [c for c in scene.cameras if c.name.startswith("/reflect/candidates/")]
     assert len(candidates) == 2
-    K = Intrinsics.from_json(INTRINSICS)
-    for camera, (rho, phi_deg) in zip(candidates, [(1.2, 20.0), (0.9, 40.0)], strict=True):
-        center = camera_center(camera.T_world_cam)
-        assert np.linalg.norm(center) == pytest.approx(rho, abs=1e-6)
-        assert math.degrees(math.asin(center[2] / rho)) == pytest.approx(phi_deg, abs=1e-6)
-        uv, depth = project(np.zeros((1, 3)), camera.T_world_cam, K)
-        assert depth[0] > 0  # the anchor at the placement intent.json asks for, (0.4, 0.6)
-        assert np.linalg.norm(uv[0] - [0.4 * 64, 0.6 * 48]) < 1.0
+    for camera, (eye, _) in zip(candidates, CANDIDATES, strict=True):
+        assert np.allclose(camera.T_world_cam, look_at(eye, np.zeros(3)))
     assert candidates[0].color == CANDIDATE_HIGH and candidates[1].color == CANDIDATE_LOW
     assert candidates[0].image.shape == (120, 160, 3)
+    # A reflect.json from before candidates carried their poses: they are left out, saying so.
+    reflected = json.loads((run / ReflectArtifact.FILE).read_text())
+    for c in reflected["iterations"][0]["candidates"]:
+        del c["T_world_cam"]
+    (run / ReflectArtifact.FILE).write_text(json.dumps(reflected))
+    scene = load_run_scene(run)
+    assert not any(c.name.startswith("/reflect/candidates/") for c in scene.cameras)
+    assert any("2 reflect candidates (reflect.json records no pose" in w
+               for w in scene.left_out)
 
 
 @pytest.mark.skipif(shutil.which("chromium") is None,

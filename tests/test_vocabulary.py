@@ -7,6 +7,7 @@ from photoagent.vocabulary import (
     label_id,
     object_mentions,
     same_object,
+    with_article,
 )
 
 
@@ -54,3 +55,9 @@ def test_a_subject_outside_the_table_is_named_in_the_users_words():
 def test_ids_are_built_from_the_label():
     assert label_id("grandma's old teapot") == "grandmas_old_teapot"
     assert label_id("Red Tractor") == "red_tractor" and label_id("teddies") == "teddy_bear"
+
+
+def test_a_label_is_named_with_its_own_determiner_or_the():
+    assert with_article("fox") == "the fox" and with_article("theatre") == "the theatre"
+    assert with_article("grandma's vase") == "grandma's vase"
+    assert with_article("My car") == "My car" and with_article("the castle") == "the castle"

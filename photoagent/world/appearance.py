@@ -54,12 +54,12 @@ class Appearance:
         return out
 
 
-def fit_affine(predicted: Tensor, truth: Tensor) -> Tensor:
+def fit_affine(predicted: Tensor, photo: Tensor) -> Tensor:
     """The affine colour transform [3, 4] (A | b) that best maps `predicted` [..., 3] to
-    `truth` [..., 3] in least squares."""
+    the captured `photo` [..., 3] in least squares."""
     x = predicted.reshape(-1, 3).double()
     X = torch.cat([x, torch.ones(len(x), 1, dtype=x.dtype)], dim=1)  # [N, 4]
-    y = truth.reshape(-1, 3).double()
+    y = photo.reshape(-1, 3).double()
     # Normal equations with a tiny ridge: a flat-coloured view stays well posed.
     solution = torch.linalg.solve(X.T @ X + 1e-6 * torch.eye(4, dtype=x.dtype), X.T @ y)
     return solution.T.float()  # [3, 4]

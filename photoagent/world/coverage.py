@@ -33,6 +33,7 @@ from photoagent.geometry import (
     pose_to_spherical,
     project,
     spherical_to_look_at,
+    spherical_to_position,
 )
 
 if TYPE_CHECKING:
@@ -261,7 +262,7 @@ def candidate_views(target: Spherical, capture_poses: list[np.ndarray], point: n
     on the way from the `nearest` capture views (by angle around the point) toward the
     target view, and around the target in azimuth and elevation."""
     xs = [pose_to_spherical(T, point, psi) for T in capture_poses]
-    order = sorted(range(len(xs)), key=lambda i: _angle(xs[i], target))[:nearest]
+    order = sorted(range(len(xs)), key=lambda i: view_angle(xs[i], target))[:nearest]
     out = []
     for i in order:
         dtheta = math.remainder(target.theta - xs[i].theta, math.tau)
@@ -296,7 +297,7 @@ def toward_captures(x: Spherical, capture_poses: list[np.ndarray], point: np.nda
     xs = [pose_to_spherical(T, point, psi) for T in capture_poses]
 
     def apart(y: Spherical) -> float:
-        return _angle(x, y) + abs(math.log(y.rho / x.rho))
+        return view_angle(x, y) + abs(math.log(y.rho / x.rho))
 
     rho_seen = float(np.median([c.rho for c in xs]))
     options = [(f"{f:.0%} of the way to the capture's distance along the line of sight",
@@ -307,7 +308,7 @@ def toward_captures(x: Spherical, capture_poses: list[np.ndarray], point: np.nda
         for f in fractions:
             y = Spherical(x.rho * (c.rho / x.rho) ** f, x.theta + f * dtheta,
                           x.phi + f * (c.phi - x.phi))
-            if math.degrees(_angle(x, y)) <= max_turn_deg:
+            if math.degrees(view_angle(x, y)) <= max_turn_deg:
                 options.append((f"{f:.0%} of the way to capture view {i}", y))
     kept = _distinct([(y, why) for why, y in options])
     return [(why, y) for y, why in sorted(kept, key=lambda o: apart(o[0]))]
@@ -354,12 +355,10 @@ def next_best_views(cmap: CoverageMap, target: Coverage, point: np.ndarray, psi:
     return chosen
 
 
-def _angle(a: Spherical, b: Spherical) -> float:
+def view_angle(a: Spherical, b: Spherical) -> float:
     """The angle (rad) between two view directions around the same point."""
-    da = np.array([math.cos(a.phi) * math.cos(a.theta), math.cos(a.phi) * math.sin(a.theta),
-                   math.sin(a.phi)])
-    db = np.array([math.cos(b.phi) * math.cos(b.theta), math.cos(b.phi) * math.sin(b.theta),
-                   math.sin(b.phi)])
+    da, db = (spherical_to_position(np.zeros(3), Spherical(1.0, x.theta, x.phi), 0.0)
+              for x in (a, b))
     return float(math.acos(np.clip(da @ db, -1.0, 1.0)))
 
 

@@ -152,6 +152,7 @@ def train(
     iterations = planned_iterations(conf, views)
     result = TrainResult(g, iterations=iterations)
     colour = conf["appearance"]
+    # `auto` is the caller's to resolve (reconstruct: on for photo sets); unresolved, off
     appearance = Appearance(len(views), anchor) if colour["enabled"] is True else None
     colour_opt = (torch.optim.Adam(appearance.parameters(), lr=colour["lr"])
                   if appearance and len(views) > 1 else None)

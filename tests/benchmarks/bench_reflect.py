@@ -78,7 +78,7 @@ def run_case(source: Path, run: Path, text: str, edit: dict | None) -> dict:
             "render_share": reflected.model_extra["render_share"],
             "iterations": len(reflected.iterations),
             "score": (reflected.model_extra["initial_score"],
-                      reflected.model_extra["chosen"]["score"])}
+                      reflected.chosen.score)}
 
 
 def main() -> None:
