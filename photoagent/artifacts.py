@@ -122,6 +122,12 @@ class HeldOut(_Record):
     psnr_covisible: float | None = None  # PSNR over those pixels
 
 
+class SkyRecord(_Record):
+    gaussians: int = Field(ge=0)
+    radius: float = Field(gt=0)  # world units, from `center`
+    center: Vec3
+
+
 class ReconstructArtifact(Artifact):
     STAGE = "reconstruct"
     FILE = "reconstruct/reconstruct.json"
@@ -138,6 +144,8 @@ class ReconstructArtifact(Artifact):
     # SfM only: poses (by frame index) and intrinsics it estimated: the reference view's
     # camera, and every registered frame's (by frame index)
     estimated_poses: dict[str, Pose] | None = None
+    # The sky shell (world/init.py sky_shell) of a capture without depth; None: none
+    sky: SkyRecord | None = None
     estimated_intrinsics: IntrinsicsRecord | None = None
     estimated_cameras: dict[str, IntrinsicsRecord] | None = None
 

@@ -17,7 +17,7 @@ from photoagent.rundir import StageInputs
 
 if TYPE_CHECKING:
     from photoagent.robots.sim import SimStart
-    from photoagent.world.coverage import DepthView
+    from photoagent.world.coverage import CoverageMap, DepthView
     from photoagent.world.model import WorldModel
 
 
@@ -124,6 +124,21 @@ def coverage_depth_views(model: WorldModel, capture: CaptureArtifact,
             depth = np.where(sensed > 0, sensed, depth)
         views.append(DepthView(cv.poses[i], small, depth))
     return views, "capture depth (holes: world model)" if measured else "world model"
+
+
+def coverage_map(model: WorldModel, capture: CaptureArtifact, world: ReconstructArtifact,
+                 cv: CaptureViews, inputs: StageInputs, conf: dict[str, Any]
+                 ) -> tuple[CoverageMap, str]:
+    """The coverage map of config `solve.coverage` over the capture views
+    (`coverage_depth_views`) with the world model's sky shell, and where its depth came
+    from."""
+    from photoagent.world.coverage import CoverageMap, SkyShell
+
+    views, source = coverage_depth_views(model, capture, world, cv, inputs, conf["width"],
+                                         conf["min_alpha"])
+    sky = (None if world.sky is None else
+           SkyShell(np.array(world.sky.center), world.sky.radius))
+    return CoverageMap.from_config(model, views, conf, sky), source
 
 
 def sim_arm_start(capture: CaptureArtifact, run_dir: Path) -> SimStart | None:

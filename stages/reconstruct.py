@@ -117,7 +117,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
                    for j, (i, v) in enumerate(zip(registered, views, strict=True))
                    if j != heldout]
     background = background_color(rc["background"], training)
-    sky: dict[str, Any] = {}
+    sky: dict[str, Any] | None = None
     if rc["sky"]["enabled"] and not with_depth:  # depth says where everything seen lies
         gaussians, sky = with_sky_shell(gaussians, training, [v.K or K for v in train_views],
                                         points, rc["sky"])

@@ -77,11 +77,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
     cc = conf["solve"]["coverage"]
     cmap = None
     if cc["enabled"]:
-        from photoagent.views import coverage_depth_views
-        from photoagent.world.coverage import CoverageMap
+        from photoagent.views import coverage_map
 
-        cmap = CoverageMap.from_config(model, coverage_depth_views(
-            model, capture, world, views, inputs, cc["width"], cc["min_alpha"])[0], cc)
+        cmap = coverage_map(model, capture, world, views, inputs, cc)[0]
     sim_start = sim_arm_start(capture, inputs.run_dir)
     arm = driver_name(conf["solve"]["arm"], sim_start is not None, "solve.arm")
     with (open_robot(arm, conf, sim_start, inputs.file(world.points)) if arm is not None

@@ -114,16 +114,14 @@ class _Trust:
 
     def __init__(self, model: Any, capture: CaptureArtifact, world: ReconstructArtifact,
                  views: Any, inputs: StageInputs, cc: dict[str, Any], K: Intrinsics) -> None:
-        from photoagent.views import coverage_depth_views
-        from photoagent.world.coverage import CoverageMap
+        from photoagent.views import coverage_map
 
         self.conf, self.K = cc, K
         self.enabled, self.min_share = cc["enabled"], cc["min_share"]
         self.scored: dict[bytes, Any] = {}
         if self.enabled:
-            depth_views, self.depth_source = coverage_depth_views(
-                model, capture, world, views, inputs, cc["width"], cc["min_alpha"])
-            self.map = CoverageMap.from_config(model, depth_views, cc)
+            self.map, self.depth_source = coverage_map(model, capture, world, views, inputs,
+                                                       cc)
 
     def coverage(self, T: np.ndarray) -> Any:
         """The Coverage of the view T_world_cam [4, 4] with the reference camera."""

@@ -22,6 +22,7 @@ from photoagent.rundir import load_artifact
 from photoagent.world.coverage import (
     CoverageMap,
     DepthView,
+    SkyShell,
     coverage_figure,
     next_best_views,
     toward_captures,
@@ -81,6 +82,31 @@ def test_a_view_of_the_captured_space_is_covered_one_elsewhere_is_not(covered):
     assert figure.shape == (4 * elsewhere.K.height, 4 * elsewhere.K.width, 3)
     red = (figure[..., 0] > 150) & (figure[..., 1] < 120)
     assert red.mean() > 0.5  # the uncovered frame is tinted
+
+
+def test_the_sky_shell_is_seen_by_direction_not_by_its_depth():
+    """A photo set's sky is a shell of Gaussians far away whose rendered depth is no
+    measurement (training moves them): two views that looked the same way and saw sky
+    there cover it; a view that saw something near in that direction does not."""
+    radius = 10.0
+    i = np.arange(30000) + 0.5
+    z = 1 - 2 * i / len(i)
+    a = np.pi * (1 + 5**0.5) * i
+    points = radius * np.stack([np.sqrt(1 - z**2) * np.cos(a), np.sqrt(1 - z**2) * np.sin(a),
+                                z], axis=1)
+    colors = np.random.default_rng(5).uniform(0.3, 0.9, (len(points), 3))
+    model = WorldModel(Gaussians.from_points(points, colors, 0.15, sh_degree=0, opacity=0.98),
+                       [0.0, 0.0, 0.0], (K.width, K.height))
+    poses = [look_at(np.array([dx, 0.0, 0.3]), np.array([dx, 10.0, 2.0])) for dx in (-0.3, 0.3)]
+    noisy = [DepthView(v.T_world_cam, v.K, (v.depth * f).astype(np.float32))  # moved in
+             for v, f in zip(depth_views(model, poses), (0.85, 0.9), strict=True)]
+    sky = SkyShell(np.zeros(3), radius)
+    T = look_at(np.array([0.0, 0.0, 0.3]), np.array([0.0, 10.0, 2.0]))
+    assert CoverageMap(model, noisy, width=48, sky=sky).score(T, K).share >= 0.9
+    assert CoverageMap(model, noisy, width=48).score(T, K).share < 0.5  # depth disagrees
+    walled = [DepthView(v.T_world_cam, v.K, np.where(v.depth > 0, 1.0, 0.0).astype(np.float32))
+              for v in noisy]  # each saw a wall 1 m ahead
+    assert CoverageMap(model, walled, width=48, sky=sky).score(T, K).share < 0.1
 
 
 def test_the_back_of_a_surface_is_not_covered_by_views_of_its_front(covered):

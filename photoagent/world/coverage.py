@@ -12,6 +12,12 @@ lies in space the view saw empty (a floater). A view on the other side of the su
 the world model shows the front's Gaussians from the wrong side. Pixels without a surface
 are space nobody saw: uncovered. The coverage of a view is the covered share of its frame.
 
+A world model without depth has a sky shell (world/init.py `sky_shell`): Gaussians far
+beyond the cameras standing for what is too far for parallax, the sky and the distant
+background. Its depth is no measurement, so a view saw a point of the shell when it
+looked in the same direction (from its own centre) and saw the shell there too, not
+something nearer: from any pose near the cameras the far background renders the same.
+
 Every array here is at a small resolution (`width` pixels across, the camera's aspect):
 coverage is a planning figure, scored for many poses. Frames: world z up, OpenCV camera,
 poses `T_world_cam` camera-to-world [4, 4] (DESIGN.md §3).
@@ -42,6 +48,21 @@ if TYPE_CHECKING:
 
 # A view more than 120 deg from a surface point's normal saw the other side of it.
 BEHIND_COSINE = -0.5
+# A rendered point this share of the sky shell's radius from its centre or farther is
+# on the shell (its Gaussians have a size, and training moves them a little).
+ON_SHELL = 0.8
+
+
+@dataclass(frozen=True)
+class SkyShell:
+    """The sky shell of a world model (reconstruct.json `sky`)."""
+
+    center: np.ndarray  # [3] world
+    radius: float
+
+    def holds(self, points: np.ndarray) -> np.ndarray:
+        """[N] bool: the world points `points` [N, 3] lie on the shell."""
+        return np.linalg.norm(points - self.center, axis=1) >= ON_SHELL * self.radius
 
 
 @dataclass(frozen=True)
@@ -97,7 +118,8 @@ class CoverageMap:
     pixels across."""
 
     def __init__(self, model: WorldModel, views: list[DepthView], width: int = 96,
-                 min_views: int = 2, depth_tolerance: float = 0.05, min_alpha: float = 0.5):
+                 min_views: int = 2, depth_tolerance: float = 0.05, min_alpha: float = 0.5,
+                 sky: SkyShell | None = None):
         if not views:
             raise ValueError("coverage: no capture view to measure coverage against")
         self.model = model
@@ -106,14 +128,17 @@ class CoverageMap:
         self.min_views = min_views
         self.depth_tolerance = depth_tolerance
         self.min_alpha = min_alpha
+        self.sky = sky
         self._windows = [v.window() for v in views]
+        # [h, w] bool per view: it saw the sky shell there (over the 3x3 pixels around)
+        self._sky_seen = [] if sky is None else [_sees_shell(v, sky) for v in views]
 
     @classmethod
-    def from_config(cls, model: WorldModel, views: list[DepthView], conf: dict[str, Any]
-                    ) -> CoverageMap:
-        """From config `solve.coverage`."""
+    def from_config(cls, model: WorldModel, views: list[DepthView], conf: dict[str, Any],
+                    sky: SkyShell | None = None) -> CoverageMap:
+        """From config `solve.coverage`; `sky`: the world model's sky shell, if any."""
         return cls(model, views, conf["width"], conf["min_views"], conf["depth_tolerance"],
-                   conf["min_alpha"])
+                   conf["min_alpha"], sky)
 
     def small(self, K: Intrinsics) -> Intrinsics:
         """The camera `K` at the scoring resolution (`width` across, `K`'s aspect)."""
@@ -135,17 +160,23 @@ class CoverageMap:
         points = pixel_points(depth, T_world_cam, small)  # [h*w, 3] world
         normals = surface_normals(points.reshape(*depth.shape, 3), surface,
                                   camera_center(T_world_cam)).reshape(-1, 3)
-        counts = self.count(points, normals).reshape(depth.shape) * surface
+        counts = self.count(points, normals, camera_center(T_world_cam))
+        counts = counts.reshape(depth.shape) * surface
         mask = counts >= self.min_views
         return Coverage(T_world_cam, small, float(mask.mean()), mask, counts, surface, depth,
                         rgb)
 
-    def count(self, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    def count(self, points: np.ndarray, normals: np.ndarray, eye: np.ndarray) -> np.ndarray:
         """[N] int: how many of the views saw each world point of `points` [N, 3] from
-        the side its normal (`normals` [N, 3], zero: unknown) points to."""
+        the side its normal (`normals` [N, 3], zero: unknown) points to; a point on the
+        sky shell, in its direction from `eye` [3] (the camera that sees the points)."""
+        far = self.sky.holds(points) if self.sky is not None else np.zeros(len(points), bool)
         counts = np.zeros(len(points), dtype=int)
-        for view, window in zip(self.views, self._windows, strict=True):
-            counts += sees(view, window, points, self.depth_tolerance, normals)
+        for i, (view, window) in enumerate(zip(self.views, self._windows, strict=True)):
+            counts[~far] += sees(view, window, points[~far], self.depth_tolerance,
+                                 normals[~far])
+            if far.any():
+                counts[far] += looked_at_shell(view, self._sky_seen[i], points[far] - eye)
         return counts
 
 
@@ -172,6 +203,29 @@ def sees(view: DepthView, window: tuple[np.ndarray, np.ndarray], points: np.ndar
     if view.planned:
         return inside & (np.isinf(low) | near)
     return inside & near & (z >= low * (1 - tolerance))
+
+
+def _sees_shell(view: DepthView, sky: SkyShell) -> np.ndarray:
+    """[h, w] bool: `view` saw the sky shell at a pixel or one of its 8 neighbours."""
+    import cv2
+
+    points = pixel_points(view.depth, view.T_world_cam, view.K)
+    on = (sky.holds(points) & (view.depth.ravel() > 0)).reshape(view.depth.shape)
+    return cv2.dilate(on.astype(np.uint8), np.ones((3, 3), np.uint8),
+                      borderType=cv2.BORDER_REPLICATE).astype(bool)
+
+
+def looked_at_shell(view: DepthView, sky_seen: np.ndarray, directions: np.ndarray
+                    ) -> np.ndarray:
+    """[N] bool: `view` looked along each of `directions` [N, 3] world (inside its
+    frustum) and saw the sky shell there (`sky_seen` [h, w], _sees_shell)."""
+    K = view.K
+    uv, z = project(camera_center(view.T_world_cam) + directions, view.T_world_cam, K)
+    iu, iv = np.floor(uv[:, 0]).astype(int), np.floor(uv[:, 1]).astype(int)
+    inside = (z > 0) & (iu >= 0) & (iv >= 0) & (iu < K.width) & (iv < K.height)
+    seen = np.zeros(len(directions), bool)
+    seen[inside] = sky_seen[iv[inside], iu[inside]]
+    return seen
 
 
 def pixel_points(depth: np.ndarray, T_world_cam: np.ndarray, K: Intrinsics) -> np.ndarray:
