@@ -266,7 +266,8 @@ class Criteria(BaseModel):
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
-    shot: str = Field(description="extreme close-up, close-up, medium, full or wide")
+    shot: str = Field(description="extreme close-up, close-up, medium close-up, medium, "
+                                  "full or wide")
     target_fill: float = Field(gt=0, description="share of the frame's limiting side the "
                                "framed part of the anchor should span")
     anchor_whole: bool = Field(description="the whole anchor must be in frame")

@@ -117,6 +117,13 @@ def free_noun_phrase(text: str, function_words: frozenset[str]) -> tuple[int, st
     "close-up") or punctuation. (character offset, words), e.g. "take a full shot of the
     red tractor" -> "red tractor" and "photograph grandma's vase" -> "grandma's vase";
     None when every phrase is empty or generic ("the subject")."""
+    phrases = free_noun_phrases(text, function_words)
+    return phrases[0] if phrases else None
+
+
+def free_noun_phrases(text: str, function_words: frozenset[str]) -> list[tuple[int, str]]:
+    """Every noun phrase of `text` as `free_noun_phrase` reads the first, in order."""
+    out = []
     for m in _DETERMINER.finditer(text):
         opener = m.group(0).strip()
         words, at = [], m.end()
@@ -127,10 +134,9 @@ def free_noun_phrase(text: str, function_words: frozenset[str]) -> tuple[int, st
             at = w.end()
         if words and words[-1] not in GENERIC_NOUNS:
             phrase = " ".join(words)
-            if opener.endswith("'s"):
-                return m.start(), f"{opener} {phrase}"
-            return m.end(), phrase
-    return None
+            out.append((m.start(), f"{opener} {phrase}") if opener.endswith("'s")
+                       else (m.end(), phrase))
+    return out
 
 
 def with_article(phrase: str) -> str:

@@ -40,7 +40,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
     from photoagent.images import write_rgb
     from photoagent.perception import detect as d
     from photoagent.perception.overlay import draw_overlay
-    from photoagent.reasoning.offline import normalised, subject_in_own_words
+    from photoagent.reasoning.parsing import normalised, subject_in_own_words
     from photoagent.vocabulary import object_mentions, part_of_found, same_object
 
     dc = conf["detect"]

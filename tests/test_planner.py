@@ -14,7 +14,8 @@ from photoagent.artifacts import DetectedObject
 from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics, camera_center, look_at, project
 from photoagent.reasoning.lexicon import PLACES, SHOTS, TERMS
-from photoagent.reasoning.offline import Composition, PlannerScene, parse, plan
+from photoagent.reasoning.offline import Composition, PlannerScene, plan
+from photoagent.reasoning.parsing import read
 from photoagent.reasoning.reference import measure
 from photoagent.reasoning.solver import anchor_frame, pose_at, spherical_from_g
 
@@ -220,4 +221,4 @@ def test_the_lexicon_table_is_consistent():
                 assert value in PLACES
             if slot == "theta_deg" and isinstance(value, str):
                 assert value in ("profile", "three-quarter")
-    assert parse("a close-up, top-down").unknown == []
+    assert read("a close-up, top-down").unknown == []

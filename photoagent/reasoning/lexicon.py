@@ -34,6 +34,7 @@ class Shot:
 SHOTS: dict[str, Shot] = {
     "extreme close-up": Shot(fill=1.1, figure_part=0.13, whole=False),  # a detail, cropped
     "close-up": Shot(fill=0.75, figure_part=0.3, whole=True),  # head and shoulders
+    "medium close-up": Shot(fill=0.62, figure_part=0.42, whole=True),  # chest up
     "medium": Shot(fill=0.5, figure_part=0.55, whole=True),  # waist up
     "full": Shot(fill=0.62, figure_part=1.0, whole=True),  # all of it, with a margin
     "wide": Shot(fill=0.35, figure_part=1.0, whole=True),  # the subject in its setting
@@ -85,6 +86,8 @@ TERMS: tuple[Term, ...] = (
     Term(("close up", "closeup", "close shot", "tight shot", "headshot", "head shot",
           "up close", "close", "tight", "tightly framed"), {"shot": "close-up"},
          "the subject fills most of the frame"),
+    Term(("medium close up", "medium closeup", "chest up", "head and chest"),
+         {"shot": "medium close-up"}, "between a close-up and a medium shot"),
     Term(("medium shot", "medium", "mid shot", "waist up", "half body"),
          {"shot": "medium"}, "the subject with some room around it"),
     Term(("full shot", "full body", "full length", "whole body", "entire", "whole",

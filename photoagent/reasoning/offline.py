@@ -30,26 +30,12 @@ from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics, Spherical, camera_center, project, spherical_to_look_at
 from photoagent.perception.freespace import HIDDEN, FreeSpace
 from photoagent.reasoning.intent import Diagnosis, Plan, Reasoning
-from photoagent.reasoning.lexicon import (
-    FILLER,
-    PERSON_PRONOUNS,
-    PHRASE_WORDS,
-    PLACES,
-    SHOTS,
-    TERMS,
-    Term,
-)
+from photoagent.reasoning.lexicon import FILLER, PERSON_PRONOUNS, PLACES, SHOTS
+from photoagent.reasoning.parsing import Filled, Reading, read
 from photoagent.reasoning.solver import AnchorFrame, anchor_frame, pose_at
-from photoagent.vocabulary import (
-    canonical,
-    free_noun_phrase,
-    is_plural,
-    object_mentions,
-    same_object,
-)
+from photoagent.vocabulary import canonical, is_plural, same_object
 
 FIGURES = ("person", "doll")  # labels framed from the top for close shots
-_CLAUSE_BREAK = re.compile(r",|;|\band\b|\bthen\b|\bwhile\b|\bbut\b")
 _MIN_CAMERA_HEIGHT = 0.05  # above the anchor's bottom (its support), m
 # How much a view change costs against what it fixes: 30 deg of theta (or 1/e of rho)
 # weighs as much as a quarter of the sight lines blocked.
@@ -98,93 +84,6 @@ class Composition:
 
 
 @dataclass
-class _Hit:
-    start: int
-    end: int
-    clause: int
-    term: Term | None = None  # a lexicon phrase
-    noun: str = ""  # an object mention
-    words: str = ""
-    own_words: bool = False  # a noun phrase outside the vocabulary ("the old lighthouse")
-
-
-@dataclass
-class _Parsed:
-    text: str
-    mentions: list[_Hit]
-    terms: list[_Hit]
-    unknown: list[str]
-
-
-def fold_to_ascii(text: str) -> str:
-    """Unicode dashes and quotes as their ASCII forms and accents dropped (NFKD), so
-    'close\u2011up' and 'caf\u00e9' read as 'close-up' and 'cafe'; what has no ASCII form
-    (emoji, other scripts) is kept, to be reported as unknown."""
-    import unicodedata
-
-    out = []
-    for ch in unicodedata.normalize("NFKD", text):
-        category = unicodedata.category(ch)
-        if category == "Mn":  # a combining accent
-            continue
-        out.append("-" if category == "Pd" else "'" if category in ("Pi", "Pf") else
-                   " " if category.startswith("Z") else ch)
-    return "".join(out)
-
-
-def normalised(instruction: str) -> str:
-    """The instruction as the parser reads it: ASCII-folded, lower case, hyphens as spaces."""
-    return fold_to_ascii(instruction).lower().replace("-", " ")
-
-
-def subject_in_own_words(instruction: str) -> tuple[int, str] | None:
-    """(offset in `normalised(instruction)`, words) of the subject the user names in
-    their own words, when no noun of the vocabulary names one: "take a full shot of the
-    castle" -> "castle"; None when a known noun is named, or no phrase names anything."""
-    text = normalised(instruction)
-    if object_mentions(text):
-        return None
-    return free_noun_phrase(text, PHRASE_WORDS)
-
-
-def parse(instruction: str) -> _Parsed:
-    """Nouns (or the subject in the user's own words), lexicon phrases and unknown words
-    of an instruction, with their clauses. Runs of characters outside ASCII that no
-    folding explains are unknown words too."""
-    text = normalised(instruction)
-    breaks = [m.start() for m in _CLAUSE_BREAK.finditer(text)]
-
-    def clause(at: int) -> int:
-        return sum(1 for b in breaks if b < at)
-
-    mentions = [_Hit(start, start + len(words), clause(start), noun=noun, words=words)
-                for start, words, noun in object_mentions(text)]
-    own = subject_in_own_words(instruction)
-    if own is not None:
-        start, words = own
-        mentions = [_Hit(start, start + len(words), clause(start), noun=words, words=words,
-                         own_words=True)]
-    phrases = sorted(((p, t) for t in TERMS for p in t.phrases), key=lambda pt: -len(pt[0]))
-    taken = [False] * len(text)
-    terms = []
-    for phrase, term in phrases:
-        for m in re.finditer(rf"(?<![a-z']){re.escape(phrase)}(?![a-z])", text):
-            if not any(taken[m.start():m.end()]):
-                taken[m.start():m.end()] = [True] * (m.end() - m.start())
-                terms.append(_Hit(m.start(), m.end(), clause(m.start()), term=term))
-    terms.sort(key=lambda h: h.start)
-    covered = taken[:]
-    for h in mentions:
-        covered[h.start:h.end] = [True] * (h.end - h.start)
-    unknown = []
-    for m in re.finditer(r"[a-z0-9/]+(?:'[a-z]+)?|[^\x00-\x7f]+", text):
-        word = re.sub(r"'s$", "", m.group(0))
-        if not covered[m.start()] and word not in FILLER and not word.isdigit():
-            unknown.append(word)
-    return _Parsed(text, mentions, terms, list(dict.fromkeys(unknown)))
-
-
-@dataclass
 class _Subject:
     anchor: DetectedObject
     members: list[DetectedObject]  # the anchor alone, or a group
@@ -194,22 +93,23 @@ class _Subject:
     stands_in: bool = False
 
 
-def _resolve_subject(parsed: _Parsed, objects: list[DetectedObject]) -> _Subject:
+def _resolve_subject(parsed: Reading, objects: list[DetectedObject]) -> _Subject:
     order = list(parsed.mentions)
     for i in range(len(order) - 1):  # "the cleaning robot's cabin": the cabin is the head
         if parsed.text[order[i].end:order[i].end + 2] == "'s":
             order[i], order[i + 1] = order[i + 1], order[i]
-    not_found = []
+    not_found, own = [], []
     for mention in order:
         matches = [o for o in objects if same_object(o.label, mention.noun)]
-        if not matches and mention.own_words:  # no detector could name it: the likely one
-            return _Subject(objects[0], objects[:1], f"{mention.words} (in the user's own "
-                            "words; detect's likely subject)", stands_in=True)
         if not matches:
-            not_found.append(mention.noun)
+            (own if mention.own_words else not_found).append(mention)
             continue
         members = matches if is_plural(mention.words) and len(matches) > 1 else matches[:1]
-        return _Subject(members[0], members, mention.words, not_found)
+        return _Subject(members[0], members, mention.words, [m.noun for m in not_found])
+    if own and not not_found:  # no detector could name it: detect's likely subject
+        return _Subject(objects[0], objects[:1], f"{own[0].words} (in the user's own "
+                        "words; detect's likely subject)", stands_in=True)
+    not_found = [m.noun for m in not_found]
     if not_found:
         found = ", ".join(sorted({o.label for o in objects}))
         raise InputError(f"the instruction names {', '.join(map(repr, not_found))}, but the "
@@ -241,26 +141,26 @@ def _group_facing(members: list[DetectedObject]) -> float | None:
     return math.atan2(mean[1], mean[0])
 
 
-@dataclass
-class _Slots:
-    values: dict[str, Any] = field(default_factory=dict)
-    why: dict[str, str] = field(default_factory=dict)
-    soft: dict[str, bool] = field(default_factory=dict)
-
-    def offer(self, slot: str, value: Any, why: str, soft: bool) -> None:
-        if slot in self.values and (soft or not self.soft[slot]):
-            return  # the first explicit word wins; mood words never override one
-        self.values[slot], self.why[slot], self.soft[slot] = value, why, soft
-
-
 def plan(instruction: str, scene: PlannerScene, reference: Composition | None = None) -> Plan:
     """The offline answer for `instruction` in `scene`."""
     if not scene.objects:
         raise InputError("detections.json has no objects to photograph")
     scene = scene.completed()
-    parsed = parse(instruction)
+    parsed = read(instruction)
+    if not (parsed.mentions or parsed.slots or parsed.placements or parsed.excluded
+            or parsed.distance_m or parsed.fill) and parsed.unknown:
+        raise InputError(f"the instruction {instruction!r} asks for nothing this planner "
+                         f"understands (not understood: {', '.join(parsed.unknown)}): name "
+                         "the subject, a shot size, an angle or a placement")
     subject = _resolve_subject(parsed, scene.objects)
     anchor, members = subject.anchor, subject.members
+    # A phrase in the user's own words that names no detection and stands for nothing
+    # is words not understood ("with a flurbish glow").
+    stood_for = subject.named.split(" (")[0] if subject.stands_in else None
+    parsed.unknown = list(dict.fromkeys(parsed.unknown + [
+        word for m in parsed.mentions if m.own_words and m.words != stood_for
+        and not any(same_object(o.label, m.noun) for o in scene.objects)
+        for word in m.words.split() if word not in FILLER]))
     group_ids = {o.id for o in members}
     notes: list[str] = []
     if subject.stands_in:
@@ -268,30 +168,31 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
                      f"({subject.named.split(' (')[0]!r}): took detect's likely subject, "
                      f"{anchor.id}")
 
-    # Slots from the words: global ones, and placements bound to their clause's object.
-    slots = _Slots()
-    placed: dict[str, tuple[str, str]] = {}  # object id -> (place name, why)
-    for hit in parsed.terms:
-        assert hit.term is not None
-        for slot, value in hit.term.sets.items():
-            why = f"'{parsed.text[hit.start:hit.end]}': {hit.term.why}"
-            if slot == "place" and not hit.term.soft:
-                target = _clause_object(parsed, hit.clause, scene.objects)
-                key = anchor.id if target is None or target.id in group_ids else target.id
-                placed.setdefault(key, (value, why))
-            else:
-                slots.offer(slot, value, why, hit.term.soft)
+    # Placements bound to their clause's object; the anchor's is its place slot.
+    slots = parsed.slots
+    placed: dict[str, Filled] = {}  # object id -> its place
+    for filled in parsed.placements:
+        target = _clause_object(parsed, filled.clause, scene.objects)
+        key = anchor.id if target is None or target.id in group_ids else target.id
+        if key in placed and placed[key].value != filled.value:
+            parsed.conflicts.append(f"place of {key}: '{placed[key].words}' against "
+                                    f"'{filled.words}'; the first kept")
+        placed.setdefault(key, filled)
     if anchor.id in placed:
-        slots.offer("place", *placed.pop(anchor.id), soft=False)
+        parsed.offer("place", placed.pop(anchor.id))
+    _avoid_excluded(parsed, notes)
 
     figure = all(canonical(o.label) in FIGURES for o in members)
     facing = _group_facing(members)
     low, high = _box(members)
-    shot_name = slots.values.get("shot", "full" if len(members) > 1 else "medium")
-    if "shot" not in slots.values:
+    shot_name = _value(slots, "shot", "full" if len(members) > 1 else "medium")
+    if "shot" not in slots:
         notes.append(f"no shot size given: a {shot_name} shot")
     shot = SHOTS[shot_name]
     fill = shot.fill
+    if parsed.fill is not None:
+        fill = float(np.clip(parsed.fill.value, 0.05, 1.5))
+        notes.append(f"{parsed.fill.why}: the fill {fill:.2f} instead of the shot's")
 
     # The framed part: a figure's top share for close shots, else the whole box.
     point = (low + high) / 2
@@ -304,10 +205,11 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
 
     frame = anchor_frame(point, facing, scene.T_reference)
     reference_azimuth = _azimuth_of_reference(frame, scene.T_reference)
+    related = _relation_view(parsed, anchor, scene.objects, frame, reference_azimuth, notes)
     theta_deg = _theta(slots, frame, reference_azimuth, facing is not None, notes)
-    phi_deg = float(slots.values.get("phi_deg", np.clip(
+    phi_deg = float(_value(slots, "phi_deg", np.clip(
         _elevation_of_reference(frame, scene.T_reference), 5.0, 35.0)))
-    if "phi_deg" not in slots.values:
+    if "phi_deg" not in slots:
         notes.append(f"no angle given: the first view's elevation, kept within 5-35 deg "
                      f"({phi_deg:.0f} deg)")
 
@@ -325,17 +227,21 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     part_low = np.array([low[0], low[1], frame.point[2] - height / 2])
     part_high = np.array([high[0], high[1], frame.point[2] + height / 2])
     rho = _rho_for_fill(part_low, part_high, fill, frame, theta_deg, phi_deg, scene.K)
+    if parsed.distance_m is not None:
+        rho = float(parsed.distance_m.value)
+        notes.append(f"{parsed.distance_m.why} (world units: metres in a metric world)")
     phi_deg = _keep_above_support(frame, rho, phi_deg, float(low[2]), notes)
 
     secondaries = []
-    for oid, (name, _) in placed.items():
+    for oid, filled in placed.items():
+        name = filled.value
         place = PLACES[name]
         if place.uv is None or place.region is None:
             notes.append(f"'{name}' for {oid}: only the anchor gets looking room; ignored")
             continue
         secondaries.append(Placement(object=oid, u=place.uv[0], v=place.uv[1],
                                      region=list(place.region), name=name))
-    explicit = {k for k in ("theta_deg", "phi_deg") if k in slots.values and not slots.soft[k]}
+    explicit = {k for k in ("theta_deg", "phi_deg") if k in slots and not slots[k].soft}
     whole = shot.whole and not cropped
     x = Spherical(rho, math.radians(theta_deg), math.radians(phi_deg))
     x, blocked, view_notes = _adjust_view(
@@ -347,7 +253,8 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     others = [o for o in scene.objects if o.id not in group_ids]
     criteria = Criteria(
         shot=shot_name, target_fill=round(fill, 4), anchor_whole=whole,
-        in_frame=[o.id for o in members if whole] + [p.object for p in secondaries],
+        in_frame=[o.id for o in members if whole] + [p.object for p in secondaries]
+        + related,
         placements=[Placement(object=anchor.id, u=uv[0], v=uv[1],
                               region=None if anchor_region is None else list(anchor_region),
                               name=place_name), *secondaries],
@@ -356,6 +263,10 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     g = Constraints(u=round(uv[0], 4), v=round(uv[1], 4), s=round(frame.rho0 / x.rho, 5),
                     theta_deg=round(math.degrees(x.theta), 3),
                     phi_deg=round(math.degrees(x.phi), 3))
+    notes += [f"conflict: {c}" for c in parsed.conflicts]
+    if parsed.unplaced_numbers:
+        notes.append(f"numbers not understood (no effect): "
+                     f"{', '.join(parsed.unplaced_numbers)}")
     if parsed.unknown:
         notes.append(f"words not understood (no effect): {', '.join(parsed.unknown)}")
         if not parsed.mentions:
@@ -370,7 +281,72 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
                 unknown_words=parsed.unknown)
 
 
-def _clause_object(parsed: _Parsed, clause: int, objects: list[DetectedObject]
+def _relation_view(parsed: Reading, anchor: DetectedObject, objects: list[DetectedObject],
+                   frame: AnchorFrame, reference_azimuth: float, notes: list[str]
+                   ) -> list[str]:
+    """The view a relation of the anchor X to another detection Y asks for, as the theta
+    slot when no direction is worded: "X in front of Y" and "X with Y in the background"
+    from X's side away from Y; "X behind Y" and "X over Y's shoulder" from beyond Y;
+    "X next to Y" across the line between them (the side nearer the first view). Returns
+    the ids of the Ys, which must be in frame."""
+    others = []
+    for relation in parsed.relations:
+        if not same_object(anchor.label, relation.subject.noun):
+            continue
+        other = next((o for o in objects if o.id != anchor.id
+                      and same_object(o.label, relation.other.noun)), None)
+        if other is None:
+            notes.append(f"'{relation.words}': {relation.other.words} is not detected")
+            continue
+        others.append(other.id)
+        away = np.subtract(anchor.center_world, other.center_world)[:2]
+        azimuth = math.atan2(away[1], away[0])
+        if relation.kind in ("behind", "over_shoulder"):
+            azimuth += math.pi
+        elif relation.kind == "side_by_side":
+            sides = [azimuth + math.pi / 2, azimuth - math.pi / 2]
+            azimuth = min(sides, key=lambda a: abs(math.remainder(
+                a - frame.psi - math.radians(reference_azimuth), math.tau)))
+        theta = math.degrees(math.remainder(azimuth - frame.psi, math.tau))
+        held = parsed.slots.get("theta_deg")
+        if held is None or held.soft:  # worded directions win, a relation beats a mood
+            parsed.slots["theta_deg"] = Filled(
+                round(theta, 3), relation.words,
+                f"'{relation.words}': the view that shows it ({relation.kind.replace('_', ' ')})")
+    return others
+
+
+def _value(slots: dict[str, Filled], slot: str, default: Any) -> Any:
+    return slots[slot].value if slot in slots else default
+
+
+def _avoid_excluded(parsed: Reading, notes: list[str]) -> None:
+    """Values a negation rules out ("not from above", "no close-up") fill no slot; an
+    empty slot whose default they rule out takes the nearest other: a medium shot ruled
+    out is a full one, the front a three-quarter view, an elevation below 20 deg (eye
+    level, low) 30 deg. A mood word's value they rule out is dropped."""
+    for slot, ruled_out in parsed.excluded.items():
+        values = [f.value for f in ruled_out]
+        words = ", ".join(f"'{f.words}'" for f in ruled_out)
+        notes.append(f"ruled out by a negation: {words}")
+        held = parsed.slots.get(slot)
+        if held is not None and held.soft and held.value in values:
+            del parsed.slots[slot]
+        if slot in parsed.slots:
+            continue
+        instead = None
+        if slot == "shot" and "medium" in values:
+            instead = "full"
+        elif slot == "theta_deg" and 0.0 in values:
+            instead = "three-quarter"
+        elif slot == "phi_deg" and any(isinstance(v, float) and v < 20 for v in values):
+            instead = 30.0
+        if instead is not None:
+            parsed.slots[slot] = Filled(instead, ruled_out[0].words,
+                                        f"{words} ruled out: {instead}")
+
+
+def _clause_object(parsed: Reading, clause: int, objects: list[DetectedObject]
                    ) -> DetectedObject | None:
     for mention in parsed.mentions:
         if mention.clause == clause:
@@ -391,14 +367,14 @@ def _elevation_of_reference(frame: AnchorFrame, T_reference: np.ndarray) -> floa
     return math.degrees(math.asin(offset[2] / np.linalg.norm(offset)))
 
 
-def _theta(slots: _Slots, frame: AnchorFrame, reference_azimuth: float, has_front: bool,
-           notes: list[str]) -> float:
-    value = slots.values.get("theta_deg", 0.0)
+def _theta(slots: dict[str, Filled], frame: AnchorFrame, reference_azimuth: float,
+           has_front: bool, notes: list[str]) -> float:
+    value = _value(slots, "theta_deg", 0.0)
     if isinstance(value, str):  # profile / three-quarter: the side nearer the first view
         magnitude = 90.0 if value == "profile" else 35.0
         side = math.sin(math.radians(reference_azimuth))
         value = magnitude if side >= 0 else -magnitude
-    if "theta_deg" not in slots.values:
+    if "theta_deg" not in slots:
         notes.append("no direction given: " + ("from the front" if has_front
                                                 else "from the side it was first seen"))
     elif not has_front:
@@ -407,10 +383,10 @@ def _theta(slots: _Slots, frame: AnchorFrame, reference_azimuth: float, has_fron
     return float(value)
 
 
-def _anchor_placement(slots: _Slots, theta_deg: float, figure: bool, shot: str,
+def _anchor_placement(slots: dict[str, Filled], theta_deg: float, figure: bool, shot: str,
                       has_front: bool) -> tuple[tuple[float, float],
                                                 tuple[float, ...] | None, str]:
-    name = slots.values.get("place")
+    name = _value(slots, "place", None)
     if name is None:
         side_on = abs(math.sin(math.radians(theta_deg))) > 0.5
         name = "thirds" if has_front and figure and side_on and shot != "wide" else "center"
@@ -625,7 +601,7 @@ def _placement_miss(obj: DetectedObject, p: Placement, T: np.ndarray, K: Intrins
 
 
 def _reasoning(instruction: str, subject: _Subject, others: list[DetectedObject],
-               slots: _Slots, placed: dict[str, tuple[str, str]], g: Constraints,
+               slots: dict[str, Filled], placed: dict[str, Filled], g: Constraints,
                x: Spherical, frame: AnchorFrame, shot: str, place: str, blocked: float,
                view_notes: list[str], has_front: bool) -> Reasoning:
     anchor = subject.anchor
@@ -637,8 +613,8 @@ def _reasoning(instruction: str, subject: _Subject, others: list[DetectedObject]
                  + (f"; not among the detections: {', '.join(subject.not_found)}"
                     if subject.not_found else ""))
     in_view = [o.id for o in others if o.in_reference_view]
-    words = "; ".join(slots.why[k] for k in ("shot", "phi_deg", "theta_deg", "place")
-                      if k in slots.why) or "no composition words: the defaults"
+    words = "; ".join(slots[k].why for k in ("shot", "phi_deg", "theta_deg", "place")
+                      if k in slots) or "no composition words: the defaults"
     diagnosis = Diagnosis(
         anchor_choice=f"{anchor.id} ({anchor.label}) is the principal subject: "
                       f"{subject.named}",
@@ -647,8 +623,8 @@ def _reasoning(instruction: str, subject: _Subject, others: list[DetectedObject]
                     "worded view (sight lines to the anchor's box, the captured depth)"),
         distractions=("also in the first view: " + ", ".join(in_view)) if in_view
         else "nothing else in the first view",
-        correction=words + "".join(f"; {oid} goes to the {name} ({why})"
-                                   for oid, (name, why) in placed.items())
+        correction=words + "".join(f"; {oid} goes to the {f.value} ({f.why})"
+                                   for oid, f in placed.items())
         + "".join(f"; {note}" for note in view_notes[1 if blocked > 0 else 0:]),
     )
     return Reasoning(

@@ -1,0 +1,183 @@
+"""The instruction parser against data/benchmarks/instructions.yaml (issue 21): each case
+asserts some slots of the reading of its text (its `expect`); a case is correct when
+every asserted slot is. Prints the accuracy per category and the cases that failed.
+
+    python -m photoagent.bench.instructions [CASES.yaml] [--failures N]
+
+The expected values are meanings (parsing.py's values are the planner's): `phi` top-down
+(>= 70 deg), high (25-70), eye-level (-5-25) or low (< -5), or degrees; `theta` front,
+behind, subject-left/right (its own sides), viewer-left/right (as a viewer facing it
+sees: the subject's right/left), profile, three-quarter, with `theta_deg` for a number;
+a slot given as null must stay unset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from photoagent.reasoning.parsing import Reading, read
+
+CASES = Path(__file__).resolve().parents[2] / "data" / "benchmarks" / "instructions.yaml"
+KEYS = {"subject", "shot", "phi", "theta", "theta_deg", "place", "placements", "not",
+        "distance_m", "fill", "conflicts", "relation", "no_meaning"}
+_THETA = {"front": 0.0, "behind": 180.0, "subject-left": 90.0, "subject-right": -90.0,
+          "viewer-left": -90.0, "viewer-right": 90.0, "profile": "profile",
+          "three-quarter": "three-quarter"}
+_SLOT = {"shot": "shot", "phi": "phi_deg", "theta": "theta_deg", "theta_deg": "theta_deg",
+         "place": "place"}
+
+
+def load_cases(path: Path) -> list[dict[str, Any]]:
+    """The cases of `path`, checked: each has a text, a category and known expect keys."""
+    data = yaml.safe_load(path.read_text())
+    cases = data.get("cases") if isinstance(data, dict) else None
+    if not isinstance(cases, list) or not cases:
+        raise ValueError(f"{path}: expected a mapping with a non-empty list `cases`")
+    for i, case in enumerate(cases):
+        if not isinstance(case, dict) or not isinstance(case.get("text"), str) \
+                or not isinstance(case.get("category"), str) \
+                or not isinstance(case.get("expect"), dict):
+            raise ValueError(f"{path}: cases[{i}]: expected text, category and expect")
+        unknown = set(case["expect"]) - KEYS
+        if unknown:
+            raise ValueError(f"{path}: cases[{i}].expect: unknown keys {sorted(unknown)} "
+                             f"(known: {', '.join(sorted(KEYS))})")
+    return cases
+
+
+def phi_class(value: float) -> str:
+    return ("top-down" if value >= 70 else "high" if value >= 25 else
+            "eye-level" if value >= -5 else "low")
+
+
+def misses(case: dict[str, Any], reading: Reading) -> list[str]:
+    """What `reading` gets wrong of the case's expect: one line per slot."""
+    out = []
+    expect = case["expect"]
+    for key, want in expect.items():
+        got = _got(key, want, expect, reading)
+        if got is not True:
+            out.append(f"{key}: want {want!r}, got {got!r}")
+    return out
+
+
+def _got(key: str, want: Any, expect: dict[str, Any], r: Reading) -> Any:
+    """True when the reading holds `want` for `key`; else what it holds."""
+    if key == "no_meaning":
+        empty = not (r.mentions or r.slots or r.placements or r.excluded or r.distance_m
+                     or r.fill)
+        return True if empty == bool(want) else f"mentions {[m.words for m in r.mentions]}"
+    if key == "subject":
+        words = [m.words for m in r.mentions]
+        if want is None:
+            return True if not words else words
+        return True if words and _names(words[0], want) else words
+    if key in _SLOT:
+        filled = r.slots.get(_SLOT[key])
+        if key == "place" and filled is None and r.placements:
+            filled = r.placements[0]
+        value = None if filled is None else filled.value
+        if want is None:
+            return True if value is None else value
+        return True if _slot_matches(key, want, value, expect) else value
+    if key == "placements":
+        held = [(_clause_noun(r, p.clause), p.value) for p in r.placements]
+        ok = all(any(p == w["place"] and n is not None and _names(n, w["object"])
+                     for n, p in held) for w in want)
+        return True if ok else held
+    if key == "not":
+        if not want:
+            return True if not r.excluded else {k: [f.value for f in v]
+                                                for k, v in r.excluded.items()}
+        for slot, value in want.items():
+            values = [f.value for f in r.excluded.get(_SLOT.get(slot, slot), [])]
+            if not any(_slot_matches(slot, value, v, {}) for v in values):
+                return {k: [f.value for f in v] for k, v in r.excluded.items()}
+        return True
+    if key == "distance_m":
+        d = None if r.distance_m is None else r.distance_m.value
+        return True if d is not None and math.isclose(d, want, rel_tol=0.03) else d
+    if key == "fill":
+        f = None if r.fill is None else r.fill.value
+        return True if f is not None and abs(f - want) < 0.015 else f
+    if key == "conflicts":
+        slots = {c.split(":")[0].split(" of ")[0] for c in r.conflicts}
+        named = {_SLOT.get(w, w) for w in want}
+        return True if named <= slots else r.conflicts
+    if key == "relation":
+        held = [(x.kind, x.subject.words, x.other.words) for x in r.relations]
+        if want is None:
+            return True if not held else held
+        x, y = want["objects"]
+        ok = any(kind == want["kind"] and _names(a, x) and _names(b, y) for kind, a, b in held)
+        return True if ok else held
+    raise AssertionError(key)
+
+
+def _slot_matches(key: str, want: Any, value: Any, expect: dict[str, Any]) -> bool:
+    if value is None:
+        return False
+    if key == "phi":
+        if isinstance(want, (int, float)):
+            return isinstance(value, float) and abs(value - want) <= 1.0
+        return isinstance(value, float) and phi_class(value) == want
+    if key in ("theta", "theta_deg"):
+        if key == "theta_deg" or isinstance(want, (int, float)):
+            side = expect.get("theta", "")
+            sign = -1.0 if side in ("viewer-left", "subject-right") else 1.0
+            return isinstance(value, float) and abs(value - sign * float(
+                expect.get("theta_deg", want))) <= 1.0
+        if "theta_deg" in expect:  # the number carries the side too
+            return isinstance(value, float)
+        target = _THETA.get(want, want)
+        return value == target or (isinstance(value, float) and isinstance(target, float)
+                                   and abs(value - target) <= 1.0)
+    return value == want
+
+
+def _names(words: str, want: str) -> bool:
+    """The mention's words name the expected subject (its head word at least)."""
+    head = want.lower().split()[-1]
+    return head in words.split() or want.lower() in words or words.endswith(head.rstrip("s"))
+
+
+def _clause_noun(r: Reading, clause: int) -> str | None:
+    return next((m.words for m in r.mentions if m.clause == clause), None)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    args.add_argument("cases", nargs="?", type=Path, default=CASES)
+    args.add_argument("--failures", type=int, default=5, help="failed cases shown a category")
+    opts = args.parse_args(argv)
+    cases = load_cases(opts.cases)
+    total, right = Counter(), Counter()
+    failed: dict[str, list[str]] = {}
+    for case in cases:
+        wrong = misses(case, read(case["text"]))
+        total[case["category"]] += 1
+        right[case["category"]] += not wrong
+        if wrong:
+            failed.setdefault(case["category"], []).append(
+                f"  {case['text']!r}: {'; '.join(wrong)}")
+    print(f"{'category':<16} {'correct':>9} {'accuracy':>9}")
+    for category in sorted(total):
+        print(f"{category:<16} {right[category]:>4}/{total[category]:<4} "
+              f"{right[category] / total[category]:>8.0%}")
+    print(f"{'all':<16} {sum(right.values()):>4}/{sum(total.values()):<4} "
+          f"{sum(right.values()) / sum(total.values()):>8.0%}")
+    for category, lines in sorted(failed.items()):
+        print(f"\n{category}: {len(lines)} failed")
+        print("\n".join(lines[:opts.failures]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,430 @@
+"""Reading an instruction into slots, without the scene (issue 21).
+
+The text is ASCII-folded and lower-cased, then cut into clauses at commas, semicolons and
+the conjunctions ("centre the cup and put the can in the upper-right quadrant"). In it:
+
+- object mentions (vocabulary.py), or the subject in the user's own words;
+- lexicon phrases (lexicon.py), longest first, each filling slots. A one-word adjective
+  phrase right before a noun belongs to the noun ("the low table", "the back door"), not
+  to the photo; "close to"/"next to" say where something is, not the shot size;
+- negations ("not", "no", "don't", "avoid", "without", "rather than", ...): every phrase
+  after one in its clause is excluded instead of filling its slot ("not from above");
+- numbers with units: degrees of elevation or azimuth (by the words beside them), a
+  distance (m, cm, mm, feet) and a share of the frame (%). A number no rule places is
+  reported, never dropped;
+- relations between two named objects, read before the phrases so that their words set
+  no viewpoint: "X in front of Y", "X behind Y", "X next to / beside Y", "X and Y side by
+  side", "X over Y's shoulder", "X with Y in the background";
+- conflicts: two explicit phrases asking different values of one slot. The first one
+  wins and the conflict is reported;
+- unknown words: neither nouns, phrases, numbers nor filler.
+
+Each slot records the words that filled it. The planner (offline.py) binds placements to
+the objects of their clauses and turns the slots into geometry.
+"""
+
+from __future__ import annotations
+
+import bisect
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+from photoagent.reasoning.lexicon import FILLER, PHRASE_WORDS, TERMS, Term
+from photoagent.vocabulary import free_noun_phrase, free_noun_phrases, object_mentions
+
+CLAUSE_BREAK = re.compile(r",|;|:|\band\b|\bthen\b|\bwhile\b|\bbut\b")
+NEGATION = re.compile(r"\b(?:not|no|never|don't|dont|didn't|doesn't|won't|shouldn't|"
+                      r"without|avoid|avoiding|rather than|instead of|anything but|except)\b")
+# A phrase of one word before a noun is the noun's modifier, and these say where a thing
+# is, not how near the camera goes.
+_LOCATIVE = re.compile(r"\s+(?:to|by)\b")
+_DETERMINED = re.compile(r"(?:^|\s)(?:the|a|an|this|that|my|your|our|his|her|their|"
+                         r"[a-z]+'s)\s+$")
+_NUMBER = re.compile(
+    r"(?<![\w.])(\d+(?:\.\d+)?|half an?|a half|half|one|two|three|four|five|six|seven|eight|nine|"
+    r"ten|fifteen|twenty|thirty|forty five|forty|fifty|sixty|seventy|eighty|ninety)"
+    r"\s*(degrees?|deg\b|\u00b0|metres?|meters?|m\b|centimet(?:re|er)s?|cm\b|"
+    r"millimet(?:re|er)s?|mm\b|feet|foot|ft\b|inch(?:es)?|percent|per cent|%)"
+    # the side or height a number of degrees is counted toward, read with it
+    r"(\s+(?:to\s+(?:the|its|his|her|their)\s+|on\s+the\s+)?"
+    r"(?:left|right)\b"
+    r"|\s+(?:above|below|up|down|higher|lower)\b)?")
+_WORD_NUMBERS = {"half a": 0.5, "half an": 0.5, "a half": 0.5, "half": 0.5, "one": 1,
+                 "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7,
+                 "eight": 8, "nine": 9, "ten": 10,
+                 "fifteen": 15, "twenty": 20, "thirty": 30, "forty five": 45, "forty": 40,
+                 "fifty": 50, "sixty": 60, "seventy": 70, "eighty": 80, "ninety": 90}
+_METRES = {"m": 1.0, "metre": 1.0, "meter": 1.0, "cm": 0.01, "centimetre": 0.01,
+           "centimeter": 0.01, "mm": 0.001, "millimetre": 0.001, "millimeter": 0.001,
+           "feet": 0.3048, "foot": 0.3048, "ft": 0.3048, "inch": 0.0254, "inches": 0.0254}
+_UP = re.compile(r"\b(?:above|up|high|higher|elevation|elevated|overhead|down on|"
+                 r"looking down|tilted down|raised)\b")
+_DOWN = re.compile(r"\b(?:below|under|underneath|low|lower|beneath|looking up)\b")
+_AROUND = re.compile(r"\b(?:left|right|around|round|side|turn|turned|rotate|rotated|"
+                     r"azimuth|off)\b")
+_SUBJECTS_OWN = re.compile(r"\b(?:its|his|her|their)\s+(?:own\s+)?(?:left|right)\b")
+_FRAME = re.compile(r"\b(?:frame|picture|image|photo|shot|fill|filling|fills|take|takes|"
+                    r"taking|cover|covering|covers)\b")
+
+
+@dataclass
+class Hit:
+    start: int
+    end: int
+    clause: int
+    term: Term | None = None  # a lexicon phrase
+    noun: str = ""  # an object mention
+    words: str = ""
+    own_words: bool = False  # a noun phrase outside the vocabulary ("the old lighthouse")
+    negated: bool = False
+
+
+# Relation words between two mentions (X ... Y), and those after both ("X and Y side by
+# side"); "over Y's shoulder" and "with Y in the background" name Y after the phrase's
+# first words.
+_BETWEEN = {"in_front_of": r"(?:is |are |sits |stands )?(?:just |right )?in front of",
+            "behind": r"(?:is |are |sits |stands )?(?:just |right )?behind",
+            "side_by_side": r"(?:right |just )?(?:next to|beside|alongside)",
+            "over_shoulder": r"over",
+            "in_background": r"with"}
+_AFTER_Y = {"over_shoulder": r"'s shoulders?|s' shoulders?",
+            "in_background": r"(?:in|at) the (?:back ?ground|distance|back)(?:\s+behind)?"}
+_BOTH_BEFORE = re.compile(r"\s*(?:side by side|next to each other|together)\b")
+
+
+@dataclass(frozen=True)
+class Relation:
+    """Where two named objects stand to each other, as worded: `kind` one of
+    in_front_of, behind, side_by_side, over_shoulder (the subject seen over the other's
+    shoulder), in_background (the other behind the subject)."""
+
+    kind: str
+    subject: Hit  # X: what the photo is of
+    other: Hit  # Y
+    words: str
+
+
+@dataclass(frozen=True)
+class Filled:
+    """One slot's value and the words that gave it."""
+
+    value: Any
+    words: str
+    why: str
+    soft: bool = False  # a mood word's default, which explicit words override
+    clause: int = 0
+
+
+@dataclass
+class Reading:
+    text: str  # the normalised instruction
+    mentions: list[Hit]  # the objects named, in order
+    terms: list[Hit]  # the lexicon phrases found (negated ones included, marked)
+    slots: dict[str, Filled] = field(default_factory=dict)  # shot, phi_deg, theta_deg, place
+    # hard placement phrases with their clauses: the planner binds each to its object
+    placements: list[Filled] = field(default_factory=list)
+    excluded: dict[str, list[Filled]] = field(default_factory=dict)  # ruled out by a negation
+    relations: list[Relation] = field(default_factory=list)
+    distance_m: Filled | None = None
+    fill: Filled | None = None
+    conflicts: list[str] = field(default_factory=list)
+    unplaced_numbers: list[str] = field(default_factory=list)
+    unknown: list[str] = field(default_factory=list)
+
+    def offer(self, slot: str, filled: Filled) -> None:
+        """Fill `slot` unless an explicit value holds it (a mood word never overrides);
+        a second explicit value that differs is a conflict."""
+        held = self.slots.get(slot)
+        if held is not None and not held.soft:
+            if not filled.soft and held.value != filled.value:
+                self.conflicts.append(f"{slot}: '{held.words}' ({held.value}) against "
+                                      f"'{filled.words}' ({filled.value}); the first kept")
+            return
+        if held is not None and filled.soft:
+            return
+        self.slots[slot] = filled
+
+
+def fold_to_ascii(text: str) -> str:
+    """Unicode dashes and quotes as their ASCII forms and accents dropped (NFKD), so
+    'close\u2011up' and 'caf\u00e9' read as 'close-up' and 'cafe'; the degree sign is
+    kept; what has no ASCII form (emoji, other scripts) is kept, to be reported."""
+    import unicodedata
+
+    out = []
+    for ch in unicodedata.normalize("NFKD", text):
+        category = unicodedata.category(ch)
+        if category == "Mn":  # a combining accent
+            continue
+        out.append("-" if category == "Pd" else "'" if category in ("Pi", "Pf") else
+                   " " if category.startswith("Z") else ch)
+    return "".join(out)
+
+
+def normalised(instruction: str) -> str:
+    """The instruction as the parser reads it: ASCII-folded, lower case, hyphens as spaces."""
+    return fold_to_ascii(instruction).lower().replace("-", " ")
+
+
+def subject_in_own_words(instruction: str) -> tuple[int, str] | None:
+    """(offset in `normalised(instruction)`, words) of the subject the user names in
+    their own words, when no noun of the vocabulary names one: "take a full shot of the
+    castle" -> "castle"; None when a known noun is named, or no phrase names anything."""
+    text = normalised(instruction)
+    if object_mentions(text):
+        return None
+    return free_noun_phrase(text, PHRASE_WORDS)
+
+
+def read(instruction: str) -> Reading:
+    """The slots of an instruction, with the words that filled them (module docstring)."""
+    text = normalised(instruction)
+    breaks = [m.start() for m in CLAUSE_BREAK.finditer(text)]
+
+    def clause(at: int) -> int:
+        return sum(1 for b in breaks if b < at)
+
+    # Phrases of several words win over a noun inside them ("bird's eye", "head shot").
+    masked = text
+    for start, end, _, _ in _most_words(_matches(text, [False] * len(text), several=True),
+                                        text):
+        masked = masked[:start] + "#" * (end - start) + masked[end:]
+    mentions = _compounds(text, [Hit(start, start + len(words), clause(start), noun=noun,
+                                     words=words)
+                                 for start, words, noun in object_mentions(masked)])
+    taken = [False] * len(text)
+    for h in mentions:
+        taken[h.start:h.end] = [True] * (h.end - h.start)
+    for start, words in free_noun_phrases(masked, PHRASE_WORDS):  # "the old lighthouse"
+        end = start + len(words)
+        if not any(taken[start:end]):
+            taken[start:end] = [True] * (end - start)
+            mentions.append(Hit(start, end, clause(start), noun=words, words=words,
+                                own_words=True))
+    mentions.sort(key=lambda h: h.start)
+    reading = Reading(text, mentions, [])
+    reading.relations = _relations(text, mentions, taken)
+    _numbers(reading, taken, clause)  # first: "45 degrees to the left" is no placement
+    reading.terms = _terms(text, taken, mentions, clause)
+    negators = [(m.start(), clause(m.start())) for m in NEGATION.finditer(text)]
+    for t in reading.terms:
+        t.negated = any(at < t.start and c == t.clause for at, c in negators)
+        _fill(reading, t)
+    for m in NEGATION.finditer(text):
+        taken[m.start():m.end()] = [True] * (m.end() - m.start())
+    for m in re.finditer(r"[a-z0-9/]+(?:'[a-z]+)?|[^\x00-\x7f\u00b0]+", text):
+        word = re.sub(r"'s$", "", m.group(0))
+        if not taken[m.start()] and word not in FILLER and not word.isdigit():
+            reading.unknown.append(word)
+    reading.unknown = list(dict.fromkeys(reading.unknown))
+    return reading
+
+
+def _relations(text: str, mentions: list[Hit], taken: list[bool]) -> list[Relation]:
+    """The relations between consecutive mentions (module docstring); marks their words
+    in `taken`."""
+    out = []
+    for x, y in zip(mentions, mentions[1:], strict=False):
+        gap = text[x.end:y.start]
+        found = None
+        joined = re.fullmatch(r"\s+(?:and|&)\s+(?:the |a |an |my |its )?", gap)
+        if joined and _BOTH_BEFORE.match(text[y.end:]):
+            m = _BOTH_BEFORE.match(text[y.end:])
+            assert m is not None
+            found = ("side_by_side", x.end, y.end + m.end())
+        for kind, pattern in _BETWEEN.items():
+            if found:
+                break
+            m = re.fullmatch(rf"\s+{pattern}\s+(?:the |a |an |its |his |her |their |my )?",
+                             gap)
+            if m is None:
+                continue
+            if kind in _AFTER_Y:
+                after = re.match(rf"\s*(?:{_AFTER_Y[kind]})", text[y.end:])
+                if after is None:
+                    continue
+                found = (kind, x.end, y.end + after.end())
+            else:
+                found = (kind, x.end, y.start)
+        if found:
+            kind, start, end = found
+            taken[start:end] = [True] * (end - start)
+            out.append(Relation(kind, x, y, text[x.start:end].strip()))
+    return out
+
+
+def _terms(text: str, taken: list[bool], mentions: list[Hit], clause: Any) -> list[Hit]:
+    """The lexicon phrases of `text` outside the object mentions, longest first (a plural
+    's' allowed), leaving out one-word phrases that modify a noun and locatives; marks
+    what they cover in `taken`."""
+    starts = {h.start for h in mentions}
+    found = [(start, end, term, " " not in text[start:end] and (
+        _noun_follows(text[end:], starts, end) or _LOCATIVE.match(text[end:]) is not None
+        or _names_a_thing(text, start, text[end:])))
+        for start, end, term, _ in _matches(text, taken)]
+    hits = []
+    for start, end, term, modifier in _most_words(found, text):
+        taken[start:end] = [True] * (end - start)
+        if not modifier:  # "the low table", "close to the window": not the photo's
+            hits.append(Hit(start, end, clause(start), term=term))
+        elif _names_a_thing(text, start, text[end:]):  # the phrase "low coffee table"
+            words = _phrase_from(text, start)
+            end_words = start + len(words)
+            if not any(h.start < end_words and start < h.end for h in mentions):
+                taken[start:end_words] = [True] * len(words)
+                mentions.append(Hit(start, end_words, clause(start), noun=words,
+                                    words=words, own_words=True))
+    mentions.sort(key=lambda h: h.start)
+    return sorted(hits, key=lambda h: h.start)
+
+
+def _matches(text: str, taken: list[bool], several: bool = False
+             ) -> list[tuple[int, int, Term, bool]]:
+    """Every match of a lexicon phrase (a plural 's' allowed) outside `taken`; only the
+    phrases of several words when `several`."""
+    out = []
+    for term in TERMS:
+        for phrase in term.phrases:
+            if several and " " not in phrase:
+                continue
+            for m in re.finditer(rf"(?<![a-z']){re.escape(phrase)}s?(?![a-z])", text):
+                if not any(taken[m.start():m.end()]):
+                    out.append((m.start(), m.end(), term, False))
+    return out
+
+
+def _compounds(text: str, mentions: list[Hit]) -> list[Hit]:
+    """Mentions that name one thing together: a noun right before another ("toy car",
+    "tin robot") or before a word of no meaning to the parser ("flower pot") is that
+    thing's modifier; the last noun is the head."""
+    out: list[Hit] = []
+    for h in mentions:
+        if out and re.fullmatch(r"\s+", text[out[-1].end:h.start]):
+            last = out.pop()
+            h = Hit(last.start, h.end, last.clause, noun=h.noun,
+                    words=text[last.start:h.end], own_words=h.own_words)
+        out.append(h)
+    for i, h in enumerate(out):
+        after = re.match(r"\s+([a-z][a-z0-9]*)(?![a-z0-9'])", text[h.end:])
+        following = out[i + 1].start if i + 1 < len(out) else len(text)
+        if after and after.group(1) not in PHRASE_WORDS and h.end + after.end() <= following:
+            words = text[h.start:h.end + after.end()]
+            out[i] = Hit(h.start, h.end + after.end(), h.clause, noun=words, words=words,
+                         own_words=True)
+    return out
+
+
+def _names_a_thing(text: str, start: int, rest: str) -> bool:
+    """A one-word phrase at `start` is an adjective of a noun: a determiner before it
+    and a word of no photographic or grammatical meaning after it ("the low table",
+    "my close friend", "the back door")."""
+    after = re.match(r"\s+([a-z][a-z0-9-]*)", rest)
+    return (_DETERMINED.search(text[:start]) is not None and after is not None
+            and after.group(1) not in PHRASE_WORDS)
+
+
+def _phrase_from(text: str, start: int) -> str:
+    """The words from `start` up to the next grammar or photographic word after the first,
+    or punctuation: "low coffee table" of "the low coffee table from above"."""
+    words = []
+    for m in re.finditer(r"[a-z][a-z0-9-]*|[^a-z\s]", text[start:]):
+        word = m.group(0)
+        if words and (word in PHRASE_WORDS or not word[0].isalpha()):
+            break
+        words.append(word)
+    return " ".join(words)
+
+
+def _most_words(found: list[tuple[int, int, Any, bool]], text: str
+                ) -> list[tuple[int, int, Any, bool]]:
+    """The non-overlapping phrase matches that cover the most words of meaning (not
+    filler), then the most characters: "on the left third" reads as "left third", not
+    as "on the left" and a stray "third" (weighted interval scheduling)."""
+    def weight(match: tuple[int, int, Any, bool]) -> tuple[int, int]:
+        words = re.findall(r"[a-z0-9/']+", text[match[0]:match[1]])
+        return sum(w not in FILLER for w in words), match[1] - match[0]
+
+    order = sorted(found, key=lambda m: m[1])
+    ends = [m[1] for m in order]
+    # best[i]: the best choice among the first i matches, and its (words, characters)
+    best: list[tuple[tuple[int, int], list[tuple[int, int, Any, bool]]]] = [((0, 0), [])]
+    for i, match in enumerate(order):
+        before = bisect.bisect_right(ends, match[0], 0, i)  # matches ending by its start
+        w = weight(match)
+        (words, chars), chosen = best[before]
+        took = ((words + w[0], chars + w[1]), chosen + [match])
+        best.append(took if took[0] > best[i][0] else best[i])
+    return best[-1][1]
+
+
+def _noun_follows(rest: str, starts: set[int], end: int) -> bool:
+    """The word after a phrase ending at `end` begins an object mention."""
+    m = re.match(r"\s+", rest)
+    return m is not None and end + m.end() in starts
+
+
+def _fill(reading: Reading, hit: Hit) -> None:
+    assert hit.term is not None
+    words = reading.text[hit.start:hit.end]
+    for slot, value in hit.term.sets.items():
+        filled = Filled(value, words, f"'{words}': {hit.term.why}", hit.term.soft, hit.clause)
+        if hit.negated:
+            reading.excluded.setdefault(slot, []).append(filled)
+        elif slot == "place" and not hit.term.soft:
+            rival = next((p for p in reading.placements if p.clause == hit.clause
+                          and p.value != value), None)
+            if rival is not None:  # one clause, one object, two places
+                reading.conflicts.append(f"place: '{rival.words}' ({rival.value}) against "
+                                         f"'{words}' ({value}); the first kept")
+            else:
+                reading.placements.append(filled)
+        else:
+            reading.offer(slot, filled)
+
+
+def _numbers(reading: Reading, covered: list[bool], clause: Any) -> None:
+    """Numbers with units: elevation or azimuth degrees, a distance, a share of the frame
+    (module docstring); marks them in `covered`."""
+    text = reading.text
+    for m in _NUMBER.finditer(text):
+        covered[m.start():m.end()] = [True] * (m.end() - m.start())
+        raw, unit = m.group(1), m.group(2)
+        number = float(_WORD_NUMBERS[raw] if raw in _WORD_NUMBERS else raw)
+        words = m.group(0)
+        c = clause(m.start())
+        around = _clause_text(text, m.start(), clause)
+        if unit.startswith(("deg", "\u00b0")):
+            if _AROUND.search(around) and not _UP.search(around) and not _DOWN.search(around):
+                own = _SUBJECTS_OWN.search(around)
+                left = "left" in around
+                # the viewer's left is the subject's right (theta < 0), "its left" is +
+                sign = (1 if left else -1) if own else (-1 if left else 1)
+                reading.offer("theta_deg", Filled(sign * number, words,
+                                                  f"'{around.strip()}': {number:g} deg "
+                                                  "around the subject", clause=c))
+            elif _UP.search(around) or _DOWN.search(around):
+                sign = -1 if _DOWN.search(around) and not _UP.search(around) else 1
+                reading.offer("phi_deg", Filled(sign * number, words,
+                                                f"'{around.strip()}': {sign * number:g} deg "
+                                                "of elevation", clause=c))
+            else:
+                reading.unplaced_numbers.append(words)
+        elif unit.rstrip("s") in _METRES or unit in _METRES:
+            scale = _METRES.get(unit, _METRES.get(unit.rstrip("s"), 1.0))
+            reading.distance_m = reading.distance_m or Filled(
+                number * scale, words, f"'{words}': the camera {number * scale:g} m from "
+                "the subject", clause=c)
+        elif _FRAME.search(around):
+            reading.fill = reading.fill or Filled(number / 100, words,
+                                                  f"'{words}' of the frame", clause=c)
+        else:
+            reading.unplaced_numbers.append(words)
+
+
+def _clause_text(text: str, at: int, clause: Any) -> str:
+    """The clause of `text` holding the offset `at`."""
+    c = clause(at)
+    starts = [0] + [m.end() for m in CLAUSE_BREAK.finditer(text)]
+    ends = [m.start() for m in CLAUSE_BREAK.finditer(text)] + [len(text)]
+    return text[starts[c]:ends[c]]
