@@ -22,7 +22,7 @@ from typing import Any
 
 import yaml
 
-from photoagent.reasoning.parsing import Reading, read
+from photoagent.reasoning.parsing import Reading, normalised, read
 
 CASES = Path(__file__).resolve().parents[2] / "data" / "benchmarks" / "instructions.yaml"
 KEYS = {"subject", "shot", "phi", "theta", "theta_deg", "place", "placements", "not",
@@ -88,7 +88,8 @@ def _got(key: str, want: Any, expect: dict[str, Any], r: Reading) -> Any:
             return True if value is None else value
         return True if _slot_matches(key, want, value, expect) else value
     if key == "placements":
-        held = [(_clause_noun(r, p.clause), p.value) for p in r.placements]
+        held = [(None if r.owner(p) is None else r.owner(p).words, p.value)
+                for p in r.placements]
         ok = all(any(p == w["place"] and n is not None and _names(n, w["object"])
                      for n, p in held) for w in want)
         return True if ok else held
@@ -116,6 +117,11 @@ def _got(key: str, want: Any, expect: dict[str, Any], r: Reading) -> Any:
         if want is None:
             return True if not held else held
         x, y = want["objects"]
+        if want["kind"] == "left_right":  # read as placements: X to the left, Y the right
+            placed = {(r.owner(p).words if r.owner(p) else None, p.value) for p in r.placements}
+            lefts = [n for n, v in placed if n and "left" in v and _names(n, x)]
+            rights = [n for n, v in placed if n and "right" in v and _names(n, y)]
+            return True if lefts and rights else sorted(placed, key=str)
         ok = any(kind == want["kind"] and _names(a, x) and _names(b, y) for kind, a, b in held)
         return True if ok else held
     raise AssertionError(key)
@@ -144,12 +150,9 @@ def _slot_matches(key: str, want: Any, value: Any, expect: dict[str, Any]) -> bo
 
 def _names(words: str, want: str) -> bool:
     """The mention's words name the expected subject (its head word at least)."""
-    head = want.lower().split()[-1]
-    return head in words.split() or want.lower() in words or words.endswith(head.rstrip("s"))
-
-
-def _clause_noun(r: Reading, clause: int) -> str | None:
-    return next((m.words for m in r.mentions if m.clause == clause), None)
+    want = normalised(want)
+    head = want.split()[-1]
+    return head in words.split() or want in words or words.endswith(head.rstrip("s"))
 
 
 def main(argv: list[str] | None = None) -> int:

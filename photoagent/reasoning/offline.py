@@ -31,7 +31,7 @@ from photoagent.geometry import Intrinsics, Spherical, camera_center, project, s
 from photoagent.perception.freespace import HIDDEN, FreeSpace
 from photoagent.reasoning.intent import Diagnosis, Plan, Reasoning
 from photoagent.reasoning.lexicon import FILLER, PERSON_PRONOUNS, PLACES, SHOTS
-from photoagent.reasoning.parsing import Filled, Reading, read
+from photoagent.reasoning.parsing import Filled, Reading, Relation, read
 from photoagent.reasoning.solver import AnchorFrame, anchor_frame, pose_at
 from photoagent.vocabulary import canonical, is_plural, same_object
 
@@ -172,7 +172,7 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     slots = parsed.slots
     placed: dict[str, Filled] = {}  # object id -> its place
     for filled in parsed.placements:
-        target = _clause_object(parsed, filled.clause, scene.objects)
+        target = _owner_object(parsed, filled, scene.objects)
         key = anchor.id if target is None or target.id in group_ids else target.id
         if key in placed and placed[key].value != filled.value:
             parsed.conflicts.append(f"place of {key}: '{placed[key].words}' against "
@@ -184,7 +184,12 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
 
     figure = all(canonical(o.label) in FIGURES for o in members)
     facing = _group_facing(members)
-    low, high = _box(members)
+    related = _related(parsed, anchor, scene.objects, notes)
+    # framed with the subject: what it stands in front of, behind or beside (not a
+    # background, which may be a house behind a dog)
+    framed = members + [o for r, o in related if r.kind != "in_background"
+                        and o.id not in group_ids]
+    low, high = _box(framed)
     shot_name = _value(slots, "shot", "full" if len(members) > 1 else "medium")
     if "shot" not in slots:
         notes.append(f"no shot size given: a {shot_name} shot")
@@ -205,7 +210,7 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
 
     frame = anchor_frame(point, facing, scene.T_reference)
     reference_azimuth = _azimuth_of_reference(frame, scene.T_reference)
-    related = _relation_view(parsed, anchor, scene.objects, frame, reference_azimuth, notes)
+    _relation_view(parsed, related, anchor, frame, reference_azimuth)
     theta_deg = _theta(slots, frame, reference_azimuth, facing is not None, notes)
     phi_deg = float(_value(slots, "phi_deg", np.clip(
         _elevation_of_reference(frame, scene.T_reference), 5.0, 35.0)))
@@ -245,7 +250,7 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     whole = shot.whole and not cropped
     x = Spherical(rho, math.radians(theta_deg), math.radians(phi_deg))
     x, blocked, view_notes = _adjust_view(
-        x, frame, uv, scene, members, secondaries, 15.0 if "theta_deg" in explicit else 40.0,
+        x, frame, uv, scene, framed, secondaries, 15.0 if "theta_deg" in explicit else 40.0,
         10.0 if "phi_deg" in explicit else 20.0, float(low[2]), whole,
         free_theta="theta_deg" not in explicit)
     notes += view_notes
@@ -253,8 +258,8 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     others = [o for o in scene.objects if o.id not in group_ids]
     criteria = Criteria(
         shot=shot_name, target_fill=round(fill, 4), anchor_whole=whole,
-        in_frame=[o.id for o in members if whole] + [p.object for p in secondaries]
-        + related,
+        in_frame=[o.id for o in framed if whole] + [p.object for p in secondaries]
+        + [o.id for r, o in related if r.kind == "in_background"],
         placements=[Placement(object=anchor.id, u=uv[0], v=uv[1],
                               region=None if anchor_region is None else list(anchor_region),
                               name=place_name), *secondaries],
@@ -281,15 +286,10 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
                 unknown_words=parsed.unknown)
 
 
-def _relation_view(parsed: Reading, anchor: DetectedObject, objects: list[DetectedObject],
-                   frame: AnchorFrame, reference_azimuth: float, notes: list[str]
-                   ) -> list[str]:
-    """The view a relation of the anchor X to another detection Y asks for, as the theta
-    slot when no direction is worded: "X in front of Y" and "X with Y in the background"
-    from X's side away from Y; "X behind Y" and "X over Y's shoulder" from beyond Y;
-    "X next to Y" across the line between them (the side nearer the first view). Returns
-    the ids of the Ys, which must be in frame."""
-    others = []
+def _related(parsed: Reading, anchor: DetectedObject, objects: list[DetectedObject],
+             notes: list[str]) -> list[tuple[Relation, DetectedObject]]:
+    """The relations of the anchor X to other detections Y, with each Y."""
+    out = []
     for relation in parsed.relations:
         if not same_object(anchor.label, relation.subject.noun):
             continue
@@ -297,8 +297,19 @@ def _relation_view(parsed: Reading, anchor: DetectedObject, objects: list[Detect
                       and same_object(o.label, relation.other.noun)), None)
         if other is None:
             notes.append(f"'{relation.words}': {relation.other.words} is not detected")
-            continue
-        others.append(other.id)
+        else:
+            out.append((relation, other))
+    return out
+
+
+def _relation_view(parsed: Reading, related: list[tuple[Relation, DetectedObject]],
+                   anchor: DetectedObject, frame: AnchorFrame, reference_azimuth: float
+                   ) -> None:
+    """The view a relation asks for, as the theta slot when no direction is worded (a
+    mood's yields): "X in front of Y" and "X with Y in the background" from X's side away
+    from Y; "X behind Y" and "X over Y's shoulder" from beyond Y; "X next to Y" across
+    the line between them, on the side nearer the first view."""
+    for relation, other in related:
         away = np.subtract(anchor.center_world, other.center_world)[:2]
         azimuth = math.atan2(away[1], away[0])
         if relation.kind in ("behind", "over_shoulder"):
@@ -309,11 +320,10 @@ def _relation_view(parsed: Reading, anchor: DetectedObject, objects: list[Detect
                 a - frame.psi - math.radians(reference_azimuth), math.tau)))
         theta = math.degrees(math.remainder(azimuth - frame.psi, math.tau))
         held = parsed.slots.get("theta_deg")
-        if held is None or held.soft:  # worded directions win, a relation beats a mood
+        if held is None or held.soft:
             parsed.slots["theta_deg"] = Filled(
                 round(theta, 3), relation.words,
                 f"'{relation.words}': the view that shows it ({relation.kind.replace('_', ' ')})")
-    return others
 
 
 def _value(slots: dict[str, Filled], slot: str, default: Any) -> Any:
@@ -346,14 +356,13 @@ def _avoid_excluded(parsed: Reading, notes: list[str]) -> None:
                                         f"{words} ruled out: {instead}")
 
 
-def _clause_object(parsed: Reading, clause: int, objects: list[DetectedObject]
-                   ) -> DetectedObject | None:
-    for mention in parsed.mentions:
-        if mention.clause == clause:
-            match = next((o for o in objects if same_object(o.label, mention.noun)), None)
-            if match is not None:
-                return match
-    return None
+def _owner_object(parsed: Reading, filled: Filled, objects: list[DetectedObject]
+                  ) -> DetectedObject | None:
+    """The detection a placement belongs to (Reading.owner), if it is detected."""
+    owner = parsed.owner(filled)
+    if owner is None:
+        return None
+    return next((o for o in objects if same_object(o.label, owner.noun)), None)
 
 
 def _azimuth_of_reference(frame: AnchorFrame, T_reference: np.ndarray) -> float:

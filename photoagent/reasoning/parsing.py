@@ -33,9 +33,11 @@ from typing import Any
 from photoagent.reasoning.lexicon import FILLER, PHRASE_WORDS, TERMS, Term
 from photoagent.vocabulary import free_noun_phrase, free_noun_phrases, object_mentions
 
-CLAUSE_BREAK = re.compile(r",|;|:|\band\b|\bthen\b|\bwhile\b|\bbut\b")
+CLAUSE_BREAK = re.compile(r",|;|:|\band\b|\bthen\b|\bwhile\b|(?<!anything )\bbut\b")
+# "don't forget to", "don't hesitate to", "I don't mind": no negation of what follows
 NEGATION = re.compile(r"\b(?:not|no|never|don't|dont|didn't|doesn't|won't|shouldn't|"
-                      r"without|avoid|avoiding|rather than|instead of|anything but|except)\b")
+                      r"without|avoid|avoiding|skip|out of|rather than|instead of|"
+                      r"anything but|except)\b(?!\s+(?:forget|hesitate|mind|worry|matter)\b)")
 # A phrase of one word before a noun is the noun's modifier, and these say where a thing
 # is, not how near the camera goes.
 _LOCATIVE = re.compile(r"\s+(?:to|by)\b")
@@ -64,6 +66,14 @@ _DOWN = re.compile(r"\b(?:below|under|underneath|low|lower|beneath|looking up)\b
 _AROUND = re.compile(r"\b(?:left|right|around|round|side|turn|turned|rotate|rotated|"
                      r"azimuth|off)\b")
 _SUBJECTS_OWN = re.compile(r"\b(?:its|his|her|their)\s+(?:own\s+)?(?:left|right)\b")
+# A share of the frame in words: "half the frame", "a quarter of the picture".
+_FRACTION = re.compile(r"\b(a quarter|one quarter|three quarters|a third|one third|two thirds|"
+                       r"half)\s+(?:of\s+)?(?:the|my|your)\s+(?:frame|picture|image|photo|shot)")
+_FRACTIONS = {"a quarter": 0.25, "one quarter": 0.25, "three quarters": 0.75,
+              "a third": 1 / 3, "one third": 1 / 3, "two thirds": 2 / 3, "half": 0.5}
+# The photo's own nouns: a phrase right before one describes the photo ("a moody picture")
+_PHOTO_NOUN = re.compile(r"\s+(?:picture|photo|photograph|shot|image|portrait|view|"
+                         r"composition|snap)s?\b")
 _FRAME = re.compile(r"\b(?:frame|picture|image|photo|shot|fill|filling|fills|take|takes|"
                     r"taking|cover|covering|covers)\b")
 
@@ -114,6 +124,7 @@ class Filled:
     why: str
     soft: bool = False  # a mood word's default, which explicit words override
     clause: int = 0
+    at: int = 0  # character offset in the normalised text
 
 
 @dataclass
@@ -131,6 +142,13 @@ class Reading:
     conflicts: list[str] = field(default_factory=list)
     unplaced_numbers: list[str] = field(default_factory=list)
     unknown: list[str] = field(default_factory=list)
+
+    def owner(self, filled: Filled) -> Hit | None:
+        """The object a placement belongs to: the first named in its clause, else the
+        last named before it ("put the dog in the corner and also in the top third")."""
+        mine = [m for m in self.mentions if m.clause == filled.clause]
+        before = [m for m in self.mentions if m.start < filled.at]
+        return mine[0] if mine else before[-1] if before else None
 
     def offer(self, slot: str, filled: Filled) -> None:
         """Fill `slot` unless an explicit value holds it (a mood word never overrides);
@@ -187,8 +205,11 @@ def read(instruction: str) -> Reading:
 
     # Phrases of several words win over a noun inside them ("bird's eye", "head shot").
     masked = text
-    for start, end, _, _ in _most_words(_matches(text, [False] * len(text), several=True),
-                                        text):
+    spans = [(m.start(), m.end()) for m in _NUMBER.finditer(text)]
+    spans += [(m.start(), m.end()) for m in _FRACTION.finditer(text)]
+    spans += [(start, end) for start, end, _, _ in _most_words(
+        _matches(text, [False] * len(text), several=True), text)]
+    for start, end in spans:
         masked = masked[:start] + "#" * (end - start) + masked[end:]
     mentions = _compounds(text, [Hit(start, start + len(words), clause(start), noun=noun,
                                      words=words)
@@ -198,6 +219,8 @@ def read(instruction: str) -> Reading:
         taken[h.start:h.end] = [True] * (h.end - h.start)
     for start, words in free_noun_phrases(masked, PHRASE_WORDS):  # "the old lighthouse"
         end = start + len(words)
+        if _PHOTO_NOUN.match(text[end:]):
+            continue  # "a moody picture": how the photo should feel, not a thing in it
         if not any(taken[start:end]):
             taken[start:end] = [True] * (end - start)
             mentions.append(Hit(start, end, clause(start), noun=words, words=words,
@@ -206,7 +229,8 @@ def read(instruction: str) -> Reading:
     reading = Reading(text, mentions, [])
     reading.relations = _relations(text, mentions, taken)
     _numbers(reading, taken, clause)  # first: "45 degrees to the left" is no placement
-    reading.terms = _terms(text, taken, mentions, clause)
+    _fractions(reading, taken, clause)
+    reading.terms = _terms(text, masked, taken, mentions, clause)
     negators = [(m.start(), clause(m.start())) for m in NEGATION.finditer(text)]
     for t in reading.terms:
         t.negated = any(at < t.start and c == t.clause for at, c in negators)
@@ -254,21 +278,22 @@ def _relations(text: str, mentions: list[Hit], taken: list[bool]) -> list[Relati
     return out
 
 
-def _terms(text: str, taken: list[bool], mentions: list[Hit], clause: Any) -> list[Hit]:
+def _terms(text: str, masked: str, taken: list[bool], mentions: list[Hit], clause: Any
+           ) -> list[Hit]:
     """The lexicon phrases of `text` outside the object mentions, longest first (a plural
     's' allowed), leaving out one-word phrases that modify a noun and locatives; marks
     what they cover in `taken`."""
     starts = {h.start for h in mentions}
     found = [(start, end, term, " " not in text[start:end] and (
         _noun_follows(text[end:], starts, end) or _LOCATIVE.match(text[end:]) is not None
-        or _names_a_thing(text, start, text[end:])))
+        or _names_a_thing(masked, start, masked[end:])))
         for start, end, term, _ in _matches(text, taken)]
     hits = []
     for start, end, term, modifier in _most_words(found, text):
         taken[start:end] = [True] * (end - start)
         if not modifier:  # "the low table", "close to the window": not the photo's
             hits.append(Hit(start, end, clause(start), term=term))
-        elif _names_a_thing(text, start, text[end:]):  # the phrase "low coffee table"
+        elif _names_a_thing(masked, start, masked[end:]):  # the phrase "low coffee table"
             words = _phrase_from(text, start)
             end_words = start + len(words)
             if not any(h.start < end_words and start < h.end for h in mentions):
@@ -368,13 +393,15 @@ def _fill(reading: Reading, hit: Hit) -> None:
     assert hit.term is not None
     words = reading.text[hit.start:hit.end]
     for slot, value in hit.term.sets.items():
-        filled = Filled(value, words, f"'{words}': {hit.term.why}", hit.term.soft, hit.clause)
+        filled = Filled(value, words, f"'{words}': {hit.term.why}", hit.term.soft, hit.clause,
+                        hit.start)
         if hit.negated:
             reading.excluded.setdefault(slot, []).append(filled)
         elif slot == "place" and not hit.term.soft:
-            rival = next((p for p in reading.placements if p.clause == hit.clause
+            owner = reading.owner(filled)
+            rival = next((p for p in reading.placements if reading.owner(p) is owner
                           and p.value != value), None)
-            if rival is not None:  # one clause, one object, two places
+            if rival is not None:  # one object, two places
                 reading.conflicts.append(f"place: '{rival.words}' ({rival.value}) against "
                                          f"'{words}' ({value}); the first kept")
             else:
@@ -410,6 +437,8 @@ def _numbers(reading: Reading, covered: list[bool], clause: Any) -> None:
                                                 "of elevation", clause=c))
             else:
                 reading.unplaced_numbers.append(words)
+        elif re.match(r"\s*(?:lens|focal|zoom)", text[m.end():]):
+            reading.unplaced_numbers.append(f"{words} (a lens: the camera's is fixed)")
         elif unit.rstrip("s") in _METRES or unit in _METRES:
             scale = _METRES.get(unit, _METRES.get(unit.rstrip("s"), 1.0))
             reading.distance_m = reading.distance_m or Filled(
@@ -420,6 +449,14 @@ def _numbers(reading: Reading, covered: list[bool], clause: Any) -> None:
                                                   f"'{words}' of the frame", clause=c)
         else:
             reading.unplaced_numbers.append(words)
+
+
+def _fractions(reading: Reading, covered: list[bool], clause: Any) -> None:
+    """A share of the frame in words ("half the frame"); marks it in `covered`."""
+    for m in _FRACTION.finditer(reading.text):
+        covered[m.start():m.end()] = [True] * (m.end() - m.start())
+        reading.fill = reading.fill or Filled(_FRACTIONS[m.group(1)], m.group(0),
+                                              f"'{m.group(0)}'", clause=clause(m.start()))
 
 
 def _clause_text(text: str, at: int, clause: Any) -> str:
