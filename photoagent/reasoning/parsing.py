@@ -321,8 +321,7 @@ def _matches(text: str, taken: list[bool], several: bool = False
 
 def _compounds(text: str, mentions: list[Hit]) -> list[Hit]:
     """Mentions that name one thing together: a noun right before another ("toy car",
-    "tin robot") or before a word of no meaning to the parser ("flower pot") is that
-    thing's modifier; the last noun is the head."""
+    "tin robot") is that thing's modifier; the last noun is the head."""
     out: list[Hit] = []
     for h in mentions:
         if out and re.fullmatch(r"\s+", text[out[-1].end:h.start]):
@@ -330,13 +329,6 @@ def _compounds(text: str, mentions: list[Hit]) -> list[Hit]:
             h = Hit(last.start, h.end, last.clause, noun=h.noun,
                     words=text[last.start:h.end], own_words=h.own_words)
         out.append(h)
-    for i, h in enumerate(out):
-        after = re.match(r"\s+([a-z][a-z0-9]*)(?![a-z0-9'])", text[h.end:])
-        following = out[i + 1].start if i + 1 < len(out) else len(text)
-        if after and after.group(1) not in PHRASE_WORDS and h.end + after.end() <= following:
-            words = text[h.start:h.end + after.end()]
-            out[i] = Hit(h.start, h.end + after.end(), h.clause, noun=words, words=words,
-                         own_words=True)
     return out
 
 
