@@ -294,6 +294,9 @@ class IntentArtifact(Artifact):
     group: list[str] = Field(default_factory=list)  # ids framed together with the anchor
     anchor_point_world: Vec3 | None = None  # the point g is about (default: its centre)
     anchor_facing_yaw_deg: Degrees | None = None  # psi of DESIGN.md §3
+    # A follow-up's (photoagent refine): how far solve and reflect may move its view
+    # (reasoning/refine.py ViewBounds); None: free.
+    view_bounds: dict[str, float | None] | None = None
 
     def key_figure(self) -> str:
         return f"anchor {self.anchor} ({self.backend})"

@@ -63,7 +63,8 @@ def render_report(run_dir: Path) -> str:
              f"<p class=meta>{_e(str(run_dir))} &middot; "
              f"{_e(spec.get('scene') or spec.get('source') or 'no scene')}</p>",
              _photos(run_dir, execute, reflect), _detections(run_dir, a["detect"]),
-             _intent(intent), _reflection(run_dir, reflect),
+             _sequence(run_dir, intent, execute), _intent(intent),
+             _reflection(run_dir, reflect),
              _coverage(run_dir, a["solve"], reflect), _execution(run_dir, execute),
              _timings(a)]
     return _PAGE.format(title=_e(instruction or "PhotoAgent run"), body="\n".join(parts))
@@ -139,11 +140,32 @@ def _fmt(values: list[float]) -> str:
     return "(" + ", ".join(f"{v:.2f}" for v in values) + ")"
 
 
+def _sequence(run_dir: Path, intent: dict | None, execute: dict | None) -> str:
+    """A follow-up's runs in order: each earlier photo with the words that made it, then
+    this run's."""
+    refinement = (intent or {}).get("refinement")
+    if not refinement:
+        return ""
+    steps = []
+    for step in refinement.get("chain", []):
+        earlier = Path(step["run"])
+        words = step.get("words") or (intent or {}).get("instruction", "")
+        photo = earlier / step["photo"] if step.get("photo") else None
+        steps.append(f"<figure>{_image(photo, words) if photo and photo.exists() else ''}"
+                     f"<figcaption>{_e(words)} ({_e(str(earlier))})</figcaption></figure>")
+    mine = (execute or {}).get("photo")
+    steps.append(_figure(run_dir, mine, f"{refinement['words']} (this run)"))
+    return ("<section><h2>Follow-ups</h2><div class=pair>" + "".join(steps)
+            + "</div></section>")
+
+
 def _intent(intent: dict | None) -> str:
     if intent is None:
         return ""
     g = intent["g"]
     r = intent.get("reasoning") or {}
+    if isinstance(r, str):  # a follow-up's, or an LMM's free text
+        r = {"intent_scene_alignment": r}
     diagnosis = r.get("diagnosis") or {}
     items = [("intent and scene", r.get("intent_scene_alignment")),
              *((f"diagnosis: {k.replace('_', ' ')}", v) for k, v in diagnosis.items()),

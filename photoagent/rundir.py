@@ -112,6 +112,9 @@ class RunSpec(BaseModel):
     source: str | None = None  # capture source when not simulated: folder, realsense, opencv
     seed: int = 0
     overrides: list[str] = Field(default_factory=list)  # `section.key=value`, as with -o
+    # A follow-up of an earlier run (`photoagent refine`): its words, read relative to that
+    # run's photo (refine/previous.json), instead of planning `instruction` afresh.
+    refine: Annotated[str, Field(pattern=r"\S")] | None = None
 
 
 def load_run_spec(run_dir: Path) -> RunSpec:

@@ -365,6 +365,28 @@ def bench(
 
 
 @app.command()
+def refine(
+    run: RunArg,
+    words: Annotated[str, typer.Argument(help="The change, e.g. 'a bit closer', 'more from "
+                                              "the left', 'lower', 'include the mug'.")],
+    out: Annotated[Path, typer.Option("--out", help="The new run directory (must not "
+                                                    "exist).")],
+) -> None:
+    """A follow-up of RUN's photo: a new run from RUN's world model, detections and intent
+    with WORDS applied relative to where RUN's photo was taken; `photoagent run OUT` then
+    solves, reflects and executes it."""
+
+    def body() -> None:
+        from stages.parse_intent import make_refined_run
+
+        made = make_refined_run(run, words, out)
+        console.print(f"[green]refine[/]: {made} from {run}: {words!r}; next: "
+                      f"photoagent run {made}", highlight=False)
+
+    guarded(body)
+
+
+@app.command()
 def report(run: RunArg) -> None:
     """Write RUN/report.html from the stages the run has finished (self-contained)."""
     guarded(lambda: _print_results(run))

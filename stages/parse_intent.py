@@ -41,11 +41,15 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
     capture = inputs.artifact(CaptureArtifact)
     world = inputs.artifact(ReconstructArtifact)
     detections = inputs.artifact(DetectionsArtifact)
+    views = capture_views(capture, world)
+    refinement = inputs.run_field("refine")
+    if refinement:  # a follow-up: the earlier run's intent, changed
+        return _refined(refinement, inputs, detections, views.poses[detections.view],
+                        views.intrinsics)
     instruction = pc["instruction"] or inputs.run_field("instruction")
     if not instruction:
         raise InputError(f"{inputs.run_dir / 'run.yaml'}: field 'instruction' is empty; give "
                          "--instruction TEXT or `photoagent init RUN --instruction TEXT`")
-    views = capture_views(capture, world)
     supports = tuple(p.height for p in detections.planes if p.horizontal)
     scene = PlannerScene(detections.objects, views.intrinsics, views.poses[detections.view],
                          conf["solve"]["servo"], support_heights=supports)
@@ -90,13 +94,149 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
     )
 
 
+def _refined(words: str, inputs: StageInputs, detections: DetectionsArtifact,
+             T_reference: Any, K: Any) -> IntentArtifact:
+    """The previous run's intent (refine/previous.json) with the follow-up `words`
+    applied to the pose its photo was taken from (photoagent/reasoning/refine.py)."""
+    import itertools
+    import json
+    import math
+
+    import numpy as np
+
+    from photoagent.geometry import pose_to_spherical
+    from photoagent.reasoning.offline import rho_for_fill
+    from photoagent.reasoning.refine import bounds_for, read_refinement, refine_spherical
+    from photoagent.reasoning.solver import anchor_frame
+
+    path = inputs.file(PREVIOUS)
+    previous = json.loads(path.read_text())
+    try:
+        before = IntentArtifact.model_validate(previous["intent"])
+        T_photo = np.array(previous["T_photo"], dtype=float)
+    except (KeyError, ValueError) as e:
+        raise InputError(f"{path}: not a refine record ({e}); make the run again with "
+                         "`photoagent refine`") from None
+    change = read_refinement(words)
+    if change.empty:
+        raise InputError(f"run.yaml: refine {words!r} asks for no change this planner "
+                         "understands (closer, farther, from the left or right, lower, "
+                         "higher, less space on a side, include an object)")
+    facing = before.anchor_facing_yaw_deg
+    frame = anchor_frame(np.array(before.anchor_point_world), None if facing is None
+                         else math.radians(facing), T_reference)
+    x = pose_to_spherical(T_photo, frame.point, frame.psi)
+    rho, theta, phi = refine_spherical(x.rho, math.degrees(x.theta), math.degrees(x.phi),
+                                       change)
+    bounds = bounds_for(change, x.rho, math.degrees(x.theta), math.degrees(x.phi))
+    criteria = before.criteria.model_copy(deep=True)
+    group, notes = list(before.group), list(change.why)
+    for name in change.include:
+        from photoagent.vocabulary import same_object
+
+        found = next((o for o in detections.objects if same_object(o.label, name)), None)
+        if found is None:
+            raise InputError(f"run.yaml: refine {words!r} includes {name!r}, but the "
+                             f"detections hold only: "
+                             f"{', '.join(sorted({o.label for o in detections.objects}))}")
+        members = [o for o in detections.objects if o.id in {before.anchor, *group}]
+        group = list(dict.fromkeys([before.anchor, *group, found.id]))
+        criteria.in_frame = list(dict.fromkeys([*criteria.in_frame, found.id]))
+        corners = np.array([np.add(o.center_world, np.multiply(o.extent, s) / 2)
+                            for o in [*members, found]
+                            for s in itertools.product((-1, 1), repeat=3)])
+        fit = rho_for_fill(corners, criteria.target_fill, frame, theta, phi, K)
+        if fit > rho:
+            notes.append(f"'include the {name}': back to {fit / rho:.2f} times the distance "
+                         "so that it is in frame too")
+            rho = fit
+    criteria.target_fill = round(min(criteria.target_fill * x.rho / rho, 1.5), 4)
+    u = float(np.clip(before.g.u + change.du, 0.05, 0.95))
+    v = float(np.clip(before.g.v + change.dv, 0.05, 0.95))
+    if criteria.placements:
+        first = criteria.placements[0]
+        moved = bool(change.du or change.dv)  # the worded region no longer holds
+        criteria.placements[0] = first.model_copy(update={
+            "u": u, "v": v, "region": None if moved else first.region})
+    g = before.g.model_copy(update={"u": round(u, 4), "v": round(v, 4),
+                                    "s": round(frame.rho0 / rho, 5),
+                                    "theta_deg": round(theta, 3), "phi_deg": round(phi, 3)})
+    reasoning = (f"'{words}', relative to the photo of {previous['run']} "
+                 f"(rho {x.rho:.3f}, theta {math.degrees(x.theta):.1f} deg, phi "
+                 f"{math.degrees(x.phi):.1f} deg): " + "; ".join(change.why))
+    return IntentArtifact(
+        anchor=before.anchor, g=g, criteria=criteria, reasoning=reasoning, backend="refine",
+        instruction=before.instruction, anchor_point_world=before.anchor_point_world,
+        anchor_facing_yaw_deg=facing, group=group if len(group) > 1 else [], notes=notes,
+        unknown_words=[], view_bounds=bounds.to_json(),
+        refinement={"from": previous["run"], "words": words, "changes": change.why,
+                    "chain": previous.get("chain", []) + [
+                        {"run": previous["run"], "words": previous.get("words"),
+                         "photo": previous.get("photo")}]})
+
+
+PREVIOUS = "refine/previous.json"  # what `photoagent refine` keeps of the earlier run
+
+
+def make_refined_run(run: Path, words: str, out: Path) -> Path:
+    """`photoagent refine RUN WORDS --out OUT`: a new run from RUN's capture, world model
+    and detections (copied), whose parse-intent applies `words` to RUN's intent relative
+    to the pose RUN's photo was taken from: the arm's reached pose, else reflect's or
+    solve's T*. OUT must not exist; RUN is not touched."""
+    import json
+    import shutil
+
+    from photoagent.artifacts import ExecuteArtifact, ReflectArtifact, SolveArtifact
+    from photoagent.rundir import load_artifact, load_run_spec, save_run_spec
+
+    if not words.strip():
+        raise InputError("refine: the follow-up is empty; say what to change, e.g. "
+                         "'a bit closer' or 'more from the left'")
+    if out.exists():
+        raise InputError(f"{out}: exists; refine writes a new run (give another --out)")
+    spec = load_run_spec(run)
+    intent = load_artifact(run, IntentArtifact)
+    pose, photo, source = None, None, ""
+    for cls, pick in ((ExecuteArtifact, lambda a: (a.T_reached or a.T_target, a.photo)),
+                      (ReflectArtifact, lambda a: (a.T_star, a.model_extra.get("chosen", {})
+                                                   .get("image"))),
+                      (SolveArtifact, lambda a: (a.T_star, a.model_extra.get("preview")))):
+        if (run / cls.FILE).exists():
+            pose, photo = pick(load_artifact(run, cls))
+            source = cls.FILE
+            if pose is not None:
+                break
+    if pose is None:
+        raise InputError(f"{run}: no photo pose to refine from (no execute.json, reflect.json "
+                         f"or solve.json); run `photoagent run {run}` first")
+    earlier = (intent.model_extra.get("refinement") or {}).get("chain", [])
+    out.mkdir(parents=True)
+    try:
+        for folder in ("capture", "reconstruct", "detect"):
+            shutil.copytree(run / folder, out / folder)
+        (out / "refine").mkdir()
+        if photo and (run / photo).exists():
+            shutil.copyfile(run / photo, out / "refine" / "previous.png")
+        record = {"run": str(run), "words": spec.refine, "photo": photo,
+                  "pose_source": source, "T_photo": pose, "chain": earlier,
+                  "intent": json.loads((run / IntentArtifact.FILE).read_text())}
+        (out / PREVIOUS).write_text(json.dumps(record, indent=1))
+        save_run_spec(out, spec.model_copy(update={"refine": words}))
+    except BaseException:
+        shutil.rmtree(out, ignore_errors=True)  # no half-made run left behind
+        raise
+    return out
+
+
+
+
 STAGE = register(Stage(
     name="parse-intent",
     summary="The instruction to an anchor, constraints g and criteria: intent.json.",
     artifact=IntentArtifact,
     inputs=(CaptureArtifact, ReconstructArtifact, DetectionsArtifact),
     main=main,
-    run_fields=("instruction",),
+    run_fields=("instruction", "refine"),
     config_sections=("lmm", "solve"),
     flags=(("--instruction", "parse-intent.instruction"),
            ("--reference", "parse-intent.reference"),

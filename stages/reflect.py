@@ -36,6 +36,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
     from photoagent.geometry import pose_to_spherical
     from photoagent.images import write_rgb
     from photoagent.reasoning import critic
+    from photoagent.reasoning.refine import view_bounds
     from photoagent.reasoning.reflect import Scored, Skipped, WorldModelEvaluation, reflect
     from photoagent.reasoning.solver import intent_frame
     from photoagent.robots import driver_name, open_robot
@@ -90,7 +91,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
             save_image=save_candidate, robot=robot, lmm_critic=lmm_critic,
             coverage=None if cmap is None else (
                 lambda T: cmap.score(T, views.intrinsics).share),
-            min_coverage=cc["min_share"])
+            min_coverage=cc["min_share"], bounds=view_bounds(intent.view_bounds))
         x0 = pose_to_spherical(np.array(solved.T_star), frame.point, frame.psi)
         result = reflect(x0, evaluate, rc["K"], rc["epsilon"], rc["delta_rho_fraction"],
                          math.radians(rc["delta_theta_deg"]), math.radians(rc["delta_phi_deg"]))

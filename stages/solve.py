@@ -39,6 +39,7 @@ FOLDER = "solve"
 
 
 def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveArtifact:
+    from photoagent.reasoning.refine import view_bounds
     from photoagent.reasoning.solver import (
         choose_pose,
         intent_frame,
@@ -77,6 +78,11 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
 
         options += toward_captures(x0, [views.poses[i] for i in views.registered],
                                    frame.point, frame.psi, sc["coverage"]["toward_captures"])
+
+    bounds = view_bounds(intent.view_bounds)
+    if bounds is not None:  # a follow-up: no alternative undoes what it asked
+        options = [(change, x) for change, x in options if x is x0 or not bounds.why_outside(
+            x.rho, math.degrees(x.theta), math.degrees(x.phi))]
 
     def pose(x: Spherical):
         return servo if x is x0 else pose_at(frame, x, uv, K, sc["servo"])[1]

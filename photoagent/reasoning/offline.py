@@ -231,7 +231,9 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
 
     part_low = np.array([low[0], low[1], frame.point[2] - height / 2])
     part_high = np.array([high[0], high[1], frame.point[2] + height / 2])
-    rho = _rho_for_fill(part_low, part_high, fill, frame, theta_deg, phi_deg, scene.K)
+    corners = np.array([np.where(np.array(s) > 0, part_high, part_low)
+                        for s in itertools.product((0, 1), repeat=3)])
+    rho = rho_for_fill(corners, fill, frame, theta_deg, phi_deg, scene.K)
     if parsed.distance_m is not None:
         rho = float(parsed.distance_m.value)
         notes.append(f"{parsed.distance_m.why} (world units: metres in a metric world)")
@@ -408,13 +410,12 @@ def _anchor_placement(slots: dict[str, Filled], theta_deg: float, figure: bool, 
     return (u, 0.5), None, "on a third line with looking room" if has_front else "left third line"
 
 
-def _rho_for_fill(low: np.ndarray, high: np.ndarray, fill: float, frame: AnchorFrame,
-                  theta_deg: float, phi_deg: float, K: Intrinsics) -> float:
-    """The distance at which the box (low, high) seen from (theta, phi) spans `fill` of the
-    frame's limiting side, perspective included (bisection on the projected corners)."""
-    corners = np.array([np.where(np.array(s) > 0, high, low)
-                        for s in itertools.product((0, 1), repeat=3)])
-    size = float(np.linalg.norm(high - low))
+def rho_for_fill(corners: np.ndarray, fill: float, frame: AnchorFrame, theta_deg: float,
+                 phi_deg: float, K: Intrinsics) -> float:
+    """The distance at which the points `corners` [N, 3] world (a box's) seen from (theta,
+    phi) span `fill` of the frame's limiting side, perspective included (bisection on the
+    projected points)."""
+    size = float(np.linalg.norm(corners.max(axis=0) - corners.min(axis=0)))
 
     def span(rho: float) -> float:
         x = Spherical(rho, math.radians(theta_deg), math.radians(phi_deg))

@@ -22,6 +22,7 @@ import numpy as np
 
 from photoagent.geometry import Intrinsics, Spherical
 from photoagent.reasoning import critic
+from photoagent.reasoning.refine import ViewBounds
 from photoagent.reasoning.solver import AnchorFrame, pose_at
 
 if TYPE_CHECKING:
@@ -94,9 +95,16 @@ class WorldModelEvaluation:
     # None: not measured, every candidate counts as covered.
     coverage: Callable[[np.ndarray], float] | None = None
     min_coverage: float = 0.0  # a candidate below this share is not covered
+    # A follow-up's bounds (reasoning/refine.py): a candidate outside them is Skipped.
+    bounds: ViewBounds | None = None
     render_seconds: float = 0.0  # the time spent rendering, summed over the candidates
 
     def __call__(self, x: Spherical, change: str, current: Scored | None) -> Scored | Skipped:
+        if self.bounds is not None:
+            outside = self.bounds.why_outside(x.rho, math.degrees(x.theta),
+                                              math.degrees(x.phi))
+            if outside:
+                return Skipped(x, outside)
         T = pose_at(self.frame, x, self.placement, self.intrinsics, self.servo)[1].T_world_cam
         if self.robot is not None:
             check = self.robot.validate(T)

@@ -1,0 +1,163 @@
+"""Follow-ups (issue 21): "a bit closer", "more from the left", "lower", "tighter", "less
+empty space on the right", "include the mug", read relative to the photo an earlier run
+took. `photoagent refine RUN WORDS --out NEW` makes the new run (stages/cli.py); its
+parse-intent reads refine/previous.json and applies the change here.
+
+A change moves the previous photo's camera, in spherical coordinates around the same
+anchor point (DESIGN.md §3): nearer or farther (rho), to the camera's left or right
+(theta: the camera's left is the clockwise way round, seen from above), higher or lower
+(phi), and the subject across the frame (u, v). How much: "a bit", "slightly", "a little"
+move little, "much", "a lot", "way" far, anything else between.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+from photoagent.reasoning.parsing import normalised
+
+# (rho factor for "closer", degrees for a turn or a tilt, shift of u or v) by amount
+_AMOUNTS = {"small": (0.85, 10.0, 0.06), "medium": (0.72, 20.0, 0.12),
+            "large": (0.55, 35.0, 0.2)}
+_SMALL = re.compile(r"\b(?:a bit|a little|slightly|a touch|just a bit|a tad|somewhat)\b")
+_LARGE = re.compile(r"\b(?:much|a lot|way|far|lots|significantly|considerably)\b")
+_NEARER = re.compile(r"\b(?:closer|nearer|tighter|zoom in|move in|get in|bigger|larger|"
+                     r"fill more)\b")
+_FARTHER = re.compile(r"\b(?:farther|further|back|wider|looser|zoom out|smaller|pull back|"
+                      r"step back|more room|more space around)\b")
+_LEFT = re.compile(r"\b(?:more )?(?:from the |to the |towards the |toward the )?left\b")
+_RIGHT = re.compile(r"\b(?:more )?(?:from the |to the |towards the |toward the )?right\b")
+_LOWER = re.compile(r"\b(?:lower|lower down|from below|down a bit|get down)\b")
+_HIGHER = re.compile(r"\b(?:higher|higher up|from above|up a bit|raise)\b")
+# "less empty space on the right": the subject goes toward that side
+_SPACE = re.compile(r"\b(less|more)\s+(?:empty\s+|negative\s+|free\s+)?(?:space|room)\s+"
+                    r"(?:on|at|to)\s+the\s+(left|right|top|bottom)\b")
+_INCLUDE = re.compile(r"\b(?:include|including|add|with|and)\s+(?:the|a|an|my)\s+"
+                      r"([a-z][a-z ]*?)(?:\s+(?:too|as well|in it|in the frame|in frame))?"
+                      r"\s*(?:[.,;!]|$)")
+
+
+@dataclass
+class Refinement:
+    """A follow-up, read: each change with the words that asked it."""
+
+    words: str
+    rho_factor: float = 1.0
+    dtheta_deg: float = 0.0  # + : the camera goes to its right round the subject
+    dphi_deg: float = 0.0
+    du: float = 0.0
+    dv: float = 0.0
+    include: list[str] = field(default_factory=list)
+    why: list[str] = field(default_factory=list)
+
+    @property
+    def empty(self) -> bool:
+        return (self.rho_factor == 1.0 and not self.dtheta_deg and not self.dphi_deg
+                and not self.du and not self.dv and not self.include)
+
+
+def read_refinement(text: str) -> Refinement:
+    """The changes `text` asks for (module docstring)."""
+    t = normalised(text)
+    amount = "small" if _SMALL.search(t) else "large" if _LARGE.search(t) else "medium"
+    factor, degrees, shift = _AMOUNTS[amount]
+    r = Refinement(text)
+    space = _SPACE.search(t)
+    if space:  # a placement change, not a camera move: its side words are spent
+        sign = 1.0 if space.group(1) == "less" else -1.0
+        side = space.group(2)
+        if side in ("left", "right"):
+            r.du = sign * shift * (1.0 if side == "right" else -1.0)
+        else:
+            r.dv = sign * shift * (1.0 if side == "bottom" else -1.0)
+        r.why.append(f"'{space.group(0)}': the subject {abs(r.du or r.dv):.2f} of the frame "
+                     f"toward the {side}" if sign > 0 else
+                     f"'{space.group(0)}': the subject {abs(r.du or r.dv):.2f} of the frame "
+                     f"away from the {side}")
+        t = t[:space.start()] + " " * (space.end() - space.start()) + t[space.end():]
+    if _NEARER.search(t) and not _FARTHER.search(t):
+        r.rho_factor = factor
+        r.why.append(f"'{_NEARER.search(t).group(0)}': {1 - factor:.0%} nearer")
+    elif _FARTHER.search(t) and not _NEARER.search(t):
+        r.rho_factor = 1.0 / factor
+        r.why.append(f"'{_FARTHER.search(t).group(0)}': {1 / factor - 1:.0%} farther")
+    left, right = _LEFT.search(t), _RIGHT.search(t)
+    if left and not right:
+        r.dtheta_deg = -degrees
+        r.why.append(f"'{left.group(0)}': {degrees:g} deg round to the camera's left")
+    elif right and not left:
+        r.dtheta_deg = degrees
+        r.why.append(f"'{right.group(0)}': {degrees:g} deg round to the camera's right")
+    lower, higher = _LOWER.search(t), _HIGHER.search(t)
+    if lower and not higher:
+        r.dphi_deg = -degrees
+        r.why.append(f"'{lower.group(0)}': {degrees:g} deg lower")
+    elif higher and not lower:
+        r.dphi_deg = degrees
+        r.why.append(f"'{higher.group(0)}': {degrees:g} deg higher")
+    r.include = [m.group(1).strip() for m in _INCLUDE.finditer(t)]
+    return r
+
+
+def refine_spherical(rho: float, theta_deg: float, phi_deg: float, r: Refinement
+                     ) -> tuple[float, float, float]:
+    """The previous photo's (rho, theta, phi) around the anchor with `r`'s camera changes
+    applied; the elevation stays within +-85 deg."""
+    phi = max(-85.0, min(85.0, phi_deg + r.dphi_deg))
+    theta = math.degrees(math.remainder(math.radians(theta_deg + r.dtheta_deg), math.tau))
+    return rho * r.rho_factor, theta, phi
+
+
+@dataclass(frozen=True)
+class ViewBounds:
+    """How far solve's alternatives and reflect's candidates may stray from a follow-up's
+    view: never back past half of the change asked ("closer" stays at least half as much
+    closer than the previous photo). Each bound in the anchor frame; None: free."""
+
+    rho_max: float | None = None
+    rho_min: float | None = None
+    theta_max_deg: float | None = None  # theta compared on the circle around the previous
+    theta_min_deg: float | None = None
+    phi_max_deg: float | None = None
+    phi_min_deg: float | None = None
+    theta_from_deg: float = 0.0  # the previous photo's theta
+
+    def why_outside(self, rho: float, theta_deg: float, phi_deg: float) -> str | None:
+        """None inside; else which bound the view (rho, theta, phi) breaks."""
+        turn = math.degrees(math.remainder(math.radians(theta_deg - self.theta_from_deg),
+                                           math.tau))
+        checks = [
+            (self.rho_max is not None and rho > self.rho_max, "farther than asked"),
+            (self.rho_min is not None and rho < self.rho_min, "nearer than asked"),
+            (self.theta_max_deg is not None and turn > self.theta_max_deg - self.theta_from_deg,
+             "back toward the right"),
+            (self.theta_min_deg is not None and turn < self.theta_min_deg - self.theta_from_deg,
+             "back toward the left"),
+            (self.phi_max_deg is not None and phi_deg > self.phi_max_deg, "higher than asked"),
+            (self.phi_min_deg is not None and phi_deg < self.phi_min_deg, "lower than asked")]
+        broken = [why for bad, why in checks if bad]
+        return f"undoes the follow-up: {', '.join(broken)}" if broken else None
+
+    def to_json(self) -> dict[str, float | None]:
+        return {k: None if v is None else round(v, 5) for k, v in self.__dict__.items()}
+
+
+def view_bounds(record: dict[str, float | None] | None) -> ViewBounds | None:
+    """The bounds an intent.json records (`view_bounds`), None when it has none."""
+    return None if record is None else ViewBounds(**record)
+
+
+def bounds_for(r: Refinement, rho: float, theta_deg: float, phi_deg: float) -> ViewBounds:
+    """The bounds keeping at least half of `r`'s changes from the previous photo's
+    (rho, theta, phi)."""
+    half_rho = rho * (1 + r.rho_factor) / 2
+    return ViewBounds(
+        rho_max=half_rho if r.rho_factor < 1 else None,
+        rho_min=half_rho if r.rho_factor > 1 else None,
+        theta_max_deg=theta_deg + r.dtheta_deg / 2 if r.dtheta_deg < 0 else None,
+        theta_min_deg=theta_deg + r.dtheta_deg / 2 if r.dtheta_deg > 0 else None,
+        phi_max_deg=phi_deg + r.dphi_deg / 2 if r.dphi_deg < 0 else None,
+        phi_min_deg=phi_deg + r.dphi_deg / 2 if r.dphi_deg > 0 else None,
+        theta_from_deg=theta_deg)
