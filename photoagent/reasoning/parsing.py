@@ -227,19 +227,24 @@ def read(instruction: str) -> Reading:
                                 own_words=True))
     mentions.sort(key=lambda h: h.start)
     reading = Reading(text, mentions, [])
-    reading.relations = _relations(text, mentions, taken)
-    _numbers(reading, taken, clause)  # first: "45 degrees to the left" is no placement
-    _fractions(reading, taken, clause)
-    reading.terms = _terms(text, masked, taken, mentions, clause)
+    # What relations, numbers and phrases claim; a phrase may be a noun too ("contents").
+    claimed = [False] * len(text)
+    reading.relations = _relations(text, mentions, claimed)
+    _numbers(reading, claimed, clause)  # first: "45 degrees to the left" is no placement
+    _fractions(reading, claimed, clause)
+    reading.terms = _terms(text, masked, claimed, mentions, clause)
     negators = [(m.start(), clause(m.start())) for m in NEGATION.finditer(text)]
     for t in reading.terms:
         t.negated = any(at < t.start and c == t.clause for at, c in negators)
         _fill(reading, t)
     for m in NEGATION.finditer(text):
-        taken[m.start():m.end()] = [True] * (m.end() - m.start())
+        claimed[m.start():m.end()] = [True] * (m.end() - m.start())
+    for h in reading.mentions:
+        claimed[h.start:h.end] = [True] * (h.end - h.start)
     for m in re.finditer(r"[a-z0-9/]+(?:'[a-z]+)?|[^\x00-\x7f\u00b0]+", text):
         word = re.sub(r"'s$", "", m.group(0))
-        if not taken[m.start()] and word not in FILLER and not word.isdigit():
+        if not (taken[m.start()] or claimed[m.start()]) and word not in FILLER \
+                and not word.isdigit():
             reading.unknown.append(word)
     reading.unknown = list(dict.fromkeys(reading.unknown))
     return reading
