@@ -105,9 +105,9 @@ def _refined(words: str, inputs: StageInputs, detections: DetectionsArtifact,
     import numpy as np
 
     from photoagent.geometry import pose_to_spherical
-    from photoagent.reasoning.offline import rho_for_fill
     from photoagent.reasoning.refine import bounds_for, read_refinement, refine_spherical
     from photoagent.reasoning.solver import anchor_frame
+    from photoagent.reasoning.view_search import rho_for_fill
 
     path = inputs.file(PREVIOUS)
     previous = json.loads(path.read_text())
