@@ -1,9 +1,8 @@
 """The object-noun table that instruction words and detection labels meet in."""
 
-from photoagent.reasoning.lexicon import PHRASE_WORDS
+from photoagent.reasoning.parsing import subject_in_own_words
 from photoagent.vocabulary import (
     canonical,
-    free_noun_phrase,
     label_id,
     object_mentions,
     same_object,
@@ -39,7 +38,7 @@ def test_words_outside_the_table_name_nothing():
 
 
 def own_words(text: str) -> str | None:
-    found = free_noun_phrase(text.lower(), PHRASE_WORDS)
+    found = subject_in_own_words(text)
     return found[1] if found else None
 
 

@@ -19,7 +19,6 @@ first, so "extreme close up" wins over "close up".
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -224,10 +223,12 @@ carefully clearly nicely properly well sharply quickly slowly gently
 full expression visual visually robotic toy little small big large
 """.split())
 
-# The vocabulary's words and the grammar's: a noun phrase in the user's own words ends at
-# the first of them ("the old lighthouse from above" names "old lighthouse").
-PHRASE_WORDS: frozenset[str] = FILLER | frozenset(
-    word for term in TERMS for phrase in term.phrases for word in re.split(r"[ -]", phrase))
+# What ends a noun phrase in the user's own words: the grammar's words and the one-word
+# phrases ("the old lighthouse from above" names "old lighthouse"). A phrase of several
+# words is masked before noun phrases are read, so "the top drawer" is a thing and "the
+# top third" a place.
+NOUN_PHRASE_STOPS: frozenset[str] = FILLER | frozenset(
+    phrase for term in TERMS for phrase in term.phrases if " " not in phrase)
 
 # Words that refer to a person without naming one.
 PERSON_PRONOUNS: frozenset[str] = frozenset({"her", "him", "she", "he", "his", "hers"})

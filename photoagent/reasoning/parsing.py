@@ -30,7 +30,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
-from photoagent.reasoning.lexicon import FILLER, PHRASE_WORDS, TERMS, Term
+from photoagent.reasoning.lexicon import FILLER, NOUN_PHRASE_STOPS, TERMS, Term
 from photoagent.vocabulary import free_noun_phrase, free_noun_phrases, object_mentions
 
 CLAUSE_BREAK = re.compile(r",|;|:|\band\b|\bthen\b|\bwhile\b|(?<!anything )\bbut\b")
@@ -93,14 +93,21 @@ class Hit:
 # Relation words between two mentions (X ... Y), and those after both ("X and Y side by
 # side"); "over Y's shoulder" and "with Y in the background" name Y after the phrase's
 # first words.
-_BETWEEN = {"in_front_of": r"(?:is |are |sits |stands )?(?:just |right )?in front of",
-            "behind": r"(?:is |are |sits |stands )?(?:just |right )?behind",
-            "side_by_side": r"(?:right |just )?(?:next to|beside|alongside)",
+# What may stand between X and the relation's words: a verb of position ("the cat hiding
+# behind", "the jar standing behind", "should be behind").
+_POSING = r"(?:(?:is|are|should be|sits|stands|[a-z]+ing|[a-z]+ed) )?(?:just |right )?"
+_BETWEEN = {"in_front_of": rf"{_POSING}in front of",
+            "behind": rf"{_POSING}behind",
+            "side_by_side": rf"{_POSING}(?:next to|beside|alongside)",
             "over_shoulder": r"over",
             "in_background": r"with"}
 _AFTER_Y = {"over_shoulder": r"'s shoulders?|s' shoulders?",
-            "in_background": r"(?:in|at) the (?:back ?ground|distance|back)(?:\s+behind)?"}
-_BOTH_BEFORE = re.compile(r"\s*(?:side by side|next to each other|together)\b")
+            "in_background": r"(?:far off |far away |way )?(?:in|at) the "
+                             r"(?:back ?ground|distance|back)(?:\s+behind)?"}
+# "X and Y side by side"; "X with Y (placed) behind it": Y behind X
+_BOTH_BEFORE = re.compile(r"\s*(?:[a-z]+ing\s+)?(?:side by side|next to each other|"
+                          r"shoulder to shoulder|together)\b")
+_WITH_IT = re.compile(rf"\s*{_POSING}(behind|in front of)\s+(?:it|them|him|her)\b")
 
 
 @dataclass(frozen=True)
@@ -189,10 +196,10 @@ def subject_in_own_words(instruction: str) -> tuple[int, str] | None:
     """(offset in `normalised(instruction)`, words) of the subject the user names in
     their own words, when no noun of the vocabulary names one: "take a full shot of the
     castle" -> "castle"; None when a known noun is named, or no phrase names anything."""
-    text = normalised(instruction)
+    text = _masked(normalised(instruction))
     if object_mentions(text):
         return None
-    return free_noun_phrase(text, PHRASE_WORDS)
+    return free_noun_phrase(text, NOUN_PHRASE_STOPS)
 
 
 def read(instruction: str) -> Reading:
@@ -203,21 +210,14 @@ def read(instruction: str) -> Reading:
     def clause(at: int) -> int:
         return sum(1 for b in breaks if b < at)
 
-    # Phrases of several words win over a noun inside them ("bird's eye", "head shot").
-    masked = text
-    spans = [(m.start(), m.end()) for m in _NUMBER.finditer(text)]
-    spans += [(m.start(), m.end()) for m in _FRACTION.finditer(text)]
-    spans += [(start, end) for start, end, _, _ in _most_words(
-        _matches(text, [False] * len(text), several=True), text)]
-    for start, end in spans:
-        masked = masked[:start] + "#" * (end - start) + masked[end:]
+    masked = _masked(text)
     mentions = _compounds(text, [Hit(start, start + len(words), clause(start), noun=noun,
                                      words=words)
                                  for start, words, noun in object_mentions(masked)])
     taken = [False] * len(text)
     for h in mentions:
         taken[h.start:h.end] = [True] * (h.end - h.start)
-    for start, words in free_noun_phrases(masked, PHRASE_WORDS):  # "the old lighthouse"
+    for start, words in free_noun_phrases(masked, NOUN_PHRASE_STOPS):  # "the old lighthouse"
         end = start + len(words)
         if _PHOTO_NOUN.match(text[end:]):
             continue  # "a moody picture": how the photo should feel, not a thing in it
@@ -257,11 +257,27 @@ def _relations(text: str, mentions: list[Hit], taken: list[bool]) -> list[Relati
     for x, y in zip(mentions, mentions[1:], strict=False):
         gap = text[x.end:y.start]
         found = None
+        ahead = re.search(r"\bover\s+(?:the |a |an |his |her |their |my )?$", text[:x.start])
+        shoulder = re.match(r"(?:'s|s')\s+shoulders?\b", text[x.end:])
+        if ahead and shoulder and re.fullmatch(r"[\s,]+(?:[a-z]+\s+)*?(?:the |a |an )?",
+                                               text[x.end + shoulder.end():y.start]):
+            # "over the man's shoulder, the laptop": the laptop seen over the man's
+            start, end = ahead.start(), x.end + shoulder.end()
+            taken[start:end] = [True] * (end - start)
+            out.append(Relation("over_shoulder", y, x, text[start:y.end].strip()))
+            continue
         joined = re.fullmatch(r"\s+(?:and|&)\s+(?:the |a |an |my |its )?", gap)
         if joined and _BOTH_BEFORE.match(text[y.end:]):
             m = _BOTH_BEFORE.match(text[y.end:])
             assert m is not None
             found = ("side_by_side", x.end, y.end + m.end())
+        if not found and re.fullmatch(r"\s+with\s+(?:the |a |an |its |his |her |my )?", gap):
+            it = _WITH_IT.match(text[y.end:])
+            if it:  # Y is the one behind or in front: the relation is Y's to X
+                kind = "behind" if it.group(1) == "behind" else "in_front_of"
+                taken[x.end:y.end + it.end()] = [True] * (y.end + it.end() - x.end)
+                out.append(Relation(kind, y, x, text[x.start:y.end + it.end()].strip()))
+                continue
         for kind, pattern in _BETWEEN.items():
             if found:
                 break
@@ -309,6 +325,19 @@ def _terms(text: str, masked: str, taken: list[bool], mentions: list[Hit], claus
     return sorted(hits, key=lambda h: h.start)
 
 
+def _masked(text: str) -> str:
+    """`text` with its numbers, shares of the frame and phrases of several words hashed
+    out (same length): they win over a noun inside them ("bird's eye", "head shot", "a
+    metre") and end noun phrases ("the left third")."""
+    spans = [(m.start(), m.end()) for m in _NUMBER.finditer(text)]
+    spans += [(m.start(), m.end()) for m in _FRACTION.finditer(text)]
+    spans += [(start, end) for start, end, _, _ in _most_words(
+        _matches(text, [False] * len(text), several=True), text)]
+    for start, end in spans:
+        text = text[:start] + "#" * (end - start) + text[end:]
+    return text
+
+
 def _matches(text: str, taken: list[bool], several: bool = False
              ) -> list[tuple[int, int, Term, bool]]:
     """Every match of a lexicon phrase (a plural 's' allowed) outside `taken`; only the
@@ -343,7 +372,7 @@ def _names_a_thing(text: str, start: int, rest: str) -> bool:
     "my close friend", "the back door")."""
     after = re.match(r"\s+([a-z][a-z0-9-]*)", rest)
     return (_DETERMINED.search(text[:start]) is not None and after is not None
-            and after.group(1) not in PHRASE_WORDS)
+            and after.group(1) not in NOUN_PHRASE_STOPS)
 
 
 def _phrase_from(text: str, start: int) -> str:
@@ -352,7 +381,7 @@ def _phrase_from(text: str, start: int) -> str:
     words = []
     for m in re.finditer(r"[a-z][a-z0-9-]*|[^a-z\s]", text[start:]):
         word = m.group(0)
-        if words and (word in PHRASE_WORDS or not word[0].isalpha()):
+        if words and (word in NOUN_PHRASE_STOPS or not word[0].isalpha()):
             break
         words.append(word)
     return " ".join(words)
