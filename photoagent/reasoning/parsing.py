@@ -3,24 +3,30 @@
 The text is ASCII-folded and lower-cased, then cut into clauses at commas, semicolons and
 the conjunctions ("centre the cup and put the can in the upper-right quadrant"). In it:
 
-- object mentions (vocabulary.py), or the subject in the user's own words;
-- lexicon phrases (lexicon.py), longest first, each filling slots. A one-word adjective
-  phrase right before a noun belongs to the noun ("the low table", "the back door"), not
-  to the photo; "close to"/"next to" say where something is, not the shot size;
+- numbers, shares of the frame and lexicon phrases of several words come first: a noun
+  inside them is theirs ("bird's eye", "half a metre");
+- object mentions (vocabulary.py), two table nouns side by side as one ("toy car"), and
+  noun phrases in the user's own words ("the old lighthouse"); a phrase right before a
+  photo noun describes the photo ("a moody picture");
+- lexicon phrases (lexicon.py), each filling slots; where they overlap, those covering the
+  most words of meaning ("on the left third" is the left third). A one-word phrase that
+  is an adjective of a noun belongs to the noun ("the low table", "the back door"), not
+  to the photo; "close to" says where something is, not the shot size;
 - negations ("not", "no", "don't", "avoid", "without", "rather than", ...): every phrase
   after one in its clause is excluded instead of filling its slot ("not from above");
 - numbers with units: degrees of elevation or azimuth (by the words beside them), a
-  distance (m, cm, mm, feet) and a share of the frame (%). A number no rule places is
-  reported, never dropped;
+  distance (m, cm, mm, feet, inches) and a share of the frame (%, "half the frame"). A
+  number no rule places is reported, never dropped;
 - relations between two named objects, read before the phrases so that their words set
   no viewpoint: "X in front of Y", "X behind Y", "X next to / beside Y", "X and Y side by
-  side", "X over Y's shoulder", "X with Y in the background";
+  side", "X over Y's shoulder" (or "over Y's shoulder, X"), "X with Y in the background",
+  "X with Y behind it";
 - conflicts: two explicit phrases asking different values of one slot. The first one
   wins and the conflict is reported;
 - unknown words: neither nouns, phrases, numbers nor filler.
 
 Each slot records the words that filled it. The planner (offline.py) binds placements to
-the objects of their clauses and turns the slots into geometry.
+the objects they belong to (Reading.owner) and turns the slots into geometry.
 """
 
 from __future__ import annotations
@@ -54,9 +60,9 @@ _NUMBER = re.compile(
     r"|\s+(?:above|below|up|down|higher|lower)\b)?")
 _WORD_NUMBERS = {"half a": 0.5, "half an": 0.5, "a half": 0.5, "half": 0.5, "one": 1,
                  "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7,
-                 "eight": 8, "nine": 9, "ten": 10,
-                 "fifteen": 15, "twenty": 20, "thirty": 30, "forty five": 45, "forty": 40,
-                 "fifty": 50, "sixty": 60, "seventy": 70, "eighty": 80, "ninety": 90}
+                 "eight": 8, "nine": 9, "ten": 10, "fifteen": 15, "twenty": 20,
+                 "thirty": 30, "forty five": 45, "forty": 40, "fifty": 50, "sixty": 60,
+                 "seventy": 70, "eighty": 80, "ninety": 90}
 _METRES = {"m": 1.0, "metre": 1.0, "meter": 1.0, "cm": 0.01, "centimetre": 0.01,
            "centimeter": 0.01, "mm": 0.001, "millimetre": 0.001, "millimeter": 0.001,
            "feet": 0.3048, "foot": 0.3048, "ft": 0.3048, "inch": 0.0254, "inches": 0.0254}
@@ -90,11 +96,9 @@ class Hit:
     negated: bool = False
 
 
-# Relation words between two mentions (X ... Y), and those after both ("X and Y side by
-# side"); "over Y's shoulder" and "with Y in the background" name Y after the phrase's
-# first words.
-# What may stand between X and the relation's words: a verb of position ("the cat hiding
-# behind", "the jar standing behind", "should be behind").
+# Relation words between two mentions (X ... Y); "over Y's shoulder" and "with Y in the
+# background" end after Y. Between X and them may stand a verb of position ("the cat
+# hiding behind", "the jar standing behind", "should be behind").
 _POSING = r"(?:(?:is|are|should be|sits|stands|[a-z]+ing|[a-z]+ed) )?(?:just |right )?"
 _BETWEEN = {"in_front_of": rf"{_POSING}in front of",
             "behind": rf"{_POSING}behind",
