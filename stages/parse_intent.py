@@ -98,16 +98,14 @@ def _refined(words: str, inputs: StageInputs, detections: DetectionsArtifact,
              T_reference: Any, K: Any) -> IntentArtifact:
     """The previous run's intent (refine/previous.json) with the follow-up `words`
     applied to the pose its photo was taken from (photoagent/reasoning/refine.py)."""
-    import itertools
     import json
     import math
 
     import numpy as np
 
     from photoagent.geometry import pose_to_spherical
-    from photoagent.reasoning.refine import bounds_for, read_refinement, refine_spherical
+    from photoagent.reasoning.refine import apply_refinement, read_refinement
     from photoagent.reasoning.solver import anchor_frame
-    from photoagent.reasoning.view_search import rho_for_fill
 
     path = inputs.file(PREVIOUS)
     previous = json.loads(path.read_text())
@@ -126,41 +124,9 @@ def _refined(words: str, inputs: StageInputs, detections: DetectionsArtifact,
     frame = anchor_frame(np.array(before.anchor_point_world), None if facing is None
                          else math.radians(facing), T_reference)
     x = pose_to_spherical(T_photo, frame.point, frame.psi)
-    rho, theta, phi = refine_spherical(x.rho, math.degrees(x.theta), math.degrees(x.phi),
-                                       change)
-    bounds = bounds_for(change, x.rho, math.degrees(x.theta), math.degrees(x.phi))
-    criteria = before.criteria.model_copy(deep=True)
-    group, notes = list(before.group), list(change.why)
-    for name in change.include:
-        from photoagent.vocabulary import same_object
-
-        found = next((o for o in detections.objects if same_object(o.label, name)), None)
-        if found is None:
-            raise InputError(f"run.yaml: refine {words!r} includes {name!r}, but the "
-                             f"detections hold only: "
-                             f"{', '.join(sorted({o.label for o in detections.objects}))}")
-        members = [o for o in detections.objects if o.id in {before.anchor, *group}]
-        group = list(dict.fromkeys([before.anchor, *group, found.id]))
-        criteria.in_frame = list(dict.fromkeys([*criteria.in_frame, found.id]))
-        corners = np.array([np.add(o.center_world, np.multiply(o.extent, s) / 2)
-                            for o in [*members, found]
-                            for s in itertools.product((-1, 1), repeat=3)])
-        fit = rho_for_fill(corners, criteria.target_fill, frame, theta, phi, K)
-        if fit > rho:
-            notes.append(f"'include the {name}': back to {fit / rho:.2f} times the distance "
-                         "so that it is in frame too")
-            rho = fit
-    criteria.target_fill = round(min(criteria.target_fill * x.rho / rho, 1.5), 4)
-    u = float(np.clip(before.g.u + change.du, 0.05, 0.95))
-    v = float(np.clip(before.g.v + change.dv, 0.05, 0.95))
-    if criteria.placements:
-        first = criteria.placements[0]
-        moved = bool(change.du or change.dv)  # the worded region no longer holds
-        criteria.placements[0] = first.model_copy(update={
-            "u": u, "v": v, "region": None if moved else first.region})
-    g = before.g.model_copy(update={"u": round(u, 4), "v": round(v, 4),
-                                    "s": round(frame.rho0 / rho, 5),
-                                    "theta_deg": round(theta, 3), "phi_deg": round(phi, 3)})
+    g, criteria, group, notes, bounds = apply_refinement(
+        change, x, frame, before.g, before.criteria, before.anchor, before.group,
+        detections.objects, K)
     reasoning = (f"'{words}', relative to the photo of {previous['run']} "
                  f"(rho {x.rho:.3f}, theta {math.degrees(x.theta):.1f} deg, phi "
                  f"{math.degrees(x.phi):.1f} deg): " + "; ".join(change.why))

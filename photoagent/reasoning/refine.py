@@ -12,11 +12,20 @@ move little, "much", "a lot", "way" far, anything else between.
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from photoagent.artifacts import Constraints, Criteria, DetectedObject
+from photoagent.errors import InputError
+from photoagent.geometry import Intrinsics, Spherical
 from photoagent.reasoning.parsing import normalised
+from photoagent.reasoning.solver import AnchorFrame
+from photoagent.reasoning.view_search import rho_for_fill
+from photoagent.vocabulary import same_object
 
 # (rho factor for "closer", degrees for a turn or a tilt, shift of u or v) by amount
 _AMOUNTS = {"small": (0.85, 10.0, 0.06), "medium": (0.72, 20.0, 0.12),
@@ -108,6 +117,49 @@ def refine_spherical(rho: float, theta_deg: float, phi_deg: float, r: Refinement
     phi = max(-85.0, min(85.0, phi_deg + r.dphi_deg))
     theta = math.degrees(math.remainder(math.radians(theta_deg + r.dtheta_deg), math.tau))
     return rho * r.rho_factor, theta, phi
+
+
+def apply_refinement(r: Refinement, x: Spherical, frame: AnchorFrame, g: Constraints,
+                     criteria: Criteria, anchor: str, group: list[str],
+                     objects: list[DetectedObject], K: Intrinsics
+                     ) -> tuple[Constraints, Criteria, list[str], list[str], ViewBounds]:
+    """The earlier intent's g and criteria changed by `r`, from the pose of its photo (`x`
+    around `frame`): the new g, criteria (the fill follows the distance; an included
+    object must be in frame, and the camera backs off until it is), group, notes and the
+    view bounds. An included object no detection matches is an InputError."""
+    rho, theta, phi = refine_spherical(x.rho, math.degrees(x.theta), math.degrees(x.phi), r)
+    criteria = criteria.model_copy(deep=True)
+    group, notes = list(group), list(r.why)
+    for name in r.include:
+        found = next((o for o in objects if same_object(o.label, name)), None)
+        if found is None:
+            raise InputError(f"run.yaml: refine {r.words!r} includes {name!r}, but the "
+                             "detections hold only: "
+                             f"{', '.join(sorted({o.label for o in objects}))}")
+        members = [o for o in objects if o.id in {anchor, *group}]
+        group = list(dict.fromkeys([anchor, *group, found.id]))
+        criteria.in_frame = list(dict.fromkeys([*criteria.in_frame, found.id]))
+        corners = np.array([np.add(o.center_world, np.multiply(o.extent, s) / 2)
+                            for o in [*members, found]
+                            for s in itertools.product((-1, 1), repeat=3)])
+        fit = rho_for_fill(corners, criteria.target_fill, frame, theta, phi, K)
+        if fit > rho:
+            notes.append(f"'include the {name}': back to {fit / rho:.2f} times the distance "
+                         "so that it is in frame too")
+            rho = fit
+    criteria.target_fill = round(min(criteria.target_fill * x.rho / rho, 1.5), 4)
+    u = float(np.clip(g.u + r.du, 0.05, 0.95))
+    v = float(np.clip(g.v + r.dv, 0.05, 0.95))
+    if criteria.placements:
+        first = criteria.placements[0]
+        moved = bool(r.du or r.dv)  # the worded region no longer holds
+        criteria.placements[0] = first.model_copy(update={
+            "u": u, "v": v, "region": None if moved else first.region})
+    g = g.model_copy(update={"u": round(u, 4), "v": round(v, 4),
+                             "s": round(frame.rho0 / rho, 5),
+                             "theta_deg": round(theta, 3), "phi_deg": round(phi, 3)})
+    bounds = bounds_for(r, x.rho, math.degrees(x.theta), math.degrees(x.phi))
+    return g, criteria, group, notes, bounds
 
 
 @dataclass(frozen=True)
