@@ -81,6 +81,11 @@ def test_relations_between_objects_are_no_viewpoint():
                      "the dog with the house in the background": ["in_background"],
                      "the cup and the can side by side": ["side_by_side"],
                      "the mug behind the bottle": ["behind"]}
+    # seen over someone's shoulder, the thing is the subject whichever comes first
+    assert [m.noun for m in read("Over the man's shoulder, the laptop").principal()][0] \
+        == "laptop"
+    assert [x.kind for x in read("the bicycle, with the dog in the background").relations] \
+        == ["in_background"]
 
 
 def test_in_front_of_puts_the_camera_on_the_subjects_side_with_both_in_frame(table):  # noqa: F811

@@ -75,7 +75,7 @@ def _got(key: str, want: Any, expect: dict[str, Any], r: Reading) -> Any:
                      or r.fill)
         return True if empty == bool(want) else f"mentions {[m.words for m in r.mentions]}"
     if key == "subject":
-        words = [m.words for m in r.mentions]
+        words = [m.words for m in r.principal()]
         if want is None:
             return True if not words else words
         return True if words and _names(words[0], want) else words

@@ -154,6 +154,20 @@ class Reading:
     unplaced_numbers: list[str] = field(default_factory=list)
     unknown: list[str] = field(default_factory=list)
 
+    def principal(self) -> list[Hit]:
+        """The mentions in the order they bid to be the subject: as written, but one seen
+        over another's shoulder before that other ("over the man's shoulder, the
+        laptop")."""
+        behind = {id(r.other): r.subject for r in self.relations if r.kind == "over_shoulder"}
+        out: list[Hit] = []
+        for m in self.mentions:
+            seen = behind.get(id(m))
+            if seen is not None and seen not in out:
+                out.append(seen)
+            if m not in out:
+                out.append(m)
+        return out
+
     def owner(self, filled: Filled) -> Hit | None:
         """The object a placement belongs to: the first named in its clause, else the
         last named before it ("put the dog in the corner and also in the top third")."""
@@ -285,7 +299,7 @@ def _relations(text: str, mentions: list[Hit], taken: list[bool]) -> list[Relati
         for kind, pattern in _BETWEEN.items():
             if found:
                 break
-            m = re.fullmatch(rf"\s+{pattern}\s+(?:the |a |an |its |his |her |their |my )?",
+            m = re.fullmatch(rf",?\s+{pattern}\s+(?:the |a |an |its |his |her |their |my )?",
                              gap)
             if m is None:
                 continue

@@ -29,7 +29,7 @@ class Subject:
 
 
 def resolve_subject(parsed: Reading, objects: list[DetectedObject]) -> Subject:
-    order = list(parsed.mentions)
+    order = parsed.principal()
     for i in range(len(order) - 1):  # "the cleaning robot's cabin": the cabin is the head
         if parsed.text[order[i].end:order[i].end + 2] == "'s":
             order[i], order[i + 1] = order[i + 1], order[i]
