@@ -164,8 +164,7 @@ def make_refined_run(run: Path, words: str, out: Path) -> Path:
     intent = load_artifact(run, IntentArtifact)
     pose, photo, source = None, None, ""
     for cls, pick in ((ExecuteArtifact, lambda a: (a.T_reached or a.T_target, a.photo)),
-                      (ReflectArtifact, lambda a: (a.T_star, a.model_extra.get("chosen", {})
-                                                   .get("image"))),
+                      (ReflectArtifact, lambda a: (a.T_star, a.chosen.image)),
                       (SolveArtifact, lambda a: (a.T_star, a.model_extra.get("preview")))):
         if (run / cls.FILE).exists():
             pose, photo = pick(load_artifact(run, cls))

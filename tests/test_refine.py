@@ -96,3 +96,19 @@ def test_follow_up_words_read_into_changes():
     assert space.du > 0 and space.dtheta_deg == 0  # the subject toward the right
     assert read_refinement("include the mug").include == ["mug"]
     assert read_refinement("make it pop").empty
+
+
+def test_a_run_not_yet_executed_is_refined_from_reflects_pose_and_render(photographed,
+                                                                         tmp_path):
+    from photoagent.artifacts import ReflectArtifact
+    from photoagent.images import read_rgb
+
+    reflected = tmp_path / "reflected"
+    shutil.copytree(photographed, reflected, ignore=shutil.ignore_patterns("execute"))
+    made = make_refined_run(reflected, "closer", tmp_path / "from_reflect")
+    record = json.loads((made / "refine" / "previous.json").read_text())
+    chosen = load_artifact(reflected, ReflectArtifact)
+    assert record["pose_source"] == ReflectArtifact.FILE
+    assert np.allclose(record["T_photo"], chosen.T_star)
+    assert np.array_equal(read_rgb(made / "refine" / "previous.png"),
+                          read_rgb(reflected / chosen.chosen.image))

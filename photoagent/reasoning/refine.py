@@ -81,33 +81,37 @@ def read_refinement(text: str) -> Refinement:
             r.du = sign * shift * (1.0 if side == "right" else -1.0)
         else:
             r.dv = sign * shift * (1.0 if side == "bottom" else -1.0)
-        r.why.append(f"'{space.group(0)}': the subject {abs(r.du or r.dv):.2f} of the frame "
-                     f"toward the {side}" if sign > 0 else
-                     f"'{space.group(0)}': the subject {abs(r.du or r.dv):.2f} of the frame "
-                     f"away from the {side}")
+        r.why.append(f"'{space.group(0)}': the subject {shift:.2f} of the frame "
+                     f"{'toward' if sign > 0 else 'away from'} the {side}")
         t = t[:space.start()] + " " * (space.end() - space.start()) + t[space.end():]
-    if _NEARER.search(t) and not _FARTHER.search(t):
-        r.rho_factor = factor
-        r.why.append(f"'{_NEARER.search(t).group(0)}': {1 - factor:.0%} nearer")
-    elif _FARTHER.search(t) and not _NEARER.search(t):
-        r.rho_factor = 1.0 / factor
-        r.why.append(f"'{_FARTHER.search(t).group(0)}': {1 / factor - 1:.0%} farther")
-    left, right = _LEFT.search(t), _RIGHT.search(t)
-    if left and not right:
-        r.dtheta_deg = -degrees
-        r.why.append(f"'{left.group(0)}': {degrees:g} deg round to the camera's left")
-    elif right and not left:
-        r.dtheta_deg = degrees
-        r.why.append(f"'{right.group(0)}': {degrees:g} deg round to the camera's right")
-    lower, higher = _LOWER.search(t), _HIGHER.search(t)
-    if lower and not higher:
-        r.dphi_deg = -degrees
-        r.why.append(f"'{lower.group(0)}': {degrees:g} deg lower")
-    elif higher and not lower:
-        r.dphi_deg = degrees
-        r.why.append(f"'{higher.group(0)}': {degrees:g} deg higher")
+    nearer = _one_way(t, _NEARER, _FARTHER)
+    if nearer:
+        sign, words = nearer
+        r.rho_factor = factor if sign > 0 else 1.0 / factor
+        r.why.append(f"'{words}': {1 - factor:.0%} nearer" if sign > 0 else
+                     f"'{words}': {1 / factor - 1:.0%} farther")
+    for found, slot, ways in ((_one_way(t, _RIGHT, _LEFT), "dtheta_deg",
+                               ("round to the camera's right", "round to the camera's left")),
+                              (_one_way(t, _HIGHER, _LOWER), "dphi_deg", ("higher", "lower"))):
+        if found:
+            sign, words = found
+            setattr(r, slot, sign * degrees)
+            r.why.append(f"'{words}': {degrees:g} deg {ways[0] if sign > 0 else ways[1]}")
     r.include = [m.group(1).strip() for m in _INCLUDE.finditer(t)]
     return r
+
+
+def _one_way(text: str, plus: re.Pattern[str], minus: re.Pattern[str]
+             ) -> tuple[float, str] | None:
+    """(+1 or -1, the words) when `text` asks one of two opposite changes, None when it
+    asks neither or both."""
+    a, b = plus.search(text), minus.search(text)
+    if (a is None) == (b is None):
+        return None
+    if a is not None:
+        return 1.0, a.group(0)
+    assert b is not None
+    return -1.0, b.group(0)
 
 
 def refine_spherical(rho: float, theta_deg: float, phi_deg: float, r: Refinement

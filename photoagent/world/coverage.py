@@ -171,12 +171,12 @@ class CoverageMap:
         the side its normal (`normals` [N, 3], zero: unknown) points to; a point on the
         sky shell, in its direction from `eye` [3] (the camera that sees the points)."""
         far = self.sky.holds(points) if self.sky is not None else np.zeros(len(points), bool)
+        near_points, near_normals, directions = points[~far], normals[~far], points[far] - eye
         counts = np.zeros(len(points), dtype=int)
         for i, (view, window) in enumerate(zip(self.views, self._windows, strict=True)):
-            counts[~far] += sees(view, window, points[~far], self.depth_tolerance,
-                                 normals[~far])
-            if far.any():
-                counts[far] += looked_at_shell(view, self._sky_seen[i], points[far] - eye)
+            counts[~far] += sees(view, window, near_points, self.depth_tolerance, near_normals)
+            if len(directions):
+                counts[far] += looked_at_shell(view, self._sky_seen[i], directions)
         return counts
 
 
