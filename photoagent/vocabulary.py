@@ -107,7 +107,8 @@ GENERIC_NOUNS = frozenset({"subject", "object", "thing", "item", "one", "it"})
 # What may open a noun phrase: articles, demonstratives, possessives ("grandma's").
 _DETERMINER = re.compile(r"(?<![a-z'])(?:the|a|an|this|that|my|your|our|his|her|their|"
                          r"[a-z]+'s)\s+")
-_WORD = re.compile(r"[a-z][a-z0-9-]*")
+# a word of letters in any script ("smorrebrod" folds to "sm\u00f8rrebr\u00f8d")
+_WORD = re.compile(r"[^\W\d_][\w-]*")
 
 
 def free_noun_phrase(text: str, function_words: frozenset[str]) -> tuple[int, str] | None:
@@ -121,17 +122,24 @@ def free_noun_phrase(text: str, function_words: frozenset[str]) -> tuple[int, st
     return phrases[0] if phrases else None
 
 
-def free_noun_phrases(text: str, function_words: frozenset[str]) -> list[tuple[int, str]]:
-    """Every noun phrase of `text` as `free_noun_phrase` reads the first, in order."""
+def free_noun_phrases(text: str, function_words: frozenset[str],
+                      modifiers: frozenset[str] = frozenset()) -> list[tuple[int, str]]:
+    """Every noun phrase of `text` as `free_noun_phrase` reads the first, in order. A word
+    of `modifiers` may stand inside a phrase but not end it ("the little boat", "the
+    corner shop"; "in the corner" names nothing)."""
     out = []
     for m in _DETERMINER.finditer(text):
         opener = m.group(0).strip()
         words, at = [], m.end()
         for w in _WORD.finditer(text, m.end()):
-            if text[at:w.start()].strip() or w.group(0) in function_words:
+            word = w.group(0)
+            if text[at:w.start()].strip() or (word in function_words
+                                              and word not in modifiers):
                 break  # punctuation or a function word ends the phrase
-            words.append(w.group(0))
+            words.append(word)
             at = w.end()
+        while words and words[-1] in modifiers:
+            words.pop()
         if words and words[-1] not in GENERIC_NOUNS:
             phrase = " ".join(words)
             out.append((m.start(), f"{opener} {phrase}") if opener.endswith("'s")

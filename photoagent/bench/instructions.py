@@ -71,9 +71,8 @@ def misses(case: dict[str, Any], reading: Reading) -> list[str]:
 def _got(key: str, want: Any, expect: dict[str, Any], r: Reading) -> Any:
     """True when the reading holds `want` for `key`; else what it holds."""
     if key == "no_meaning":
-        empty = not (r.mentions or r.slots or r.placements or r.excluded or r.distance_m
-                     or r.fill)
-        return True if empty == bool(want) else f"mentions {[m.words for m in r.mentions]}"
+        return True if r.usable() != bool(want) else (
+            f"mentions {[m.words for m in r.mentions]}, unknown {r.unknown}")
     if key == "subject":
         words = [m.words for m in r.principal()]
         if want is None:

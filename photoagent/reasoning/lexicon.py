@@ -78,6 +78,14 @@ def _quadrant(vertical: str, horizontal: str) -> tuple[str, ...]:
                  for v in names for tail in (" quadrant", " corner", " quarter", ""))
 
 
+def _room(side: str) -> tuple[str, ...]:
+    """Empty frame on one side, in its usual words: "space to its left", "sky above"."""
+    ways = [side] if " " not in side else [f"{prep} {whose} {side.split()[-1]}"
+                                          for prep in ("on", "to", "at")
+                                          for whose in ("the", "its", "his", "her", "their")]
+    return tuple(f"{room} {way}" for room in ("space", "room", "sky", "air") for way in ways)
+
+
 TERMS: tuple[Term, ...] = (
     # ---------------------------------------------------------------- shot sizes
     Term(("extreme close up", "extreme closeup", "macro", "detail shot", "details", "ecu"),
@@ -160,16 +168,12 @@ TERMS: tuple[Term, ...] = (
     Term(("at the bottom", "bottom of the frame", "bottom half", "lower half"),
          {"place": "bottom"}, "in the bottom half"),
     # Room left in the frame is on the other side of the subject.
-    Term(("space on the right", "room on the right", "space to the right", "room to the right",
-          "space to its right", "room to its right"), {"place": "left"},
+    Term(_room("on the right"), {"place": "left"},
          "room on the right: the subject in the left half"),
-    Term(("space on the left", "room on the left", "space to the left", "room to the left",
-          "space to its left", "room to its left"), {"place": "right"},
+    Term(_room("on the left"), {"place": "right"},
          "room on the left: the subject in the right half"),
-    Term(("space above", "room above", "sky above"), {"place": "bottom"},
-         "room above: the subject in the bottom half"),
-    Term(("space below", "room below"), {"place": "top"},
-         "room below: the subject in the top half"),
+    Term(_room("above"), {"place": "bottom"}, "room above: the subject in the bottom half"),
+    Term(_room("below"), {"place": "top"}, "room below: the subject in the top half"),
     # ------------------------------------------- moods (documented default choices)
     Term(("dramatic", "drama", "epic", "powerful", "imposing", "monumental"),
          {"phi_deg": -12.0, "shot": "medium", "place": "thirds"},
@@ -221,7 +225,13 @@ so that whether if which what where how why there here now again
 angle angles camera lens side sides way quadrant corner part
 carefully clearly nicely properly well sharply quickly slowly gently
 full expression visual visually robotic toy little small big large
+bit lot lots plenty touch
 """.split())
+
+# Filler words that may begin a noun phrase in the user's own words but not end one: "the
+# little boat", "the corner shop", "the full moon"; "in the corner" names nothing.
+COMPOUND_MODIFIERS: frozenset[str] = frozenset(
+    "toy little small big large full robotic corner side camera half".split())
 
 # What ends a noun phrase in the user's own words: the grammar's words and the one-word
 # phrases ("the old lighthouse from above" names "old lighthouse"). A phrase of several

@@ -192,14 +192,15 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
 
 
 def _understood(instruction: str) -> Reading:
-    """The instruction's reading; an InputError listing the words when nothing in it
-    is understood but there are words ("Make it pop")."""
+    """The instruction's reading; an InputError listing the words when it asks for
+    nothing understood (Reading.usable: "Make it pop", "Wow me with the lamp")."""
     parsed = read(instruction)
-    if not (parsed.mentions or parsed.slots or parsed.placements or parsed.excluded
-            or parsed.distance_m or parsed.fill) and parsed.unknown:
+    if not parsed.usable() and parsed.unknown:
+        named = ", ".join(m.words for m in parsed.mentions)
         raise InputError(f"the instruction {instruction!r} asks for nothing this planner "
-                         f"understands (not understood: {', '.join(parsed.unknown)}): name "
-                         "the subject, a shot size, an angle or a placement")
+                         f"understands (not understood: {', '.join(parsed.unknown)}"
+                         f"{'; named: ' + named if named else ''}): say what photo to take "
+                         "of it: a shot size, an angle or a placement")
     return parsed
 
 

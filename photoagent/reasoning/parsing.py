@@ -36,7 +36,8 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
-from photoagent.reasoning.lexicon import FILLER, NOUN_PHRASE_STOPS, TERMS, Term
+from photoagent.reasoning.lexicon import (COMPOUND_MODIFIERS, FILLER, NOUN_PHRASE_STOPS,
+                                          TERMS, Term)
 from photoagent.vocabulary import free_noun_phrase, free_noun_phrases, object_mentions
 
 CLAUSE_BREAK = re.compile(r",|;|:|\band\b|\bthen\b|\bwhile\b|(?<!anything )\bbut\b")
@@ -55,7 +56,7 @@ _NUMBER = re.compile(
     r"\s*(degrees?|deg\b|\u00b0|metres?|meters?|m\b|centimet(?:re|er)s?|cm\b|"
     r"millimet(?:re|er)s?|mm\b|feet|foot|ft\b|inch(?:es)?|percent|per cent|%)"
     # the side or height a number of degrees is counted toward, read with it
-    r"(\s+(?:to\s+(?:the|its|his|her|their)\s+|on\s+the\s+)?"
+    r"(\s+(?:to\s+(?:the|its|his|her|their|[a-z]+'s)\s+|on\s+the\s+)?"
     r"(?:left|right)\b"
     r"|\s+(?:above|below|up|down|higher|lower)\b)?")
 _WORD_NUMBERS = {"half a": 0.5, "half an": 0.5, "a half": 0.5, "half": 0.5, "one": 1,
@@ -71,9 +72,10 @@ _UP = re.compile(r"\b(?:above|up|high|higher|elevation|elevated|overhead|down on
 _DOWN = re.compile(r"\b(?:below|under|underneath|low|lower|beneath|looking up)\b")
 _AROUND = re.compile(r"\b(?:left|right|around|round|side|turn|turned|rotate|rotated|"
                      r"azimuth|off)\b")
-_SUBJECTS_OWN = re.compile(r"\b(?:its|his|her|their)\s+(?:own\s+)?(?:left|right)\b")
+_SUBJECTS_OWN = re.compile(r"\b(?:its|his|her|their|[a-z]+'s)\s+(?:own\s+)?(?:left|right)\b")
 # A share of the frame in words: "half the frame", "a quarter of the picture".
-_FRACTION = re.compile(r"\b(a quarter|one quarter|three quarters|a third|one third|two thirds|"
+_FRACTION = re.compile(r"(?<!left )(?<!right )(?<!top )(?<!bottom )(?<!upper )(?<!lower )"
+                       r"\b(a quarter|one quarter|three quarters|a third|one third|two thirds|"
                        r"half)\s+(?:of\s+)?(?:the|my|your)\s+(?:frame|picture|image|photo|shot)")
 _FRACTIONS = {"a quarter": 0.25, "one quarter": 0.25, "three quarters": 0.75,
               "a third": 1 / 3, "one third": 1 / 3, "two thirds": 2 / 3, "half": 0.5}
@@ -82,6 +84,20 @@ _PHOTO_NOUN = re.compile(r"\s+(?:picture|photo|photograph|shot|image|portrait|vi
                          r"composition|snap)s?\b")
 _FRAME = re.compile(r"\b(?:frame|picture|image|photo|shot|fill|filling|fills|take|takes|"
                     r"taking|cover|covering|covers)\b")
+
+
+# Words that ask for a photo of what they name ("a shot of", "photograph", "capture").
+_ASKS_FOR_A_PHOTO = re.compile(r"\b(?:photo|photograph|picture|pic|shot|image|portrait|"
+                               r"snap|snapshot|capture|shoot|film|frame|view)s?\b")
+# Where the camera or the photographer goes: "camera on the floor", "get up on a chair".
+_CAMERA_ON = re.compile(r"\b(?:camera|tripod|phone|yourself|get up|get down|stand|standing|"
+                        r"kneel|kneeling|crouch|crouching|lie|lying|climb|climbing)\s+"
+                        r"(?:on|onto|on top of|from|under|beneath|up on|down on)\s+"
+                        r"(?:the|a|an|my|your)\s+$")
+# Relation words after a noun, masked so that no noun phrase swallows them: "the bear and
+# the rabbit shoulder to shoulder", "the baker's shoulder", "the barn far off".
+_SIDE_BY_SIDE = re.compile(r"\b(?:side by side|next to each other|shoulder to shoulder)\b")
+_RELATION_WORDS = re.compile(r"(?:'s|s')\s+shoulders?\b|\b(?:far off|far away|way off)\b")
 
 
 @dataclass
@@ -154,13 +170,26 @@ class Reading:
     unplaced_numbers: list[str] = field(default_factory=list)
     unknown: list[str] = field(default_factory=list)
 
+    def usable(self) -> bool:
+        """Whether the instruction asks for something understood: a slot, a place, an
+        exclusion, a number or a relation; or an object, named in a request for a photo
+        or with every word read ("the lamp"). An object beside words not understood and
+        no word asking for a photo ("make the sofa pop", "wow me with the lamp") is not:
+        what is asked of it is unknown, and a default photo would hide that."""
+        if (self.slots or self.placements or self.excluded or self.distance_m or self.fill
+                or self.relations):
+            return True
+        return bool(self.mentions) and (not self.unknown or _ASKS_FOR_A_PHOTO.search(
+            self.text) is not None)
+
     def principal(self) -> list[Hit]:
         """The mentions in the order they bid to be the subject: as written, but one seen
         over another's shoulder before that other ("over the man's shoulder, the
-        laptop")."""
+        laptop"), and where the camera goes last ("put the camera on the floor")."""
         behind = {id(r.other): r.subject for r in self.relations if r.kind == "over_shoulder"}
         out: list[Hit] = []
-        for m in self.mentions:
+        for m in sorted(self.mentions, key=lambda h: _CAMERA_ON.search(
+                self.text[:h.start]) is not None):
             seen = behind.get(id(m))
             if seen is not None and seen not in out:
                 out.append(seen)
@@ -206,8 +235,11 @@ def fold_to_ascii(text: str) -> str:
 
 
 def normalised(instruction: str) -> str:
-    """The instruction as the parser reads it: ASCII-folded, lower case, hyphens as spaces."""
-    return fold_to_ascii(instruction).lower().replace("-", " ")
+    """The instruction as the parser reads it: ASCII-folded, lower case, hyphens as spaces,
+    and a "left-hand" part of the frame as the left one ("the left-hand third")."""
+    text = fold_to_ascii(instruction).lower().replace("-", " ")
+    return re.sub(r"\b(left|right) hand (?=(?:third|half|corner|quadrant|edge)s?\b)", r"\1 ",
+                  text)
 
 
 def subject_in_own_words(instruction: str) -> tuple[int, str] | None:
@@ -229,21 +261,10 @@ def read(instruction: str) -> Reading:
         return sum(1 for b in breaks if b < at)
 
     masked = _masked(text)
-    mentions = _compounds(text, [Hit(start, start + len(words), clause(start), noun=noun,
-                                     words=words)
-                                 for start, words, noun in object_mentions(masked)])
+    mentions = _noun_phrases(text, masked, clause)
     taken = [False] * len(text)
     for h in mentions:
         taken[h.start:h.end] = [True] * (h.end - h.start)
-    for start, words in free_noun_phrases(masked, NOUN_PHRASE_STOPS):  # "the old lighthouse"
-        end = start + len(words)
-        if _PHOTO_NOUN.match(text[end:]):
-            continue  # "a moody picture": how the photo should feel, not a thing in it
-        if not any(taken[start:end]):
-            taken[start:end] = [True] * (end - start)
-            mentions.append(Hit(start, end, clause(start), noun=words, words=words,
-                                own_words=True))
-    mentions.sort(key=lambda h: h.start)
     reading = Reading(text, mentions, [])
     # What relations, numbers and phrases claim; a phrase may be a noun too ("contents").
     claimed = [False] * len(text)
@@ -330,6 +351,8 @@ def _terms(text: str, masked: str, taken: list[bool], mentions: list[Hit], claus
     hits = []
     for start, end, term, modifier in _most_words(found, text):
         taken[start:end] = [True] * (end - start)
+        if modifier and _PHOTO_NOUN.match(text[start + len(_phrase_from(text, start)):]):
+            modifier = False  # "a lonely feeling shot": how the photo should feel
         if not modifier:  # "the low table", "close to the window": not the photo's
             hits.append(Hit(start, end, clause(start), term=term))
         elif _names_a_thing(masked, start, masked[end:]):  # the phrase "low coffee table"
@@ -349,6 +372,8 @@ def _masked(text: str) -> str:
     metre") and end noun phrases ("the left third")."""
     spans = [(m.start(), m.end()) for m in _NUMBER.finditer(text)]
     spans += [(m.start(), m.end()) for m in _FRACTION.finditer(text)]
+    spans += [(m.start(), m.end()) for m in _SIDE_BY_SIDE.finditer(text)]
+    spans += [(m.start(), m.end()) for m in _RELATION_WORDS.finditer(text)]
     spans += [(start, end) for start, end, _, _ in _most_words(
         _matches(text, [False] * len(text), several=True), text)]
     for start, end in spans:
@@ -371,17 +396,50 @@ def _matches(text: str, taken: list[bool], several: bool = False
     return out
 
 
-def _compounds(text: str, mentions: list[Hit]) -> list[Hit]:
-    """Mentions that name one thing together: a noun right before another ("toy car",
-    "tin robot") is that thing's modifier; the last noun is the head."""
+def _noun_phrases(text: str, masked: str, clause: Any) -> list[Hit]:
+    """The objects named, in order. English noun phrases end in their head: the words of
+    a phrase ("the bread bin", "the toy train", "the old lighthouse") name one thing, of
+    the vocabulary's noun when the head is one (a "bread bin" is a bin), else in the
+    user's own words. A participle after a vocabulary noun is its verb, not its head
+    ("the jar standing behind"); a phrase right before a photo noun describes the photo
+    ("a moody picture"); a photo noun before "of" is the photo ("a portrait of ...")."""
+    known = [Hit(start, start + len(words), clause(start), noun=noun, words=words)
+             for start, words, noun in object_mentions(masked)
+             if not (_PHOTO_NOUN.match(" " + words) and re.match(r"\s+of\b",
+                                                                  text[start + len(words):]))]
     out: list[Hit] = []
-    for h in mentions:
-        if out and re.fullmatch(r"\s+", text[out[-1].end:h.start]):
-            last = out.pop()
-            h = Hit(last.start, h.end, last.clause, noun=h.noun,
-                    words=text[last.start:h.end], own_words=h.own_words)
-        out.append(h)
-    return out
+    phrases = free_noun_phrases(_bare_nouns_opened(masked), NOUN_PHRASE_STOPS,
+                                COMPOUND_MODIFIERS)
+    # "grandma's old teapot": the phrase from the possessive on names the thing
+    possessives = {start for start, words in phrases if re.match(r"[^\s']+'s\b", words)}
+    for start, words in phrases:
+        end = start + len(words)
+        inside = [h for h in known if start <= h.start and h.end <= end]
+        possessor = end in {s + len(w.split("'")[0]) for s, w in phrases if s in possessives}
+        if (_PHOTO_NOUN.match(text[end:]) or possessor
+                or any((h.start < end and start < h.end and h not in inside)
+                       or (start in possessives and h.start == start) for h in known)):
+            continue  # the photo's; a possessor ("grandma's"), a known one's ("the man's"),
+            # or cut off inside a known noun ("the soda can": "can" is filler too)
+        if inside and end > inside[-1].end and re.fullmatch(
+                r"\s+[a-z]+(?:ing|ed)", text[inside[-1].end:end]):
+            end = inside[-1].end  # "the jar standing": the jar
+        head = inside[-1] if inside and inside[-1].end == end else None
+        for h in inside:
+            known.remove(h)
+        out.append(Hit(start, end, clause(start), noun=head.noun if head else text[start:end],
+                       words=text[start:end], own_words=head is None))
+    # a vocabulary noun in no phrase ("grandma and the dog", "shoot dogs")
+    return sorted(out + known, key=lambda h: h.start)
+
+
+def _bare_nouns_opened(masked: str) -> str:
+    """`masked` with the words that open a bare noun phrase as articles of the same length
+    (offsets hold): "of" after the photo's noun ("a photo of grandma") and "and" between
+    two words ("grandma and grandpa")."""
+    text = re.sub(r"(?<![a-z])((?:picture|photo|photograph|shot|image|portrait|view|snap|pic)"
+                  r"s?|#) of (?=[^\W\d_])", r"\1 my ", masked)
+    return re.sub(r"(?<=[^\W\d_]) and (?=[^\W\d_])", " the ", text)
 
 
 def _names_a_thing(text: str, start: int, rest: str) -> bool:
