@@ -106,7 +106,7 @@ def is_plural(words: str) -> bool:
 GENERIC_NOUNS = frozenset({"subject", "object", "thing", "item", "one", "it"})
 # What may open a noun phrase: articles, demonstratives, possessives ("grandma's").
 _DETERMINER = re.compile(r"(?<![a-z'])(?:the|a|an|this|that|my|your|our|his|her|their|"
-                         r"[a-z]+'s)\s+")
+                         r"(?!(?:let|it|that|what|there|here|he|she|who)'s)[a-z]+'s)\s+")
 # a word of letters in any script ("smorrebrod" folds to "sm\u00f8rrebr\u00f8d")
 _WORD = re.compile(r"[^\W\d_][\w-]*")
 

@@ -108,3 +108,47 @@ def test_an_instruction_with_no_usable_meaning_is_refused_with_its_words(table):
     with pytest.raises(InputError, match="pop"):
         plan("Make it pop", table)
     assert plan("Take a photo", table).anchor  # plain, and usable: the defaults
+    # A named object beside words not understood, and nothing asking for a photo: what is
+    # asked of it is unknown, so no default photo of it.
+    with pytest.raises(InputError, match="wow.*named: lamp|named: lamp.*wow|wow"):
+        plan("Wow me with the lamp", table)
+    sofa = read("Make the sofa pop")
+    assert [m.words for m in sofa.mentions] == ["sofa"] and sofa.unknown == ["pop"]
+    assert not sofa.usable()
+    assert read("Photograph the lamp for my catalogue").usable()  # a photo, asked for
+    assert read("the lamp").usable()  # every word read
+
+
+def test_a_noun_phrase_names_one_thing_by_its_last_word():
+    bin_, = read("Get the mug standing behind the bread bin.").relations
+    assert (bin_.kind, bin_.subject.words, bin_.other.words) == ("behind", "mug", "bread bin")
+    assert bin_.other.noun == "tray" and not bin_.other.own_words  # a bread bin is a bin
+    train, = read("A bird's-eye shot of the toy train.").mentions
+    assert (train.words, train.own_words) == ("toy train", True)  # not a toy
+    assert [m.words for m in read("A close-up of grandma's old teapot").mentions] == [
+        "grandma's old teapot"]
+    assert [m.words for m in read("Shoot the sm\u00f8rrebr\u00f8d from above").mentions] == [
+        "sm\u00f8rrebr\u00f8d"]  # no ASCII form: whole, not cut at its first letter
+    boat = read("Leave lots of negative space above the little boat.")
+    assert [m.words for m in boat.mentions] == ["little boat"]
+    assert [p.value for p in boat.placements] == ["bottom"]
+
+
+def test_notes_name_things_without_articles_and_imperatives_name_none():
+    notes = read("Teapot on the left, cup on the right.")
+    assert {notes.owner(p).words: p.value for p in notes.placements} == {
+        "teapot": "left", "cup": "right"}
+    step = read("Step around to my left and shoot the fountain.")
+    assert [m.words for m in step.mentions] == ["fountain"]
+    assert step.slots["theta_deg"].value == -90.0  # the viewer's left
+    assert [m.words for m in read("A photo of grandma and grandpa side by side.").mentions
+            ] == ["grandma", "grandpa"]
+
+
+def test_where_the_camera_goes_is_not_the_subject():
+    tree = read("Put the camera on the floor and look up at the Christmas tree.")
+    assert [m.words for m in tree.principal()] == ["christmas tree", "floor"]
+    grounds = read("The window in the background, the vase in the foreground.")
+    assert [m.words for m in grounds.principal()] == ["vase", "window"]
+    relation, = grounds.relations
+    assert (relation.kind, relation.subject.words) == ("in_background", "vase")

@@ -5,8 +5,8 @@ every asserted slot is. Prints the accuracy per category and the cases that fail
     python -m photoagent.bench.instructions [CASES.yaml] [--failures N]
 
 The expected values are meanings (parsing.py's values are the planner's): `phi` top-down
-(>= 70 deg), high (25-70), eye-level (-5-25) or low (< -5), or degrees; `theta` front,
-behind, subject-left/right (its own sides), viewer-left/right (as a viewer facing it
+(>= 70 deg), high (25-70), eye-level (-5-25), low (< -5) or worm (<= -35, from the
+ground: low too), or degrees; `theta` front, behind (or back), subject-left/right (its own sides), viewer-left/right (as a viewer facing it
 sees: the subject's right/left), profile, three-quarter, with `theta_deg` for a number;
 a slot given as null must stay unset.
 """
@@ -27,7 +27,7 @@ from photoagent.reasoning.parsing import Reading, normalised, read
 CASES = Path(__file__).resolve().parents[2] / "data" / "benchmarks" / "instructions.yaml"
 KEYS = {"subject", "shot", "phi", "theta", "theta_deg", "place", "placements", "not",
         "distance_m", "fill", "conflicts", "relation", "no_meaning"}
-_THETA = {"front": 0.0, "behind": 180.0, "subject-left": 90.0, "subject-right": -90.0,
+_THETA = {"front": 0.0, "behind": 180.0, "back": 180.0, "subject-left": 90.0, "subject-right": -90.0,
           "viewer-left": -90.0, "viewer-right": 90.0, "profile": "profile",
           "three-quarter": "three-quarter"}
 _SLOT = {"shot": "shot", "phi": "phi_deg", "theta": "theta_deg", "theta_deg": "theta_deg",
@@ -54,7 +54,7 @@ def load_cases(path: Path) -> list[dict[str, Any]]:
 
 def phi_class(value: float) -> str:
     return ("top-down" if value >= 70 else "high" if value >= 25 else
-            "eye-level" if value >= -5 else "low")
+            "eye-level" if value >= -5 else "low" if value > -35 else "worm")
 
 
 def misses(case: dict[str, Any], reading: Reading) -> list[str]:
@@ -132,7 +132,8 @@ def _slot_matches(key: str, want: Any, value: Any, expect: dict[str, Any]) -> bo
     if key == "phi":
         if isinstance(want, (int, float)):
             return isinstance(value, float) and abs(value - want) <= 1.0
-        return isinstance(value, float) and phi_class(value) == want
+        return isinstance(value, float) and (phi_class(value) == want
+                                             or (want == "low" and value <= -35))
     if key in ("theta", "theta_deg"):
         if key == "theta_deg" or isinstance(want, (int, float)):
             side = expect.get("theta", "")

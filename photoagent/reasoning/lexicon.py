@@ -101,22 +101,29 @@ TERMS: tuple[Term, ...] = (
           "mid thigh", "cowboy shot", "american shot"),
          {"shot": "medium"}, "the subject with some room around it"),
     Term(("full shot", "full body", "full length", "whole body", "entire", "whole",
-          "all of", "full view", "head to toe", "head to foot"), {"shot": "full"},
+          "all of", "full view", "head to toe", "head to foot", "nothing cut off",
+          "without cutting off", "top to bottom"), {"shot": "full"},
          "all of the subject in frame"),
     Term(("wide shot", "wide", "establishing shot", "long shot", "in its setting",
           "environment", "surroundings", "context", "zoom out", "zoomed out", "pull back",
-          "step back"), {"shot": "wide"},
+          "step back", "extreme wide", "extreme long shot", "very wide", "from far away", "from a distance", "from afar", "tiny in",
+          "small in the", "tiny against", "small against", "small figure", "tiny figure"),
+         {"shot": "wide"},
          "the subject small in its surroundings"),
     # -------------------------------------------------------------------- angles
     Term(("eye level", "eye height", "straight on", "level", "same height", "own height",
           "its level", "his level", "her level", "their level"), {"phi_deg": 3.0},
          "the camera at the subject's height"),
-    Term(("low angle", "from below", "low", "heroic", "worm's eye", "looking up at",
-          "look up at", "shoot up at", "upwards", "angle up", "angled up", "ground level",
-          "from the ground"),
+    Term(("low angle", "from below", "low", "heroic", "looking up at", "look up at",
+          "shoot up at", "upwards", "angle up", "angled up", "slightly below", "a bit below",
+          "a little below", "just below"),
          {"phi_deg": -15.0}, "the camera below the subject, looking up"),
-    Term(("high angle", "high", "higher", "slightly above", "looking down at", "look down on",
-          "looking down on", "down on", "down at", "angled down", "shoot down"),
+    Term(("worm's eye", "worms eye", "ground level", "from the ground", "from the floor",
+          "straight up at", "pointing straight up", "steeply up"),
+         {"phi_deg": -45.0}, "the camera low at the ground, looking steeply up"),
+    Term(("high angle", "high", "higher", "slightly above", "a bit above", "a little above",
+          "just above", "looking down at", "look down on", "looking down on", "down on",
+          "down at", "angled down", "shoot down"),
          {"phi_deg": 45.0},
          "the camera above, looking down"),
     Term(("top down", "overhead", "from above", "straight above", "directly above",
@@ -135,9 +142,11 @@ TERMS: tuple[Term, ...] = (
     Term(("its right side", "its right", "her right", "his right", "their right",
           "right side", "right hand side"), {"theta_deg": -90.0},
          "the subject's own right side"),
-    Term(("from the left", "from the left hand side", "camera left"), {"theta_deg": -90.0},
+    Term(("from the left", "from the left hand side", "camera left", "to my left",
+          "on my left", "to your left"), {"theta_deg": -90.0},
          "the viewer's left, seen from the front: the subject's right side"),
-    Term(("from the right", "from the right hand side", "camera right"), {"theta_deg": 90.0},
+    Term(("from the right", "from the right hand side", "camera right", "to my right",
+          "on my right", "to your right"), {"theta_deg": 90.0},
          "the viewer's right, seen from the front: the subject's left side"),
     Term(("profile", "side view", "from the side", "side on", "sideways"),
          {"theta_deg": "profile"}, "side on to the subject"),
@@ -225,13 +234,23 @@ so that whether if which what where how why there here now again
 angle angles camera lens side sides way quadrant corner part
 carefully clearly nicely properly well sharply quickly slowly gently
 full expression visual visually robotic toy little small big large
-bit lot lots plenty touch
+bit lot lots plenty touch left right top bottom upper
+something everything someone somebody everyone everybody whatever whichever
+nice good great decent quick proper elevation azimuth degree degrees distance height
+above below beneath across through toward towards around along between against upon
+walk go come stand sit lie kneel crouch climb drop raise lift tilt pan turn swing
+rotate circle orbit point pointing aim aiming hold zoom pull push
 """.split())
 
 # Filler words that may begin a noun phrase in the user's own words but not end one: "the
 # little boat", "the corner shop", "the full moon"; "in the corner" names nothing.
 COMPOUND_MODIFIERS: frozenset[str] = frozenset(
-    "toy little small big large full robotic corner side camera half".split())
+    "toy little small big large full robotic corner side camera half left right top bottom "
+    "upper".split())
+
+# A one-word phrase before a noun is usually that noun's adjective ("the low table"), but
+# these say how much of it the photo shows ("the whole tractor"): they fill their slot.
+QUANTIFIERS: frozenset[str] = frozenset({"whole", "entire"})
 
 # What ends a noun phrase in the user's own words: the grammar's words and the one-word
 # phrases ("the old lighthouse from above" names "old lighthouse"). A phrase of several

@@ -36,8 +36,10 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
+from lemminflect import getAllLemmas
+
 from photoagent.reasoning.lexicon import (COMPOUND_MODIFIERS, FILLER, NOUN_PHRASE_STOPS,
-                                          TERMS, Term)
+                                          QUANTIFIERS, TERMS, Term)
 from photoagent.vocabulary import free_noun_phrase, free_noun_phrases, object_mentions
 
 CLAUSE_BREAK = re.compile(r",|;|:|\band\b|\bthen\b|\bwhile\b|(?<!anything )\bbut\b")
@@ -89,15 +91,21 @@ _FRAME = re.compile(r"\b(?:frame|picture|image|photo|shot|fill|filling|fills|tak
 # Words that ask for a photo of what they name ("a shot of", "photograph", "capture").
 _ASKS_FOR_A_PHOTO = re.compile(r"\b(?:photo|photograph|picture|pic|shot|image|portrait|"
                                r"snap|snapshot|capture|shoot|film|frame|view)s?\b")
+# A verb after its object: "make the sofa pop", "let the dog run".
+_CAUSATIVE = re.compile(r"\b(?:make|makes|making|let|lets|have|help|watch|see)\s+"
+                        r"(?:the|a|an|my|your|this|that|his|her|their)\s+$")
 # Where the camera or the photographer goes: "camera on the floor", "get up on a chair".
 _CAMERA_ON = re.compile(r"\b(?:camera|tripod|phone|yourself|get up|get down|stand|standing|"
                         r"kneel|kneeling|crouch|crouching|lie|lying|climb|climbing)\s+"
+                        r"(?:flat\s+|down\s+|low\s+)?"
                         r"(?:on|onto|on top of|from|under|beneath|up on|down on)\s+"
                         r"(?:the|a|an|my|your)\s+$")
 # Relation words after a noun, masked so that no noun phrase swallows them: "the bear and
-# the rabbit shoulder to shoulder", "the baker's shoulder", "the barn far off".
+# the rabbit shoulder to shoulder", "the baker's shoulder", "the barn far off", "the vase
+# in the foreground".
 _SIDE_BY_SIDE = re.compile(r"\b(?:side by side|next to each other|shoulder to shoulder)\b")
-_RELATION_WORDS = re.compile(r"(?:'s|s')\s+shoulders?\b|\b(?:far off|far away|way off)\b")
+_RELATION_WORDS = re.compile(r"(?:'s|s')\s+shoulders?\b|\b(?:far off|far away|way off)\b"
+                             r"|\bin the (?:fore|back) ?ground\b")
 
 
 @dataclass
@@ -185,8 +193,10 @@ class Reading:
     def principal(self) -> list[Hit]:
         """The mentions in the order they bid to be the subject: as written, but one seen
         over another's shoulder before that other ("over the man's shoulder, the
-        laptop"), and where the camera goes last ("put the camera on the floor")."""
-        behind = {id(r.other): r.subject for r in self.relations if r.kind == "over_shoulder"}
+        laptop"; "the window in the background, the vase in the foreground"), and where the
+        camera goes last ("put the camera on the floor")."""
+        behind = {id(r.other): r.subject for r in self.relations
+                  if r.kind in ("over_shoulder", "in_background")}
         out: list[Hit] = []
         for m in sorted(self.mentions, key=lambda h: _CAMERA_ON.search(
                 self.text[:h.start]) is not None):
@@ -305,6 +315,16 @@ def _relations(text: str, mentions: list[Hit], taken: list[bool]) -> list[Relati
             taken[start:end] = [True] * (end - start)
             out.append(Relation("over_shoulder", y, x, text[start:y.end].strip()))
             continue
+        grounds = [re.match(r"\s+(?:is |are |should be )?in the (fore|back) ?ground\b",
+                            text[h.end:]) for h in (x, y)]
+        if grounds[0] and grounds[1] and grounds[0].group(1) != grounds[1].group(1):
+            # "the vase in the foreground and the window in the background", either order
+            for h, g in zip((x, y), grounds, strict=True):
+                taken[h.end:h.end + g.end()] = [True] * g.end()
+            near, far = (x, y) if grounds[0].group(1) == "fore" else (y, x)
+            out.append(Relation("in_background", near, far,
+                                text[x.start:y.end + grounds[1].end()]))
+            continue
         joined = re.fullmatch(r"\s+(?:and|&)\s+(?:the |a |an |my |its )?", gap)
         if joined and _BOTH_BEFORE.match(text[y.end:]):
             m = _BOTH_BEFORE.match(text[y.end:])
@@ -351,8 +371,9 @@ def _terms(text: str, masked: str, taken: list[bool], mentions: list[Hit], claus
     hits = []
     for start, end, term, modifier in _most_words(found, text):
         taken[start:end] = [True] * (end - start)
-        if modifier and _PHOTO_NOUN.match(text[start + len(_phrase_from(text, start)):]):
-            modifier = False  # "a lonely feeling shot": how the photo should feel
+        if modifier and (text[start:end] in QUANTIFIERS or _PHOTO_NOUN.match(
+                text[start + len(_phrase_from(text, start)):])):
+            modifier = False  # "the whole tractor"; "a lonely feeling shot": the photo's
         if not modifier:  # "the low table", "close to the window": not the photo's
             hits.append(Hit(start, end, clause(start), term=term))
         elif _names_a_thing(masked, start, masked[end:]):  # the phrase "low coffee table"
@@ -408,11 +429,17 @@ def _noun_phrases(text: str, masked: str, clause: Any) -> list[Hit]:
              if not (_PHOTO_NOUN.match(" " + words) and re.match(r"\s+of\b",
                                                                   text[start + len(words):]))]
     out: list[Hit] = []
-    phrases = free_noun_phrases(_bare_nouns_opened(masked), NOUN_PHRASE_STOPS,
-                                COMPOUND_MODIFIERS)
+    modifiers = COMPOUND_MODIFIERS | QUANTIFIERS
+    phrases = free_noun_phrases(_bare_nouns_opened(masked), NOUN_PHRASE_STOPS, modifiers)
+    ends = {s + len(w) for s, w in phrases} | {h.end for h in known}
+    phrases = free_noun_phrases(_bare_nouns_opened(masked, ends), NOUN_PHRASE_STOPS, modifiers)
+    phrases = sorted(phrases + [p for p in _clause_initial_nouns(masked)
+                                if p[0] not in {s for s, _ in phrases}])
     # "grandma's old teapot": the phrase from the possessive on names the thing
     possessives = {start for start, words in phrases if re.match(r"[^\s']+'s\b", words)}
     for start, words in phrases:
+        if words.split()[0] in QUANTIFIERS:  # "the whole tractor": the tractor, shown whole
+            start, words = start + len(words.split()[0]) + 1, words.split(" ", 1)[-1]
         end = start + len(words)
         inside = [h for h in known if start <= h.start and h.end <= end]
         possessor = end in {s + len(w.split("'")[0]) for s, w in phrases if s in possessives}
@@ -424,6 +451,9 @@ def _noun_phrases(text: str, masked: str, clause: Any) -> list[Hit]:
         if inside and end > inside[-1].end and re.fullmatch(
                 r"\s+[a-z]+(?:ing|ed)", text[inside[-1].end:end]):
             end = inside[-1].end  # "the jar standing": the jar
+        last = text[start:end].rsplit(" ", 1)
+        if len(last) == 2 and _CAUSATIVE.search(text[:start]) and _can_be_verb(last[1]):
+            end = start + len(last[0])  # "make the sofa pop": the sofa
         head = inside[-1] if inside and inside[-1].end == end else None
         for h in inside:
             known.remove(h)
@@ -433,13 +463,40 @@ def _noun_phrases(text: str, masked: str, clause: Any) -> list[Hit]:
     return sorted(out + known, key=lambda h: h.start)
 
 
-def _bare_nouns_opened(masked: str) -> str:
+def _bare_nouns_opened(masked: str, ends: set[int] = frozenset()) -> str:
     """`masked` with the words that open a bare noun phrase as articles of the same length
-    (offsets hold): "of" after the photo's noun ("a photo of grandma") and "and" between
-    two words ("grandma and grandpa")."""
+    (offsets hold): "of" after the photo's noun ("a photo of grandma"), and "and" right
+    after a noun phrase ending at one of `ends` ("grandma and grandpa")."""
     text = re.sub(r"(?<![a-z])((?:picture|photo|photograph|shot|image|portrait|view|snap|pic)"
                   r"s?|#) of (?=[^\W\d_])", r"\1 my ", masked)
-    return re.sub(r"(?<=[^\W\d_]) and (?=[^\W\d_])", " the ", text)
+    for end in sorted(ends):
+        if re.match(r" and (?=[^\W\d_])", text[end:]):
+            text = text[:end] + " the " + text[end + 5:]
+    return text
+
+
+def _clause_initial_nouns(masked: str) -> list[tuple[int, str]]:
+    """Bare noun phrases that open a clause of photo words, as in notes ("Teapot on the
+    left, cup on the right", "professor from the chest up"): a first word that English
+    uses only as a noun (an imperative opens most clauses: "step back", "cup your hands";
+    "first", "extreme"), in a clause with a lexicon phrase ("hi, how's your day" names
+    nothing)."""
+    out = []
+    starts = [m.end() for m in re.finditer(r"(?:^|[,;:.!?])\s*", masked)]
+    for start, stop in zip(starts, starts[1:] + [len(masked)], strict=True):
+        words = _phrase_from(masked, start)
+        first = words.split()[0] if words else ""
+        lemmas = getAllLemmas(first) if first and first not in NOUN_PHRASE_STOPS else {}
+        if set(lemmas) == {"NOUN"} and (
+                "#" in masked[start:stop] or _matches(masked[start:stop], [False] * len(
+                    masked[start:stop]))):
+            out.append((start, words))
+    return out
+
+
+def _can_be_verb(word: str) -> bool:
+    """Whether English uses `word` as a form of a verb (lemminflect's dictionary)."""
+    return "VERB" in getAllLemmas(word)
 
 
 def _names_a_thing(text: str, start: int, rest: str) -> bool:
@@ -520,6 +577,10 @@ def _numbers(reading: Reading, covered: list[bool], clause: Any) -> None:
         covered[m.start():m.end()] = [True] * (m.end() - m.start())
         raw, unit = m.group(1), m.group(2)
         number = float(_WORD_NUMBERS[raw] if raw in _WORD_NUMBERS else raw)
+        minus = re.search(r"\b(?:minus|negative)\s+$", text[:m.start()])
+        if minus and unit.startswith(("deg", "\u00b0")):  # "minus 15 degrees elevation"
+            covered[minus.start():m.start()] = [True] * (m.start() - minus.start())
+            number = -number
         words = m.group(0)
         c = clause(m.start())
         around = _clause_text(text, m.start(), clause)
