@@ -208,6 +208,9 @@ parse-intent:
   backend: offline           # offline (the photographer's vocabulary), openai (config lmm), replay
   instruction: null          # overrides run.yaml's instruction for this stage (--instruction)
   reference: null            # a reference photo to compose like (--reference IMAGE)
+  # offline: also read words the lexicon lacks by sentence embedding (all-MiniLM-L6-v2,
+  # reasoning/paraphrase.py). Off: on the evaluation sets it did not raise the accuracy.
+  paraphrase: false
   replay_from: null          # LMM records to replay; default: this run's parse-intent/lmm
   prompt: parse_intent.v1    # photoagent/reasoning/prompts/<prompt>.md and .user.md
 

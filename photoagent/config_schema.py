@@ -315,6 +315,7 @@ class ParseIntentSection(_Section):
     reference: NonEmptyText | None
     replay_from: NonEmptyText | None
     prompt: NonEmptyText
+    paraphrase: bool
 
 
 class LmmSection(_Section):

@@ -68,8 +68,13 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
         depth_views, depth_K, _ = load_depth_views(capture, world, views, inputs)
         free_space = FreeSpace([(v.T_world_cam, v.depth, v.K or depth_K)
                                 for v in depth_views.values()])
+        paraphraser = None
+        if pc["paraphrase"]:
+            from photoagent.reasoning.paraphrase import minilm
+
+            paraphraser = minilm()
         result = plan(instruction, dataclasses.replace(scene, free_space=free_space),
-                      composition)
+                      composition, paraphraser)
     else:
         from photoagent.reasoning.lmm import LMM
         from photoagent.reasoning.lmm_planner import plan_with_lmm

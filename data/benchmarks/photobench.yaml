@@ -13,6 +13,10 @@
 # planner does not understand is a failure it earns.
 seed: 0
 missions: 200
+# The meanings with an `expect` also take the phrasings of this evaluation set's cases that
+# assert their subject and that meaning alone (issue 21). It is the held-out set: the
+# parser was never tuned on it.
+phrasings_from: instructions_heldout.yaml
 smoke: 12   # the missions CI runs (the first ones, every category twice)
 
 # Drawn in turn: mission i has category i mod 6.
@@ -48,30 +52,36 @@ categories:
 # a front; `objects`: how many objects it names (1 unless said).
 meanings:
   centre:
+    expect: [{place: center}]
     checks: [[center, A], [full, A]]
     say: ["Center the {A}.", "Put the {A} in the middle of the frame.",
           "I'd like the {A} right in the centre of the picture.",
           "Get a centered shot of the {A}.", "Frame the {A} dead center, please."]
   close-up:
+    expect: [{shot: close-up}]
     checks: [[close-up, A], [visible, A]]
     say: ["Give the {A} a close-up shot.", "Get in close on the {A}.",
           "A tight shot of the {A}, please.", "Take a close up of the {A}.",
           "Fill the frame with the {A}."]
   full:
+    expect: [{shot: full}]
     checks: [[full, A], [visible, A]]
     say: ["Capture a full shot of the {A}.", "Get the whole {A} in the picture.",
           "Show all of the {A}, nothing cut off.", "I want to see the entire {A}.",
           "Take a full view of the {A}."]
   top-down:
+    expect: [{phi: top-down}]
     checks: [[top-down, A], [visible, A]]
     say: ["Take a top-down photo of the {A}.", "Shoot the {A} from directly above.",
           "A bird's-eye view of the {A}, please.", "Photograph the {A} from overhead.",
           "Look straight down at the {A}."]
   high-angle:
+    expect: [{phi: high}]
     checks: [[high-angle, A], [visible, A]]
     say: ["Take a high-angle shot of the {A}.", "Photograph the {A} from slightly above.",
           "Look down at the {A} from a high angle."]
   eye-level:
+    expect: [{phi: eye-level}]
     checks: [[eye-level, A], [visible, A]]
     say: ["Take an eye-level shot of the {A}.", "Shoot the {A} straight on, at eye level.",
           "Photograph the {A} from its own height, eye level."]
@@ -84,16 +94,19 @@ meanings:
           "Place the {A} in the {R} of the picture.", "I want the {A} in the {R}."]
   front:
     facing: true
+    expect: [{theta: front}]
     checks: [[front, A], [visible, A]]
     say: ["Photograph the {A} from the front.", "Get a front view of the {A}.",
           "Shoot the {A} head-on.", "Take a picture of the {A} facing the camera."]
   side:
     facing: true
+    expect: [{theta: profile}]
     checks: [[side, A], [visible, A]]
     say: ["Take a profile shot of the {A}.", "Show the {A} from the side.",
           "Get a side view of the {A}.", "Photograph the {A} side on."]
   behind:
     facing: true
+    expect: [{theta: behind}, {theta: back}]
     checks: [[behind, A], [visible, A]]
     say: ["Photograph the {A} from behind.", "Take a rear view of the {A}.",
           "Show me the {A} from the back.", "Get a back view of the {A}."]

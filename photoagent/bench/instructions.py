@@ -2,13 +2,16 @@
 asserts some slots of the reading of its text (its `expect`); a case is correct when
 every asserted slot is. Prints the accuracy per category and the cases that failed.
 
-    python -m photoagent.bench.instructions [CASES.yaml] [--failures N]
+    python -m photoagent.bench.instructions [CASES.yaml ...] [--failures N] [--paraphrase]
 
-The expected values are meanings (parsing.py's values are the planner's): `phi` top-down
-(>= 70 deg), high (25-70), eye-level (-5-25), low (< -5) or worm (<= -35, from the
-ground: low too), or degrees; `theta` front, behind (or back), subject-left/right (its own sides), viewer-left/right (as a viewer facing it
-sees: the subject's right/left), profile, three-quarter, with `theta_deg` for a number;
-a slot given as null must stay unset.
+The expected values are meanings (parsing.py's values are the planner's): `phi`
+top-down (>= 70 deg), high (25-70), eye-level (-5-25), low (< -5) or worm (<= -35, from
+the ground: low too), or degrees; `theta` front, behind (or back), subject-left/right (its
+own sides), viewer-left/right (as a viewer facing it sees: the subject's right/left),
+profile, three-quarter, with `theta_deg` for a number; a slot given as null must stay
+unset. With --paraphrase the reader matches the words it does not hold to the lexicon by
+sentence embedding (reasoning/paraphrase.py), as parse-intent does with
+`parse-intent.paraphrase: true`.
 """
 
 from __future__ import annotations
@@ -27,8 +30,8 @@ from photoagent.reasoning.parsing import Reading, normalised, read
 CASES = Path(__file__).resolve().parents[2] / "data" / "benchmarks" / "instructions.yaml"
 KEYS = {"subject", "shot", "phi", "theta", "theta_deg", "place", "placements", "not",
         "distance_m", "fill", "conflicts", "relation", "no_meaning"}
-_THETA = {"front": 0.0, "behind": 180.0, "back": 180.0, "subject-left": 90.0, "subject-right": -90.0,
-          "viewer-left": -90.0, "viewer-right": 90.0, "profile": "profile",
+_THETA = {"front": 0.0, "behind": 180.0, "back": 180.0, "subject-left": 90.0,
+          "subject-right": -90.0, "viewer-left": -90.0, "viewer-right": 90.0, "profile": "profile",
           "three-quarter": "three-quarter"}
 _SLOT = {"shot": "shot", "phi": "phi_deg", "theta": "theta_deg", "theta_deg": "theta_deg",
          "place": "place"}
@@ -157,29 +160,49 @@ def _names(words: str, want: str) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     args = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    args.add_argument("cases", nargs="?", type=Path, default=CASES)
+    args.add_argument("cases", nargs="*", type=Path, default=[CASES])
     args.add_argument("--failures", type=int, default=5, help="failed cases shown a category")
+    args.add_argument("--paraphrase", action="store_true",
+                      help="match unread words by sentence embedding (all-MiniLM-L6-v2)")
     opts = args.parse_args(argv)
-    cases = load_cases(opts.cases)
+    paraphraser = None
+    if opts.paraphrase:
+        from photoagent.reasoning.paraphrase import minilm
+
+        paraphraser = minilm()
+        print(f"paraphrase margin, calibrated on the lexicon: {paraphraser.margin:.3f}")
+    for path in opts.cases:
+        _report(path, load_cases(path), paraphraser, opts.failures)
+    return 0
+
+
+def _report(path: Path, cases: list[dict[str, Any]], paraphraser: Any, failures: int) -> None:
     total, right = Counter(), Counter()
     failed: dict[str, list[str]] = {}
+    paraphrased = []
     for case in cases:
-        wrong = misses(case, read(case["text"]))
+        reading = read(case["text"], paraphraser)
+        wrong = misses(case, reading)
         total[case["category"]] += 1
         right[case["category"]] += not wrong
+        paraphrased += [f"  {p.words!r} -> {p.phrase!r} ({p.similarity:.2f}, margin "
+                        f"{p.margin:.2f}){' (case failed)' if wrong else ''}"
+                        for p in reading.paraphrases]
         if wrong:
             failed.setdefault(case["category"], []).append(
                 f"  {case['text']!r}: {'; '.join(wrong)}")
-    print(f"{'category':<16} {'correct':>9} {'accuracy':>9}")
+    print(f"\n{path.name}\n{'category':<16} {'correct':>9} {'accuracy':>9}")
     for category in sorted(total):
         print(f"{category:<16} {right[category]:>4}/{total[category]:<4} "
               f"{right[category] / total[category]:>8.0%}")
     print(f"{'all':<16} {sum(right.values()):>4}/{sum(total.values()):<4} "
           f"{sum(right.values()) / sum(total.values()):>8.0%}")
-    for category, lines in sorted(failed.items()):
+    if paraphrased:
+        print(f"\nread by paraphrase: {len(paraphrased)}")
+        print("\n".join(paraphrased))
+    for category, lines in sorted(failed.items()) if failures else ():
         print(f"\n{category}: {len(lines)} failed")
-        print("\n".join(lines[:opts.failures]))
-    return 0
+        print("\n".join(lines[:failures]))
 
 
 if __name__ == "__main__":

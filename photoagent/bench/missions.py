@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -70,7 +71,31 @@ def load_suite(path: Path = SUITE) -> dict[str, Any]:
         for field in ("checks", "say"):
             if not meaning.get(field):
                 raise InputError(f"{path}: meanings.{name}: missing field '{field}'")
+    if defs.get("phrasings_from"):
+        _add_phrasings(defs, path.parent / defs["phrasings_from"])
     return defs
+
+
+def _add_phrasings(defs: dict[str, Any], cases_path: Path) -> None:
+    """Each meaning with an `expect` also says what the evaluation set's instructions say
+    (issue 21): a case asserting its subject and exactly one of the meaning's `expect`
+    alternatives, with its subject's words (found whole in its text) as {A}."""
+    from photoagent.bench.instructions import load_cases
+
+    try:
+        cases = load_cases(cases_path)
+    except (FileNotFoundError, ValueError) as e:
+        raise InputError(f"phrasings_from: {e}") from None
+    for meaning in defs["meanings"].values():
+        alternatives = meaning.get("expect", [])
+        for case in cases:
+            expect = dict(case["expect"])
+            subject = expect.pop("subject", None)
+            at = re.search(rf"\b{re.escape(subject)}\b", case["text"], re.IGNORECASE) \
+                if isinstance(subject, str) else None
+            if at and expect in alternatives:
+                text = case["text"].replace("{", "{{").replace("}", "}}")
+                meaning["say"].append(f"{text[:at.start()]}{{A}}{text[at.end():]}")
 
 
 def draw_missions(defs: dict[str, Any], count: int | None = None) -> list[Mission]:

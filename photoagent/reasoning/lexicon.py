@@ -106,8 +106,9 @@ TERMS: tuple[Term, ...] = (
          "all of the subject in frame"),
     Term(("wide shot", "wide", "establishing shot", "long shot", "in its setting",
           "environment", "surroundings", "context", "zoom out", "zoomed out", "pull back",
-          "step back", "extreme wide", "extreme long shot", "very wide", "from far away", "from a distance", "from afar", "tiny in",
-          "small in the", "tiny against", "small against", "small figure", "tiny figure"),
+          "step back", "extreme wide", "extreme long shot", "very wide", "from far away",
+          "from a distance", "from afar", "tiny in", "small in the", "tiny against",
+          "small against", "small figure", "tiny figure"),
          {"shot": "wide"},
          "the subject small in its surroundings"),
     # -------------------------------------------------------------------- angles

@@ -25,6 +25,7 @@ from photoagent.geometry import Intrinsics, Spherical, camera_center
 from photoagent.perception.freespace import FreeSpace
 from photoagent.reasoning.intent import Plan
 from photoagent.reasoning.lexicon import FILLER, PLACES, SHOTS
+from photoagent.reasoning.paraphrase import Paraphraser
 from photoagent.reasoning.parsing import Filled, Reading, Relation, read
 from photoagent.reasoning.prose import reasoning_prose
 from photoagent.reasoning.solver import AnchorFrame, anchor_frame
@@ -82,12 +83,14 @@ class Composition:
     horizon_tilt_deg: float | None
 
 
-def plan(instruction: str, scene: PlannerScene, reference: Composition | None = None) -> Plan:
-    """The offline answer for `instruction` in `scene`."""
+def plan(instruction: str, scene: PlannerScene, reference: Composition | None = None,
+         paraphraser: Paraphraser | None = None) -> Plan:
+    """The offline answer for `instruction` in `scene`; with a `paraphraser`, words the
+    lexicon does not hold are read by meaning too (paraphrase.py)."""
     if not scene.objects:
         raise InputError("detections.json has no objects to photograph")
     scene = scene.completed()
-    parsed = _understood(instruction)
+    parsed = _understood(instruction, paraphraser)
     subject = resolve_subject(parsed, scene.objects)
     anchor, members = subject.anchor, subject.members
     _own_words_unmatched(parsed, subject, scene.objects)
@@ -191,10 +194,10 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
                 unknown_words=parsed.unknown)
 
 
-def _understood(instruction: str) -> Reading:
+def _understood(instruction: str, paraphraser: Paraphraser | None) -> Reading:
     """The instruction's reading; an InputError listing the words when it asks for
     nothing understood (Reading.usable: "Make it pop", "Wow me with the lamp")."""
-    parsed = read(instruction)
+    parsed = read(instruction, paraphraser)
     if not parsed.usable() and parsed.unknown:
         named = ", ".join(m.words for m in parsed.mentions)
         raise InputError(f"the instruction {instruction!r} asks for nothing this planner "
@@ -250,6 +253,8 @@ def _secondaries(placed: dict[str, Filled], notes: list[str]) -> list[Placement]
 def _reading_notes(parsed: Reading, anchor: DetectedObject) -> list[str]:
     """What the reading could not use: conflicts, numbers, words."""
     notes = [f"conflict: {c}" for c in parsed.conflicts]
+    notes += [f"'{p.words}' read as '{p.phrase}' (a paraphrase: cosine {p.similarity:.2f}, "
+              f"{p.margin:.2f} over another meaning)" for p in parsed.paraphrases]
     if parsed.unplaced_numbers:
         notes.append(f"numbers not understood (no effect): "
                      f"{', '.join(parsed.unplaced_numbers)}")

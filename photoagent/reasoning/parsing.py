@@ -38,8 +38,15 @@ from typing import Any
 
 from lemminflect import getAllLemmas
 
-from photoagent.reasoning.lexicon import (COMPOUND_MODIFIERS, FILLER, NOUN_PHRASE_STOPS,
-                                          QUANTIFIERS, TERMS, Term)
+from photoagent.reasoning.lexicon import (
+    COMPOUND_MODIFIERS,
+    FILLER,
+    NOUN_PHRASE_STOPS,
+    QUANTIFIERS,
+    TERMS,
+    Term,
+)
+from photoagent.reasoning.paraphrase import Paraphrase, Paraphraser
 from photoagent.vocabulary import free_noun_phrase, free_noun_phrases, object_mentions
 
 CLAUSE_BREAK = re.compile(r",|;|:|\band\b|\bthen\b|\bwhile\b|(?<!anything )\bbut\b")
@@ -177,6 +184,7 @@ class Reading:
     conflicts: list[str] = field(default_factory=list)
     unplaced_numbers: list[str] = field(default_factory=list)
     unknown: list[str] = field(default_factory=list)
+    paraphrases: list[Paraphrase] = field(default_factory=list)  # words read by meaning
 
     def usable(self) -> bool:
         """Whether the instruction asks for something understood: a slot, a place, an
@@ -262,8 +270,10 @@ def subject_in_own_words(instruction: str) -> tuple[int, str] | None:
     return free_noun_phrase(text, NOUN_PHRASE_STOPS)
 
 
-def read(instruction: str) -> Reading:
-    """The slots of an instruction, with the words that filled them (module docstring)."""
+def read(instruction: str, paraphraser: Paraphraser | None = None) -> Reading:
+    """The slots of an instruction, with the words that filled them (module docstring);
+    with a `paraphraser`, the words not understood that paraphrase a lexicon phrase fill
+    its slots too (paraphrase.py)."""
     text = normalised(instruction)
     breaks = [m.start() for m in CLAUSE_BREAK.finditer(text)]
 
@@ -290,13 +300,44 @@ def read(instruction: str) -> Reading:
         claimed[m.start():m.end()] = [True] * (m.end() - m.start())
     for h in reading.mentions:
         claimed[h.start:h.end] = [True] * (h.end - h.start)
-    for m in re.finditer(r"[a-z0-9/]+(?:'[a-z]+)?|[^\x00-\x7f\u00b0]+", text):
-        word = re.sub(r"'s$", "", m.group(0))
-        if not (taken[m.start()] or claimed[m.start()]) and word not in FILLER \
-                and not word.isdigit():
-            reading.unknown.append(word)
-    reading.unknown = list(dict.fromkeys(reading.unknown))
+    unread = [m for m in re.finditer(r"[a-z0-9/]+(?:'[a-z]+)?|[^\x00-\x7f\u00b0]+", text)
+              if not (taken[m.start()] or claimed[m.start()]) and not m.group(0).isdigit()]
+    if paraphraser is not None:
+        unread = _paraphrased(reading, unread, paraphraser, negators, clause)
+    reading.unknown = list(dict.fromkeys(
+        word for word in (re.sub(r"'s$", "", m.group(0)) for m in unread) if word not in FILLER))
     return reading
+
+
+def _paraphrased(reading: Reading, unread: list[re.Match[str]], paraphraser: Paraphraser,
+                 negators: list[tuple[int, int]], clause: Any) -> list[re.Match[str]]:
+    """Runs of unread words (filler among them) holding a word not understood, that
+    paraphrase a lexicon phrase ("from aloft"): filled like the phrase and recorded in
+    `reading.paraphrases`. A run that matches nothing is tried word by word. Returns the
+    words still unread."""
+    text = reading.text
+    runs: list[list[re.Match[str]]] = []
+    for m in unread:
+        if runs and not text[runs[-1][-1].end():m.start()].strip():
+            runs[-1].append(m)
+        else:
+            runs.append([m])
+    runs = [run for run in runs if any(m.group(0) not in FILLER for m in run)]
+    tries = runs + [[m] for run in runs if len(run) > 1 for m in run
+                    if m.group(0) not in FILLER]
+    found = paraphraser.match([text[run[0].start():run[-1].end()] for run in tries])
+    matched: set[int] = set()
+    for run, paraphrase in zip(tries, found, strict=True):
+        if paraphrase is None or any(m.start() in matched for m in run):
+            continue
+        start, end = run[0].start(), run[-1].end()
+        hit = Hit(start, end, clause(start), term=paraphrase.term,
+                  negated=any(at < start and c == clause(start) for at, c in negators))
+        reading.terms.append(hit)
+        reading.paraphrases.append(paraphrase)
+        _fill(reading, hit)
+        matched.update(m.start() for m in run)
+    return [m for m in unread if m.start() not in matched]
 
 
 def _relations(text: str, mentions: list[Hit], taken: list[bool]) -> list[Relation]:
