@@ -10,11 +10,13 @@ from collections import Counter
 
 import numpy as np
 import pytest
+import yaml
 from typer.testing import CliRunner
 
 from photoagent.bench import missions as pb
 from photoagent.bench import plan, runner, tables
 from photoagent.config import load_config
+from photoagent.errors import InputError
 from photoagent.geometry import spherical_to_look_at
 from photoagent.sim.capture import arc_views, camera_intrinsics
 from photoagent.sim.evaluate import evaluate_pose, judge_checks
@@ -57,6 +59,33 @@ def test_two_hundred_missions_fixed_by_seed_cover_the_categories_and_vocabulary(
             assert 3 <= len(movable) <= 10, m.id
         if m.category == "person":
             assert m.names["A"] == "person"
+
+
+def test_meanings_take_the_evaluation_sets_phrasings_that_say_them_alone(tmp_path) -> None:
+    cases = [  # only the first says the close-up alone, with its subject word for word
+        {"text": "Get real close on the ladybug {now}!", "category": "shot_size",
+         "expect": {"subject": "ladybug", "shot": "close-up"}},
+        {"text": "A close-up of the kettle from above.", "category": "shot_size",
+         "expect": {"subject": "kettle", "shot": "close-up", "phi": "top-down"}},
+        {"text": "A close-up of his hat.", "category": "shot_size",
+         "expect": {"subject": "hat", "shot": "close-up"}},
+        {"text": "A tight shot of the teapots.", "category": "shot_size",
+         "expect": {"subject": "teapot", "shot": "close-up"}},
+        {"text": "Give the lamp a close-up shot.", "category": "shot_size",
+         "expect": {"subject": "lamp", "shot": "close-up"}},  # a phrasing it has
+    ]
+    (tmp_path / "cases.yaml").write_text(yaml.safe_dump({"cases": cases}))
+    suite = yaml.safe_load(pb.SUITE.read_text())
+    suite["phrasings_from"] = "cases.yaml"
+    (tmp_path / "suite.yaml").write_text(yaml.safe_dump(suite))
+    before = suite["meanings"]["close-up"]["say"]
+    after = pb.load_suite(tmp_path / "suite.yaml")["meanings"]["close-up"]["say"]
+    assert after == [*before, "Get real close on the {A} {{now}}!"]  # braces escaped
+    assert after[-1].format(A="mug") == "Get real close on the mug {now}!"
+    suite["phrasings_from"] = "missing.yaml"
+    (tmp_path / "suite.yaml").write_text(yaml.safe_dump(suite))
+    with pytest.raises(InputError, match="phrasings_from"):
+        pb.load_suite(tmp_path / "suite.yaml")
 
 
 def test_layouts_are_redrawn_across_the_table_not_jittered(all_missions):

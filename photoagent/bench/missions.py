@@ -76,10 +76,16 @@ def load_suite(path: Path = SUITE) -> dict[str, Any]:
     return defs
 
 
+# A case about a person or animal says "his face", "her gown": with another object as {A}
+# the pronoun would name nothing in the scene.
+_GENDERED = re.compile(r"\b(he|she|him|his|her|hers)\b", re.IGNORECASE)
+
+
 def _add_phrasings(defs: dict[str, Any], cases_path: Path) -> None:
     """Each meaning with an `expect` also says what the evaluation set's instructions say
     (issue 21): a case asserting its subject and exactly one of the meaning's `expect`
-    alternatives, with its subject's words (found whole in its text) as {A}."""
+    alternatives, with its subject's words (found whole in its text) as {A}; a phrasing
+    it already has or one with a gendered pronoun is left out."""
     from photoagent.bench.instructions import load_cases
 
     try:
@@ -93,9 +99,12 @@ def _add_phrasings(defs: dict[str, Any], cases_path: Path) -> None:
             subject = expect.pop("subject", None)
             at = re.search(rf"\b{re.escape(subject)}\b", case["text"], re.IGNORECASE) \
                 if isinstance(subject, str) else None
-            if at and expect in alternatives:
-                text = case["text"].replace("{", "{{").replace("}", "}}")
-                meaning["say"].append(f"{text[:at.start()]}{{A}}{text[at.end():]}")
+            if not at or expect not in alternatives or _GENDERED.search(case["text"]):
+                continue
+            text = case["text"].replace("{", "{{").replace("}", "}}")
+            phrasing = f"{text[:at.start()]}{{A}}{text[at.end():]}"
+            if phrasing not in meaning["say"]:
+                meaning["say"].append(phrasing)
 
 
 def draw_missions(defs: dict[str, Any], count: int | None = None) -> list[Mission]:
