@@ -66,6 +66,9 @@ def _surface_forms() -> list[tuple[str, str]]:
 
 
 SURFACE_FORMS = _surface_forms()
+# Compiled once: there are more forms than `re` caches patterns.
+_SURFACE_PATTERNS = tuple((re.compile(rf"(?<![a-z-]){re.escape(form)}(?![a-z-])"), noun)
+                          for form, noun in SURFACE_FORMS)
 PLURAL_FORMS = frozenset(_plural(w) for c, others in OBJECT_NOUNS.items() for w in (c, *others)
                          if _plural(w) != w) | {"people", "men", "women", "children"}
 
@@ -89,8 +92,8 @@ def object_mentions(text: str) -> list[tuple[int, str, str]]:
         lowered = re.sub(pattern, lambda m: "#" * len(m.group(0)), lowered)
     taken = [False] * len(lowered)
     found = []
-    for form, noun in SURFACE_FORMS:
-        for m in re.finditer(rf"(?<![a-z-]){re.escape(form)}(?![a-z-])", lowered):
+    for pattern, noun in _SURFACE_PATTERNS:
+        for m in pattern.finditer(lowered):
             if not any(taken[m.start():m.end()]):
                 taken[m.start():m.end()] = [True] * (m.end() - m.start())
                 found.append((m.start(), m.group(0), noun))

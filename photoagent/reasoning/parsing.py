@@ -448,14 +448,19 @@ def _matches(text: str, taken: list[bool], several: bool = False
     """Every match of a lexicon phrase (a plural 's' allowed) outside `taken`; only the
     phrases of several words when `several`."""
     out = []
-    for term in TERMS:
-        for phrase in term.phrases:
-            if several and " " not in phrase:
-                continue
-            for m in re.finditer(rf"(?<![a-z']){re.escape(phrase)}s?(?![a-z])", text):
-                if not any(taken[m.start():m.end()]):
-                    out.append((m.start(), m.end(), term, False))
+    for pattern, term, several_words in _PHRASE_PATTERNS:
+        if several and not several_words:
+            continue
+        for m in pattern.finditer(text):
+            if not any(taken[m.start():m.end()]):
+                out.append((m.start(), m.end(), term, False))
     return out
+
+
+# Compiled once: the lexicon has more phrases than `re` caches patterns, so compiling them
+# on each read spent nine tenths of it compiling.
+_PHRASE_PATTERNS = tuple((re.compile(rf"(?<![a-z']){re.escape(phrase)}s?(?![a-z])"), term,
+                          " " in phrase) for term in TERMS for phrase in term.phrases)
 
 
 def _noun_phrases(text: str, masked: str, clause: Any) -> list[Hit]:
