@@ -110,7 +110,7 @@ def test_an_instruction_with_no_usable_meaning_is_refused_with_its_words(table):
     assert plan("Take a photo", table).anchor  # plain, and usable: the defaults
     # A named object beside words not understood, and nothing asking for a photo: what is
     # asked of it is unknown, so no default photo of it.
-    with pytest.raises(InputError, match="wow.*named: lamp|named: lamp.*wow|wow"):
+    with pytest.raises(InputError, match=r"not understood: wow; named: lamp\)"):
         plan("Wow me with the lamp", table)
     sofa = read("Make the sofa pop")
     assert [m.words for m in sofa.mentions] == ["sofa"] and sofa.unknown == ["pop"]

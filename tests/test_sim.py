@@ -218,10 +218,12 @@ def test_eval_centre_and_span_are_the_silhouettes_not_the_box():
 
 def test_the_judge_imports_nothing_from_the_agent():
     """The judge's definitions are its own: importing it (the truth's evaluation, the
-    benchmark's judge, oracle search, missions and tables) loads no module of the
-    agent's reasoning or perception."""
+    benchmark's judge, oracle search, missions and tables) and loading the missions'
+    definitions (with the instruction set's phrasings) load no module of the agent's
+    reasoning or perception."""
     code = ("import sys, photoagent.sim.evaluate, photoagent.bench.judge, "
             "photoagent.bench.oracle, photoagent.bench.missions, photoagent.bench.tables; "
+            "photoagent.bench.missions.load_suite(); "
             "print(sorted(m for m in sys.modules if "
             "m.startswith(('photoagent.reasoning', 'photoagent.perception'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

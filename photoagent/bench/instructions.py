@@ -23,36 +23,15 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from photoagent.bench.instruction_cases import load_cases
 from photoagent.reasoning.parsing import Reading, normalised, read
 
 CASES = Path(__file__).resolve().parents[2] / "data" / "benchmarks" / "instructions.yaml"
-KEYS = {"subject", "shot", "phi", "theta", "theta_deg", "place", "placements", "not",
-        "distance_m", "fill", "conflicts", "relation", "no_meaning"}
 _THETA = {"front": 0.0, "behind": 180.0, "back": 180.0, "subject-left": 90.0,
           "subject-right": -90.0, "viewer-left": -90.0, "viewer-right": 90.0, "profile": "profile",
           "three-quarter": "three-quarter"}
 _SLOT = {"shot": "shot", "phi": "phi_deg", "theta": "theta_deg", "theta_deg": "theta_deg",
          "place": "place"}
-
-
-def load_cases(path: Path) -> list[dict[str, Any]]:
-    """The cases of `path`, checked: each has a text, a category and known expect keys."""
-    data = yaml.safe_load(path.read_text())
-    cases = data.get("cases") if isinstance(data, dict) else None
-    if not isinstance(cases, list) or not cases:
-        raise ValueError(f"{path}: expected a mapping with a non-empty list `cases`")
-    for i, case in enumerate(cases):
-        if not isinstance(case, dict) or not isinstance(case.get("text"), str) \
-                or not isinstance(case.get("category"), str) \
-                or not isinstance(case.get("expect"), dict):
-            raise ValueError(f"{path}: cases[{i}]: expected text, category and expect")
-        unknown = set(case["expect"]) - KEYS
-        if unknown:
-            raise ValueError(f"{path}: cases[{i}].expect: unknown keys {sorted(unknown)} "
-                             f"(known: {', '.join(sorted(KEYS))})")
-    return cases
 
 
 def phi_class(value: float) -> str:

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from photoagent.bench.instruction_cases import load_cases
 from photoagent.errors import InputError
 from photoagent.sim.scene import ObjectSpec, SceneSpec, load_scene
 
@@ -86,8 +87,6 @@ def _add_phrasings(defs: dict[str, Any], cases_path: Path) -> None:
     (issue 21): a case asserting its subject and exactly one of the meaning's `expect`
     alternatives, with its subject's words (found whole in its text) as {A}; a phrasing
     it already has or one with a gendered pronoun is left out."""
-    from photoagent.bench.instructions import load_cases
-
     try:
         cases = load_cases(cases_path)
     except (FileNotFoundError, ValueError) as e:

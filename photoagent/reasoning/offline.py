@@ -12,7 +12,6 @@ frame, or another object hides the anchor, a small search near the worded view
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -23,6 +22,7 @@ from photoagent.artifacts import Constraints, Criteria, DetectedObject, Placemen
 from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics, Spherical, camera_center
 from photoagent.perception.freespace import FreeSpace
+from photoagent.reasoning.critic import corners
 from photoagent.reasoning.intent import Plan
 from photoagent.reasoning.lexicon import FILLER, PLACES, SHOTS
 from photoagent.reasoning.paraphrase import Paraphraser
@@ -153,9 +153,7 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
 
     part_low = np.array([low[0], low[1], frame.point[2] - height / 2])
     part_high = np.array([high[0], high[1], frame.point[2] + height / 2])
-    corners = np.array([np.where(np.array(s) > 0, part_high, part_low)
-                        for s in itertools.product((0, 1), repeat=3)])
-    rho = rho_for_fill(corners, fill, frame, theta_deg, phi_deg, scene.K)
+    rho = rho_for_fill(corners((part_low, part_high)), fill, frame, theta_deg, phi_deg, scene.K)
     if parsed.distance_m is not None:
         rho = float(parsed.distance_m.value)
         notes.append(f"{parsed.distance_m.why} (world units: metres in a metric world)")

@@ -46,6 +46,7 @@ class Paraphraser:
     def __init__(self, encode: Encoder, terms: tuple[Term, ...] = TERMS) -> None:
         self._encode = encode
         self._phrases = [(phrase, term) for term in terms for phrase in term.phrases]
+        self._phrase_words = [frozenset(phrase.split()) for phrase, _ in self._phrases]
         self._vectors = encode([phrase for phrase, _ in self._phrases])  # [P, D]
         meanings = {repr(sorted(t.sets.items())): i for i, t in enumerate(terms)}
         self._meaning = np.array([meanings[repr(sorted(t.sets.items()))]
@@ -79,8 +80,7 @@ class Paraphraser:
             # A fragment of a phrase is not that phrase ("flat" of "flat lay", "step" of
             # "step back"): the reader saw the whole one missing.
             mine = set(text.split())
-            row = np.where([mine < set(phrase.split()) for phrase, _ in self._phrases],
-                           -1.0, row)
+            row = np.where([mine < words for words in self._phrase_words], -1.0, row)
             k = int(row.argmax())
             other = float(np.where(self._meaning != self._meaning[k], row, -1.0).max())
             phrase, term = self._phrases[k]

@@ -88,16 +88,17 @@ _FRACTION = re.compile(r"(?<!left )(?<!right )(?<!top )(?<!bottom )(?<!upper )(?
                        r"half)\s+(?:of\s+)?(?:the|my|your)\s+(?:frame|picture|image|photo|shot)")
 _FRACTIONS = {"a quarter": 0.25, "one quarter": 0.25, "three quarters": 0.75,
               "a third": 1 / 3, "one third": 1 / 3, "two thirds": 2 / 3, "half": 0.5}
-# The photo's own nouns: a phrase right before one describes the photo ("a moody picture")
-_PHOTO_NOUN = re.compile(r"\s+(?:picture|photo|photograph|shot|image|portrait|view|"
-                         r"composition|snap)s?\b")
+# The photo's own nouns.
+_PHOTO_NOUNS = (r"(?:picture|photo|photograph|shot|image|portrait|view|composition|snap|"
+                r"snapshot|pic)s?")
+# A phrase right before a photo noun describes the photo ("a moody picture").
+_PHOTO_NOUN = re.compile(rf"\s+{_PHOTO_NOUNS}\b")
 _FRAME = re.compile(r"\b(?:frame|picture|image|photo|shot|fill|filling|fills|take|takes|"
                     r"taking|cover|covering|covers)\b")
 
 
 # Words that ask for a photo of what they name ("a shot of", "photograph", "capture").
-_ASKS_FOR_A_PHOTO = re.compile(r"\b(?:photo|photograph|picture|pic|shot|image|portrait|"
-                               r"snap|snapshot|capture|shoot|film|frame|view)s?\b")
+_ASKS_FOR_A_PHOTO = re.compile(rf"\b(?:{_PHOTO_NOUNS}|(?:capture|shoot|film|frame)s?)\b")
 # A verb after its object: "make the sofa pop", "let the dog run".
 _CAUSATIVE = re.compile(r"\b(?:make|makes|making|let|lets|have|help|watch|see)\s+"
                         r"(?:the|a|an|my|your|this|that|his|her|their)\s+$")
@@ -513,8 +514,7 @@ def _bare_nouns_opened(masked: str, ends: set[int] = frozenset()) -> str:
     """`masked` with the words that open a bare noun phrase as articles of the same length
     (offsets hold): "of" after the photo's noun ("a photo of grandma"), and "and" right
     after a noun phrase ending at one of `ends` ("grandma and grandpa")."""
-    text = re.sub(r"(?<![a-z])((?:picture|photo|photograph|shot|image|portrait|view|snap|pic)"
-                  r"s?|#) of (?=[^\W\d_])", r"\1 my ", masked)
+    text = re.sub(rf"(?<![a-z])({_PHOTO_NOUNS}|#) of (?=[^\W\d_])", r"\1 my ", masked)
     for end in sorted(ends):
         if re.match(r" and (?=[^\W\d_])", text[end:]):
             text = text[:end] + " the " + text[end + 5:]

@@ -12,7 +12,6 @@ move little, "much", "a lot", "way" far, anything else between.
 
 from __future__ import annotations
 
-import itertools
 import math
 import re
 from dataclasses import dataclass, field
@@ -22,8 +21,10 @@ import numpy as np
 from photoagent.artifacts import Constraints, Criteria, DetectedObject
 from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics, Spherical
+from photoagent.reasoning.critic import corners
 from photoagent.reasoning.parsing import normalised
 from photoagent.reasoning.solver import AnchorFrame
+from photoagent.reasoning.subjects import box_of
 from photoagent.reasoning.view_search import rho_for_fill
 from photoagent.vocabulary import same_object
 
@@ -143,10 +144,8 @@ def apply_refinement(r: Refinement, x: Spherical, frame: AnchorFrame, g: Constra
         members = [o for o in objects if o.id in {anchor, *group}]
         group = list(dict.fromkeys([anchor, *group, found.id]))
         criteria.in_frame = list(dict.fromkeys([*criteria.in_frame, found.id]))
-        corners = np.array([np.add(o.center_world, np.multiply(o.extent, s) / 2)
-                            for o in [*members, found]
-                            for s in itertools.product((-1, 1), repeat=3)])
-        fit = rho_for_fill(corners, criteria.target_fill, frame, theta, phi, K)
+        points = np.vstack([corners(box_of([o])) for o in [*members, found]])  # [8M, 3]
+        fit = rho_for_fill(points, criteria.target_fill, frame, theta, phi, K)
         if fit > rho:
             notes.append(f"'include the {name}': back to {fit / rho:.2f} times the distance "
                          "so that it is in frame too")

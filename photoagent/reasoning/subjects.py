@@ -77,7 +77,7 @@ def group_facing(members: list[DetectedObject]) -> float | None:
 
 
 def related_objects(parsed: Reading, anchor: DetectedObject, objects: list[DetectedObject],
-             notes: list[str]) -> list[tuple[Relation, DetectedObject]]:
+                    notes: list[str]) -> list[tuple[Relation, DetectedObject]]:
     """The relations of the anchor X to other detections Y, with each Y."""
     out = []
     for relation in parsed.relations:
@@ -93,7 +93,7 @@ def related_objects(parsed: Reading, anchor: DetectedObject, objects: list[Detec
 
 
 def owner_object(parsed: Reading, filled: Filled, objects: list[DetectedObject]
-                  ) -> DetectedObject | None:
+                 ) -> DetectedObject | None:
     """The detection a placement belongs to (Reading.owner), if it is detected."""
     owner = parsed.owner(filled)
     if owner is None:

@@ -15,6 +15,7 @@ import numpy as np
 from photoagent.artifacts import DetectedObject, Placement
 from photoagent.geometry import Intrinsics, Spherical, camera_center, project, spherical_to_look_at
 from photoagent.perception.freespace import HIDDEN, FreeSpace
+from photoagent.reasoning.critic import corners
 from photoagent.reasoning.solver import AnchorFrame, pose_at
 from photoagent.reasoning.subjects import box_of
 
@@ -75,8 +76,7 @@ def adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
     low, high = box_of(members)
     blockers = [box_of([o]) for o in scene.objects if o.id not in member_ids
                 and not _boxes_touch(box_of([o]), (low, high))]
-    corners = np.array([np.where(np.array(s) > 0, high, low)
-                        for s in itertools.product((0, 1), repeat=3)])
+    anchor_corners = corners((low, high))
     # A placed object should be seen too: what may stand in front of each.
     placed_blockers = {p.object: [box_of([o]) for o in scene.objects if o.id != p.object
                                   and not _boxes_touch(box_of([o]), box_of([by_id[p.object]]))]
@@ -96,7 +96,7 @@ def adjust_view(x: Spherical, frame: AnchorFrame, uv: tuple[float, float],
         eye = camera_center(T)
         blocked = _blocked_share(eye, low, high, blockers, scene.free_space)
         # Seeing the anchor matters more than seeing all of it: a capped overflow term.
-        miss = 0.5 * min(_overflow(corners, T, scene.K), 1.0) if whole else 0.0
+        miss = 0.5 * min(_overflow(anchor_corners, T, scene.K), 1.0) if whole else 0.0
         for p in secondaries:
             miss += _placement_miss(by_id[p.object], p, T, scene.K)
             miss += _blocked_share(eye, *box_of([by_id[p.object]]), placed_blockers[p.object],
@@ -220,9 +220,8 @@ def _overflow(points: np.ndarray, T: np.ndarray, K: Intrinsics) -> float:
 def _placement_miss(obj: DetectedObject, p: Placement, T: np.ndarray, K: Intrinsics) -> float:
     """0 when the object's centre is inside its region with a margin and its box is in
     frame; grows with the distance otherwise."""
-    corners = np.array([np.add(obj.center_world, np.multiply(obj.extent, s) / 2)
-                        for s in itertools.product((-1, 1), repeat=3)])
-    uv, z = project(np.vstack([np.array(obj.center_world)[None], corners]), T, K)
+    box = corners(box_of([obj]))
+    uv, z = project(np.vstack([np.array(obj.center_world)[None], box]), T, K)
     if np.any(z <= 0):
         return 10.0
-    return p.miss(K.to_normalized(uv)[0]) + _overflow(corners, T, K)
+    return p.miss(K.to_normalized(uv)[0]) + _overflow(box, T, K)
