@@ -317,6 +317,10 @@ def bench(
                                                       "(default: all defined).")] = None,
     smoke: Annotated[bool, typer.Option(help="photobench: only the smoke subset CI runs.")
                      ] = False,
+    seed: Annotated[int | None, typer.Option(help="photobench: the seed the missions are "
+                                                  "drawn from (default: the definitions', "
+                                                  "0, the development split; 1 is the test "
+                                                  "split: run it only to report).")] = None,
     jobs: Annotated[int, typer.Option("-j", "--jobs", help="Runs at once.")] = 1,
     executor: Annotated[str, typer.Option(help="local (-j processes here) or ray.")] = "local",
     address: Annotated[str | None, typer.Option(help="ray: the cluster's address (default: "
@@ -350,14 +354,16 @@ def bench(
                                      scenarios, (k, m))
         else:
             suite_defs = load_suite()
-            planned = plan.plan_missions(out, suite_defs["smoke"] if smoke else missions,
-                                         (k, m))
+            if seed is not None:
+                suite_defs["seed"] = seed
+            planned = plan.plan_missions(out, suite_defs, suite_defs["smoke"] if smoke
+                                         else missions, (k, m))
         if not collect:
             with progress_bar(f"bench: {len(planned)} runs", len(planned)) as advance:
                 runner.run_jobs(planned, out, jobs, override or [], advance, executor, address)
         results = (tables.collect_table1(out, defs) if suite == "table1" else
                    {"suite": "photobench", "suites": {"photobench": tables.collect_photobench(
-                       out, int(suite_defs["missions"]))}})
+                       out, int(suite_defs["missions"]), int(suite_defs["seed"]))}})
         for path in tables.write_results(out, results):
             console.print(f"[green]wrote[/] {path}", highlight=False)
 

@@ -89,14 +89,13 @@ def test_the_sim_arm_reaches_the_reflected_pose_and_takes_the_photo(reflected, t
     scene, first = load_scene(capture.scene, capture.seed), \
         np.array(capture.frames[0].T_world_cam)
     truth = evaluate_pose(scene, np.array(executed.T_reached), K, first)["objects"]
-    baseline_truth = evaluate_pose(scene, first, K, first)["objects"]
     teddy = truth["teddy bear"]
     # a close-up (lexicon: the whole subject spanning 0.75 of the frame; solve may give a
-    # little of it for a pose the capture covered), clear, and closer than the first view
-    # by the tests' close-up check
+    # little of it for a pose the capture covered), clear, and a close-up by the judge's
+    # check
     assert teddy["span"] >= 0.65 and teddy["whole_in_frame"], teddy
     assert teddy["occluded_frac"] < 0.05, teddy
-    assert check("close-up", teddy, baseline_truth["teddy bear"]), teddy
+    assert check("close-up", teddy), teddy
     assert all(w["valid"] and w["in_workspace"] for w in executed.model_extra["waypoints"])
     # It took T* as reflect's arm did (reflect.json records that base and those joints).
     took = load_artifact(run, ReflectArtifact).model_extra["validation"]

@@ -170,9 +170,10 @@ def test_eval_reports_the_cameras_angles_around_the_subject(azimuth, elevation):
                       "azimuth_deg", "elevation_deg", "distance_m", "span"}
 
 
-def test_eval_centres_a_figure_on_its_head():
-    """A portrait that centres the face is centred; one aimed at the body's middle has the
-    head high in the frame."""
+def test_eval_measures_a_figure_by_its_visible_box_and_its_head():
+    """A head shot centres the head (`head_uv`) and cuts the figure; aimed at the body's
+    middle, the whole visible figure's box is centred and the head is high in the
+    frame."""
     from photoagent.sim.evaluate import evaluate_pose
 
     scene = load_scene("girl_portrait")
@@ -183,12 +184,15 @@ def test_eval_centres_a_figure_on_its_head():
     view = g.Spherical(1.2, 0.0, math.radians(5))
     at_head = evaluate_pose(scene, g.spherical_to_look_at(skull, view, facing), K, np.eye(4))
     o = at_head["objects"]["person"]
-    assert o["reference"] == "head" and o["whole_in_frame"] is False  # a head shot crops
-    assert o["center_uv"] == pytest.approx([0.5, 0.5], abs=0.02)
-    at_body = evaluate_pose(scene, g.spherical_to_look_at(person.center, view, facing), K,
+    assert o["figure"] and o["whole_in_frame"] is False  # a head shot crops
+    assert o["head_uv"] == pytest.approx([0.5, 0.5], abs=0.02)
+    assert o["center_uv"][1] > 0.6  # the visible body's box hangs below the head
+    far = g.Spherical(3.2, 0.0, math.radians(5))
+    at_body = evaluate_pose(scene, g.spherical_to_look_at(person.center, far, facing), K,
                             np.eye(4))["objects"]["person"]
-    assert at_body["center_uv"][1] < 0.3
-    assert at_body["span"] > 0.9  # the whole figure's silhouette, cut by the frame
+    assert at_body["whole_in_frame"] and at_body["feet_in_frame"]
+    assert at_body["center_uv"] == pytest.approx([0.5, 0.5], abs=0.03)
+    assert at_body["head_uv"][1] < 0.3
 
 
 def test_eval_centre_and_span_are_the_silhouettes_not_the_box():
@@ -206,14 +210,14 @@ def test_eval_centre_and_span_are_the_silhouettes_not_the_box():
                             for s in itertools.product((-1, 1), repeat=3)])
         box_uv, _ = g.project(corners, T, K)
     o = evaluate_pose(scene, T, K, T)["objects"]["cup"]
-    assert o["occluded_frac"] < 0.01 and o["reference"] == "silhouette"
+    assert o["occluded_frac"] < 0.01 and not o["figure"]
     width, height = (u.max() - u.min() + 1) / K.width, (v.max() - v.min() + 1) / K.height
     assert o["span"] == pytest.approx(max(width, height), abs=1e-9)
     assert o["center_uv"] == pytest.approx([(u.min() + u.max() + 1) / 2 / K.width,
                                             (v.min() + v.max() + 1) / 2 / K.height], abs=1e-9)
     box_span = ((box_uv.max(0) - box_uv.min(0)) / [K.width, K.height]).max()
     assert o["span"] < 0.9 * box_span  # the box of a rotated mug is larger than the mug
-    json.dumps([o, check("center", o, o), check("full", o, o)])  # results files hold them
+    json.dumps([o, check("center", o), check("full", o)])  # results files hold them
 
 
 def test_the_judge_imports_nothing_from_the_agent():

@@ -34,19 +34,16 @@ def solved(scenes, tmp_path_factory) -> list[dict[str, Any]]:
 
 
 def test_solved_poses_meet_the_instructions_on_the_sim_scenes(solved):
-    """At least 20 instructions across the scenes, each judged by the truth: centred
-    within 0.05, inside the named quadrant or third, elevation >= 60 deg from above,
-    |azimuth| <= 15 deg from the front, 60-120 deg from a side, >= 150 deg from behind,
-    1.5x the reference view's area for a close-up, the whole box in frame for a full
-    shot; and the anchor is visible (less than half of it hidden). Every solved pose is
-    reachable for the sim arm."""
+    """At least 20 instructions across the scenes, each judged by the truth with the
+    judge's own checks (photoagent/sim/evaluate.py `check`, judge v2), the anchor visible
+    in every one. Every solved pose is reachable for the sim arm."""
     assert len(CASES) >= 20
     failures = []
     for (scene, text, checks), result in zip(CASES, solved, strict=True):
         assert result["reachability"]["reachable"], (scene, text)
         for kind, label, *region in [("visible", checks[0][1]), *checks]:
             metrics = result["solved"]["objects"][label]
-            if not check(kind, metrics, result["reference"]["objects"][label], *region):
+            if not check(kind, metrics, *region):
                 failures.append(f"{scene}: {text!r}: {kind} {label}: uv {metrics['center_uv']}"
                                 f", az {metrics['azimuth_deg']:.0f}, el "
                                 f"{metrics['elevation_deg']:.0f}, area {metrics['area_frac']:.3f}")

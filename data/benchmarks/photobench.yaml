@@ -11,7 +11,7 @@
 # The phrasings are written as people ask for photos, several a meaning; they are not
 # taken from the planner's lexicon (photoagent/reasoning/lexicon.py), and a phrasing the
 # planner does not understand is a failure it earns.
-seed: 0
+seed: 0        # the development split; --seed 1 draws the test split (report only)
 missions: 200
 # The meanings with an `expect` also take the phrasings of this evaluation set's cases that
 # assert their subject and that meaning alone (issue 21). It is the held-out set: the
@@ -87,8 +87,8 @@ meanings:
           "Photograph the {A} from its own height, eye level."]
   region:
     checks: [[region, A, R], [full, A]]
-    # a figure is placed by its head: with the head low in the frame the feet fall off its
-    # bottom edge, so a whole figure cannot go there (the oracle found no such photo)
+    # a whole standing figure placed low in the frame leaves the frame's upper half
+    # empty: nobody asks for that photo
     not_for_figures: [lower-left quadrant, lower-right quadrant, bottom third]
     say: ["Put the {A} in the {R}.", "Frame it so the {A} sits in the {R}.",
           "Place the {A} in the {R} of the picture.", "I want the {A} in the {R}."]
@@ -110,15 +110,20 @@ meanings:
     checks: [[behind, A], [visible, A]]
     say: ["Photograph the {A} from behind.", "Take a rear view of the {A}.",
           "Show me the {A} from the back.", "Get a back view of the {A}."]
+  # The moods (mood: true) are judged by their checks but reported as a category of their
+  # own, apart from the headline: a feeling has more than one fair reading.
   dramatic:     # drama: a low camera looking up
+    mood: true
     checks: [[low-angle, A], [visible, A]]
     say: ["Make the {A} look dramatic.", "Give me a dramatic, heroic shot of the {A}.",
           "Take an epic, powerful photo of the {A}."]
   calm:         # calm: the whole subject, with space around it
+    mood: true
     checks: [[full, A], [roomy, A]]
     say: ["A calm, peaceful picture of the {A}.", "Take a serene photo of the {A}.",
           "Something quiet and relaxed of the {A}."]
   intimate:     # intimacy: close, at eye level
+    mood: true
     checks: [[close-up, A], [eye-level, A], [visible, A]]
     say: ["Take an intimate portrait of the {A}.", "Something personal and close of the {A}.",
           "A tender, cozy shot of the {A}."]
@@ -153,6 +158,20 @@ meanings:
 # The scene file itself is left as it is: it is the perception benchmark's test set.
 scene_fixes:
   robodog_factory: {box: {z: 0.596}}
+
+# What kind of thing a subject is. A phrasing taken from the evaluation set keeps the kind
+# of the subject it was written about, and is said only of a subject of that kind: a
+# portrait of a person is not asked of a block, a number plate not of a teddy bear. A
+# figure (a humanoid of the scene) is a person; a name not listed is an object.
+kinds:
+  person: [person, man, woman, girl, boy, child, baby, toddler, doll, grandma, señora,
+           bride, groom, fiancée, couple, crowd, friend, boss, ballerina, barista,
+           bartender, boxer, chef, climber, cyclist, fisherman, guitarist, hiker,
+           interviewee, nurse, runner, saxophonist, singer, soldier, surfer, scarecrow]
+  vehicle: [truck, car, bus, van, jeep, tractor, tram, bicycle, bike, motorbike,
+            motorcycle, scooter, sailboat, wheelbarrow]
+  animal: [dog, puppy, poodle, cat, horse, goat, donkey, giraffe, ladybug]
+  building: [cabin, house, cottage, barn, lighthouse, café, façade, bridge]
 
 # How people name the judge's regions (photoagent/sim/evaluate.py REGIONS), for {R}.
 regions:

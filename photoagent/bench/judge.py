@@ -9,8 +9,9 @@ enforces this): it reads what the run wrote and the simulator's truth. Methods:
 - `solve+reflect`: where the camera really was for the photo; its steps are the motions
   execute sent the arm (ExecuteArtifact.moves: the first, replans and corrections);
 - `direct-6dof`, `direct-6dof+reflection`: the LMM loops' final poses, where they ran;
-- `oracle` (missions only): a dense search over poses judged by truth (oracle.py), the
-  upper bound; it moves once.
+- `oracle-reach`, `oracle-free` (missions only): dense searches over poses judged by
+  truth (oracle.py), the upper bounds of this robot (the poses execute would take in the
+  true world, photoagent/bench/reach.py) and of a flying camera; each moves once.
 
 Run as `python -m photoagent.bench.judge OUT KEY`: the job's run record
 (OUT/pending/KEY.json) completed with the judgement goes to OUT/evals/KEY.json.
@@ -106,15 +107,15 @@ def evaluate_run(run: Path, job: Job, out: Path) -> dict[str, Any]:
         checks = load_definitions()["tasks"][job.name]["checks"]
     else:
         checks = json.loads((out / "missions" / f"{job.key}.json").read_text())["checks"]
-    methods = {m: {"checks": judge_checks(checks, objects, base), "steps": steps[m]}
+    methods = {m: {"checks": judge_checks(checks, objects), "steps": steps[m]}
                for m, objects in truth.items()}
     if job.kind == "task":
         return {"perception": perception, "methods": methods}
-    from photoagent.bench.oracle import oracle_search
-
-    found = oracle_search(scene, checks, K, reference, base)
-    methods["oracle"] = {"checks": found["checks"], "steps": 1,
-                         "rendered": found["rendered"], "candidates": found["candidates"]}
+    found = upper_bounds(run, capture, scene, checks, K, reference)
+    for method, search in found.items():
+        methods[method] = {"checks": search["checks"], "steps": 1,
+                           **{k: search[k] for k in ("rendered", "candidates", "refused",
+                                                     "T_world_cam")}}
     for result in methods.values():
         result["reason"] = failure_reason(result["checks"])
     for method in METHODS:
@@ -127,8 +128,37 @@ def evaluate_run(run: Path, job: Job, out: Path) -> dict[str, Any]:
         methods[m]["frame"] = {"placement_error": _placement(checks, objects),
                                "occluded": round(o["occluded_frac"], 4),
                                "cropped": 0.0 if o["whole_in_frame"] else 1.0}
-    return {"perception": perception, "methods": methods,
-            "oracle_T_world_cam": found["T_world_cam"]}
+    return {"perception": perception, "methods": methods}
+
+
+def upper_bounds(run: Path, capture: Any, scene: Any, checks: list[list[str]], K: Any,
+                 reference: np.ndarray) -> dict[str, dict[str, Any]]:
+    """The oracle searches of one mission: `oracle-reach` (from where the run's robot
+    stood after its capture, with the run's robot and safety config) and `oracle-free`.
+    A pose oracle-reach found is one a flying camera can take too, so the free search
+    only runs where oracle-reach found none, or found one outside the free one's room."""
+    from photoagent.bench.oracle import in_free_space, oracle_search
+    from photoagent.bench.reach import RobotStart, TrueReach
+
+    with TrueReach(scene, _robot_config(run), RobotStart.of_run(run, capture)) as reach:
+        reached = oracle_search(scene, checks, K, reference, reach)
+    if reached["found"] and in_free_space(scene, np.array(reached["T_world_cam"])):
+        return {"oracle-reach": reached, "oracle-free": {**reached, "from": "oracle-reach"}}
+    return {"oracle-reach": reached, "oracle-free": oracle_search(scene, checks, K, reference)}
+
+
+def _robot_config(run: Path) -> dict[str, Any]:
+    """The `robot` and `execute` sections execute ran with (its artifact records them);
+    before execute ran, the run's own configuration (defaults and run.yaml)."""
+    from photoagent.artifacts import ExecuteArtifact
+    from photoagent.config import load_config
+    from photoagent.rundir import load_run_spec
+
+    try:
+        recorded = json.loads((run / ExecuteArtifact.FILE).read_text())["config"]
+        return {"robot": recorded["robot"], "execute": recorded["execute"]}
+    except (FileNotFoundError, KeyError, json.JSONDecodeError):
+        return load_config(run_overrides=load_run_spec(run).overrides)
 
 
 def failure_reason(checks: dict[str, bool]) -> str | None:
@@ -141,12 +171,13 @@ def failure_reason(checks: dict[str, bool]) -> str | None:
 
 def _placement(checks: list[list[str]], objects: dict[str, Any]) -> float | None:
     """How far (normalised) the first placed object's centre is from where its check
-    wants it: 0 inside its region, else the distance to it; None with no placement."""
+    wants it: 0 inside its region, else the distance to it; None with no placement. (A
+    figure's whole visible box, as `center` measures it outside close-ups.)"""
     from photoagent.sim.evaluate import REGIONS
 
     for kind, label, *rest in checks:
         if kind in ("center", "region"):
-            u0, v0, u1, v1 = (0.45, 0.45, 0.55, 0.55) if kind == "center" else REGIONS[rest[0]]
+            u0, v0, u1, v1 = REGIONS["center" if kind == "center" else rest[0]]
             uv = objects[label]["center_uv"]
             if uv is None:
                 return math.sqrt(2)

@@ -35,6 +35,10 @@ _NAMES = ("A", "B", "C")
 _UNNAMED = {"debris", "contents"}  # never what an instruction is about
 _TABLE_MARGIN = 0.03  # m between a footprint and the table's edge
 _ROBOT_CLEARANCE = 0.6  # m kept free around the arm's base on the floor
+OBJECT = "object"  # the kind of a subject the definitions' kinds do not list
+# a determiner before the subject, perhaps with one word between ("the whole {A}")
+_ARTICLES = re.compile(r"(?:\b(?:the|a|an|my|your|our|this|that)|'s)\s+(?:\w+\s+)?$",
+                       re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -47,11 +51,14 @@ class Mission:
     names: dict[str, str]  # A, B, C -> the labels the instruction names
     checks: list[list[str]]  # [kind, label(, label or region)], judged on the truth
     scene: SceneSpec
+    kind: str = OBJECT  # what A is (the definitions' kinds): its phrasing was for that
+    mood: bool = False  # a mood's meaning: reported apart from the headline
 
     def to_json(self) -> dict[str, Any]:
         return {"id": self.id, "category": self.category, "family": self.family,
                 "meaning": self.meaning, "instruction": self.instruction,
-                "names": self.names, "checks": self.checks}
+                "names": self.names, "checks": self.checks, "kind": self.kind,
+                "mood": self.mood}
 
 
 def load_suite(path: Path = SUITE) -> dict[str, Any]:
@@ -82,11 +89,21 @@ def load_suite(path: Path = SUITE) -> dict[str, Any]:
 _GENDERED = re.compile(r"\b(he|she|him|his|her|hers)\b", re.IGNORECASE)
 
 
+def kind_of(defs: dict[str, Any], name: str) -> str:
+    """The kind (a key of the definitions' `kinds`) a subject's name is listed under, or
+    OBJECT."""
+    return next((k for k, names in defs.get("kinds", {}).items() if name.lower() in names),
+                OBJECT)
+
+
 def _add_phrasings(defs: dict[str, Any], cases_path: Path) -> None:
     """Each meaning with an `expect` also says what the evaluation set's instructions say
     (issue 21): a case asserting its subject and exactly one of the meaning's `expect`
-    alternatives, with its subject's words (found whole in its text) as {A}; a phrasing
-    it already has or one with a gendered pronoun is left out."""
+    alternatives, with its subject's words (found whole in its text) as {A}, "the {A}"
+    where the case named it with no article ("a portrait of grandma"); a phrasing it
+    already has or one with a gendered pronoun is left out. Each keeps the kind of its
+    case's subject in the meaning's `kind_of` {phrasing: kind}: it is said only of a
+    subject of that kind."""
     try:
         cases = load_cases(cases_path)
     except (FileNotFoundError, ValueError) as e:
@@ -101,9 +118,13 @@ def _add_phrasings(defs: dict[str, Any], cases_path: Path) -> None:
             if not at or expect not in alternatives or _GENDERED.search(case["text"]):
                 continue
             text = case["text"].replace("{", "{{").replace("}", "}}")
-            phrasing = f"{text[:at.start()]}{{A}}{text[at.end():]}"
+            before, after = text[:at.start()], text[at.end():]
+            if not _ARTICLES.search(before):
+                before += "the "
+            phrasing = f"{before}{{A}}{after}"
             if phrasing not in meaning["say"]:
                 meaning["say"].append(phrasing)
+                meaning.setdefault("kind_of", {})[phrasing] = kind_of(defs, subject)
 
 
 def draw_missions(defs: dict[str, Any], count: int | None = None) -> list[Mission]:
@@ -127,11 +148,12 @@ def draw_mission(defs: dict[str, Any], index: int) -> Mission:
     else:
         raise InputError(f"photobench mission {index}: {family} gave no layout that fits "
                          f"any meaning of category {category!r}")
-    meaning, instruction, names, checks = mission
+    meaning, instruction, names, checks, kind = mission
     mission_id = f"pb-{index:03d}"
     scene = scene.model_copy(update={"name": mission_id, "instruction": instruction,
                                      "subject": names["A"], "seed": 0})
-    return Mission(mission_id, category, family, meaning, instruction, names, checks, scene)
+    return Mission(mission_id, category, family, meaning, instruction, names, checks, scene,
+                   kind, bool(defs["meanings"][meaning].get("mood")))
 
 
 def write_mission(mission: Mission, folder: Path) -> Path:
@@ -153,8 +175,9 @@ def write_mission(mission: Mission, folder: Path) -> Path:
 
 def _instruct(defs: dict[str, Any], category: dict[str, Any], scene: SceneSpec,
               rng: np.random.Generator
-              ) -> tuple[str, str, dict[str, str], list[list[str]]] | None:
-    """A meaning the scene allows, its phrasing and checks; None if none fits."""
+              ) -> tuple[str, str, dict[str, str], list[list[str]], str] | None:
+    """A meaning the scene allows, its phrasing (one written for a subject of A's kind),
+    its checks and A's kind; None if none fits."""
     labels = [o.label for o in scene.objects]
     fixed = {o.label for o in scene.objects if not o.jitter}  # furniture, walls, boards
     nameable = [lb for lb in dict.fromkeys(labels) if labels.count(lb) == 1
@@ -183,11 +206,13 @@ def _instruct(defs: dict[str, Any], category: dict[str, Any], scene: SceneSpec,
                if not (figure and r in meaning.get("not_for_figures", []))]
     region = str(rng.choice(regions))
     said = {**names, "R": str(rng.choice(defs["regions"][region]))}
-    phrasing = str(rng.choice(meaning["say"]))
+    kind = "person" if figure else kind_of(defs, subject)
+    fitting = [p for p in meaning["say"] if meaning.get("kind_of", {}).get(p, kind) == kind]
+    phrasing = str(rng.choice(fitting))
     instruction = phrasing.format(**said)
     checks = [[c[0], *(names.get(a, region if a == "R" else a) for a in c[1:])]
               for c in meaning["checks"]]
-    return name, instruction[0].upper() + instruction[1:], names, checks
+    return name, instruction[0].upper() + instruction[1:], names, checks, kind
 
 
 # ---------------------------------------------------------------------------- layouts

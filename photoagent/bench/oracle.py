@@ -1,33 +1,41 @@
-"""The oracle search, PhotoBench-Sim's upper bound: a dense search over camera poses,
+"""The oracle searches, PhotoBench-Sim's upper bounds: a dense search over camera poses,
 judged by the ground truth with the mission's own checks.
 
-It knows the true scene (that is what makes it an oracle) and nothing of the agent. The
+They know the true scene (that is what makes them oracles) and nothing of the agent. The
 candidates are positions on spheres around the aim point (the placed object, or the
-middle of the named ones) at 24 azimuths, 11 elevations from -15 to 89 deg and 12
-distances (the named objects' boxes filling 12 times the frame down to 14% of it), each
-turned so the aim point lands where the checks want it. Positions outside the room,
-under the floor, inside an object or the table top are skipped; the checks the camera's
-position decides (angles, sides) and those the projected centres decide are applied
-before anything is rendered. The survivors, in a fixed shuffled order (a close-up's
-nearest first), are rendered until one passes every check (each placement corrected
-twice from what the render measured), at most MAX_RENDERED of them. A mission it cannot
-meet is infeasible: the definitions must change, not the agent.
+middle of the named ones; a figure's body, or its head in a close-up) at 24 azimuths,
+11 elevations from -15 to 89 deg and 12 distances (the named objects' boxes filling 12
+times the frame down to 14% of it), each turned so the aim point lands where the checks
+want it. Positions outside the room, under the floor, inside an object or the table top
+are skipped; the checks the camera's position decides (angles, sides) and those the
+projected centres decide are applied before anything is rendered. The survivors, in a
+fixed shuffled order (a close-up's nearest first), are rendered until one passes every
+check (each placement corrected twice from what the render measured), at most
+MAX_RENDERED of them.
 
-The arm's reach is not modelled: the oracle bounds what a camera could do in this room,
-and a mission the oracle meets but the arm cannot reach is a failure of the agent's.
+- `oracle-free` (`reach=None`): a flying camera, anywhere in the room; the bound of the
+  photo, not of this robot.
+- `oracle-reach` (`reach`, photoagent/bench/reach.py): only poses execute itself would
+  accept in the true world: the workspace box and the camera's clearance before
+  rendering, whole-body IK from where the robot stands before rendering, and the
+  joint-space path for a pose that passes. A mission it cannot meet is infeasible for
+  this robot: it is listed apart and kept out of the agent's rate.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from photoagent.geometry import Intrinsics, camera_center, look_at, project
+from photoagent.geometry import Intrinsics, camera_center, look_at, project, yaw_pitch_of
 from photoagent.sim.evaluate import REGIONS, bearing, check, evaluate_pose, judge_checks
 from photoagent.sim.scene import SceneSpec, unique_labels
 from photoagent.sim.world import SimObject, SimWorld
+
+if TYPE_CHECKING:
+    from photoagent.bench.reach import TrueReach
 
 AZIMUTHS_DEG = tuple(range(0, 360, 15))
 ELEVATIONS_DEG = (-15, -5, 3, 12, 22, 32, 45, 58, 70, 82, 89)
@@ -35,20 +43,23 @@ ELEVATIONS_DEG = (-15, -5, 3, 12, 22, 32, 45, 58, 70, 82, 89)
 # close-ups)
 FILLS = (0.14, 0.2, 0.3, 0.42, 0.6, 0.85, 1.3, 2.0, 3.0, 4.5, 7.0, 12.0)
 MAX_RENDERED = 80  # candidates rendered before the search gives up
+MAX_IK = 400  # oracle-reach: IK solves tried before it gives up
 _POSITIONAL = {"top-down", "high-angle", "eye-level", "low-angle", "front", "side", "behind"}
 
 
 def oracle_search(scene: SceneSpec, checks: list[list[str]], K: Intrinsics,
-                  reference_T: np.ndarray, reference: dict[str, Any]) -> dict[str, Any]:
-    """The first pose found that passes every check, or none: {"found", "T_world_cam",
-    "rendered", "candidates", "checks"}. `reference` is evaluate_pose's objects of the
-    reference view (close-ups are judged against it)."""
+                  reference_T: np.ndarray, reach: TrueReach | None = None) -> dict[str, Any]:
+    """The first pose found that passes every check (and, with `reach`, that execute
+    would take in the true world), or none: {"found", "T_world_cam", "rendered",
+    "candidates", "checks", "refused"}; `refused` counts the poses that passed every
+    check and that `reach` refused (with the last reason)."""
     with SimWorld(scene) as world:
         keys = unique_labels([o.label for o in world.objects])
         by_label = dict(zip(keys, world.objects, strict=True))
         named = list(dict.fromkeys(
             [c[1] for c in checks] + [c[2] for c in checks if c[0] == "left-of"]))
-        points = {label: _point(world, by_label[label]) for label in named}
+        by_head = {c[1] for c in checks if c[0] == "close-up"}
+        points = {label: _point(world, by_label[label], label in by_head) for label in named}
         placed = {c[1]: _region_middle(c) for c in checks if c[0] in ("center", "region")}
         if placed:  # the first placed object where its check wants it, the rest follow
             aim_label = next(iter(placed))
@@ -59,31 +70,47 @@ def oracle_search(scene: SceneSpec, checks: list[list[str]], K: Intrinsics,
         # the frame's side that holds every named object's box around the aim point
         size = 2 * max(float(np.max(np.linalg.norm(_corners(by_label[label]) - aim, axis=1)))
                        for label in named)
-        candidates = [T for T in _candidates(world, aim, target, size, K,
-                                               any(c[0] == "close-up" for c in checks))
+        candidates = [T for T in _candidates(world, aim, target, size, K, bool(by_head))
                       if _plausible(world, checks, points, by_label, T, K, reference_T)]
         rendered, last = 0, {}
-        for T in candidates[:MAX_RENDERED]:
+        refused: dict[str, Any] = {"count": 0, "last": None}
+
+        def result(T: np.ndarray | None) -> dict[str, Any]:
+            return {"found": T is not None, "T_world_cam": None if T is None else T.tolist(),
+                    "rendered": rendered, "candidates": len(candidates), "checks": last,
+                    "refused": refused}
+
+        for T in candidates:
+            if rendered >= MAX_RENDERED or (reach is not None and reach.tried >= MAX_IK):
+                break
+            if reach is not None and reach.ik_refusal(T) is not None:
+                continue  # refused before rendering: the camera checks or IK
             aimed_at = target  # where the aim point is put, corrected from the renders
             for _ in range(3):
                 rendered += 1
                 objects = evaluate_pose(scene, T, K, reference_T, world=world,
                                         only=set(named))["objects"]
-                last = judge_checks(checks, objects, reference)
+                last = judge_checks(checks, objects)
                 if all(last.values()):
-                    return {"found": True, "T_world_cam": T.tolist(), "rendered": rendered,
-                            "candidates": len(candidates), "checks": last}
-                uv = objects[aim_label]["center_uv"] if aim_label else None
+                    why = None if reach is None else reach.refusal(T)
+                    if why is None:
+                        return result(T)
+                    refused.update(count=refused["count"] + 1, last=why)
+                    break
+                uv = None if aim_label is None else objects[aim_label][
+                    "head_uv" if aim_label in by_head and objects[aim_label]["figure"]
+                    else "center_uv"]
                 if uv is None:
                     break
                 aimed_at = (aimed_at[0] - (uv[0] - target[0]), aimed_at[1] - (uv[1] - target[1]))
                 T = _aimed(camera_center(T), aim, aimed_at, K)
-        return {"found": False, "T_world_cam": None, "rendered": rendered,
-                "candidates": len(candidates), "checks": last}
+        return result(None)
 
 
-def _point(world: SimWorld, obj: SimObject) -> np.ndarray:
-    head = world.head_center(obj)
+def _point(world: SimWorld, obj: SimObject, by_head: bool) -> np.ndarray:
+    """Where a check measures an object from: its box's centre, or a figure's head when
+    it is placed by its head (a close-up)."""
+    head = world.head_center(obj) if by_head else None
     return obj.center if head is None else head
 
 
@@ -147,6 +174,12 @@ def _candidates(world: SimWorld, aim: np.ndarray, target: tuple[float, float], s
     return out
 
 
+def in_free_space(scene: SceneSpec, T_world_cam: np.ndarray) -> bool:
+    """Whether a camera pose is one oracle-free's candidates may take (`_free`)."""
+    with SimWorld(scene) as world:
+        return _free(world, camera_center(T_world_cam))
+
+
 def _free(world: SimWorld, eye: np.ndarray) -> bool:
     """In the room, above the floor, and in no object or table top."""
     support = world.scene.support
@@ -168,14 +201,15 @@ def _plausible(world: SimWorld, checks: list[list[str]], points: dict[str, np.nd
                reference_T: np.ndarray) -> bool:
     """The checks that the camera's position and the projected centres decide."""
     eye = camera_center(T)
+    pitch = math.degrees(yaw_pitch_of(T[:3, :3])[1])
     for kind, label, *rest in checks:
         if kind in _POSITIONAL:
-            seen_from = {**bearing(world, by_label[label], eye, reference_T), "center_uv": None}
-            if not check(kind, seen_from, {}):
+            seen_from = {**bearing(world, by_label[label], eye, reference_T),
+                         "center_uv": None, "camera_pitch_deg": pitch}
+            if not check(kind, seen_from, *rest):
                 return False
         elif kind in ("center", "region"):
-            uv = _uv(T, points[label], K)
-            if not check("region", {"center_uv": uv}, {}, rest[0] if rest else "center"):
+            if not check(kind, {"center_uv": _uv(T, points[label], K)}, *rest):
                 return False
         elif kind == "left-of":
             if _uv(T, points[label], K)[0] >= _uv(T, points[rest[0]], K)[0]:

@@ -65,13 +65,28 @@ def plan_jobs(defs: dict[str, Any], tasks: list[str], seeds: int, scenarios: boo
     return jobs[k::m]
 
 
-def plan_missions(out: Path, count: int | None, shard: tuple[int, int] = (0, 1)) -> list[Job]:
-    """PhotoBench-Sim's first `count` missions (all by default), written to out/missions."""
-    from photoagent.bench.missions import draw_missions, load_suite, write_mission
+def plan_missions(out: Path, defs: dict[str, Any], count: int | None,
+                  shard: tuple[int, int] = (0, 1)) -> list[Job]:
+    """PhotoBench-Sim's first `count` missions (all by default) of the definitions `defs`
+    at their seed, written to out/missions. A results folder holds one seed's missions:
+    out/suite.json records it, and another seed there is an error."""
+    import json
 
+    from photoagent.bench.missions import draw_missions, write_mission
+    from photoagent.rundir import atomic_write_text
+
+    seed = int(defs["seed"])
+    recorded = out / "suite.json"
+    if recorded.exists():
+        before = json.loads(recorded.read_text()).get("seed")
+        if before != seed:
+            raise InputError(f"{recorded}: this results folder holds the missions of seed "
+                             f"{before}, not {seed}; use another folder for seed {seed}")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(recorded, json.dumps({"suite": "photobench", "seed": seed}) + "\n")
     k, m = shard
     jobs = []
-    for mission in draw_missions(load_suite(), count)[k::m]:
+    for mission in draw_missions(defs, count)[k::m]:
         scene_file = write_mission(mission, out / "missions")
         jobs.append(Job("mission", mission.id, str(scene_file.resolve()), 0, mission.category))
     return jobs

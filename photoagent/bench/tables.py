@@ -6,7 +6,12 @@ the worst missions).
 - PhotoBench-Sim (`collect_photobench`): success with 95% Wilson intervals per method
   and category, the gain of reflection over solve, each mission's failure reason, time
   per stage, and a VPhotoBench-style composite (placement, adherence, quality) as a
-  secondary figure.
+  secondary figure. The headline rates are over the missions this robot can meet
+  (oracle-reach found a pose) that ask for a composition; the missions oracle-reach
+  cannot meet are listed and counted as infeasible for this robot, and the moods
+  (dramatic, calm, intimate: a reading of a feeling, not of the words) are a category of
+  their own, apart from the headline. Every table is stamped with the commit and the
+  seed of the missions.
 """
 
 from __future__ import annotations
@@ -20,7 +25,9 @@ import numpy as np
 
 from photoagent.bench.plan import DIRECT_METHODS, METHODS
 
-PHOTOBENCH_METHODS = (*METHODS, *DIRECT_METHODS, "oracle")
+ORACLES = ("oracle-reach", "oracle-free")
+PHOTOBENCH_METHODS = (*METHODS, *DIRECT_METHODS, *ORACLES)
+MOOD = "mood"  # the category a mood's missions are reported in
 WORST_SHOWN = 12
 
 
@@ -154,16 +161,25 @@ def _timing_lines(timings: dict[str, dict[str, float]]) -> list[str]:
 # ----------------------------------------------------------------- PhotoBench-Sim
 
 
-def collect_photobench(out: Path, missions_defined: int) -> dict[str, Any]:
-    """suites.photobench of results.json from the missions' evaluations in out/evals."""
+def collect_photobench(out: Path, missions_defined: int, seed: int) -> dict[str, Any]:
+    """suites.photobench of results.json from the missions' evaluations in out/evals;
+    `seed` is the one the missions were drawn from."""
     evals = [e for e in load_evals(out) if e["job"]["kind"] == "mission"]
     definitions = {e["job"]["name"]: json.loads(
         (out / "missions" / f"{e['job']['name']}.json").read_text()) for e in evals}
     ran = [m for m in PHOTOBENCH_METHODS if any(m in e.get("methods", {}) for e in evals)]
-    methods = {m: _rate(evals, m) for m in ran}
-    categories = {c: {m: _rate([e for e in evals if e["job"]["category"] == c], m)
-                      for m in ran}
-                  for c in dict.fromkeys(e["job"]["category"] for e in evals)}
+
+    def category(e: dict[str, Any]) -> str:
+        d = definitions[e["job"]["name"]]
+        return MOOD if d.get("mood") else d["category"]
+
+    judged = [e for e in evals if "oracle-reach" in e.get("methods", {})]
+    infeasible = sorted(e["job"]["name"] for e in judged if not _succeeded(e, "oracle-reach"))
+    headline = [e for e in evals if category(e) != MOOD and e["job"]["name"] not in infeasible]
+    methods = {m: _rate(headline, m) for m in ran}
+    categories = {c: {m: _rate([e for e in evals if category(e) == c
+                                and e["job"]["name"] not in infeasible], m) for m in ran}
+                  for c in dict.fromkeys(sorted(map(category, evals), key=lambda c: c == MOOD))}
     gain = {c: round(100 * (r["solve+reflect"]["success_rate"] - r["solve"]["success_rate"]), 1)
             for c, r in {"overall": methods, **categories}.items()
             if "solve" in r and "solve+reflect" in r}
@@ -172,25 +188,47 @@ def collect_photobench(out: Path, missions_defined: int) -> dict[str, Any]:
         key = e["job"]["name"]
         d = definitions[key]
         missions[key] = {
-            "category": d["category"], "family": d["family"], "meaning": d["meaning"],
-            "instruction": d["instruction"],
+            "category": category(e), "family": d["family"], "meaning": d["meaning"],
+            "instruction": d["instruction"], "feasible": key not in infeasible,
             "success": {m: _succeeded(e, m) for m in ran},
             "reason": {m: (e["methods"][m]["reason"] if m in e.get("methods", {})
                            else e.get("reason", "the run failed")) for m in ran},
             "steps": {m: e["methods"][m]["steps"] for m in e.get("methods", {})},
         }
     return {
+        "seed": seed, "commit": _commit(),
         "missions_defined": missions_defined, "missions_run": len(evals),
         "perception": _perception(evals), "methods": methods, "categories": categories,
         "reflect_gain_points": gain,
-        "infeasible": sorted(e["job"]["name"] for e in evals if "oracle" in e.get("methods", {})
-                             and not _succeeded(e, "oracle")),
-        "failure_classes": {m: _failure_classes(missions, m) for m in ran},
-        "composite": {m: _composite(evals, m) for m in ran if m != "oracle"},
+        "feasibility": {"judged": len(judged), "feasible": len(judged) - len(infeasible),
+                        "moods": sum(category(e) == MOOD for e in evals)},
+        "infeasible": infeasible,
+        "failure_classes": {m: _failure_classes(
+            {k: v for k, v in missions.items() if v["feasible"] and v["category"] != MOOD}, m)
+            for m in ran},
+        "composite": {m: _composite(headline, m) for m in ran if m not in ORACLES},
         "timings": _timings(evals), "missions": missions,
         "lmm_baselines": ("run with the configured LMM" if any(m in ran for m in DIRECT_METHODS)
                           else "not run: Direct-6-DoF needs an LMM backend (config lmm)"),
     }
+
+
+def _commit() -> str:
+    """The repository's commit the tables were collected at (with `+dirty` when its
+    tracked files have changes), or "unknown" outside a git checkout."""
+    import subprocess
+
+    from photoagent.bench.plan import ROOT
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True,
+                              check=True).stdout.strip()
+
+    try:
+        head = git("rev-parse", "--short=7", "HEAD")
+        return head + ("+dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
 
 
 def failure_class(reason: str | None) -> str | None:
@@ -222,8 +260,8 @@ def _failure_classes(missions: dict[str, Any], method: str) -> dict[str, int]:
 
 def _rate(evals: list[dict[str, Any]], method: str) -> dict[str, Any]:
     """A method's successes over the missions; a run that failed fails every agent
-    method, and leaves the oracle (which needs the run's first view) unjudged."""
-    judged = [e for e in evals if method != "oracle" or method in e.get("methods", {})]
+    method, and leaves the oracles (which need the run's first view) unjudged."""
+    judged = [e for e in evals if method not in ORACLES or method in e.get("methods", {})]
     ok = sum(_succeeded(e, method) for e in judged)
     steps = [e["methods"][method]["steps"] for e in judged if method in e.get("methods", {})
              and not e["methods"][method].get("no_pose")]
@@ -266,11 +304,18 @@ def photobench_markdown(pb: dict[str, Any]) -> str:
                 f"{100 * lo:.0f}-{100 * hi:.0f})")
 
     ran = list(pb["methods"])
+    f = pb["feasibility"]
     lines = ["# PhotoBench-Sim", "",
-             f"{pb['missions_run']} of {pb['missions_defined']} missions, judged on the ground "
-             f"truth. Perception: {', '.join(pb['perception']) or 'unknown'} (`oracle`: the "
+             f"Seed {pb['seed']}, commit {pb['commit']}: {pb['missions_run']} of "
+             f"{pb['missions_defined']} missions, judged on the ground truth (judge v2). "
+             f"Perception: {', '.join(pb['perception']) or 'unknown'} (`oracle`: the "
              "simulator's labels, an ablation). Cells: successes/n (rate, 95% Wilson "
              "interval).", "",
+             f"Infeasible for this robot (oracle-reach found no pose execute would take): "
+             f"{f['judged'] - f['feasible']} of {f['judged']} judged"
+             + (f" ({', '.join(pb['infeasible'])})" if pb["infeasible"] else "")
+             + f"; kept out of every rate below. **all**, the headline, is the feasible "
+             f"missions less the moods ({f['moods']} missions, the `{MOOD}` row).", "",
              "| category | " + " | ".join(ran) + " | reflect - solve (points) |",
              "| --- |" + " --- |" * (len(ran) + 1)]
     for name, rates in [("**all**", pb["methods"]), *pb["categories"].items()]:
@@ -282,8 +327,6 @@ def photobench_markdown(pb: dict[str, Any]) -> str:
         f"{m} {r['steps_mean']:.2f}" for m, r in pb["methods"].items()
         if r["steps_mean"] is not None) + ".",
         f"Direct-6-DoF baselines: {pb['lmm_baselines']}.",
-        "Missions the oracle search could not meet (infeasible): "
-        + (", ".join(pb["infeasible"]) or "none") + ".",
         "", "## Why solve+reflect failed", "",
         "| reason | missions |", "| --- | --- |",
         *(f"| {k} | {v} |" for k, v in pb["failure_classes"].get("solve+reflect", {}).items()),

@@ -36,6 +36,7 @@ from photoagent.robots.planning_scene import PlanningScene, PlanningWorld
 from photoagent.robots.trajectory import Trajectory, plan_path, time_parametrise
 
 if TYPE_CHECKING:
+    from photoagent.sim.robot import IKResult, MobilePanda
     from photoagent.sim.sensor import SensedFrame
 
 BASE_NAMES = ("base_x", "base_y", "base_yaw")
@@ -171,51 +172,7 @@ class SimRobot(Robot):
             ik = arm.solve(T_world_cam)
             if not ik.reachable:
                 raise RobotError(f"sim: the target is not reachable: {ik.reason}")
-        start_base, start_joints = arm.base.copy(), arm.joints.copy()
-        goal_base = ik.base.copy()
-        goal_base[2] = start_base[2] + math.remainder(goal_base[2] - start_base[2], math.tau)
-        moves_base = bool(np.linalg.norm(goal_base - start_base) > 1e-9)
-        mc = self.motion_conf
-
-        def valid(q: np.ndarray) -> bool:
-            base, joints = _split(q, moves_base, start_base)
-            arm.set_configuration(base, joints)
-            if moves_base and arm.platform_collides(base):
-                return False
-            return arm.collision(joints) is None and allowed(arm.camera_pose())
-
-        if moves_base:
-            reach = float(mc["base_margin_m"])
-            lo_xy = np.minimum(start_base[:2], goal_base[:2]) - reach
-            hi_xy = np.maximum(start_base[:2], goal_base[:2]) + reach
-            lower = np.concatenate([lo_xy, [min(start_base[2], goal_base[2]) - math.pi],
-                                    arm.lower])
-            upper = np.concatenate([hi_xy, [max(start_base[2], goal_base[2]) + math.pi],
-                                    arm.upper])
-            start, goal = (np.concatenate([start_base, start_joints]),
-                           np.concatenate([goal_base, ik.joints]))
-            names = BASE_NAMES + JOINT_NAMES
-            v_max = np.concatenate([mc["base_velocity"], mc["joint_velocity"]])
-            a_max = np.concatenate([mc["base_acceleration"], mc["joint_acceleration"]])
-        else:
-            lower, upper, start, goal = arm.lower, arm.upper, start_joints, ik.joints.copy()
-            names = JOINT_NAMES
-            v_max, a_max = np.array(mc["joint_velocity"]), np.array(mc["joint_acceleration"])
-        try:
-            path, detail = plan_path(start, goal, lower, upper, valid, mc["timeout_s"],
-                                     mc["resolution"], 1 + self.start.seed + self._moves)
-        finally:
-            arm.set_configuration(start_base, start_joints)
-        scale = float(mc["speed_scale"])
-        trajectory = time_parametrise(names, path, scale * v_max, scale * a_max, mc["dt_s"],
-                                      {**detail, "base_moves": moves_base})
-        poses = []
-        for q in trajectory.positions:
-            base, joints = _split(q, moves_base, start_base)
-            arm.set_configuration(base, joints)
-            poses.append(arm.camera_pose())
-        arm.set_configuration(start_base, start_joints)
-        return replace(trajectory, camera_poses=np.array(poses))
+        return plan_motion(arm, ik, allowed, self.motion_conf, 1 + self.start.seed + self._moves)
 
     def follow(self, trajectory: Trajectory) -> None:
         """Follow the trajectory in the true world. While the base moves, its lidar scans
@@ -382,3 +339,57 @@ def _split(q: np.ndarray, moves_base: bool, still_base: np.ndarray
     """A trajectory's configuration as base [3] and joints [7]; without base coordinates
     the base stands at `still_base`."""
     return (q[:3], q[3:]) if moves_base else (still_base, q)
+
+
+def plan_motion(arm: MobilePanda, ik: IKResult, allowed: Callable[[np.ndarray], bool],
+                mc: dict[str, Any], seed: int) -> Trajectory:
+    """A timed joint-space trajectory (base x, y, yaw too when `ik` moves the base) from
+    the arm's configuration to the solution `ik`, through configurations clear of the
+    arm's world (MobilePanda.collision) whose camera pose `allowed` accepts; `mc` is the
+    `robot.motion` config section. NoPath when the planner finds none in its timeout.
+    The arm's world is its planning world on a robot and the true scene for the judge's
+    reach (photoagent/bench/reach.py): one planner for both."""
+    start_base, start_joints = arm.base.copy(), arm.joints.copy()
+    goal_base = ik.base.copy()
+    goal_base[2] = start_base[2] + math.remainder(goal_base[2] - start_base[2], math.tau)
+    moves_base = bool(np.linalg.norm(goal_base - start_base) > 1e-9)
+
+    def valid(q: np.ndarray) -> bool:
+        base, joints = _split(q, moves_base, start_base)
+        arm.set_configuration(base, joints)
+        if moves_base and arm.platform_collides(base):
+            return False
+        return arm.collision(joints) is None and allowed(arm.camera_pose())
+
+    if moves_base:
+        reach = float(mc["base_margin_m"])
+        lo_xy = np.minimum(start_base[:2], goal_base[:2]) - reach
+        hi_xy = np.maximum(start_base[:2], goal_base[:2]) + reach
+        lower = np.concatenate([lo_xy, [min(start_base[2], goal_base[2]) - math.pi],
+                                arm.lower])
+        upper = np.concatenate([hi_xy, [max(start_base[2], goal_base[2]) + math.pi],
+                                arm.upper])
+        start, goal = (np.concatenate([start_base, start_joints]),
+                       np.concatenate([goal_base, ik.joints]))
+        names = BASE_NAMES + JOINT_NAMES
+        v_max = np.concatenate([mc["base_velocity"], mc["joint_velocity"]])
+        a_max = np.concatenate([mc["base_acceleration"], mc["joint_acceleration"]])
+    else:
+        lower, upper, start, goal = arm.lower, arm.upper, start_joints, ik.joints.copy()
+        names = JOINT_NAMES
+        v_max, a_max = np.array(mc["joint_velocity"]), np.array(mc["joint_acceleration"])
+    try:
+        path, detail = plan_path(start, goal, lower, upper, valid, mc["timeout_s"],
+                                 mc["resolution"], seed)
+    finally:
+        arm.set_configuration(start_base, start_joints)
+    scale = float(mc["speed_scale"])
+    trajectory = time_parametrise(names, path, scale * v_max, scale * a_max, mc["dt_s"],
+                                  {**detail, "base_moves": moves_base})
+    poses = []
+    for q in trajectory.positions:
+        base, joints = _split(q, moves_base, start_base)
+        arm.set_configuration(base, joints)
+        poses.append(arm.camera_pose())
+    arm.set_configuration(start_base, start_joints)
+    return replace(trajectory, camera_poses=np.array(poses))

@@ -1,20 +1,23 @@
-"""Ground-truth evaluation of a camera pose in a simulated run: where each object lands
-in the frame, how much of it is seen, and the camera's position relative to it.
+"""Ground-truth evaluation of a camera pose in a simulated run, and the judge's checks:
+where each object lands in the frame, how much of it is seen, and the camera's position
+relative to it.
 
-The judge measures the photo, not a box: an object's centre and span are those of the
-bounding box of its rendered silhouette (its pixels with nothing in front of it), and for
-a figure (a person or a doll) the centre is its head's, which is what a portrait frames,
-and so are the point its angles are measured from (eye level is the eyes' height);
-occlusion and objects cut by the frame are counted in pixels. It keeps its own
-definitions and imports nothing from the agent (photoagent/reasoning,
-photoagent/perception; tests/test_sim.py checks this), so a wrong definition of the
-agent's cannot pass unseen.
+The judge measures the photo, not a box: an object's centre (`center_uv`) and `box_uv`
+are those of the box of its visible pixels (its pixels in the photo, nothing in front of
+them), its `span` that of its silhouette (with nothing in front); occlusion and cuts by
+the frame are counted in pixels. A figure (a person or a doll) also has its head's centre
+(`head_uv`) and height in the frame, and whether its feet are in the frame; its angles
+are measured from its head (eye level is the eyes' height). It keeps its own definitions
+and imports nothing from the agent (photoagent/reasoning, photoagent/perception;
+tests/test_sim.py checks this), so a wrong definition of the agent's cannot pass unseen.
 
 The result's names are relied on by benchmarks and other tools:
-`{"anchor", "camera": {...}, "objects": {LABEL: {"center_uv", "reference", "area_frac",
-"occluded_frac", "azimuth_deg", "elevation_deg", "distance_m", "span",
-"whole_in_frame"}}}`; labels are made unique with `#2` suffixes in scene order. `check`
-judges one of them against a named criterion (tests and `photoagent bench` share it).
+`{"anchor", "camera": {...}, "objects": {LABEL: {"center_uv", "box_uv", "head_uv",
+"head_height", "feet_in_frame", "figure", "area_frac", "occluded_frac", "azimuth_deg",
+"elevation_deg", "distance_m", "camera_pitch_deg", "span", "whole_in_frame"}}}`; labels
+are made unique with `#2` suffixes in scene order. `check` judges one of them against a
+named criterion, `judge_checks` a list of them (tests, `photoagent eval` and
+`photoagent bench` share both): every check the judge knows is defined there, once.
 """
 
 from __future__ import annotations
@@ -39,8 +42,10 @@ _AWAY = [0.0, 0.0, -100.0]  # where other objects go while one is rendered alone
 # lexicon (photoagent/reasoning/lexicon.py, PLACES) on purpose: a judge that read the
 # agent's definitions would grade the agent by its own rules, and a mistake in them would
 # pass unseen. tests/test_sim.py checks that the planner aims inside these regions.
+CENTRE_TOLERANCE = 0.06  # `center`: the box's centre this near the frame's, each axis
 REGIONS: dict[str, tuple[float, float, float, float]] = {
-    "center": (0.45, 0.45, 0.55, 0.55),
+    "center": (0.5 - CENTRE_TOLERANCE, 0.5 - CENTRE_TOLERANCE,
+               0.5 + CENTRE_TOLERANCE, 0.5 + CENTRE_TOLERANCE),
     "upper-left quadrant": (0.0, 0.0, 0.5, 0.5),
     "upper-right quadrant": (0.5, 0.0, 1.0, 0.5),
     "lower-left quadrant": (0.0, 0.5, 0.5, 1.0),
@@ -77,11 +82,13 @@ def evaluate_pose(
     pixels = intrinsics.width * intrinsics.height
     position = camera_center(T_world_cam)
     objects: dict[str, Any] = {}
+    _, pitch = yaw_pitch_of(T_world_cam[:3, :3])
     for index, (obj, key) in enumerate(zip(world.objects, unique_labels(
             [o.label for o in world.objects]), strict=True)):
         if only is not None and key not in only:
             continue
-        visible = int(np.count_nonzero(full.instance == index))
+        in_photo = full.instance == index
+        visible = int(np.count_nonzero(in_photo))
         corners = np.array([obj.center + 0.5 * obj.extent * np.array(s)
                             for s in itertools.product((-1, 1), repeat=3)])
         uv, z = project(corners, T_world_cam, intrinsics)
@@ -91,23 +98,31 @@ def evaluate_pose(
         alone = int(np.count_nonzero(silhouette))
         edge = bool(silhouette[0].any() or silhouette[-1].any()
                     or silhouette[:, 0].any() or silhouette[:, -1].any())
-        reference = silhouette
-        if obj.head_bodies and alone:
-            reference = _silhouette_alone(world, index, obj.head_bodies, T_world_cam,
-                                          intrinsics)
+        figure: dict[str, Any] = {"head_uv": None, "head_height": 0.0, "feet_in_frame": False}
+        if obj.head_bodies:
+            head = (_silhouette_alone(world, index, obj.head_bodies, T_world_cam, intrinsics)
+                    if alone else silhouette)
+            figure = {"head_uv": _center_uv(world, obj, [head & in_photo, head], T_world_cam,
+                                            intrinsics, head=True),
+                      "head_height": _box_height(head),
+                      "feet_in_frame": _feet_in_frame(obj, T_world_cam, intrinsics)}
         objects[key] = {
-            "center_uv": _center_uv(world, obj, reference, T_world_cam, intrinsics),
-            "reference": "head" if obj.head_bodies else "silhouette",
+            "center_uv": _center_uv(world, obj, [in_photo, silhouette], T_world_cam,
+                                    intrinsics),
+            "box_uv": _box_uv(in_photo),
+            "figure": bool(obj.head_bodies),
+            **figure,
             "area_frac": visible / pixels,
             # its silhouette (with nothing in front) is in the frame, off the edges
             "whole_in_frame": bool(alone > 0 and not edge and np.all(z > 0)),
             "occluded_frac": 1.0 - visible / alone if alone else 0.0,
             **bearing(world, obj, position, reference_T),
+            "camera_pitch_deg": math.degrees(pitch),
             "facing_known": obj.facing_yaw_deg is not None,
             # the larger side of its silhouette's box in the frame (normalised)
             "span": _span(silhouette),
         }
-    yaw, pitch = yaw_pitch_of(T_world_cam[:3, :3])
+    yaw, _ = yaw_pitch_of(T_world_cam[:3, :3])
     return {
         "anchor": anchor,
         "camera": {
@@ -140,81 +155,148 @@ def bearing(world: SimWorld, obj: SimObject, position: np.ndarray, reference_T: 
             "distance_m": distance}
 
 
-def _center_uv(world: SimWorld, obj: SimObject, mask: np.ndarray, T: np.ndarray,
-               K: Intrinsics) -> list[float] | None:
-    """The centre (normalised) of the box of `mask`'s pixels; where none is in the frame,
-    the projection of the object's centre (its head's for a figure), or None behind the
+def _center_uv(world: SimWorld, obj: SimObject, masks: list[np.ndarray], T: np.ndarray,
+               K: Intrinsics, head: bool = False) -> list[float] | None:
+    """The centre (normalised) of the box of the first of `masks` with pixels; with none,
+    the projection of the object's centre (its head's with `head`), or None behind the
     camera."""
-    if mask.any():
-        v, u = np.nonzero(mask)
-        return [float(u.min() + u.max() + 1) / 2 / K.width,
-                float(v.min() + v.max() + 1) / 2 / K.height]
-    head = world.head_center(obj)
-    uv, z = project(obj.center if head is None else head, T, K)
+    for mask in masks:
+        box = _box_uv(mask)
+        if box is not None:
+            return [(box[0] + box[2]) / 2, (box[1] + box[3]) / 2]
+    point = world.head_center(obj) if head else obj.center
+    uv, z = project(point, T, K)
     return K.to_normalized(uv[0]).tolist() if z[0] > 0 else None
+
+
+def _box_uv(mask: np.ndarray) -> list[float] | None:
+    """[u0, v0, u1, v1] normalised: the box of `mask`'s pixels (their outer edges), or
+    None without any."""
+    if not mask.any():
+        return None
+    v, u = np.nonzero(mask)
+    h, w = mask.shape
+    return [float(u.min()) / w, float(v.min()) / h, float(u.max() + 1) / w,
+            float(v.max() + 1) / h]
 
 
 def _span(mask: np.ndarray) -> float:
     """The larger side, as a share of the frame's, of the box of `mask`'s pixels."""
-    if not mask.any():
-        return 0.0
-    v, u = np.nonzero(mask)
-    return float(max((u.max() - u.min() + 1) / mask.shape[1],
-                     (v.max() - v.min() + 1) / mask.shape[0]))
+    box = _box_uv(mask)
+    return 0.0 if box is None else max(box[2] - box[0], box[3] - box[1])
 
 
-def judge_checks(checks: list[list[str]], objects: dict[str, Any], reference: dict[str, Any]
-                 ) -> dict[str, bool]:
-    """Each check [kind, label(, region or a second label)] of `objects` (evaluate_pose's,
-    `reference` those of the reference view) by name: "kind label ..." -> passed."""
+def _box_height(mask: np.ndarray) -> float:
+    """The height, as a share of the frame's, of the box of `mask`'s pixels."""
+    box = _box_uv(mask)
+    return 0.0 if box is None else box[3] - box[1]
+
+
+def _feet_in_frame(obj: SimObject, T: np.ndarray, K: Intrinsics) -> bool:
+    """Whether a figure's lowest point (under its box's centre: where it stands or sits)
+    projects into the frame."""
+    feet = np.array([obj.center[0], obj.center[1], obj.center[2] - obj.extent[2] / 2])
+    uv, z = project(feet, T, K)
+    u, v = K.to_normalized(uv[0])
+    return bool(z[0] > 0 and 0 <= u <= 1 and 0 <= v <= 1)
+
+
+# The judge's bounds (issue 39), each a photographer's reading of the words: a subject is
+# seen when at most a quarter of it is hidden and it is not a speck; a close-up fills most
+# of the frame with the object (a figure: a head a fifth of the frame high, no feet); the
+# angles and directions are bands around the worded view, the same width on every side.
+VISIBLE_MAX_HIDDEN = 0.25  # share of the silhouette other things hide
+VISIBLE_MIN_AREA = 0.005  # share of the frame its visible pixels cover
+CLOSE_UP_SPAN = 0.6  # an object's silhouette box, of the frame's width or height
+CLOSE_UP_HEAD = 0.2  # a figure's head box, of the frame's height
+TOP_DOWN_DEG = 75.0  # elevation at least
+HIGH_ANGLE_DEG = (25.0, 75.0)
+EYE_LEVEL_DEG = 12.0  # |elevation| at most (a figure's from its eyes)
+FRONT_DEG = 25.0  # |azimuth| from the facing at most
+BEHIND_DEG = 155.0  # |azimuth| at least
+SIDE_DEG = (65.0, 115.0)  # |azimuth|; positive azimuths are the subject's left
+ROOMY_SPAN = (0.15, 0.6)
+SIDES = ("left", "right")  # `side A left`: from the subject's own left
+
+
+def judge_checks(checks: list[list[str]], objects: dict[str, Any]) -> dict[str, bool]:
+    """Each check [kind, label(, region, side or a second label)] of `objects`
+    (evaluate_pose's), by name: "kind label ..." -> passed. Every object a check names
+    must also be visible (`visible label` is added where the checks do not say it), and
+    a figure that a close-up is asked of is centred and placed by its head."""
+    named = [c[1] for c in checks] + [c[2] for c in checks if c[0] == "left-of"]
+    said = {(c[0], c[1]) for c in checks}
+    head = {c[1] for c in checks if c[0] == "close-up"}
     results = {}
-    for kind, label, *rest in checks:
+    for kind, label, *rest in [*checks, *(["visible", n] for n in dict.fromkeys(named)
+                                         if ("visible", n) not in said)]:
         if kind == "left-of":
-            a, b = objects[label]["center_uv"], objects[rest[0]]["center_uv"]
-            passed = a is not None and b is not None and a[0] < b[0]
+            passed = left_of(objects[label], objects[rest[0]])
         else:
-            passed = check(kind, objects[label], reference[label], *rest)
+            passed = check(kind, objects[label], *rest, head=label in head)
         results[" ".join([kind, label, *rest])] = passed
     return results
 
 
-def check(kind: str, metrics: dict[str, Any], reference: dict[str, Any], region: str = ""
-          ) -> bool:
-    """Whether one object's metrics meet a criterion: `visible` (seen, less than half
-    hidden), `center` (centre within 0.05 of the image centre), `region` (centre in the
-    named region of REGIONS), `top-down` (elevation >= 60 deg), `high-angle` (25 to 75
-    deg), `eye-level` (within 15 deg of level), `low-angle` (at most 5 deg: at or below
-    it, looking up), `front`, `side`, `behind` (azimuth), `close-up` (1.5x the reference
-    view's area), `full` (its silhouette whole in the frame), `roomy` (whole, with space
-    around: its span at most 0.6 of the frame). Two objects' `left-of` is judge_checks'."""
-    uv = metrics["center_uv"]
+def left_of(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """A's visible box ends left of the middle of B's, and both are visible."""
+    if not (check("visible", a) and check("visible", b)):
+        return False
+    return a["box_uv"][2] < (b["box_uv"][0] + b["box_uv"][2]) / 2
+
+
+def check(kind: str, metrics: dict[str, Any], arg: str = "", head: bool = False) -> bool:
+    """Whether one object's metrics (evaluate_pose's) meet a criterion; `arg` is the
+    region of `region` or the side of `side`; `head`: a figure is centred and placed by
+    its head (a close-up, a portrait), else by its whole visible box.
+
+    - `visible`: at most VISIBLE_MAX_HIDDEN of its silhouette hidden by other things, and
+      its visible pixels at least VISIBLE_MIN_AREA of the frame;
+    - `full`: its silhouette not cut by the frame's edges, and visible;
+    - `center`: its box's centre within CENTRE_TOLERANCE of the frame's, on each axis;
+    - `region`: its box's centre in the named region of REGIONS;
+    - `close-up`: an object's silhouette box spans CLOSE_UP_SPAN of the frame's width or
+      height; a figure's head box CLOSE_UP_HEAD of its height, with the feet out of frame;
+    - `top-down`, `high-angle`, `eye-level`: the elevation in TOP_DOWN_DEG,
+      HIGH_ANGLE_DEG, EYE_LEVEL_DEG; `low-angle`: at or below 0, the camera looking up;
+    - `front`, `behind`, `side`: the azimuth from its facing in FRONT_DEG, BEHIND_DEG,
+      SIDE_DEG, on the named side of SIDES when one is;
+    - `roomy`: whole in the frame, its span in ROOMY_SPAN.
+    Two objects' `left-of` is `left_of`."""
+    uv = metrics["head_uv"] if head and metrics.get("figure") else metrics["center_uv"]
+    elevation, azimuth = metrics.get("elevation_deg"), metrics.get("azimuth_deg")
     if kind == "visible":
-        return metrics["area_frac"] > 0 and metrics["occluded_frac"] < 0.5
-    if kind == "center":
-        return uv is not None and max(abs(uv[0] - 0.5), abs(uv[1] - 0.5)) <= 0.05
-    if kind == "region":
-        u0, v0, u1, v1 = REGIONS[region]
-        return uv is not None and u0 <= uv[0] <= u1 and v0 <= uv[1] <= v1
-    if kind == "top-down":
-        return metrics["elevation_deg"] >= 60
-    if kind == "high-angle":
-        return 25 <= metrics["elevation_deg"] <= 75
-    if kind == "eye-level":
-        return abs(metrics["elevation_deg"]) <= 15
-    if kind == "low-angle":
-        return metrics["elevation_deg"] <= 5
-    if kind == "roomy":
-        return metrics["whole_in_frame"] and metrics["span"] <= 0.6
-    if kind == "front":
-        return abs(metrics["azimuth_deg"]) <= 15
-    if kind == "side":
-        return 60 <= abs(metrics["azimuth_deg"]) <= 120
-    if kind == "behind":
-        return abs(metrics["azimuth_deg"]) >= 150
-    if kind == "close-up":
-        return metrics["area_frac"] >= 1.5 * reference["area_frac"]
+        return (metrics["area_frac"] >= VISIBLE_MIN_AREA
+                and metrics["occluded_frac"] <= VISIBLE_MAX_HIDDEN)
     if kind == "full":
-        return metrics["whole_in_frame"]
+        return bool(metrics["whole_in_frame"]) and check("visible", metrics)
+    if kind in ("center", "region"):
+        u0, v0, u1, v1 = REGIONS[arg if kind == "region" else "center"]
+        return uv is not None and u0 <= uv[0] <= u1 and v0 <= uv[1] <= v1
+    if kind == "close-up":
+        if metrics["figure"]:
+            return metrics["head_height"] >= CLOSE_UP_HEAD and not metrics["feet_in_frame"]
+        return metrics["span"] >= CLOSE_UP_SPAN
+    if kind == "top-down":
+        return elevation >= TOP_DOWN_DEG
+    if kind == "high-angle":
+        return HIGH_ANGLE_DEG[0] <= elevation <= HIGH_ANGLE_DEG[1]
+    if kind == "eye-level":
+        return abs(elevation) <= EYE_LEVEL_DEG
+    if kind == "low-angle":
+        return elevation <= 0 and metrics["camera_pitch_deg"] >= 0
+    if kind == "front":
+        return abs(azimuth) <= FRONT_DEG
+    if kind == "behind":
+        return abs(azimuth) >= BEHIND_DEG
+    if kind == "side":
+        if arg and arg not in SIDES:
+            raise ValueError(f"side {arg!r}: expected one of {', '.join(SIDES)}")
+        named = not arg or (azimuth > 0) == (arg == "left")
+        return SIDE_DEG[0] <= abs(azimuth) <= SIDE_DEG[1] and named
+    if kind == "roomy":
+        return (bool(metrics["whole_in_frame"])
+                and ROOMY_SPAN[0] <= metrics["span"] <= ROOMY_SPAN[1])
     raise ValueError(f"unknown check {kind!r}")
 
 

@@ -43,9 +43,8 @@ def main() -> None:
     print(f"{'scene':20s} {'instruction':62s} ours base")
     for (scene, text, checks), result in zip(CASES, results, strict=True):
         for kind, label, *region in [("visible", checks[0][1]), *checks]:
-            reference = result["reference"]["objects"][label]
-            mine = check(kind, result["solved"]["objects"][label], reference, *region)
-            first = check(kind, reference, reference, *region)
+            mine = check(kind, result["solved"]["objects"][label], *region)
+            first = check(kind, result["reference"]["objects"][label], *region)
             met["visible" if kind == "visible" else "asked"] += [mine, first, 1]
             print(f"{scene:20s} {text[:62]:62s} {'yes' if mine else 'NO':4s} "
                   f"{'yes' if first else 'no'}   {kind} {label}")
