@@ -1,5 +1,14 @@
 """Shared fixtures: every sim scene captured, reconstructed (a tiny world model) and
-detected once per test session."""
+detected once per test session, twice over:
+
+- `sensed_scenes`, what users run: the default sensor model and pose errors, the
+  learned (truth-free) detector. The end-to-end tests of solve, reflect and execute
+  start here.
+- `scenes`, the stages in isolation: ideal sensing and true poses, the simulator's
+  labels (`detect.backend=sim`, recorded as an oracle). A test that takes it says why:
+  it tests one stage's own guarantees apart from what perception and the sensor get
+  wrong (tests/test_sensor.py, test_motion.py and test_learned_perception.py test
+  those)."""
 
 from __future__ import annotations
 
@@ -26,14 +35,15 @@ EXACT = ["capture.sensor=ideal", "robot.pose_errors.enabled=false"]
 ORACLE = ["detect.backend=sim"]
 
 
-def detected_run(run: Path, spec: RunSpec, overrides: list[str] = (), exact: bool = True
-                 ) -> DetectionsArtifact:
-    """capture, reconstruct (a tiny world model) and detect; a sim scene is detected by
-    the oracle. `exact`: ideal sensing and true poses, else the default config's."""
+def detected_run(run: Path, spec: RunSpec, overrides: list[str] = (), exact: bool = True,
+                 oracle: bool = True) -> DetectionsArtifact:
+    """capture, reconstruct (a tiny world model) and detect. `exact`: ideal sensing and
+    true poses, else the default config's; `oracle`: a sim scene is detected by the
+    simulator's labels, else by the default (learned) detector."""
     save_run_spec(run, spec)
-    oracle = ORACLE if spec.scene is not None else []
+    labels = ORACLE if oracle and spec.scene is not None else []
     sensing = EXACT if exact else []
-    config = load_config(cli_overrides=TINY_WORLD + sensing + oracle + list(overrides))
+    config = load_config(cli_overrides=TINY_WORLD + sensing + labels + list(overrides))
     for stage in ("capture", "reconstruct", "detect"):
         run_stage(get_stage(stage), run, config)
     return load_artifact(run, DetectionsArtifact)
@@ -52,4 +62,19 @@ def scenes(tmp_path_factory) -> dict[str, Path]:
     with worker_pool() as pool:
         list(pool.map(detected_run, runs.values(),
                       [RunSpec(scene=name) for name in runs]))
+    return runs
+
+
+def sensed_run(run: Path, spec: RunSpec) -> DetectionsArtifact:
+    """detected_run as a user's run does it: the default sensor model, pose errors and
+    learned perception."""
+    return detected_run(run, spec, exact=False, oracle=False)
+
+
+@pytest.fixture(scope="session")
+def sensed_scenes(tmp_path_factory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("sensed")
+    runs = {name: root / name for name in scene_names()}
+    with worker_pool() as pool:
+        list(pool.map(sensed_run, runs.values(), [RunSpec(scene=name) for name in runs]))
     return runs

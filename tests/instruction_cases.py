@@ -12,6 +12,7 @@ import numpy as np
 
 from photoagent.artifacts import CaptureArtifact, IntentArtifact, SolveArtifact
 from photoagent.config import load_config
+from photoagent.errors import PhotoAgentError
 from photoagent.geometry import Intrinsics
 from photoagent.rundir import load_artifact
 from photoagent.sim.evaluate import evaluate_pose
@@ -45,7 +46,8 @@ CASES: list[tuple[str, str, list[tuple[str, ...]]]] = [
     ("robodog_factory", "Show the quadruped from its right side.", [("side", "robot dog")]),
     ("robodog_factory", "Centre the robot dog in the frame.", [("center", "robot dog")]),
     ("robodog_factory", "The robot dog from behind.", [("behind", "robot dog")]),
-    ("dolls_confrontation", "A close-up of the doll.", [("close-up", "doll")]),
+    # one of the two dolls would be ambiguous: the judge's "doll" is the scene's first
+    ("dolls_confrontation", "A close-up of the block.", [("close-up", "block")]),
     ("man_whiteboard", "Frame the man from the front.", [("front", "person")]),
     ("girl_library", "Put the woman in the left third.", [("region", "person", "left third")]),
     ("truck_warehouse", "A view of the truck from its right side.", [("side", "truck")]),
@@ -55,11 +57,15 @@ CASES: list[tuple[str, str, list[tuple[str, ...]]]] = [
 
 def solve_case(source: Path, run: Path, instruction: str) -> dict[str, Any]:
     """parse-intent and solve for one instruction on a copy of a detected run; the truth
-    metrics of the solved pose and of the reference view."""
+    metrics of the solved pose and of the reference view, or {"error"} when a stage
+    stopped (a named object not detected, no reachable pose), as a user's run stops."""
     shutil.copytree(source, run, ignore=shutil.ignore_patterns("parse-intent", "solve"))
     config = load_config(cli_overrides=[f"parse-intent.instruction={json.dumps(instruction)}"])
-    run_stage(get_stage("parse-intent"), run, config)
-    run_stage(get_stage("solve"), run, config)
+    try:
+        run_stage(get_stage("parse-intent"), run, config)
+        run_stage(get_stage("solve"), run, config)
+    except PhotoAgentError as e:
+        return {"error": str(e)}
     capture = load_artifact(run, CaptureArtifact)
     solved = load_artifact(run, SolveArtifact)
     K = Intrinsics.from_json(capture.intrinsics.model_dump())

@@ -88,6 +88,55 @@ def test_meanings_take_the_evaluation_sets_phrasings_that_say_them_alone(tmp_pat
         pb.load_suite(tmp_path / "suite.yaml")
 
 
+# Words that say what kind of thing a photo is of: the test's own list, apart from the
+# definitions' kinds, so that a phrasing said of the wrong kind of subject is caught.
+_KIND_WORDS = {"person": ("portrait", "headshot", "smile", "selfie"),
+               "vehicle": ("number plate", "licence plate", "license plate", "wheels",
+                           "headlights", "bumper"),
+               "animal": ("🐶", "🐱", "paw", "fur", "sleeping", "tail"),
+               "building": ("from the street", "façade", "roof", "doorway")}
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_every_missions_instruction_fits_its_subjects_kind(seed):
+    """Read with the subject's kind (a humanoid is a person; the definitions' kinds name
+    the rest), no instruction asks for what only another kind has, and each names its
+    objects with an article."""
+    import re
+
+    suite = {**SUITE, "seed": seed}
+    for m in pb.draw_missions(suite):
+        figure = any(o.label == m.names["A"] and o.shape == "humanoid" for o in m.scene.objects)
+        assert m.kind == ("person" if figure else pb.kind_of(suite, m.names["A"])), m.id
+        text = m.instruction.lower()
+        for kind, words in _KIND_WORDS.items():
+            said = [w for w in words if w in text]
+            assert not said or m.kind == kind, (m.id, m.kind, said, m.instruction)
+        for label in m.names.values():
+            assert re.search(rf"\b(the|a|an)\s+(\w+\s+)?{re.escape(label)}\b", text), (
+                m.id, m.instruction)
+
+
+def test_a_phrasing_written_about_a_person_is_said_only_of_a_figure(tmp_path) -> None:
+    cases = [{"text": "An up-close portrait of grandma.", "category": "shot_size",
+              "expect": {"subject": "grandma", "shot": "close-up"}}]
+    (tmp_path / "cases.yaml").write_text(yaml.safe_dump({"cases": cases}))
+    suite = yaml.safe_load(pb.SUITE.read_text())
+    suite["phrasings_from"] = "cases.yaml"
+    (tmp_path / "suite.yaml").write_text(yaml.safe_dump(suite))
+    meaning = pb.load_suite(tmp_path / "suite.yaml")["meanings"]["close-up"]
+    assert meaning["kind_of"] == {"An up-close portrait of the {A}.": "person"}
+
+
+def test_the_seed_draws_another_split_and_a_results_folder_keeps_one(tmp_path):
+    dev, test = pb.draw_mission(SUITE, 5), pb.draw_mission({**SUITE, "seed": 1}, 5)
+    assert dev.id == test.id and dev.scene != test.scene
+    plan.plan_missions(tmp_path, {**SUITE, "seed": 1}, 2)
+    assert json.loads((tmp_path / "suite.json").read_text())["seed"] == 1
+    with pytest.raises(InputError, match="holds the missions of seed 1, not 0"):
+        plan.plan_missions(tmp_path, SUITE, 2)
+
+
 def test_layouts_are_redrawn_across_the_table_not_jittered(all_missions):
     bananas = [next(o for o in m.scene.objects if o.label == "banana") for m in all_missions
                if m.family == "banana"]
@@ -131,20 +180,63 @@ def test_no_two_objects_of_a_mission_interpenetrate(all_missions):
 def test_the_oracle_finds_a_pose_the_judge_passes_and_rejects_a_contradiction(all_missions):
     mission = next(m for m in all_missions if m.meaning == "centre-and-place")
     T0 = first_view(mission)
-    reference = evaluate_pose(mission.scene, T0, K, T0)["objects"]
-    found = pb_oracle(mission, T0, reference)
+    found = pb_oracle(mission, T0)
     assert found["found"], found
     objects = evaluate_pose(mission.scene, np.array(found["T_world_cam"]), K, T0)["objects"]
-    assert all(judge_checks(mission.checks, objects, reference).values())
+    assert all(judge_checks(mission.checks, objects).values())
     subject = mission.names["A"]
     contradiction = [["center", subject], ["top-down", subject], ["low-angle", subject]]
-    assert not pb_oracle(mission, T0, reference, contradiction)["found"]
+    assert not pb_oracle(mission, T0, contradiction)["found"]
 
 
-def pb_oracle(mission: pb.Mission, T0: np.ndarray, reference: dict, checks=None) -> dict:
+def pb_oracle(mission: pb.Mission, T0: np.ndarray, checks=None, reach=None) -> dict:
     from photoagent.bench.oracle import oracle_search
 
-    return oracle_search(mission.scene, checks or mission.checks, K, T0, reference)
+    return oracle_search(mission.scene, checks or mission.checks, K, T0, reach)
+
+
+def robot_at_start(mission: pb.Mission):
+    """Oracle-reach's robot where the mission's scene puts it, the arm at home."""
+    from photoagent.bench.reach import RobotStart, TrueReach
+    from photoagent.sim.capture import start_base
+
+    start = RobotStart(start_base(mission.scene), np.array(CONFIG["robot"]["home_joints"]))
+    return TrueReach(mission.scene, CONFIG, start)
+
+
+def test_oracle_reach_takes_only_poses_execute_would_take_in_the_true_world(all_missions):
+    """A pose it finds passes the checks and its own refusal (the workspace box, the
+    camera's clearance, IK and a joint-space path); a pose outside the workspace box, one
+    inside the table and one above the arm's reach are refused, whatever they show."""
+    mission = next(m for m in all_missions if m.meaning == "centre" and m.family == "cup_can")
+    T0 = first_view(mission)
+    with robot_at_start(mission) as reach:
+        found = pb_oracle(mission, T0, reach=reach)
+        assert found["found"], found
+        T = np.array(found["T_world_cam"])
+        assert reach.refusal(T) is None
+        subject = mission.scene.capture.focus
+        outside = g_look_at([2.3, 0.0, 1.0], subject)
+        assert "workspace box" in reach.camera_refusal(outside)
+        in_table = g_look_at([0.0, 0.0, mission.scene.support.height - 0.05], [1.0, 0.0, 0.5])
+        assert "clearance" in reach.camera_refusal(in_table)
+        assert "above the arm's reach" in reach.refusal(g_look_at([0.3, 0.0, 1.95], subject))
+
+
+def g_look_at(eye: list[float], at) -> np.ndarray:
+    from photoagent.geometry import look_at
+
+    return look_at(np.array(eye, float), np.array(at, float))
+
+
+def test_a_top_down_of_a_standing_person_is_for_a_flying_camera_not_this_robot(all_missions):
+    mission = next(m for m in all_missions if m.category == "person")
+    T0 = first_view(mission)
+    over_the_head = [["top-down", mission.names["A"]]]
+    assert pb_oracle(mission, T0, over_the_head)["found"]
+    with robot_at_start(mission) as reach:
+        reached = pb_oracle(mission, T0, over_the_head, reach)
+    assert not reached["found"] and reached["refused"]["count"] == 0  # none even rendered
 
 
 def test_wilson_intervals():
@@ -169,43 +261,54 @@ def fake_mission_eval(key: str, category: str, solve: bool, reflect: bool,
             "perception": "learned",
             "methods": {"baseline": method(False, 0), "solve": method(solve, 1),
                         "solve+reflect": method(reflect, 2),
-                        "oracle": {**method(oracle, 1), "frame": None}}}
+                        "oracle-reach": {**method(oracle, 1), "frame": None},
+                        "oracle-free": {**method(True, 1), "frame": None}}}
 
 
 def test_photobench_results_have_the_documented_shape(tmp_path):
+    """The headline is the feasible missions less the moods; an infeasible mission is
+    listed and counted, a mood has its own row; the tables carry the seed and commit."""
     (tmp_path / "evals").mkdir()
     (tmp_path / "missions").mkdir()
-    cases = [("pb-000", "clutter", False, True), ("pb-001", "clutter", True, True),
-             ("pb-002", "occlusion", False, False)]
-    for key, category, solve, reflect in cases:
+    cases = [("pb-000", "clutter", False, True, False), ("pb-001", "clutter", True, True, False),
+             ("pb-002", "occlusion", False, False, False), ("pb-003", "layout", False, True, True)]
+    for key, category, solve, reflect, mood in cases:
         (tmp_path / "evals" / f"{key}.json").write_text(json.dumps(
             fake_mission_eval(key, category, solve, reflect, oracle=key != "pb-002")))
         (tmp_path / "missions" / f"{key}.json").write_text(json.dumps(
             {"id": key, "category": category, "family": "cup_can", "meaning": "centre",
-             "instruction": "Center the cup.", "names": {"A": "cup"},
+             "instruction": "Center the cup.", "names": {"A": "cup"}, "mood": mood,
              "checks": [["center", "cup"], ["full", "cup"]]}))
-    found = tables.collect_photobench(tmp_path, 200)
+    found = tables.collect_photobench(tmp_path, 200, 1)
     assert found["missions_defined"] == 200 and found["perception"] == ["learned"]
+    assert found["seed"] == 1 and found["commit"] != "unknown"
     reflect = found["methods"]["solve+reflect"]
-    assert (reflect["n"], reflect["successes"], reflect["success_rate"]) == (3, 2, 0.6667)
-    assert reflect["ci95"] == list(tables.wilson(2, 3)) and reflect["steps_mean"] == 2.0
+    assert (reflect["n"], reflect["successes"], reflect["success_rate"]) == (2, 2, 1.0)
+    assert reflect["ci95"] == list(tables.wilson(2, 2)) and reflect["steps_mean"] == 2.0
     assert found["categories"]["clutter"]["solve"] == {
         "n": 2, "successes": 1, "success_rate": 0.5, "ci95": list(tables.wilson(1, 2)),
         "steps_mean": 1.0}
-    assert found["reflect_gain_points"] == {"overall": 33.3, "clutter": 50.0, "occlusion": 0.0}
+    assert list(found["categories"])[-1] == "mood"
+    assert found["categories"]["mood"]["solve+reflect"]["successes"] == 1
+    assert found["categories"]["occlusion"]["solve"]["n"] == 0  # its one is infeasible
+    assert found["reflect_gain_points"] == {"overall": 50.0, "clutter": 50.0,
+                                            "occlusion": 0.0, "mood": 100.0}
     assert found["infeasible"] == ["pb-002"]
+    assert found["feasibility"] == {"judged": 4, "feasible": 3, "moods": 1}
     assert found["missions"]["pb-002"]["reason"]["solve+reflect"] == "failed: center cup"
-    assert found["failure_classes"]["solve+reflect"] == {"photo fails: center": 1}
+    assert found["failure_classes"]["solve"] == {"photo fails: center": 1}
+    assert found["failure_classes"]["solve+reflect"] == {}
     assert tables.failure_class("the run failed: error: run.yaml: the instruction 'x' names "
                                 "'cup', but the learned backend found only: duck") == (
         "detect: a named object not found")
-    assert found["composite"]["solve+reflect"]["adherence"] == pytest.approx(5 / 6, abs=1e-4)
+    assert found["composite"]["solve"]["adherence"] == pytest.approx(3 / 4, abs=1e-4)
     results = {"suite": "photobench", "suites": {"photobench": found}}
     paths = tables.write_results(tmp_path, results)
     assert json.loads((tmp_path / "results.json").read_text()) == results
     table = (tmp_path / "results.md").read_text()
+    assert f"Seed 1, commit {found['commit']}" in table
     assert "| clutter | 0/2 (0%, 0-66) | 1/2 (50%, 9-91) | 2/2 (100%, 34-100)" in table
-    assert "infeasible): pb-002" in table
+    assert "1 of 4 judged (pb-002)" in table
     for name in ("success_by_category.png", "composite.png", "worst_missions.png"):
         assert tmp_path / name in paths and (tmp_path / name).stat().st_size > 1000
 
@@ -261,3 +364,30 @@ def test_a_mission_the_agent_failed_is_finished_a_crashed_one_is_not(tmp_path):
         path.write_text(json.dumps(content))
         assert runner.finished(path) is expected, name
     assert not runner.finished(tmp_path / "missing.json")
+
+
+def smoke_results(successes: int, feasible: int = 11) -> dict:
+    """A smoke run's suites.photobench: 12 missions, the first `feasible` feasible, the
+    first `successes` met by solve+reflect."""
+    missions = {f"pb-{i:03d}": {"feasible": i < feasible,
+                                "success": {"solve+reflect": i < successes}}
+                for i in range(12)}
+    return {"seed": 0, "missions_run": 12, "missions": missions,
+            "feasibility": {"judged": 12, "feasible": feasible, "moods": 1}}
+
+
+def test_the_smoke_check_fails_below_the_floor_and_on_another_oracle_count(tmp_path):
+    from photoagent.bench import smoke
+
+    expected = {"seed": 0, "missions": 12, "oracle_reach": 11, "solve_reflect_floor": 5}
+    assert smoke.regressions(smoke_results(5), expected) == []
+    assert smoke.agent_successes(smoke_results(12)) == 11  # the infeasible one not counted
+    [below] = smoke.regressions(smoke_results(4), expected)
+    assert "solve+reflect met 4 of the 11 feasible missions, below the floor of 5" in below
+    [bound] = smoke.regressions(smoke_results(6, feasible=10), expected)
+    assert "oracle-reach met 10 missions; the committed count is 11" in bound
+    (tmp_path / "smoke.yaml").write_text("seed: 0\nmissions: 12\noracle_reach: 11\n")
+    with pytest.raises(InputError, match="solve_reflect_floor"):
+        smoke.load_expected(tmp_path / "smoke.yaml")
+    committed = smoke.load_expected()
+    assert committed["missions"] == SUITE["smoke"] and committed["seed"] == SUITE["seed"]

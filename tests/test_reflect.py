@@ -1,6 +1,13 @@
 """The reflect stage: Algorithm 1 step by step on a made-up score, the composition
 critic's terms, and on the sim scenes: a view the solver got wrong (a block hides the
-subject) is improved by the ground truth, a view it got right is not made worse."""
+subject) is improved by the ground truth, a view it got right is not made worse.
+
+The end-to-end tests (a view already right, the paper's scenes) start from a user's run:
+sensed, with learned perception (`sensed_scenes`). The tests that set a wrong pose by
+hand and ask the loop to mend it start from the simulator's labels (`scenes`,
+`detected_run`): they test the loop and the critic apart from what perception misses
+(the learned model does not find the box on the robot dog, nor its contents: issue 42),
+and name the objects by the oracle's ids ("can_1")."""
 
 from __future__ import annotations
 
@@ -171,9 +178,9 @@ def test_reflection_uncovers_a_hidden_subject(tmp_path):
     assert all((run / image).exists() for image in images)
 
 
-def test_reflection_keeps_a_view_that_is_already_right(scenes, tmp_path):
+def test_reflection_keeps_a_view_that_is_already_right(sensed_scenes, tmp_path):
     run = tmp_path / "teddy"
-    shutil.copytree(scenes["teddy_lab"], run)
+    shutil.copytree(sensed_scenes["teddy_lab"], run)
     solved, reflected = solve_then_reflect(run, "Give the teddy bear a close-up shot.")
     before, after = truth(run, solved.T_star), truth(run, reflected.T_star)
     assert after["whole_in_frame"] and after["occluded_frac"] <= before["occluded_frac"] + 0.05
@@ -224,11 +231,12 @@ def test_the_lmm_critic_scores_explains_and_feeds_its_words_forward(scenes, tmp_
     ("robodog_factory", "Carefully photograph the contents of the box on the robotic dog."),
     ("dolls_confrontation", "Take a photo of the toys with visual tension."),
 ])
-def test_the_paper_scenes_are_not_made_worse(scenes, tmp_path, scene, instruction):
-    """The paper's reflection scenes: our planner's view search already gives a pose the
-    truth finds right, so reflection must keep its qualities (and not lower the score)."""
+def test_the_paper_scenes_are_not_made_worse(sensed_scenes, tmp_path, scene, instruction):
+    """The paper's reflection scenes as a user's run has them (sensed, learned
+    perception): our planner's view search already gives a pose the truth finds right, so
+    reflection must keep its qualities (and not lower the score)."""
     run = tmp_path / scene
-    shutil.copytree(scenes[scene], run)
+    shutil.copytree(sensed_scenes[scene], run)
     solved, reflected = solve_then_reflect(run, instruction)
     intent = load_artifact(run, IntentArtifact)
     label = next(o.label for o in load_artifact(run, DetectionsArtifact).objects

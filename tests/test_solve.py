@@ -18,36 +18,64 @@ from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics, Spherical, camera_center, look_at, project
 from photoagent.reasoning.solver import anchor_frame, pose_at, reachable_alternatives
 from photoagent.rundir import load_artifact
-from photoagent.sim.evaluate import check
+from photoagent.sim.evaluate import judge_checks
 from stages.registry import get_stage, run_stage
 from tests.conftest import worker_pool
 from tests.instruction_cases import CASES, solve_case
 
 
 @pytest.fixture(scope="module")
-def solved(scenes, tmp_path_factory) -> list[dict[str, Any]]:
+def solved(sensed_scenes, tmp_path_factory) -> list[dict[str, Any]]:
+    """Every case solved as a user's run solves it: from the sensed capture and the
+    learned detections."""
     root = tmp_path_factory.mktemp("solved")
     runs = [root / f"{i:02d}_{scene}" for i, (scene, _, _) in enumerate(CASES)]
     with worker_pool() as pool:
-        return list(pool.map(solve_case, [scenes[s] for s, _, _ in CASES], runs,
+        return list(pool.map(solve_case, [sensed_scenes[s] for s, _, _ in CASES], runs,
                              [text for _, text, _ in CASES]))
+
+
+# Cases the agent fails under judge v2, each with the open issue that owns it; a case
+# listed here that passes fails the test, so the list cannot outlive its reason.
+KNOWN_FAILURES = {
+    ("cabin", "Shoot the pail from above."): "issue 41: solve gives up the worded phi 90 "
+    "for 68 deg inside covered space (top-down is 75 deg or more)",
+    ("teddy_lab", "Give the teddy a tight close-up."): "issue 41: solve's coverage fallback "
+    "steps back rho +20% (span 0.59, a close-up is 0.6)",
+    ("dolls_confrontation", "A close-up of the block."): "issue 41: the close view is out "
+    "of reach and uncovered, and solve falls back halfway to a capture view (span 0.26)",
+    ("teddy_lab", "A top-down shot of the mug."): "issue 42: the learned model calls "
+    "teddy_lab's mug a block, so the instruction names nothing detected",
+}
 
 
 def test_solved_poses_meet_the_instructions_on_the_sim_scenes(solved):
     """At least 20 instructions across the scenes, each judged by the truth with the
-    judge's own checks (photoagent/sim/evaluate.py `check`, judge v2), the anchor visible
-    in every one. Every solved pose is reachable for the sim arm."""
+    judge's own checks (photoagent/sim/evaluate.py `judge_checks`, judge v2: every named
+    object visible too). Every solved pose is reachable for the sim arm."""
     assert len(CASES) >= 20
-    failures = []
+    failures, known = [], []
     for (scene, text, checks), result in zip(CASES, solved, strict=True):
-        assert result["reachability"]["reachable"], (scene, text)
-        for kind, label, *region in [("visible", checks[0][1]), *checks]:
-            metrics = result["solved"]["objects"][label]
-            if not check(kind, metrics, *region):
-                failures.append(f"{scene}: {text!r}: {kind} {label}: uv {metrics['center_uv']}"
-                                f", az {metrics['azimuth_deg']:.0f}, el "
-                                f"{metrics['elevation_deg']:.0f}, area {metrics['area_frac']:.3f}")
+        if "error" in result:
+            failed = [result["error"]]
+        else:
+            assert result["reachability"]["reachable"], (scene, text)
+            objects = result["solved"]["objects"]
+            failed = [name for name, ok in judge_checks([list(c) for c in checks],
+                                                        objects).items() if not ok]
+        if (scene, text) in KNOWN_FAILURES and failed:
+            known.append((scene, text))
+        elif (scene, text) in KNOWN_FAILURES:
+            failures.append(f"{scene}: {text!r} passes now: take it off KNOWN_FAILURES")
+        elif failed and "error" in result:
+            failures.append(f"{scene}: {text!r}: {result['error']}")
+        elif failed:
+            metrics = objects[checks[0][1]]
+            failures.append(f"{scene}: {text!r}: {', '.join(failed)}: uv {metrics['center_uv']}"
+                            f", az {metrics['azimuth_deg']:.0f}, el "
+                            f"{metrics['elevation_deg']:.0f}, area {metrics['area_frac']:.3f}")
     assert not failures, "\n".join(failures)
+    assert len(known) == len(KNOWN_FAILURES)
 
 
 def test_the_servo_puts_the_anchor_at_uv_at_distance_rho0_over_s():

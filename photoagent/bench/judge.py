@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,7 @@ def judge_job(out: Path, key: str) -> None:
     record = json.loads((out / "pending" / f"{key}.json").read_text())
     job = Job(**record["job"])
     run = out / "runs" / key
+    started = time.perf_counter()
     if job.kind == "mission" and record["exit_code"] != 0:
         # a run that stopped is still judged on the poses it made (a refused motion
         # leaves solve's); the methods it did not reach fail with the run's error
@@ -48,6 +50,7 @@ def judge_job(out: Path, key: str) -> None:
                     result["reason"] = record["reason"]
     elif record["exit_code"] == 0:
         record.update(evaluate_run(run, job, out))
+    record["judge_seconds"] = round(time.perf_counter() - started, 2)
     atomic_write_text(out / "evals" / f"{key}.json", json.dumps(record, indent=1))
 
 
@@ -115,7 +118,7 @@ def evaluate_run(run: Path, job: Job, out: Path) -> dict[str, Any]:
     for method, search in found.items():
         methods[method] = {"checks": search["checks"], "steps": 1,
                            **{k: search[k] for k in ("rendered", "candidates", "refused",
-                                                     "T_world_cam")}}
+                                                     "T_world_cam", "from") if k in search}}
     for result in methods.values():
         result["reason"] = failure_reason(result["checks"])
     for method in METHODS:

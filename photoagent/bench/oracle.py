@@ -11,7 +11,7 @@ are skipped; the checks the camera's position decides (angles, sides) and those 
 projected centres decide are applied before anything is rendered. The survivors, in a
 fixed shuffled order (a close-up's nearest first), are rendered until one passes every
 check (each placement corrected twice from what the render measured), at most
-MAX_RENDERED of them.
+MAX_RENDERED renders.
 
 - `oracle-free` (`reach=None`): a flying camera, anywhere in the room; the bound of the
   photo, not of this robot.
@@ -42,8 +42,11 @@ ELEVATIONS_DEG = (-15, -5, 3, 12, 22, 32, 45, 58, 70, 82, 89)
 # the share of the frame the named objects' boxes take (above 1: a part of them, for
 # close-ups)
 FILLS = (0.14, 0.2, 0.3, 0.42, 0.6, 0.85, 1.3, 2.0, 3.0, 4.5, 7.0, 12.0)
-MAX_RENDERED = 80  # candidates rendered before the search gives up
-MAX_IK = 400  # oracle-reach: IK solves tried before it gives up
+# Renders before the search gives up. Oracle-reach needs more than a flying camera: the
+# poses the arm takes cluster near the robot, and a whole standing person from there was
+# found at render 238 of pb-002 (seed 0).
+MAX_RENDERED = 300
+MAX_IK = 600  # oracle-reach: IK solves tried before it gives up
 _POSITIONAL = {"top-down", "high-angle", "eye-level", "low-angle", "front", "side", "behind"}
 
 

@@ -130,6 +130,8 @@ class TrueReach:
         why = self.camera_refusal(T_world_cam)
         if why:
             return why, None
+        if camera_center(T_world_cam)[2] > self.arm.max_camera_height:
+            return "IK: above the arm's reach at any base pose", None
         self.tried += 1
         ik = self.arm.solve(T_world_cam)
         return (None, ik) if ik.reachable else (f"IK: {ik.reason}", None)

@@ -83,12 +83,14 @@ def evaluate_pose(
     position = camera_center(T_world_cam)
     objects: dict[str, Any] = {}
     _, pitch = yaw_pitch_of(T_world_cam[:3, :3])
+    loads = _loads(world)
     for index, (obj, key) in enumerate(zip(world.objects, unique_labels(
             [o.label for o in world.objects]), strict=True)):
         if only is not None and key not in only:
             continue
         in_photo = full.instance == index
         visible = int(np.count_nonzero(in_photo))
+
         corners = np.array([obj.center + 0.5 * obj.extent * np.array(s)
                             for s in itertools.product((-1, 1), repeat=3)])
         uv, z = project(corners, T_world_cam, intrinsics)
@@ -96,6 +98,8 @@ def evaluate_pose(
         silhouette = (_silhouette_alone(world, index, obj.bodies, T_world_cam, intrinsics)
                       if seen else np.zeros((intrinsics.height, intrinsics.width), bool))
         alone = int(np.count_nonzero(silhouette))
+        shown = int(np.count_nonzero(silhouette & np.isin(full.instance,
+                                                          [index, *loads[index]])))
         edge = bool(silhouette[0].any() or silhouette[-1].any()
                     or silhouette[:, 0].any() or silhouette[:, -1].any())
         figure: dict[str, Any] = {"head_uv": None, "head_height": 0.0, "feet_in_frame": False}
@@ -115,7 +119,9 @@ def evaluate_pose(
             "area_frac": visible / pixels,
             # its silhouette (with nothing in front) is in the frame, off the edges
             "whole_in_frame": bool(alone > 0 and not edge and np.all(z > 0)),
-            "occluded_frac": 1.0 - visible / alone if alone else 0.0,
+            # hidden by other things; what rests on it (a bin on a robot, a box's
+            # contents) is part of its photo, not in its way
+            "occluded_frac": 1.0 - shown / alone if alone else 0.0,
             **bearing(world, obj, position, reference_T),
             "camera_pitch_deg": math.degrees(pitch),
             "facing_known": obj.facing_yaw_deg is not None,
@@ -134,6 +140,22 @@ def evaluate_pose(
         },
         "objects": objects,
     }
+
+
+def _loads(world: SimWorld) -> list[set[int]]:
+    """Per object (by index), the objects that rest on it, directly or on one that does
+    (the scene's `rests_on`)."""
+    specs = world.scene.objects
+    index_of = {}
+    for i, spec in enumerate(specs):
+        index_of.setdefault(spec.label, i)
+    loads: list[set[int]] = [set() for _ in specs]
+    for i, spec in enumerate(specs):
+        host = spec.rests_on
+        while host is not None:
+            loads[index_of[host]].add(i)
+            host = specs[index_of[host]].rests_on
+    return loads
 
 
 def bearing(world: SimWorld, obj: SimObject, position: np.ndarray, reference_T: np.ndarray

@@ -84,6 +84,8 @@ class MobilePanda:
         self.base = np.array([base[0], base[1], base[2]], dtype=float)
         self.joints = self.home.copy()
         self.set_configuration(self.base, self.joints)
+        # no camera pose above this is reachable: the shoulder plus the stretched arm
+        self.max_camera_height = self.base_height + _SHOULDER_HEIGHT + _REACH
         self._rng = np.random.default_rng(0)
         self._moved: IKResult | None = None  # the last solution that moved the base
         self._link_samples: dict[int, np.ndarray] | None = None  # body_points' fill
