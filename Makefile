@@ -144,16 +144,19 @@ JOBS ?= 2
 bench-agent: $(STAMP)
 	$(PA) bench $(BENCH_OUT) -j $(JOBS) $(BENCH_ARGS)
 
-# PhotoBench-Sim (data/benchmarks/photobench.yaml): MISSIONS of the 200, truth-free
-# defaults except the world model's size (as Table I's figures were made).
-PHOTOBENCH_OUT ?= runs/photobench
+# PhotoBench-Sim (data/benchmarks/photobench.yaml): MISSIONS of the 200 of seed SEED (0:
+# the development split; 1: the test split, run only to report), truth-free defaults
+# except the world model's size (as Table I's figures were made).
+SEED ?= 0
+PHOTOBENCH_OUT ?= runs/photobench-seed$(SEED)
 MISSIONS ?= 200
 SMALL_WORLD := -o reconstruct.max_side=160 -o reconstruct.iterations=100
 bench-photobench: $(STAMP)
-	$(PA) bench $(PHOTOBENCH_OUT) --suite photobench --missions $(MISSIONS) -j $(JOBS) $(SMALL_WORLD) $(BENCH_ARGS)
+	$(PA) bench $(PHOTOBENCH_OUT) --suite photobench --seed $(SEED) --missions $(MISSIONS) -j $(JOBS) $(SMALL_WORLD) $(BENCH_ARGS)
 
-# CI's smoke subset: the suite's first 12 missions (every category twice), each run,
-# judged and searched by the oracle; fails unless every one was judged.
+# CI's smoke subset: the suite's first 12 missions of seed 0 (every category twice), each
+# run, judged and searched by both oracles; fails unless every one was judged, oracle-reach
+# met the committed count and solve+reflect the committed floor (data/benchmarks/smoke.yaml).
 SMOKE_OUT ?= /tmp/photobench-smoke
 bench-smoke: $(STAMP)
 	rm -rf $(SMOKE_OUT)

@@ -258,7 +258,7 @@ def fake_mission_eval(key: str, category: str, solve: bool, reflect: bool,
     return {"job": {"kind": "mission", "name": key, "scene": "x.yaml", "seed": 0,
                     "category": category},
             "exit_code": code, "peak_memory_mb": 900.0, "seconds": {"solve": 2.0},
-            "perception": "learned",
+            "perception": "learned", "judge": "v2",
             "methods": {"baseline": method(False, 0), "solve": method(solve, 1),
                         "solve+reflect": method(reflect, 2),
                         "oracle-reach": {**method(oracle, 1), "frame": None},
@@ -311,6 +311,10 @@ def test_photobench_results_have_the_documented_shape(tmp_path):
     assert "1 of 4 judged (pb-002)" in table
     for name in ("success_by_category.png", "composite.png", "worst_missions.png"):
         assert tmp_path / name in paths and (tmp_path / name).stat().st_size > 1000
+    old = {**fake_mission_eval("pb-004", "edge", True, True), "judge": "v1"}
+    (tmp_path / "evals" / "pb-004.json").write_text(json.dumps(old))
+    with pytest.raises(InputError, match=r"1 missions \(pb-004\) were judged by another"):
+        tables.collect_photobench(tmp_path, 200, 1)
 
 
 def test_ray_runs_a_job_into_the_same_results_folder(tmp_path):
@@ -391,3 +395,19 @@ def test_the_smoke_check_fails_below_the_floor_and_on_another_oracle_count(tmp_p
         smoke.load_expected(tmp_path / "smoke.yaml")
     committed = smoke.load_expected()
     assert committed["missions"] == SUITE["smoke"] and committed["seed"] == SUITE["seed"]
+
+
+def test_the_readmes_photobench_tables_are_copies_of_committed_results():
+    """Each PhotoBench-Sim table in the README follows its stamp (seed, commit), and the
+    stamp and the table are a verbatim part of a results.md that `photoagent bench
+    --collect` wrote, committed in data/benchmarks/results/."""
+    root = plan.ROOT
+    committed = [p.read_text() for p in (root / "data" / "benchmarks" / "results").glob("*.md")]
+    lines = (root / "README.md").read_text().splitlines()
+    stamps = [i for i, line in enumerate(lines) if line.startswith("Seed ")
+              and ", commit " in line and "judge v2" in line]
+    assert stamps
+    for i in stamps:
+        end = next(j for j in range(i + 2, len(lines)) if not lines[j].startswith("|"))
+        block = "\n".join(lines[i:end])
+        assert any(block in text for text in committed), lines[i]

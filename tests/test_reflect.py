@@ -70,6 +70,14 @@ def test_algorithm_1_stops_when_the_gain_is_below_epsilon():
     assert result.best.x == Spherical(1.0, 0.0, 0.3)
 
 
+def test_no_iterations_keep_x0_scored():
+    """K = 0 (reflection off) keeps the solved pose, scored, instead of failing."""
+    evaluate, calls = peak_score(Spherical(1.0, 20 * DEG, 0.3))
+    result = reflect(Spherical(1.0, 0.0, 0.3), evaluate, 0, 0.2, 0.1, 8 * DEG, 8 * DEG)
+    assert result.best.x == Spherical(1.0, 0.0, 0.3) and len(calls) == 1
+    assert result.stopped == "K = 0 iterations"
+
+
 def test_infeasible_candidates_are_skipped_not_scored():
     evaluate, _ = peak_score(Spherical(1.0, 20 * DEG, 0.3))
 

@@ -6,6 +6,6 @@
 #   missions, moods included) minus one mission. Raise it when the agent improves.
 seed: 0
 missions: 12
-oracle_reach: 0
-solve_reflect_floor: 0
-measured: {commit: none, solve+reflect: 0}
+oracle_reach: 12
+solve_reflect_floor: 3
+measured: {commit: dba3d15, solve+reflect: 4, solve: 3, baseline: 0}

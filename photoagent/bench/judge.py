@@ -50,7 +50,9 @@ def judge_job(out: Path, key: str) -> None:
                     result["reason"] = record["reason"]
     elif record["exit_code"] == 0:
         record.update(evaluate_run(run, job, out))
-    record["judge_seconds"] = round(time.perf_counter() - started, 2)
+    from photoagent.sim.evaluate import JUDGE
+
+    record["judge"], record["judge_seconds"] = JUDGE, round(time.perf_counter() - started, 2)
     atomic_write_text(out / "evals" / f"{key}.json", json.dumps(record, indent=1))
 
 

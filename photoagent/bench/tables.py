@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from photoagent.bench.plan import DIRECT_METHODS, METHODS
+from photoagent.errors import InputError
 
 ORACLES = ("oracle-reach", "oracle-free")
 PHOTOBENCH_METHODS = (*METHODS, *DIRECT_METHODS, *ORACLES)
@@ -164,7 +165,14 @@ def _timing_lines(timings: dict[str, dict[str, float]]) -> list[str]:
 def collect_photobench(out: Path, missions_defined: int, seed: int) -> dict[str, Any]:
     """suites.photobench of results.json from the missions' evaluations in out/evals;
     `seed` is the one the missions were drawn from."""
+    from photoagent.sim.evaluate import JUDGE
+
     evals = [e for e in load_evals(out) if e["job"]["kind"] == "mission"]
+    older = sorted(e["job"]["name"] for e in evals if e.get("judge") != JUDGE)
+    if older:
+        raise InputError(f"{out / 'evals'}: {len(older)} missions ({', '.join(older[:5])}"
+                         f"{', ...' if len(older) > 5 else ''}) were judged by another judge "
+                         f"than {JUDGE}; remove their evaluations and run the bench again")
     definitions = {e["job"]["name"]: json.loads(
         (out / "missions" / f"{e['job']['name']}.json").read_text()) for e in evals}
     ran = [m for m in PHOTOBENCH_METHODS if any(m in e.get("methods", {}) for e in evals)]

@@ -163,6 +163,9 @@ def reflect(x0: Spherical, evaluate: Evaluate, iterations: int, epsilon: float,
     x_star, previous = x0, None
     done: list[Iteration] = []
     stopped = f"K = {iterations} iterations"
+    if iterations == 0:  # no reflection: x0 alone, scored so that it can be reported
+        here = judged(x0, "x*", None)
+        done.append(Iteration([here], ["x*"], 0 if isinstance(here, Scored) else -1))
     for _ in range(iterations):
         steps = perturbations(x_star, d_rho_fraction, d_theta, d_phi)
         (_, x), *others = steps

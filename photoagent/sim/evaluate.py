@@ -42,6 +42,7 @@ _AWAY = [0.0, 0.0, -100.0]  # where other objects go while one is rendered alone
 # lexicon (photoagent/reasoning/lexicon.py, PLACES) on purpose: a judge that read the
 # agent's definitions would grade the agent by its own rules, and a mistake in them would
 # pass unseen. tests/test_sim.py checks that the planner aims inside these regions.
+JUDGE = "v2"  # the checks' version, recorded with every judgement (issue 39)
 CENTRE_TOLERANCE = 0.06  # `center`: the box's centre this near the frame's, each axis
 REGIONS: dict[str, tuple[float, float, float, float]] = {
     "center": (0.5 - CENTRE_TOLERANCE, 0.5 - CENTRE_TOLERANCE,
@@ -82,7 +83,7 @@ def evaluate_pose(
     pixels = intrinsics.width * intrinsics.height
     position = camera_center(T_world_cam)
     objects: dict[str, Any] = {}
-    _, pitch = yaw_pitch_of(T_world_cam[:3, :3])
+    yaw, pitch = yaw_pitch_of(T_world_cam[:3, :3])
     loads = _loads(world)
     for index, (obj, key) in enumerate(zip(world.objects, unique_labels(
             [o.label for o in world.objects]), strict=True)):
@@ -90,7 +91,6 @@ def evaluate_pose(
             continue
         in_photo = full.instance == index
         visible = int(np.count_nonzero(in_photo))
-
         corners = np.array([obj.center + 0.5 * obj.extent * np.array(s)
                             for s in itertools.product((-1, 1), repeat=3)])
         uv, z = project(corners, T_world_cam, intrinsics)
@@ -128,7 +128,6 @@ def evaluate_pose(
             # the larger side of its silhouette's box in the frame (normalised)
             "span": _span(silhouette),
         }
-    yaw, _ = yaw_pitch_of(T_world_cam[:3, :3])
     return {
         "anchor": anchor,
         "camera": {
