@@ -329,6 +329,9 @@ def bench(
                                             "(spread a sweep over machines).")] = "0/1",
     collect: Annotated[bool, typer.Option(help="Only gather out/evals into the tables.")
                        ] = False,
+    rejudge: Annotated[bool, typer.Option(help="Judge the finished runs again with the "
+                                               "judge as it is now, then the tables.")
+                       ] = False,
     override: OverrideOpt = None,
 ) -> None:
     """The paper's evaluation on the sim scenes, judged by the ground truth: results.json,
@@ -347,6 +350,9 @@ def bench(
         except (ValueError, AssertionError):
             raise InputError(f"--shard {shard!r}: expected K/M with 0 <= K < M") from None
         load_config(cli_overrides=override or [])  # unknown keys fail here, not in a run
+        if seed is not None and suite != "photobench":
+            raise InputError("--seed draws PhotoBench-Sim's missions; table1 takes --seeds "
+                             "(how many scene seeds a task)")
         if suite == "table1":
             defs = plan.load_definitions()
             planned = plan.plan_jobs(defs, [t for t in tasks.split(",") if t],
@@ -358,7 +364,11 @@ def bench(
                 suite_defs["seed"] = seed
             planned = plan.plan_missions(out, suite_defs, suite_defs["smoke"] if smoke
                                          else missions, (k, m))
-        if not collect:
+        if rejudge:
+            with progress_bar(f"bench: judging {len(planned)} runs again",
+                              len(planned)) as advance:
+                runner.rejudge(planned, out, jobs, advance)
+        elif not collect:
             with progress_bar(f"bench: {len(planned)} runs", len(planned)) as advance:
                 runner.run_jobs(planned, out, jobs, override or [], advance, executor, address)
         results = (tables.collect_table1(out, defs) if suite == "table1" else

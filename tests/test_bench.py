@@ -90,6 +90,23 @@ def test_a_sweep_judges_each_method_by_the_truth_and_resumes(banana_run, monkeyp
     assert called == []  # finished: skipped
 
 
+def test_rejudge_judges_a_finished_run_again_without_running_it(banana_run, monkeypatch):
+    """After a change to the judge: the evaluation is written anew from the run as it
+    is, with the run's own record (its timings) kept."""
+    out, job = banana_run
+    path = out / "evals" / f"{job.key}.json"
+    before = json.loads(path.read_text())
+    path.write_text(json.dumps({**before, "judge": "v1", "methods": {
+        m: {**r, "checks": {"stale": False}} for m, r in before["methods"].items()}}))
+    monkeypatch.setattr(runner, "run_job", lambda *a: pytest.fail("the run ran again"))
+    runner.rejudge([job], out, 1)
+    after = json.loads(path.read_text())
+    assert after["judge"] == "v2" and after["seconds"] == before["seconds"]
+    assert after["methods"]["solve+reflect"]["checks"] == before["methods"]["solve+reflect"][
+        "checks"]
+    assert not (out / "pending" / f"{job.key}.json").exists()
+
+
 def test_direct_6dof_moves_the_arm_where_the_model_says(banana_run, tmp_path):
     """Against a scripted server: move 1 looks at the banana from above the table, move 2
     asks for a pose inside the table (refused by the safety checks, not a step), then the

@@ -25,14 +25,14 @@ K = camera_intrinsics(CONFIG["camera"])
 def seen(**changes) -> dict:
     """The measurements of an object seen whole, clear and centred, with `changes`."""
     metrics = {"center_uv": [0.5, 0.5], "box_uv": [0.3, 0.3, 0.7, 0.7], "figure": False,
-               "head_uv": None, "head_height": 0.0, "feet_in_frame": False,
+               "head_uv": None, "head_height": 0.0, "head_hidden": 1.0, "feet_in_frame": False,
                "area_frac": 0.1, "occluded_frac": 0.0, "whole_in_frame": True,
                "azimuth_deg": 0.0, "elevation_deg": 20.0, "distance_m": 1.0,
                "camera_pitch_deg": -20.0, "span": 0.4}
     return {**metrics, **changes}
 
 
-FIGURE = {"figure": True, "head_uv": [0.5, 0.3], "head_height": 0.25}
+FIGURE = {"figure": True, "head_uv": [0.5, 0.3], "head_height": 0.25, "head_hidden": 0.0}
 
 # (kind, arg, measurements that pass at the bound, measurements just outside it)
 BOUNDS = [
@@ -48,6 +48,8 @@ BOUNDS = [
     ("close-up", "", seen(**{**FIGURE, "head_height": 0.2}),
      seen(**{**FIGURE, "head_height": 0.19})),
     ("close-up", "", seen(**FIGURE), seen(**FIGURE, feet_in_frame=True)),
+    ("close-up", "", seen(**{**FIGURE, "head_hidden": 0.25}),
+     seen(**{**FIGURE, "head_hidden": 0.26})),
     ("top-down", "", seen(elevation_deg=75.0), seen(elevation_deg=74.9)),
     ("high-angle", "", seen(elevation_deg=25.0), seen(elevation_deg=24.9)),
     ("high-angle", "", seen(elevation_deg=75.0), seen(elevation_deg=75.1)),
@@ -127,14 +129,14 @@ def teddy_behind_a_board():
 
 def test_a_teddy_hidden_behind_a_board_fails_centre_though_it_is_centred():
     """The issue's case: the camera left where the first view stood, only turned to the
-    teddy: centred, and 79% hidden. From the side the board does not hide it."""
+    teddy (aimed at its centre), most of it hidden. From the side the board does not hide
+    it, and it is centred and whole."""
     scene, teddy, eye = teddy_behind_a_board()
     checks = [["center", "teddy bear"], ["full", "teddy bear"]]
     hidden = evaluate_pose(scene, g.look_at(eye, teddy.center), K, np.eye(4))["objects"]
     assert hidden["teddy bear"]["occluded_frac"] > 0.5
     judged = judge_checks(checks, hidden)
-    assert judged["center teddy bear"] and not judged["visible teddy bear"]
-    assert not judged["full teddy bear"]
+    assert not judged["visible teddy bear"] and not judged["full teddy bear"]
     side = teddy.center + 0.8 * np.array([0.0, 1.0, 0.35]) / np.linalg.norm([0, 1, 0.35])
     clear = evaluate_pose(scene, g.look_at(side, teddy.center), K, np.eye(4))["objects"]
     assert all(judge_checks(checks, clear).values()), clear["teddy bear"]

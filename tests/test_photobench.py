@@ -267,14 +267,16 @@ def fake_mission_eval(key: str, category: str, solve: bool, reflect: bool,
 
 def test_photobench_results_have_the_documented_shape(tmp_path):
     """The headline is the feasible missions less the moods; an infeasible mission is
-    listed and counted, a mood has its own row; the tables carry the seed and commit."""
+    listed and counted, a mood has its own row; the tables carry the seed and commit. A
+    mission the agent met is feasible though the search found no pose (pb-000)."""
     (tmp_path / "evals").mkdir()
     (tmp_path / "missions").mkdir()
     cases = [("pb-000", "clutter", False, True, False), ("pb-001", "clutter", True, True, False),
              ("pb-002", "occlusion", False, False, False), ("pb-003", "layout", False, True, True)]
     for key, category, solve, reflect, mood in cases:
         (tmp_path / "evals" / f"{key}.json").write_text(json.dumps(
-            fake_mission_eval(key, category, solve, reflect, oracle=key != "pb-002")))
+            fake_mission_eval(key, category, solve, reflect,
+                              oracle=key not in ("pb-000", "pb-002"))))
         (tmp_path / "missions" / f"{key}.json").write_text(json.dumps(
             {"id": key, "category": category, "family": "cup_can", "meaning": "centre",
              "instruction": "Center the cup.", "names": {"A": "cup"}, "mood": mood,
@@ -294,7 +296,7 @@ def test_photobench_results_have_the_documented_shape(tmp_path):
     assert found["reflect_gain_points"] == {"overall": 50.0, "clutter": 50.0,
                                             "occlusion": 0.0, "mood": 100.0}
     assert found["infeasible"] == ["pb-002"]
-    assert found["feasibility"] == {"judged": 4, "feasible": 3, "moods": 1}
+    assert found["feasibility"] == {"judged": 4, "feasible": 3, "oracle_reach": 2, "moods": 1}
     assert found["missions"]["pb-002"]["reason"]["solve+reflect"] == "failed: center cup"
     assert found["failure_classes"]["solve"] == {"photo fails: center": 1}
     assert found["failure_classes"]["solve+reflect"] == {}
@@ -377,7 +379,8 @@ def smoke_results(successes: int, feasible: int = 11) -> dict:
                                 "success": {"solve+reflect": i < successes}}
                 for i in range(12)}
     return {"seed": 0, "missions_run": 12, "missions": missions,
-            "feasibility": {"judged": 12, "feasible": feasible, "moods": 1}}
+            "feasibility": {"judged": 12, "feasible": feasible, "oracle_reach": feasible,
+                            "moods": 1}}
 
 
 def test_the_smoke_check_fails_below_the_floor_and_on_another_oracle_count(tmp_path):
@@ -408,6 +411,7 @@ def test_the_readmes_photobench_tables_are_copies_of_committed_results():
               and ", commit " in line and "judge v2" in line]
     assert stamps
     for i in stamps:
-        end = next(j for j in range(i + 2, len(lines)) if not lines[j].startswith("|"))
+        table = next(j for j in range(i, len(lines)) if lines[j].startswith("|"))
+        end = next(j for j in range(table, len(lines)) if not lines[j].startswith("|"))
         block = "\n".join(lines[i:end])
         assert any(block in text for text in committed), lines[i]

@@ -141,15 +141,19 @@ def upper_bounds(run: Path, capture: Any, scene: Any, checks: list[list[str]], K
     """The oracle searches of one mission: `oracle-reach` (from where the run's robot
     stood after its capture, with the run's robot and safety config) and `oracle-free`.
     A pose oracle-reach found is one a flying camera can take too, so the free search
-    only runs where oracle-reach found none, or found one outside the free one's room."""
+    only runs where oracle-reach found none, or found one outside the free one's room;
+    where the free search then finds none, oracle-reach's pose bounds it."""
     from photoagent.bench.oracle import in_free_space, oracle_search
     from photoagent.bench.reach import RobotStart, TrueReach
 
     with TrueReach(scene, _robot_config(run), RobotStart.of_run(run, capture)) as reach:
         reached = oracle_search(scene, checks, K, reference, reach)
+    reused = {**reached, "from": "oracle-reach"}
     if reached["found"] and in_free_space(scene, np.array(reached["T_world_cam"])):
-        return {"oracle-reach": reached, "oracle-free": {**reached, "from": "oracle-reach"}}
-    return {"oracle-reach": reached, "oracle-free": oracle_search(scene, checks, K, reference)}
+        return {"oracle-reach": reached, "oracle-free": reused}
+    free = oracle_search(scene, checks, K, reference)
+    return {"oracle-reach": reached, "oracle-free": free if free["found"] or not reached["found"]
+            else reused}
 
 
 def _robot_config(run: Path) -> dict[str, Any]:

@@ -36,8 +36,9 @@ _UNNAMED = {"debris", "contents"}  # never what an instruction is about
 _TABLE_MARGIN = 0.03  # m between a footprint and the table's edge
 _ROBOT_CLEARANCE = 0.6  # m kept free around the arm's base on the floor
 OBJECT = "object"  # the kind of a subject the definitions' kinds do not list
-# a determiner before the subject, perhaps with one word between ("the whole {A}")
-_ARTICLES = re.compile(r"(?:\b(?:the|a|an|my|your|our|this|that)|'s)\s+(?:\w+\s+)?$",
+# a determiner before the subject, perhaps with words between ("the whole {A}", "a
+# lonely old {A}")
+_ARTICLES = re.compile(r"(?:\b(?:the|a|an|my|your|our|this|that)|'s)\s+(?:\w+\s+){0,3}$",
                        re.IGNORECASE)
 
 

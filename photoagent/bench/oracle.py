@@ -18,8 +18,9 @@ MAX_RENDERED renders.
 - `oracle-reach` (`reach`, photoagent/bench/reach.py): only poses execute itself would
   accept in the true world: the workspace box and the camera's clearance before
   rendering, whole-body IK from where the robot stands before rendering, and the
-  joint-space path for a pose that passes. A mission it cannot meet is infeasible for
-  this robot: it is listed apart and kept out of the agent's rate.
+  joint-space path for a pose that passes. A mission it finds no pose for within its
+  budget (and the agent did not meet either) is infeasible for this robot: it is listed
+  apart and kept out of the agent's rate.
 """
 
 from __future__ import annotations
@@ -79,12 +80,15 @@ def oracle_search(scene: SceneSpec, checks: list[list[str]], K: Intrinsics,
         refused: dict[str, Any] = {"count": 0, "last": None}
 
         def result(T: np.ndarray | None) -> dict[str, Any]:
+            # without a pose, the last render's checks (which a refused pose may have
+            # passed) say why, and one more says that no pose was found
+            checks = last if T is not None else {**last, "a pose found": False}
             return {"found": T is not None, "T_world_cam": None if T is None else T.tolist(),
-                    "rendered": rendered, "candidates": len(candidates), "checks": last,
+                    "rendered": rendered, "candidates": len(candidates), "checks": checks,
                     "refused": refused}
 
         for T in candidates:
-            if rendered >= MAX_RENDERED or (reach is not None and reach.tried >= MAX_IK):
+            if rendered + 3 > MAX_RENDERED or (reach is not None and reach.tried >= MAX_IK):
                 break
             if reach is not None and reach.ik_refusal(T) is not None:
                 continue  # refused before rendering: the camera checks or IK

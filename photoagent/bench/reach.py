@@ -33,8 +33,9 @@ _BODY_SAMPLES = 8  # points on the camera body's segment, as execute's clearance
 
 @dataclass(frozen=True)
 class RobotStart:
-    """Where the robot truly stands when execute begins: base x, y (m), yaw (rad) [3]
-    and its arm's joints [7] (rad)."""
+    """Where the robot stands when execute begins: its true base x, y (m), yaw (rad) [3]
+    and its arm's joints [7] (rad) as the encoders read them (their error, a fraction of
+    a degree, is left out: the arm only starts there)."""
 
     base: np.ndarray
     joints: np.ndarray

@@ -69,6 +69,39 @@ def _run_on_ray(jobs: list[Job], out: Path, overrides: list[str], threads: int,
             ray.shutdown()
 
 
+_RUN_RECORD = ("job", "exit_code", "peak_memory_mb", "seconds", "error")  # the run's part
+
+
+def rejudge(jobs: list[Job], out: Path, parallel: int,
+            progress: Callable[[], None] | None = None) -> None:
+    """Judge the finished runs of `jobs` again with the judge as it is now (after a change
+    to the judge): each evaluation's run record goes back to OUT/pending and its judge's
+    process writes the evaluation anew. The runs themselves are not touched."""
+    from photoagent.rundir import atomic_write_text
+
+    done = progress or (lambda: None)
+
+    def again(job: Job) -> None:
+        record = json.loads((out / "evals" / f"{job.key}.json").read_text())
+        pending = out / "pending" / f"{job.key}.json"
+        pending.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(pending, json.dumps({k: record[k] for k in _RUN_RECORD
+                                               if k in record}, indent=1))
+        with open(out / "logs" / f"{job.key}.log", "a") as f:
+            judged = subprocess.run([sys.executable, "-m", "photoagent.bench.judge", str(out),
+                                     job.key], stdout=f, stderr=subprocess.STDOUT, cwd=ROOT,
+                                    check=False)
+        if judged.returncode != 0:
+            raise InputError(f"{out / 'logs' / f'{job.key}.log'}: the judge failed on "
+                             f"{job.key} (exit {judged.returncode})")
+        pending.unlink(missing_ok=True)
+        done()
+
+    todo = [j for j in jobs if finished(out / "evals" / f"{j.key}.json")]
+    with ThreadPoolExecutor(max(parallel, 1)) as pool:
+        list(pool.map(again, todo))
+
+
 def finished(path: Path) -> bool:
     """Whether an evaluation closes its job: its run succeeded, or (a mission) the run
     stopped with an error of the pipeline's and what it made was judged; an agent that

@@ -59,9 +59,9 @@ def regressions(results: dict[str, Any], expected: dict[str, Any]) -> list[str]:
         problems.append(f"the smoke run judged {results['missions_run']} missions of seed "
                         f"{results['seed']}; expected {expected['missions']} of seed "
                         f"{expected['seed']}")
-    feasible = results["feasibility"]["feasible"]
-    if feasible != expected["oracle_reach"]:
-        problems.append(f"oracle-reach met {feasible} missions; the committed count is "
+    feasible, reached = (results["feasibility"][k] for k in ("feasible", "oracle_reach"))
+    if reached != expected["oracle_reach"]:
+        problems.append(f"oracle-reach met {reached} missions; the committed count is "
                         f"{expected['oracle_reach']}: the benchmark, the judge or the robot's "
                         "reach changed; update data/benchmarks/smoke.yaml and say why")
     met = agent_successes(results)
@@ -84,12 +84,16 @@ def main(out: Path, expected_path: Path = EXPECTED) -> int:
         print(p)
     rates = ", ".join(f"{m} {r['successes']}/{r['n']}" for m, r in results["methods"].items())
     print(f"photobench smoke: {results['missions_run']} missions judged, oracle-reach "
-          f"{results['feasibility']['feasible']}, solve+reflect {agent_successes(results)} "
+          f"{results['feasibility']['oracle_reach']}, solve+reflect {agent_successes(results)} "
           f"on the feasible ones; headline {rates}; {len(problems)} problems")
     return 1 if problems or not results["missions_run"] else 0
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    expect = Path(args[args.index("--expect") + 1]) if "--expect" in args else EXPECTED
-    sys.exit(main(Path(args[0]), expect))
+    import argparse
+
+    parser = argparse.ArgumentParser(description="CI's check of a PhotoBench-Sim smoke run")
+    parser.add_argument("out", type=Path)
+    parser.add_argument("--expect", type=Path, default=EXPECTED)
+    args = parser.parse_args()
+    sys.exit(main(args.out, args.expect))

@@ -7,7 +7,7 @@ the worst missions).
   and category, the gain of reflection over solve, each mission's failure reason, time
   per stage, and a VPhotoBench-style composite (placement, adherence, quality) as a
   secondary figure. The headline rates are over the missions this robot can meet
-  (oracle-reach found a pose) that ask for a composition; the missions oracle-reach
+  (oracle-reach found a pose, or the agent met it) that ask for a composition; the missions oracle-reach
   cannot meet are listed and counted as infeasible for this robot, and the moods
   (dramatic, calm, intimate: a reading of a feeling, not of the words) are a category of
   their own, apart from the headline. Every table is stamped with the commit and the
@@ -182,7 +182,9 @@ def collect_photobench(out: Path, missions_defined: int, seed: int) -> dict[str,
         return MOOD if d.get("mood") else d["category"]
 
     judged = [e for e in evals if "oracle-reach" in e.get("methods", {})]
-    infeasible = sorted(e["job"]["name"] for e in judged if not _succeeded(e, "oracle-reach"))
+    # a mission the agent met is one this robot can meet, whatever the search found
+    infeasible = sorted(e["job"]["name"] for e in judged if not _succeeded(e, "oracle-reach")
+                        and not _succeeded(e, "solve+reflect"))
     headline = [e for e in evals if category(e) != MOOD and e["job"]["name"] not in infeasible]
     methods = {m: _rate(headline, m) for m in ran}
     categories = {c: {m: _rate([e for e in evals if category(e) == c
@@ -209,7 +211,9 @@ def collect_photobench(out: Path, missions_defined: int, seed: int) -> dict[str,
         "perception": _perception(evals), "methods": methods, "categories": categories,
         "reflect_gain_points": gain,
         "feasibility": {"judged": len(judged), "feasible": len(judged) - len(infeasible),
-                        "moods": sum(category(e) == MOOD for e in evals)},
+                        "oracle_reach": sum(_succeeded(e, "oracle-reach") for e in judged),
+                        "moods": sum(category(e) == MOOD and e["job"]["name"] not in infeasible
+                                     for e in evals)},
         "infeasible": infeasible,
         "failure_classes": {m: _failure_classes(
             {k: v for k, v in missions.items() if v["feasible"] and v["category"] != MOOD}, m)
@@ -319,7 +323,8 @@ def photobench_markdown(pb: dict[str, Any]) -> str:
              f"Perception: {', '.join(pb['perception']) or 'unknown'} (`oracle`: the "
              "simulator's labels, an ablation). Cells: successes/n (rate, 95% Wilson "
              "interval).", "",
-             f"Infeasible for this robot (oracle-reach found no pose execute would take): "
+             f"Infeasible for this robot (oracle-reach found no pose execute would take, "
+             "and the agent met none either): "
              f"{f['judged'] - f['feasible']} of {f['judged']} judged"
              + (f" ({', '.join(pb['infeasible'])})" if pb["infeasible"] else "")
              + f"; kept out of every rate below. **all**, the headline, is the feasible "

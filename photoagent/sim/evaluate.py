@@ -12,12 +12,13 @@ and imports nothing from the agent (photoagent/reasoning, photoagent/perception;
 tests/test_sim.py checks this), so a wrong definition of the agent's cannot pass unseen.
 
 The result's names are relied on by benchmarks and other tools:
-`{"anchor", "camera": {...}, "objects": {LABEL: {"center_uv", "box_uv", "head_uv",
-"head_height", "feet_in_frame", "figure", "area_frac", "occluded_frac", "azimuth_deg",
-"elevation_deg", "distance_m", "camera_pitch_deg", "span", "whole_in_frame"}}}`; labels
-are made unique with `#2` suffixes in scene order. `check` judges one of them against a
-named criterion, `judge_checks` a list of them (tests, `photoagent eval` and
-`photoagent bench` share both): every check the judge knows is defined there, once.
+`{"anchor", "camera": {...}, "objects": {LABEL: {"center_uv", "box_uv", "figure",
+"head_uv", "head_height", "head_hidden", "feet_in_frame", "area_frac", "occluded_frac",
+"whole_in_frame", "azimuth_deg", "elevation_deg", "distance_m", "camera_pitch_deg",
+"facing_known", "span"}}}` (`center_uv`, `box_uv`, `head_uv`: None where the photo shows
+none of it); labels are made unique with `#2` suffixes in scene order. `check` judges one
+object against a named criterion, `judge_checks` a mission's list of them (the tests and
+`photoagent bench` share both): every check the judge knows is defined here, once.
 """
 
 from __future__ import annotations
@@ -36,13 +37,13 @@ from photoagent.sim.scene import SceneSpec, unique_labels
 from photoagent.sim.world import SimObject, SimWorld
 
 _AWAY = [0.0, 0.0, -100.0]  # where other objects go while one is rendered alone
+JUDGE = "v2"  # the checks' version, recorded with every judgement (issue 39)
 
 # Where a named region of the frame lies, as u0, v0, u1, v1 (normalised, (0, 0) top-left),
 # for `check("region", ...)`. The judge keeps its own table, apart from the planner's
 # lexicon (photoagent/reasoning/lexicon.py, PLACES) on purpose: a judge that read the
 # agent's definitions would grade the agent by its own rules, and a mistake in them would
 # pass unseen. tests/test_sim.py checks that the planner aims inside these regions.
-JUDGE = "v2"  # the checks' version, recorded with every judgement (issue 39)
 CENTRE_TOLERANCE = 0.06  # `center`: the box's centre this near the frame's, each axis
 REGIONS: dict[str, tuple[float, float, float, float]] = {
     "center": (0.5 - CENTRE_TOLERANCE, 0.5 - CENTRE_TOLERANCE,
@@ -102,17 +103,18 @@ def evaluate_pose(
                                                           [index, *loads[index]])))
         edge = bool(silhouette[0].any() or silhouette[-1].any()
                     or silhouette[:, 0].any() or silhouette[:, -1].any())
-        figure: dict[str, Any] = {"head_uv": None, "head_height": 0.0, "feet_in_frame": False}
+        figure: dict[str, Any] = {"head_uv": None, "head_height": 0.0, "head_hidden": 1.0,
+                                  "feet_in_frame": False}
         if obj.head_bodies:
             head = (_silhouette_alone(world, index, obj.head_bodies, T_world_cam, intrinsics)
                     if alone else silhouette)
-            figure = {"head_uv": _center_uv(world, obj, [head & in_photo, head], T_world_cam,
-                                            intrinsics, head=True),
-                      "head_height": _box_height(head),
+            head_seen = head & in_photo
+            figure = {"head_uv": _center_uv(head_seen), "head_height": _box_height(head),
+                      "head_hidden": (1.0 - np.count_nonzero(head_seen) / np.count_nonzero(head)
+                                      if head.any() else 1.0),
                       "feet_in_frame": _feet_in_frame(obj, T_world_cam, intrinsics)}
         objects[key] = {
-            "center_uv": _center_uv(world, obj, [in_photo, silhouette], T_world_cam,
-                                    intrinsics),
+            "center_uv": _center_uv(in_photo),
             "box_uv": _box_uv(in_photo),
             "figure": bool(obj.head_bodies),
             **figure,
@@ -165,29 +167,22 @@ def bearing(world: SimWorld, obj: SimObject, position: np.ndarray, reference_T: 
     head = world.head_center(obj)
     point = obj.center if head is None else head
     offset = position - point
-    distance = float(np.linalg.norm(offset))
+    distance = max(float(np.linalg.norm(offset)), 1e-9)  # a camera at the point: level
     psi = obj.facing_yaw_deg
     if psi is None:
         ref = camera_center(reference_T) - obj.center
         psi = math.degrees(math.atan2(ref[1], ref[0]))
     azimuth = math.degrees(math.atan2(offset[1], offset[0])) - psi
     return {"azimuth_deg": (azimuth + 180.0) % 360.0 - 180.0,
-            "elevation_deg": math.degrees(math.asin(offset[2] / distance)),
+            "elevation_deg": math.degrees(math.asin(float(np.clip(offset[2] / distance, -1, 1)))),
             "distance_m": distance}
 
 
-def _center_uv(world: SimWorld, obj: SimObject, masks: list[np.ndarray], T: np.ndarray,
-               K: Intrinsics, head: bool = False) -> list[float] | None:
-    """The centre (normalised) of the box of the first of `masks` with pixels; with none,
-    the projection of the object's centre (its head's with `head`), or None behind the
-    camera."""
-    for mask in masks:
-        box = _box_uv(mask)
-        if box is not None:
-            return [(box[0] + box[2]) / 2, (box[1] + box[3]) / 2]
-    point = world.head_center(obj) if head else obj.center
-    uv, z = project(point, T, K)
-    return K.to_normalized(uv[0]).tolist() if z[0] > 0 else None
+def _center_uv(mask: np.ndarray) -> list[float] | None:
+    """The centre (normalised) of the box of `mask`'s pixels; None without any (an
+    object nothing of which the photo shows is nowhere in it)."""
+    box = _box_uv(mask)
+    return None if box is None else [(box[0] + box[2]) / 2, (box[1] + box[3]) / 2]
 
 
 def _box_uv(mask: np.ndarray) -> list[float] | None:
@@ -225,7 +220,8 @@ def _feet_in_frame(obj: SimObject, T: np.ndarray, K: Intrinsics) -> bool:
 # The judge's bounds (issue 39), each a photographer's reading of the words: a subject is
 # seen when at most a quarter of it is hidden and it is not a speck; a close-up fills most
 # of the frame with the object (a figure: a head a fifth of the frame high, no feet); the
-# angles and directions are bands around the worded view, the same width on every side.
+# directions are bands of the same half-width (25 deg) around the front, the back and
+# each side; eye level is a band around level, and low-angle anything at or below it.
 VISIBLE_MAX_HIDDEN = 0.25  # share of the silhouette other things hide
 VISIBLE_MIN_AREA = 0.005  # share of the frame its visible pixels cover
 CLOSE_UP_SPAN = 0.6  # an object's silhouette box, of the frame's width or height
@@ -277,7 +273,8 @@ def check(kind: str, metrics: dict[str, Any], arg: str = "", head: bool = False)
     - `center`: its box's centre within CENTRE_TOLERANCE of the frame's, on each axis;
     - `region`: its box's centre in the named region of REGIONS;
     - `close-up`: an object's silhouette box spans CLOSE_UP_SPAN of the frame's width or
-      height; a figure's head box CLOSE_UP_HEAD of its height, with the feet out of frame;
+      height; a figure's head box CLOSE_UP_HEAD of its height, the head seen (hidden no
+      more than `visible` allows) and the feet out of frame;
     - `top-down`, `high-angle`, `eye-level`: the elevation in TOP_DOWN_DEG,
       HIGH_ANGLE_DEG, EYE_LEVEL_DEG; `low-angle`: at or below 0, the camera looking up;
     - `front`, `behind`, `side`: the azimuth from its facing in FRONT_DEG, BEHIND_DEG,
@@ -296,7 +293,8 @@ def check(kind: str, metrics: dict[str, Any], arg: str = "", head: bool = False)
         return uv is not None and u0 <= uv[0] <= u1 and v0 <= uv[1] <= v1
     if kind == "close-up":
         if metrics["figure"]:
-            return metrics["head_height"] >= CLOSE_UP_HEAD and not metrics["feet_in_frame"]
+            return (metrics["head_height"] >= CLOSE_UP_HEAD and not metrics["feet_in_frame"]
+                    and metrics["head_hidden"] <= VISIBLE_MAX_HIDDEN)
         return metrics["span"] >= CLOSE_UP_SPAN
     if kind == "top-down":
         return elevation >= TOP_DOWN_DEG
