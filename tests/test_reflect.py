@@ -286,7 +286,11 @@ def test_reflection_moves_a_placed_object_towards_its_region(scenes, tmp_path):
     can = next(p for p in load_artifact(run, IntentArtifact).criteria.placements
                if p.object == "can_1")
     before, after = truth(run, solved.T_star, "can"), truth(run, reflected.T_star, "can")
-    assert can.miss(after["center_uv"]) < can.miss(before["center_uv"]) - 0.03, (before, after)
+
+    def miss(seen: dict) -> float:  # a can the photo does not show is nowhere in it
+        return math.inf if seen["center_uv"] is None else can.miss(seen["center_uv"])
+
+    assert after["center_uv"] is not None and miss(after) < miss(before) - 0.03, (before, after)
     # Not hidden on the way: the cup's rim may take a sliver (2.1% since the planning scene
     # holds what the capture left unseen and some candidates became unreachable).
     assert after["occluded_frac"] <= before["occluded_frac"] + 0.03
