@@ -184,3 +184,18 @@ def test_what_rests_on_a_subject_is_part_of_its_photo_not_in_its_way():
     assert cabin["area_frac"] > 0.2 * robot_seen["area_frac"]  # the bin covers a part
     assert robot_seen["occluded_frac"] < 0.05 and check("full", robot_seen)
     assert objects["debris"]["occluded_frac"] > 0.25  # the bin's walls do hide its load
+
+
+def test_a_figures_judgement_is_plain_json():
+    """Results files hold every judgement: plain bools and floats, no numpy scalars."""
+    import json
+
+    scene = load_scene("girl_portrait")
+    with SimWorld(scene) as world:
+        person = world.objects[0]
+        head = world.head_center(person)
+        facing = math.radians(person.facing_yaw_deg)
+    T = g.spherical_to_look_at(head, g.Spherical(0.7, 0.0, math.radians(5)), facing)
+    objects = evaluate_pose(scene, T, K, T)["objects"]
+    checks = [["close-up", "person"], ["eye-level", "person"], ["center", "person"]]
+    assert json.loads(json.dumps([objects, judge_checks(checks, objects)]))

@@ -110,8 +110,8 @@ def evaluate_pose(
                     if alone else silhouette)
             head_seen = head & in_photo
             figure = {"head_uv": _center_uv(head_seen), "head_height": _box_height(head),
-                      "head_hidden": (1.0 - np.count_nonzero(head_seen) / np.count_nonzero(head)
-                                      if head.any() else 1.0),
+                      "head_hidden": (1.0 - float(np.count_nonzero(head_seen))
+                                      / np.count_nonzero(head) if head.any() else 1.0),
                       "feet_in_frame": _feet_in_frame(obj, T_world_cam, intrinsics)}
         objects[key] = {
             "center_uv": _center_uv(in_photo),
@@ -251,7 +251,7 @@ def judge_checks(checks: list[list[str]], objects: dict[str, Any]) -> dict[str, 
             passed = left_of(objects[label], objects[rest[0]])
         else:
             passed = check(kind, objects[label], *rest, head=label in head)
-        results[" ".join([kind, label, *rest])] = passed
+        results[" ".join([kind, label, *rest])] = bool(passed)
     return results
 
 
