@@ -364,6 +364,7 @@ def test_a_mission_the_agent_failed_is_finished_a_crashed_one_is_not(tmp_path):
              "stopped before capture": (record("mission", 1, False), False),
              "killed": (record("mission", -9, True), False),
              "table1 run failed": (record("task", 1, False), False),
+             "judge failed": ({**record("mission", 0, False), "judge_error": "x"}, False),
              "done": (record("task", 0, True), True)}
     for name, (content, expected) in cases.items():
         path = tmp_path / f"{name}.json"

@@ -75,8 +75,9 @@ _RUN_RECORD = ("job", "exit_code", "peak_memory_mb", "seconds", "error")  # the 
 def rejudge(jobs: list[Job], out: Path, parallel: int,
             progress: Callable[[], None] | None = None) -> None:
     """Judge the finished runs of `jobs` again with the judge as it is now (after a change
-    to the judge): each evaluation's run record goes back to OUT/pending and its judge's
-    process writes the evaluation anew. The runs themselves are not touched."""
+    to the judge, or where it failed): each evaluation's run record goes back to
+    OUT/pending and its judge's process writes the evaluation anew. The runs themselves
+    are not touched."""
     from photoagent.rundir import atomic_write_text
 
     done = progress or (lambda: None)
@@ -97,7 +98,11 @@ def rejudge(jobs: list[Job], out: Path, parallel: int,
         pending.unlink(missing_ok=True)
         done()
 
-    todo = [j for j in jobs if finished(out / "evals" / f"{j.key}.json")]
+    def judged_before(job: Job) -> bool:  # finished, or run and then the judge failed
+        path = out / "evals" / f"{job.key}.json"
+        return finished(path) or (path.exists() and "judge_error" in json.loads(path.read_text()))
+
+    todo = [j for j in jobs if judged_before(j)]
     with ThreadPoolExecutor(max(parallel, 1)) as pool:
         list(pool.map(again, todo))
 
@@ -108,6 +113,8 @@ def finished(path: Path) -> bool:
     refuses a motion fails the mission, and running it again would only repeat that."""
     try:
         record = json.loads(path.read_text())
+        if "judge_error" in record:
+            return False
         return record["exit_code"] == 0 or (record["job"]["kind"] == "mission"
                                             and record["exit_code"] > 0 and "methods" in record)
     except (FileNotFoundError, KeyError, json.JSONDecodeError):
@@ -161,7 +168,8 @@ def run_job(job: Job, out: Path, overrides: list[str], threads: int) -> None:
                                  job.key], stdout=f, stderr=subprocess.STDOUT, env=env,
                                 cwd=ROOT, check=False)
     if judged.returncode != 0:
-        record.update(exit_code=judged.returncode, error="judge: " + log.read_text()[-2000:])
+        # the run's own exit code stays: --rejudge or a rerun judges it again
+        record["judge_error"] = log.read_text()[-2000:]
         atomic_write_text(out / "evals" / f"{job.key}.json", json.dumps(record, indent=1))
     pending.unlink(missing_ok=True)
 

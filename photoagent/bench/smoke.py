@@ -33,8 +33,8 @@ def unjudged(out: Path) -> list[str]:
         except FileNotFoundError:
             problems.append(f"{key}: no evaluation")
             continue
-        if str(record.get("error", "")).startswith("judge:"):
-            problems.append(f"{key}: the judge failed: {record['error'][-300:]}")
+        if "judge_error" in record:
+            problems.append(f"{key}: the judge failed: {record['judge_error'][-300:]}")
         elif "oracle-reach" not in record.get("methods", {}):
             problems.append(f"{key}: not judged ({record.get('reason', 'no reason')})")
     return problems
