@@ -154,7 +154,9 @@ def test_a_close_up_is_absolute_not_a_share_of_the_first_view():
     assert not check("close-up", away)  # the same however the capture began
 
 
-def test_a_figures_close_up_is_its_head_large_and_its_feet_out_of_frame():
+def girl_portrait_views() -> tuple:
+    """girl_portrait and two views of its person from the front: a head shot from 0.7 m
+    and the whole figure from 3.2 m."""
     scene = load_scene("girl_portrait")
     with SimWorld(scene) as world:
         person = world.objects[0]
@@ -162,6 +164,11 @@ def test_a_figures_close_up_is_its_head_large_and_its_feet_out_of_frame():
         facing = math.radians(person.facing_yaw_deg)
     portrait = g.spherical_to_look_at(head, g.Spherical(0.7, 0.0, math.radians(5)), facing)
     standing = g.spherical_to_look_at(person.center, g.Spherical(3.2, 0.0, 0.0), facing)
+    return scene, portrait, standing
+
+
+def test_a_figures_close_up_is_its_head_large_and_its_feet_out_of_frame():
+    scene, portrait, standing = girl_portrait_views()
     close = evaluate_pose(scene, portrait, K, portrait)["objects"]["person"]
     whole = evaluate_pose(scene, standing, K, standing)["objects"]["person"]
     assert close["head_height"] >= judge.CLOSE_UP_HEAD and not close["feet_in_frame"]
@@ -190,12 +197,7 @@ def test_a_figures_judgement_is_plain_json():
     """Results files hold every judgement: plain bools and floats, no numpy scalars."""
     import json
 
-    scene = load_scene("girl_portrait")
-    with SimWorld(scene) as world:
-        person = world.objects[0]
-        head = world.head_center(person)
-        facing = math.radians(person.facing_yaw_deg)
-    T = g.spherical_to_look_at(head, g.Spherical(0.7, 0.0, math.radians(5)), facing)
-    objects = evaluate_pose(scene, T, K, T)["objects"]
+    scene, portrait, _ = girl_portrait_views()
+    objects = evaluate_pose(scene, portrait, K, portrait)["objects"]
     checks = [["close-up", "person"], ["eye-level", "person"], ["center", "person"]]
     assert json.loads(json.dumps([objects, judge_checks(checks, objects)]))
