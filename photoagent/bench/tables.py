@@ -7,10 +7,10 @@ the worst missions).
   and category, the gain of reflection over solve, each mission's failure reason, time
   per stage, and a VPhotoBench-style composite (placement, adherence, quality) as a
   secondary figure. The headline rates are over the missions this robot can meet
-  (oracle-reach found a pose, or the agent met it) that ask for a composition; the missions oracle-reach
-  cannot meet are listed and counted as infeasible for this robot, and the moods
-  (dramatic, calm, intimate: a reading of a feeling, not of the words) are a category of
-  their own, apart from the headline. Every table is stamped with the commit and the
+  (oracle-reach found a pose, or the agent met it) that ask for a composition; the
+  others are listed and counted as infeasible for this robot, and the moods (dramatic,
+  calm, intimate: a reading of a feeling, not of the words) are a category of their
+  own, apart from the headline. Every table is stamped with the commit and the
   seed of the missions.
 """
 
