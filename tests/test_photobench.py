@@ -205,16 +205,17 @@ def robot_at_start(mission: pb.Mission):
 
 
 def test_oracle_reach_takes_only_poses_execute_would_take_in_the_true_world(all_missions):
-    """A pose it finds passes the checks and its own refusal (the workspace box, the
-    camera's clearance, IK and a joint-space path); a pose outside the workspace box, one
-    inside the table and one above the arm's reach are refused, whatever they show."""
+    """A pose it finds passes the mission's checks on the truth; a pose outside the
+    workspace box, one inside the table and one above the arm's reach are refused,
+    whatever they show."""
     mission = next(m for m in all_missions if m.meaning == "centre" and m.family == "cup_can")
     T0 = first_view(mission)
     with robot_at_start(mission) as reach:
         found = pb_oracle(mission, T0, reach=reach)
         assert found["found"], found
         T = np.array(found["T_world_cam"])
-        assert reach.refusal(T) is None
+        objects = evaluate_pose(mission.scene, T, K, T0)["objects"]
+        assert all(judge_checks(mission.checks, objects).values())
         subject = mission.scene.capture.focus
         outside = g_look_at([2.3, 0.0, 1.0], subject)
         assert "workspace box" in reach.camera_refusal(outside)

@@ -82,9 +82,9 @@ def oracle_search(scene: SceneSpec, checks: list[list[str]], K: Intrinsics,
         def result(T: np.ndarray | None) -> dict[str, Any]:
             # without a pose, the last render's checks (which a refused pose may have
             # passed) say why, and one more says that no pose was found
-            checks = last if T is not None else {**last, "a pose found": False}
+            judged = last if T is not None else {**last, "a pose found": False}
             return {"found": T is not None, "T_world_cam": None if T is None else T.tolist(),
-                    "rendered": rendered, "candidates": len(candidates), "checks": checks,
+                    "rendered": rendered, "candidates": len(candidates), "checks": judged,
                     "refused": refused}
 
         for T in candidates:
