@@ -123,9 +123,9 @@ execute:      $(addsuffix /execute/execute.json,$(RUNS))
 report:       $(addsuffix /report.html,$(RUNS))
 all: report
 
-# Remove a run's stage outputs; run.yaml (what the run is about) stays.
+# Remove a run's stage outputs and its cache; run.yaml (what the run is about) stays.
 clean:
-	rm -rf $(addprefix $(RUN)/,$(STAGES) report.html) $(RUN)/.*.lock $(RUN)/.*.partial $(RUN)/.*.previous $(RUN)/.*.failed
+	rm -rf $(addprefix $(RUN)/,$(STAGES) report.html .cache) $(RUN)/.*.lock $(RUN)/.*.partial $(RUN)/.*.previous $(RUN)/.*.failed
 
 # -------------------------------------------------------------- demo, tests, bench
 

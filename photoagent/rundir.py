@@ -36,6 +36,7 @@ from photoagent.errors import (
 )
 
 RUN_SPEC = "run.yaml"
+CACHE = ".cache"  # what several stages compute alike, kept once (photoagent/memo.py)
 _A = TypeVar("_A", bound="Artifact")
 
 
@@ -286,6 +287,11 @@ class StageInputs:
             raise InputError(f"{path}: missing; {rerun_hint(maker, self.run_dir)}")
         self.digests[rel_path] = sha256_file(path)
         return path
+
+    @property
+    def cache(self) -> Path:
+        """The run's cache folder (photoagent/memo.py): not an input, never hashed."""
+        return self.run_dir / CACHE
 
     def run_field(self, name: str) -> Any:
         """One field of run.yaml."""

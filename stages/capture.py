@@ -160,6 +160,7 @@ def capture_more(run_dir: Path, config: dict[str, Any]) -> CaptureArtifact:
     from photoagent.robots.base import PathBlocked
     from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion, execute
     from photoagent.rundir import (
+        CACHE,
         atomic_write_text,
         load_artifact,
         output_digests,
@@ -199,7 +200,7 @@ def capture_more(run_dir: Path, config: dict[str, Any]) -> CaptureArtifact:
                 f"coverage.next_best_views), add the photos to the source and capture "
                 f"again: {where}")
         points_file = run_dir / world.points
-        robot = open_robot(name, config, sim_start, points_file)
+        robot = open_robot(name, config, sim_start, points_file, run_dir / CACHE)
         if robot.hardware and not ec["confirmed"]:
             raise InputError(f"capture --more: the {name} arm moves only when confirmed: "
                              "add -o execute.confirmed=true")

@@ -63,7 +63,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
     points = read_points(points_file)
     shutil.copyfile(inputs.file(capture.frames[0].rgb), output_dir / "baseline.png")
 
-    robot = open_robot(name, conf, sim_start, points_file)
+    robot = open_robot(name, conf, sim_start, points_file, inputs.cache)
     clearance = SceneClearance(points, robot.T_flange_cam, str(points_file))
     if robot.hardware and ec["camera"]:
         robot.grab = lambda: grab_photo(ec["camera"], conf)
@@ -103,7 +103,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
         if ec["registration"]["enabled"]:
             record["registration"] = _register_and_correct(
                 robot, T_target, _registration_model(capture, world, inputs,
-                                                     ec["registration"]),
+                                                     ec["registration"], T_target),
                 ec["registration"], lambda T: check_motion(robot, T, limits, clearance))
         moves = len(made) + sum(r.get("correction") == "moved"
                                 for r in record.get("registration", []))
@@ -175,14 +175,17 @@ def _handheld(capture: CaptureArtifact, world: ReconstructArtifact, reflected: R
 
 
 def _registration_model(capture: CaptureArtifact, world: ReconstructArtifact,
-                        inputs: StageInputs, conf: dict[str, Any]) -> Any:
-    """The views the world model was built from, lifted (world/registration.py)."""
+                        inputs: StageInputs, conf: dict[str, Any], T_target: np.ndarray
+                        ) -> Any:
+    """The views the world model was built from, lifted, where a view from near
+    `T_target` can meet them (world/registration.py)."""
     from photoagent.views import capture_views, load_depth_views
-    from photoagent.world.registration import lifted_depth, model_cloud
+    from photoagent.world.registration import lifted_depth, model_cloud, near_view
 
     views, K, _ = load_depth_views(capture, world, capture_views(capture, world), inputs)
-    points = [lifted_depth([(v.depth, v.T_world_cam)], v.K or K) for v in views.values()]
-    return model_cloud(np.concatenate(points), conf["voxel_m"])
+    points = np.concatenate([lifted_depth([(v.depth, v.T_world_cam)], v.K or K)
+                             for v in views.values()])
+    return model_cloud(points[near_view(points, T_target, K, conf)], conf["voxel_m"])
 
 
 def _register_and_correct(robot: Any, T_target: np.ndarray, model: Any,

@@ -83,8 +83,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         cmap = coverage_map(model, capture, world, views, inputs, cc)[0]
     sim_start = sim_arm_start(capture, inputs.run_dir)
     arm = driver_name(conf["solve"]["arm"], sim_start is not None, "solve.arm")
-    with (open_robot(arm, conf, sim_start, inputs.file(world.points)) if arm is not None
-          else contextlib.nullcontext()) as robot:
+    with (open_robot(arm, conf, sim_start, inputs.file(world.points), inputs.cache)
+          if arm is not None else contextlib.nullcontext()) as robot:
         evaluate = WorldModelEvaluation(
             frame=frame, placement=(intent.g.u, intent.g.v), intrinsics=views.intrinsics,
             servo=conf["solve"]["servo"], model=model, render_intrinsics=K, scene=scene,

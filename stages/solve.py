@@ -87,8 +87,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     def pose(x: Spherical):
         return servo if x is x0 else pose_at(frame, x, uv, K, sc["servo"])[1]
 
-    with (open_robot(arm, conf, sim_start, inputs.file(world.points)) if arm is not None
-          else contextlib.nullcontext()) as robot:
+    with (open_robot(arm, conf, sim_start, inputs.file(world.points), inputs.cache)
+          if arm is not None else contextlib.nullcontext()) as robot:
         chosen, tried = choose_pose(options, pose, None if robot is None else robot.validate,
                                     trust.share if trust.enabled else None,
                                     trust.min_share)

@@ -21,7 +21,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("photoagent", "photoagent.errors", "photoagent.geometry", "photoagent.config_schema",
      "photoagent.progress", "photoagent.vocabulary"),
     ("photoagent.config", "photoagent.images", "photoagent.handeye", "photoagent.depth_filter",
-     "photoagent.stagelog"),
+     "photoagent.stagelog", "photoagent.memo"),
     # The world model, the simulated world (a stand-in for hardware, and the judge of sim
     # runs: it shares no definitions with perception or the planner), camera sources,
     # perception.

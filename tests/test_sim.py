@@ -138,6 +138,19 @@ def test_ik_moves_the_base_only_when_the_arm_cannot_reach(teddy_robot, monkeypat
     assert not refused.reachable and "unreachable: residual" in refused.reason
 
 
+def test_forward_kinematics_in_numpy_is_pybullets(teddy_robot):
+    """IK's batched forward kinematics (the URDF's chain in numpy) gives the camera pose
+    pybullet's own gives, for any base and joints, to pybullet's float precision."""
+    scene, world, robot = teddy_robot
+    rng = np.random.default_rng(3)
+    bases = rng.uniform([-2, -2, -math.pi], [2, 2, math.pi], (20, 3))
+    joints = rng.uniform(robot.lower, robot.upper, (20, 7))
+    for base, q in zip(bases, joints, strict=True):
+        robot.set_configuration(base, q)
+        assert np.abs(robot.camera_poses(base, q[None])[0] - robot.camera_pose()).max() < 1e-6
+    robot.set_configuration(robot.base, robot.joints)
+
+
 def test_ik_refuses_a_pose_inside_the_table(teddy_robot):
     scene, world, robot = teddy_robot
     inside = g.look_at([0.3, 0.0, 0.6], [0.0, 0.0, 0.6])  # below the table top

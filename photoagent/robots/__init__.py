@@ -50,12 +50,13 @@ def driver_name(choice: str, simulated: bool, key: str, handheld: bool = False) 
 
 
 def open_robot(name: str, config: dict[str, Any], sim_start: SimStart | None,
-               points_file: Path | None = None) -> Robot:
+               points_file: Path | None = None, cache: Path | None = None) -> Robot:
     """The driver `name`, configured (not yet connected). Hand-eye: `robot.camera_mount`;
     the arm's base in the world: `arm.base_in_world`; the driver's own section:
     `arm.<name>`. The sim arm reads `robot`, `camera` and `capture`, starts at
     `sim_start` (a sim capture's, photoagent/views.py) and plans around the world
-    model's points in `points_file` (its planning scene); the other drivers ignore both."""
+    model's points in `points_file` (its planning scene, whose costly part is kept in the
+    folder `cache`: photoagent/memo.py); the other drivers ignore these."""
     T_flange_cam = transform_from_config(config["robot"]["camera_mount"])
     if name == "sim":
         from photoagent.robots.planning_scene import PlanningScene
@@ -69,7 +70,7 @@ def open_robot(name: str, config: dict[str, Any], sim_start: SimStart | None,
                              "(reconstruct/points.ply) for its planning scene")
         scene = PlanningScene.from_points(read_points(points_file),
                                           config["robot"]["planning_scene"], str(points_file),
-                                          sim_start.views, sim_start.scans)
+                                          sim_start.views, sim_start.scans, cache=cache)
         return SimRobot(config, T_flange_cam, np.eye(4), sim_start, scene)
     T_world_base = transform_from_config(config["arm"]["base_in_world"])
     return DRIVERS[name](config["arm"][name], T_flange_cam, T_world_base)

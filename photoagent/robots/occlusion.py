@@ -76,7 +76,7 @@ class LidarColumns:
                if len(scan.hits)]
         if not met:
             return np.zeros((0, 2), np.int64)
-        return np.unique(np.floor(np.concatenate(met) / self.size).astype(np.int64), axis=0)
+        return unique_cells(np.floor(np.concatenate(met) / self.size).astype(np.int64))
 
     def voxels(self, cells: np.ndarray) -> np.ndarray:
         """[V, 3] int voxel indices: the columns standing on `cells` [C, 2] int."""
@@ -151,8 +151,20 @@ def unseen_solid(views: list[DepthView], occupied: np.ndarray, scans: list[Lidar
         solid |= binary_dilation(seen, sideways, iterations=reach)
     solid[:, :, :low_k - lower[2]] = False
     hidden = np.argwhere(solid & ~seen_free & ~seen) + lower  # seen occupied: not unseen
-    return (np.unique(np.concatenate([hidden, columns.voxels(columns.cells(scans))]), axis=0),
+    return (unique_cells(np.concatenate([hidden, columns.voxels(columns.cells(scans))])),
             columns)
+
+
+def unique_cells(cells: np.ndarray) -> np.ndarray:
+    """[U, D] int: the distinct rows of `cells` [C, D] int, sorted as np.unique(axis=0)
+    sorts them, by one index per cell (np.unique's row sort is several times slower)."""
+    cells = np.asarray(cells, np.int64)
+    if len(cells) == 0:
+        return cells.reshape(0, cells.shape[1] if cells.ndim == 2 else 0)
+    lower = cells.min(axis=0)
+    span = cells.max(axis=0) - lower + 1
+    keys = np.unique(np.ravel_multi_index(tuple((cells - lower).T), span))
+    return np.column_stack(np.unravel_index(keys, span)) + lower
 
 
 def _lidar_shadow(scan: LidarScan, behind: float, step: float) -> np.ndarray:

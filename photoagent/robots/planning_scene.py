@@ -34,13 +34,21 @@ true world stops the motion and the run fails.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from photoagent import memo
 from photoagent.errors import InputError
-from photoagent.robots.occlusion import DepthView, LidarColumns, LidarScan, unseen_solid
+from photoagent.robots.occlusion import (
+    DepthView,
+    LidarColumns,
+    LidarScan,
+    unique_cells,
+    unseen_solid,
+)
 from photoagent.robots.voxel_mesh import surface_mesh
 
 _QUADS_PER_BODY = 30000
@@ -62,10 +70,11 @@ class PlanningScene:
     @classmethod
     def from_points(cls, points: np.ndarray, conf: dict[str, Any], source: str,
                     views: Sequence[DepthView] = (), scans: Sequence[LidarScan] = (),
-                    floor_z: float = 0.0) -> PlanningScene:
+                    floor_z: float = 0.0, cache: Path | None = None) -> PlanningScene:
         """`points` [N, 3] world; `conf` the `robot.planning_scene` config section;
         `views` the captured depth and `scans` the base lidar's, for what they leave
-        unseen; the base keeps off the lidar's hits."""
+        unseen; the base keeps off the lidar's hits. The unseen voxels, the costly part,
+        are kept in the folder `cache` (photoagent/memo.py), keyed by all of these."""
         points = np.asarray(points, dtype=float)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
             raise InputError(f"{source}: the planning scene needs points [N, 3], got an "
@@ -82,11 +91,21 @@ class PlanningScene:
         keys, counts = np.unique(np.floor(points[~on_floor(points)] / size).astype(np.int64),
                                  axis=0, return_counts=True)
         occupied = keys[counts >= conf["min_points"]]
-        unseen, columns = unseen_solid(list(views), occupied, list(scans), size, floor_z,
-                                       on_floor, conf)
+
+        def compute() -> dict[str, np.ndarray]:
+            unseen, columns = unseen_solid(list(views), occupied, list(scans), size, floor_z,
+                                           on_floor, conf)
+            return {"unseen": unseen, **{k: np.asarray(v) for k, v in asdict(columns).items()}}
+
+        key = memo.digest(points, conf, floor_z, *[a for v in views for a in (
+            v.depth, v.T_world_cam, asdict(v.intrinsics))],
+            *[a for s in scans for a in (s.origin, s.hits)])
+        kept = memo.arrays(cache, "unseen_voxels", key, compute)
+        unseen = kept.pop("unseen")
+        columns = LidarColumns(**{k: (v.item() if v.ndim == 0 else v) for k, v in kept.items()})
         low = occupied[occupied[:, 2] * size < conf["footprint_height_m"]]
         scene = cls(occupied, unseen[~_member(unseen, occupied)],
-                    np.unique(low[:, :2], axis=0).reshape(-1, 2), size,
+                    unique_cells(low[:, :2].reshape(-1, 2)), size,
                     float(conf["base_inflation_m"]), source, columns, columns.cells(list(scans)))
         return scene.with_hits(np.concatenate([np.zeros((0, 2)), *[s.hits for s in scans]]))
 
@@ -99,8 +118,7 @@ class PlanningScene:
     def with_hits(self, hits: np.ndarray) -> PlanningScene:
         """This scene with the floor cells of the base lidar's hits [S, 2] world blocked."""
         cells = np.floor(np.asarray(hits, dtype=float).reshape(-1, 2) / self.size)
-        blocked = np.unique(np.concatenate([self.blocked_cells, cells.astype(np.int64)]),
-                            axis=0)
+        blocked = unique_cells(np.concatenate([self.blocked_cells, cells.astype(np.int64)]))
         return replace(self, blocked_cells=blocked)
 
     def with_scan(self, scan: LidarScan, body: np.ndarray) -> PlanningScene:
@@ -121,30 +139,39 @@ class PlanningScene:
 
     def _cells_of(self, points: np.ndarray) -> np.ndarray:
         """[C, 3] int: the voxels of points [P, 3] world."""
-        return np.unique(np.floor(np.asarray(points, float) / self.size).astype(np.int64),
-                         axis=0)
+        return unique_cells(np.floor(np.asarray(points, float) / self.size).astype(np.int64))
 
     def base_cells_free(self, corners: np.ndarray, stood: set[tuple[int, int]],
                         inflation: float | None = None) -> bool:
         """Whether a base footprint, the convex quadrilateral `corners` [4, 2] world,
         keeps `inflation` (default: the scene's) off the blocked cells (those in `stood`,
         the cells under where the robot stood and its inflation, are free)."""
-        blocked = self.__dict__.get("_blocked")
-        if blocked is None:
-            blocked = {tuple(c) for c in self.blocked_cells.tolist()}
-            object.__setattr__(self, "_blocked", blocked)
         grow = self.inflation if inflation is None else inflation
-        return not any(c in blocked and c not in stood for c in self.cells_under(corners, grow))
+        covered = self._covered(corners, grow)
+        blocked = covered[_lookup(self._blocked_grid(), covered)]
+        return all(c in stood for c in map(tuple, blocked.tolist()))
 
     def cells_under(self, corners: np.ndarray, grow: float = 0.0) -> set[tuple[int, int]]:
         """The cells a footprint `corners` [4, 2] world, grown by `grow` (m), covers."""
+        return set(map(tuple, self._covered(corners, grow).tolist()))
+
+    def _covered(self, corners: np.ndarray, grow: float) -> np.ndarray:
+        """[C, 2] int: the cells of `cells_under`."""
         lo = np.floor((corners.min(axis=0) - grow) / self.size).astype(int)
         hi = np.floor((corners.max(axis=0) + grow) / self.size).astype(int)
         ii, jj = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1),
                              indexing="ij")
         cells = np.stack([ii.ravel(), jj.ravel()], axis=1)
-        return {tuple(c) for c in cells[_in_convex(corners, (cells + 0.5) * self.size,
-                                                   self.size + grow)].tolist()}
+        return cells[_in_convex(corners, (cells + 0.5) * self.size, self.size + grow)]
+
+    def _blocked_grid(self) -> tuple[np.ndarray, np.ndarray]:
+        """The blocked cells as a dense grid (built once: the planner asks for every base
+        pose it tries)."""
+        cached = self.__dict__.get("_blocked")
+        if cached is None:
+            cached = _grid_of(self.blocked_cells, 2)
+            object.__setattr__(self, "_blocked", cached)
+        return cached
 
     def solid(self) -> np.ndarray:
         """[S, 3] int: the voxels the arm keeps out of, occupied or unseen."""
@@ -158,18 +185,10 @@ class PlanningScene:
         """[N] bool: which points [N, 3] world lie in a solid voxel."""
         cached = self.__dict__.get("_grid")
         if cached is None:  # built once: the planner asks for every configuration it tries
-            solid = self.solid()
-            lower = solid.min(axis=0) if len(solid) else np.zeros(3, np.int64)
-            grid = np.zeros((solid.max(axis=0) - lower + 1) if len(solid) else (0, 0, 0), bool)
-            grid[tuple((solid - lower).T)] = True
-            cached = (lower, grid)
+            cached = _grid_of(self.solid(), 3)
             object.__setattr__(self, "_grid", cached)
-        lower, grid = cached
-        cells = np.floor(np.asarray(points, float).reshape(-1, 3) / self.size).astype(int) - lower
-        inside = np.all((cells >= 0) & (cells < grid.shape), axis=1)
-        found = np.zeros(len(cells), bool)
-        found[inside] = grid[tuple(cells[inside].T)]
-        return found
+        cells = np.floor(np.asarray(points, float).reshape(-1, 3) / self.size).astype(int)
+        return _lookup(cached, cells)
 
     def add_to(self, pb: Any, client: int, cells: np.ndarray) -> list[int]:
         """Add the surface of `cells` [C, 3] int (voxel_mesh.py) to a pybullet client as
@@ -200,12 +219,35 @@ def floor_margin(xy: np.ndarray, height: np.ndarray, conf: dict[str, Any]) -> np
     return np.maximum(conf["floor_margin_m"], conf["floor_noise_sigmas"] * sigma)[tile]
 
 
+def _grid_of(cells: np.ndarray, dims: int) -> tuple[np.ndarray, np.ndarray]:
+    """The cells [C, dims] int as a dense bool grid: its cell 0's index [dims] and the grid."""
+    if not len(cells):
+        return np.zeros(dims, np.int64), np.zeros((0,) * dims, bool)
+    lower = cells.min(axis=0)
+    grid = np.zeros(cells.max(axis=0) - lower + 1, bool)
+    grid[tuple((cells - lower).T)] = True
+    return lower, grid
+
+
+def _lookup(grid: tuple[np.ndarray, np.ndarray], cells: np.ndarray) -> np.ndarray:
+    """[C] bool: which cells [C, D] int are set in a `_grid_of` grid."""
+    lower, dense = grid
+    local = cells - lower
+    inside = np.all((local >= 0) & (local < dense.shape), axis=1)
+    found = np.zeros(len(cells), bool)
+    found[inside] = dense[tuple(local[inside].T)]
+    return found
+
+
 def _beside(cells: np.ndarray, of: np.ndarray, steps: np.ndarray) -> np.ndarray:
     """[C] bool: which cells [C, D] int are among `of` [O, D] int or have a neighbour,
     one of `steps` [N, D] int away, among them."""
     found = np.zeros(len(cells), bool)
+    if len(cells) == 0 or len(of) == 0:
+        return found
+    grid = _grid_of(of, of.shape[1])
     for step in steps:
-        found |= _member(cells + step, of)
+        found |= _lookup(grid, cells + step)
     return found
 
 
@@ -213,10 +255,7 @@ def _member(cells: np.ndarray, of: np.ndarray) -> np.ndarray:
     """[C] bool: which cells `cells` [C, D] int are among `of` [O, D] int."""
     if len(cells) == 0 or len(of) == 0:
         return np.zeros(len(cells), bool)
-    lower = np.minimum(cells.min(axis=0), of.min(axis=0))
-    span = np.maximum(cells.max(axis=0), of.max(axis=0)) - lower + 1
-    return np.isin(np.ravel_multi_index((cells - lower).T, span),
-                   np.ravel_multi_index((of - lower).T, span))
+    return _lookup(_grid_of(of, of.shape[1]), cells)
 
 
 def _in_convex(corners: np.ndarray, points: np.ndarray, grow: float) -> np.ndarray:

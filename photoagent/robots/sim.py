@@ -84,6 +84,7 @@ class SimRobot(Robot):
         self.arm = None  # the robot's model of itself, in its planning world
         self._body = None  # the arm in the true world, loaded to move or photograph
         self._moves = 0
+        self._sensed: tuple[tuple[bytes, int], SensedFrame] | None = None  # _sense's last
         self._scans = 0
 
     def connect(self) -> None:
@@ -323,12 +324,19 @@ class SimRobot(Robot):
 
         if self._body is None:
             raise RobotError("sim: the camera is read after a motion (follow first)")
-        sensing = self.config["capture"]
-        K = camera_intrinsics(self.config["camera"])
-        lens = true_intrinsics(K, sensing, sensor_rng(self.start.seed))
-        render = self._world.render(self.true_camera_pose(), lens)
-        rng = np.random.default_rng([self.start.seed, 0xD435, 1 + self._moves])
-        return sense(render.rgb, render.depth, lens.fx, sensing, rng)
+        T_true = self.true_camera_pose()
+        # One frame per pose: its noise is drawn by the count of moves, so the photo
+        # after a registration that did not move is that registration's frame, and the
+        # renderer (a quarter of a second) runs once for both.
+        key = (T_true.tobytes(), self._moves)
+        if self._sensed is None or self._sensed[0] != key:
+            sensing = self.config["capture"]
+            K = camera_intrinsics(self.config["camera"])
+            lens = true_intrinsics(K, sensing, sensor_rng(self.start.seed))
+            render = self._world.render(T_true, lens)
+            rng = np.random.default_rng([self.start.seed, 0xD435, 1 + self._moves])
+            self._sensed = (key, sense(render.rgb, render.depth, lens.fx, sensing, rng))
+        return self._sensed[1]
 
     def stop(self) -> None:
         """Each trajectory sample is applied in one step: nothing is left in motion."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -24,8 +25,10 @@ from photoagent.geometry import (
     quat_xyzw_to_wxyz,
     se3,
 )
+from photoagent.sim.kinematics import Chain
 from photoagent.sim.world import SimWorld
 
+ARM_URDF = "franka_panda/panda.urdf"  # pybullet_data's
 ARM_JOINTS = 7
 HAND_LINK = 8  # panda_hand: the flange frame the camera is mounted on
 FINGER_JOINTS = (9, 10)
@@ -73,14 +76,15 @@ class MobilePanda:
                                       physicsClientId=c)
         self.platform = pb.createMultiBody(0, col, vis, [0, 0, self.base_height / 2],
                                            physicsClientId=c)
-        self.arm = pb.loadURDF("franka_panda/panda.urdf", [0, 0, self.base_height],
-                               useFixedBase=True, physicsClientId=c)
+        self.arm = pb.loadURDF(ARM_URDF, [0, 0, self.base_height], useFixedBase=True,
+                               physicsClientId=c)
         info = [pb.getJointInfo(self.arm, j, physicsClientId=c) for j in range(ARM_JOINTS)]
         self.lower = np.array([i[8] for i in info])
         self.upper = np.array([i[9] for i in info])
         self.home = np.clip(np.array(conf["home_joints"], dtype=float), self.lower, self.upper)
         for j in FINGER_JOINTS:
             pb.resetJointState(self.arm, j, 0.04, physicsClientId=c)
+        self._chain, self._root_offset = self._kinematics()
         self.base = np.array([base[0], base[1], base[2]], dtype=float)
         self.joints = self.home.copy()
         self.set_configuration(self.base, self.joints)
@@ -116,6 +120,29 @@ class MobilePanda:
         state = self.pb.getLinkState(self.arm, HAND_LINK, computeForwardKinematics=True,
                                      physicsClientId=self.c)
         return se3(quat_wxyz_to_matrix(quat_xyzw_to_wxyz(state[5])), state[4])
+
+    def _kinematics(self) -> tuple[Chain, np.ndarray]:
+        """The arm's chain to the flange (its URDF, in numpy), and where its root link
+        sits in the frame `set_configuration` places (pybullet places the base link's
+        inertial frame): measured once, at the zero configuration."""
+        import pybullet_data
+
+        chain = Chain.from_urdf(Path(pybullet_data.getDataPath()) / ARM_URDF, "panda_link0",
+                                "panda_hand")
+        self.set_configuration(np.zeros(3), np.zeros(ARM_JOINTS))
+        placed = se3(np.eye(3), np.array([0.0, 0.0, self.base_height]))
+        return chain, (np.linalg.inv(placed) @ self.flange_pose()
+                       @ np.linalg.inv(chain.tip_poses(np.eye(4), np.zeros(ARM_JOINTS))[0]))
+
+    def camera_poses(self, base: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        """[K, 4, 4] T_world_cam for the arm's configurations `joints` [K, 7] with the
+        base at `base` (x, y, yaw), by the chain's forward kinematics: pybullet's to
+        float precision, without setting anything."""
+        x, y, yaw = base
+        c, s = math.cos(yaw), math.sin(yaw)
+        placed = se3(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]),
+                     np.array([x, y, self.base_height]))
+        return self._chain.tip_poses(placed @ self._root_offset, joints) @ self.T_flange_cam
 
     def move_to(self, result: IKResult) -> np.ndarray:
         """Apply a reachable solution; returns the reached T_world_cam."""
@@ -200,7 +227,7 @@ class MobilePanda:
         for attempt in range(restarts + len(seeds)):
             q0 = seeds[attempt] if attempt < len(seeds) else self._rng.uniform(self.lower,
                                                                                  self.upper)
-            q, pos_err, rot_err = self._refine(q0, T_world_cam)
+            q, pos_err, rot_err = self._refine(q0, T_world_cam, base)
             if pos_err <= tol_pos and rot_err <= tol_rot:
                 collision = self.collision(q)
                 result = self._result(collision is None, q, base, pos_err, rot_err,
@@ -222,30 +249,31 @@ class MobilePanda:
         return IKResult(ok, np.array(q), np.array(base), moved, float(pos_err),
                         float(math.degrees(rot_err)), reason)
 
-    def _refine(self, q: np.ndarray, T_target: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """Damped least squares on the camera frame, with a numerical Jacobian."""
+    def _refine(self, q: np.ndarray, T_target: np.ndarray, base: np.ndarray
+                ) -> tuple[np.ndarray, float, float]:
+        """Damped least squares on the camera frame, with a numerical Jacobian (the pose
+        and its seven nudged copies in one batch of forward kinematics), the base at
+        `base`."""
         damping, eps = 0.05, 1e-6
         q = q.copy()
+        nudges = eps * np.eye(ARM_JOINTS)
         history: list[float] = []
         for _ in range(self.conf["ik_iterations"]):
-            error = pose_error(self.camera_pose(q), T_target)
+            poses = self.camera_poses(base, np.vstack([q, q + nudges]))
+            error = pose_error(poses[0], T_target)
             pos_err, rot_err = float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
             if pos_err < 1e-5 and rot_err < 1e-5:
                 break
             history.append(pos_err + 0.1 * rot_err)
             if len(history) > 10 and history[-1] > 0.9 * history[-11]:
                 break  # stalled at a joint limit or a local minimum: let a restart try
-            J = np.empty((6, ARM_JOINTS))
-            for j in range(ARM_JOINTS):
-                dq = q.copy()
-                dq[j] += eps
-                J[:, j] = (error - pose_error(self.camera_pose(dq), T_target)) / eps
+            J = np.stack([(error - pose_error(T, T_target)) / eps for T in poses[1:]], axis=1)
             # Damping shrinks with the error: robust far away, quadratic-like close in.
             lam = min(damping, max(1e-3, pos_err + 0.1 * rot_err))
             step = J.T @ np.linalg.solve(J @ J.T + lam**2 * np.eye(6), error)
             step *= min(1.0, 0.3 / max(np.abs(step).max(), 1e-12))  # at most 0.3 rad a step
             q = np.clip(q + step, self.lower, self.upper)
-        error = pose_error(self.camera_pose(q), T_target)
+        error = pose_error(self.camera_poses(base, q)[0], T_target)
         return q, float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
 
     # -------------------------------------------------------------- collisions
@@ -353,13 +381,12 @@ class MobilePanda:
         self.camera_pose(joints)
         margin = self.conf["clearance_m"]
         links = range(-1, pb.getNumJoints(self.arm, physicsClientId=c))
+        floor = self.world.support_bodies[0]
         for body in self._scene_bodies():
-            for link in links:
-                if link <= 0 and body in self.world.support_bodies[:1]:
-                    continue  # the arm's base sits on the platform above the floor
-                if pb.getClosestPoints(self.arm, body, margin, linkIndexA=link,
-                                       physicsClientId=c):
-                    return f"collision: arm link {link} with {self._body_name(body)}"
+            # the arm's base and first link sit on the platform above the floor
+            link = self._first_link_near(body, margin, 1 if body == floor else -1)
+            if link is not None:
+                return f"collision: arm link {link} with {self._body_name(body)}"
         for a in links:
             for b in links:
                 if b <= a + 1 or (a, b) in _ALLOWED_SELF:
@@ -393,13 +420,18 @@ class MobilePanda:
             if body != floor and pb.getClosestPoints(self.platform, body, 0.0,
                                                      physicsClientId=c):
                 return f"the mobile base touched {self._body_name(body)}"
-            for link in range(-1, pb.getNumJoints(self.arm, physicsClientId=c)):
-                if link <= 0 and body == floor:
-                    continue
-                if pb.getClosestPoints(self.arm, body, 0.0, linkIndexA=link,
-                                       physicsClientId=c):
-                    return f"arm link {link} touched {self._body_name(body)}"
+            link = self._first_link_near(body, 0.0, 1 if body == floor else -1)
+            if link is not None:
+                return f"arm link {link} touched {self._body_name(body)}"
         return None
+
+    def _first_link_near(self, body: int, margin: float, from_link: int) -> int | None:
+        """The lowest-numbered arm link from `from_link` on within `margin` (m) of
+        `body`, or None: one query of all the links (one per link costs twelve)."""
+        near = [p[3] for p in self.pb.getClosestPoints(self.arm, body, margin,
+                                                       physicsClientId=self.c)
+                if p[3] >= from_link]
+        return min(near) if near else None
 
     def _body_name(self, body: int) -> str:
         for o in self.world.objects:

@@ -55,6 +55,30 @@ def model_cloud(points: np.ndarray, voxel_m: float) -> Any:
     return model
 
 
+def near_view(points: np.ndarray, T_world_cam: np.ndarray, intrinsics: Intrinsics,
+              conf: dict[str, Any]) -> np.ndarray:
+    """[N] bool: the model `points` [N, 3] world that a view registered from near
+    `T_world_cam` can pair with (`register_view`, `conf` its section): within its
+    frustum, out to `max_depth_m`, widened by how far the camera and its belief may be
+    off (`max_shift_m`, `max_turn_deg`, the repeatability probe) plus the pairing reach
+    and the normals' neighbourhood. The points left out could never be paired, so the
+    model of only these registers as the whole one does, and is built in a fraction of
+    the time."""
+    margin_m = (conf["max_shift_m"] + conf["probe_m"] + conf["max_pair_m"]
+                + 4 * conf["voxel_m"])
+    half_diagonal = math.hypot(intrinsics.width / intrinsics.fx,
+                               intrinsics.height / intrinsics.fy) / 2
+    half_angle = math.atan(half_diagonal) + math.radians(conf["max_turn_deg"]
+                                                         + 100 * conf["probe_m"])
+    centre, axis = T_world_cam[:3, 3], T_world_cam[:3, 2]
+    # The cone moved back along its axis so that its side is margin_m outside the frustum's.
+    offset = points - (centre - axis * margin_m / math.sin(half_angle))
+    along = offset @ axis
+    within_angle = along >= np.linalg.norm(offset, axis=1) * math.cos(half_angle)
+    near = np.linalg.norm(points - centre, axis=1) <= conf["max_depth_m"] + margin_m
+    return within_angle & near
+
+
 def register_view(depth: np.ndarray, intrinsics: Intrinsics, T_believed: np.ndarray,
                   model: Any, conf: dict[str, Any]) -> Registration:
     """Register `depth` [H, W] (m, 0 = no depth) seen with `intrinsics` to `model` (from
