@@ -104,7 +104,9 @@ def _table_view(eye: np.ndarray, K: Intrinsics) -> DepthView:
     return DepthView(np.where(np.isfinite(depth), depth, 0.0), T, K)
 
 
-def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_robot_stood_there():
+def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_robot_stood_there(
+        tmp_path):
+    cache = tmp_path / ".cache"
     K = Intrinsics.from_fov(160, 120, 60.0)
     above = _table_view(np.array([1.0, 0.0, 1.3]), K)
     low = _table_view(np.array([1.4, 0.0, 0.3]), K)  # sees under the top, from the side
@@ -123,6 +125,13 @@ def test_what_the_capture_left_unseen_is_solid_until_a_ray_crossed_it_or_the_rob
     assert not solid_at(seen_only, [0.0, 0.0, 0.2])
     both = PlanningScene.from_points(top, conf, "test", [above, low])
     assert not solid_at(both, [0.0, 0.0, 0.2])  # the low view saw through under the top
+    # kept in a cache folder, read back by the next stage: the same scene, not a stale one
+    for _ in range(2):
+        kept = PlanningScene.from_points(top, conf, "test", [above, low], cache=cache)
+        assert np.array_equal(kept.unseen, both.unseen) and kept.columns.top_k == both.columns.top_k
+        assert np.array_equal(kept.columns.seen, both.columns.seen)
+    assert np.array_equal(PlanningScene.from_points(top, conf, "test", [above], cache=cache)
+                          .unseen, one.unseen)  # another input: computed, not the kept one
     assert solid_at(both, [0.0, 0.0, 0.48])  # the top's thickness: hidden from both
     # The top seen goes on sideways into what no view saw, not into what one saw free.
     narrow = _table_view(np.array([1.0, 0.0, 1.3]), Intrinsics.from_fov(160, 120, 20.0))
