@@ -107,6 +107,39 @@ def test_rejudge_judges_a_finished_run_again_without_running_it(banana_run, monk
     assert not (out / "pending" / f"{job.key}.json").exists()
 
 
+def test_the_oracles_are_searched_once_per_mission_and_robot(banana_run, tmp_path,
+                                                               monkeypatch):
+    """Upper bounds depend on the mission and the robot, not on the agent: a second
+    judgement of the same inputs reads them back; another check searches again."""
+    from photoagent.artifacts import CaptureArtifact
+    from photoagent.bench import judge, oracle
+    from photoagent.sim.evaluate import true_cameras
+    from photoagent.sim.scene import load_scene
+
+    out, job = banana_run
+    run = out / "runs" / job.key
+    capture = load_artifact(run, CaptureArtifact)
+    cameras = true_cameras(run, json.loads((run / capture.truth).read_text()))
+    scene = load_scene(capture.scene, capture.seed)
+    searched = []
+
+    def search(scene, checks, K, reference, reach=None):
+        searched.append(reach is not None)
+        return {"found": False, "checks": {"visible banana": False}, "rendered": 1}
+
+    monkeypatch.setattr(oracle, "oracle_search", search)
+    checks = [["visible", "banana"]]
+    first, kept = judge.upper_bounds(run, capture, scene, checks, cameras.lens,
+                                     cameras.views[0], tmp_path)
+    assert searched == [True, False] and not kept  # oracle-reach, then oracle-free
+    again, kept = judge.upper_bounds(run, capture, scene, checks, cameras.lens,
+                                     cameras.views[0], tmp_path)
+    assert kept and again == first and searched == [True, False]
+    judge.upper_bounds(run, capture, scene, [["full", "banana"]], cameras.lens,
+                       cameras.views[0], tmp_path)
+    assert searched == [True, False, True, False]
+
+
 def test_direct_6dof_moves_the_arm_where_the_model_says(banana_run, tmp_path):
     """Against a scripted server: move 1 looks at the banana from above the table, move 2
     asks for a pose inside the table (refused by the safety checks, not a step), then the

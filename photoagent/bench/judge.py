@@ -28,8 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from photoagent.bench.plan import DIRECT_METHODS, METHODS, Job, load_definitions
+from photoagent.bench.plan import DIRECT_METHODS, METHODS, ROOT, Job, load_definitions
 from photoagent.errors import InputError
+
+# The oracles' results, shared by every results folder of this checkout (upper_bounds).
+ORACLE_CACHE = ROOT / "runs" / ".oracles"
 
 
 def judge_job(out: Path, key: str) -> None:
@@ -116,7 +119,7 @@ def evaluate_run(run: Path, job: Job, out: Path) -> dict[str, Any]:
                for m, objects in truth.items()}
     if job.kind == "task":
         return {"perception": perception, "methods": methods}
-    found = upper_bounds(run, capture, scene, checks, K, reference)
+    found, kept = upper_bounds(run, capture, scene, checks, K, reference)
     for method, search in found.items():
         methods[method] = {"checks": search["checks"], "steps": 1,
                            **{k: search[k] for k in ("rendered", "candidates", "refused",
@@ -133,27 +136,65 @@ def evaluate_run(run: Path, job: Job, out: Path) -> dict[str, Any]:
         methods[m]["frame"] = {"placement_error": _placement(checks, objects),
                                "occluded": round(o["occluded_frac"], 4),
                                "cropped": 0.0 if o["whole_in_frame"] else 1.0}
-    return {"perception": perception, "methods": methods}
+    return {"perception": perception, "methods": methods,
+            "oracles": "kept" if kept else "searched"}
 
 
 def upper_bounds(run: Path, capture: Any, scene: Any, checks: list[list[str]], K: Any,
-                 reference: np.ndarray) -> dict[str, dict[str, Any]]:
+                 reference: np.ndarray, cache: Path | None = ORACLE_CACHE
+                 ) -> tuple[dict[str, dict[str, Any]], bool]:
     """The oracle searches of one mission: `oracle-reach` (from where the run's robot
     stood after its capture, with the run's robot and safety config) and `oracle-free`.
     A pose oracle-reach found is one a flying camera can take too, so the free search
     only runs where oracle-reach found none, or found one outside the free one's room;
-    where the free search then finds none, oracle-reach's pose bounds it."""
+    where the free search then finds none, oracle-reach's pose bounds it. Also returns
+    whether they were read from the cache.
+
+    They depend on the mission and the robot, not on what the agent planned, so they are
+    kept in `cache`, named by the sha256 of all they read (the scene, the checks, the
+    lens, the reference view, the robot's start and configuration, the judge and the
+    source of the code that searches and checks reach): another agent's sweep of the
+    same missions reuses them, and a change to any of these searches again."""
+    from photoagent import memo
     from photoagent.bench.oracle import in_free_space, oracle_search
     from photoagent.bench.reach import RobotStart, TrueReach
+    from photoagent.rundir import atomic_write_text
+    from photoagent.sim.evaluate import JUDGE
 
-    with TrueReach(scene, _robot_config(run), RobotStart.of_run(run, capture)) as reach:
+    config, start = _robot_config(run), RobotStart.of_run(run, capture)
+    key = memo.digest(JUDGE, scene.model_dump(mode="json"), checks, repr(K), reference,
+                      start.base, start.joints,
+                      {k: config[k] for k in ("robot", "execute")}, _oracle_source())
+    kept = None if cache is None else cache / f"{key[:32]}.json"
+    if kept is not None and kept.exists():
+        try:
+            return json.loads(kept.read_text()), True
+        except json.JSONDecodeError:
+            pass  # cut short: search again
+    with TrueReach(scene, config, start) as reach:
         reached = oracle_search(scene, checks, K, reference, reach)
     reused = {**reached, "from": "oracle-reach"}
     if reached["found"] and in_free_space(scene, np.array(reached["T_world_cam"])):
-        return {"oracle-reach": reached, "oracle-free": reused}
-    free = oracle_search(scene, checks, K, reference)
-    return {"oracle-reach": reached, "oracle-free": free if free["found"] or not reached["found"]
-            else reused}
+        found = {"oracle-reach": reached, "oracle-free": reused}
+    else:
+        free = oracle_search(scene, checks, K, reference)
+        found = {"oracle-reach": reached,
+                 "oracle-free": free if free["found"] or not reached["found"] else reused}
+    if kept is not None:
+        kept.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(kept, json.dumps(found))
+    return found, False
+
+
+def _oracle_source() -> str:
+    """sha256 of the code an oracle's result follows from: the searches, the robot they
+    reach with (its kinematics, planner and safety checks) and the simulator."""
+    from photoagent import memo
+
+    package = Path(__file__).resolve().parents[1]
+    files = [package / "bench" / "oracle.py", package / "bench" / "reach.py",
+             *sorted((package / "sim").glob("*.py")), *sorted((package / "robots").glob("*.py"))]
+    return memo.digest(*[f.read_bytes().hex() for f in files])
 
 
 def _robot_config(run: Path) -> dict[str, Any]:
