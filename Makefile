@@ -145,22 +145,25 @@ bench-agent: $(STAMP)
 	$(PA) bench $(BENCH_OUT) -j $(JOBS) $(BENCH_ARGS)
 
 # PhotoBench-Sim (data/benchmarks/photobench.yaml): MISSIONS of the 200 of seed SEED (0:
-# the development split; 1: the test split, run only to report), truth-free defaults
-# except the world model's size (as Table I's figures were made).
+# the development split; 1: the test split, run only to report) on the shipped,
+# truth-free configuration; PRESET=quick (configs/quick.yaml, a cheaper world model) for
+# quick looks, in a folder of its own.
 SEED ?= 0
-PHOTOBENCH_OUT ?= runs/photobench-seed$(SEED)
 MISSIONS ?= 200
-SMALL_WORLD := -o reconstruct.max_side=160 -o reconstruct.iterations=100
+PRESET ?=
+PRESET_ARGS := $(if $(PRESET),--config configs/$(PRESET).yaml)
+PHOTOBENCH_OUT ?= runs/photobench-seed$(SEED)$(if $(PRESET),-$(PRESET))
 bench-photobench: $(STAMP)
-	$(PA) bench $(PHOTOBENCH_OUT) --suite photobench --seed $(SEED) --missions $(MISSIONS) -j $(JOBS) $(SMALL_WORLD) $(BENCH_ARGS)
+	$(PA) bench $(PHOTOBENCH_OUT) --suite photobench --seed $(SEED) --missions $(MISSIONS) -j $(JOBS) $(PRESET_ARGS) $(BENCH_ARGS)
 
 # CI's smoke subset: the suite's first 12 missions of seed 0 (every category twice), each
-# run, judged and searched by both oracles; fails unless every one was judged, oracle-reach
-# met the committed count and solve+reflect the committed floor (data/benchmarks/smoke.yaml).
+# run on the quick preset, judged and searched by both oracles; fails unless every one was
+# judged, oracle-reach met the committed count and solve+reflect the committed floor
+# (data/benchmarks/smoke.yaml).
 SMOKE_OUT ?= /tmp/photobench-smoke
 bench-smoke: $(STAMP)
 	rm -rf $(SMOKE_OUT)
-	$(PA) bench $(SMOKE_OUT) --suite photobench --smoke -j $(JOBS) $(SMALL_WORLD)
+	$(PA) bench $(SMOKE_OUT) --suite photobench --smoke -j $(JOBS) --config configs/quick.yaml
 	$(BIN)/python -m photoagent.bench.smoke $(SMOKE_OUT)
 
 # The perception model of the embedded world, from renders of random layouts (fixed seed;

@@ -77,6 +77,23 @@ def parse_override(text: str) -> dict[str, Any]:
     return nested
 
 
+def as_overrides(path: Path) -> list[str]:
+    """A YAML config overlay as the `-o key=value` overrides that set each of its leaves
+    (for commands that hand their configuration on to other processes, as bench does)."""
+    def leaves(node: dict[str, Any], prefix: str) -> list[str]:
+        found = []
+        for key, value in node.items():
+            if isinstance(value, dict) and value:
+                found += leaves(value, f"{prefix}{key}.")
+            else:
+                found.append(f"{prefix}{key}=" + yaml.safe_dump(value, default_flow_style=True,
+                                                                width=10**9).strip()
+                             .removesuffix("\n..."))
+        return found
+
+    return leaves(load_yaml(path), "")
+
+
 def load_config(
     config_file: Path | None = None,
     run_overrides: list[str] | None = None,

@@ -8,7 +8,14 @@ from collections.abc import Callable, Iterator
 from typing import TextIO
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
 # The terminal's stderr while a stage's log holds file descriptor 2 (stagelog.py).
 _kept: TextIO | None = None
@@ -35,11 +42,12 @@ def keep_terminal(stream: TextIO | None) -> None:
 @contextlib.contextmanager
 def progress_bar(description: str, total: int) -> Iterator[Callable[[], None]]:
     """Show a bar on the terminal's stderr (also inside a stage's log: stagelog.py) while
-    the work lasts; yields `advance()`. Quiet when stderr is not a terminal. Writes to
+    the work lasts, with the time spent and an estimate of the time left; yields
+    `advance()`. Quiet when stderr is not a terminal. Writes to
     sys.stderr meanwhile are left alone: in a stage they belong in its log."""
     console = Console(file=terminal())
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=console, transient=True,
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True,
                   redirect_stdout=False, redirect_stderr=False,
                   disable=not console.is_terminal) as progress:
         task = progress.add_task(description, total=total)

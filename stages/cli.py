@@ -17,7 +17,7 @@ import typer
 from rich.table import Table
 
 from photoagent.artifacts import PIPELINE_ARTIFACTS
-from photoagent.config import load_config
+from photoagent.config import as_overrides, load_config
 from photoagent.errors import (
     CorruptOutput,
     InputError,
@@ -332,10 +332,13 @@ def bench(
     rejudge: Annotated[bool, typer.Option(help="Judge the finished runs again with the "
                                                "judge as it is now, then the tables.")
                        ] = False,
+    config: ConfigOpt = None,
     override: OverrideOpt = None,
 ) -> None:
     """The paper's evaluation on the sim scenes, judged by the ground truth: results.json,
-    results.md and plots in OUT; reruns skip finished runs."""
+    results.md and plots in OUT; reruns skip finished runs. Each run takes the shipped
+    configuration, changed by --config (e.g. configs/quick.yaml, a cheaper world model
+    for quick looks) and then -o."""
 
     def body() -> None:
         from photoagent.bench import plan, runner, tables
@@ -349,7 +352,8 @@ def bench(
             assert 0 <= k < m
         except (ValueError, AssertionError):
             raise InputError(f"--shard {shard!r}: expected K/M with 0 <= K < M") from None
-        load_config(cli_overrides=override or [])  # unknown keys fail here, not in a run
+        overrides = [*(as_overrides(config) if config else []), *(override or [])]
+        load_config(cli_overrides=overrides)  # unknown keys fail here, not in a run
         if seed is not None and suite != "photobench":
             raise InputError("--seed draws PhotoBench-Sim's missions; table1 takes --seeds "
                              "(how many scene seeds a task)")
@@ -369,8 +373,10 @@ def bench(
                               len(planned)) as advance:
                 runner.rejudge(planned, out, jobs, advance)
         elif not collect:
-            with progress_bar(f"bench: {len(planned)} runs", len(planned)) as advance:
-                runner.run_jobs(planned, out, jobs, override or [], advance, executor, address)
+            todo = runner.unfinished(planned, out)
+            with progress_bar(f"bench: {len(todo)} of {len(planned)} runs to go",
+                              len(todo)) as advance:
+                runner.run_jobs(todo, out, jobs, overrides, advance, executor, address)
         results = (tables.collect_table1(out, defs) if suite == "table1" else
                    {"suite": "photobench", "suites": {"photobench": tables.collect_photobench(
                        out, int(suite_defs["missions"]), int(suite_defs["seed"]))}})

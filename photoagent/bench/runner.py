@@ -32,7 +32,7 @@ def run_jobs(jobs: list[Job], out: Path, parallel: int, overrides: list[str],
              address: str | None = None) -> None:
     """Each unfinished job's run and evaluation, `parallel` at a time (local) or as the
     Ray cluster schedules them, each worker given the machine's cores / `parallel`."""
-    todo = [j for j in jobs if not finished(out / "evals" / f"{j.key}.json")]
+    todo = unfinished(jobs, out)
     threads = max(1, (os.cpu_count() or 1) // max(parallel, 1))
     done = progress or (lambda: None)
     if executor == "local":
@@ -43,6 +43,11 @@ def run_jobs(jobs: list[Job], out: Path, parallel: int, overrides: list[str],
         _run_on_ray(todo, out, overrides, threads, address, done)
     else:
         raise InputError(f"--executor {executor!r}: expected one of {', '.join(EXECUTORS)}")
+
+
+def unfinished(jobs: list[Job], out: Path) -> list[Job]:
+    """The jobs whose evaluation in `out` does not close them (`finished`): a rerun's."""
+    return [j for j in jobs if not finished(out / "evals" / f"{j.key}.json")]
 
 
 def _run_on_ray(jobs: list[Job], out: Path, overrides: list[str], threads: int,
