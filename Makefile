@@ -134,8 +134,10 @@ demo: $(STAMP)
 	@test -f $(DEMO_RUN)/run.yaml || $(PA) init $(DEMO_RUN)
 	$(PA) run $(DEMO_RUN)
 
+# Two workers (pytest-xdist), a test file each at a time: a module's fixtures are made
+# once, and the session's shared runs once for both (tests/conftest.py).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 # The paper's evaluation (photoagent bench): Table I tasks over seeds and the eight
 # scenarios; BENCH_OUT gets results.json, results.md and plots; reruns resume.

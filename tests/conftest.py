@@ -13,10 +13,15 @@ detected once per test session, twice over:
 from __future__ import annotations
 
 import multiprocessing
+import os
+import shutil
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import pytest
+from filelock import FileLock
 
 from photoagent.artifacts import DetectionsArtifact
 from photoagent.config import load_config
@@ -55,14 +60,28 @@ def worker_pool() -> ProcessPoolExecutor:
     return ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"))
 
 
+def shared_runs(tmp_path_factory, name: str, make: Callable[[Path, RunSpec], Any]
+                ) -> dict[str, Path]:
+    """Every sim scene's run made by `make` once per session, in a folder `name`. Under
+    pytest-xdist (`make test` runs two workers) the first worker to ask makes them and
+    the other waits for them and reads the same folder, rather than making them again."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    shared = tmp_path_factory.getbasetemp().parent if worker else tmp_path_factory.getbasetemp()
+    root = shared / name
+    runs = {scene: root / scene for scene in scene_names()}
+    with FileLock(str(root) + ".lock"):
+        if not (root / "done").exists():
+            shutil.rmtree(root, ignore_errors=True)  # a worker stopped while making them
+            root.mkdir(parents=True)
+            with worker_pool() as pool:
+                list(pool.map(make, runs.values(), [RunSpec(scene=s) for s in runs]))
+            (root / "done").touch()
+    return runs
+
+
 @pytest.fixture(scope="session")
 def scenes(tmp_path_factory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("scenes")
-    runs = {name: root / name for name in scene_names()}
-    with worker_pool() as pool:
-        list(pool.map(detected_run, runs.values(),
-                      [RunSpec(scene=name) for name in runs]))
-    return runs
+    return shared_runs(tmp_path_factory, "scenes", detected_run)
 
 
 def sensed_run(run: Path, spec: RunSpec) -> DetectionsArtifact:
@@ -73,8 +92,4 @@ def sensed_run(run: Path, spec: RunSpec) -> DetectionsArtifact:
 
 @pytest.fixture(scope="session")
 def sensed_scenes(tmp_path_factory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("sensed")
-    runs = {name: root / name for name in scene_names()}
-    with worker_pool() as pool:
-        list(pool.map(sensed_run, runs.values(), [RunSpec(scene=name) for name in runs]))
-    return runs
+    return shared_runs(tmp_path_factory, "sensed", sensed_run)

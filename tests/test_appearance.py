@@ -41,6 +41,7 @@ def conf(**changes) -> dict:
     return rc
 
 
+@pytest.mark.slow
 def test_a_view_with_scaled_colours_is_fitted_by_its_transform_and_the_anchor_kept():
     truth = textured_plane()
     background = torch.zeros(3)

@@ -211,6 +211,7 @@ def test_solve_and_reflect_record_coverage_and_say_when_it_cannot_be_met(behind)
         assert np.linalg.norm(eye - point) == pytest.approx(c["x"]["rho"], rel=1e-3)
 
 
+@pytest.mark.slow
 def test_capture_more_takes_the_next_best_views_and_reconstruct_reruns(scenes, tmp_path):
     """A close-up asked to be 97% covered: solve proposes views near the front, the sim
     arm takes them, the capture grows by the views it took and records them, and the

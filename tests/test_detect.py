@@ -163,6 +163,7 @@ def test_facing_from_a_head_yaw_points_at_the_camera_when_frontal():
 
 
 @pytest.mark.skipif(not FOX.exists(), reason="../shared/data/fox is not in this checkout")
+@pytest.mark.slow
 def test_the_fox_is_found_as_the_subject_on_the_real_views(tmp_path):
     """No depth and no labels: the world model's rendered depth, geometric clusters, and
     the capture-focus cluster named after the instruction's noun (16 of the views)."""

@@ -383,6 +383,7 @@ def test_an_object_is_seen_only_where_nothing_hides_it():
     assert half[:, 45:].any() and not half[:, :38].any()
 
 
+@pytest.mark.slow
 def test_training_writes_a_model_the_detector_loads(tmp_path):
     card = train(tmp_path / "model", seed=1, layouts=6, views=1, segmenter_epochs=1,
                  classifier_epochs=1, facing_epochs=1, facing_layouts=2,
@@ -439,6 +440,7 @@ def test_the_learned_backend_names_what_the_instruction_talks_about(scenes, tmp_
             noun, [o.label for o in found.objects])
 
 
+@pytest.mark.slow
 def test_the_pipeline_runs_to_execute_with_the_truth_moved_away(scenes, tmp_path):
     """Nothing of the agent reads capture/truth: with it gone, the default pipeline (the
     learned backend) detects and the arm takes the photo; the judge, given the truth

@@ -159,6 +159,7 @@ def test_an_occluder_stands_between_the_capture_arc_and_the_subject(all_missions
         assert np.linalg.norm(to_board) < np.linalg.norm(to_eye)
 
 
+@pytest.mark.slow
 def test_no_two_objects_of_a_mission_interpenetrate(all_missions):
     """Checked by pybullet, not by the generator's own circles: no two bodies of
     different objects standing on the support are more than 5 mm into each other."""
@@ -320,6 +321,7 @@ def test_photobench_results_have_the_documented_shape(tmp_path):
         tables.collect_photobench(tmp_path, 200, 1)
 
 
+@pytest.mark.slow
 def test_ray_runs_a_job_into_the_same_results_folder(tmp_path):
     """A one-machine Ray cluster (Ray 2.60 dropped `local_mode`) runs the job's processes
     (a mission whose scene file is broken, so the run stops at once); its judge records

@@ -113,6 +113,7 @@ def test_too_few_views_are_refused_and_the_capture_left_intact(world, tmp_path):
 
 
 @pytest.mark.skipif(not FOX.exists(), reason="../shared/data/fox is not in this checkout")
+@pytest.mark.slow
 def test_views_without_poses_get_them_from_sfm(tmp_path):
     """Ten fox views with their poses dropped: SfM registers them, in the normalised frame."""
     folder = tmp_path / "fox"
@@ -131,6 +132,7 @@ def test_views_without_poses_get_them_from_sfm(tmp_path):
 
 
 @pytest.mark.skipif(not FOX.exists(), reason="../shared/data/fox is not in this checkout")
+@pytest.mark.slow
 def test_sfm_is_aligned_to_given_camera_locations(tmp_path):
     """Ten fox views without poses but with their camera positions (as an arm's forward
     kinematics would give): the SfM model is moved into that frame by Sim(3), so the

@@ -53,6 +53,7 @@ def photographed(scenes, tmp_path_factory):
     return run
 
 
+@pytest.mark.slow
 def test_a_bit_closer_grows_the_subject_in_the_executed_photo(photographed, tmp_path):
     closer = make_refined_run(photographed, "a bit closer", tmp_path / "closer")
     finish(closer)
@@ -67,6 +68,7 @@ def test_a_bit_closer_grows_the_subject_in_the_executed_photo(photographed, tmp_
     assert "Follow-ups" in render_report(closer)
 
 
+@pytest.mark.slow
 def test_more_from_the_left_moves_the_camera_to_the_left_of_the_photo(photographed,
                                                                       tmp_path):
     left = make_refined_run(photographed, "more from the left", tmp_path / "left")

@@ -172,6 +172,7 @@ def solve_then_reflect(run, instruction: str, edit_g: dict | None = None):
     return load_artifact(run, SolveArtifact), load_artifact(run, ReflectArtifact)
 
 
+@pytest.mark.slow
 def test_reflection_uncovers_a_hidden_subject(tmp_path):
     run = tmp_path / "occluded"
     detected_run(run, RunSpec(scene=occluded_teddy(tmp_path)))
@@ -186,6 +187,7 @@ def test_reflection_uncovers_a_hidden_subject(tmp_path):
     assert all((run / image).exists() for image in images)
 
 
+@pytest.mark.slow
 def test_reflection_keeps_a_view_that_is_already_right(sensed_scenes, tmp_path):
     run = tmp_path / "teddy"
     shutil.copytree(sensed_scenes["teddy_lab"], run)
@@ -197,6 +199,7 @@ def test_reflection_keeps_a_view_that_is_already_right(sensed_scenes, tmp_path):
     assert after["area_frac"] >= 0.8 * before["area_frac"]
 
 
+@pytest.mark.slow
 def test_the_lmm_critic_scores_explains_and_feeds_its_words_forward(scenes, tmp_path):
     from tests.chat_server import ChatServer, completion
 
@@ -239,6 +242,7 @@ def test_the_lmm_critic_scores_explains_and_feeds_its_words_forward(scenes, tmp_
     ("robodog_factory", "Carefully photograph the contents of the box on the robotic dog."),
     ("dolls_confrontation", "Take a photo of the toys with visual tension."),
 ])
+@pytest.mark.slow
 def test_the_paper_scenes_are_not_made_worse(sensed_scenes, tmp_path, scene, instruction):
     """The paper's reflection scenes as a user's run has them (sensed, learned
     perception): our planner's view search already gives a pose the truth finds right, so
@@ -266,6 +270,7 @@ def test_the_paper_scenes_are_not_made_worse(sensed_scenes, tmp_path, scene, ins
     ("robodog_factory", "Carefully photograph the contents of the box on the robotic dog.",
      {"phi_deg": 30.0}, "contents"),
 ])
+@pytest.mark.slow
 def test_reflection_improves_an_analytical_pose_that_is_off(scenes, tmp_path, scene,
                                                             instruction, g, label):
     run = tmp_path / scene
@@ -276,6 +281,7 @@ def test_reflection_improves_an_analytical_pose_that_is_off(scenes, tmp_path, sc
     assert after["area_frac"] > before["area_frac"]
 
 
+@pytest.mark.slow
 def test_reflection_moves_a_placed_object_towards_its_region(scenes, tmp_path):
     """cup_can as an LMM might answer it: turned 24 deg too little round the cup, so the
     can sits left of the upper-right quadrant and half behind the cup's rim."""

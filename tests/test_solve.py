@@ -49,6 +49,7 @@ KNOWN_FAILURES = {
 }
 
 
+@pytest.mark.slow
 def test_solved_poses_meet_the_instructions_on_the_sim_scenes(solved):
     """At least 20 instructions across the scenes, each judged by the truth with the
     judge's own checks (photoagent/sim/evaluate.py `judge_checks`, judge v2: every named
