@@ -124,6 +124,11 @@ reconstruct:
   # reference_pixels), clamped to [min, max]; or an integer
   iterations: auto
   auto_iterations: {passes: 30, reference_pixels: 76800, min: 400, max: 3000}
+  # Stop before the planned count once the training loss has levelled off: after the
+  # densification, when the mean loss of the last `window` iterations is less than
+  # `min_improvement` (a share) below that of the window before. Judged on the training
+  # views only: the held-out view stays out of every decision, so its PSNR stays a test.
+  early_stop: {enabled: true, window: 100, min_improvement: 0.01}
   # Per-view exposure and white balance: each training view but the one nearest the
   # held-out view learns an affine colour transform (3x3 + offset, from identity) applied
   # to its render before the loss; renders of the world model use none. auto: for photo

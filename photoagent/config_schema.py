@@ -234,6 +234,12 @@ class AutoIterations(_Section):
     max: NonNegativeInt
 
 
+class EarlyStop(_Section):
+    enabled: bool
+    window: PositiveInt
+    min_improvement: Fraction
+
+
 class AppearanceSection(_Section):
     enabled: bool | Literal["auto"]
     lr: NonNegative
@@ -253,6 +259,7 @@ class ReconstructSection(_Section):
     max_side: Annotated[int, Field(ge=16)]
     iterations: NonNegativeInt | Literal["auto"]
     auto_iterations: AutoIterations
+    early_stop: EarlyStop
     appearance: AppearanceSection
     sky: SkySection
     seed: NonNegativeInt

@@ -146,7 +146,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
         metric=(init_report["frame"] == "aligned" if "frame" in init_report
                 else capture.metric),
         resolution=[K.width, K.height],
-        train={"iterations": result.iterations, "seconds": round(train_seconds, 2),
+        train={"iterations": result.iterations, "planned_iterations": result.planned,
+               "stopped_early": result.iterations < result.planned,
+               "seconds": round(train_seconds, 2),
                "final_loss": result.losses[-1] if result.losses else None,
                "losses_every_10": result.losses, "densified": result.densified,
                "appearance": result.appearance},

@@ -219,6 +219,34 @@ def test_nan_during_training_is_reported_with_the_iteration():
         train(g, views, K, conf, torch.zeros(3))
 
 
+def test_training_stops_early_once_its_loss_levels_off_and_only_after_densifying():
+    """A target the Gaussians fit at once: the loss levels off and training stops at a
+    whole window after the densification's end, well before the planned count; with
+    the early stop off it runs them all."""
+    from photoagent.geometry import Intrinsics, look_at
+    from photoagent.world.train import levelled_off
+
+    assert levelled_off([1.0] * 10 + [0.995] * 10, {"enabled": True, "window": 10,
+                                                    "min_improvement": 0.01})
+    assert not levelled_off([1.0] * 10 + [0.9] * 10, {"enabled": True, "window": 10,
+                                                      "min_improvement": 0.01})
+    K = Intrinsics(32, 24, 30.0, 30.0, 16.0, 12.0)
+    conf = {**load_config()["reconstruct"], "iterations": 300,
+            "densify": {**load_config()["reconstruct"]["densify"], "until": 60}}
+    flat = [View(torch.full((24, 32, 3), 0.5), None, look_at([0, -1, 0.2], [0, 0, 0]))]
+
+    def trained(early_stop: dict) -> int:
+        g = Gaussians.from_points(np.random.default_rng(0).normal(0, 0.1, (200, 3)),
+                                  np.full((200, 3), 0.5), 0.02)
+        result = train(g, flat, K, {**conf, "early_stop": early_stop}, torch.full((3,), 0.5))
+        assert result.planned == 300
+        return result.iterations
+
+    stopped = trained({"enabled": True, "window": 20, "min_improvement": 0.01})
+    assert 60 < stopped < 300 and stopped % 20 == 0
+    assert trained({"enabled": False, "window": 20, "min_improvement": 0.01}) == 300
+
+
 def test_import_takes_a_ply_from_another_tool_and_checks_it(world, tmp_path):
     """An AnySplat-style PLY (post-sigmoid opacities) becomes the world model, converted."""
     ours = load_artifact(world, ReconstructArtifact)

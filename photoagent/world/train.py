@@ -48,7 +48,8 @@ class TrainResult:
     gaussians: Gaussians
     losses: list[float] = field(default_factory=list)  # every 10 iterations
     densified: list[dict[str, int]] = field(default_factory=list)
-    iterations: int = 0
+    iterations: int = 0  # run
+    planned: int = 0  # before the early stop
     # per training view: its colour transform ({matrix, offset}); empty without appearance
     appearance: list[dict[str, Any]] = field(default_factory=list)
 
@@ -150,7 +151,8 @@ def train(
     grad_accum = torch.zeros(len(g))
     seen = torch.zeros(len(g))
     iterations = planned_iterations(conf, views)
-    result = TrainResult(g, iterations=iterations)
+    result = TrainResult(g, iterations=iterations, planned=iterations)
+    window_losses: list[float] = []  # every iteration's, for the early stop
     colour = conf["appearance"]
     # `auto` is the caller's to resolve (reconstruct: on for photo sets); unresolved, off
     appearance = Appearance(len(views), anchor) if colour["enabled"] is True else None
@@ -205,11 +207,27 @@ def train(
             grad_accum, seen = torch.zeros(len(g)), torch.zeros(len(g))
         if progress:
             progress(float(loss.detach()))
+        window_losses.append(float(loss.detach()))
+        if it > until and levelled_off(window_losses, conf["early_stop"]):
+            result.iterations = it
+            break
     for name in PARAMS:
         getattr(g, name).requires_grad_(False)
     if appearance:
         result.appearance = appearance.records()
     return result
+
+
+def levelled_off(losses: list[float], conf: dict[str, Any]) -> bool:
+    """Whether the training `losses` (one an iteration) have levelled off (`conf`, the
+    `early_stop` section): the mean of the last `window` is less than `min_improvement`
+    below the mean of the `window` before it. Checked at whole windows only, so the
+    views' order within one does not count."""
+    w = conf["window"]
+    if not conf["enabled"] or len(losses) < 2 * w or len(losses) % w:
+        return False
+    before, last = float(np.mean(losses[-2 * w:-w])), float(np.mean(losses[-w:]))
+    return last > before * (1 - conf["min_improvement"])
 
 
 @torch.no_grad()
