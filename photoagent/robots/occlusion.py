@@ -163,6 +163,8 @@ def unique_cells(cells: np.ndarray) -> np.ndarray:
         return cells.reshape(0, cells.shape[1] if cells.ndim == 2 else 0)
     lower = cells.min(axis=0)
     span = cells.max(axis=0) - lower + 1
+    if float(np.prod(span.astype(float))) >= 2.0**62:  # no int64 index: cells strewn far
+        return np.unique(cells, axis=0)
     keys = np.unique(np.ravel_multi_index(tuple((cells - lower).T), span))
     return np.column_stack(np.unravel_index(keys, span)) + lower
 

@@ -219,19 +219,29 @@ def floor_margin(xy: np.ndarray, height: np.ndarray, conf: dict[str, Any]) -> np
     return np.maximum(conf["floor_margin_m"], conf["floor_noise_sigmas"] * sigma)[tile]
 
 
-def _grid_of(cells: np.ndarray, dims: int) -> tuple[np.ndarray, np.ndarray]:
-    """The cells [C, dims] int as a dense bool grid: its cell 0's index [dims] and the grid."""
+_DENSE_CELLS = 1 << 26  # a set of cells spanning a larger box is kept as a set of tuples
+
+
+def _grid_of(cells: np.ndarray, dims: int) -> tuple[np.ndarray, np.ndarray | set]:
+    """The cells [C, dims] int for `_lookup`: cell 0's index [dims] and a dense bool
+    grid of their box, or, where that box is larger than _DENSE_CELLS (points strewn
+    kilometres apart), the set of their tuples."""
     if not len(cells):
         return np.zeros(dims, np.int64), np.zeros((0,) * dims, bool)
     lower = cells.min(axis=0)
-    grid = np.zeros(cells.max(axis=0) - lower + 1, bool)
+    shape = cells.max(axis=0) - lower + 1
+    if float(np.prod(shape.astype(float))) > _DENSE_CELLS:
+        return lower, set(map(tuple, cells.tolist()))
+    grid = np.zeros(shape, bool)
     grid[tuple((cells - lower).T)] = True
     return lower, grid
 
 
-def _lookup(grid: tuple[np.ndarray, np.ndarray], cells: np.ndarray) -> np.ndarray:
-    """[C] bool: which cells [C, D] int are set in a `_grid_of` grid."""
+def _lookup(grid: tuple[np.ndarray, np.ndarray | set], cells: np.ndarray) -> np.ndarray:
+    """[C] bool: which cells [C, D] int are among those of a `_grid_of`."""
     lower, dense = grid
+    if isinstance(dense, set):
+        return np.array([c in dense for c in map(tuple, cells.tolist())], bool).reshape(-1)
     local = cells - lower
     inside = np.all((local >= 0) & (local < dense.shape), axis=1)
     found = np.zeros(len(cells), bool)
