@@ -12,22 +12,30 @@ detected once per test session, twice over:
 
 from __future__ import annotations
 
-import multiprocessing
 import os
-import shutil
-from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
-from typing import Any
 
-import pytest
-from filelock import FileLock
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # Two workers on two cores: one thread each, and threads that sleep rather than spin
+    # while they wait (a spinning OpenMP thread on a shared core made training 7x slower).
+    # Set before anything loads torch or the kernel's OpenMP runtime, which read them once.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from photoagent.artifacts import DetectionsArtifact
-from photoagent.config import load_config
-from photoagent.rundir import RunSpec, load_artifact, save_run_spec
-from photoagent.sim.scene import scene_names
-from stages.registry import get_stage, run_stage
+import multiprocessing  # noqa: E402
+import shutil  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import pytest  # noqa: E402
+from filelock import FileLock  # noqa: E402
+
+from photoagent.artifacts import DetectionsArtifact  # noqa: E402
+from photoagent.config import load_config  # noqa: E402
+from photoagent.rundir import RunSpec, load_artifact, save_run_spec  # noqa: E402
+from photoagent.sim.scene import scene_names  # noqa: E402
+from stages.registry import get_stage, run_stage  # noqa: E402
 
 TINY_WORLD = ["reconstruct.max_side=80", "reconstruct.iterations=2",
               "reconstruct.densify.from=100"]

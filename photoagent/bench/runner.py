@@ -139,7 +139,10 @@ def run_job(job: Job, out: Path, overrides: list[str], threads: int) -> None:
     if job.kind == "mission":
         mission = json.loads((out / "missions" / f"{job.name}.json").read_text())
         command += ["--instruction", mission["instruction"]]
-    env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
+    # OpenMP threads that sleep while they wait: a run shares the cores with the other
+    # jobs and their judges, and a spinning thread descheduled beside them made training
+    # several times slower (the user's own setting wins)
+    env = {"OMP_WAIT_POLICY": "PASSIVE", **os.environ, "OMP_NUM_THREADS": str(threads)}
     started = time.time()
     with open(log, "w") as f:
         process = subprocess.Popen(command, stdout=f, stderr=subprocess.STDOUT, env=env,
