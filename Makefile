@@ -47,17 +47,18 @@ assert ours, f"cv2 {cv2.__version__} at {cv2.__file__}: expected opencv-python-h
 endef
 export CV2_CHECK
 
-# The install compiles the CPU rasterizer (setup.py) against the torch installed first, so
-# pip must not build in an isolated environment of its own (it would fetch another torch);
-# that is also why setuptools and wheel are installed beforehand. Editing the kernel's
-# source reinstalls, which rebuilds it.
-NO_CXX = no C++ compiler ($(firstword $(CXX))): the CPU rasterizer kernel is compiled at \
+# The install compiles the CPU kernels (setup.py: the rasterizer and the SSIM loss) against
+# the torch installed first, so pip must not build in an isolated environment of its own
+# (it would fetch another torch); that is also why setuptools and wheel are installed
+# beforehand. Editing a kernel's source reinstalls, which rebuilds it.
+NO_CXX = no C++ compiler ($(firstword $(CXX))): the CPU kernels are compiled at \
   install; install g++ (sudo apt-get install -y g++) or set CXX to one
 # A kernel build gone from the tree (git clean, say) reinstalls too: the error it leaves
 # says to run `make install`, which then has to do something.
 KERNELS := generic $(if $(filter x86_64 amd64,$(shell uname -m)),avx2)
-KERNEL_MISSING := $(foreach k,$(KERNELS),$(if $(wildcard photoagent/world/_raster_cpu_$(k).*.so),,$(k)))
-$(STAMP): pyproject.toml setup.py photoagent/world/raster_cpu.cpp $(if $(strip $(KERNEL_MISSING)),FORCE)
+KERNEL_SOURCES := raster_cpu ssim_cpu
+KERNEL_MISSING := $(foreach s,$(KERNEL_SOURCES),$(foreach k,$(KERNELS),$(if $(wildcard photoagent/world/_$(s)_$(k).*.so),,$(s)_$(k))))
+$(STAMP): pyproject.toml setup.py $(KERNEL_SOURCES:%=photoagent/world/%.cpp) $(if $(strip $(KERNEL_MISSING)),FORCE)
 	@$(MAKE) --no-print-directory sysdeps
 	@command -v $(firstword $(CXX)) >/dev/null || { echo "$(NO_CXX)"; exit 1; }
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -69,7 +70,7 @@ $(STAMP): pyproject.toml setup.py photoagent/world/raster_cpu.cpp $(if $(strip $
 	@touch $@
 
 # System packages: libusb-1.0-0 for open3d; chromium to look at report.html headless
-# (its screenshot test); g++ to compile the CPU rasterizer at install. Each is checked by
+# (its screenshot test); g++ to compile the CPU kernels at install. Each is checked by
 # what it provides (the compiler by $(CXX), g++ unless set).
 SYSTEM_CHECKS := ldconfig -p | grep -q 'libusb-1.0.so.0' && command -v chromium >/dev/null \
   && command -v $(firstword $(CXX)) >/dev/null

@@ -1,13 +1,16 @@
-"""Builds the C++ CPU rasterizer when the project is installed; the metadata is in
+"""Builds the C++ CPU kernels when the project is installed; the metadata is in
 pyproject.toml.
 
-One source (photoagent/world/raster_cpu.cpp), two extension modules, so that an install
-runs on any CPU of its architecture rather than only the one that built it (as
--march=native did):
+Two sources, the rasterizer (photoagent/world/raster_cpu.cpp) and the SSIM loss
+(photoagent/world/ssim_cpu.cpp), each as two extension modules, so that an install runs
+on any CPU of its architecture rather than only the one that built it (as -march=native
+did):
   photoagent.world._raster_cpu_avx2     AVX2 + FMA (x86-64 only): the 8 pixels of a
                                         tile row fill one 256-bit register
   photoagent.world._raster_cpu_generic  the compiler's baseline for the architecture
-rasterize.py picks one at run time from the CPU's flags.
+  photoagent.world._ssim_cpu_avx2       the same two builds of the SSIM loss
+  photoagent.world._ssim_cpu_generic
+rasterize.py and ssim.py pick one at run time from the CPU's flags.
 
 It compiles against the torch already installed (the kernel links to it), so build
 without isolation: `pip install -e . --no-build-isolation` (`make install` does).
@@ -28,7 +31,8 @@ except ImportError as e:
         "first, then `pip install -e . --no-build-isolation` (or run `make install`)"
     ) from e
 
-SOURCE = "photoagent/world/raster_cpu.cpp"
+SOURCES = {"raster_cpu": "photoagent/world/raster_cpu.cpp",
+           "ssim_cpu": "photoagent/world/ssim_cpu.cpp"}
 # -fno-trapping-math: the kernel runs with floating-point traps off (as everything does),
 # and saying so lets GCC if-convert the 8-lane loops, computing a lane's arithmetic even
 # where a select then drops it; without it the AVX2 build's lane loops stay scalar (only
@@ -58,9 +62,9 @@ class BuildVariants(BuildExtension):
 
 setup(
     ext_modules=[
-        CppExtension(f"photoagent.world._raster_cpu_{name}", [SOURCE],
+        CppExtension(f"photoagent.world._{kernel}_{name}", [source],
                      extra_compile_args=COMMON + flags, extra_link_args=["-fopenmp"])
-        for name, flags in VARIANTS.items()
+        for kernel, source in SOURCES.items() for name, flags in VARIANTS.items()
     ],
     # No ninja: each variant is one source file, so ninja would run the same single
     # compiler command; the plain distutils compile is as fast and needs no build tool.

@@ -21,7 +21,8 @@ from photoagent.world.appearance import apply_affine, fit_affine
 from photoagent.world.gaussians import Gaussians
 from photoagent.world.init import RGBDView
 from photoagent.world.rasterize import render
-from photoagent.world.train import psnr, ssim
+from photoagent.world.ssim import ssim
+from photoagent.world.train import psnr
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import Tensor
 
 from photoagent.errors import PhotoAgentError
@@ -26,6 +25,7 @@ from photoagent.geometry import Intrinsics
 from photoagent.world.appearance import Appearance
 from photoagent.world.gaussians import Gaussians
 from photoagent.world.rasterize import composite, project, quat_to_rotmat
+from photoagent.world.ssim import ssim
 
 PARAMS = ("means", "quats", "log_scales", "opacity_logits", "sh")
 
@@ -52,28 +52,6 @@ class TrainResult:
     planned: int = 0  # before the early stop
     # per training view: its colour transform ({matrix, offset}); empty without appearance
     appearance: list[dict[str, Any]] = field(default_factory=list)
-
-
-def ssim(a: Tensor, b: Tensor) -> Tensor:
-    """Mean SSIM of two images [H, W, 3] in [0, 1] (11x11 Gaussian window, sigma 1.5)."""
-    x, y = a.permute(2, 0, 1)[None], b.permute(2, 0, 1)[None]
-    coords = torch.arange(11, dtype=torch.float32, device=a.device) - 5
-    g1 = torch.exp(-coords**2 / (2 * 1.5**2))
-    g1 = g1 / g1.sum()
-    rows = g1.reshape(1, 1, 1, 11).expand(3, 1, 1, 11).contiguous()
-    columns = rows.reshape(3, 1, 11, 1)
-
-    def blur(t: Tensor) -> Tensor:  # the Gaussian window is separable: rows, then columns
-        return F.conv2d(F.conv2d(t, rows, padding=(0, 5), groups=3), columns, padding=(5, 0),
-                        groups=3)
-
-    mu_x, mu_y = blur(x), blur(y)
-    var_x = blur(x * x) - mu_x**2
-    var_y = blur(y * y) - mu_y**2
-    cov = blur(x * y) - mu_x * mu_y
-    c1, c2 = 0.01**2, 0.03**2
-    numerator = (2 * mu_x * mu_y + c1) * (2 * cov + c2)
-    return (numerator / ((mu_x**2 + mu_y**2 + c1) * (var_x + var_y + c2))).mean()
 
 
 def psnr(a: Tensor, b: Tensor) -> float:
