@@ -4,11 +4,17 @@ the window, for both builds; identical images give 1."""
 
 from __future__ import annotations
 
+import platform
+import shutil
+import subprocess
+import sys
+
 import pytest
 import torch
 
 from photoagent.world import rasterize
 from photoagent.world import ssim as ssim_module
+from photoagent.world.rasterize import KernelNotBuilt
 from photoagent.world.ssim import ssim, ssim_kernel, ssim_torch
 
 VARIANTS = ["generic"] + (["avx2"] if rasterize.cpu_has_avx2_fma() else [])
@@ -78,3 +84,25 @@ def test_other_inputs_go_through_torch():
     target = b.clone().requires_grad_()
     ssim(a, target).backward()
     assert target.grad is not None
+
+
+def test_a_missing_build_is_an_error_that_says_how_to_build_it(monkeypatch):
+    monkeypatch.setattr(ssim_module, "_KERNELS", {})
+    # None in sys.modules makes the import fail as a missing module does.
+    monkeypatch.setitem(sys.modules, "photoagent.world._ssim_cpu_generic", None)
+    a, b = images(12, 10, seed=5)
+    with pytest.raises(KernelNotBuilt, match=r"not built: run `make install`"):
+        ssim(a, b, variant="generic")
+
+
+@pytest.mark.skipif(shutil.which("objdump") is None, reason="needs objdump (binutils)")
+def test_the_builds_are_compiled_for_what_their_names_say():
+    def disassembly(variant: str) -> str:
+        return subprocess.run(["objdump", "-d", ssim_kernel(variant).__file__],
+                              capture_output=True, text=True, check=True).stdout
+
+    generic = disassembly("generic")
+    assert "ymm" not in generic and "vfmadd" not in generic  # runs on any x86-64 (or arm)
+    if platform.machine() in ("x86_64", "AMD64"):  # where setup.py builds it
+        avx2 = disassembly("avx2")
+        assert "ymm" in avx2 and "vfmadd" in avx2

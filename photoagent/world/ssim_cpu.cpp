@@ -50,13 +50,15 @@ void zero_border_rows(torch::Tensor& bordered, int height) {
 // An image [H + 10, stride] holding image [H, n] in rows 5 .. H + 4, columns 0 .. n-1,
 // and zeros around it: the vertical blur's input, every tap of every block inside it.
 torch::Tensor zero_bordered(const float* image, int height, int64_t n, int64_t stride) {
-  auto out = torch::empty({height + 2 * HALF, stride}, torch::TensorOptions().dtype(torch::kFloat32));
+  auto out = torch::empty({height + 2 * HALF, stride},
+                          torch::TensorOptions().dtype(torch::kFloat32));
   zero_border_rows(out, height);
   float* o = out.data_ptr<float>();
-#pragma omp parallel for schedule(static)
+  // One thread: a copy runs at memory speed, and a parallel region of its own would be one
+  // more wait for every thread.
   for (int r = 0; r < height; ++r) {
-    float* row = std::copy(image + r * n, image + (r + 1) * n, o + (r + HALF) * stride);
-    std::fill(row, row + (stride - n), 0.0f);
+    float* tail = std::copy(image + r * n, image + (r + 1) * n, o + (r + HALF) * stride);
+    std::fill(tail, tail + (stride - n), 0.0f);
   }
   return out;
 }
@@ -165,7 +167,8 @@ std::vector<torch::Tensor> forward(torch::Tensor a, torch::Tensor b) {
           // partial derivatives' border, where the backward blur reads them.
           const bool inside = i0 + l < n;
           row_sum += inside ? s : 0.0f;
-          o_mu[base + i0 + l] = inside ? (2 * my[l] * (a2 - a1) - 2 * mx[l] * s * (b2 - b1)) * inv : 0.0f;
+          const float ds_dmu = (2 * my[l] * (a2 - a1) - 2 * mx[l] * s * (b2 - b1)) * inv;
+          o_mu[base + i0 + l] = inside ? ds_dmu : 0.0f;
           o_xx[base + i0 + l] = inside ? -s / b2 : 0.0f;
           o_xy[base + i0 + l] = inside ? 2 * a1 * inv : 0.0f;
         }

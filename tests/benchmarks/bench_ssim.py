@@ -14,9 +14,13 @@ from timing import best_of
 from photoagent.world.ssim import ssim, ssim_torch
 
 
-def forward_backward(fn, a: torch.Tensor, b: torch.Tensor) -> None:
-    x = a.clone().requires_grad_()
-    (1 - fn(x, b)).backward()
+def forward_backward(fn, a: torch.Tensor, b: torch.Tensor) -> float:
+    """Seconds for the loss 1 - fn(a, b) and its gradient in a (best of 50)."""
+
+    def step() -> None:
+        (1 - fn(a.clone().requires_grad_(), b)).backward()
+
+    return best_of(step, 50, warmup=True)
 
 
 def main() -> None:
@@ -28,8 +32,7 @@ def main() -> None:
         for width, height in ((320, 240), (640, 480)):
             a = torch.rand(height, width, 3, generator=gen)
             b = (a + 0.1 * torch.randn(height, width, 3, generator=gen)).clamp(0, 1)
-            ours = best_of(lambda: forward_backward(ssim, a, b), 50, warmup=True)
-            torch_s = best_of(lambda: forward_backward(ssim_torch, a, b), 50, warmup=True)
+            ours, torch_s = forward_backward(ssim, a, b), forward_backward(ssim_torch, a, b)
             print(f"  {count} thread{'s' if count > 1 else ' '} {width}x{height}: kernel "
                   f"{1e3 * ours:6.2f} ms, torch {1e3 * torch_s:6.2f} ms "
                   f"(kernel {torch_s / ours:4.1f}x faster)")
