@@ -26,65 +26,65 @@ constexpr float ALPHA_MAX = 0.99f;
 constexpr float T_MIN = 1e-4f;
 constexpr float LOG_ALPHA_MIN = -5.5413f;  // log(1/255), rounded down
 
-struct Bins {
-  std::vector<int64_t> offsets;  // [tiles + 1]
-  std::vector<int32_t> ids;      // gaussian ids, per tile, front to back
-};
-
-Bins bin_gaussians(const float* mean2d, const float* radius, const float* depth, int64_t n,
-                   int width, int height) {
-  const int tx = (width + TILE - 1) / TILE, ty = (height + TILE - 1) / TILE;
-  std::vector<int32_t> order;
-  order.reserve(n);
-  for (int64_t i = 0; i < n; ++i) {
-    const float r = radius[i], x = mean2d[2 * i], y = mean2d[2 * i + 1];
-    if (r > 0 && x + r >= 0 && x - r <= width - 1 && y + r >= 0 && y - r <= height - 1)
-      order.push_back(static_cast<int32_t>(i));
-  }
-  std::stable_sort(order.begin(), order.end(),
-                   [&](int32_t a, int32_t b) { return depth[a] < depth[b]; });
-  std::vector<int64_t> counts(static_cast<size_t>(tx) * ty + 1, 0);
-  auto range = [&](int32_t i, int& x0, int& x1, int& y0, int& y1) {
-    const float r = radius[i], x = mean2d[2 * i], y = mean2d[2 * i + 1];
-    x0 = std::clamp(static_cast<int>(std::floor((x - r) / TILE)), 0, tx - 1);
-    x1 = std::clamp(static_cast<int>(std::floor((x + r) / TILE)), 0, tx - 1);
-    y0 = std::clamp(static_cast<int>(std::floor((y - r) / TILE)), 0, ty - 1);
-    y1 = std::clamp(static_cast<int>(std::floor((y + r) / TILE)), 0, ty - 1);
-  };
-  for (int32_t i : order) {
-    int x0, x1, y0, y1;
-    range(i, x0, x1, y0, y1);
-    for (int y = y0; y <= y1; ++y)
-      for (int x = x0; x <= x1; ++x) ++counts[static_cast<size_t>(y) * tx + x + 1];
-  }
-  Bins bins;
-  bins.offsets.resize(counts.size());
-  std::partial_sum(counts.begin(), counts.end(), bins.offsets.begin());
-  bins.ids.resize(bins.offsets.back());
-  std::vector<int64_t> fill(bins.offsets.begin(), bins.offsets.end() - 1);
-  for (int32_t i : order) {
-    int x0, x1, y0, y1;
-    range(i, x0, x1, y0, y1);
-    for (int y = y0; y <= y1; ++y)
-      for (int x = x0; x <= x1; ++x) bins.ids[fill[static_cast<size_t>(y) * tx + x]++] = i;
-  }
-  return bins;
-}
-
-// One Gaussian's image-space parameters, copied next to the others of its tile so the
-// pixel loops read memory in order.
+// One visible Gaussian's image-space parameters, in the depth order the tiles list them.
 struct Splat {
   int32_t id;
   float mx, my, conic[3], opacity, color[3], z;
   float min_power;  // below this power, alpha is under 1/255 (log(1/255 / opacity))
+  float vertex;     // -conic[1] / conic[0]: along a row dy from the centre, the power
+                    // peaks at dx = vertex * dy
 };
 
-std::vector<Splat> gather(const int32_t* ids, int64_t count, const float* mean2d,
-                          const float* conic, const float* opacity, const float* color,
-                          const float* depth) {
-  std::vector<Splat> splats(count);
-  for (int64_t k = 0; k < count; ++k) {
-    const int32_t g = ids[k];
+struct Bins {
+  std::vector<Splat> splats;     // the visible Gaussians, front to back
+  std::vector<int64_t> offsets;  // [tiles + 1]
+  std::vector<int32_t> entries;  // per tile, positions in `splats`, front to back
+};
+
+inline bool in_view(const float* mean2d, const float* radius, int64_t i, int width,
+                    int height) {
+  const float r = radius[i], x = mean2d[2 * i], y = mean2d[2 * i + 1];
+  return r > 0 && x + r >= 0 && x - r <= width - 1 && y + r >= 0 && y - r <= height - 1;
+}
+
+// `ids` sorted by depth, ties in their given order (what std::stable_sort by depth
+// gives), by a least-significant-digit radix sort of the depths' bits: four counting
+// passes instead of a comparison sort's n log n indirect loads.
+void sort_by_depth(std::vector<int32_t>& ids, const float* depth) {
+  const size_t m = ids.size();
+  if (m < 2) return;
+  std::vector<uint32_t> keys(m), keys_tmp(m);
+  std::vector<int32_t> ids_tmp(m);
+  for (size_t k = 0; k < m; ++k) {
+    uint32_t bits;
+    const float d = depth[ids[k]] + 0.0f;  // -0 becomes +0: the two compare equal
+    std::memcpy(&bits, &d, sizeof(bits));
+    // Order-preserving map of IEEE floats to unsigned integers (negatives reversed).
+    keys[k] = bits & 0x80000000u ? ~bits : bits | 0x80000000u;
+  }
+  for (int shift = 0; shift < 32; shift += 8) {
+    size_t count[257] = {0};
+    for (size_t k = 0; k < m; ++k) ++count[((keys[k] >> shift) & 0xFF) + 1];
+    if (count[((keys[0] >> shift) & 0xFF) + 1] == m) continue;  // one digit: no change
+    for (int b = 0; b < 256; ++b) count[b + 1] += count[b];
+    for (size_t k = 0; k < m; ++k) {
+      const size_t at = count[(keys[k] >> shift) & 0xFF]++;
+      keys_tmp[at] = keys[k];
+      ids_tmp[at] = ids[k];
+    }
+    keys.swap(keys_tmp);
+    ids.swap(ids_tmp);
+  }
+}
+
+// The Splats of the Gaussians `order` [m], in that order.
+std::vector<Splat> make_splats(const int32_t* order, int64_t m, const float* mean2d,
+                               const float* conic, const float* opacity, const float* color,
+                               const float* depth) {
+  std::vector<Splat> splats(m);
+#pragma omp parallel for
+  for (int64_t k = 0; k < m; ++k) {
+    const int32_t g = order[k];
     Splat& s = splats[k];
     s.id = g;
     s.mx = mean2d[2 * g];
@@ -97,17 +97,110 @@ std::vector<Splat> gather(const int32_t* ids, int64_t count, const float* mean2d
     s.z = depth[g];
     // Less a margin for the rounding of exp_small near the threshold.
     s.min_power = std::log(ALPHA_MIN / std::max(s.opacity, 1e-12f)) - 1e-4f;
+    s.vertex = -s.conic[1] / s.conic[0];
   }
   return splats;
+}
+
+inline float power_at(const Splat& s, float dx, float dy) {
+  const float* c = s.conic;
+  return -0.5f * (c[0] * dx * dx + c[2] * dy * dy) - c[1] * dx * dy;
 }
 
 // True when the Gaussian stays under alpha 1/255 on the pixels of a tile row, dx from
 // dx_first to dx_first + TILE - 1 and dy away from its centre: the power is concave in
 // dx, so its largest value there is at the clamped vertex.
 inline bool misses_row(const Splat& s, float dx_first, float dy) {
-  const float* c = s.conic;  // c[0] > 0: the conic of a positive definite covariance
-  const float dx = std::clamp(-c[1] * dy / c[0], dx_first, dx_first + (TILE - 1));
-  return -0.5f * (c[0] * dx * dx + c[2] * dy * dy) - c[1] * dx * dy < s.min_power;
+  const float dx = std::clamp(s.vertex * dy, dx_first, dx_first + (TILE - 1));
+  return power_at(s, dx, dy) < s.min_power;
+}
+
+// True when the Gaussian stays under alpha 1/255 on a whole tile, its pixels dx0..dx0 + 7
+// by dy0..dy0 + 7 from its centre: the power is concave, so off the tile's rectangle its
+// largest value there is on an edge; each edge's is at its clamped vertex.
+inline bool misses_tile(const Splat& s, float dx0, float dy0) {
+  const float dx1 = dx0 + (TILE - 1), dy1 = dy0 + (TILE - 1);
+  if (dx0 <= 0 && dx1 >= 0 && dy0 <= 0 && dy1 >= 0) return false;  // the centre is inside
+  const float across = -s.conic[1] / s.conic[2];  // the vertex along a column
+  const float dy_left = std::clamp(across * dx0, dy0, dy1);
+  const float dy_right = std::clamp(across * dx1, dy0, dy1);
+  return misses_row(s, dx0, dy0) && misses_row(s, dx0, dy1)
+         && power_at(s, dx0, dy_left) < s.min_power
+         && power_at(s, dx1, dy_right) < s.min_power;
+}
+
+// Lists each visible Gaussian, in depth order, in every tile of its 3-sigma box (`radius`)
+// where it reaches alpha 1/255: a tile it misses would only add zeros to its pixels, and
+// dropping those entries cuts the lists by about a third (low opacities reach 1/255 well
+// inside 3 sigma, and an ellipse's box covers tiles off its diagonal). The threads take
+// contiguous runs of the depth order, so a tile's entries from thread 0 then thread 1
+// are still front to back.
+Bins bin_gaussians(const float* mean2d, const float* conic, const float* opacity,
+                   const float* color, const float* depth, const float* radius, int64_t n,
+                   int width, int height) {
+  const int tx = (width + TILE - 1) / TILE, ty = (height + TILE - 1) / TILE;
+  const int64_t tiles = static_cast<int64_t>(tx) * ty;
+  std::vector<int32_t> order;
+  order.reserve(n);
+  for (int64_t i = 0; i < n; ++i)
+    if (in_view(mean2d, radius, i, width, height)) order.push_back(static_cast<int32_t>(i));
+  sort_by_depth(order, depth);
+  const int64_t m = static_cast<int64_t>(order.size());
+  Bins bins;
+  bins.splats = make_splats(order.data(), m, mean2d, conic, opacity, color, depth);
+  int threads = 1;
+#ifdef _OPENMP
+  threads = omp_get_max_threads();
+#endif
+  // hits[t]: (tile, position) pairs of thread t, in position order; count[t * tiles + j]:
+  // how many of them are in tile j.
+  std::vector<std::vector<int32_t>> hits(threads);
+  std::vector<int64_t> count(static_cast<size_t>(threads) * tiles, 0);
+  bins.offsets.assign(tiles + 1, 0);
+#pragma omp parallel num_threads(threads)
+  {
+    int t = 0, team = 1;
+#ifdef _OPENMP
+    t = omp_get_thread_num();
+    team = omp_get_num_threads();
+#endif
+    std::vector<int32_t>& mine = hits[t];
+    int64_t* counted = count.data() + static_cast<size_t>(t) * tiles;
+    for (int64_t k = m * t / team; k < m * (t + 1) / team; ++k) {
+      const Splat& s = bins.splats[k];
+      const float r = radius[s.id];
+      const int x0 = std::clamp(static_cast<int>(std::floor((s.mx - r) / TILE)), 0, tx - 1);
+      const int x1 = std::clamp(static_cast<int>(std::floor((s.mx + r) / TILE)), 0, tx - 1);
+      const int y0 = std::clamp(static_cast<int>(std::floor((s.my - r) / TILE)), 0, ty - 1);
+      const int y1 = std::clamp(static_cast<int>(std::floor((s.my + r) / TILE)), 0, ty - 1);
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+          if (misses_tile(s, x * TILE - s.mx, y * TILE - s.my)) continue;
+          const int32_t tile = y * tx + x;
+          mine.push_back(tile);
+          mine.push_back(static_cast<int32_t>(k));
+          ++counted[tile];
+        }
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      // Where each thread's entries of each tile start: tile by tile, thread by thread.
+      int64_t total = 0;
+      for (int64_t j = 0; j < tiles; ++j) {
+        bins.offsets[j] = total;
+        for (int u = 0; u < team; ++u) {
+          const int64_t c = count[static_cast<size_t>(u) * tiles + j];
+          count[static_cast<size_t>(u) * tiles + j] = total;
+          total += c;
+        }
+      }
+      bins.offsets[tiles] = total;
+      bins.entries.resize(total);
+    }  // the implicit barrier of `single`: the starts are in `count`
+    for (size_t e = 0; e < mine.size(); e += 2) bins.entries[counted[mine[e]]++] = mine[e + 1];
+  }
+  return bins;
 }
 
 // exp(x) for x in [-10, 0] (callers clamp), to float precision, in plain arithmetic so a
@@ -143,94 +236,111 @@ inline float lane_alpha(const Splat& s, float dx, float dy, float& gval, float& 
   return a >= ALPHA_MIN ? a : 0.0f;
 }
 
+
+// Copies a tile's Splats next to each other (into `local`, reused from tile to tile), so
+// the 8 row passes over the list read memory in order.
+void gather(const Splat* splats, const int64_t* offsets, const int32_t* entries, int tile,
+            std::vector<Splat>& local) {
+  const int64_t begin = offsets[tile], end = offsets[tile + 1];
+  local.resize(end - begin);
+  for (int64_t k = begin; k < end; ++k) local[k - begin] = splats[entries[k]];
+}
+
 }  // namespace
 
 // Returns rgb [H, W, 3] (background composited), depth_sum [H, W] (sum of w z),
 // alpha [H, W], and for the backward pass: final transmittance [H, W], the number of
-// list entries each pixel walked [H, W], tile offsets and the binned ids.
+// list entries each pixel walked [H, W], the visible Gaussians' ids in depth order [M],
+// tile offsets [tiles + 1] and the tiles' entries (positions in that order).
 std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
                                    torch::Tensor opacity, torch::Tensor color,
                                    torch::Tensor depth, torch::Tensor radius,
                                    torch::Tensor background, int64_t width, int64_t height) {
-  const int64_t n = mean2d.size(0);
-  const float* m = mean2d.data_ptr<float>();
-  const float* co = conic.data_ptr<float>();
-  const float* op = opacity.data_ptr<float>();
-  const float* col = color.data_ptr<float>();
-  const float* z = depth.data_ptr<float>();
   const float* bg = background.data_ptr<float>();
-  Bins bins = bin_gaussians(m, radius.data_ptr<float>(), z, n, width, height);
+  const Bins bins = bin_gaussians(mean2d.data_ptr<float>(), conic.data_ptr<float>(),
+                                  opacity.data_ptr<float>(), color.data_ptr<float>(),
+                                  depth.data_ptr<float>(), radius.data_ptr<float>(),
+                                  mean2d.size(0), width, height);
   auto f32 = torch::TensorOptions().dtype(torch::kFloat32);
+  auto i32 = torch::TensorOptions().dtype(torch::kInt32);
   auto rgb = torch::empty({height, width, 3}, f32);
   auto depth_sum = torch::empty({height, width}, f32);
   auto alpha = torch::empty({height, width}, f32);
   auto final_t = torch::empty({height, width}, f32);
-  auto walked = torch::empty({height, width}, torch::TensorOptions().dtype(torch::kInt32));
+  auto walked = torch::empty({height, width}, i32);
   float* out_rgb = rgb.data_ptr<float>();
   float* out_d = depth_sum.data_ptr<float>();
   float* out_a = alpha.data_ptr<float>();
   float* out_t = final_t.data_ptr<float>();
   int32_t* out_n = walked.data_ptr<int32_t>();
   const int tx = (width + TILE - 1) / TILE, ty = (height + TILE - 1) / TILE;
-#pragma omp parallel for schedule(static, 1)
-  for (int tile = 0; tile < tx * ty; ++tile) {
-    const int64_t begin = bins.offsets[tile], end = bins.offsets[tile + 1];
-    const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
-    const int lanes = std::min<int>(TILE, width - x_start);
-    std::vector<Splat> splats = gather(bins.ids.data() + begin, end - begin, m, co, op, col, z);
-    const int64_t count = end - begin;
-    for (int y = y_start; y < std::min<int>(y_start + TILE, height); ++y) {
-      float T[TILE], cr[TILE], cg[TILE], cb[TILE], d[TILE], open[TILE];
-      int32_t stop[TILE];
-      for (int l = 0; l < TILE; ++l) {
-        T[l] = 1.0f;
-        cr[l] = cg[l] = cb[l] = d[l] = 0.0f;
-        open[l] = l < lanes ? 1.0f : 0.0f;  // lanes past the image edge start closed
-        stop[l] = static_cast<int32_t>(count);
-      }
-      int still_open = lanes;
-      for (int64_t k = 0; k < count && still_open > 0; ++k) {
-        const Splat& s = splats[k];
-        const float dy = y - s.my;
-        if (misses_row(s, x_start - s.mx, dy)) continue;
-        int closed = 0;
-#pragma omp simd reduction(+ : closed)
+#pragma omp parallel
+  {
+    std::vector<Splat> splats;
+#pragma omp for schedule(static, 1)
+    for (int tile = 0; tile < tx * ty; ++tile) {
+      const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
+      const int lanes = std::min<int>(TILE, width - x_start);
+      gather(bins.splats.data(), bins.offsets.data(), bins.entries.data(), tile, splats);
+      const int64_t count = static_cast<int64_t>(splats.size());
+      for (int y = y_start; y < std::min<int>(y_start + TILE, height); ++y) {
+        float T[TILE], cr[TILE], cg[TILE], cb[TILE], d[TILE], open[TILE];
+        int32_t stop[TILE];
         for (int l = 0; l < TILE; ++l) {
-          float gval, raw;
-          const float a = open[l] * lane_alpha(s, x_start + l - s.mx, dy, gval, raw);
-          const float next = T[l] * (1.0f - a);
-          // Transmittance running out stops the pixel before this Gaussian (a select, not
-          // `&&`, for the AVX2 build's sake: see lane_alpha).
-          const bool ends = (a > 0.0f ? next : 1.0f) < T_MIN;
-          const float w = ends ? 0.0f : a * T[l];
-          cr[l] += w * s.color[0];
-          cg[l] += w * s.color[1];
-          cb[l] += w * s.color[2];
-          d[l] += w * s.z;
-          T[l] = ends ? T[l] : next;
-          stop[l] = ends ? static_cast<int32_t>(k) : stop[l];
-          open[l] = ends ? 0.0f : open[l];
-          closed += ends ? 1 : 0;
+          T[l] = 1.0f;
+          cr[l] = cg[l] = cb[l] = d[l] = 0.0f;
+          open[l] = l < lanes ? 1.0f : 0.0f;  // lanes past the image edge start closed
+          stop[l] = static_cast<int32_t>(count);
         }
-        still_open -= closed;
-      }
-      for (int l = 0; l < lanes; ++l) {
-        const int64_t p = static_cast<int64_t>(y) * width + x_start + l;
-        out_rgb[3 * p] = cr[l] + T[l] * bg[0];
-        out_rgb[3 * p + 1] = cg[l] + T[l] * bg[1];
-        out_rgb[3 * p + 2] = cb[l] + T[l] * bg[2];
-        out_d[p] = d[l];
-        out_a[p] = 1.0f - T[l];
-        out_t[p] = T[l];
-        out_n[p] = stop[l];
+        int still_open = lanes;
+        for (int64_t k = 0; k < count && still_open > 0; ++k) {
+          const Splat& s = splats[k];
+          const float dy = y - s.my;
+          if (misses_row(s, x_start - s.mx, dy)) continue;
+          int closed = 0;
+#pragma omp simd reduction(+ : closed)
+          for (int l = 0; l < TILE; ++l) {
+            float gval, raw;
+            const float a = open[l] * lane_alpha(s, x_start + l - s.mx, dy, gval, raw);
+            const float next = T[l] * (1.0f - a);
+            // Transmittance running out stops the pixel before this Gaussian (a select,
+            // not `&&`, for the AVX2 build's sake: see lane_alpha).
+            const bool ends = (a > 0.0f ? next : 1.0f) < T_MIN;
+            const float w = ends ? 0.0f : a * T[l];
+            cr[l] += w * s.color[0];
+            cg[l] += w * s.color[1];
+            cb[l] += w * s.color[2];
+            d[l] += w * s.z;
+            T[l] = ends ? T[l] : next;
+            stop[l] = ends ? static_cast<int32_t>(k) : stop[l];
+            open[l] = ends ? 0.0f : open[l];
+            closed += ends ? 1 : 0;
+          }
+          still_open -= closed;
+        }
+        for (int l = 0; l < lanes; ++l) {
+          const int64_t p = static_cast<int64_t>(y) * width + x_start + l;
+          out_rgb[3 * p] = cr[l] + T[l] * bg[0];
+          out_rgb[3 * p + 1] = cg[l] + T[l] * bg[1];
+          out_rgb[3 * p + 2] = cb[l] + T[l] * bg[2];
+          out_d[p] = d[l];
+          out_a[p] = 1.0f - T[l];
+          out_t[p] = T[l];
+          out_n[p] = stop[l];
+        }
       }
     }
   }
-  auto offsets = torch::from_blob(bins.offsets.data(), {static_cast<int64_t>(bins.offsets.size())},
+  const int64_t m = static_cast<int64_t>(bins.splats.size());
+  auto order = torch::empty({m}, i32);
+  int32_t* order_out = order.data_ptr<int32_t>();
+  for (int64_t k = 0; k < m; ++k) order_out[k] = bins.splats[k].id;
+  auto offsets = torch::from_blob(const_cast<int64_t*>(bins.offsets.data()),
+                                  {static_cast<int64_t>(bins.offsets.size())},
                                   torch::TensorOptions().dtype(torch::kInt64)).clone();
-  auto ids = torch::from_blob(bins.ids.data(), {static_cast<int64_t>(bins.ids.size())},
-                              torch::TensorOptions().dtype(torch::kInt32)).clone();
-  return {rgb, depth_sum, alpha, final_t, walked, offsets, ids};
+  auto entries = torch::from_blob(const_cast<int32_t*>(bins.entries.data()),
+                                  {static_cast<int64_t>(bins.entries.size())}, i32).clone();
+  return {rgb, depth_sum, alpha, final_t, walked, order, offsets, entries};
 }
 
 // Gradients of mean2d [N, 2], conic [N, 3], opacity [N], color [N, 3], depth [N] and the
@@ -241,20 +351,19 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
                                     torch::Tensor opacity, torch::Tensor color,
                                     torch::Tensor depth, torch::Tensor background,
                                     torch::Tensor final_t, torch::Tensor walked,
-                                    torch::Tensor offsets, torch::Tensor ids,
-                                    torch::Tensor grad_rgb, torch::Tensor grad_depth_sum,
-                                    torch::Tensor grad_alpha, int64_t width, int64_t height) {
-  const int64_t n = mean2d.size(0);
-  const float* m = mean2d.data_ptr<float>();
-  const float* co = conic.data_ptr<float>();
-  const float* op = opacity.data_ptr<float>();
-  const float* col = color.data_ptr<float>();
-  const float* z = depth.data_ptr<float>();
+                                    torch::Tensor order, torch::Tensor offsets,
+                                    torch::Tensor entries, torch::Tensor grad_rgb,
+                                    torch::Tensor grad_depth_sum, torch::Tensor grad_alpha,
+                                    int64_t width, int64_t height) {
+  const int64_t n = mean2d.size(0), m = order.size(0);
+  const std::vector<Splat> visible = make_splats(
+      order.data_ptr<int32_t>(), m, mean2d.data_ptr<float>(), conic.data_ptr<float>(),
+      opacity.data_ptr<float>(), color.data_ptr<float>(), depth.data_ptr<float>());
+  const int64_t* off = offsets.data_ptr<int64_t>();
+  const int32_t* ent = entries.data_ptr<int32_t>();
   const float* bg = background.data_ptr<float>();
   const float* tf = final_t.data_ptr<float>();
   const int32_t* nw = walked.data_ptr<int32_t>();
-  const int64_t* off = offsets.data_ptr<int64_t>();
-  const int32_t* id = ids.data_ptr<int32_t>();
   const float* gr = grad_rgb.data_ptr<float>();
   const float* gd = grad_depth_sum.data_ptr<float>();
   const float* ga = grad_alpha.data_ptr<float>();
@@ -262,101 +371,108 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
 #ifdef _OPENMP
   threads = omp_get_max_threads();
 #endif
-  // Per-thread accumulators: 2 mean2d + 3 conic + 1 opacity + 3 color + 1 depth.
-  std::vector<float> acc(static_cast<size_t>(threads) * n * 10, 0.0f);
+  // Per-thread accumulators of the visible Gaussians (by position in the depth order):
+  // 2 mean2d + 3 conic + 1 opacity + 3 color + 1 depth; each thread zeroes its own.
+  std::vector<float> acc(static_cast<size_t>(threads) * m * 10);
   std::vector<float> acc_bg(static_cast<size_t>(threads) * 3, 0.0f);
   const int tx = (width + TILE - 1) / TILE, ty = (height + TILE - 1) / TILE;
-#pragma omp parallel for schedule(static, 1)
-  for (int tile = 0; tile < tx * ty; ++tile) {
+#pragma omp parallel
+  {
     int thread = 0;
 #ifdef _OPENMP
     thread = omp_get_thread_num();
 #endif
-    float* a_out = acc.data() + static_cast<size_t>(thread) * n * 10;
+    float* a_out = acc.data() + static_cast<size_t>(thread) * m * 10;
+    std::fill(a_out, a_out + m * 10, 0.0f);
     float* bg_out = acc_bg.data() + thread * 3;
-    const int64_t begin = off[tile];
-    const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
-    const int lanes = std::min<int>(TILE, width - x_start);
-    std::vector<Splat> splats = gather(id + begin, off[tile + 1] - begin, m, co, op, col, z);
-    for (int y = y_start; y < std::min<int>(y_start + TILE, height); ++y) {
-      float T[TILE], T_final[TILE], g_r[TILE], g_g[TILE], g_b[TILE], g_d[TILE], g_a[TILE];
-      float behind_r[TILE], behind_g[TILE], behind_b[TILE], behind_d[TILE];
-      int32_t stop[TILE];
-      int32_t last = 0;
-      for (int l = 0; l < TILE; ++l) {
-        const bool inside = l < lanes;
-        const int64_t p = static_cast<int64_t>(y) * width + x_start + (inside ? l : 0);
-        T_final[l] = T[l] = inside ? tf[p] : 1.0f;
-        g_r[l] = inside ? gr[3 * p] : 0.0f;
-        g_g[l] = inside ? gr[3 * p + 1] : 0.0f;
-        g_b[l] = inside ? gr[3 * p + 2] : 0.0f;
-        g_d[l] = inside ? gd[p] : 0.0f;
-        g_a[l] = inside ? ga[p] : 0.0f;
-        stop[l] = inside ? nw[p] : 0;
-        last = std::max(last, stop[l]);
-        behind_r[l] = T_final[l] * bg[0];
-        behind_g[l] = T_final[l] * bg[1];
-        behind_b[l] = T_final[l] * bg[2];
-        behind_d[l] = 0.0f;
-        bg_out[0] += g_r[l] * T_final[l];
-        bg_out[1] += g_g[l] * T_final[l];
-        bg_out[2] += g_b[l] * T_final[l];
-      }
-      for (int64_t k = last - 1; k >= 0; --k) {
-        const Splat& s = splats[k];
-        const float dy = y - s.my;
-        if (misses_row(s, x_start - s.mx, dy)) continue;
-        const float* c = s.conic;
-        float s_mx = 0, s_my = 0, s_c0 = 0, s_c1 = 0, s_c2 = 0, s_op = 0;
-        float s_r = 0, s_g = 0, s_b = 0, s_z = 0;
-#pragma omp simd reduction(+ : s_mx, s_my, s_c0, s_c1, s_c2, s_op, s_r, s_g, s_b, s_z)
+    std::vector<Splat> splats;
+#pragma omp for schedule(static, 1)
+    for (int tile = 0; tile < tx * ty; ++tile) {
+      const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
+      const int lanes = std::min<int>(TILE, width - x_start);
+      gather(visible.data(), off, ent, tile, splats);
+      for (int y = y_start; y < std::min<int>(y_start + TILE, height); ++y) {
+        float T[TILE], T_final[TILE], g_r[TILE], g_g[TILE], g_b[TILE], g_d[TILE], g_a[TILE];
+        float behind_r[TILE], behind_g[TILE], behind_b[TILE], behind_d[TILE];
+        int32_t stop[TILE];
+        int32_t last = 0;
         for (int l = 0; l < TILE; ++l) {
-          const float dx = x_start + l - s.mx;
-          float gval, raw;
-          const float reached = lane_alpha(s, dx, dy, gval, raw);
-          const float a = k < stop[l] ? reached : 0.0f;  // behind where the pixel stopped
-          const float hit = a > 0.0f ? 1.0f : 0.0f;
-          const float inv = 1.0f / (1.0f - a);
-          const float T_i = T[l] * inv;
-          const float w = a * T_i;
-          float g_alpha = g_a[l] * T_final[l] * inv
-                          + g_r[l] * (T_i * s.color[0] - behind_r[l] * inv)
-                          + g_g[l] * (T_i * s.color[1] - behind_g[l] * inv)
-                          + g_b[l] * (T_i * s.color[2] - behind_b[l] * inv)
-                          + g_d[l] * (T_i * s.z - behind_d[l] * inv);
-          s_r += g_r[l] * w;
-          s_g += g_g[l] * w;
-          s_b += g_b[l] * w;
-          s_z += g_d[l] * w;
-          behind_r[l] += w * s.color[0];
-          behind_g[l] += w * s.color[1];
-          behind_b[l] += w * s.color[2];
-          behind_d[l] += w * s.z;
-          T[l] = T_i;
-          // A clamped alpha does not move with its inputs.
-          g_alpha = raw > ALPHA_MAX ? 0.0f : hit * g_alpha;
-          s_op += g_alpha * gval;  // d alpha / d opacity
-          const float g_power = g_alpha * raw;  // d alpha / d power = opacity * G
-          s_mx += g_power * (c[0] * dx + c[1] * dy);
-          s_my += g_power * (c[1] * dx + c[2] * dy);
-          s_c0 += g_power * (-0.5f * dx * dx);
-          s_c1 += g_power * (-dx * dy);
-          s_c2 += g_power * (-0.5f * dy * dy);
+          const bool inside = l < lanes;
+          const int64_t p = static_cast<int64_t>(y) * width + x_start + (inside ? l : 0);
+          T_final[l] = T[l] = inside ? tf[p] : 1.0f;
+          g_r[l] = inside ? gr[3 * p] : 0.0f;
+          g_g[l] = inside ? gr[3 * p + 1] : 0.0f;
+          g_b[l] = inside ? gr[3 * p + 2] : 0.0f;
+          g_d[l] = inside ? gd[p] : 0.0f;
+          g_a[l] = inside ? ga[p] : 0.0f;
+          stop[l] = inside ? nw[p] : 0;
+          last = std::max(last, stop[l]);
+          behind_r[l] = T_final[l] * bg[0];
+          behind_g[l] = T_final[l] * bg[1];
+          behind_b[l] = T_final[l] * bg[2];
+          behind_d[l] = 0.0f;
+          bg_out[0] += g_r[l] * T_final[l];
+          bg_out[1] += g_g[l] * T_final[l];
+          bg_out[2] += g_b[l] * T_final[l];
         }
-        float* out = a_out + 10 * static_cast<int64_t>(s.id);
-        out[0] += s_mx;
-        out[1] += s_my;
-        out[2] += s_c0;
-        out[3] += s_c1;
-        out[4] += s_c2;
-        out[5] += s_op;
-        out[6] += s_r;
-        out[7] += s_g;
-        out[8] += s_b;
-        out[9] += s_z;
+        for (int64_t k = last - 1; k >= 0; --k) {
+          const Splat& s = splats[k];
+          const float dy = y - s.my;
+          if (misses_row(s, x_start - s.mx, dy)) continue;
+          const float* c = s.conic;
+          float s_mx = 0, s_my = 0, s_c0 = 0, s_c1 = 0, s_c2 = 0, s_op = 0;
+          float s_r = 0, s_g = 0, s_b = 0, s_z = 0;
+#pragma omp simd reduction(+ : s_mx, s_my, s_c0, s_c1, s_c2, s_op, s_r, s_g, s_b, s_z)
+          for (int l = 0; l < TILE; ++l) {
+            const float dx = x_start + l - s.mx;
+            float gval, raw;
+            const float reached = lane_alpha(s, dx, dy, gval, raw);
+            const float a = k < stop[l] ? reached : 0.0f;  // behind where the pixel stopped
+            const float hit = a > 0.0f ? 1.0f : 0.0f;
+            const float inv = 1.0f / (1.0f - a);
+            const float T_i = T[l] * inv;
+            const float w = a * T_i;
+            float g_alpha = g_a[l] * T_final[l] * inv
+                            + g_r[l] * (T_i * s.color[0] - behind_r[l] * inv)
+                            + g_g[l] * (T_i * s.color[1] - behind_g[l] * inv)
+                            + g_b[l] * (T_i * s.color[2] - behind_b[l] * inv)
+                            + g_d[l] * (T_i * s.z - behind_d[l] * inv);
+            s_r += g_r[l] * w;
+            s_g += g_g[l] * w;
+            s_b += g_b[l] * w;
+            s_z += g_d[l] * w;
+            behind_r[l] += w * s.color[0];
+            behind_g[l] += w * s.color[1];
+            behind_b[l] += w * s.color[2];
+            behind_d[l] += w * s.z;
+            T[l] = T_i;
+            // A clamped alpha does not move with its inputs.
+            g_alpha = raw > ALPHA_MAX ? 0.0f : hit * g_alpha;
+            s_op += g_alpha * gval;  // d alpha / d opacity
+            const float g_power = g_alpha * raw;  // d alpha / d power = opacity * G
+            s_mx += g_power * (c[0] * dx + c[1] * dy);
+            s_my += g_power * (c[1] * dx + c[2] * dy);
+            s_c0 += g_power * (-0.5f * dx * dx);
+            s_c1 += g_power * (-dx * dy);
+            s_c2 += g_power * (-0.5f * dy * dy);
+          }
+          float* out = a_out + 10 * static_cast<int64_t>(ent[off[tile] + k]);
+          out[0] += s_mx;
+          out[1] += s_my;
+          out[2] += s_c0;
+          out[3] += s_c1;
+          out[4] += s_c2;
+          out[5] += s_op;
+          out[6] += s_r;
+          out[7] += s_g;
+          out[8] += s_b;
+          out[9] += s_z;
+        }
       }
     }
   }
+  // The sum over threads, in thread order (deterministic for a thread count), written to
+  // each visible Gaussian's rows; the others' gradients stay zero.
   auto f32 = torch::TensorOptions().dtype(torch::kFloat32);
   auto g_mean = torch::zeros({n, 2}, f32), g_conic = torch::zeros({n, 3}, f32);
   auto g_op = torch::zeros({n}, f32), g_col = torch::zeros({n, 3}, f32);
@@ -364,20 +480,21 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
   float *pm = g_mean.data_ptr<float>(), *pc = g_conic.data_ptr<float>();
   float *po = g_op.data_ptr<float>(), *pcol = g_col.data_ptr<float>();
   float *pz = g_z.data_ptr<float>(), *pbg = g_bg.data_ptr<float>();
-  for (int t = 0; t < threads; ++t) {
-    const float* a_in = acc.data() + static_cast<size_t>(t) * n * 10;
 #pragma omp parallel for
-    for (int64_t g = 0; g < n; ++g) {
-      const float* v = a_in + 10 * g;
-      pm[2 * g] += v[0];
-      pm[2 * g + 1] += v[1];
-      for (int j = 0; j < 3; ++j) pc[3 * g + j] += v[2 + j];
-      po[g] += v[5];
-      for (int j = 0; j < 3; ++j) pcol[3 * g + j] += v[6 + j];
-      pz[g] += v[9];
-    }
-    for (int ch = 0; ch < 3; ++ch) pbg[ch] += acc_bg[t * 3 + ch];
+  for (int64_t k = 0; k < m; ++k) {
+    float v[10] = {0};
+    for (int t = 0; t < threads; ++t)
+      for (int j = 0; j < 10; ++j) v[j] += acc[(static_cast<size_t>(t) * m + k) * 10 + j];
+    const int64_t g = visible[k].id;
+    pm[2 * g] = v[0];
+    pm[2 * g + 1] = v[1];
+    for (int j = 0; j < 3; ++j) pc[3 * g + j] = v[2 + j];
+    po[g] = v[5];
+    for (int j = 0; j < 3; ++j) pcol[3 * g + j] = v[6 + j];
+    pz[g] = v[9];
   }
+  for (int t = 0; t < threads; ++t)
+    for (int ch = 0; ch < 3; ++ch) pbg[ch] += acc_bg[t * 3 + ch];
   return {g_mean, g_conic, g_op, g_col, g_z, g_bg};
 }
 

@@ -270,9 +270,9 @@ class _CompositeCPU(torch.autograd.Function):
                 kernel):
         inputs = [t.detach().float().contiguous() for t in
                   (mean2d, conic, opacity, color, depth, radius, background)]
-        rgb, depth_sum, alpha, final_t, walked, offsets, ids = kernel.forward(
-            *inputs, width, height)
-        ctx.save_for_backward(*inputs[:5], inputs[6], final_t, walked, offsets, ids)
+        rgb, depth_sum, alpha, *for_backward = kernel.forward(*inputs, width, height)
+        # final transmittance, entries walked, depth order, tile offsets, tile entries
+        ctx.save_for_backward(*inputs[:5], inputs[6], *for_backward)
         ctx.size = (width, height)
         ctx.kernel = kernel  # the backward of the same build as the forward
         return rgb, depth_sum, alpha
