@@ -74,20 +74,19 @@ def test_render_on_the_cpu_uses_the_chosen_build(monkeypatch):
     generic = raster.cpu_kernel("generic")
 
     class Spy:
-        def forward(self, *args):
-            calls.append("forward")
-            return generic.forward(*args)
+        def __getattr__(self, name):
+            def call(*args):
+                calls.append(name)
+                return getattr(generic, name)(*args)
 
-        def backward(self, *args):
-            calls.append("backward")
-            return generic.backward(*args)
+            return call
 
     monkeypatch.setattr(raster, "cpu_has_avx2_fma", lambda: False)
     monkeypatch.setitem(raster._KERNELS, "generic", Spy())
     gs = random_gaussians(14, 0)
     gs.means.requires_grad_(True)
     raster.render(gs, POSES[0], K).rgb.sum().backward()
-    assert calls == ["forward", "backward"]
+    assert calls == ["project_forward", "forward", "backward", "project_backward"]
 
 
 @pytest.mark.skipif(not AVX2, reason="this CPU has no AVX2 + FMA to run that build on")

@@ -19,6 +19,7 @@ from photoagent.world.rasterize import (
     T_MIN,
     eval_sh,
     project,
+    project_torch,
     quat_to_rotmat,
     rasterize_cpu,
     rasterize_torch,
@@ -98,16 +99,17 @@ PATHS = ["cpu-kernel", "torch", "torch-chunked"]
 
 @pytest.fixture(params=PATHS)
 def render(request, monkeypatch):
-    """render() through one compositing path: the compiled kernel (built by the install;
-    a missing one fails) or the torch arrays (also with chunks of 3 Gaussians, to exercise
-    the carried transmittance)."""
+    """render() through one path: the compiled kernel's projection and compositing (built
+    by the install; a missing one fails) or the torch arrays' (also with chunks of 3
+    Gaussians, to exercise the carried transmittance)."""
     if request.param == "torch-chunked":
         monkeypatch.setattr(raster, "CHUNK", 3)
 
     def fn(gs, pose, K, background=None):
         bg = torch.zeros(3) if background is None else background
-        composite = rasterize_cpu if request.param == "cpu-kernel" else rasterize_torch
-        return composite(project(gs, pose, K), K.width, K.height, bg)
+        if request.param == "cpu-kernel":
+            return rasterize_cpu(project(gs, pose, K), K.width, K.height, bg)
+        return rasterize_torch(project_torch(gs, pose, K), K.width, K.height, bg)
 
     return fn
 
@@ -214,3 +216,35 @@ def test_kernel_and_torch_paths_agree_on_many_gaussians():
     diff = (a.rgb - b.rgb).abs().amax(dim=-1)
     assert diff.max() < 3e-3 and (diff > 2e-4).float().mean() < 0.01
     assert (a.depth - b.depth).abs().max() < 5e-3
+
+
+# Inside the cloud: some Gaussians are behind the near plane.
+INSIDE = g.look_at([0.0, 0.0, -0.1], [0.0, 0.0, 1.0])
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("pose", [*POSES, INSIDE])
+def test_kernel_projection_matches_the_torch_one(seed, pose):
+    """Values and gradients, at the small test camera (most Gaussians off the image: the
+    clamped Jacobian) and at a 320x240 one."""
+    gs = random_gaussians(400, seed)
+    params = [gs.means, gs.quats, gs.log_scales]
+    for camera in (K, g.Intrinsics(320, 240, 300.0, 310.0, 160.2, 119.7)):
+        weights = [torch.randn(shape, generator=torch.Generator().manual_seed(seed))
+                   for shape in ((400, 2), (400, 3), (400,))]
+        results = []
+        for fn in (project, project_torch):
+            for p in params:
+                p.grad = None
+                p.requires_grad_(True)
+            pg = fn(gs, pose, camera)
+            loss = sum((x * w).sum() for x, w in zip((pg.mean2d, pg.conic, pg.depth), weights,
+                                                      strict=True))
+            loss.backward()
+            results.append([pg.mean2d.detach(), pg.conic.detach(), pg.depth.detach(),
+                            pg.radius, *(p.grad.clone() for p in params)])
+        radius = results[1][3]
+        assert (radius > 0).any() and (pose is not INSIDE or (radius == 0).any())
+        names = ["mean2d", "conic", "depth", "radius", "means", "quats", "log_scales"]
+        for name, a, b in zip(names, *results, strict=True):
+            assert torch.allclose(a, b, rtol=1e-5, atol=1e-5 * float(b.abs().max())), name

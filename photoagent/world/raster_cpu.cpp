@@ -498,7 +498,222 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
   return {g_mean, g_conic, g_op, g_col, g_z, g_bg};
 }
 
+namespace {
+
+constexpr float NEAR = 0.01f;
+
+// The camera of an EWA projection: camera-from-world rotation (row-major) and
+// translation, pinhole intrinsics, and the bound of the Jacobian's evaluation point
+// (x / z and y / z), just outside the image as in 3DGS.
+struct Camera {
+  float R[9], t[3], fx, fy, cx, cy, lim_x, lim_y;
+};
+
+Camera camera_of(torch::Tensor R_cam_world, torch::Tensor t_cam_world, double fx, double fy,
+                 double cx, double cy, double lim_x, double lim_y) {
+  Camera cam;
+  std::memcpy(cam.R, R_cam_world.data_ptr<float>(), sizeof(cam.R));
+  std::memcpy(cam.t, t_cam_world.data_ptr<float>(), sizeof(cam.t));
+  cam.fx = fx, cam.fy = fy, cam.cx = cx, cam.cy = cy, cam.lim_x = lim_x, cam.lim_y = lim_y;
+  return cam;
+}
+
+// The rotation [3, 3] (row-major) of a quaternion w, x, y, z of any norm, and that norm.
+float rotation_of(const float* quat, float* rot) {
+  const float norm = std::sqrt(quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2]
+                               + quat[3] * quat[3]);
+  const float w = quat[0] / norm, x = quat[1] / norm, y = quat[2] / norm, z = quat[3] / norm;
+  const float r[9] = {1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                      2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                      2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)};
+  std::memcpy(rot, r, sizeof(r));
+  return norm;
+}
+
+// What the forward and backward of one Gaussian's projection share.
+struct Projection {
+  float p[3];      // the mean in the camera's frame
+  float z_safe;    // p[2], or 1 behind the near plane
+  float tx, ty;    // p[0] / z_safe, p[1] / z_safe, clamped to the camera's bounds
+  float JW[6];     // [2, 3] the projection's Jacobian J [2, 3] times the camera's rotation
+  float M[9];      // [3, 3] rotation times the scales (column j scaled by scale j)
+  float rot[9], scale[3], quat_norm;
+  float A[6];      // [2, 3] JW M: the 2D covariance is A A^T (+ 0.3 on the diagonal)
+  float a, b, c;   // the 2D covariance [[a, b], [b, c]]
+  float det;
+};
+
+Projection project_one(const Camera& cam, const float* mean, const float* quat,
+                       const float* log_scale) {
+  Projection q;
+  for (int i = 0; i < 3; ++i)
+    q.p[i] = cam.R[3 * i] * mean[0] + cam.R[3 * i + 1] * mean[1] + cam.R[3 * i + 2] * mean[2]
+             + cam.t[i];
+  q.z_safe = q.p[2] > NEAR ? q.p[2] : 1.0f;
+  q.tx = std::clamp(q.p[0] / q.z_safe, -cam.lim_x, cam.lim_x);
+  q.ty = std::clamp(q.p[1] / q.z_safe, -cam.lim_y, cam.lim_y);
+  const float j00 = cam.fx / q.z_safe, j02 = -cam.fx * q.tx / q.z_safe;
+  const float j11 = cam.fy / q.z_safe, j12 = -cam.fy * q.ty / q.z_safe;
+  for (int k = 0; k < 3; ++k) {
+    q.JW[k] = j00 * cam.R[k] + j02 * cam.R[6 + k];
+    q.JW[3 + k] = j11 * cam.R[3 + k] + j12 * cam.R[6 + k];
+  }
+  q.quat_norm = rotation_of(quat, q.rot);
+  for (int j = 0; j < 3; ++j) q.scale[j] = std::exp(log_scale[j]);
+  for (int i = 0; i < 9; ++i) q.M[i] = q.rot[i] * q.scale[i % 3];
+  for (int i = 0; i < 2; ++i)
+    for (int k = 0; k < 3; ++k)
+      q.A[3 * i + k] = q.JW[3 * i] * q.M[k] + q.JW[3 * i + 1] * q.M[3 + k]
+                       + q.JW[3 * i + 2] * q.M[6 + k];
+  const float* A = q.A;
+  q.a = A[0] * A[0] + A[1] * A[1] + A[2] * A[2] + 0.3f;  // the low-pass filter of 3DGS
+  q.b = A[0] * A[3] + A[1] * A[4] + A[2] * A[5];
+  q.c = A[3] * A[3] + A[4] * A[4] + A[5] * A[5] + 0.3f;
+  q.det = q.a * q.c - q.b * q.b;
+  return q;
+}
+
+}  // namespace
+
+// EWA projection of 3D Gaussians, means [N, 3], quats [N, 4], log_scales [N, 3], into a
+// camera (see Camera): as rasterize.py's project_torch, returns mean2d [N, 2], conic
+// [N, 3] (the inverse 2D covariance a, b, c of [[a, b], [b, c]]), depth [N] (camera z)
+// and radius [N] (3 sigma in pixels, rounded up; 0: behind the near plane or degenerate).
+std::vector<torch::Tensor> project_forward(torch::Tensor means, torch::Tensor quats,
+                                           torch::Tensor log_scales, torch::Tensor R_cam_world,
+                                           torch::Tensor t_cam_world, double fx, double fy,
+                                           double cx, double cy, double lim_x, double lim_y) {
+  const Camera cam = camera_of(R_cam_world, t_cam_world, fx, fy, cx, cy, lim_x, lim_y);
+  const int64_t n = means.size(0);
+  auto f32 = torch::TensorOptions().dtype(torch::kFloat32);
+  auto mean2d = torch::empty({n, 2}, f32), conic = torch::empty({n, 3}, f32);
+  auto depth = torch::empty({n}, f32), radius = torch::empty({n}, f32);
+  const float *pm = means.data_ptr<float>(), *pq = quats.data_ptr<float>();
+  const float* ps = log_scales.data_ptr<float>();
+  float *out_m = mean2d.data_ptr<float>(), *out_c = conic.data_ptr<float>();
+  float *out_z = depth.data_ptr<float>(), *out_r = radius.data_ptr<float>();
+#pragma omp parallel for
+  for (int64_t i = 0; i < n; ++i) {
+    const Projection q = project_one(cam, pm + 3 * i, pq + 4 * i, ps + 3 * i);
+    const float det_safe = q.det > 0 ? q.det : 1.0f;
+    out_c[3 * i] = q.c / det_safe;
+    out_c[3 * i + 1] = -q.b / det_safe;
+    out_c[3 * i + 2] = q.a / det_safe;
+    const float mid = 0.5f * (q.a + q.c);
+    const float lam = mid + std::sqrt(std::max(mid * mid - q.det, 0.1f));
+    out_r[i] = q.p[2] > NEAR && q.det > 0 ? std::ceil(3.0f * std::sqrt(lam)) : 0.0f;
+    out_m[2 * i] = cam.fx * q.p[0] / q.z_safe + cam.cx;
+    out_m[2 * i + 1] = cam.fy * q.p[1] / q.z_safe + cam.cy;
+    out_z[i] = q.p[2];
+  }
+  return {mean2d, conic, depth, radius};
+}
+
+// Gradients of means [N, 3], quats [N, 4] and log_scales [N, 3] from those of
+// project_forward's mean2d [N, 2], conic [N, 3] and depth [N] (the chain rule through
+// each step of project_one, back to front).
+std::vector<torch::Tensor> project_backward(torch::Tensor means, torch::Tensor quats,
+                                            torch::Tensor log_scales, torch::Tensor R_cam_world,
+                                            torch::Tensor t_cam_world, double fx, double fy,
+                                            double cx, double cy, double lim_x, double lim_y,
+                                            torch::Tensor grad_mean2d, torch::Tensor grad_conic,
+                                            torch::Tensor grad_depth) {
+  const Camera cam = camera_of(R_cam_world, t_cam_world, fx, fy, cx, cy, lim_x, lim_y);
+  const int64_t n = means.size(0);
+  auto f32 = torch::TensorOptions().dtype(torch::kFloat32);
+  auto g_means = torch::empty({n, 3}, f32), g_quats = torch::empty({n, 4}, f32);
+  auto g_scales = torch::empty({n, 3}, f32);
+  const float *pm = means.data_ptr<float>(), *pq = quats.data_ptr<float>();
+  const float* ps = log_scales.data_ptr<float>();
+  const float *gm = grad_mean2d.data_ptr<float>(), *gc = grad_conic.data_ptr<float>();
+  const float* gz = grad_depth.data_ptr<float>();
+  float *out_m = g_means.data_ptr<float>(), *out_q = g_quats.data_ptr<float>();
+  float* out_s = g_scales.data_ptr<float>();
+#pragma omp parallel for
+  for (int64_t i = 0; i < n; ++i) {
+    const Projection q = project_one(cam, pm + 3 * i, pq + 4 * i, ps + 3 * i);
+    const float a = q.a, b = q.b, c = q.c, D = q.det;
+    const float g0 = gc[3 * i], g1 = gc[3 * i + 1], g2 = gc[3 * i + 2];
+    // conic = (c, -b, a) / det, with det = a c - b^2 (or 1 where it is not positive)
+    float g_a, g_b, g_c;
+    if (D > 0) {
+      const float D2 = D * D;
+      g_a = (-g0 * c * c + g1 * b * c - g2 * b * b) / D2;
+      g_b = (2 * b * c * g0 - g1 * (D + 2 * b * b) + 2 * a * b * g2) / D2;
+      g_c = (-g0 * b * b + g1 * a * b - g2 * a * a) / D2;
+    } else {
+      g_a = g2, g_b = -g1, g_c = g0;
+    }
+    // [[a, b], [., c]] = A A^T: dL/dA = (G + G^T) A with G = [[g_a, g_b], [0, g_c]]
+    const float* A = q.A;
+    float g_A[6];
+    for (int k = 0; k < 3; ++k) {
+      g_A[k] = 2 * g_a * A[k] + g_b * A[3 + k];
+      g_A[3 + k] = g_b * A[k] + 2 * g_c * A[3 + k];
+    }
+    // A = JW M
+    float g_M[9], g_JW[6];
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) g_M[3 * r + k] = q.JW[r] * g_A[k] + q.JW[3 + r] * g_A[3 + k];
+    for (int r = 0; r < 2; ++r)
+      for (int k = 0; k < 3; ++k)
+        g_JW[3 * r + k] = g_A[3 * r] * q.M[3 * k] + g_A[3 * r + 1] * q.M[3 * k + 1]
+                          + g_A[3 * r + 2] * q.M[3 * k + 2];
+    // M = rot diag(scale), scale = exp(log_scale)
+    float g_rot[9];
+    for (int j = 0; j < 3; ++j) {
+      float g_scale = 0;
+      for (int r = 0; r < 3; ++r) {
+        g_rot[3 * r + j] = g_M[3 * r + j] * q.scale[j];
+        g_scale += g_M[3 * r + j] * q.rot[3 * r + j];
+      }
+      out_s[3 * i + j] = g_scale * q.scale[j];
+    }
+    // rot of the normalised quaternion, then the normalisation
+    const float* quat = pq + 4 * i;
+    const float w = quat[0] / q.quat_norm, x = quat[1] / q.quat_norm;
+    const float y = quat[2] / q.quat_norm, z = quat[3] / q.quat_norm;
+    const float* G = g_rot;
+    const float g_unit[4] = {
+        2 * (-z * G[1] + y * G[2] + z * G[3] - x * G[5] - y * G[6] + x * G[7]),
+        2 * (y * G[1] + z * G[2] + y * G[3] - 2 * x * G[4] - w * G[5] + z * G[6] + w * G[7]
+             - 2 * x * G[8]),
+        2 * (-2 * y * G[0] + x * G[1] + w * G[2] + x * G[3] + z * G[5] - w * G[6] + z * G[7]
+             - 2 * y * G[8]),
+        2 * (-2 * z * G[0] - w * G[1] + x * G[2] + w * G[3] - 2 * z * G[4] + y * G[5]
+             + x * G[6] + y * G[7])};
+    const float unit[4] = {w, x, y, z};
+    const float along = unit[0] * g_unit[0] + unit[1] * g_unit[1] + unit[2] * g_unit[2]
+                        + unit[3] * g_unit[3];
+    for (int k = 0; k < 4; ++k) out_q[4 * i + k] = (g_unit[k] - unit[k] * along) / q.quat_norm;
+    // JW = J R: J's non-zero entries j00, j02, j11, j12
+    const float g_j00 = g_JW[0] * cam.R[0] + g_JW[1] * cam.R[1] + g_JW[2] * cam.R[2];
+    const float g_j02 = g_JW[0] * cam.R[6] + g_JW[1] * cam.R[7] + g_JW[2] * cam.R[8];
+    const float g_j11 = g_JW[3] * cam.R[3] + g_JW[4] * cam.R[4] + g_JW[5] * cam.R[5];
+    const float g_j12 = g_JW[3] * cam.R[6] + g_JW[4] * cam.R[7] + g_JW[5] * cam.R[8];
+    // j00 = fx / zs, j02 = -fx tx / zs, j11 = fy / zs, j12 = -fy ty / zs; mean2d
+    const float zs = q.z_safe, zs2 = zs * zs;
+    float g_zs = (-cam.fx * g_j00 + cam.fx * q.tx * g_j02 - cam.fy * g_j11
+                  + cam.fy * q.ty * g_j12) / zs2;
+    float g_tx = -cam.fx * g_j02 / zs, g_ty = -cam.fy * g_j12 / zs;
+    // tx = clamp(p0 / zs): no gradient where clamped (torch's clamp passes the bounds)
+    const float ux = q.p[0] / zs, uy = q.p[1] / zs;
+    g_tx = ux >= -cam.lim_x && ux <= cam.lim_x ? g_tx : 0.0f;
+    g_ty = uy >= -cam.lim_y && uy <= cam.lim_y ? g_ty : 0.0f;
+    const float g_ux = g_tx + cam.fx * gm[2 * i], g_uy = g_ty + cam.fy * gm[2 * i + 1];
+    float g_p[3] = {g_ux / zs, g_uy / zs, gz[i]};
+    g_zs -= (g_ux * q.p[0] + g_uy * q.p[1]) / zs2;
+    g_p[2] += q.p[2] > NEAR ? g_zs : 0.0f;
+    // p = R mean + t
+    for (int k = 0; k < 3; ++k)
+      out_m[3 * i + k] = cam.R[k] * g_p[0] + cam.R[3 + k] * g_p[1] + cam.R[6 + k] * g_p[2];
+  }
+  return {g_means, g_quats, g_scales};
+}
+
 PYBIND11_MODULE(TORCH_EXTENSION_NAME, module) {
   module.def("forward", &forward, "3DGS rasterization, forward");
   module.def("backward", &backward, "3DGS rasterization, backward");
+  module.def("project_forward", &project_forward, "EWA projection, forward");
+  module.def("project_backward", &project_backward, "EWA projection, backward");
 }

@@ -102,23 +102,33 @@ def eval_sh(sh: Tensor, dirs: Tensor) -> Tensor:
 
 
 def project(g: Gaussians, T_world_cam: np.ndarray, K: Intrinsics) -> Projected:
-    """EWA projection of 3D Gaussians into the camera (differentiable)."""
-    device = g.means.device
-    T_cam_world = torch.as_tensor(invert(np.asarray(T_world_cam, dtype=np.float64)),
-                                  dtype=torch.float32, device=device)
-    R, t = T_cam_world[:3, :3], T_cam_world[:3, 3]
+    """EWA projection of 3D Gaussians into the camera (differentiable): on the CPU the
+    compiled kernel's (one pass over the Gaussians instead of some 60 tensor operations,
+    which took about a third of a render), on other devices `project_torch`."""
+    if g.means.device.type != "cpu":
+        return project_torch(g, T_world_cam, K)
+    R, t = _camera_from_world(T_world_cam, g.means.device)
+    mean2d, conic, depth, radius = _ProjectCPU.apply(g.means, g.quats, g.log_scales, R, t,
+                                                     _camera(K), cpu_kernel())
+    return Projected(mean2d, conic, depth, radius, *_opacity_and_color(g, T_world_cam))
+
+
+def project_torch(g: Gaussians, T_world_cam: np.ndarray, K: Intrinsics) -> Projected:
+    """EWA projection of 3D Gaussians into the camera (differentiable), in tensor
+    operations: the reference of the kernel's, and what runs off the CPU."""
+    R, t = _camera_from_world(T_world_cam, g.means.device)
     p = g.means @ R.T + t
     z = p[:, 2]
     z_safe = torch.where(z > NEAR, z, torch.full_like(z, 1.0))
     # Clamp the Jacobian's evaluation point just outside the image (as 3DGS does), so
     # Gaussians far off-screen do not blow up.
-    lim_x, lim_y = 1.3 * 0.5 * K.width / K.fx, 1.3 * 0.5 * K.height / K.fy
+    fx, fy, cx, cy, lim_x, lim_y = _camera(K)
     tx = (p[:, 0] / z_safe).clamp(-lim_x, lim_x)
     ty = (p[:, 1] / z_safe).clamp(-lim_y, lim_y)
     zeros = torch.zeros_like(z)
     J = torch.stack([
-        K.fx / z_safe, zeros, -K.fx * tx / z_safe,
-        zeros, K.fy / z_safe, -K.fy * ty / z_safe,
+        fx / z_safe, zeros, -fx * tx / z_safe,
+        zeros, fy / z_safe, -fy * ty / z_safe,
     ], dim=-1).reshape(-1, 2, 3)
     M = quat_to_rotmat(g.quats) * torch.exp(g.log_scales)[:, None, :]  # R S
     JW = J @ R
@@ -134,12 +144,29 @@ def project(g: Gaussians, T_world_cam: np.ndarray, K: Intrinsics) -> Projected:
     lam = mid + torch.sqrt(torch.clamp(mid * mid - det, min=0.1))
     radius = torch.ceil(3.0 * torch.sqrt(lam)).detach()
     radius = torch.where((z > NEAR) & (det > 0), radius, torch.zeros_like(radius))
-    mean2d = torch.stack([K.fx * p[:, 0] / z_safe + K.cx, K.fy * p[:, 1] / z_safe + K.cy], -1)
-    center = torch.as_tensor(T_world_cam[:3, 3], dtype=torch.float32, device=device)
+    mean2d = torch.stack([fx * p[:, 0] / z_safe + cx, fy * p[:, 1] / z_safe + cy], -1)
+    return Projected(mean2d, conic, z, radius, *_opacity_and_color(g, T_world_cam))
+
+
+def _camera_from_world(T_world_cam: np.ndarray, device: torch.device) -> tuple[Tensor, Tensor]:
+    """The rotation [3, 3] and translation [3] of the camera's frame from the world's."""
+    T_cam_world = torch.as_tensor(invert(np.asarray(T_world_cam, dtype=np.float64)),
+                                  dtype=torch.float32, device=device)
+    return T_cam_world[:3, :3], T_cam_world[:3, 3]
+
+
+def _camera(K: Intrinsics) -> tuple[float, float, float, float, float, float]:
+    """fx, fy, cx, cy and the bounds of x / z and y / z where the projection's Jacobian
+    is evaluated: 1.3 times the image's half-extent, as in 3DGS."""
+    return (K.fx, K.fy, K.cx, K.cy, 1.3 * 0.5 * K.width / K.fx, 1.3 * 0.5 * K.height / K.fy)
+
+
+def _opacity_and_color(g: Gaussians, T_world_cam: np.ndarray) -> tuple[Tensor, Tensor]:
+    """Opacity [N] in (0, 1), and RGB [N, 3] of the SH towards the camera centre."""
+    center = torch.as_tensor(T_world_cam[:3, 3], dtype=torch.float32, device=g.means.device)
     dirs = g.means - center
     dirs = dirs / dirs.norm(dim=-1, keepdim=True).clamp_min(1e-12)
-    return Projected(mean2d, conic, z, radius, torch.sigmoid(g.opacity_logits),
-                     eval_sh(g.sh, dirs))
+    return torch.sigmoid(g.opacity_logits), eval_sh(g.sh, dirs)
 
 
 def render(
@@ -287,6 +314,26 @@ class _CompositeCPU(torch.autograd.Function):
         g_mean, g_conic, g_op, g_col, g_z, g_bg = ctx.kernel.backward(
             *saved, *grads, width, height)
         return g_mean, g_conic, g_op, g_col, g_z, None, g_bg, None, None, None
+
+
+class _ProjectCPU(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, means, quats, log_scales, R, t, camera, kernel):
+        inputs = [x.detach().float().contiguous() for x in (means, quats, log_scales, R, t)]
+        mean2d, conic, depth, radius = kernel.project_forward(*inputs, *camera)
+        ctx.mark_non_differentiable(radius)
+        ctx.save_for_backward(*inputs)
+        ctx.camera, ctx.kernel = camera, kernel
+        return mean2d, conic, depth, radius
+
+    @staticmethod
+    def backward(ctx, grad_mean2d, grad_conic, grad_depth, _grad_radius):
+        saved = ctx.saved_tensors
+        n = saved[0].shape[0]
+        grads = [torch.zeros(n, *shape) if g is None else g.contiguous() for g, shape in
+                 ((grad_mean2d, (2,)), (grad_conic, (3,)), (grad_depth, ()))]
+        g_means, g_quats, g_scales = ctx.kernel.project_backward(*saved, *ctx.camera, *grads)
+        return g_means, g_quats, g_scales, None, None, None, None
 
 
 def rasterize_cpu(pg: Projected, width: int, height: int, background: Tensor,
