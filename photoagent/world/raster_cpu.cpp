@@ -237,6 +237,13 @@ inline float lane_alpha(const Splat& s, float dx, float dy, float& gval, float& 
 }
 
 
+inline float lane_sum(const float* v) {
+  float sum = 0.0f;
+#pragma omp simd reduction(+ : sum)
+  for (int l = 0; l < TILE; ++l) sum += v[l];
+  return sum;
+}
+
 // Copies a tile's Splats next to each other (into `local`, reused from tile to tile), so
 // the 8 row passes over the list read memory in order.
 void gather(const Splat* splats, const int64_t* offsets, const int32_t* entries, int tile,
@@ -345,7 +352,7 @@ std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
 
 // Gradients of mean2d [N, 2], conic [N, 3], opacity [N], color [N, 3], depth [N] and the
 // background [3], walking each pixel's contributions back to front (3DGS backward), the
-// 8 pixels of a tile row together; a Gaussian's gradient is summed over the row before
+// 8 pixels of a tile row together; a Gaussian's gradient is summed over the tile before
 // it is added to the thread's accumulator.
 std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
                                     torch::Tensor opacity, torch::Tensor color,
@@ -390,84 +397,100 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
     for (int tile = 0; tile < tx * ty; ++tile) {
       const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
       const int lanes = std::min<int>(TILE, width - x_start);
+      const int rows = std::min<int>(TILE, height - y_start);
       gather(visible.data(), off, ent, tile, splats);
-      for (int y = y_start; y < std::min<int>(y_start + TILE, height); ++y) {
-        float T[TILE], T_final[TILE], g_r[TILE], g_g[TILE], g_b[TILE], g_d[TILE], g_a[TILE];
-        float behind_r[TILE], behind_g[TILE], behind_b[TILE], behind_d[TILE];
-        int32_t stop[TILE];
-        int32_t last = 0;
+      // Each row's pixels' state, [row][lane].
+      float T[TILE][TILE], T_final[TILE][TILE], g_r[TILE][TILE], g_g[TILE][TILE];
+      float g_b[TILE][TILE], g_d[TILE][TILE], g_a[TILE][TILE];
+      float behind_r[TILE][TILE], behind_g[TILE][TILE], behind_b[TILE][TILE];
+      float behind_d[TILE][TILE];
+      int32_t stop[TILE][TILE], last[TILE];
+      int32_t last_of_tile = 0;
+      for (int r = 0; r < rows; ++r) {
+        last[r] = 0;
         for (int l = 0; l < TILE; ++l) {
           const bool inside = l < lanes;
-          const int64_t p = static_cast<int64_t>(y) * width + x_start + (inside ? l : 0);
-          T_final[l] = T[l] = inside ? tf[p] : 1.0f;
-          g_r[l] = inside ? gr[3 * p] : 0.0f;
-          g_g[l] = inside ? gr[3 * p + 1] : 0.0f;
-          g_b[l] = inside ? gr[3 * p + 2] : 0.0f;
-          g_d[l] = inside ? gd[p] : 0.0f;
-          g_a[l] = inside ? ga[p] : 0.0f;
-          stop[l] = inside ? nw[p] : 0;
-          last = std::max(last, stop[l]);
-          behind_r[l] = T_final[l] * bg[0];
-          behind_g[l] = T_final[l] * bg[1];
-          behind_b[l] = T_final[l] * bg[2];
-          behind_d[l] = 0.0f;
-          bg_out[0] += g_r[l] * T_final[l];
-          bg_out[1] += g_g[l] * T_final[l];
-          bg_out[2] += g_b[l] * T_final[l];
+          const int64_t p = static_cast<int64_t>(y_start + r) * width + x_start
+                            + (inside ? l : 0);
+          T_final[r][l] = T[r][l] = inside ? tf[p] : 1.0f;
+          g_r[r][l] = inside ? gr[3 * p] : 0.0f;
+          g_g[r][l] = inside ? gr[3 * p + 1] : 0.0f;
+          g_b[r][l] = inside ? gr[3 * p + 2] : 0.0f;
+          g_d[r][l] = inside ? gd[p] : 0.0f;
+          g_a[r][l] = inside ? ga[p] : 0.0f;
+          stop[r][l] = inside ? nw[p] : 0;
+          last[r] = std::max(last[r], stop[r][l]);
+          behind_r[r][l] = T_final[r][l] * bg[0];
+          behind_g[r][l] = T_final[r][l] * bg[1];
+          behind_b[r][l] = T_final[r][l] * bg[2];
+          behind_d[r][l] = 0.0f;
+          bg_out[0] += g_r[r][l] * T_final[r][l];
+          bg_out[1] += g_g[r][l] * T_final[r][l];
+          bg_out[2] += g_b[r][l] * T_final[r][l];
         }
-        for (int64_t k = last - 1; k >= 0; --k) {
-          const Splat& s = splats[k];
-          const float dy = y - s.my;
-          if (misses_row(s, x_start - s.mx, dy)) continue;
-          const float* c = s.conic;
-          float s_mx = 0, s_my = 0, s_c0 = 0, s_c1 = 0, s_c2 = 0, s_op = 0;
-          float s_r = 0, s_g = 0, s_b = 0, s_z = 0;
-#pragma omp simd reduction(+ : s_mx, s_my, s_c0, s_c1, s_c2, s_op, s_r, s_g, s_b, s_z)
+        last_of_tile = std::max(last_of_tile, last[r]);
+      }
+      // Entry by entry, back to front, through the rows it reaches; its gradients are
+      // summed lane-wise over the rows, then over the lanes once: one horizontal sum
+      // per entry of the tile rather than per row.
+      for (int64_t k = last_of_tile - 1; k >= 0; --k) {
+        const Splat& s = splats[k];
+        const float* c = s.conic;
+        float v_mx[TILE] = {0}, v_my[TILE] = {0}, v_c0[TILE] = {0}, v_c1[TILE] = {0};
+        float v_c2[TILE] = {0}, v_op[TILE] = {0}, v_r[TILE] = {0}, v_g[TILE] = {0};
+        float v_b[TILE] = {0}, v_z[TILE] = {0};
+        bool reached = false;
+        for (int r = 0; r < rows; ++r) {
+          const float dy = y_start + r - s.my;
+          if (k >= last[r] || misses_row(s, x_start - s.mx, dy)) continue;
+          reached = true;
+#pragma omp simd
           for (int l = 0; l < TILE; ++l) {
             const float dx = x_start + l - s.mx;
             float gval, raw;
-            const float reached = lane_alpha(s, dx, dy, gval, raw);
-            const float a = k < stop[l] ? reached : 0.0f;  // behind where the pixel stopped
+            const float hit_alpha = lane_alpha(s, dx, dy, gval, raw);
+            const float a = k < stop[r][l] ? hit_alpha : 0.0f;  // behind where it stopped
             const float hit = a > 0.0f ? 1.0f : 0.0f;
             const float inv = 1.0f / (1.0f - a);
-            const float T_i = T[l] * inv;
+            const float T_i = T[r][l] * inv;
             const float w = a * T_i;
-            float g_alpha = g_a[l] * T_final[l] * inv
-                            + g_r[l] * (T_i * s.color[0] - behind_r[l] * inv)
-                            + g_g[l] * (T_i * s.color[1] - behind_g[l] * inv)
-                            + g_b[l] * (T_i * s.color[2] - behind_b[l] * inv)
-                            + g_d[l] * (T_i * s.z - behind_d[l] * inv);
-            s_r += g_r[l] * w;
-            s_g += g_g[l] * w;
-            s_b += g_b[l] * w;
-            s_z += g_d[l] * w;
-            behind_r[l] += w * s.color[0];
-            behind_g[l] += w * s.color[1];
-            behind_b[l] += w * s.color[2];
-            behind_d[l] += w * s.z;
-            T[l] = T_i;
+            float g_alpha = g_a[r][l] * T_final[r][l] * inv
+                            + g_r[r][l] * (T_i * s.color[0] - behind_r[r][l] * inv)
+                            + g_g[r][l] * (T_i * s.color[1] - behind_g[r][l] * inv)
+                            + g_b[r][l] * (T_i * s.color[2] - behind_b[r][l] * inv)
+                            + g_d[r][l] * (T_i * s.z - behind_d[r][l] * inv);
+            v_r[l] += g_r[r][l] * w;
+            v_g[l] += g_g[r][l] * w;
+            v_b[l] += g_b[r][l] * w;
+            v_z[l] += g_d[r][l] * w;
+            behind_r[r][l] += w * s.color[0];
+            behind_g[r][l] += w * s.color[1];
+            behind_b[r][l] += w * s.color[2];
+            behind_d[r][l] += w * s.z;
+            T[r][l] = T_i;
             // A clamped alpha does not move with its inputs.
             g_alpha = raw > ALPHA_MAX ? 0.0f : hit * g_alpha;
-            s_op += g_alpha * gval;  // d alpha / d opacity
+            v_op[l] += g_alpha * gval;  // d alpha / d opacity
             const float g_power = g_alpha * raw;  // d alpha / d power = opacity * G
-            s_mx += g_power * (c[0] * dx + c[1] * dy);
-            s_my += g_power * (c[1] * dx + c[2] * dy);
-            s_c0 += g_power * (-0.5f * dx * dx);
-            s_c1 += g_power * (-dx * dy);
-            s_c2 += g_power * (-0.5f * dy * dy);
+            v_mx[l] += g_power * (c[0] * dx + c[1] * dy);
+            v_my[l] += g_power * (c[1] * dx + c[2] * dy);
+            v_c0[l] += g_power * (-0.5f * dx * dx);
+            v_c1[l] += g_power * (-dx * dy);
+            v_c2[l] += g_power * (-0.5f * dy * dy);
           }
-          float* out = a_out + 10 * static_cast<int64_t>(ent[off[tile] + k]);
-          out[0] += s_mx;
-          out[1] += s_my;
-          out[2] += s_c0;
-          out[3] += s_c1;
-          out[4] += s_c2;
-          out[5] += s_op;
-          out[6] += s_r;
-          out[7] += s_g;
-          out[8] += s_b;
-          out[9] += s_z;
         }
+        if (!reached) continue;
+        float* out = a_out + 10 * static_cast<int64_t>(ent[off[tile] + k]);
+        out[0] += lane_sum(v_mx);
+        out[1] += lane_sum(v_my);
+        out[2] += lane_sum(v_c0);
+        out[3] += lane_sum(v_c1);
+        out[4] += lane_sum(v_c2);
+        out[5] += lane_sum(v_op);
+        out[6] += lane_sum(v_r);
+        out[7] += lane_sum(v_g);
+        out[8] += lane_sum(v_b);
+        out[9] += lane_sum(v_z);
       }
     }
   }
