@@ -244,13 +244,32 @@ inline float lane_sum(const float* v) {
   return sum;
 }
 
-// Copies a tile's Splats next to each other (into `local`, reused from tile to tile), so
-// the 8 row passes over the list read memory in order.
+// The rows of a tile, from (x_start, y_start), where a Gaussian reaches alpha 1/255
+// (bit r: row r), the 8 rows' tests at once instead of a branch per row and entry.
+inline uint32_t rows_reached(const Splat& s, int x_start, int y_start) {
+  const float dx_first = x_start - s.mx;
+  uint32_t rows = 0;
+#pragma omp simd reduction(| : rows)
+  for (int r = 0; r < TILE; ++r) rows |= misses_row(s, dx_first, (y_start + r) - s.my) ? 0u : 1u << r;
+  return rows;
+}
+
+// A tile's Splats, copied next to each other so the row passes read memory in order (the
+// buffers are reused from tile to tile), and the rows each reaches.
+struct TileList {
+  std::vector<Splat> splats;
+  std::vector<uint32_t> rows;
+};
+
 void gather(const Splat* splats, const int64_t* offsets, const int32_t* entries, int tile,
-            std::vector<Splat>& local) {
-  const int64_t begin = offsets[tile], end = offsets[tile + 1];
-  local.resize(end - begin);
-  for (int64_t k = begin; k < end; ++k) local[k - begin] = splats[entries[k]];
+            int x_start, int y_start, TileList& list) {
+  const int64_t begin = offsets[tile], count = offsets[tile + 1] - begin;
+  list.splats.resize(count);
+  list.rows.resize(count);
+  for (int64_t k = 0; k < count; ++k) {
+    list.splats[k] = splats[entries[begin + k]];
+    list.rows[k] = rows_reached(list.splats[k], x_start, y_start);
+  }
 }
 
 }  // namespace
@@ -283,13 +302,22 @@ std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
   const int tx = (width + TILE - 1) / TILE, ty = (height + TILE - 1) / TILE;
 #pragma omp parallel
   {
-    std::vector<Splat> splats;
+    TileList list;
+    std::vector<int32_t> by_row;  // [row][count]: the entries that reach the row, in order
 #pragma omp for schedule(static, 1)
     for (int tile = 0; tile < tx * ty; ++tile) {
       const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
       const int lanes = std::min<int>(TILE, width - x_start);
-      gather(bins.splats.data(), bins.offsets.data(), bins.entries.data(), tile, splats);
-      const int64_t count = static_cast<int64_t>(splats.size());
+      gather(bins.splats.data(), bins.offsets.data(), bins.entries.data(), tile, x_start,
+             y_start, list);
+      const int64_t count = static_cast<int64_t>(list.splats.size());
+      by_row.resize(TILE * count);
+      int64_t reaching[TILE] = {0};
+      for (int64_t k = 0; k < count; ++k)
+        for (int r = 0; r < TILE; ++r) {  // written always, kept where the row is reached
+          by_row[r * count + reaching[r]] = static_cast<int32_t>(k);
+          reaching[r] += list.rows[k] >> r & 1;
+        }
       for (int y = y_start; y < std::min<int>(y_start + TILE, height); ++y) {
         float T[TILE], cr[TILE], cg[TILE], cb[TILE], d[TILE], open[TILE];
         int32_t stop[TILE];
@@ -300,10 +328,11 @@ std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
           stop[l] = static_cast<int32_t>(count);
         }
         int still_open = lanes;
-        for (int64_t k = 0; k < count && still_open > 0; ++k) {
-          const Splat& s = splats[k];
+        const int32_t* reach = by_row.data() + (y - y_start) * count;
+        for (int64_t j = 0; j < reaching[y - y_start] && still_open > 0; ++j) {
+          const int32_t k = reach[j];
+          const Splat& s = list.splats[k];
           const float dy = y - s.my;
-          if (misses_row(s, x_start - s.mx, dy)) continue;
           int closed = 0;
 #pragma omp simd reduction(+ : closed)
           for (int l = 0; l < TILE; ++l) {
@@ -319,7 +348,7 @@ std::vector<torch::Tensor> forward(torch::Tensor mean2d, torch::Tensor conic,
             cb[l] += w * s.color[2];
             d[l] += w * s.z;
             T[l] = ends ? T[l] : next;
-            stop[l] = ends ? static_cast<int32_t>(k) : stop[l];
+            stop[l] = ends ? k : stop[l];
             open[l] = ends ? 0.0f : open[l];
             closed += ends ? 1 : 0;
           }
@@ -392,22 +421,21 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
     float* a_out = acc.data() + static_cast<size_t>(thread) * m * 10;
     std::fill(a_out, a_out + m * 10, 0.0f);
     float* bg_out = acc_bg.data() + thread * 3;
-    std::vector<Splat> splats;
+    TileList list;
 #pragma omp for schedule(static, 1)
     for (int tile = 0; tile < tx * ty; ++tile) {
       const int x_start = (tile % tx) * TILE, y_start = (tile / tx) * TILE;
       const int lanes = std::min<int>(TILE, width - x_start);
       const int rows = std::min<int>(TILE, height - y_start);
-      gather(visible.data(), off, ent, tile, splats);
+      gather(visible.data(), off, ent, tile, x_start, y_start, list);
       // Each row's pixels' state, [row][lane].
       float T[TILE][TILE], T_final[TILE][TILE], g_r[TILE][TILE], g_g[TILE][TILE];
       float g_b[TILE][TILE], g_d[TILE][TILE], g_a[TILE][TILE];
       float behind_r[TILE][TILE], behind_g[TILE][TILE], behind_b[TILE][TILE];
       float behind_d[TILE][TILE];
-      int32_t stop[TILE][TILE], last[TILE];
+      int32_t stop[TILE][TILE], last[TILE] = {0};
       int32_t last_of_tile = 0;
       for (int r = 0; r < rows; ++r) {
-        last[r] = 0;
         for (int l = 0; l < TILE; ++l) {
           const bool inside = l < lanes;
           const int64_t p = static_cast<int64_t>(y_start + r) * width + x_start
@@ -434,16 +462,17 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
       // summed lane-wise over the rows, then over the lanes once: one horizontal sum
       // per entry of the tile rather than per row.
       for (int64_t k = last_of_tile - 1; k >= 0; --k) {
-        const Splat& s = splats[k];
+        uint32_t todo = list.rows[k];  // the rows it reaches that walked as far as k
+        for (int r = 0; r < TILE; ++r) todo &= k < last[r] ? ~0u : ~(1u << r);
+        if (!todo) continue;
+        const Splat& s = list.splats[k];
         const float* c = s.conic;
         float v_mx[TILE] = {0}, v_my[TILE] = {0}, v_c0[TILE] = {0}, v_c1[TILE] = {0};
         float v_c2[TILE] = {0}, v_op[TILE] = {0}, v_r[TILE] = {0}, v_g[TILE] = {0};
         float v_b[TILE] = {0}, v_z[TILE] = {0};
-        bool reached = false;
-        for (int r = 0; r < rows; ++r) {
+        for (; todo; todo &= todo - 1) {
+          const int r = __builtin_ctz(todo);
           const float dy = y_start + r - s.my;
-          if (k >= last[r] || misses_row(s, x_start - s.mx, dy)) continue;
-          reached = true;
 #pragma omp simd
           for (int l = 0; l < TILE; ++l) {
             const float dx = x_start + l - s.mx;
@@ -479,7 +508,6 @@ std::vector<torch::Tensor> backward(torch::Tensor mean2d, torch::Tensor conic,
             v_c2[l] += g_power * (-0.5f * dy * dy);
           }
         }
-        if (!reached) continue;
         float* out = a_out + 10 * static_cast<int64_t>(ent[off[tile] + k]);
         out[0] += lane_sum(v_mx);
         out[1] += lane_sum(v_my);
