@@ -53,26 +53,49 @@ class TrainResult:
     appearance: list[dict[str, Any]] = field(default_factory=list)
 
 
-def ssim(a: Tensor, b: Tensor) -> Tensor:
-    """Mean SSIM of two images [H, W, 3] in [0, 1] (11x11 Gaussian window, sigma 1.5)."""
-    x, y = a.permute(2, 0, 1)[None], b.permute(2, 0, 1)[None]
-    coords = torch.arange(11, dtype=torch.float32, device=a.device) - 5
+@dataclass
+class SSIMReference:
+    """What SSIM needs of the image compared against that does not change from one
+    comparison to the next (a training view's, computed once rather than every
+    iteration): the image [1, 3, H, W], its local means and variances [1, 3, H, W]."""
+
+    image: Tensor
+    mu: Tensor
+    var: Tensor
+
+
+def _blur(t: Tensor) -> Tensor:
+    """Each channel of `t` [1, C, H, W] under the 11x11 Gaussian window of sigma 1.5 (zero
+    padding), as its row and column passes: the window is separable."""
+    coords = torch.arange(11, dtype=torch.float32, device=t.device) - 5
     g1 = torch.exp(-coords**2 / (2 * 1.5**2))
     g1 = g1 / g1.sum()
-    rows = g1.reshape(1, 1, 1, 11).expand(3, 1, 1, 11).contiguous()
-    columns = rows.reshape(3, 1, 11, 1)
+    c = t.shape[1]
+    rows = g1.reshape(1, 1, 1, 11).expand(c, 1, 1, 11).contiguous()
+    columns = rows.reshape(c, 1, 11, 1)
+    return F.conv2d(F.conv2d(t, rows, padding=(0, 5), groups=c), columns, padding=(5, 0),
+                    groups=c)
 
-    def blur(t: Tensor) -> Tensor:  # the Gaussian window is separable: rows, then columns
-        return F.conv2d(F.conv2d(t, rows, padding=(0, 5), groups=3), columns, padding=(5, 0),
-                        groups=3)
 
-    mu_x, mu_y = blur(x), blur(y)
-    var_x = blur(x * x) - mu_x**2
-    var_y = blur(y * y) - mu_y**2
-    cov = blur(x * y) - mu_x * mu_y
+def ssim_reference(b: Tensor) -> SSIMReference:
+    """The SSIMReference of an image [H, W, 3] in [0, 1]."""
+    y = b.permute(2, 0, 1)[None]
+    mu, square = _blur(torch.cat([y, y * y], dim=1)).split(3, dim=1)
+    return SSIMReference(y, mu, square - mu**2)
+
+
+def ssim(a: Tensor, b: Tensor | SSIMReference) -> Tensor:
+    """Mean SSIM of two images [H, W, 3] in [0, 1] (11x11 Gaussian window, sigma 1.5);
+    `b` may be given as its SSIMReference."""
+    ref = b if isinstance(b, SSIMReference) else ssim_reference(b)
+    x, y = a.permute(2, 0, 1)[None], ref.image
+    # One grouped convolution for the three blurs that involve `a`.
+    mu_x, square, product = _blur(torch.cat([x, x * x, x * y], dim=1)).split(3, dim=1)
+    var_x = square - mu_x**2
+    cov = product - mu_x * ref.mu
     c1, c2 = 0.01**2, 0.03**2
-    numerator = (2 * mu_x * mu_y + c1) * (2 * cov + c2)
-    return (numerator / ((mu_x**2 + mu_y**2 + c1) * (var_x + var_y + c2))).mean()
+    numerator = (2 * mu_x * ref.mu + c1) * (2 * cov + c2)
+    return (numerator / ((mu_x**2 + ref.mu**2 + c1) * (var_x + ref.var + c2))).mean()
 
 
 def psnr(a: Tensor, b: Tensor) -> float:
@@ -157,6 +180,7 @@ def train(
     colour_opt = (torch.optim.Adam(appearance.parameters(), lr=colour["lr"])
                   if appearance and len(views) > 1 else None)
     start, until = _schedule(dens["from"], iterations), _schedule(dens["until"], iterations)
+    references = [ssim_reference(v.rgb) for v in views]
     order: list[int] = []
     for it in range(1, iterations + 1):
         if not order:
@@ -171,7 +195,7 @@ def train(
         out = composite(pg, camera.width, camera.height, background)
         rgb = appearance.apply(out.rgb, index) if appearance else out.rgb
         loss = (1 - conf["lambda_dssim"]) * (rgb - view.rgb).abs().mean() + conf[
-            "lambda_dssim"] * (1 - ssim(rgb, view.rgb))
+            "lambda_dssim"] * (1 - ssim(rgb, references[index]))
         if appearance and index != anchor:
             loss = loss + colour["regularisation"] * appearance.penalty(index)
         if view.depth is not None and conf["lambda_depth"] > 0:
