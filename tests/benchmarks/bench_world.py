@@ -11,6 +11,7 @@ some training view saw); <= 60 s from six RGB-D views; 50k Gaussians at 320x240 
 
 from __future__ import annotations
 
+import argparse
 import tempfile
 import time
 from pathlib import Path
@@ -95,17 +96,23 @@ def reconstruct(spec: RunSpec, name: str, root: Path, overrides: list[str] | Non
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--render-only", action="store_true",
+                        help="reconstruct only teddy_lab (the render's Gaussians), no fox")
+    args = parser.parse_args()
     root = Path(tempfile.mkdtemp(prefix="bench-world-"))
     print("reconstruct from six RGB-D views at 320x240 (capture not timed)")
     worlds = {}
-    for scene in SCENES:
+    for scene in SCENES[:1] if args.render_only else SCENES:
         seconds, art = reconstruct(RunSpec(scene=scene), scene, root)
         worlds[scene] = root / scene
         print(f"  {scene:<16} {seconds:5.1f} s, {art.num_gaussians} Gaussians, held-out "
               f"PSNR {art.heldout.psnr:.2f} dB, SSIM {art.heldout.ssim:.3f}; over the "
               f"{100 * art.heldout.covisible:.1f}% of pixels a training view saw "
               f"{art.heldout.psnr_covisible:.2f} dB")
-    if FOX.exists():
+    if args.render_only:
+        print("  --render-only: the other scenes and the fox are skipped")
+    elif FOX.exists():
         seconds, art = reconstruct(RunSpec(source=f"folder:{FOX}"), "fox", root,
                                    FOX_OVERRIDES)
         extra = art.model_extra
