@@ -1,4 +1,5 @@
-// The CPU rasterizer of photoagent/world/rasterize.py: the same compositing rules
+// The CPU rasterizer of photoagent/world/rasterize.py: the EWA projection of the 3D
+// Gaussians (project_forward / project_backward), and the same compositing rules
 // (alpha clamped to 0.99, contributions under 1/255 skipped, early termination below a
 // transmittance of 1e-4), as the forward and backward passes of 3DGS, over 8x8 tiles
 // in parallel with OpenMP. Pixel centres are at integer coordinates (OpenCV).

@@ -1,6 +1,6 @@
 """A differentiable Gaussian rasterizer: a compiled C++ kernel on the CPU (raster_cpu.cpp,
-built at install), and the PyTorch reference below, which it is tested against and which
-runs on CUDA.
+built at install: the projection and the compositing), and the PyTorch reference below
+(`project_torch`, `rasterize_torch`), which it is tested against and which runs on CUDA.
 
 `render(gaussians, T_world_cam, intrinsics)` follows 3DGS (Kerbl et al. 2023):
 EWA projection of each 3D covariance to the image, depth sorting, and front-to-back alpha
