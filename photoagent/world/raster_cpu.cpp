@@ -237,7 +237,7 @@ inline float lane_alpha(const Splat& s, float dx, float dy, float& gval, float& 
   return a >= ALPHA_MIN ? a : 0.0f;
 }
 
-
+// The sum of a lane array's TILE values.
 inline float lane_sum(const float* v) {
   float sum = 0.0f;
 #pragma omp simd reduction(+ : sum)
@@ -251,7 +251,8 @@ inline uint32_t rows_reached(const Splat& s, int x_start, int y_start) {
   const float dx_first = x_start - s.mx;
   uint32_t rows = 0;
 #pragma omp simd reduction(| : rows)
-  for (int r = 0; r < TILE; ++r) rows |= misses_row(s, dx_first, (y_start + r) - s.my) ? 0u : 1u << r;
+  for (int r = 0; r < TILE; ++r)
+    rows |= misses_row(s, dx_first, (y_start + r) - s.my) ? 0u : 1u << r;
   return rows;
 }
 
