@@ -45,8 +45,15 @@ def test_the_timed_trajectory_keeps_to_the_limits_and_passes_every_waypoint():
 
 
 def test_rrt_connect_goes_around_an_obstacle_and_refuses_a_colliding_goal():
+    """The path clears a wall between its checked states too. The planner checks each
+    edge every `resolution` of the space (here 0.0057), so it keeps a margin of two such
+    steps, as the robot's clearance does; OMPL's generator is one per process, seeded by
+    whichever test planned first, so the path must hold whatever the draw."""
+    def wall(q: np.ndarray, margin: float = 0.0) -> bool:
+        return abs(q[0]) < 0.2 + margin and q[1] < 0.8 + margin  # open only at the top
+
     def valid(q: np.ndarray) -> bool:
-        return not (abs(q[0]) < 0.2 and q[1] < 0.8)  # a wall open only at the top
+        return not wall(q, margin=0.012)
 
     lower, upper = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
     path, detail = plan_path(np.array([-0.6, 0.0]), np.array([0.6, 0.0]), lower, upper,
@@ -55,7 +62,7 @@ def test_rrt_connect_goes_around_an_obstacle_and_refuses_a_colliding_goal():
                                                                    [[-0.6, 0], [0.6, 0]])
     dense = np.concatenate([np.linspace(a, b, 200) for a, b in zip(path[:-1], path[1:],
                                                                   strict=True)])
-    assert all(valid(q) for q in dense) and dense[:, 1].max() >= 0.8
+    assert not any(wall(q) for q in dense) and dense[:, 1].max() >= 0.8
     with pytest.raises(NoPath, match="goal"):
         plan_path(np.array([-0.6, 0.0]), np.array([0.0, 0.0]), lower, upper, valid, 0.5,
                   0.002, seed=3)
