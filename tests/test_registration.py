@@ -13,7 +13,7 @@ from photoagent.config import load_config
 from photoagent.geometry import Intrinsics, se3
 from photoagent.images import read_depth
 from photoagent.rundir import load_artifact
-from photoagent.world.registration import lifted_depth, model_cloud, register_view
+from photoagent.world.registration import lifted_depth, model_cloud, near_view, register_view
 
 CONF = load_config()["execute"]["registration"]
 
@@ -53,3 +53,26 @@ def test_a_view_without_depth_is_not_registered(scenes):
     found = register_view(np.zeros_like(views[0][0]), K, views[0][1],
                           model_cloud(lifted_depth(views[1:], K), CONF["voxel_m"]), CONF)
     assert not found.accepted and "depth pixels" in found.reason
+
+
+def test_the_model_is_cut_to_where_a_view_near_the_target_can_pair_and_may_be_empty(scenes):
+    """Execute builds the model only where a view near T* can meet it: registering
+    there gives the whole model's answer; where the capture saw nothing near T*, the
+    view is not registered (and nothing fails)."""
+    views, K = _views(scenes["teddy_lab"])
+    (depth, T_view), others = views[0], views[1:]
+    points = lifted_depth(others, K)
+    near = near_view(points, T_view, K, CONF)
+    assert 0 < near.sum() < len(points)
+    error = se3(Rotation.from_rotvec(np.radians([0.6, -0.5, 0.6])).as_matrix(),
+                [0.012, -0.01, 0.012])
+    whole = register_view(depth, K, error @ T_view, model_cloud(points, CONF["voxel_m"]), CONF)
+    cut = register_view(depth, K, error @ T_view, model_cloud(points[near], CONF["voxel_m"]),
+                        CONF)
+    assert cut.accepted and whole.accepted
+    assert np.linalg.norm(cut.T_world_cam[:3, 3] - whole.T_world_cam[:3, 3]) < 0.001
+    away = T_view.copy()
+    away[:3, 3] += 50.0 * away[:3, 2]  # 50 m on along its axis: nothing of the model near
+    empty = model_cloud(points[near_view(points, away, K, CONF)], CONF["voxel_m"])
+    found = register_view(depth, K, away, empty, CONF)
+    assert not found.accepted and "no points" in found.reason

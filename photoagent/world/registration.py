@@ -48,10 +48,12 @@ def model_cloud(points: np.ndarray, voxel_m: float) -> Any:
     `voxel_m` apart, with normals (built once for all of a run's registrations)."""
     import open3d as o3d
 
-    model = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, float)))
+    model = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(
+        np.asarray(points, float).reshape(-1, 3)))
     model = model.voxel_down_sample(voxel_m)
-    model.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=4 * voxel_m,
-                                                                max_nn=30))
+    if model.has_points():
+        model.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=4 * voxel_m,
+                                                                    max_nn=30))
     return model
 
 
@@ -91,6 +93,9 @@ def register_view(depth: np.ndarray, intrinsics: Intrinsics, T_believed: np.ndar
     lets the camera slide, ends elsewhere each time."""
     import open3d as o3d
 
+    if not model.has_points():  # nothing the capture saw lies where this view looks
+        return Registration(T_believed, 0.0, 0.0, False, "the world model has no points "
+                            "where the view looks")
     v, u = np.nonzero((depth > 0) & (depth <= conf["max_depth_m"]))
     if len(u) < conf["min_points"]:
         return Registration(T_believed, 0.0, 0.0, False, f"the view has {len(u)} depth "

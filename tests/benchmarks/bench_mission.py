@@ -74,10 +74,11 @@ def mean_row(timings: list[dict[str, float]]) -> dict[str, float]:
 
 def print_profile(path: Path, top: int = 15) -> None:
     stats = pstats.Stats(str(path))
-    rows = [(ct, name) for (file, line, name), (_, _, _, ct, _) in stats.stats.items()
+    rows = [(ct, f"{Path(file).parent.name}/{Path(file).stem}.{name}")
+            for (file, line, name), (_, _, _, ct, _) in stats.stats.items()
             if ("/photoagent/" in file or "/stages/" in file) and "cli.py" not in file
-            and "registry.py" not in file and "guard.py" not in file]
-    print(f"\nprofile of the first mission ({path}): cumulative seconds")
+            and "registry.py" not in file and "guard.py" not in file and name != "<lambda>"]
+    print(f"\nprofile of the first mission ({path}): cumulative seconds, cProfile's")
     print("| function | s |\n| --- | --- |")
     for seconds, name in sorted(rows, reverse=True)[:top]:
         print(f"| {name} | {seconds:.2f} |")
