@@ -82,7 +82,7 @@ def test_render_on_the_cpu_uses_the_chosen_build(monkeypatch):
             return call
 
     monkeypatch.setattr(raster, "cpu_has_avx2_fma", lambda: False)
-    monkeypatch.setitem(raster._KERNELS, "generic", Spy())
+    monkeypatch.setitem(raster._KERNELS, "photoagent.world._raster_cpu_generic", Spy())
     gs = random_gaussians(14, 0)
     gs.means.requires_grad_(True)
     raster.render(gs, POSES[0], K).rgb.sum().backward()

@@ -87,7 +87,7 @@ def test_other_inputs_go_through_torch():
 
 
 def test_a_missing_build_is_an_error_that_says_how_to_build_it(monkeypatch):
-    monkeypatch.setattr(ssim_module, "_KERNELS", {})
+    monkeypatch.setattr(rasterize, "_KERNELS", {})
     # None in sys.modules makes the import fail as a missing module does.
     monkeypatch.setitem(sys.modules, "photoagent.world._ssim_cpu_generic", None)
     a, b = images(12, 10, seed=5)

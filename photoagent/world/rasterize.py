@@ -252,7 +252,7 @@ class KernelNotBuilt(PhotoAgentError):
 
 
 KERNEL_VARIANTS = ("avx2", "generic")  # the extension modules setup.py builds
-_KERNELS: dict[str, ModuleType] = {}
+_KERNELS: dict[str, ModuleType] = {}  # by module name
 
 
 @functools.cache
@@ -279,16 +279,23 @@ def cpu_kernel(variant: str | None = None) -> ModuleType:
     """The compiled CPU rasterizer (`variant`, by default the one this CPU runs), built by
     the install; it is never compiled here, and a missing one is an error, not a quiet
     switch to the much slower torch path."""
+    return compiled_kernel("raster_cpu", "rasterizer", variant)
+
+
+def compiled_kernel(stem: str, what: str, variant: str | None = None) -> ModuleType:
+    """The build `variant` (default: this CPU's) of the extension module
+    photoagent.world._<stem>_<variant> that setup.py compiles, loaded once; KernelNotBuilt,
+    naming `what` it is, when the install did not build it."""
     variant = variant or kernel_variant()
-    if variant not in _KERNELS:
-        name = f"photoagent.world._raster_cpu_{variant}"
+    name = f"photoagent.world._{stem}_{variant}"
+    if name not in _KERNELS:
         try:
-            _KERNELS[variant] = importlib.import_module(name)
+            _KERNELS[name] = importlib.import_module(name)
         except ImportError as e:
             raise KernelNotBuilt(
-                f"the CPU rasterizer kernel ({name}) is not built: run `make install` (or "
+                f"the CPU {what} kernel ({name}) is not built: run `make install` (or "
                 f"`pip install -e . --no-build-isolation`); {e}") from e
-    return _KERNELS[variant]
+    return _KERNELS[name]
 
 
 class _CompositeCPU(torch.autograd.Function):

@@ -10,7 +10,6 @@ kernel's reference in the tests.
 
 from __future__ import annotations
 
-import importlib
 from types import ModuleType
 
 import torch
@@ -18,25 +17,13 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from photoagent.world import rasterize
-from photoagent.world.rasterize import KernelNotBuilt
-
-_KERNELS: dict[str, ModuleType] = {}
 
 
 def ssim_kernel(variant: str | None = None) -> ModuleType:
     """The compiled SSIM kernel (`variant` 'avx2' or 'generic', by default the one this CPU
     runs, as for the rasterizer); like the rasterizer's, a missing build is an error
     rather than a quiet switch to the slower torch version."""
-    variant = variant or rasterize.kernel_variant()
-    if variant not in _KERNELS:
-        name = f"photoagent.world._ssim_cpu_{variant}"
-        try:
-            _KERNELS[variant] = importlib.import_module(name)
-        except ImportError as e:
-            raise KernelNotBuilt(
-                f"the CPU SSIM kernel ({name}) is not built: run `make install` (or "
-                f"`pip install -e . --no-build-isolation`); {e}") from e
-    return _KERNELS[variant]
+    return rasterize.compiled_kernel("ssim_cpu", "SSIM", variant)
 
 
 class _SSIMCPU(torch.autograd.Function):

@@ -73,6 +73,30 @@ struct RowBuffers {
   std::vector<float> data;
 };
 
+// Three arrays blurred alike into `out` [3][stride]: out[c][i] = sum over the taps k of
+// g[k] * in[c][i + k * step], by blocks of lanes (the backward's vertical pass, step one
+// bordered row, and its horizontal one, step 3 from the padding's start).
+inline void blur3(const float* const in[3], int64_t step, const std::array<float, TAPS>& g,
+                  float* const out[3], int64_t stride) {
+  for (int64_t i0 = 0; i0 < stride; i0 += LANES) {
+    float s0[LANES] = {}, s1[LANES] = {}, s2[LANES] = {};
+    for (int k = 0; k < TAPS; ++k) {
+      const int64_t t = i0 + k * step;
+#pragma omp simd
+      for (int l = 0; l < LANES; ++l) {
+        s0[l] += g[k] * in[0][t + l];
+        s1[l] += g[k] * in[1][t + l];
+        s2[l] += g[k] * in[2][t + l];
+      }
+    }
+    for (int l = 0; l < LANES; ++l) {
+      out[0][i0 + l] = s0[l];
+      out[1][i0 + l] = s1[l];
+      out[2][i0 + l] = s2[l];
+    }
+  }
+}
+
 void check_image(const torch::Tensor& t, const char* name) {
   TORCH_CHECK(t.device().is_cpu() && t.scalar_type() == torch::kFloat32 && t.is_contiguous()
                   && t.dim() == 3 && t.size(2) == 3,
@@ -205,44 +229,16 @@ torch::Tensor backward(torch::Tensor a, torch::Tensor b, torch::Tensor d_mu,
   {
     // Rows 0-2: the partial derivatives blurred vertically; 3-5: then horizontally.
     RowBuffers v(6, stride);
-    float *v_mu = v.row(0), *v_xx = v.row(1), *v_xy = v.row(2);
-    float *h_mu = v.row(3), *h_xx = v.row(4), *h_xy = v.row(5);
+    float* vertical[3] = {v.row(0), v.row(1), v.row(2)};
+    float* both[3] = {v.row(3), v.row(4), v.row(5)};
+    float *h_mu = both[0], *h_xx = both[1], *h_xy = both[2];
 #pragma omp for schedule(static)
     for (int r = 0; r < height; ++r) {
-      for (int64_t i0 = 0; i0 < stride; i0 += LANES) {
-        float s_mu[LANES] = {}, s_xx[LANES] = {}, s_xy[LANES] = {};
-        for (int k = 0; k < TAPS; ++k) {
-          const int64_t row = (r + k) * stride + i0;
-#pragma omp simd
-          for (int l = 0; l < LANES; ++l) {
-            s_mu[l] += g[k] * p_mu[row + l];
-            s_xx[l] += g[k] * p_xx[row + l];
-            s_xy[l] += g[k] * p_xy[row + l];
-          }
-        }
-        for (int l = 0; l < LANES; ++l) {
-          v_mu[i0 + l] = s_mu[l];
-          v_xx[i0 + l] = s_xx[l];
-          v_xy[i0 + l] = s_xy[l];
-        }
-      }
-      for (int64_t i0 = 0; i0 < stride; i0 += LANES) {
-        float s_mu[LANES] = {}, s_xx[LANES] = {}, s_xy[LANES] = {};
-        for (int j = 0; j < TAPS; ++j) {
-          const int64_t t = i0 + 3 * (j - HALF);
-#pragma omp simd
-          for (int l = 0; l < LANES; ++l) {
-            s_mu[l] += g[j] * v_mu[t + l];
-            s_xx[l] += g[j] * v_xx[t + l];
-            s_xy[l] += g[j] * v_xy[t + l];
-          }
-        }
-        for (int l = 0; l < LANES; ++l) {
-          h_mu[i0 + l] = s_mu[l];
-          h_xx[i0 + l] = s_xx[l];
-          h_xy[i0 + l] = s_xy[l];
-        }
-      }
+      // bordered row r + k is input row r + k - 5; a row buffer's taps are 3 floats apart
+      const float* rows[3] = {p_mu + r * stride, p_xx + r * stride, p_xy + r * stride};
+      blur3(rows, stride, g, vertical, stride);
+      const float* taps[3] = {vertical[0] - PAD, vertical[1] - PAD, vertical[2] - PAD};
+      blur3(taps, 3, g, both, stride);
       const int64_t base = static_cast<int64_t>(r) * n;
 #pragma omp simd
       for (int64_t i = 0; i < n; ++i)
