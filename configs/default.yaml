@@ -232,8 +232,13 @@ lmm:
 
 solve:
   arm: auto                  # auto: the simulated arm for sim captures, else none (no check)
-  # Tried in order when T* is out of reach: rho changes first, then phi, then theta.
-  alternatives_rho_fraction: [0.1, 0.2, 0.35]
+  # The worded view x* is taken when the robot can take it, checked as execute checks it
+  # (execute.safety: the workspace box, the camera's clearance, IK and collisions, the
+  # path from where the arm stands: photoagent/robots/feasibility.py). Else the best
+  # photo within reach: views on x*'s line of sight inside the workspace, then these
+  # single-axis departures, scored by reflect's critic in the world model; solve.json's
+  # `tradeoff` says what was given up.
+  alternatives_rho_fraction: [0.1, 0.2, 0.35, 0.5]
   alternatives_phi_deg: [5.0, 10.0, 20.0, 30.0]
   alternatives_theta_deg: [15.0, 30.0, 45.0]
   servo:
@@ -242,10 +247,9 @@ solve:
     max_updates: 20
   # Where the world model can be trusted (photoagent/world/coverage.py): a view's coverage
   # is the share of its frame whose rendered surface at least min_views capture views saw
-  # (inside their frustum, at the depth they hold there). solve takes the nearest of x*
-  # and its alternatives above with coverage >= min_share; reflect chooses no candidate
-  # below it. When none reaches it, solve.json says so and lists next-best views to
-  # capture (`photoagent capture RUN --more` takes them).
+  # (inside their frustum, at the depth they hold there). Coverage never moves the worded
+  # view: below min_share, solve.json lists next-best views toward what T* did not see,
+  # and reflect chooses no candidate below it while a covered one scored.
   coverage:
     enabled: true
     min_share: 0.9
@@ -254,9 +258,10 @@ solve:
     depth_tolerance: 0.05    # a view saw a point within this share of the depth it holds
     min_alpha: 0.5           # rendered opacity from which a pixel has a surface
     next_best_views: 4       # at most this many views proposed
-    toward_captures: 6       # when x* and its alternatives fall short: views a quarter,
-                             # half, three quarters and all the way to this many capture
-                             # views nearest x*, the least departure first
+  # Look before trading: when T* lies partly in unseen space, or the worded view was
+  # refused for touching it, `photoagent run` takes the next-best views once (capture
+  # --more, each a step), rebuilds the world model and solves again.
+  look_first: true
 
 reflect:
   critic: offline      # offline (photoagent/reasoning/critic.py), lmm (config lmm), replay

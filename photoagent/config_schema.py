@@ -349,7 +349,6 @@ class CoverageSection(_Section):
     depth_tolerance: OpenFraction
     min_alpha: OpenFraction
     next_best_views: NonNegativeInt
-    toward_captures: NonNegativeInt
 
 
 class SolveSection(_Section):
@@ -359,6 +358,7 @@ class SolveSection(_Section):
     alternatives_theta_deg: list[PositiveDegrees]
     servo: ServoSection
     coverage: CoverageSection
+    look_first: bool
 
 
 class ReflectSection(_Section):

@@ -64,7 +64,7 @@ def render_report(run_dir: Path) -> str:
              f"{_e(spec.get('scene') or spec.get('source') or 'no scene')}</p>",
              _photos(run_dir, execute, reflect), _detections(run_dir, a["detect"]),
              _sequence(run_dir, intent, execute), _intent(intent),
-             _reflection(run_dir, reflect),
+             _within_reach(a["solve"], reflect), _reflection(run_dir, reflect),
              _coverage(run_dir, a["solve"], reflect), _execution(run_dir, execute),
              _timings(a)]
     return _PAGE.format(title=_e(instruction or "PhotoAgent run"), body="\n".join(parts))
@@ -192,6 +192,27 @@ def _reflection(run_dir: Path, reflect: dict | None) -> str:
             + "</section>")
 
 
+def _within_reach(solve: dict | None, reflect: dict | None) -> str:
+    """What the photo trades of the worded view because the robot cannot take it
+    (solve.json's `tradeoff`), and what reflect refused for the path (reflect.json's
+    `refused`)."""
+    tradeoff = (solve or {}).get("tradeoff") or {}
+    refused = (reflect or {}).get("refused") or []
+    if tradeoff.get("worded_view_met", True) and not refused:
+        return ""
+    parts = []
+    if not tradeoff.get("worded_view_met", True):
+        parts.append("<p><strong>The worded view is out of the robot's reach; the photo is "
+                     f"taken from the best view within it.</strong> {_e(tradeoff['statement'])}"
+                     "</p>")
+    if refused:
+        which = "candidates were" if len(refused) > 1 else "candidate was"
+        parts.append(f"<p>Reflect's best {which} refused for the path, and the next best "
+                     "taken: "
+                     + "; ".join(_e(f"{r['change']}: {r['reason']}") for r in refused) + "</p>")
+    return f"<section><h2>Within reach</h2>{''.join(parts)}</section>"
+
+
 def _coverage(run_dir: Path, solve: dict | None, reflect: dict | None) -> str:
     """Where the world model can be trusted: the coverage of T* (reflect's, else solve's)
     and of T0, whether the instruction was met inside covered space or plainly that it
@@ -205,9 +226,12 @@ def _coverage(run_dir: Path, solve: dict | None, reflect: dict | None) -> str:
     met = share >= least
     verdict = (f"met inside covered space: {share:.0%} of T*'s frame was seen by at least "
                f"{solved['min_views']} capture views (needed {least:.0%})" if met else
-               f"the instruction could not be met inside covered space: {share:.0%} of T*'s "
-               f"frame was seen by at least {solved['min_views']} capture views, below "
-               f"{least:.0%}; what the world model shows there was not seen enough to trust")
+               f"T* lies partly outside covered space: {share:.0%} of its frame was seen by "
+               f"at least {solved['min_views']} capture views, below {least:.0%}; what the "
+               "world model shows there was not seen enough to trust")
+    look = (solve or {}).get("look_first") or {}
+    if look.get("statement"):
+        verdict += f". {look['statement']}"
     figures = _figure(run_dir, final.get("figure"), f"T*: coverage {share:.0%} (amber: "
                       "one view saw it, red: none)")
     if solved.get("figure_T0"):

@@ -206,6 +206,35 @@ def _stage_command(name: str) -> Callable[..., None]:
     return command
 
 
+def _look_first(run: Path, config_file: Path | None, overrides: list[str]) -> bool:
+    """When solve.json asks to look first (solve.look_first) and an arm takes the photo:
+    take its next-best views (capture --more). Returns whether views were added. A
+    handheld capture's person is asked instead: solve.json and the report name the
+    views."""
+    from photoagent.artifacts import CaptureArtifact, SolveArtifact
+    from photoagent.robots import HANDHELD, driver_name
+    from photoagent.views import sim_arm_start
+
+    look = load_artifact(run, SolveArtifact).model_extra.get("look_first") or {}
+    if not look.get("needed"):
+        return False
+    config = stage_config(run, config_file, overrides)
+    simulated = sim_arm_start(load_artifact(run, CaptureArtifact), run) is not None
+    if driver_name(config["execute"]["driver"], simulated, "execute.driver",
+                   handheld=True) in (None, HANDHELD):
+        console.print(f"[yellow]look first[/]: {look['statement']}; photograph the views "
+                      f"{run / SolveArtifact.FILE} lists (coverage.next_best_views) and add "
+                      "them to the source", highlight=False)
+        return False
+    console.print(f"[yellow]look first[/]: {look['statement']}", highlight=False)
+    try:
+        _capture_more(run, config_file, overrides)
+    except InputError as e:  # e.g. the arm could take none of them: solved as it is
+        err_console.print(f"[yellow]look first[/]: no view taken: {e}", highlight=False)
+        return False
+    return True
+
+
 def _capture_more(run: Path, config_file: Path | None, overrides: list[str]) -> None:
     """`photoagent capture RUN --more`: the next-best views solve proposed, taken and
     added to the capture (stages/capture.py capture_more); the stages after it rerun."""
@@ -288,14 +317,17 @@ def run(
         update_run_spec(run, scene, source, instruction, seed)
         stages = PIPELINE[: PIPELINE.index(until) + 1] if until else PIPELINE
         missing = [name for name in stages if not is_implemented(name)]
+        overrides = [*(override or []), *(["execute.confirmed=true"] if yes else [])]
         for name in stages:
             if name in missing:
                 raise NotImplementedStage(
                     f"stage '{name}' is not implemented yet; stopped there "
                     f"(not available: {', '.join(missing)})"
                 )
-            _run_one(name, run, config, [*(override or []),
-                                         *(["execute.confirmed=true"] if yes else [])], force)
+            _run_one(name, run, config, overrides, force)
+        if "solve" in stages and _look_first(run, config, overrides):
+            for name in stages[1:]:  # the capture changed: the stages after it rerun
+                _run_one(name, run, config, overrides, False)
         _print_results(run)
 
     guarded(body)

@@ -5,7 +5,9 @@ those the arm cannot take (solve.arm), scores the rest with the critic (`reflect
 config `lmm` with the critic prompt; `replay`, its records), moves to the best,
 and stops when the gain is below epsilon or after K iterations; the global argmax is T*.
 Each candidate's coverage (`solve.coverage`, photoagent/world/coverage.py) is recorded; one
-below `min_share` is chosen only when no covered candidate was scored. Writes
+less covered than both `min_share` and solve's T* is chosen only when no covered candidate
+was scored. The arm's checks are execute's (photoagent/robots/feasibility.py): the target
+for every candidate, and the path for the chosen one (the next best when it has none). Writes
 reflect.json, candidates/*.png, sheet.png and coverage.png (T*'s coverage)."""
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from photoagent.artifacts import (
     ReflectArtifact,
     SolveArtifact,
 )
+from photoagent.errors import Unreachable
 from photoagent.rundir import StageInputs
 from stages.registry import Stage, register
 
@@ -37,10 +40,18 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
     from photoagent.images import write_rgb
     from photoagent.reasoning import critic
     from photoagent.reasoning.refine import view_bounds
-    from photoagent.reasoning.reflect import Scored, Skipped, WorldModelEvaluation, reflect
+    from photoagent.reasoning.reflect import (
+        Scored,
+        Skipped,
+        WorldModelEvaluation,
+        best_within_reach,
+        reflect,
+    )
     from photoagent.reasoning.solver import intent_frame
     from photoagent.robots import driver_name, open_robot
+    from photoagent.robots.feasibility import Feasibility
     from photoagent.views import capture_views, sim_arm_start
+    from photoagent.world.gaussians import read_points
     from photoagent.world.model import WorldModel
 
     rc = conf["reflect"]
@@ -54,7 +65,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
                          inputs.run_dir / IntentArtifact.FILE)
     model = WorldModel.load(inputs, world)
     K = views.intrinsics.scaled(*model.resolution)
-    scene = critic.CriticScene(intent.anchor, _boxes(detections, intent),
+    scene = critic.CriticScene(intent.anchor, critic.object_boxes(detections, intent),
                                intent.criteria, K)
     lmm_critic = None
     if rc["critic"] != "offline":
@@ -83,18 +94,39 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         cmap = coverage_map(model, capture, world, views, inputs, cc)[0]
     sim_start = sim_arm_start(capture, inputs.run_dir)
     arm = driver_name(conf["solve"]["arm"], sim_start is not None, "solve.arm")
-    with (open_robot(arm, conf, sim_start, inputs.file(world.points), inputs.cache)
+    points_file = inputs.file(world.points)
+    with (open_robot(arm, conf, sim_start, points_file, inputs.cache)
           if arm is not None else contextlib.nullcontext()) as robot:
+        feasibility = None
+        if robot is not None:
+            feasibility = Feasibility.from_config(robot, conf, read_points(points_file),
+                                                  str(points_file))
+            solution = (solved.model_extra.get("reachability") or {}).get("ik")
+            if solution:  # solve's IK and path for its T*
+                robot.seed_ik(np.array(solved.T_star), solution)
+        # Reflection keeps to space as covered as solve's T* (or min_share): it does not
+        # wander into what the capture saw less, nor give up the worded view for coverage.
+        min_coverage = cc["min_share"]
+        if cmap is not None:
+            min_coverage = min(min_coverage, cmap.score(np.array(solved.T_star),
+                                                        views.intrinsics).share - 0.01)
         evaluate = WorldModelEvaluation(
             frame=frame, placement=(intent.g.u, intent.g.v), intrinsics=views.intrinsics,
             servo=conf["solve"]["servo"], model=model, render_intrinsics=K, scene=scene,
-            save_image=save_candidate, robot=robot, lmm_critic=lmm_critic,
+            save_image=save_candidate, feasibility=feasibility, lmm_critic=lmm_critic,
             coverage=None if cmap is None else (
                 lambda T: cmap.score(T, views.intrinsics).share),
-            min_coverage=cc["min_share"], bounds=view_bounds(intent.view_bounds))
+            min_coverage=min_coverage, bounds=view_bounds(intent.view_bounds))
         x0 = pose_to_spherical(np.array(solved.T_star), frame.point, frame.psi)
         result = reflect(x0, evaluate, rc["K"], rc["epsilon"], rc["delta_rho_fraction"],
                          math.radians(rc["delta_theta_deg"]), math.radians(rc["delta_phi_deg"]))
+        best, refused = best_within_reach(result, None if feasibility is None
+                                          else feasibility.motion)
+        validation = None if feasibility is None or best is None else (
+            feasibility.motion(best.extra["T"]).solution())
+    if best is None:
+        raise Unreachable(f"reflect: the {arm} arm has no path to any of the "
+                          f"{len(refused)} candidates scored; the first: {refused[0][1].reason}")
     seconds = time.perf_counter() - t0
     _write_sheet(output_dir / "sheet.png", result)
     iterations = []
@@ -114,7 +146,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
                         for c, change in zip(it.candidates, it.changes, strict=True)
                         if isinstance(c, Skipped)],
         })
-    best = result.best
+    change_of = {id(c): change for it in result.iterations
+                 for c, change in zip(it.candidates, it.changes, strict=True)}
     first = result.iterations[0].candidates[0]
     coverage: dict[str, Any] = {"enabled": False}
     if cmap is not None:
@@ -124,6 +157,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         write_rgb(output_dir / "coverage.png", coverage_figure(at_star))
         every = [c for it in result.iterations for c in it.candidates if isinstance(c, Scored)]
         coverage = {"enabled": True, "T_star": at_star.to_json(cc["min_share"]),
+                    "covered_from": round(min_coverage, 4),
                     "figure": f"{FOLDER}/coverage.png",
                     "uncovered_candidates": sum(not c.covered for c in every),
                     "met_inside_covered_space": best.covered}
@@ -131,7 +165,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         iterations=iterations, x_star=best.x.to_json(), T_star=best.extra["T"].tolist(),
         chosen={"image": best.extra["image"], "score": best.score,
                 "explanation": best.explanation},
-        validation=best.extra["validation"],
+        validation=validation,
+        refused=[{"change": change_of[id(c)], "x": c.x.to_json(), "score": c.score,
+                  "check": v.check, "reason": v.reason} for c, v in refused],
         initial_score=first.score if isinstance(first, Scored) else None,
         stopped=result.stopped, critic=rc["critic"], sheet=f"{FOLDER}/sheet.png",
         reflect_seconds=round(seconds, 3), render_seconds=round(evaluate.render_seconds, 3),
@@ -143,18 +179,6 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
 def _share(c: Any) -> float | None:
     share = c.extra["coverage"]
     return None if share is None else round(share, 4)
-
-
-def _boxes(detections: DetectionsArtifact, intent: IntentArtifact
-           ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """World boxes by id; a group anchor's box spans its members."""
-    boxes = {o.id: (np.subtract(o.center_world, np.divide(o.extent, 2)),
-                    np.add(o.center_world, np.divide(o.extent, 2))) for o in detections.objects}
-    group = [detections.object(i, IntentArtifact.FILE, "group").id for i in intent.group]
-    if group:
-        boxes[intent.anchor] = (np.min([boxes[i][0] for i in group], axis=0),
-                                np.max([boxes[i][1] for i in group], axis=0))
-    return boxes
 
 
 def _write_sheet(path: Path, result) -> None:
@@ -188,5 +212,5 @@ STAGE = register(Stage(
     inputs=(CaptureArtifact, ReconstructArtifact, DetectionsArtifact, IntentArtifact,
             SolveArtifact),
     main=main,
-    config_sections=("solve", "robot", "camera", "arm", "lmm"),
+    config_sections=("solve", "robot", "camera", "arm", "lmm", "execute"),
 ))

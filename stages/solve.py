@@ -39,16 +39,20 @@ FOLDER = "solve"
 
 
 def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveArtifact:
+    from photoagent.reasoning import critic
     from photoagent.reasoning.refine import view_bounds
     from photoagent.reasoning.solver import (
         choose_pose,
+        inside_workspace,
         intent_frame,
         pose_at,
         reachable_alternatives,
         spherical_from_g,
     )
     from photoagent.robots import driver_name, open_robot
+    from photoagent.robots.feasibility import Feasibility
     from photoagent.views import capture_views, sim_arm_start
+    from photoagent.world.gaussians import read_points
     from photoagent.world.model import WorldModel
 
     sc = conf["solve"]
@@ -70,15 +74,14 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
 
     sim_start = sim_arm_start(capture, inputs.run_dir)
     arm = driver_name(sc["arm"], sim_start is not None, "solve.arm")
-    options = [("as solved", x0), *reachable_alternatives(
-        x0, sc["alternatives_rho_fraction"], sc["alternatives_phi_deg"],
-        sc["alternatives_theta_deg"])]
-    if trust.enabled:  # then, nearer where the capture looked: covered space
-        from photoagent.world.coverage import toward_captures
-
-        options += toward_captures(x0, [views.poses[i] for i in views.registered],
-                                   frame.point, frame.psi, sc["coverage"]["toward_captures"])
-
+    safety = conf["execute"]["safety"]
+    # The worded view first; when the robot cannot take it, views inside the workspace
+    # on its line of sight, then single-axis departures, the least first.
+    options = inside_workspace(
+        [("as solved", x0), *reachable_alternatives(x0, sc["alternatives_rho_fraction"],
+                                                    sc["alternatives_phi_deg"],
+                                                    sc["alternatives_theta_deg"])],
+        frame, np.array(safety["workspace_min"], float), np.array(safety["workspace_max"], float))
     bounds = view_bounds(intent.view_bounds)
     if bounds is not None:  # a follow-up: no alternative undoes what it asked
         options = [(change, x) for change, x in options if x is x0 or not bounds.why_outside(
@@ -87,31 +90,111 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     def pose(x: Spherical):
         return servo if x is x0 else pose_at(frame, x, uv, K, sc["servo"])[1]
 
-    with (open_robot(arm, conf, sim_start, inputs.file(world.points), inputs.cache)
+    K_render = K.scaled(*model.resolution)
+    scene = critic.CriticScene(intent.anchor, critic.object_boxes(detections, intent),
+                               intent.criteria, K_render)
+
+    def score(t: Any) -> None:  # the critic of reflect, on the world model's render
+        view = model.render(t.result.T_world_cam, K_render)
+        judged = critic.judge(critic.measure(scene, t.result.T_world_cam, view.depth,
+                                             view.alpha))
+        t.score, t.terms = judged.score, judged.terms
+
+    points_file = inputs.file(world.points)
+    with (open_robot(arm, conf, sim_start, points_file, inputs.cache)
           if arm is not None else contextlib.nullcontext()) as robot:
-        chosen, tried = choose_pose(options, pose, None if robot is None else robot.validate,
-                                    trust.share if trust.enabled else None,
-                                    trust.min_share)
+        feasibility = None if robot is None else Feasibility.from_config(
+            robot, conf, read_points(points_file), str(points_file))
+        chosen, tried = choose_pose(options, pose, feasibility, score)
     if chosen is None:
         raise Unreachable(
-            f"solve: no reachable, collision-free pose near x* = {_describe(x0)} for the "
-            f"{arm} arm; tried {len(tried)}: "
-            + "; ".join(f"{t.change}: {t.reason}" for t in tried[:4]))
+            f"solve: nothing the {arm} arm can take shows the subject near x* = "
+            f"{_describe(x0)}; tried {len(tried)}: "
+            + "; ".join(f"{t.change}: {t.verdict.reason}" for t in tried[:4] if t.verdict))
     reach: dict[str, Any] = {"checked": False, "arm": None,
                              "reason": "no arm configured (solve.arm)"}
     if arm is not None:
         reach = {"checked": True, "arm": arm, "reachable": True, "change": chosen.change,
-                 "ik": chosen.detail, "tried": [t.to_json() for t in tried]}
+                 "checks": "execute.safety: workspace box, clearance, IK, path",
+                 "ik": chosen.verdict.solution(),
+                 "cost": chosen.verdict.cost, "tried": [t.to_json() for t in tried]}
     x_star, result = chosen.x, chosen.result
     T_star = result.T_world_cam
     write_rgb(output_dir / "preview.png", model.render(T_star, K).rgb)
+    # Where the worded view was refused, the views to look with are toward it.
+    coverage = trust.record(T0, T_star, chosen.change, frame, output_dir,
+                            toward=T0 if chosen is not tried[0] else T_star)
     return SolveArtifact(
         T0=T0.tolist(), T_star=T_star.tolist(), x_star=x_star.to_json(),
         servo={"iterations": result.iterations, "final_error_px": result.final_error_px},
         T_look_at=T_look.tolist(), x0=x0.to_json(), anchor_frame=frame.to_json(),
         target_uv=list(uv), reachability=reach, preview=f"{FOLDER}/preview.png",
-        coverage=trust.record(T0, chosen, tried, frame, output_dir),
+        coverage=coverage, tradeoff=_tradeoff(tried[0], chosen, intent.instruction),
+        look_first=_look_first(sc["look_first"], capture, tried[0], coverage),
     )
+
+
+def _tradeoff(asked: Any, chosen: Any, instruction: str) -> dict[str, Any]:
+    """What the photo gives up of the worded view, in words and figures: nothing when
+    the robot takes x* itself; else why x* was refused, what was chosen and how its
+    render differs from x*'s on the critic's terms (the photo is still taken, flagged as
+    not meeting the worded view)."""
+    from photoagent.reasoning.critic import describe_change
+
+    if chosen is asked:
+        return {"worded_view_met": True, "statement": "the worded view, as solved"}
+    verdict = asked.verdict
+    lost = describe_change(asked.terms or {}, chosen.terms or {})
+    statement = (f"asked: {instruction!r} at x* = {_describe(asked.x)}; the robot cannot "
+                 f"take it ({verdict.check}: {verdict.reason}); chosen: {chosen.change}, "
+                 f"{_describe(chosen.x)}, scored {chosen.score:.1f} of 5 in the world model "
+                 f"(x* there: {asked.score:.1f})"
+                 + (f"; it gives up: {', '.join(lost)}" if lost else
+                    "; the critic finds nothing lost"))
+    return {"worded_view_met": False, "refused": verdict.to_json(),
+            "asked": {"x": asked.x.to_json(), "score": asked.score, "terms": asked.terms},
+            "chosen": {"change": chosen.change, "x": chosen.x.to_json(),
+                       "score": chosen.score, "terms": chosen.terms},
+            "gives_up": lost, "statement": statement}
+
+
+# The planning scene names the bodies of space no capture view saw "unseen voxels".
+_UNSEEN = "unseen voxels"
+
+
+def _look_first(enabled: bool, capture: CaptureArtifact, asked: Any,
+                coverage: dict[str, Any]) -> dict[str, Any]:
+    """Whether the robot should look before it takes T* (config `solve.look_first`):
+    when T*'s frame lies partly in space no capture view saw, or the worded view was
+    refused for touching it, and the capture has not looked yet. The views to take are
+    coverage.next_best_views, at most `solve.coverage.next_best_views` (`photoagent
+    capture RUN --more` takes them; `photoagent run` does so itself, and the handheld
+    driver's guidance asks the person for them)."""
+    looked = sum(len(m["taken"]) for m in capture.model_extra.get("more") or [])
+    why = []
+    if coverage.get("enabled") and not coverage["met_inside_covered_space"]:
+        why.append(f"T*'s frame is {coverage['T_star']['share']:.0%} covered, below "
+                   f"{coverage['min_share']:.0%}")
+    refused = asked.verdict is not None and not asked.verdict.ok
+    if refused and _UNSEEN in asked.verdict.reason:
+        why.append("the worded view's arm pose touches space the capture did not see")
+    elif refused and asked.verdict.check == "path":
+        why.append("no path to the worded view was found, and it may cross space the "
+                   "capture did not see")
+    views = len(coverage.get("next_best_views") or [])
+    needed = bool(enabled and why and views and not looked)
+    if needed:
+        statement = ("look first: " + "; ".join(why) + f"; take the {views} next-best views "
+                     "(`photoagent capture RUN --more`), then solve again")
+    elif not why:
+        statement = "nothing to look at first"
+    elif looked:
+        statement = f"looked already ({looked} views); solved on what they showed"
+    else:
+        statement = "not looking: " + ("solve.look_first is false" if not enabled
+                                       else "no next-best view was found")
+    return {"enabled": enabled, "needed": needed, "why": why, "views": views if needed else 0,
+            "looked": looked, "statement": statement}
 
 
 class _Trust:
@@ -124,7 +207,7 @@ class _Trust:
 
         self.conf, self.K = cc, K
         self.enabled, self.min_share = cc["enabled"], cc["min_share"]
-        self.scored: dict[bytes, Any] = {}
+        self.scored: dict[bytes, Any] = {}  # by the pose's bytes
         if self.enabled:
             self.map, self.depth_source = coverage_map(model, capture, world, views, inputs,
                                                        cc)
@@ -136,49 +219,42 @@ class _Trust:
             self.scored[key] = self.map.score(T, self.K)
         return self.scored[key]
 
-    def share(self, T: np.ndarray) -> float:
-        return self.coverage(T).share
-
-    def record(self, T0: np.ndarray, chosen: Any, tried: list[Any], frame: Any,
-               output_dir: Path) -> dict[str, Any]:
-        """solve.json's `coverage`: T0's and T*'s, every option tried, whether the
-        instruction was met inside covered space and, where not, the next-best views;
-        coverage.png (T*'s figure) and, when T0 is not T*, coverage_T0.png."""
+    def record(self, T0: np.ndarray, T_star: np.ndarray, change: str, frame: Any,
+               output_dir: Path, toward: np.ndarray) -> dict[str, Any]:
+        """solve.json's `coverage`: T0's and T*'s, whether T* lies inside covered space
+        and, where not, the next-best views toward what the view `toward` (T*, or the
+        worded view T0 where the robot could not take it) did not see; coverage.png
+        (T*'s figure) and, when T0 is not T*, coverage_T0.png. Coverage never moves the
+        worded view: it says where to look (solve.look_first)."""
         from photoagent.world.coverage import coverage_figure, next_best_views
 
         if not self.enabled:
             return {"enabled": False}
-        at_star = self.coverage(chosen.result.T_world_cam)
+        at_star = self.coverage(T_star)
         at_T0 = self.coverage(T0)
         met = at_star.share >= self.min_share
         record: dict[str, Any] = {
             "enabled": True, "min_share": self.min_share, "min_views": self.map.min_views,
             "depth": self.depth_source, "views": len(self.map.views),
             "T0": at_T0.to_json(self.min_share), "T_star": at_star.to_json(self.min_share),
-            "change": chosen.change, "met_inside_covered_space": met,
-            "tried": [t.to_json() for t in tried],
+            "change": change, "met_inside_covered_space": met,
             "figure": f"{FOLDER}/coverage.png",
         }
         write_rgb(output_dir / "coverage.png", coverage_figure(at_star))
         if at_T0 is not at_star:
             write_rgb(output_dir / "coverage_T0.png", coverage_figure(at_T0))
             record["figure_T0"] = f"{FOLDER}/coverage_T0.png"
-        if met:
-            record["statement"] = (
-                f"met inside covered space: {at_star.share:.0%} of T*'s frame was seen by "
-                f"at least {self.map.min_views} capture views ({chosen.change})")
-            record["next_best_views"] = []
-            return record
-        best = max((t for t in tried if t.coverage is not None), key=lambda t: t.coverage)
         record["statement"] = (
-            f"the instruction cannot be met inside covered space: T* ({chosen.change}) has "
-            f"{at_star.share:.0%} of its frame seen by at least {self.map.min_views} capture "
-            f"views, below {self.min_share:.0%}; no option tried reaches it (best: "
-            f"{best.coverage:.0%}, {best.change}). Capture the next-best views "
-            "(`photoagent capture RUN --more`) and rerun.")
-        record["next_best_views"] = [v.to_json() for v in next_best_views(
-            self.map, at_star, frame.point, frame.psi, self.min_share,
-            self.conf["next_best_views"])]
+            f"met inside covered space: {at_star.share:.0%} of T*'s frame was seen by at "
+            f"least {self.map.min_views} capture views ({change})" if met else
+            f"T* ({change}) has {at_star.share:.0%} of its frame seen by at least "
+            f"{self.map.min_views} capture views, below {self.min_share:.0%}: the world "
+            "model's render there is partly a guess. Capture the next-best views "
+            "(`photoagent capture RUN --more`) and solve again.")
+        looking = self.coverage(toward)
+        record["next_best_views"] = [] if looking.share >= self.min_share else [
+            v.to_json() for v in next_best_views(self.map, looking, frame.point, frame.psi,
+                                                 self.min_share, self.conf["next_best_views"])]
         return record
 
 
@@ -193,5 +269,5 @@ STAGE = register(Stage(
     artifact=SolveArtifact,
     inputs=(CaptureArtifact, ReconstructArtifact, DetectionsArtifact, IntentArtifact),
     main=main,
-    config_sections=("robot", "camera", "arm"),
+    config_sections=("robot", "camera", "arm", "execute"),
 ))

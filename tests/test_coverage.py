@@ -6,7 +6,6 @@ tests use the shared sim runs."""
 from __future__ import annotations
 
 import json
-import math
 import shutil
 
 import numpy as np
@@ -15,8 +14,7 @@ import torch
 
 from photoagent.artifacts import CaptureArtifact, ReflectArtifact, SolveArtifact
 from photoagent.config import load_config
-from photoagent.geometry import Intrinsics, ServoResult, Spherical, look_at, spherical_to_look_at
-from photoagent.reasoning.solver import choose_pose
+from photoagent.geometry import Intrinsics, look_at
 from photoagent.report import render_report
 from photoagent.rundir import load_artifact
 from photoagent.world.coverage import (
@@ -25,8 +23,6 @@ from photoagent.world.coverage import (
     SkyShell,
     coverage_figure,
     next_best_views,
-    toward_captures,
-    view_angle,
 )
 from photoagent.world.gaussians import Gaussians
 from photoagent.world.model import WorldModel
@@ -117,40 +113,6 @@ def test_the_back_of_a_surface_is_not_covered_by_views_of_its_front(covered):
     assert seen.surface.mean() > 0.9 and seen.share < 0.1
 
 
-def test_choose_pose_prefers_the_nearest_covered_option_the_arm_can_take(covered):
-    """x* looks at unseen floor; its first alternative, at the captured space, the arm
-    cannot take; the second, there too, is chosen. With no covered option, the first the
-    arm can take is kept; an uncovered option after it is not sent to the arm."""
-    looks = {"as solved": UNSEEN, "blocked": SEEN, "covered": SEEN, "later": UNSEEN}
-    options = [(change, Spherical(0.6, -math.pi / 2, 1.2)) for change in looks]
-    poses = {id(x): ServoResult(spherical_to_look_at(looks[c], x, 0.0), 0, 0.0)
-             for c, x in options}
-    blocked = poses[id(options[1][1])].T_world_cam
-    asked = []
-
-    class Check:
-        def __init__(self, ok: bool):
-            self.ok, self.reason, self.detail = ok, "" if ok else "out of reach", {}
-
-    def validate(T: np.ndarray) -> Check:
-        asked.append(T)
-        return Check(T is not blocked)
-
-    def share(T: np.ndarray) -> float:
-        return covered.score(T, K).share
-
-    chosen, tried = choose_pose(options, lambda x: poses[id(x)], validate, share, 0.9)
-    assert chosen.change == "covered" and chosen.coverage >= 0.9
-    assert [t.change for t in tried] == ["as solved", "blocked", "covered"]
-    assert tried[0].reachable and tried[0].coverage < 0.1
-    assert tried[1].reachable is False and tried[1].coverage >= 0.9
-    asked.clear()
-    chosen, tried = choose_pose([options[0], options[3]], lambda x: poses[id(x)], validate,
-                                share, 0.9)
-    assert chosen.change == "as solved" and chosen.coverage < 0.1  # the instruction's view
-    assert tried[1].reachable is None and len(asked) == 1
-
-
 def test_next_best_views_raise_the_target_views_coverage(covered):
     target = covered.score(above(UNSEEN, 0.0, 0.5), K)
     proposed = next_best_views(covered, target, UNSEEN, 0.0, 0.9, 4)
@@ -182,28 +144,33 @@ def behind(scenes, tmp_path_factory):
 
 
 def test_solve_and_reflect_record_coverage_and_say_when_it_cannot_be_met(behind):
-    """solve says the instruction cannot be met inside covered space, proposes next-best
-    views that raise T*'s coverage, and draws the figure; reflect records each
-    candidate's coverage."""
+    """solve keeps the worded view from behind though the capture never saw it, says T*
+    lies outside covered space, proposes next-best views that raise T*'s coverage and
+    asks to look first; reflect records each candidate's coverage."""
     run, _ = behind
     coverage = load_artifact(run, SolveArtifact).model_extra["coverage"]
     assert coverage["enabled"] and coverage["min_share"] == 0.9
     assert not coverage["met_inside_covered_space"]
-    assert coverage["T_star"]["share"] < 0.9 and "cannot be met" in coverage["statement"]
-    assert coverage["tried"][0]["change"] == "as solved"
-    assert all(t["coverage"] < 0.9 for t in coverage["tried"])
+    assert coverage["T_star"]["share"] < 0.9 and "below 90%" in coverage["statement"]
+    # Coverage does not move the worded view; where the robot cannot take it (the path
+    # round the teddy crosses floor nobody saw), solve asks to look first.
+    look = load_artifact(run, SolveArtifact).model_extra["look_first"]
+    assert look["needed"] and look["views"] == len(coverage["next_best_views"])
+    if coverage["change"] != "as solved":
+        assert any("path" in why or "touches space" in why for why in look["why"])
     views = coverage["next_best_views"]
     assert views and views[-1]["coverage_after"] > coverage["T_star"]["share"]
     assert (run / coverage["figure"]).exists()
     reflected = load_artifact(run, ReflectArtifact)
     candidates = [c for it in reflected.iterations for c in it.model_dump()["candidates"]]
-    assert all(0 <= c["coverage"] <= 1 and c["covered"] == (c["coverage"] >= 0.9)
-               for c in candidates)
+    least = reflected.model_extra["coverage"]["covered_from"]  # T*'s share: it stays covered
+    assert least <= 0.9 and all(0 <= c["coverage"] <= 1 and c["covered"] == (c["coverage"] >= least)
+                                for c in candidates)
     chosen = [c for c in candidates if c["x"] == reflected.x_star.model_dump()]
     assert reflected.model_extra["coverage"]["T_star"]["share"] == pytest.approx(
         chosen[0]["coverage"], abs=1e-3)
     assert (run / reflected.model_extra["coverage"]["figure"]).exists()
-    assert "could not be met inside covered space" in render_report(run)
+    assert "lies partly outside covered space" in render_report(run)
     # Each candidate records the pose it was rendered from (what `photoagent view` draws).
     point = np.array(load_artifact(run, SolveArtifact).model_extra["anchor_frame"]["point_world"])
     for c in candidates:
@@ -239,21 +206,3 @@ def test_capture_more_takes_the_next_best_views_and_reconstruct_reruns(scenes, t
         assert (run / frame.rgb).exists() and (run / frame.depth).exists()
     assert load_artifact(run, CaptureArtifact) == after  # its outputs verify
     assert out_of_date(get_stage("reconstruct"), run, config) is not None
-
-
-def test_views_toward_the_captures_keep_the_line_of_sight_and_reach_covered_space(covered):
-    """A wanted view from far off, whose frame reaches over floor nobody saw: coming
-    closer along its line of sight, least departure first, reaches covered space; a view
-    from the other side of the subject is never turned round to the capture's side."""
-    psi = 0.0
-    wanted = Spherical(2.0, math.radians(-90), math.radians(55))
-    poses = [v.T_world_cam for v in covered.views]
-    options = toward_captures(wanted, poses, SEEN, psi)
-    assert covered.score(spherical_to_look_at(SEEN, wanted, psi), K).share < 0.5
-    departures = [abs(math.log(x.rho / wanted.rho)) + view_angle(x, wanted) for _, x in options]
-    assert departures == sorted(departures)
-    shares = [covered.score(spherical_to_look_at(SEEN, x, psi), K).share for _, x in options]
-    assert max(shares) >= 0.9
-    opposite = Spherical(0.6, math.radians(90), math.radians(20))  # the capture looked from -y
-    assert all(view_angle(x, opposite) <= math.radians(30) + 1e-9
-               for _, x in toward_captures(opposite, poses, SEEN, psi))

@@ -40,8 +40,6 @@ def solved(sensed_scenes, tmp_path_factory) -> list[dict[str, Any]]:
 KNOWN_FAILURES = {
     ("cabin", "Shoot the pail from above."): "issue 41: solve gives up the worded phi 90 "
     "for 68 deg inside covered space (top-down is 75 deg or more)",
-    ("teddy_lab", "Give the teddy a tight close-up."): "issue 41: solve's coverage fallback "
-    "steps back rho +20% (span 0.59, a close-up is 0.6)",
     ("dolls_confrontation", "A close-up of the block."): "issue 41: the close view is out "
     "of reach and uncovered, and solve falls back halfway to a capture view (span 0.26)",
     ("teddy_lab", "A top-down shot of the mug."): "issue 42: the learned model calls "
@@ -100,10 +98,10 @@ def test_alternatives_go_along_rho_then_phi_then_theta():
                        "theta -15 deg"]
 
 
-def test_an_out_of_reach_pose_is_replaced_by_the_nearest_reachable_one(scenes, tmp_path):
-    """g asks for a view five times farther than the first one: the arm cannot get
-    there, so solve steps along rho (its alternatives, or toward the capture's distance,
-    where the world model was seen) and reports what it tried."""
+def test_an_out_of_reach_pose_is_replaced_by_the_best_reachable_one(scenes, tmp_path):
+    """g asks for a view five times farther than the first one: outside the workspace
+    box, so solve brings it inside along its line of sight (or steps along rho), checks
+    it as execute will, and says in words and figures what the photo gives up."""
     run = tmp_path / "run"
     shutil.copytree(scenes["teddy_lab"], run)
     config = load_config(cli_overrides=["parse-intent.instruction=A close-up of the teddy.",
@@ -117,8 +115,17 @@ def test_an_out_of_reach_pose_is_replaced_by_the_nearest_reachable_one(scenes, t
     solved = load_artifact(run, SolveArtifact)
     reach = solved.model_extra["reachability"]
     assert reach["reachable"] and reach["change"] != "as solved"
-    assert not reach["tried"][0]["reachable"] and reach["tried"][0]["reason"]
+    assert not reach["tried"][0]["feasible"] and reach["tried"][0]["reason"]
     assert solved.x_star.rho < solved.model_extra["x0"]["rho"]
+    safety = config["execute"]["safety"]
+    eye = np.array(solved.T_star)[:3, 3]
+    assert np.all(eye >= safety["workspace_min"]) and np.all(eye <= safety["workspace_max"])
+    tradeoff = solved.model_extra["tradeoff"]
+    assert not tradeoff["worded_view_met"] and tradeoff["refused"]["check"] in (
+        "workspace", "reach")
+    assert tradeoff["chosen"]["change"] == reach["change"] and "asked:" in tradeoff["statement"]
+    assert tradeoff["asked"]["score"] is not None and tradeoff["chosen"]["score"] is not None
+    assert reach["ik"]["path"] and reach["cost"]["duration_s"] > 0  # planned as execute will
     assert (run / "solve/preview.png").exists()
 
 

@@ -8,6 +8,7 @@ enforces this): it reads what the run wrote and the simulator's truth. Methods:
 - `solve`: the analytical pose alone, judged as if the arm reached it exactly (1 step);
 - `solve+reflect`: where the camera really was for the photo; its steps are the motions
   execute sent the arm (ExecuteArtifact.moves: the first, replans and corrections);
+  both count the views the robot took to look first (capture.json `more`);
 - `direct-6dof`, `direct-6dof+reflection`: the LMM loops' final poses, where they ran;
 - `oracle-reach`, `oracle-free` (missions only): dense searches over poses judged by
   truth (oracle.py), the upper bounds of this robot (the poses execute would take in the
@@ -80,13 +81,17 @@ def evaluate_run(run: Path, job: Job, out: Path) -> dict[str, Any]:
     scene = load_scene(capture.scene, capture.seed)
     poses = {"baseline": cameras.views[0]}
     steps = {"baseline": 0}
+    # The views the robot took to look before solving (solve.look_first) are steps too.
+    looked = sum(len(m["taken"]) for m in capture.model_extra.get("more") or [])
     if (run / SolveArtifact.FILE).exists():
-        poses["solve"], steps["solve"] = np.array(load_artifact(run, SolveArtifact).T_star), 1
+        poses["solve"] = np.array(load_artifact(run, SolveArtifact).T_star)
+        steps["solve"] = 1 + looked
     if (run / ExecuteArtifact.FILE).exists():
         executed = load_artifact(run, ExecuteArtifact)
         if executed.T_reached is None or cameras.executed is None:
             raise InputError(f"{run}: execute made no photo to judge")
-        poses["solve+reflect"], steps["solve+reflect"] = cameras.executed, executed.moves
+        poses["solve+reflect"] = cameras.executed
+        steps["solve+reflect"] = executed.moves + looked
     elif job.kind != "mission":
         raise InputError(f"{run}: execute made no photo to judge")
     for method in DIRECT_METHODS:

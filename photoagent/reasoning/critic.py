@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from photoagent.artifacts import Criteria
+from photoagent.artifacts import Criteria, DetectionsArtifact, IntentArtifact
 from photoagent.geometry import Intrinsics, project, roll_of
 
 Box = tuple[np.ndarray, np.ndarray]  # (low [3], high [3]) world
@@ -58,6 +58,17 @@ class Judgement:
     score: float
     explanation: str
     terms: dict[str, float]  # the raw measures, before weighting
+
+
+def object_boxes(detections: DetectionsArtifact, intent: IntentArtifact) -> dict[str, Box]:
+    """World boxes by detection id; a group anchor's box spans its members."""
+    boxes = {o.id: (np.subtract(o.center_world, np.divide(o.extent, 2)),
+                    np.add(o.center_world, np.divide(o.extent, 2))) for o in detections.objects}
+    group = [detections.object(i, IntentArtifact.FILE, "group").id for i in intent.group]
+    if group:
+        boxes[intent.anchor] = (np.min([boxes[i][0] for i in group], axis=0),
+                                np.max([boxes[i][1] for i in group], axis=0))
+    return boxes
 
 
 def corners(box: Box) -> np.ndarray:
@@ -172,6 +183,20 @@ def judge(terms: dict[str, float], previous: dict[str, float] | None = None,
     return Judgement(round(score, 3), text, {k: round(v, 4) for k, v in terms.items()})
 
 
+def describe_change(before: dict[str, float], after: dict[str, float]) -> list[str]:
+    """The terms that cost more points `after` than `before` (a tenth of a point or
+    more), in words with both measures, the largest loss first."""
+    losses = sorted(((WEIGHTS[k] * (after[k] - before[k]), k) for k in after if k in before),
+                    reverse=True)
+    return [f"{_WORDS[k]}: {_measure(k, before[k])} -> {_measure(k, after[k])}"
+            for loss, k in losses if loss >= 0.1]
+
+
+def _measure(term: str, value: float) -> str:
+    return f"{value:.0%}" if term in _SHARES else f"{value:.2f}"
+
+
+_SHARES = {"cut", "occluded", "placed_hidden", "render_confidence"}
 _WORDS = {"placement": "placement off target", "scale": "size off the target fill",
           "cut": "subject cut by the frame", "occluded": "subject hidden",
           "placed_hidden": "placed objects hidden",

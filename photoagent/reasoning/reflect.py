@@ -27,7 +27,7 @@ from photoagent.reasoning.solver import AnchorFrame, pose_at
 
 if TYPE_CHECKING:
     from photoagent.reasoning.lmm_critic import LMMCritic
-    from photoagent.robots.base import Robot
+    from photoagent.robots.feasibility import Feasibility, Verdict
     from photoagent.world.model import WorldModel
 
 
@@ -79,7 +79,8 @@ class WorldModelEvaluation:
     the model's, and the composition terms stay on record. Scored.extra: `image` (what
     `save_image` returned for the render), `terms` (the critic's), `T` (T_world_cam
     [4, 4]), `rgb` (the render, [H, W, 3] uint8) and `coverage` (the share of the view
-    the capture covered, None when not measured)."""
+    the capture covered, None when not measured). The arm's check is execute's target check
+    (`Feasibility.target`); the path is checked for the one chosen (best_within_reach)."""
 
     frame: AnchorFrame  # the anchor point and the theta = 0 direction (world frame)
     placement: tuple[float, float]  # (u*, v*): the anchor's place, normalised image coords
@@ -89,7 +90,8 @@ class WorldModelEvaluation:
     render_intrinsics: Intrinsics  # the capture's camera at the world model's resolution
     scene: critic.CriticScene  # with `render_intrinsics`
     save_image: Callable[[np.ndarray], str]  # stores a render; returns the path to record
-    robot: Robot | None = None  # connected; None: every pose is feasible
+    feasibility: Feasibility | None = None  # the connected arm's; None: every pose is
+    #                                       feasible
     lmm_critic: LMMCritic | None = None
     # The coverage of a pose T_world_cam [4, 4] (coverage.CoverageMap.score's share);
     # None: not measured, every candidate counts as covered.
@@ -106,10 +108,10 @@ class WorldModelEvaluation:
             if outside:
                 return Skipped(x, outside)
         T = pose_at(self.frame, x, self.placement, self.intrinsics, self.servo)[1].T_world_cam
-        if self.robot is not None:
-            check = self.robot.validate(T)
-            if not check.ok:
-                return Skipped(x, check.reason)
+        if self.feasibility is not None:
+            verdict = self.feasibility.target(T)
+            if not verdict.ok:
+                return Skipped(x, verdict.reason)
         t = time.perf_counter()
         view = self.model.render(T, self.render_intrinsics)
         self.render_seconds += time.perf_counter() - t
@@ -123,7 +125,6 @@ class WorldModelEvaluation:
         share = self.coverage(T) if self.coverage is not None else None
         return Scored(x, judged.score, judged.explanation,
                       {"image": image, "terms": judged.terms, "T": T, "rgb": view.rgb,
-                       "validation": check.detail if self.robot is not None else None,
                        "coverage": share},
                       covered=share is None or share >= self.min_coverage)
 
@@ -191,3 +192,22 @@ def reflect(x0: Spherical, evaluate: Evaluate, iterations: int, epsilon: float,
     if not every:
         raise ValueError("reflect: no candidate could be scored (all infeasible)")
     return ReflectResult(done, max(every, key=lambda c: c.rank), stopped)
+
+
+def best_within_reach(result: ReflectResult,
+                      motion: Callable[[np.ndarray], Verdict] | None
+                      ) -> tuple[Scored | None, list[tuple[Scored, Verdict]]]:
+    """The best scored candidate (by rank, the first scored among equals, as
+    ReflectResult.best) whose path the robot can take (`motion(T)`:
+    Feasibility.motion; None: no arm, the argmax stands), and the better ones refused
+    with their verdicts. None when the robot can reach none."""
+    if motion is None:
+        return result.best, []
+    every = [c for it in result.iterations for c in it.candidates if isinstance(c, Scored)]
+    refused = []
+    for c in sorted(every, key=lambda c: c.rank, reverse=True):  # stable: first among equals
+        verdict = motion(c.extra["T"])
+        if verdict.ok:
+            return c, refused
+        refused.append((c, verdict))
+    return None, refused

@@ -29,6 +29,7 @@ from photoagent.geometry import (
     spherical_to_look_at,
     transform_points,
 )
+from photoagent.robots.feasibility import Feasibility, Verdict
 
 
 @dataclass(frozen=True)
@@ -114,53 +115,113 @@ def reachable_alternatives(x: Spherical, rho_steps: list[float], phi_steps_deg: 
     return options
 
 
-@dataclass(frozen=True)
+def inside_workspace(options: list[tuple[str, Spherical]], frame: AnchorFrame,
+                     lower: np.ndarray, upper: np.ndarray) -> list[tuple[str, Spherical]]:
+    """`options` with each view whose camera lies outside the workspace box
+    `lower`..`upper` [3] world brought inside it along its line of sight (to the
+    farthest distance the box allows, a centimetre off its face); a view the box cuts
+    to nothing is dropped. The first option's clipped view comes right after it, then
+    nearer views on the same line of sight: where x* is too far for the robot, the
+    farthest pose it can take looks the same way."""
+    low, high = lower + 0.01, upper - 0.01
+
+    def farthest(x: Spherical) -> float:
+        direction = np.array([math.cos(x.phi) * math.cos(frame.psi + x.theta),
+                              math.cos(x.phi) * math.sin(frame.psi + x.theta), math.sin(x.phi)])
+        reach = math.inf
+        for k in range(3):
+            if direction[k] > 1e-9:
+                reach = min(reach, (high[k] - frame.point[k]) / direction[k])
+            elif direction[k] < -1e-9:
+                reach = min(reach, (low[k] - frame.point[k]) / direction[k])
+        return reach
+
+    out: list[tuple[str, Spherical]] = []
+
+    def add(change: str, x: Spherical) -> None:  # once per view
+        if all((x.rho, x.theta, x.phi) != (y.rho, y.theta, y.phi) for _, y in out):
+            out.append((change, x))
+
+    for i, (change, x) in enumerate(options):
+        rho = farthest(x)
+        if rho >= x.rho or i == 0:
+            add(change, x)  # x* stays first even outside: its verdict names the box
+        if rho >= x.rho or rho <= 0:
+            continue
+        if i == 0:
+            for share in (1.0, 0.9, 0.8, 0.65):
+                add(f"on x*'s line of sight inside the workspace: rho {share * rho:.2f} m",
+                    Spherical(share * rho, x.theta, x.phi))
+        else:
+            add(f"{change}, inside the workspace: rho {rho:.2f} m",
+                Spherical(rho, x.theta, x.phi))
+    return out
+
+
+@dataclass
 class Tried:
-    """One pose solve considered: the option, its servoed pose, what the arm said and
-    its coverage (the share of its frame at least two capture views saw)."""
+    """One pose solve considered: the option, its servoed pose, the feasibility check's
+    verdict and, when it was scored, the critic's judgement of its render."""
 
     change: str  # what the option changes from x* ("as solved", "rho +10%", ...)
     x: Spherical
     result: ServoResult  # the servoed pose (result.T_world_cam)
-    reachable: bool | None  # True without an arm; None: not checked (could not be chosen)
-    reason: str  # the arm's reason ("" without an arm)
-    detail: dict[str, Any]  # the arm's figures (IK)
-    coverage: float | None  # None: coverage not measured
+    verdict: Verdict | None  # None: no arm (every pose feasible)
+    score: float | None = None  # 1-5, the critic's (None: not scored)
+    terms: dict[str, float] | None = None  # the critic's measures
+
+    @property
+    def feasible(self) -> bool:
+        return self.verdict is None or self.verdict.ok
 
     def to_json(self) -> dict[str, Any]:
-        return {"change": self.change, "x": self.x.to_json(), "reachable": self.reachable,
-                "reason": self.reason,
-                "coverage": None if self.coverage is None else round(self.coverage, 4)}
+        return {"change": self.change, "x": self.x.to_json(), "feasible": self.feasible,
+                **({} if self.verdict is None else {"check": self.verdict.check,
+                                                     "reason": self.verdict.reason}),
+                **({} if self.score is None else {"score": self.score})}
 
 
 def choose_pose(options: list[tuple[str, Spherical]], pose: Callable[[Spherical], ServoResult],
-                validate: Callable[[np.ndarray], Any] | None,
-                coverage: Callable[[np.ndarray], float] | None, min_coverage: float
-                ) -> tuple[Tried | None, list[Tried]]:
-    """The first of `options` (x* first, then its alternatives, nearest first) the arm can
-    take (`validate(T)` -> a robots.base.Validation; None: no arm) whose coverage
-    (`coverage(T)` of T_world_cam [4, 4]; None: not measured, every pose counts as
-    covered) is at least `min_coverage`; when none meets it, the first the arm can take
-    (the instruction's nearest reachable view). Returns it (None: none reachable) and
-    every option tried, in order (the search stops at the first that meets both)."""
-    tried: list[Tried] = []
-    fallback = None
-    for change, x in options:
+                feasibility: Feasibility | None, score: Callable[[Tried], None],
+                enough: int = 6) -> tuple[Tried | None, list[Tried]]:
+    """The worded view x* (`options[0]`) when the robot can take it and reach it
+    (`feasibility.motion`; None: no arm, x* is taken). Otherwise the best photo within
+    reach: the alternatives (`options[1:]`, the least departure first) whose pose passes
+    the target checks are scored by the critic (`score(t)` sets t.score and t.terms; x*
+    is scored too, for the record of what was traded), and the best-scoring whose path
+    passes is taken; equal scores keep the least departure. Paths are tried once
+    `enough` are scored or one scores as well as x*; when none of those has a path, the
+    search goes on. Returns the choice (None: nothing feasible) and every option tried,
+    in order."""
+    (change, x0), *rest = options
+    first = Tried(change, x0, pose(x0), None)
+    tried = [first]
+    if feasibility is None:
+        return first, tried
+    first.verdict = feasibility.motion(first.result.T_world_cam)
+    if first.verdict.ok:
+        return first, tried
+    score(first)
+    pool: list[Tried] = []
+
+    def with_path() -> Tried | None:
+        for t in sorted(pool, key=lambda t: -(t.score or 0.0)):  # stable: least departure
+            t.verdict = feasibility.motion(t.result.T_world_cam)
+            if t.verdict.ok:
+                return t
+        pool.clear()
+        return None
+
+    for change, x in rest:
         result = pose(x)
-        share = coverage(result.T_world_cam) if coverage is not None else None
-        covered = share is None or share >= min_coverage
-        if not covered and fallback is not None:  # it could not be chosen: the arm is spared
-            tried.append(Tried(change, x, result, None, "not checked: below the coverage, "
-                               "and a nearer reachable option is known", {}, share))
-            continue
-        check = validate(result.T_world_cam) if validate is not None else None
-        if check is not None and not check.ok:
-            tried.append(Tried(change, x, result, False, check.reason, check.detail, share))
-            continue
-        t = Tried(change, x, result, True, "" if check is None else check.reason,
-                  {} if check is None else check.detail, share)
+        t = Tried(change, x, result, feasibility.target(result.T_world_cam))
         tried.append(t)
-        if share is None or share >= min_coverage:
-            return t, tried
-        fallback = fallback or t
-    return fallback, tried
+        if not t.verdict.ok:
+            continue
+        score(t)
+        pool.append(t)
+        if len(pool) >= enough or (t.score or 0.0) >= (first.score or 5.0) - 0.05:
+            chosen = with_path()
+            if chosen is not None:
+                return chosen, tried
+    return with_path(), tried

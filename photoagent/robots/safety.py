@@ -31,11 +31,21 @@ from photoagent.geometry import camera_center, rotation_deg
 from photoagent.robots.base import PathBlocked, Robot, Validation
 from photoagent.robots.trajectory import NoPath, Trajectory
 
+# The checks, cheap before expensive: a finite rigid pose, the workspace box, the camera
+# body's clearance to the scene's points (a k-d tree query), the arm's own validation
+# (IK, joint limits, collisions), and the path from where the arm is.
+CHECKS = ("pose", "workspace", "clearance", "reach", "path")
+
 
 class Refused(PhotoAgentError):
-    """A motion the safety checks refused; nothing moved."""
+    """A motion the safety checks refused; nothing moved. `check` names the check that
+    refused it (one of CHECKS)."""
 
     exit_code = 7
+
+    def __init__(self, message: str, check: str = "pose") -> None:
+        super().__init__(message)
+        self.check = check
 
 
 @dataclass(frozen=True)
@@ -132,14 +142,34 @@ class SceneClearance:
         return float(distances[k]), self.tree.data[index[k]]
 
 
+def check_target(robot: Robot, T_target: np.ndarray, limits: Limits,
+                 clearance: SceneClearance) -> Validation:
+    """The target alone, cheap checks first: a finite rigid pose, the workspace box, the
+    camera body's clearance, then the arm's validation (IK, joint limits, collisions).
+    Returns that validation; Refused (its `check` says which) when one fails."""
+    T_target = require_pose(T_target, "the target camera pose")
+    try:
+        _check_camera(T_target, "the target", limits, clearance)
+    except _Blocked as e:
+        raise Refused(f"motion refused before moving: {e}", e.check) from None
+    target = robot.validate(T_target)
+    if not target.ok:
+        raise Refused(f"motion refused before moving: the target: the {robot.name} arm "
+                      f"cannot take it: {target.reason}", "reach")
+    return target
+
+
 def check_motion(robot: Robot, T_target: np.ndarray, limits: Limits,
                  clearance: SceneClearance) -> Motion:
-    """Every camera pose from where the camera is now to T_target, checked; Refused (and
-    nothing moved) when no motion passes."""
-    T_target = require_pose(T_target, "the target camera pose")
+    """Every camera pose from where the camera is now to T_target, checked: the target
+    (check_target), then the path; Refused (and nothing moved) when no motion passes.
+    Planning checks this before a pose is chosen (photoagent/robots/feasibility.py), and
+    execute checks it again before anything moves."""
+    target = check_target(robot, T_target, limits, clearance)
+    T_target = np.asarray(T_target, dtype=float)
     start = require_pose(robot.camera_pose(), f"the {robot.name} arm's current camera pose")
     if robot.plans_motion:
-        return _check_trajectory(robot, start, T_target, limits, clearance)
+        return _check_trajectory(robot, start, T_target, target, limits, clearance)
     tried = []
     for lift in (0.0, *limits.lifts_m):
         path = _path(start, T_target, lift, limits)
@@ -149,21 +179,13 @@ def check_motion(robot: Robot, T_target: np.ndarray, limits: Limits,
             tried.append(f"{'straight' if lift == 0 else f'lifted {lift:.2f} m'}: {e}")
             continue
         return Motion(start, path, checks, validations)
-    raise Refused("motion refused before moving: " + "; ".join(tried))
+    raise Refused("motion refused before moving: " + "; ".join(tried), "path")
 
 
-def _check_trajectory(robot: Robot, start: np.ndarray, T_target: np.ndarray, limits: Limits,
-                      clearance: SceneClearance) -> Motion:
-    """Validate the target, plan to it within the camera checks, check every sample."""
-    try:
-        _check_camera(T_target, "the target", limits, clearance)
-    except _Blocked as e:
-        raise Refused(f"motion refused before moving: {e}") from None
-    target = robot.validate(T_target)
-    if not target.ok:
-        raise Refused(f"motion refused before moving: the target: the {robot.name} arm "
-                      f"cannot take it: {target.reason}")
-
+def _check_trajectory(robot: Robot, start: np.ndarray, T_target: np.ndarray,
+                      target: Validation, limits: Limits, clearance: SceneClearance
+                      ) -> Motion:
+    """Plan to a checked target within the camera checks, check every sample."""
     def allowed(T: np.ndarray) -> bool:
         try:
             _check_camera(T, "", limits, clearance)
@@ -174,7 +196,8 @@ def _check_trajectory(robot: Robot, start: np.ndarray, T_target: np.ndarray, lim
     try:
         trajectory = robot.plan(T_target, allowed)
     except NoPath as e:
-        raise Refused(f"motion refused before moving: no joint-space path: {e}") from None
+        raise Refused(f"motion refused before moving: no joint-space path: {e}",
+                      "path") from None
     assert trajectory.camera_poses is not None
     poses = trajectory.camera_poses
     checks = []
@@ -184,7 +207,7 @@ def _check_trajectory(robot: Robot, start: np.ndarray, T_target: np.ndarray, lim
         try:
             checks.append(_check_camera(T, where, limits, clearance))
         except _Blocked as e:
-            raise Refused(f"motion refused before moving: {e}") from None
+            raise Refused(f"motion refused before moving: {e}", "path") from None
     states = trajectory.path_samples.tolist()
     records = [{"waypoint": k + 1, "t_s": round(float(trajectory.times[i]), 3), **checks[i],
                 "valid": True, "validation": f"planned state {k + 1}/{len(states)}; "
@@ -208,7 +231,11 @@ def _path(start: np.ndarray, target: np.ndarray, lift: float, limits: Limits
 
 
 class _Blocked(Exception):
-    """One path failed a check."""
+    """One pose failed a check (`check`, one of CHECKS)."""
+
+    def __init__(self, message: str, check: str) -> None:
+        super().__init__(message)
+        self.check = check
 
 
 def _check_camera(T: np.ndarray, where: str, limits: Limits, clearance: SceneClearance
@@ -220,11 +247,12 @@ def _check_camera(T: np.ndarray, where: str, limits: Limits, clearance: SceneCle
     if not inside:
         raise _Blocked(f"{where} is outside the workspace box "
                        f"{limits.workspace_min.tolist()} - {limits.workspace_max.tolist()} "
-                       "(execute.safety.workspace_min/max)")
+                       "(execute.safety.workspace_min/max)", "workspace")
     if distance < limits.clearance_m:
         raise _Blocked(f"{where} comes {100 * distance:.1f} cm from the scene's points (at "
                        f"{np.round(point, 3).tolist()}); the clearance is "
-                       f"{100 * limits.clearance_m:.1f} cm (execute.safety.clearance_m)")
+                       f"{100 * limits.clearance_m:.1f} cm (execute.safety.clearance_m)",
+                       "clearance")
     return {"camera_m": np.round(c, 4).tolist(), "in_workspace": inside,
             "clearance_m": round(distance, 4)}
 
@@ -240,7 +268,8 @@ def _check_path(robot: Robot, path: list[np.ndarray], limits: Limits,
         check.update({"valid": validation.ok, "validation": validation.reason})
         validations.append(validation)
         if not validation.ok:
-            raise _Blocked(f"{where}: the {robot.name} arm cannot take it: {validation.reason}")
+            raise _Blocked(f"{where}: the {robot.name} arm cannot take it: {validation.reason}",
+                           "reach")
     return checks, validations
 
 

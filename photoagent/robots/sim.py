@@ -81,6 +81,7 @@ class SimRobot(Robot):
         self._stack = contextlib.ExitStack()
         self._solutions: dict[bytes, Any] = {}  # IK of validated poses, by pose bytes
         self._seeds: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # from seed_ik
+        self._paths: dict[bytes, np.ndarray] = {}  # planned paths from seed_ik, by _key
         self.arm = None  # the robot's model of itself, in its planning world
         self._body = None  # the arm in the true world, loaded to move or photograph
         self._moves = 0
@@ -147,14 +148,19 @@ class SimRobot(Robot):
                                 self._true_joints)
 
     def seed_ik(self, T_world_cam: np.ndarray, solution: dict[str, Any]) -> None:
-        """`solution`: a Validation.detail of this driver (base x, y m, yaw deg; joints)."""
+        """`solution`: a Validation.detail of this driver (base x, y m, yaw deg; joints)
+        and, where an earlier stage planned to the pose, its `path` ([K, D] states from
+        where the arm stands): plan tries that path first, checked again state by
+        state, so the stages that agree on a pose agree on its path."""
         if solution.get("reachable"):
+            key = _key(T_world_cam)
             base = np.array([*solution["base"][:2], math.radians(solution["base"][2])])
-            self._seeds[np.asarray(T_world_cam, float).tobytes()] = (
-                base, np.array(solution["joints"], float))
+            self._seeds[key] = (base, np.array(solution["joints"], float))
+            if solution.get("path"):
+                self._paths[key] = np.array(solution["path"], float)
 
     def validate(self, T_world_cam: np.ndarray) -> Validation:
-        key = np.asarray(T_world_cam, float).tobytes()
+        key = _key(T_world_cam)
         ik = self._connected().solve(T_world_cam, self._seeds.get(key))
         if ik.reachable:
             self._solutions[key] = ik
@@ -168,12 +174,14 @@ class SimRobot(Robot):
         """Through configurations clear of the planning scene (NoPath when the planner
         finds none in `robot.motion.timeout_s`)."""
         arm = self._connected()
-        ik = self._solutions.get(np.asarray(T_world_cam, float).tobytes())
+        key = _key(T_world_cam)
+        ik = self._solutions.get(key)
         if ik is None:
             ik = arm.solve(T_world_cam)
             if not ik.reachable:
                 raise RobotError(f"sim: the target is not reachable: {ik.reason}")
-        return plan_motion(arm, ik, allowed, self.motion_conf, 1 + self.start.seed + self._moves)
+        return plan_motion(arm, ik, allowed, self.motion_conf, 1 + self.start.seed + self._moves,
+                           self._paths.get(key))
 
     def follow(self, trajectory: Trajectory) -> None:
         """Follow the trajectory in the true world. While the base moves, its lidar scans
@@ -342,6 +350,12 @@ class SimRobot(Robot):
         """Each trajectory sample is applied in one step: nothing is left in motion."""
 
 
+def _key(T_world_cam: np.ndarray) -> bytes:
+    """A pose's key for what is kept of it: rounded to a micrometre, so the pose another
+    stage rebuilt from the same spherical view (equal but for the last bits) finds it."""
+    return np.round(np.asarray(T_world_cam, float), 6).tobytes()
+
+
 def _split(q: np.ndarray, moves_base: bool, still_base: np.ndarray
            ) -> tuple[np.ndarray, np.ndarray]:
     """A trajectory's configuration as base [3] and joints [7]; without base coordinates
@@ -350,13 +364,17 @@ def _split(q: np.ndarray, moves_base: bool, still_base: np.ndarray
 
 
 def plan_motion(arm: MobilePanda, ik: IKResult, allowed: Callable[[np.ndarray], bool],
-                mc: dict[str, Any], seed: int) -> Trajectory:
+                mc: dict[str, Any], seed: int, known: np.ndarray | None = None) -> Trajectory:
     """A timed joint-space trajectory (base x, y, yaw too when `ik` moves the base) from
     the arm's configuration to the solution `ik`, through configurations clear of the
     arm's world (MobilePanda.collision) whose camera pose `allowed` accepts; `mc` is the
     `robot.motion` config section. NoPath when the planner finds none in its timeout.
     The arm's world is its planning world on a robot and the true scene for the judge's
-    reach (photoagent/bench/reach.py): one planner for both."""
+    reach (photoagent/bench/reach.py): one planner for both. A motion that moves the
+    base is planned in three parts where the arm's home pose is clear at both ends
+    (`_drive_tucked`); else as one, all ten coordinates at once. `known` [K, D]: a path an
+    earlier stage planned from here to this pose, taken when each of its states, and
+    the edges between them at the planner's resolution, still pass; else a new plan."""
     start_base, start_joints = arm.base.copy(), arm.joints.copy()
     goal_base = ik.base.copy()
     goal_base[2] = start_base[2] + math.remainder(goal_base[2] - start_base[2], math.tau)
@@ -387,8 +405,18 @@ def plan_motion(arm: MobilePanda, ik: IKResult, allowed: Callable[[np.ndarray], 
         names = JOINT_NAMES
         v_max, a_max = np.array(mc["joint_velocity"]), np.array(mc["joint_acceleration"])
     try:
-        path, detail = plan_path(start, goal, lower, upper, valid, mc["timeout_s"],
-                                 mc["resolution"], seed)
+        step = mc["resolution"] * float(np.linalg.norm(upper - lower))
+        if known is not None and _still_valid(known, start, goal, valid, step):
+            path = known.copy()
+            path[0], path[-1] = start, goal
+            detail = {"planner": "the path planned before, checked again",
+                      "states": len(path)}
+        elif moves_base and valid(np.concatenate([start_base, arm.home])) and valid(
+                np.concatenate([goal_base, arm.home])):
+            path, detail = _drive_tucked(start, goal, lower, upper, arm.home, valid, mc, seed)
+        else:
+            path, detail = plan_path(start, goal, lower, upper, valid, mc["timeout_s"],
+                                     mc["resolution"], seed)
     finally:
         arm.set_configuration(start_base, start_joints)
     scale = float(mc["speed_scale"])
@@ -401,3 +429,50 @@ def plan_motion(arm: MobilePanda, ik: IKResult, allowed: Callable[[np.ndarray], 
         poses.append(arm.camera_pose())
     arm.set_configuration(start_base, start_joints)
     return replace(trajectory, camera_poses=np.array(poses))
+
+
+def _drive_tucked(start: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                  home: np.ndarray, valid: Callable[[np.ndarray], bool], mc: dict[str, Any],
+                  seed: int) -> tuple[np.ndarray, dict[str, Any]]:
+    """A base motion as a driver makes it: the arm to its home pose `home` [7] where the
+    base stands, the base driven with the arm there, then the arm to its goal. Three
+    small plans (7, 3 and 7 coordinates; `start`/`goal` [10] are base x, y, yaw and the
+    joints, `lower`/`upper` [10] the bounds) where one plan in ten coordinates must find
+    the drive and the arm's motion at once; each part has a third of the planning
+    timeout, so a motion that cannot be planned costs no more than one plan. Returns
+    their states in order [K, 10]; NoPath when a part finds none."""
+    def arm_at(base: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        return lambda joints: np.concatenate([base, joints])
+
+    def base_with(joints: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        return lambda base: np.concatenate([base, joints])
+
+    parts = [(arm_at(start[:3]), start[3:], home, slice(3, None)),
+             (base_with(home), start[:3], goal[:3], slice(0, 3)),
+             (arm_at(goal[:3]), home, goal[3:], slice(3, None))]
+    path, details = [start], []
+    for full, a, b, coordinates in parts:
+        if np.allclose(a, b, atol=1e-9):
+            continue
+        states, detail = plan_path(a, b, lower[coordinates], upper[coordinates],
+                                   lambda q, full=full: valid(full(q)),
+                                   mc["timeout_s"] / 3, mc["resolution"], seed)
+        path += [full(q) for q in states[1:]]
+        details.append(detail)
+    return np.array(path), {"planner": "ompl RRTConnect: arm home, drive, arm to goal",
+                            "parts": details, "states": len(path)}
+
+
+def _still_valid(path: np.ndarray, start: np.ndarray, goal: np.ndarray,
+                 valid: Callable[[np.ndarray], bool], step: float) -> bool:
+    """Whether `path` [K, D] goes from `start` to `goal` (within a micro-unit) and every
+    state on it, `step` apart along each edge, passes `valid`."""
+    if path.ndim != 2 or path.shape[1] != len(start) or len(path) < 2:
+        return False
+    if not (np.allclose(path[0], start, atol=1e-6) and np.allclose(path[-1], goal, atol=1e-6)):
+        return False
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / step))
+        if not all(valid(a + (k / n) * (b - a)) for k in range(n + 1)):
+            return False
+    return True
