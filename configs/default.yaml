@@ -236,11 +236,13 @@ solve:
   # (execute.safety: the workspace box, the camera's clearance, IK and collisions, the
   # path from where the arm stands: photoagent/robots/feasibility.py). Else the best
   # photo within reach: views on x*'s line of sight inside the workspace, then these
-  # single-axis departures, scored by reflect's critic in the world model; solve.json's
-  # `tradeoff` says what was given up.
+  # single-axis departures, then views part of the way to the nearest capture views
+  # (where the arm has stood), each scored by reflect's critic in the world model;
+  # solve.json's `tradeoff` says what was given up.
   alternatives_rho_fraction: [0.1, 0.2, 0.35, 0.5]
   alternatives_phi_deg: [5.0, 10.0, 20.0, 30.0]
   alternatives_theta_deg: [15.0, 30.0, 45.0]
+  alternatives_toward_captures: 6   # a quarter, half, three quarters and all the way
   servo:
     max_shift_fraction: 0.05   # one update moves the anchor by at most 5% of the image width
     tolerance_px: 0.5

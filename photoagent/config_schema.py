@@ -356,6 +356,7 @@ class SolveSection(_Section):
     alternatives_rho_fraction: list[OpenFraction]
     alternatives_phi_deg: list[PositiveDegrees]
     alternatives_theta_deg: list[PositiveDegrees]
+    alternatives_toward_captures: NonNegativeInt
     servo: ServoSection
     coverage: CoverageSection
     look_first: bool

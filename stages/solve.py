@@ -52,6 +52,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     from photoagent.robots import driver_name, open_robot
     from photoagent.robots.feasibility import Feasibility
     from photoagent.views import capture_views, sim_arm_start
+    from photoagent.world.coverage import toward_captures
     from photoagent.world.gaussians import read_points
     from photoagent.world.model import WorldModel
 
@@ -76,11 +77,13 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     arm = driver_name(sc["arm"], sim_start is not None, "solve.arm")
     safety = conf["execute"]["safety"]
     # The worded view first; when the robot cannot take it, views inside the workspace
-    # on its line of sight, then single-axis departures, the least first.
+    # on its line of sight, single-axis departures, then views toward where the arm stood.
     options = inside_workspace(
-        [("as solved", x0), *reachable_alternatives(x0, sc["alternatives_rho_fraction"],
-                                                    sc["alternatives_phi_deg"],
-                                                    sc["alternatives_theta_deg"])],
+        [("as solved", x0),
+         *reachable_alternatives(x0, sc["alternatives_rho_fraction"],
+                                 sc["alternatives_phi_deg"], sc["alternatives_theta_deg"]),
+         *toward_captures(x0, [views.poses[i] for i in views.registered], frame.point,
+                          frame.psi, sc["alternatives_toward_captures"])],
         frame, np.array(safety["workspace_min"], float), np.array(safety["workspace_max"], float))
     bounds = view_bounds(intent.view_bounds)
     if bounds is not None:  # a follow-up: no alternative undoes what it asked
@@ -107,9 +110,13 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
             robot, conf, read_points(points_file), str(points_file))
         chosen, tried = choose_pose(options, pose, feasibility, score)
     if chosen is None:
+        from collections import Counter
+
+        refused = Counter(t.verdict.check for t in tried if t.verdict)
         raise Unreachable(
             f"solve: nothing the {arm} arm can take shows the subject near x* = "
-            f"{_describe(x0)}; tried {len(tried)}: "
+            f"{_describe(x0)}; tried {len(tried)} views, refused by "
+            + ", ".join(f"{check} {n}" for check, n in refused.most_common()) + "; first: "
             + "; ".join(f"{t.change}: {t.verdict.reason}" for t in tried[:4] if t.verdict))
     reach: dict[str, Any] = {"checked": False, "arm": None,
                              "reason": "no arm configured (solve.arm)"}

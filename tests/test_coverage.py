@@ -6,6 +6,7 @@ tests use the shared sim runs."""
 from __future__ import annotations
 
 import json
+import math
 import shutil
 
 import numpy as np
@@ -14,7 +15,7 @@ import torch
 
 from photoagent.artifacts import CaptureArtifact, ReflectArtifact, SolveArtifact
 from photoagent.config import load_config
-from photoagent.geometry import Intrinsics, look_at
+from photoagent.geometry import Intrinsics, Spherical, look_at, spherical_to_look_at
 from photoagent.report import render_report
 from photoagent.rundir import load_artifact
 from photoagent.world.coverage import (
@@ -23,6 +24,8 @@ from photoagent.world.coverage import (
     SkyShell,
     coverage_figure,
     next_best_views,
+    toward_captures,
+    view_angle,
 )
 from photoagent.world.gaussians import Gaussians
 from photoagent.world.model import WorldModel
@@ -206,3 +209,21 @@ def test_capture_more_takes_the_next_best_views_and_reconstruct_reruns(scenes, t
         assert (run / frame.rgb).exists() and (run / frame.depth).exists()
     assert load_artifact(run, CaptureArtifact) == after  # its outputs verify
     assert out_of_date(get_stage("reconstruct"), run, config) is not None
+
+
+def test_views_toward_the_captures_keep_the_line_of_sight_and_reach_covered_space(covered):
+    """A wanted view from far off, whose frame reaches over floor nobody saw: coming
+    closer along its line of sight, least departure first, reaches covered space; a view
+    from the other side of the subject is never turned round to the capture's side."""
+    psi = 0.0
+    wanted = Spherical(2.0, math.radians(-90), math.radians(55))
+    poses = [v.T_world_cam for v in covered.views]
+    options = toward_captures(wanted, poses, SEEN, psi)
+    assert covered.score(spherical_to_look_at(SEEN, wanted, psi), K).share < 0.5
+    departures = [abs(math.log(x.rho / wanted.rho)) + view_angle(x, wanted) for _, x in options]
+    assert departures == sorted(departures)
+    shares = [covered.score(spherical_to_look_at(SEEN, x, psi), K).share for _, x in options]
+    assert max(shares) >= 0.9
+    opposite = Spherical(0.6, math.radians(90), math.radians(20))  # the capture looked from -y
+    assert all(view_angle(x, opposite) <= math.radians(30) + 1e-9
+               for _, x in toward_captures(opposite, poses, SEEN, psi))

@@ -42,6 +42,9 @@ KNOWN_FAILURES = {
     "for 68 deg inside covered space (top-down is 75 deg or more)",
     ("dolls_confrontation", "A close-up of the block."): "issue 41: the close view is out "
     "of reach and uncovered, and solve falls back halfway to a capture view (span 0.26)",
+    ("robodog_factory", "The robot dog from behind."): "issue 41: no path behind the dog "
+    "in the planning scene (the floor and space there unseen); solve takes the best view "
+    "within reach (az -138) and asks to look first, which `photoagent run` does",
     ("teddy_lab", "A top-down shot of the mug."): "issue 42: the learned model calls "
     "teddy_lab's mug a block, so the instruction names nothing detected",
 }

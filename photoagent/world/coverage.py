@@ -336,6 +336,39 @@ def candidate_views(target: Spherical, capture_poses: list[np.ndarray], point: n
     return _distinct(out)
 
 
+def toward_captures(x: Spherical, capture_poses: list[np.ndarray], point: np.ndarray,
+                    psi: float, nearest: int = 6, max_turn_deg: float = 30.0,
+                    fractions: tuple[float, ...] = (0.25, 0.5, 0.75, 1.0)
+                    ) -> list[tuple[str, Spherical]]:
+    """Views nearer where the capture looked (where the arm stood, and the world model
+    was seen), for a wanted view x (spherical around the anchor `point` [3], theta from
+    `psi`) the robot cannot take, that keep its line of sight within `max_turn_deg`:
+    along it, `fractions` of the way (in log distance) to the capture views' median
+    distance, and `fractions` of the way to each of the `nearest` capture views
+    (T_world_cam [4, 4] each) while that turns no more. A view from where
+    the instruction asked to look stays one: "from behind" never becomes the front the
+    capture saw. Ordered by departure from x (angle in radians plus |log distance ratio|),
+    the least first."""
+    xs = [pose_to_spherical(T, point, psi) for T in capture_poses]
+
+    def apart(y: Spherical) -> float:
+        return view_angle(x, y) + abs(math.log(y.rho / x.rho))
+
+    rho_seen = float(np.median([c.rho for c in xs]))
+    options = [(f"{f:.0%} of the way to the capture's distance along the line of sight",
+                Spherical(x.rho * (rho_seen / x.rho) ** f, x.theta, x.phi)) for f in fractions]
+    for i in sorted(range(len(xs)), key=lambda i: apart(xs[i]))[:nearest]:
+        c = xs[i]
+        dtheta = math.remainder(c.theta - x.theta, math.tau)
+        for f in fractions:
+            y = Spherical(x.rho * (c.rho / x.rho) ** f, x.theta + f * dtheta,
+                          x.phi + f * (c.phi - x.phi))
+            if math.degrees(view_angle(x, y)) <= max_turn_deg:
+                options.append((f"{f:.0%} of the way to capture view {i}", y))
+    kept = _distinct([(y, why) for why, y in options])
+    return [(why, y) for y, why in sorted(kept, key=lambda o: apart(o[0]))]
+
+
 def next_best_views(cmap: CoverageMap, target: Coverage, point: np.ndarray, psi: float,
                     min_coverage: float, max_views: int) -> list[NextView]:
     """Greedy next-best views for the target view `target` (its coverage): candidate
