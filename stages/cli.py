@@ -325,9 +325,10 @@ def run(
                     f"(not available: {', '.join(missing)})"
                 )
             _run_one(name, run, config, overrides, force)
-        if "solve" in stages and _look_first(run, config, overrides):
-            for name in stages[1:]:  # the capture changed: the stages after it rerun
-                _run_one(name, run, config, overrides, False)
+            if name == "solve" and _look_first(run, config, overrides):
+                # The capture changed: the stages after it rerun, and solve again.
+                for again in stages[1:stages.index("solve") + 1]:
+                    _run_one(again, run, config, overrides, False)
         _print_results(run)
 
     guarded(body)

@@ -180,7 +180,7 @@ def _look_first(enabled: bool, capture: CaptureArtifact, asked: Any,
     looked = sum(len(m["taken"]) for m in capture.model_extra.get("more") or [])
     why = []
     if coverage.get("enabled") and not coverage["met_inside_covered_space"]:
-        why.append(f"T*'s frame is {coverage['T_star']['share']:.0%} covered, below "
+        why.append(f"T*'s frame is {coverage['T_star']['share']:.1%} covered, below "
                    f"{coverage['min_share']:.0%}")
     refused = asked.verdict is not None and not asked.verdict.ok
     if refused and _UNSEEN in asked.verdict.reason:

@@ -77,10 +77,14 @@ def test_a_sweep_judges_each_method_by_the_truth_and_resumes(banana_run, monkeyp
     methods = record["methods"]
     assert set(methods) == {"baseline", "solve", "solve+reflect"}
     assert all(methods["solve+reflect"]["checks"].values())  # centred, whole
-    from photoagent.artifacts import ExecuteArtifact
+    from photoagent.artifacts import CaptureArtifact, ExecuteArtifact
 
     moves = load_artifact(out / "runs" / job.key, ExecuteArtifact).moves
-    assert moves >= 1 and methods["solve+reflect"]["steps"] == moves  # counted, not assumed
+    looked = sum(len(m["taken"]) for m in load_artifact(
+        out / "runs" / job.key, CaptureArtifact).model_extra.get("more") or [])
+    # Counted, not assumed: the motions and the views taken to look first.
+    assert moves >= 1 and methods["solve+reflect"]["steps"] == moves + looked
+    assert methods["solve"]["steps"] == 1 + looked
     assert record["peak_memory_mb"] > 100 and record["seconds"]["reconstruct"] > 0
     assert record["perception"] == "oracle"  # the sim backend's truth labels, said so
     assert tables.collect_table1(out, plan.load_definitions())["perception"] == ["oracle"]

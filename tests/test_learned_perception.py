@@ -453,7 +453,10 @@ def test_the_pipeline_runs_to_execute_with_the_truth_moved_away(scenes, tmp_path
     shutil.copytree(scenes["teddy_lab"], run)
     hidden = tmp_path / "truth-kept-by-the-judge"
     (run / "capture/truth").rename(hidden)
-    overrides = [arg for o in TINY_WORLD + EXACT for arg in ("-o", o)]  # the same capture
+    # The same capture; no look first: the views capture --more adds come with the
+    # judge's truth of them, which it writes beside the truth moved away here.
+    overrides = [arg for o in [*TINY_WORLD, *EXACT, "solve.look_first=false"]
+                 for arg in ("-o", o)]
     result = CliRunner().invoke(app, ["run", str(run), "--instruction",
                                       "Center the teddy bear.", *overrides])
     assert result.exit_code == 0, result.output

@@ -205,7 +205,11 @@ def test_the_lmm_critic_scores_explains_and_feeds_its_words_forward(scenes, tmp_
 
     run = tmp_path / "teddy"
     shutil.copytree(scenes["teddy_lab"], run)
-    config = load_config(cli_overrides=["parse-intent.instruction=A close-up of the teddy."])
+    # Coverage ranks uncovered candidates last whatever the critic says: off here, where
+    # the critic's words are under test.
+    uncovered = "solve.coverage.enabled=false"
+    config = load_config(cli_overrides=["parse-intent.instruction=A close-up of the teddy.",
+                                        uncovered])
     run_stage(get_stage("parse-intent"), run, config)
     run_stage(get_stage("solve"), run, config)
 
@@ -220,7 +224,7 @@ def test_the_lmm_critic_scores_explains_and_feeds_its_words_forward(scenes, tmp_
         return completion(json.dumps({"score": 2, "explanation": "worse than before"}))
 
     with ChatServer([answer] * 40) as server:
-        config = load_config(cli_overrides=["reflect.critic=lmm",
+        config = load_config(cli_overrides=["reflect.critic=lmm", uncovered,
                                             f"lmm.base_url={server.base_url}"])
         run_stage(get_stage("reflect"), run, config)
     reflected = load_artifact(run, ReflectArtifact)
@@ -232,7 +236,7 @@ def test_the_lmm_critic_scores_explains_and_feeds_its_words_forward(scenes, tmp_
     assert reflected.chosen.explanation.startswith("turning left showed")
     assert len(list((run / "reflect/lmm").glob("*.json"))) == 12
 
-    config = load_config(cli_overrides=["reflect.critic=replay"])
+    config = load_config(cli_overrides=["reflect.critic=replay", uncovered])
     run_stage(get_stage("reflect"), run, config)  # the server is gone
     assert load_artifact(run, ReflectArtifact).x_star == reflected.x_star
 

@@ -116,7 +116,9 @@ def test_refused_motions_say_why_and_nothing_moves(target, words):
     scene = SceneClearance(np.array([camera_center(TARGET) + 0.02 * TARGET[:3, 2]]), MOUNT, "test")
     with pytest.raises(Refused, match=words) as refused:
         check_motion(arm, target, LIMITS, scene)
-    assert "straight: waypoint" in str(refused.value)
+    # The target is checked first: no path to it is tried, and the refusal names it.
+    assert "the target" in str(refused.value) and "waypoint" not in str(refused.value)
+    assert refused.value.check in ("workspace", "clearance", "reach")
     assert arm.moves == []
 
 
@@ -345,7 +347,8 @@ def test_rosbridge_publishes_pose_stamped_with_xyzw_quaternions(monkeypatch):
     wire = WireFactory.instances[-1]
     assert wire.url == f"ws://{conf['host']}:{conf['port']}"
     ik = [m for m in wire.sent if m["op"] == "call_service"]
-    assert len(ik) == len(motion.waypoints) and ik[0]["service"] == conf["ik_service"]
+    # The target is validated first (check_target), then every waypoint, itself the last.
+    assert len(ik) == 1 + len(motion.waypoints) and ik[0]["service"] == conf["ik_service"]
     assert ik[0]["args"]["ik_request"]["avoid_collisions"] is True
     published = [m for m in wire.sent if m["op"] == "publish" and m["topic"] == conf["topic"]]
     assert len(published) == len(motion.waypoints)
