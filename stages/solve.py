@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -77,13 +78,19 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     arm = driver_name(sc["arm"], sim_start is not None, "solve.arm")
     safety = conf["execute"]["safety"]
     # The worded view first; when the robot cannot take it, views inside the workspace
-    # on its line of sight, single-axis departures, then views toward where the arm stood.
+    # on its line of sight, single-axis departures, views toward where the arm stood, and
+    # last those views themselves.
+    captured = [views.poses[i] for i in views.registered]
     options = inside_workspace(
         [("as solved", x0),
          *reachable_alternatives(x0, sc["alternatives_rho_fraction"],
                                  sc["alternatives_phi_deg"], sc["alternatives_theta_deg"]),
-         *toward_captures(x0, [views.poses[i] for i in views.registered], frame.point,
-                          frame.psi, sc["alternatives_toward_captures"])],
+         *toward_captures(x0, captured, frame.point, frame.psi,
+                          sc["alternatives_toward_captures"]),
+         # Last, the capture's own views, aimed as x* asks: the arm has stood there.
+         *toward_captures(x0, captured, frame.point, frame.psi,
+                          sc["alternatives_toward_captures"], max_turn_deg=180.0,
+                          fractions=(1.0,))],
         frame, np.array(safety["workspace_min"], float), np.array(safety["workspace_max"], float))
     bounds = view_bounds(intent.view_bounds)
     if bounds is not None:  # a follow-up: no alternative undoes what it asked
@@ -109,6 +116,12 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
         feasibility = None if robot is None else Feasibility.from_config(
             robot, conf, read_points(points_file), str(points_file))
         chosen, tried = choose_pose(options, pose, feasibility, score)
+        # Where the worded view was refused, the views to look with are toward it; each
+        # one the robot can take.
+        coverage = {} if chosen is None else trust.record(
+            T0, chosen.result.T_world_cam, chosen.change, frame, output_dir,
+            toward=T0 if chosen is not tried[0] else chosen.result.T_world_cam,
+            allowed=None if feasibility is None else lambda T: feasibility.target(T).ok)
     if chosen is None:
         from collections import Counter
 
@@ -128,9 +141,6 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     x_star, result = chosen.x, chosen.result
     T_star = result.T_world_cam
     write_rgb(output_dir / "preview.png", model.render(T_star, K).rgb)
-    # Where the worded view was refused, the views to look with are toward it.
-    coverage = trust.record(T0, T_star, chosen.change, frame, output_dir,
-                            toward=T0 if chosen is not tried[0] else T_star)
     return SolveArtifact(
         T0=T0.tolist(), T_star=T_star.tolist(), x_star=x_star.to_json(),
         servo={"iterations": result.iterations, "final_error_px": result.final_error_px},
@@ -227,10 +237,12 @@ class _Trust:
         return self.scored[key]
 
     def record(self, T0: np.ndarray, T_star: np.ndarray, change: str, frame: Any,
-               output_dir: Path, toward: np.ndarray) -> dict[str, Any]:
+               output_dir: Path, toward: np.ndarray,
+               allowed: Callable[[np.ndarray], bool] | None) -> dict[str, Any]:
         """solve.json's `coverage`: T0's and T*'s, whether T* lies inside covered space
         and, where not, the next-best views toward what the view `toward` (T*, or the
-        worded view T0 where the robot could not take it) did not see; coverage.png
+        worded view T0 where the robot could not take it) did not see, each one
+        `allowed` (None: any) accepts; coverage.png
         (T*'s figure) and, when T0 is not T*, coverage_T0.png. Coverage never moves the
         worded view: it says where to look (solve.look_first)."""
         from photoagent.world.coverage import coverage_figure, next_best_views
@@ -261,7 +273,8 @@ class _Trust:
         looking = self.coverage(toward)
         record["next_best_views"] = [] if looking.share >= self.min_share else [
             v.to_json() for v in next_best_views(self.map, looking, frame.point, frame.psi,
-                                                 self.min_share, self.conf["next_best_views"])]
+                                                 self.min_share, self.conf["next_best_views"],
+                                                 allowed)]
         return record
 
 

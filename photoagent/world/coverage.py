@@ -26,6 +26,7 @@ poses `T_world_cam` camera-to-world [4, 4] (DESIGN.md §3).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -370,13 +371,15 @@ def toward_captures(x: Spherical, capture_poses: list[np.ndarray], point: np.nda
 
 
 def next_best_views(cmap: CoverageMap, target: Coverage, point: np.ndarray, psi: float,
-                    min_coverage: float, max_views: int) -> list[NextView]:
+                    min_coverage: float, max_views: int,
+                    allowed: Callable[[np.ndarray], bool] | None = None) -> list[NextView]:
     """Greedy next-best views for the target view `target` (its coverage): candidate
     poses (`candidate_views` around the anchor `point` [3], theta from `psi`) each
     rendered in the world model as a planned view; each step takes the one that brings
     the target's pixels nearest `min_views` sightings (so two views may make a pixel
     covered together), until the target's coverage reaches `min_coverage`, no candidate
-    helps, or `max_views` are chosen. The target's pixels without surface (space nobody
+    helps, or `max_views` are chosen; a view `allowed(T_world_cam)` refuses (one the
+    robot cannot take) is passed over. The target's pixels without surface (space nobody
     saw) are assumed to lie at the anchor's depth: what a new view must see of them."""
     K = target.K
     anchor_z = float(project(point, target.T_world_cam, K)[1][0])
@@ -403,6 +406,8 @@ def next_best_views(cmap: CoverageMap, target: Coverage, point: np.ndarray, psi:
         if progress[best] <= 0:
             break
         x, why, T, seen = options.pop(best)
+        if allowed is not None and not allowed(T):
+            continue  # a view the robot cannot take: the next best instead
         have = have + seen
         after = float((have >= need).mean())
         chosen.append(NextView(T, x, why, after - share, after))
