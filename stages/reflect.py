@@ -46,6 +46,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         WorldModelEvaluation,
         best_within_reach,
         reflect,
+        view_key,
     )
     from photoagent.reasoning.solver import intent_frame
     from photoagent.robots import driver_name, open_robot
@@ -102,8 +103,10 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
             feasibility = Feasibility.from_config(robot, conf, read_points(points_file),
                                                   str(points_file))
             solution = (solved.model_extra.get("reachability") or {}).get("ik")
-            if solution:  # solve's IK and path for its T*
+            if solution:  # solve's IK and path for its T*, checked again first (cheap: the
+                # path is known), so no failed plan nearby keeps reflect from solve's view
                 robot.seed_ik(np.array(solved.T_star), solution)
+                feasibility.motion(np.array(solved.T_star))
         # Reflection keeps to space as covered as solve's T* (or min_share): it does not
         # wander into what the capture saw less, nor give up the worded view for coverage.
         min_coverage = cc["min_share"]
@@ -118,6 +121,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
                 lambda T: cmap.score(T, views.intrinsics).share),
             min_coverage=min_coverage, bounds=view_bounds(intent.view_bounds))
         x0 = pose_to_spherical(np.array(solved.T_star), frame.point, frame.psi)
+        evaluate.posed[view_key(x0)] = np.array(solved.T_star)
         result = reflect(x0, evaluate, rc["K"], rc["epsilon"], rc["delta_rho_fraction"],
                          math.radians(rc["delta_theta_deg"]), math.radians(rc["delta_phi_deg"]))
         best, refused = best_within_reach(result, None if feasibility is None

@@ -100,6 +100,9 @@ class WorldModelEvaluation:
     # A follow-up's bounds (reasoning/refine.py): a candidate outside them is Skipped.
     bounds: ViewBounds | None = None
     render_seconds: float = 0.0  # the time spent rendering, summed over the candidates
+    # Poses already solved for a view (view_key): solve's T* for reflect's first x*, so
+    # that the arm's plan for it holds (servoing again can land a hair apart).
+    posed: dict[tuple[float, float, float], np.ndarray] = field(default_factory=dict)
 
     def __call__(self, x: Spherical, change: str, current: Scored | None) -> Scored | Skipped:
         if self.bounds is not None:
@@ -107,7 +110,9 @@ class WorldModelEvaluation:
                                               math.degrees(x.phi))
             if outside:
                 return Skipped(x, outside)
-        T = pose_at(self.frame, x, self.placement, self.intrinsics, self.servo)[1].T_world_cam
+        T = self.posed.get(view_key(x))
+        if T is None:
+            T = pose_at(self.frame, x, self.placement, self.intrinsics, self.servo)[1].T_world_cam
         if self.feasibility is not None:
             verdict = self.feasibility.target(T)
             if not verdict.ok:
@@ -127,6 +132,11 @@ class WorldModelEvaluation:
                       {"image": image, "terms": judged.terms, "T": T, "rgb": view.rgb,
                        "coverage": share},
                       covered=share is None or share >= self.min_coverage)
+
+
+def view_key(x: Spherical) -> tuple[float, float, float]:
+    """A view's key: equal views (to the last digits) are one candidate."""
+    return round(x.rho, 9), round(x.theta, 9), round(x.phi, 9)
 
 
 def perturbations(x: Spherical, d_rho_fraction: float, d_theta: float, d_phi: float
@@ -156,7 +166,7 @@ def reflect(x0: Spherical, evaluate: Evaluate, iterations: int, epsilon: float,
     cache: dict[tuple[float, float, float], Scored | Skipped] = {}
 
     def judged(x: Spherical, change: str, current: Scored | None) -> Scored | Skipped:
-        key = (round(x.rho, 9), round(x.theta, 9), round(x.phi, 9))
+        key = view_key(x)
         if key not in cache:
             cache[key] = evaluate(x, change, current)
         return cache[key]

@@ -42,6 +42,8 @@ if TYPE_CHECKING:
 BASE_NAMES = ("base_x", "base_y", "base_yaw")
 JOINT_NAMES = tuple(f"panda_joint{j + 1}" for j in range(7))
 _EXECUTE_SALT = 1  # execute's encoder draws, apart from the capture's
+# A path planned before is reused from a start and to a goal this near its ends (m, rad).
+REUSE_TOLERANCE = 0.01
 _AHEAD_STRIDE = 5  # base poses ahead checked after a scan: every 5th sample (~1 cm apart)
 
 
@@ -406,9 +408,9 @@ def plan_motion(arm: MobilePanda, ik: IKResult, allowed: Callable[[np.ndarray], 
         v_max, a_max = np.array(mc["joint_velocity"]), np.array(mc["joint_acceleration"])
     try:
         step = mc["resolution"] * float(np.linalg.norm(upper - lower))
-        if known is not None and _still_valid(known, start, goal, valid, step):
-            path = known.copy()
-            path[0], path[-1] = start, goal
+        reused = None if known is None else _reuse(known, start, goal, valid, step)
+        if reused is not None:
+            path = reused
             detail = {"planner": "the path planned before, checked again",
                       "states": len(path)}
         elif moves_base and valid(np.concatenate([start_base, arm.home])) and valid(
@@ -463,16 +465,21 @@ def _drive_tucked(start: np.ndarray, goal: np.ndarray, lower: np.ndarray, upper:
                             "parts": details, "states": len(path)}
 
 
-def _still_valid(path: np.ndarray, start: np.ndarray, goal: np.ndarray,
-                 valid: Callable[[np.ndarray], bool], step: float) -> bool:
-    """Whether `path` [K, D] goes from `start` to `goal` (within a micro-unit) and every
-    state on it, `step` apart along each edge, passes `valid`."""
+def _reuse(path: np.ndarray, start: np.ndarray, goal: np.ndarray,
+           valid: Callable[[np.ndarray], bool], step: float) -> np.ndarray | None:
+    """`path` [K, D] with its ends moved onto `start` and `goal` (the IK of the same pose
+    again, seeded with the path's end, may differ in the last digits), when it went from
+    near them (REUSE_TOLERANCE) and every state on it, `step` apart along each edge,
+    passes `valid`; else None."""
     if path.ndim != 2 or path.shape[1] != len(start) or len(path) < 2:
-        return False
-    if not (np.allclose(path[0], start, atol=1e-6) and np.allclose(path[-1], goal, atol=1e-6)):
-        return False
+        return None
+    if (np.max(np.abs(path[0] - start)) > REUSE_TOLERANCE
+            or np.max(np.abs(path[-1] - goal)) > REUSE_TOLERANCE):
+        return None
+    path = path.copy()
+    path[0], path[-1] = start, goal
     for a, b in zip(path[:-1], path[1:], strict=True):
         n = max(1, math.ceil(float(np.linalg.norm(b - a)) / step))
         if not all(valid(a + (k / n) * (b - a)) for k in range(n + 1)):
-            return False
-    return True
+            return None
+    return path
