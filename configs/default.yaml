@@ -260,8 +260,8 @@ solve:
     depth_tolerance: 0.05    # a view saw a point within this share of the depth it holds
     min_alpha: 0.5           # rendered opacity from which a pixel has a surface
     next_best_views: 4       # at most this many views proposed
-  # Look before trading: when T* lies partly in unseen space, or the worded view was
-  # refused for touching it, `photoagent run` takes the next-best views once (capture
+  # Look before trading: when the worded view was refused for touching unseen space or
+  # for its path, `photoagent run` takes the next-best views toward it once (capture
   # --more, each a step), rebuilds the world model and solves again.
   look_first: true
 

@@ -1,16 +1,18 @@
 """solve: the closed-form pose of Sec. III-C. From intent.json's anchor point and
 g = (u*, v*, s, theta, phi): rho = rho0 / s, the spherical position of DESIGN.md §3,
-look-at, and the visual servo that places the anchor at (u*, v*); that is T0. T* is the
-first of x* and its alternatives (along rho, then phi, then theta) that the arm can take
-(`solve.arm`: the simulated arm for sim captures, or a driver of photoagent/robots:
-reachability, joint limits, collisions) and whose coverage, the share of its frame at
-least two capture views saw (`solve.coverage`, photoagent/world/coverage.py), reaches
-`min_share`, then of views part of the way to the nearest capture views (covered space,
-the least departure from x* first); when none does, the first the arm can take, and
-solve.json says the instruction cannot be met inside covered space and lists the
-next-best views to capture
-(`photoagent capture RUN --more`). Writes solve.json, preview.png (the world model's
-render at T*), coverage.png (T*'s coverage) and coverage_T0.png (T0's, when T* is not T0).
+look-at, and the visual servo that places the anchor at (u*, v*); that is T0, the worded
+view x*. With an arm (`solve.arm`: the simulated arm for sim captures, or a driver of
+photoagent/robots), every pose is checked as execute will check it
+(photoagent/robots/feasibility.py: the workspace box, the camera's clearance, IK, the
+path). T* is x* when the robot can take it; else the best photo within reach: of the
+alternatives (x*'s line of sight inside the workspace, single-axis departures, views
+toward the capture views), the one reflect's critic scores best in the world model, with
+`tradeoff` saying what it gives up. Coverage (`solve.coverage`,
+photoagent/world/coverage.py) never moves x*: below `min_share` solve.json lists the
+next-best views (`photoagent capture RUN --more`); where x* was refused for unseen space
+or its path, `look_first` asks to take them first, which `photoagent run` does itself. Writes solve.json, preview.png
+(the world model's render at T*), coverage.png (T*'s coverage) and coverage_T0.png (T0's,
+when T* is not T0).
 """
 
 from __future__ import annotations
@@ -181,17 +183,17 @@ _UNSEEN = "unseen voxels"
 
 def _look_first(enabled: bool, capture: CaptureArtifact, asked: Any,
                 coverage: dict[str, Any]) -> dict[str, Any]:
-    """Whether the robot should look before it takes T* (config `solve.look_first`):
-    when T*'s frame lies partly in space no capture view saw, or the worded view was
-    refused for touching it, and the capture has not looked yet. The views to take are
+    """Whether the robot should look before it trades the worded view (config
+    `solve.look_first`): when it was refused for touching space no capture view saw, or
+    for its path (which may cross such space), and the capture has not looked yet. Low
+    coverage of T* alone lists next-best views (coverage.statement) but does not look:
+    on PhotoBench's smoke missions, looking for coverage alone cost a second world model
+    and, detected again on more views, lost the named object in 2 of 12. The views are
     coverage.next_best_views, at most `solve.coverage.next_best_views` (`photoagent
     capture RUN --more` takes them; `photoagent run` does so itself, and the handheld
     driver's guidance asks the person for them)."""
     looked = sum(len(m["taken"]) for m in capture.model_extra.get("more") or [])
     why = []
-    if coverage.get("enabled") and not coverage["met_inside_covered_space"]:
-        why.append(f"T*'s frame is {coverage['T_star']['share']:.1%} covered, below "
-                   f"{coverage['min_share']:.0%}")
     refused = asked.verdict is not None and not asked.verdict.ok
     if refused and _UNSEEN in asked.verdict.reason:
         why.append("the worded view's arm pose touches space the capture did not see")

@@ -155,11 +155,14 @@ def test_solve_and_reflect_record_coverage_and_say_when_it_cannot_be_met(behind)
     assert coverage["enabled"] and coverage["min_share"] == 0.9
     assert not coverage["met_inside_covered_space"]
     assert coverage["T_star"]["share"] < 0.9 and "below 90%" in coverage["statement"]
-    # Coverage does not move the worded view; where the robot cannot take it (the path
-    # round the teddy crosses floor nobody saw), solve asks to look first.
+    # Coverage does not move the worded view, nor does it alone make the robot look;
+    # where the robot cannot take the worded view (the path round the teddy crosses floor
+    # nobody saw), solve asks to look first.
     look = load_artifact(run, SolveArtifact).model_extra["look_first"]
-    assert look["needed"] and look["views"] == len(coverage["next_best_views"])
-    if coverage["change"] != "as solved":
+    if coverage["change"] == "as solved":
+        assert not look["needed"] and look["why"] == []
+    else:
+        assert look["needed"] and look["views"] == len(coverage["next_best_views"])
         assert any("path" in why or "touches space" in why for why in look["why"])
     views = coverage["next_best_views"]
     assert views and views[-1]["coverage_after"] > coverage["T_star"]["share"]

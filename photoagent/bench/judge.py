@@ -83,11 +83,11 @@ def evaluate_run(run: Path, job: Job, out: Path) -> dict[str, Any]:
     steps = {"baseline": 0}
     # The views the robot took to look before solving (solve.look_first) are steps too.
     looked = sum(len(m["taken"]) for m in capture.model_extra.get("more") or [])
-    if (run / SolveArtifact.FILE).exists():
-        poses["solve"] = np.array(load_artifact(run, SolveArtifact).T_star)
+    solved, executed = _current(run, SolveArtifact), _current(run, ExecuteArtifact)
+    if solved is not None:
+        poses["solve"] = np.array(solved.T_star)
         steps["solve"] = 1 + looked
-    if (run / ExecuteArtifact.FILE).exists():
-        executed = load_artifact(run, ExecuteArtifact)
+    if executed is not None:
         if executed.T_reached is None or cameras.executed is None:
             raise InputError(f"{run}: execute made no photo to judge")
         poses["solve+reflect"] = cameras.executed
@@ -240,6 +240,20 @@ def _placement(checks: list[list[str]], objects: dict[str, Any]) -> float | None
             dv = max(v0 - uv[1], 0.0, uv[1] - v1)
             return round(math.hypot(du, dv), 4)
     return None
+
+
+def _current(run: Path, cls: type) -> Any:
+    """The run's artifact of `cls`, or None when it is missing or stale: made before the
+    capture changed (a run that looked first and then stopped) it is not the run's answer."""
+    from photoagent.errors import StaleArtifact
+    from photoagent.rundir import load_artifact
+
+    if not (run / cls.FILE).exists():
+        return None
+    try:
+        return load_artifact(run, cls)
+    except StaleArtifact:
+        return None
 
 
 def _last_error(log: str) -> str:

@@ -6,7 +6,9 @@ with it. Frames and the spherical parameterisation follow DESIGN.md §3.
 - `psi` is the subject's facing yaw, or, for a subject without a front, the azimuth of
   the reference view around the anchor (theta = 0 is "as first seen");
 - the pose is look-at from the spherical position, then the visual servo that turns the
-  camera in place until the anchor projects to (u*, v*).
+  camera in place until the anchor projects to (u*, v*);
+- where the robot cannot take the worded view, `choose_pose` takes the best photo within
+  reach among its alternatives (`reachable_alternatives`, `inside_workspace`).
 """
 
 from __future__ import annotations
