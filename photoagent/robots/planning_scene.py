@@ -110,10 +110,12 @@ class PlanningScene:
         return scene.with_hits(np.concatenate([np.zeros((0, 2)), *[s.hits for s in scans]]))
 
     def clear_of(self, body: np.ndarray) -> PlanningScene:
-        """This scene with no unseen voxel within one voxel of the robot's body points
-        [P, 3] world (where it stood during the capture, nothing was)."""
-        return replace(self, unseen=self.unseen[~_beside(self.unseen, self._cells_of(body),
-                                                         _NEIGHBOURS)])
+        """This scene with no voxel, unseen or occupied, within one voxel of the robot's
+        body points [P, 3] world: where it stood during the capture, nothing was (an
+        occupied one there is depth noise, or the robot's own body seen by a later view)."""
+        cells = self._cells_of(body)
+        return replace(self, unseen=self.unseen[~_beside(self.unseen, cells, _NEIGHBOURS)],
+                       voxels=self.voxels[~_beside(self.voxels, cells, _NEIGHBOURS)])
 
     def with_hits(self, hits: np.ndarray) -> PlanningScene:
         """This scene with the floor cells of the base lidar's hits [S, 2] world blocked."""
