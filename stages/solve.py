@@ -10,15 +10,16 @@ toward the capture views), the one reflect's critic scores best in the world mod
 `tradeoff` saying what it gives up. Coverage (`solve.coverage`,
 photoagent/world/coverage.py) never moves x*: below `min_share` solve.json lists the
 next-best views (`photoagent capture RUN --more`); where x* was refused for unseen space
-or its path, `look_first` asks to take them first, which `photoagent run` does itself. Writes solve.json, preview.png
-(the world model's render at T*), coverage.png (T*'s coverage) and coverage_T0.png (T0's,
-when T* is not T0).
+or its path, `look_first` asks to take them first, which `photoagent run` does itself.
+Writes solve.json, preview.png (the world model's render at T*), coverage.png (T*'s
+coverage) and coverage_T0.png (T0's, when T* is not T0).
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
+from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -125,8 +126,6 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
             toward=T0 if chosen is not tried[0] else chosen.result.T_world_cam,
             allowed=None if feasibility is None else lambda T: feasibility.target(T).ok)
     if chosen is None:
-        from collections import Counter
-
         refused = Counter(t.verdict.check for t in tried if t.verdict)
         raise Unreachable(
             f"solve: nothing the {arm} arm can take shows the subject near x* = "

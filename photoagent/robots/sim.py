@@ -33,7 +33,7 @@ from photoagent.robots.base import PathBlocked, Robot, RobotError, Validation
 from photoagent.robots.localisation import ScanMap, localise, to_base_frame, to_world
 from photoagent.robots.occlusion import DepthView, LidarScan
 from photoagent.robots.planning_scene import PlanningScene, PlanningWorld
-from photoagent.robots.trajectory import Trajectory, plan_path, time_parametrise
+from photoagent.robots.trajectory import NoPath, Trajectory, plan_path, time_parametrise
 
 if TYPE_CHECKING:
     from photoagent.sim.robot import IKResult, MobilePanda
@@ -374,7 +374,8 @@ def plan_motion(arm: MobilePanda, ik: IKResult, allowed: Callable[[np.ndarray], 
     The arm's world is its planning world on a robot and the true scene for the judge's
     reach (photoagent/bench/reach.py): one planner for both. A motion that moves the
     base is planned in three parts where the arm's home pose is clear at both ends
-    (`_drive_tucked`); else as one, all ten coordinates at once. `known` [K, D]: a path an
+    (`_drive_tucked`); where that finds none, or home is not clear, as one, all ten
+    coordinates at once. `known` [K, D]: a path an
     earlier stage planned from here to this pose, taken when each of its states, and
     the edges between them at the planner's resolution, still pass; else a new plan."""
     start_base, start_joints = arm.base.copy(), arm.joints.copy()
@@ -413,12 +414,18 @@ def plan_motion(arm: MobilePanda, ik: IKResult, allowed: Callable[[np.ndarray], 
             path = reused
             detail = {"planner": "the path planned before, checked again",
                       "states": len(path)}
-        elif moves_base and valid(np.concatenate([start_base, arm.home])) and valid(
-                np.concatenate([goal_base, arm.home])):
-            path, detail = _drive_tucked(start, goal, lower, upper, arm.home, valid, mc, seed)
         else:
-            path, detail = plan_path(start, goal, lower, upper, valid, mc["timeout_s"],
-                                     mc["resolution"], seed)
+            path = None
+            if moves_base and valid(np.concatenate([start_base, arm.home])) and valid(
+                    np.concatenate([goal_base, arm.home])):
+                try:
+                    path, detail = _drive_tucked(start, goal, lower, upper, arm.home, valid,
+                                                 mc, seed)
+                except NoPath:
+                    pass  # the motion may need the arm off its home pose on the way
+            if path is None:
+                path, detail = plan_path(start, goal, lower, upper, valid, mc["timeout_s"],
+                                         mc["resolution"], seed)
     finally:
         arm.set_configuration(start_base, start_joints)
     scale = float(mc["speed_scale"])
