@@ -160,6 +160,14 @@ def inside_workspace(options: list[tuple[str, Spherical]], frame: AnchorFrame,
     return out
 
 
+# A critic's score (1-5) at most half a point off every criterion: no alternative further
+# out is worth the time once one scores this.
+GOOD_ENOUGH = 4.5
+# Scores this near (a half point) are not told apart: the world model's render and the
+# critic's box measures are not that exact, and the nearer view to the worded one wins.
+SCORE_NOISE = 0.5
+
+
 @dataclass
 class Tried:
     """One pose solve considered: the option, its servoed pose, the feasibility check's
@@ -191,8 +199,9 @@ def choose_pose(options: list[tuple[str, Spherical]], pose: Callable[[Spherical]
     reach: the alternatives (`options[1:]`, the least departure first) whose pose passes
     the target checks are scored by the critic (`score(t)` sets t.score and t.terms; x*
     is scored too, for the record of what was traded), and the best-scoring whose path
-    passes is taken; equal scores keep the least departure. Paths are tried once
-    `enough` are scored or one scores as well as x*; when none of those has a path, the
+    passes is taken; scores within SCORE_NOISE of the best count as equal and keep the
+    least departure. Paths are tried once
+    `enough` are scored or one scores GOOD_ENOUGH; when none of those has a path, the
     search goes on. Returns the choice (None: nothing feasible) and every option tried,
     in order."""
     (change, x0), *rest = options
@@ -207,7 +216,11 @@ def choose_pose(options: list[tuple[str, Spherical]], pose: Callable[[Spherical]
     pool: list[Tried] = []
 
     def with_path() -> Tried | None:
-        for t in sorted(pool, key=lambda t: -(t.score or 0.0)):  # stable: least departure
+        # Best first, where scores within SCORE_NOISE of the best count as equal and keep
+        # the least departure (the pool's order).
+        top = max((t.score or 0.0) for t in pool) if pool else 0.0
+        ranked = sorted(pool, key=lambda t: -(t.score or 0.0))
+        for t in [t for t in pool if (t.score or 0.0) >= top - SCORE_NOISE] + ranked:
             t.verdict = feasibility.motion(t.result.T_world_cam)
             if t.verdict.ok:
                 return t
@@ -222,7 +235,7 @@ def choose_pose(options: list[tuple[str, Spherical]], pose: Callable[[Spherical]
             continue
         score(t)
         pool.append(t)
-        if len(pool) >= enough or (t.score or 0.0) >= (first.score or 5.0) - 0.05:
+        if len(pool) >= enough or (t.score or 0.0) >= GOOD_ENOUGH:
             chosen = with_path()
             if chosen is not None:
                 return chosen, tried
