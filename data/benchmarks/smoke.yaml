@@ -8,4 +8,4 @@ seed: 0
 missions: 12
 oracle_reach: 12
 solve_reflect_floor: 3
-measured: {runs: dba3d15, judged: cb5cea5, solve+reflect: 4, solve: 3, baseline: 0}
+measured: {runs: 65015e2, judged: 65015e2, solve+reflect: 4, solve: 4, baseline: 0}

@@ -290,10 +290,14 @@ def execute(robot: Robot, motion: Motion, replan: Callable[[], Motion] | None = 
                     for T in motion.waypoints:
                         robot.move_to(T)
                 return made
-            except PathBlocked:
+            except PathBlocked as blocked:
                 if replan is None or len(made) >= attempts:
                     raise
-                motion = replan()
+                try:
+                    motion = replan()
+                except Refused as e:  # what the robot learned on the way refused it
+                    raise Refused(f"{blocked}; from there, with what its sensors added, "
+                                  f"the new plan was refused: {e}", e.check) from None
     except KeyboardInterrupt:
         robot.stop()
         raise
