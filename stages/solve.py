@@ -81,24 +81,28 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
     arm = driver_name(sc["arm"], sim_start is not None, "solve.arm")
     safety = conf["execute"]["safety"]
     # The worded view first; when the robot cannot take it, views inside the workspace
-    # on its line of sight, single-axis departures, views toward where the arm stood, and
-    # last those views themselves.
+    # on its line of sight, single-axis departures and views toward where the arm stood.
     captured = [views.poses[i] for i in views.registered]
+    box = np.array(safety["workspace_min"], float), np.array(safety["workspace_max"], float)
     options = inside_workspace(
         [("as solved", x0),
          *reachable_alternatives(x0, sc["alternatives_rho_fraction"],
                                  sc["alternatives_phi_deg"], sc["alternatives_theta_deg"]),
          *toward_captures(x0, captured, frame.point, frame.psi,
-                          sc["alternatives_toward_captures"]),
-         # Last, the capture's own views, aimed as x* asks: the arm has stood there.
-         *toward_captures(x0, captured, frame.point, frame.psi,
-                          sc["alternatives_toward_captures"], max_turn_deg=180.0,
-                          fractions=(1.0,))],
-        frame, np.array(safety["workspace_min"], float), np.array(safety["workspace_max"], float))
+                          sc["alternatives_toward_captures"])], frame, *box)
+    # Only when none of those can be taken: the capture's own views, aimed as x* asks
+    # (the arm has stood there). They render best, so they would outscore the nearer
+    # views the critic sees less well; they do not compete with them.
+    last_resort = [("as solved", x0), *inside_workspace(toward_captures(
+        x0, captured, frame.point, frame.psi, sc["alternatives_toward_captures"],
+        max_turn_deg=180.0, fractions=(1.0,)), frame, *box)]
     bounds = view_bounds(intent.view_bounds)
     if bounds is not None:  # a follow-up: no alternative undoes what it asked
-        options = [(change, x) for change, x in options if x is x0 or not bounds.why_outside(
-            x.rho, math.degrees(x.theta), math.degrees(x.phi))]
+        def within(family: list[tuple[str, Spherical]]) -> list[tuple[str, Spherical]]:
+            return [(change, x) for change, x in family if x is x0 or not bounds.why_outside(
+                x.rho, math.degrees(x.theta), math.degrees(x.phi))]
+
+        options, last_resort = within(options), within(last_resort)
 
     def pose(x: Spherical):
         return servo if x is x0 else pose_at(frame, x, uv, K, sc["servo"])[1]
@@ -119,6 +123,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
         feasibility = None if robot is None else Feasibility.from_config(
             robot, conf, read_points(points_file), str(points_file))
         chosen, tried = choose_pose(options, pose, feasibility, score)
+        if chosen is None and feasibility is not None:
+            chosen, more = choose_pose(last_resort, pose, feasibility, score)
+            tried += more[1:]
         # Where the worded view was refused, the views to look with are toward it; each
         # one the robot can take.
         coverage = {} if chosen is None else trust.record(
