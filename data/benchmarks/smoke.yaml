@@ -7,5 +7,5 @@
 seed: 0
 missions: 12
 oracle_reach: 12
-solve_reflect_floor: 3
-measured: {runs: 65015e2, judged: 65015e2, solve+reflect: 4, solve: 4, baseline: 0}
+solve_reflect_floor: 4
+measured: {runs: 87af619, judged: 87af619, solve+reflect: 5, solve: 5, baseline: 0}
