@@ -8,4 +8,4 @@ seed: 0
 missions: 12
 oracle_reach: 12
 solve_reflect_floor: 4
-measured: {runs: 87af619, judged: 87af619, solve+reflect: 5, solve: 5, baseline: 0}
+measured: {runs: b1ce773, judged: b1ce773, solve+reflect: 5, solve: 5, baseline: 0}
