@@ -18,7 +18,7 @@ from photoagent.reasoning.solver import AnchorFrame, choose_pose, inside_workspa
 from photoagent.robots import open_robot
 from photoagent.robots.base import Validation
 from photoagent.robots.feasibility import Feasibility, Verdict
-from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion
+from photoagent.robots.safety import CHECKS, Limits, Refused, SceneClearance, check_motion
 from photoagent.rundir import CACHE, load_artifact
 from photoagent.views import sim_arm_start
 from photoagent.world.gaussians import read_points
@@ -144,6 +144,7 @@ def test_execute_and_planning_agree_on_random_poses(teddy):
         planned = [feasibility.motion(T) for T in poses]
     checks = {v.check for v in planned}
     assert sum(v.ok for v in planned) >= 10 and {"workspace", "reach"} <= checks
+    assert {v.check for v in planned if not v.ok} <= set(CHECKS)  # each names its check
     with _robot(run, config) as robot:
         limits = Limits.from_config(config["execute"]["safety"])
         clearance = SceneClearance(points, robot.T_flange_cam, "points.ply")
