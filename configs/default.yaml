@@ -209,6 +209,16 @@ detect:
     cluster_eps: 0.025
     cluster_min_points: 8
     min_cluster_points: 40
+  confident_score: 0.5       # a label scored below this is reported unsure (label_candidates)
+  # Look again (photoagent/world/search.py) for a thing the instruction names that was not
+  # found, found unsure (below confident_score), or with less than min_seen_share of its
+  # box's top and sides seen by the capture.
+  search:
+    views: 4                 # at most this many views taken to search, in all (`photoagent
+                             # run` takes them: capture --more)
+    min_seen_share: 0.33
+    grid: 12                 # target points: this many across the focus radius
+    width: 96                # the planned views are rendered this wide (pixels)
 parse-intent:
   backend: offline           # offline (the photographer's vocabulary), openai (config lmm), replay
   instruction: null          # overrides run.yaml's instruction for this stage (--instruction)

@@ -371,8 +371,8 @@ class ReflectArtifact(Artifact):
 class ExecuteArtifact(Artifact):
     STAGE = "execute"
     FILE = "execute/execute.json"
-    VERSION = 3  # 2: sim: a planned trajectory, execute/truth/pose.json for the judge;
-    #              3: moves
+    VERSION = 4  # 2: sim: a planned trajectory, execute/truth/pose.json for the judge;
+    #              3: moves; 4: moves count the views capture --more took (`moves_by`)
 
     driver: str
     dry_run: bool
@@ -382,7 +382,8 @@ class ExecuteArtifact(Artifact):
     pos_err_m: float | None = Field(None, ge=0)
     rot_err_deg: float | None = Field(None, ge=0)
     photo: str | None = None
-    # motions sent to the arm: the first, its replans, registration's corrections
+    # motions sent to the arm: the first, its replans, registration's corrections, and the
+    # views capture --more took before (to search, to look first)
     moves: int = Field(0, ge=0)
 
     def key_figure(self) -> str:

@@ -301,6 +301,13 @@ class DiscoverySection(_Section):
     min_cluster_points: PositiveInt
 
 
+class SearchSection(_Section):
+    views: Annotated[int, Field(ge=0, le=12)]
+    min_seen_share: Fraction
+    grid: Annotated[int, Field(ge=2, le=64)]
+    width: Annotated[int, Field(ge=16, le=320)]
+
+
 class LearnedSection(_Section):
     model: NonEmptyText | None  # a folder with segmenter.pt, classifier.pt and model.json
 
@@ -314,6 +321,8 @@ class DetectSection(_Section):
     faces: bool
     min_pixels: PositiveInt
     discovery: DiscoverySection
+    confident_score: Fraction
+    search: SearchSection
 
 
 class ParseIntentSection(_Section):

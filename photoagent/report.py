@@ -126,14 +126,25 @@ def _photos(run_dir: Path, execute: dict | None, reflect: dict | None) -> str:
 def _detections(run_dir: Path, detect: dict | None) -> str:
     if detect is None:
         return ""
-    rows = "".join(f"<tr><td>{_e(o['id'])}</td><td>{_e(o['label'])}</td>"
+    rows = "".join(f"<tr><td>{_e(o['id'])}</td><td>{_e(_label(o))}</td>"
                    f"<td>{o['score']:.2f}</td><td>{_e(_fmt(o['center_world']))}</td></tr>"
                    for o in detect["objects"])
+    search = detect.get("search") or {}
+    if search.get("needed"):
+        rows += f"<tr><td colspan=4>looking again: {_e(search['statement'])}</td></tr>"
     return ("<section><h2>Detections</h2><div class=pair>"
             + _figure(run_dir, detect.get("overlay"), f"{detect.get('backend', '')} detections"
                       f" in view {detect.get('view', 0)}")
             + "<table><tr><th>id</th><th>label</th><th>score</th><th>centre (world, m)</th>"
             f"</tr>{rows}</table></div></section>")
+
+
+def _label(o: dict) -> str:
+    """A detection's label; an unsure one with a question mark and its candidates."""
+    if o.get("confident", True):
+        return o["label"]
+    return f"{o['label']}? (" + ", ".join(f"{c['label']} {c['score']:.2f}"
+                                          for c in o.get("label_candidates", [])) + ")"
 
 
 def _fmt(values: list[float]) -> str:

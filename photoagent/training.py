@@ -49,6 +49,7 @@ from photoagent.progress import progress_bar
 from photoagent.rundir import atomic_write_bytes, atomic_write_text
 from photoagent.sim.synthetic import (
     FACING_KINDS,
+    HOLDER_KINDS,
     KIND_NAMES,
     Sample,
     frames,
@@ -298,7 +299,8 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
     seconds["facing"] = time.perf_counter() - t0 - sum(seconds.values())
     card = {
         "model": MODEL, "net_size": list(NET_SIZE), "crop": CROP,
-        "classes": list(KIND_NAMES), "facing_classes": sorted(FACING_KINDS), "seed": seed,
+        "classes": list(KIND_NAMES), "facing_classes": sorted(FACING_KINDS),
+        "holders": sorted(HOLDER_KINDS), "seed": seed,
         "data": {"generator": "photoagent/sim/synthetic.py", "layouts": layouts,
                  "views_per_layout": views, "image_size": list(image_size),
                  "train_views": len(views_train.labels),
@@ -340,6 +342,7 @@ def model_card(card: dict) -> str:
         "full-resolution crops and its size.", "",
         f"- Classes ({len(card['classes'])}): {', '.join(card['classes'])}.",
         f"- Kinds with a facing: {', '.join(card['facing_classes'])}.",
+        f"- Kinds that things rest on or in: {', '.join(card['holders'])}.",
         f"- Data: {data['layouts']} random layouts of the object library "
         f"(photoagent/sim/synthetic.py), {data['views_per_layout']} views each rendered at "
         f"{data['image_size'][0]}x{data['image_size'][1]}: {data['train_views']} training "

@@ -142,20 +142,20 @@ def _write_frames(frames: list[CapturedFrame], fx: float, depth_filter: dict[str
 
 
 def capture_more(run_dir: Path, config: dict[str, Any]) -> CaptureArtifact:
-    """`photoagent capture RUN --more`: take the next-best views solve.json proposes
-    (`coverage.next_best_views`, photoagent/world/coverage.py) with the arm that takes
-    the photo (`execute.driver`: the simulated arm for a sim capture; a real arm moves
-    only when `execute.confirmed`), each motion through the checks of
+    """`photoagent capture RUN --more`: take the next-best views detect or solve proposes
+    (`_proposed_views`: to search for a named thing, or to look before trading) with the
+    arm that takes the photo (`execute.driver`: the simulated arm for a sim capture; a
+    real arm moves only when `execute.confirmed`), each motion through the checks of
     photoagent/robots/safety.py, and append them to the capture. The capture folder is
     rebuilt with the new frames (and, in the sim, the arm's views and the judge's truth),
     so capture.json changes and reconstruct and every stage after it rerun; `more` in
     capture.json records what was proposed, taken and skipped (a view the arm cannot
-    take safely), and from which solve.json. `config`: the run's whole configuration.
+    take safely), why, and from which file. `config`: the run's whole configuration.
     Recapturing (`capture --force`, or a changed capture config) starts from the arc
     again, without these views."""
     import shutil
 
-    from photoagent.artifacts import ReconstructArtifact, SolveArtifact
+    from photoagent.artifacts import ReconstructArtifact
     from photoagent.robots import HANDHELD, driver_name, open_robot
     from photoagent.robots.base import PathBlocked
     from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion, execute
@@ -175,17 +175,12 @@ def capture_more(run_dir: Path, config: dict[str, Any]) -> CaptureArtifact:
 
     with stage_lock(run_dir, FOLDER):
         capture = load_artifact(run_dir, CaptureArtifact)
-        solved = load_artifact(run_dir, SolveArtifact)  # fresh: made from this capture
         world = load_artifact(run_dir, ReconstructArtifact)
         if capture.config != effective_config(STAGE, config):
             raise InputError(f"{run_dir / CaptureArtifact.FILE}: made with another capture "
                              "config than this one; capture again (`photoagent capture "
                              f"{run_dir}`) before adding views to it")
-        proposed = (solved.model_extra.get("coverage") or {}).get("next_best_views") or []
-        if not proposed:
-            raise InputError(f"{run_dir / SolveArtifact.FILE}: field "
-                             "'coverage.next_best_views' is empty: T* lies in covered space "
-                             "(or solve.coverage.enabled is false); nothing more to capture")
+        proposed, source, reason = _proposed_views(run_dir)
         sim_start = sim_arm_start(capture, run_dir)
         ec = config["execute"]
         name = driver_name(ec["driver"], sim_start is not None, "execute.driver",
@@ -196,8 +191,8 @@ def capture_more(run_dir: Path, config: dict[str, Any]) -> CaptureArtifact:
             raise InputError(
                 f"capture --more: no arm takes the views (config execute.driver is "
                 f"{ec['driver']!r} for a {capture.source} capture); photograph the subject "
-                f"from these camera positions (world, m; solve/solve.json "
-                f"coverage.next_best_views), add the photos to the source and capture "
+                f"from these camera positions (world, m; {source}, {reason}), add the "
+                f"photos to the source and capture "
                 f"again: {where}")
         points_file = run_dir / world.points
         robot = open_robot(name, config, sim_start, points_file, run_dir / CACHE)
@@ -257,7 +252,7 @@ def capture_more(run_dir: Path, config: dict[str, Any]) -> CaptureArtifact:
                 data["views"] = [*data["views"], *(v for _, _, v, _ in taken)]
                 _append_truth(output_dir, capture, [T for *_, T in taken], config, first)
             data["more"] = [*data.get("more", []), {
-                "from": SolveArtifact.FILE, "sha256": sha256_file(run_dir / SolveArtifact.FILE),
+                "from": source, "sha256": sha256_file(run_dir / source), "reason": reason,
                 "driver": name, "proposed": len(proposed),
                 "taken": [{"view": k, "frame": first + j, "why": proposed[k]["why"]}
                           for j, (k, *_) in enumerate(taken)],
@@ -267,6 +262,29 @@ def capture_more(run_dir: Path, config: dict[str, Any]) -> CaptureArtifact:
             artifact = CaptureArtifact.model_validate(data)
             atomic_write_text(output_dir / Path(CaptureArtifact.FILE).name, artifact.to_json())
     return artifact
+
+
+def _proposed_views(run_dir: Path) -> tuple[list[dict[str, Any]], str, str]:
+    """The views `capture --more` takes, the file that proposed them, and why: detect's
+    search views when detections.json asks to look again for a named thing (`search`),
+    else solve's next-best views (solve.json `coverage`, to look before trading)."""
+    from photoagent.artifacts import DetectionsArtifact, SolveArtifact
+    from photoagent.rundir import load_artifact
+
+    search = load_artifact(run_dir, DetectionsArtifact).model_extra.get("search") or {}
+    if search.get("needed"):
+        if not search.get("next_best_views"):
+            raise InputError(f"{run_dir / DetectionsArtifact.FILE}: field "
+                             f"'search.next_best_views' is empty ({search['statement']}): "
+                             "no view left to search with")
+        return search["next_best_views"], DetectionsArtifact.FILE, "search"
+    solved = load_artifact(run_dir, SolveArtifact)  # fresh: made from this capture
+    proposed = (solved.model_extra.get("coverage") or {}).get("next_best_views") or []
+    if not proposed:
+        raise InputError(f"{run_dir / SolveArtifact.FILE}: field "
+                         "'coverage.next_best_views' is empty: T* lies in covered space "
+                         "(or solve.coverage.enabled is false); nothing more to capture")
+    return proposed, SolveArtifact.FILE, "look first"
 
 
 def _append_truth(output_dir: Path, capture: CaptureArtifact, poses_true: list[np.ndarray],

@@ -206,31 +206,41 @@ def _stage_command(name: str) -> Callable[..., None]:
     return command
 
 
-def _look_first(run: Path, config_file: Path | None, overrides: list[str]) -> bool:
-    """When solve.json asks to look first (solve.look_first) and an arm takes the photo:
-    take its next-best views (capture --more). Returns whether views were added. A
-    handheld capture's person is asked instead: solve.json and the report name the
-    views."""
-    from photoagent.artifacts import CaptureArtifact, SolveArtifact
+def _look_again(stage: str, run: Path, config_file: Path | None, overrides: list[str],
+                looked: bool) -> bool:
+    """After detect, when detections.json asks to search for a named thing it did not
+    find (`search`, config detect.search); after solve, when solve.json asks to look
+    first (solve.look_first) and has not looked yet in this run (`looked`): the arm that
+    takes the photo takes the proposed views (capture --more). Returns whether views were
+    added. A handheld capture's person is asked instead: the artifact and the report name
+    the views."""
+    from photoagent.artifacts import CaptureArtifact, DetectionsArtifact, SolveArtifact
     from photoagent.robots import HANDHELD, driver_name
     from photoagent.views import sim_arm_start
 
-    look = load_artifact(run, SolveArtifact).model_extra.get("look_first") or {}
-    if not look.get("needed"):
+    if stage == "detect":
+        look = load_artifact(run, DetectionsArtifact).model_extra.get("search") or {}
+        needed, why, file = bool(look.get("next_best_views")), "search", DetectionsArtifact.FILE
+    elif stage == "solve" and not looked:
+        look = load_artifact(run, SolveArtifact).model_extra.get("look_first") or {}
+        needed, why, file = bool(look.get("needed")), "look first", SolveArtifact.FILE
+    else:
+        return False
+    if not (needed and look.get("needed")):
         return False
     config = stage_config(run, config_file, overrides)
     simulated = sim_arm_start(load_artifact(run, CaptureArtifact), run) is not None
     if driver_name(config["execute"]["driver"], simulated, "execute.driver",
                    handheld=True) in (None, HANDHELD):
-        console.print(f"[yellow]look first[/]: {look['statement']}; photograph the views "
-                      f"{run / SolveArtifact.FILE} lists (coverage.next_best_views) and add "
-                      "them to the source", highlight=False)
+        console.print(f"[yellow]{why}[/]: {look['statement']}; photograph the views "
+                      f"{run / file} lists (next_best_views) and add them to the source",
+                      highlight=False)
         return False
-    console.print(f"[yellow]look first[/]: {look['statement']}", highlight=False)
+    console.print(f"[yellow]{why}[/]: {look['statement']}", highlight=False)
     try:
         _capture_more(run, config_file, overrides)
-    except InputError as e:  # e.g. the arm could take none of them: solved as it is
-        err_console.print(f"[yellow]look first[/]: no view taken: {e}", highlight=False)
+    except InputError as e:  # e.g. the arm could take none of them: go on as it is
+        err_console.print(f"[yellow]{why}[/]: no view taken: {e}", highlight=False)
         return False
     return True
 
@@ -325,9 +335,11 @@ def run(
                     f"(not available: {', '.join(missing)})"
                 )
             _run_one(name, run, config, overrides, force)
-            if name == "solve" and _look_first(run, config, overrides):
-                # The capture changed: the stages after it rerun, and solve again.
-                for again in stages[1:stages.index("solve") + 1]:
+            looked = False
+            while _look_again(name, run, config, overrides, looked):
+                # The capture changed: the stages after it rerun, up to this one.
+                looked = True
+                for again in stages[1:stages.index(name) + 1]:
                     _run_one(again, run, config, overrides, False)
         _print_results(run)
 

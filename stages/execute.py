@@ -105,8 +105,13 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Execute
                 robot, T_target, _registration_model(capture, world, inputs,
                                                      ec["registration"], T_target),
                 ec["registration"], lambda T: check_motion(robot, T, limits, clearance))
-        moves = len(made) + sum(r.get("correction") == "moved"
-                                for r in record.get("registration", []))
+        # Every physical step of the run: this stage's motions and corrections, and the
+        # views capture --more took before it (to search, to look first).
+        record["moves_by"] = {
+            "execute": len(made) + sum(r.get("correction") == "moved"
+                                       for r in record.get("registration", [])),
+            "capture_more": sum(len(m["taken"]) for m in capture.model_extra.get("more") or [])}
+        moves = sum(record["moves_by"].values())
         T_reached = robot.camera_pose()
         registered = [r for r in record.get("registration", []) if r["registered"]]
         if registered:  # where the world model places the camera: its frame is T*'s

@@ -50,6 +50,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
     if not instruction:
         raise InputError(f"{inputs.run_dir / 'run.yaml'}: field 'instruction' is empty; give "
                          "--instruction TEXT or `photoagent init RUN --instruction TEXT`")
+    if not pc["instruction"]:  # detect looked for run.yaml's nouns
+        _require_named(detections, instruction)
     supports = tuple(p.height for p in detections.planes if p.horizontal)
     scene = PlannerScene(detections.objects, views.intrinsics, views.poses[detections.view],
                          conf["solve"]["servo"], support_heights=supports)
@@ -97,6 +99,27 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
         notes=result.notes, unknown_words=result.unknown_words, reference=reference,
         lmm=lmm_summary,
     )
+
+
+def _require_named(detections: DetectionsArtifact, instruction: str) -> None:
+    """Stop when detect did not find a thing the instruction names (detections.json
+    `missing_nouns`), after looking again where it could: no other object is framed in
+    its place. The message says what was named, what was found and where it looked."""
+    missing = detections.model_extra.get("missing_nouns") or []
+    if not missing:
+        return
+    search = detections.model_extra.get("search") or {}
+    found = ", ".join(sorted({o.label for o in detections.objects})) or "nothing"
+    looked = search.get("looked", 0)
+    views = search.get("next_best_views") or []
+    where = (f"it looked again from {looked} more views (capture/capture.json `more`)"
+             if looked else "it took no view to look again")
+    if views:
+        where += (f"; {len(views)} views to look from are in {DetectionsArtifact.FILE} "
+                  "search.next_best_views (`photoagent capture RUN --more` takes them)")
+    raise InputError(f"parse-intent: the instruction {instruction!r} names "
+                     f"{', '.join(repr(m) for m in missing)}, but the {detections.backend} "
+                     f"backend found only: {found}; {where}")
 
 
 def _refined(words: str, inputs: StageInputs, detections: DetectionsArtifact,

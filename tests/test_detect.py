@@ -87,15 +87,27 @@ def test_the_subject_is_marked_and_the_overlay_is_written(scenes):
         assert overlay.shape[1] >= 640 and overlay.std() > 10
 
 
-def test_an_instruction_naming_an_absent_object_is_refused(scenes, tmp_path):
+def test_an_absent_named_object_is_looked_for_then_refused(scenes, tmp_path):
+    """detect records what it did not find and the views to look again from (each one
+    the sim arm can take); parse-intent then stops, naming what was found and where it
+    looked, and frames nothing else."""
     run = tmp_path / "run"
     shutil.copytree(scenes["teddy_lab"], run)
-    before = (run / "detect/detections.json").read_bytes()
     spec = RunSpec(scene="teddy_lab", instruction="Photograph the cat next to the teddy.")
     save_run_spec(run, spec)
-    with pytest.raises(InputError, match="names 'cat'.*found only: book, can, duck"):
-        run_stage(get_stage("detect"), run, load_config(cli_overrides=TINY_WORLD + ORACLE))
-    assert (run / "detect/detections.json").read_bytes() == before
+    config = load_config(cli_overrides=TINY_WORLD + ORACLE)
+    run_stage(get_stage("detect"), run, config)
+    found = load_artifact(run, DetectionsArtifact)
+    search = found.model_extra["search"]
+    assert found.model_extra["missing_nouns"] == ["cat"]
+    assert search["needed"] and search["reasons"] == [{"noun": "cat", "why": "not found"}]
+    views = search["next_best_views"]
+    assert 1 <= len(views) <= config["detect"]["search"]["views"]
+    assert all(v["gain"] > 0 for v in views)
+    with pytest.raises(InputError, match="names 'cat'.*found only: book, can, duck.*took no "
+                                         "view to look again.*search.next_best_views"):
+        run_stage(get_stage("parse-intent"), run, config)
+    assert not (run / "parse-intent").exists()
 
 
 def test_no_objects_found_is_a_clear_error(scenes, tmp_path):

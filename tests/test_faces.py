@@ -231,7 +231,7 @@ def test_the_head_is_lifted_with_depth_into_the_record():
     assert person.faces == [(0, face)]
     assert person.head_world == pytest.approx(expected, abs=1e-9)
     assert person.facing_yaw == pytest.approx(0.0, abs=0.02)  # toward the camera, +x
-    (record,) = to_records([person], T, K)
+    (record,) = to_records([person], T, K, 0.5)
     assert record["head_world"] == pytest.approx(expected.tolist(), abs=1e-5)
     assert record["faces"][0]["detector"] == "facemesh"
     assert record["faces"][0]["head_pitch_deg"] == 5.0

@@ -61,6 +61,7 @@ from photoagent.sim.scene import (
 from photoagent.sim.synthetic import (
     BY_NAME,
     FACING_KINDS,
+    HOLDER_KINDS,
     KIND_NAMES,
     LIBRARY,
     SUPPORT_BAND,
@@ -188,7 +189,8 @@ class ColourClassifier(Classifier):
 
 
     def __init__(self, red_is_an_object: bool = True) -> None:
-        super().__init__(CropNet(len(KIND_NAMES), 4), list(KIND_NAMES), sorted(FACING_KINDS))
+        super().__init__(CropNet(len(KIND_NAMES), 4), list(KIND_NAMES), sorted(FACING_KINDS),
+                         sorted(HOLDER_KINDS))
         self.red = 1 + KIND_NAMES.index("can") if red_is_an_object else 0
 
     def predict(self, rgb: np.ndarray, mask: np.ndarray, extent: np.ndarray) -> Prediction:
@@ -223,7 +225,8 @@ class RedShareClassifier(Classifier):
     things is named less surely than a crop of either alone."""
 
     def __init__(self) -> None:
-        super().__init__(CropNet(len(KIND_NAMES), 4), list(KIND_NAMES), sorted(FACING_KINDS))
+        super().__init__(CropNet(len(KIND_NAMES), 4), list(KIND_NAMES), sorted(FACING_KINDS),
+                         sorted(HOLDER_KINDS))
 
     def predict(self, rgb: np.ndarray, mask: np.ndarray, extent: np.ndarray) -> Prediction:
         probabilities = np.zeros((len(rgb), len(KIND_NAMES) + 1))
@@ -453,9 +456,10 @@ def test_the_pipeline_runs_to_execute_with_the_truth_moved_away(scenes, tmp_path
     shutil.copytree(scenes["teddy_lab"], run)
     hidden = tmp_path / "truth-kept-by-the-judge"
     (run / "capture/truth").rename(hidden)
-    # The same capture; no look first: the views capture --more adds come with the
+    # The same capture; no look first, no search: the views capture --more adds come with the
     # judge's truth of them, which it writes beside the truth moved away here.
-    overrides = [arg for o in [*TINY_WORLD, *EXACT, "solve.look_first=false"]
+    overrides = [arg for o in [*TINY_WORLD, *EXACT, "solve.look_first=false",
+                                "detect.search.views=0"]
                  for arg in ("-o", o)]
     result = CliRunner().invoke(app, ["run", str(run), "--instruction",
                                       "Center the teddy bear.", *overrides])

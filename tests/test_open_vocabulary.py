@@ -205,9 +205,10 @@ def test_the_detect_stage_records_the_backends_labels(captured, tiny, tmp_path, 
                                       ("grounding_dino", "text_threshold")])
 def test_the_stage_passes_the_thresholds_on(captured, tiny, tmp_path, name, key):
     """At 1 nothing scores above the threshold, so the instruction's teddy is not found."""
-    with pytest.raises(InputError, match=f"names 'teddy bear', but the {name} backend "
-                                         "found only: object"):
-        detect_with(captured, tmp_path, name, tiny[name], f"detect.{name}.{key}=1")
+    run = detect_with(captured, tmp_path, name, tiny[name], f"detect.{name}.{key}=1")
+    art = load_artifact(run, DetectionsArtifact)
+    assert art.model_extra["missing_nouns"] == ["teddy bear"]
+    assert {o.label for o in art.objects} == {"object"}
 
 
 def test_a_box_reaching_past_the_image_edge_still_lifts_its_pixels():

@@ -152,13 +152,6 @@ meanings:
           "A shot with the {A}, the {B} and the {C}, none of them cut off.",
           "Fit the {A}, the {B} and the {C} in the frame together."]
 
-# Corrections to a family's scene file for these missions. robodog_factory puts the box at
-# z 0.565, 3.1 cm inside the dog's back (top 0.596, issue 17), so from above the back hides
-# the box's floor and no camera sees it "less than half hidden"; here it sits on the back.
-# The scene file itself is left as it is: it is the perception benchmark's test set.
-scene_fixes:
-  robodog_factory: {box: {z: 0.596}}
-
 # What kind of thing a subject is. A phrasing taken from the evaluation set keeps the kind
 # of the subject it was written about, and is said only of a subject of that kind: a
 # portrait of a person is not asked of a block, a number plate not of a teddy bear. A

@@ -7,8 +7,9 @@ enforces this): it reads what the run wrote and the simulator's truth. Methods:
 - `baseline`: the first captured view, no physical step;
 - `solve`: the analytical pose alone, judged as if the arm reached it exactly (1 step);
 - `solve+reflect`: where the camera really was for the photo; its steps are the motions
-  execute sent the arm (ExecuteArtifact.moves: the first, replans and corrections);
-  both count the views the robot took to look first (capture.json `more`);
+  execute.json counts (`moves`: the first, replans, corrections, and the views
+  capture --more took); `solve` counts those views too (capture.json `more`: to search
+  for a named thing, to look first);
 - `direct-6dof`, `direct-6dof+reflection`: the LMM loops' final poses, where they ran;
 - `oracle-reach`, `oracle-free` (missions only): dense searches over poses judged by
   truth (oracle.py), the upper bounds of this robot (the poses execute would take in the
@@ -81,7 +82,7 @@ def evaluate_run(run: Path, job: Job, out: Path) -> dict[str, Any]:
     scene = load_scene(capture.scene, capture.seed)
     poses = {"baseline": cameras.views[0]}
     steps = {"baseline": 0}
-    # The views the robot took to look before solving (solve.look_first) are steps too.
+    # The views the robot took to search and to look before solving are steps too.
     looked = sum(len(m["taken"]) for m in capture.model_extra.get("more") or [])
     solved, executed = _current(run, SolveArtifact), _current(run, ExecuteArtifact)
     if solved is not None:
@@ -91,7 +92,7 @@ def evaluate_run(run: Path, job: Job, out: Path) -> dict[str, Any]:
         if executed.T_reached is None or cameras.executed is None:
             raise InputError(f"{run}: execute made no photo to judge")
         poses["solve+reflect"] = cameras.executed
-        steps["solve+reflect"] = executed.moves + looked
+        steps["solve+reflect"] = executed.moves  # the looking views included
     elif job.kind != "mission":
         raise InputError(f"{run}: execute made no photo to judge")
     for method in DIRECT_METHODS:

@@ -140,7 +140,7 @@ def draw_mission(defs: dict[str, Any], index: int) -> Mission:
     category = categories[index % len(categories)]
     c = defs["categories"][category]
     family = str(rng.choice(c["families"]))
-    base = _fixed(load_scene(family), defs.get("scene_fixes", {}).get(family, {}))
+    base = load_scene(family)
     for _ in range(20):  # a draw with too few nameable objects is drawn again
         scene = _redraw(base, rng, c, defs["clutter"])
         mission = _instruct(defs, c, scene, rng)
@@ -217,16 +217,6 @@ def _instruct(defs: dict[str, Any], category: dict[str, Any], scene: SceneSpec,
 
 
 # ---------------------------------------------------------------------------- layouts
-
-
-def _fixed(scene: SceneSpec, fixes: dict[str, dict[str, float]]) -> SceneSpec:
-    """The scene with the definitions' corrections: {label: {z: height}}."""
-    objects = []
-    for o in scene.objects:
-        z = fixes.get(o.label, {}).get("z")
-        objects.append(o if z is None else o.model_copy(
-            update={"position": [*o.position[:2], float(z)]}))
-    return scene.model_copy(update={"objects": objects})
 
 
 def _redraw(base: SceneSpec, rng: np.random.Generator, category: dict[str, Any],

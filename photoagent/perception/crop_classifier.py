@@ -31,6 +31,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from photoagent.errors import InputError
 from photoagent.geometry import wrap_angle
 from photoagent.perception.learned import read_card
 
@@ -141,17 +142,22 @@ class Classifier:
     """The trained crop classifier as the detect stage uses it: `classifier.pt` beside
     `model.json`."""
 
-    def __init__(self, net: CropNet, classes: list[str], facing_classes: list[str]) -> None:
+    def __init__(self, net: CropNet, classes: list[str], facing_classes: list[str],
+                 holders: list[str]) -> None:
         self.net = net.eval()
         self.classes = classes
         self.facing_classes = frozenset(facing_classes)
+        self.holders = frozenset(holders)  # the kinds things rest on or in
 
     @classmethod
     def load(cls, folder: Path) -> Classifier:
         card, weights = read_card(folder, "classifier.pt")
+        if "holders" not in card:
+            raise InputError(f"{folder / 'model.json'}: no field 'holders' (the kinds things "
+                             "rest on or in); retrain with `make train-perception`")
         net = CropNet(len(card["classes"]), card["classifier"]["width"])
         net.load_state_dict(torch.load(weights, map_location="cpu", weights_only=True))
-        return cls(net, card["classes"], card["facing_classes"])
+        return cls(net, card["classes"], card["facing_classes"], card["holders"])
 
     @torch.no_grad()
     def predict(self, rgb: np.ndarray, mask: np.ndarray, extent: np.ndarray) -> Prediction:

@@ -23,7 +23,7 @@ from photoagent.perception.geometric import (
     focus_cluster,
     support_below,
 )
-from photoagent.perception.lift import Box3D, box_in_view, mask_points, robust_box
+from photoagent.perception.lift import Box3D, box_in_view, box_overlap, mask_points, robust_box
 from photoagent.vocabulary import label_id
 
 
@@ -69,6 +69,9 @@ class Object3D:
     # a portrait of this object aims. None: no face, or no depth on it.
     head_world: np.ndarray | None = None
     detector_label: str | None = None
+    # the likeliest labels and their scores, the label's first (a backend that scores
+    # several kinds, the learned one); [] otherwise
+    candidates: list[tuple[str, float]] = field(default_factory=list)
 
 
 def discover_clusters(views: dict[int, View], K: Intrinsics, focus: np.ndarray, radius: float,
@@ -152,6 +155,41 @@ def from_clusters(clusters: list[Cluster], taken: list[Object3D]) -> list[Object
     return out
 
 
+INSIDE_SHARE = 0.8  # a detection with this share of its box inside a larger one's is a part
+
+
+def without_phantoms(objects: list[Object3D], holders: frozenset[str] | None
+                     ) -> list[dict[str, Any]]:
+    """Remove from `objects` what is no object of its own, and return what was removed
+    and why (detections.json `dropped`): a detection that only one view saw (a patch of
+    a far wall, a flicker of the labels), and one whose box lies `INSIDE_SHARE` inside a
+    larger detection's box, a part of it (a can on a teddy bear's chest), which is merged
+    into it. Not where the larger one holds things (`holders`, the model card's kinds
+    that things rest on or in: the debris in a box is the box's contents); None: the
+    backend does not know, and nothing is merged."""
+    dropped = [_dropped(o, "seen in one view only") for o in objects if len(set(o.views)) < 2]
+    kept = [o for o in objects if len(set(o.views)) >= 2]
+    if holders is not None:
+        for inner in sorted(kept, key=lambda o: float(np.prod(o.box.extent))):
+            volume = float(np.prod(inner.box.extent))
+            outer = next((o for o in kept if o is not inner and o.label not in holders
+                          and float(np.prod(o.box.extent)) > volume
+                          and box_overlap(inner.box, o.box) >= INSIDE_SHARE), None)
+            if outer is not None:
+                outer.points = np.concatenate([outer.points, inner.points])
+                outer.views = sorted(set(outer.views) | set(inner.views))
+                kept = [o for o in kept if o is not inner]
+                dropped.append(_dropped(inner, f"inside the {outer.label}'s box: a part of it"))
+    objects[:] = kept
+    return dropped
+
+
+def _dropped(o: Object3D, why: str) -> dict[str, Any]:
+    return {"label": o.label, "score": round(float(o.score), 4),
+            "center_world": [round(float(v), 4) for v in o.box.center],
+            "views": sorted(set(o.views)), "why": why}
+
+
 def mark_subject(objects: list[Object3D], focus: np.ndarray) -> None:
     """The object the capture was aimed at is the likely subject; it moves to the front,
     the others follow by score."""
@@ -219,9 +257,11 @@ def _head_world(o: Object3D, views: dict[int, View], K: Intrinsics) -> np.ndarra
     return np.median(points, axis=0) if points else None
 
 
-def to_records(objects: list[Object3D], T_reference: np.ndarray, K: Intrinsics
-               ) -> list[dict[str, Any]]:
-    """detections.json's `objects` (DESIGN.md §2), in the order of `objects`."""
+def to_records(objects: list[Object3D], T_reference: np.ndarray, K: Intrinsics,
+               confident_score: float) -> list[dict[str, Any]]:
+    """detections.json's `objects` (DESIGN.md §2), in the order of `objects`; a label
+    scored below `confident_score` is reported as unsure (`confident`: false), beside
+    its `label_candidates`."""
     counts: dict[str, int] = {}
     records = []
     for o in objects:
@@ -249,6 +289,9 @@ def to_records(objects: list[Object3D], T_reference: np.ndarray, K: Intrinsics
             "points": len(o.points),
             "truncated": o.truncated,
             "likely_subject": o.likely_subject,
+            "confident": bool(o.score >= confident_score),
+            "label_candidates": [{"label": label, "score": round(float(p), 4)}
+                                 for label, p in o.candidates],
             **({"detector_label": o.detector_label} if o.detector_label else {}),
         })
     return records

@@ -50,6 +50,8 @@ BORDER_PX = 2  # an object this close to the image border is cut by it
 SECOND_KIND_SHARE = 0.2
 SHARED_BOX = 0.5  # two parts of one group are two things only where they lie apart
 NAMED_PLAUSIBLE = 0.15  # the least vote for a kind the instruction names to take its name
+CANDIDATES = 3  # the likeliest kinds reported with each object (label_candidates) ...
+CANDIDATE_SCORE = 0.05  # ... that the views' votes give at least this
 
 
 def support_height(discovery: Discovery, views: dict[int, View], K: Intrinsics,
@@ -299,5 +301,9 @@ def _named(classifier: Classifier, members: np.ndarray, views: dict[int, View],
         azimuths = np.array([azimuth_to_camera(box.center, views[i].T_world_cam)
                              for i in seen_in])
         facing = world_facing(prediction.facing, azimuths, w * prediction.probabilities[:, best])
+    ranked = np.argsort(-votes[1:])[:CANDIDATES]
+    candidates = [(classifier.classes[c], float(votes[1 + c])) for c in ranked
+                  if votes[1 + c] >= CANDIDATE_SCORE]
     return Object3D(label, float(votes[best]), "learned", members, box, seen_in,
-                    truncated=all(truncated), facing_yaw=facing), votes[1:]
+                    truncated=all(truncated), facing_yaw=facing,
+                    candidates=candidates), votes[1:]

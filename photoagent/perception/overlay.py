@@ -37,7 +37,8 @@ def draw_overlay(rgb: np.ndarray, records: list[dict[str, Any]], objects: list[O
         color = _PALETTE[n % len(_PALETTE)]
         x0, y0, x1, y1 = (np.array(record["bbox_xyxy"]) * [w, h, w, h]).astype(int)
         cv2.rectangle(image, (x0, y0), (x1, y1), color, 3 if record["likely_subject"] else 1)
-        text = f"{record['id']} ({record['label_source']})"
+        unsure = "" if record.get("confident", True) else "?"
+        text = f"{record['id']}{unsure} ({record['label_source']})"
         cv2.putText(image, text, (x0 + 2, max(14, y0 - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
                     (0, 0, 0), 3, cv2.LINE_AA)
         cv2.putText(image, text, (x0 + 2, max(14, y0 - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.45,

@@ -121,6 +121,7 @@ KIND_NAMES: tuple[str, ...] = tuple(k.name for k in LIBRARY)
 BY_NAME: dict[str, Kind] = {k.name: k for k in LIBRARY}
 FACING_KINDS: frozenset[str] = frozenset(
     k.name for k in LIBRARY if "front_deg" in k.draw(np.random.default_rng(0)))
+HOLDER_KINDS: frozenset[str] = frozenset(k.name for k in LIBRARY if k.holds)
 
 
 def _color(rng: np.random.Generator) -> list[float]:

@@ -387,7 +387,6 @@ def next_best_views(cmap: CoverageMap, target: Coverage, point: np.ndarray, psi:
     points = pixel_points(depth, target.T_world_cam, K)
     normals = surface_normals(points.reshape(*depth.shape, 3), target.surface,
                               camera_center(target.T_world_cam)).reshape(-1, 3)
-    have = target.counts.ravel().copy()
     captured = [v.T_world_cam for v in cmap.views]
     x_target = pose_to_spherical(target.T_world_cam, point, psi)
     options = []
@@ -396,10 +395,24 @@ def next_best_views(cmap: CoverageMap, target: Coverage, point: np.ndarray, psi:
         planned = DepthView(T, K, cmap.render(T, K)[1], planned=True)
         options.append((x, why, T, sees(planned, planned.window(), points,
                                         cmap.depth_tolerance, normals)))
+    return greedy_views(options, target.counts.ravel(), cmap.min_views, min_coverage,
+                        max_views, allowed)
+
+
+def greedy_views(options: list[tuple[Spherical, str, np.ndarray, np.ndarray]],
+                 have: np.ndarray, need: int | np.ndarray, min_share: float, max_views: int,
+                 allowed: Callable[[np.ndarray], bool] | None = None) -> list[NextView]:
+    """The greedy choice of next-best views over target points: `options` are
+    (x, why, T_world_cam, seen [N] bool) candidates; `have` [N] how often each target
+    point was seen already, `need` (one for all, or [N]) how often it should be. Each
+    step takes the option that brings the points nearest `need` sightings, until the
+    share of points seen `need` times reaches `min_share`, no option helps, or
+    `max_views` are chosen; an option `allowed(T_world_cam)` refuses (one the robot
+    cannot take) is passed over."""
+    options = list(options)
     chosen: list[NextView] = []
-    need = cmap.min_views
-    share = float((have >= need).mean())
-    while options and len(chosen) < max_views and share < min_coverage:
+    share = float((have >= need).mean()) if len(have) else 1.0
+    while options and len(chosen) < max_views and share < min_share:
         progress = [np.minimum(have + seen, need).sum() - np.minimum(have, need).sum()
                     for *_, seen in options]
         best = int(np.argmax(progress))

@@ -9,15 +9,19 @@ of the matched detections whose truth label names a kind of the object library
 (labels compared through photoagent/vocabulary.py, so "mug" matches "cup"; a scene's
 story names, such as the cabin that is an open box, are listed apart), the share of
 truth objects missed, the facing error (median, 90th percentile) of matched objects that
-have a front, the 3D centre error (median), and the detections no visible truth object
-matched (phantoms, or an object's second piece). Where detect finds nothing, every
-visible object of that capture is missed, and the capture is listed.
+have a front, the 3D centre error (median), the detections no visible truth object
+matched (phantoms, or an object's second piece), the phantoms alone (no truth object
+within 10 cm of the centre), and how often a label is right by its score. Where detect
+finds nothing, every visible object of that capture is missed, and the capture is listed.
 
 The captures are taken as a pipeline run takes them, with the default config's sensor
 model and pose errors (a D435-class camera, the robot's believed poses); `--exact` takes
 them with ideal sensing and true poses instead.
 
-    python tests/benchmarks/bench_perception.py [--seeds 5] [--exact] [--json OUT]
+    python tests/benchmarks/bench_perception.py [--seeds 5] [--first-seed 0] [--exact]
+        [--json OUT]
+
+The usual seeds are 0-4; `--first-seed 100` takes five scene seeds no tuning has seen.
 """
 
 from __future__ import annotations
@@ -73,7 +77,20 @@ def measure(run: Path, spec: RunSpec, exact: bool) -> dict[str, list[dict]]:
         out[backend] = match(visible, detected)
         # what no visible truth object took: a phantom, or the second piece of one
         out[f"{backend}-extra"] = len(detected) - sum(r["found"] for r in out[backend])
+        out[f"{backend}-phantom"] = [d.label for d in detected
+                                     if phantom(d.center_world, truth["objects"])]
     return out
+
+
+PHANTOM_M = 0.1
+
+
+def phantom(center: list[float], truth: list[dict]) -> bool:
+    """Whether a detection's centre lies more than PHANTOM_M from every truth object's
+    box (seen or not): no object is there."""
+    return all(np.linalg.norm(np.maximum(np.abs(np.subtract(center, t["center"]))
+                                         - np.array(t["extent"]) / 2, 0)) > PHANTOM_M
+               for t in truth)
 
 
 def match(truth: list[dict], detected: list) -> list[dict]:
@@ -94,7 +111,8 @@ def match(truth: list[dict], detected: list) -> list[dict]:
         if ti in found:
             d = detected[found[ti][0]]
             record.update(detected=d.label, label_ok=same_object(d.label, t["label"]),
-                          centre_error_m=found[ti][1])
+                          centre_error_m=found[ti][1], score=d.score,
+                          confident=d.model_extra.get("confident", True))
             if t.get("facing_yaw_deg") is not None:
                 record["facing_error_deg"] = (
                     None if d.facing_yaw_deg is None else
@@ -126,14 +144,32 @@ def summary(records: list[dict]) -> dict[str, float | None]:
     }
 
 
+def calibration(records: list[dict]) -> str:
+    """How often a label is right, by its score: the share right of the labels scored in
+    each band, beside the band's mean score (a calibrated score matches it), and of those
+    reported confident (detections.json `confident`) and unsure."""
+    bands = []
+    for low, high in ((0.0, 0.5), (0.5, 0.8), (0.8, 1.01)):
+        band = [r for r in records if low <= r["score"] < high]
+        if band:
+            bands.append(f"score {low:.1f}-{min(high, 1.0):.1f}: {len(band)}, right "
+                         f"{100 * np.mean([r['label_ok'] for r in band]):.0f}% "
+                         f"(mean score {np.mean([r['score'] for r in band]):.2f})")
+    unsure = [r for r in records if not r["confident"]]
+    return ("labels by score: " + "; ".join(bands) + f"; reported unsure {len(unsure)}, of "
+            f"them wrong {sum(not r['label_ok'] for r in unsure)}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--exact", action="store_true",
                         help="capture with ideal sensing and true poses")
     parser.add_argument("--json", type=Path, help="write every record here")
     args = parser.parse_args()
-    jobs = [(name, seed) for name in scene_names() for seed in range(args.seeds)]
+    jobs = [(name, seed) for name in scene_names()
+            for seed in range(args.first_seed, args.first_seed + args.seeds)]
     with tempfile.TemporaryDirectory() as tmp, worker_pool() as pool:
         root = Path(tmp)
         results = list(pool.map(measure, [root / f"{n}-s{s}" for n, s in jobs],
@@ -142,6 +178,7 @@ def main() -> None:
     model = json.loads((Path(__file__).resolve().parents[2] / "data/models/perception"
                         / "model.json").read_text())
     print(f"perception on {len(scene_names())} scene files x {args.seeds} seeds "
+          f"({args.first_seed}-{args.first_seed + args.seeds - 1}) "
           f"(model trained {model['seconds']['total']:.0f} s on {model['data']['layouts']} "
           f"random layouts, no scene file); {'exact' if args.exact else 'sensed'} captures")
     for backend in BACKENDS:
@@ -149,8 +186,11 @@ def main() -> None:
         s = summary(records)
         name = "sim (oracle)" if backend == "sim" else backend
         extra = sum(result[f"{backend}-extra"] for result in results)
+        phantoms = [label for result in results for label in result[f"{backend}-phantom"]]
         print(f"  {name:<13} label accuracy {100 * s['label_accuracy']:5.1f}% of "
-              f"{s['labelled']}, extra detections {extra} in {len(results)} captures, missed "
+              f"{s['labelled']}, extra detections {extra} in {len(results)} captures "
+              f"({len(phantoms) / len(results):.2f} phantoms a capture: no true object "
+              f"within {100 * PHANTOM_M:.0f} cm), missed "
               f"{100 * s['missed']:4.1f}% of {s['truth_objects']}, facing median "
               f"{s['facing_median_deg']} deg / p90 {s['facing_p90_deg']} deg, centre median "
               f"{100 * s['centre_median_m']:.1f} cm")
@@ -173,6 +213,10 @@ def main() -> None:
         missed = sorted({r["label"] for r in records if not r["found"]})
         if missed:
             print(f"    missed kinds: {', '.join(missed)}")
+        if phantoms:
+            print("    phantoms: " + ", ".join(f"{k} x{phantoms.count(k)}"
+                                             for k in sorted(set(phantoms))))
+        print("    " + calibration([r for r in records if r["found"] and in_library(r["label"])]))
     if args.json:
         args.json.write_text(json.dumps({"jobs": jobs, "results": results}, indent=1))
 
