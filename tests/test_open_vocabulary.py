@@ -221,3 +221,27 @@ def test_a_box_reaching_past_the_image_edge_still_lifts_its_pixels():
     seen = Observation(view=0, label="cup", score=0.9, box_px=(-30.0, -20.0, 30.0, 40.0))
     objects = from_boxes([seen], {0: view}, K, [], "owlv2")
     assert len(objects) == 1 and len(objects[0].points) > 50
+
+
+def test_auto_on_a_sim_run_asks_the_open_vocabulary_model_about_what_the_learned_missed(
+        captured, tiny, tmp_path):
+    """A noun outside the learned model's kinds: `auto` runs the learned model, then asks
+    the configured open-vocabulary model about that noun alone; its objects join the
+    learned ones, and detections.json says what was asked."""
+    run = tmp_path / "run"
+    shutil.copytree(captured, run)
+    save_run_spec(run, RunSpec(scene="teddy_lab",
+                               instruction="Photograph the lantern."))
+    config = load_config(cli_overrides=TINY_WORLD + [
+        "capture.views=3", "detect.backend=auto", f"detect.owlvit.model={tiny['owlvit']}",
+        "detect.owlvit.threshold=0", "detect.search.views=0"])
+    run_stage(get_stage("detect"), run, config)
+    art = load_artifact(run, DetectionsArtifact)
+    assert art.backend == "learned"
+    asked = art.model_extra["open_vocabulary"]
+    assert asked["backend"] == "owlvit" and asked["queries"] == ["lantern"]
+    sources = {o.model_extra["label_source"] for o in art.objects}
+    assert "learned" in sources
+    assert asked["found"] == ["lantern"] and "owlvit" in sources
+    assert all(o.label == "lantern" for o in art.objects
+               if o.model_extra["label_source"] == "owlvit")

@@ -79,6 +79,13 @@ def measure(run: Path, spec: RunSpec, exact: bool) -> dict[str, list[dict]]:
         out[f"{backend}-extra"] = len(detected) - sum(r["found"] for r in out[backend])
         out[f"{backend}-phantom"] = [d.label for d in detected
                                      if phantom(d.center_world, truth["objects"])]
+        # what detect dropped as no object of its own, and whether it was one
+        found = None if not detected else load_artifact(copy, DetectionsArtifact)
+        out[f"{backend}-dropped"] = [] if found is None else [
+            {**d, "phantom": phantom(d["center_world"], truth["objects"]),
+             "from_focus_m": float(np.linalg.norm(np.subtract(d["center_world"],
+                                                              found.model_extra["focus_world"])))}
+            for d in found.model_extra["dropped"]]
     return out
 
 
@@ -216,6 +223,10 @@ def main() -> None:
         if phantoms:
             print("    phantoms: " + ", ".join(f"{k} x{phantoms.count(k)}"
                                              for k in sorted(set(phantoms))))
+        dropped = [d for result in results for d in result.get(f"{backend}-dropped", [])]
+        if dropped:
+            print(f"    dropped as no object of its own: {len(dropped)}, of them phantoms "
+                  f"{sum(d['phantom'] for d in dropped)}")
         print("    " + calibration([r for r in records if r["found"] and in_library(r["label"])]))
     if args.json:
         args.json.write_text(json.dumps({"jobs": jobs, "results": results}, indent=1))
