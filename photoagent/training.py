@@ -255,6 +255,46 @@ def evaluate_classifier(net: CropNet, data: Crops) -> dict[str, float]:
             "crops": int(objects.sum()), "patches": int(patches.sum())}
 
 
+TEMPERATURES = np.exp(np.linspace(math.log(0.25), math.log(4.0), 49))
+
+
+def calibrate(net: CropNet, data: Crops) -> dict[str, float]:
+    """The temperature T of the names' softmax (crop_classifier.Classifier.predict:
+    softmax(logits / T), averaged with the mirror image's) that gives the held-out crops
+    (`data`) the least negative log-likelihood, and the expected calibration error (10
+    bins of the top probability: |accuracy - mean probability|, weighted by the bin's
+    share) at T = 1 and at T."""
+    net.eval()
+    logits = []
+    with torch.no_grad():
+        for start in range(0, len(data.label), 256):
+            index = np.arange(start, min(start + 256, len(data.label)))
+            crops, sizes, _, _ = _crop_batch(data, index, None)
+            logits.append(torch.stack([net.names(crops, sizes)[0],
+                                       net.names(crops.flip(3), sizes)[0]]).numpy())
+    both = np.concatenate(logits, axis=1)  # [2, N, C + 1]
+
+    def probabilities(t: float) -> np.ndarray:
+        z = both / t
+        e = np.exp(z - z.max(axis=2, keepdims=True))
+        return (e / e.sum(axis=2, keepdims=True)).mean(axis=0)
+
+    def nll(t: float) -> float:
+        return float(-np.mean(np.log(probabilities(t)[np.arange(len(data.label)),
+                                                      data.label] + 1e-12)))
+
+    def ece(t: float) -> float:
+        p = probabilities(t)
+        top, right = p.max(1), p.argmax(1) == data.label
+        bins = np.minimum((top * 10).astype(int), 9)
+        return float(sum(np.mean(bins == b) * abs(right[bins == b].mean() - top[bins == b].mean())
+                         for b in range(10) if np.any(bins == b)))
+
+    best = min(TEMPERATURES, key=nll)
+    return {"temperature": round(float(best), 4), "crops": int(len(data.label)),
+            "ece_at_1": round(ece(1.0), 4), "ece": round(ece(best), 4)}
+
+
 def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
           segmenter_epochs: int = 10, classifier_epochs: int = 20, facing_epochs: int = 60,
           facing_layouts: int = 400, val_share: float = 0.1,
@@ -315,7 +355,8 @@ def train(out: Path, seed: int = 0, layouts: int = 1200, views: int = 4,
         "classifier": {"width": CLASSIFIER_WIDTH, "epochs": classifier_epochs,
                        "facing_epochs": facing_epochs, "facing_crops": len(fronted),
                        "parameters": sum(p.numel() for p in classifier.parameters()),
-                       "held_out": evaluate_classifier(classifier, crops_val)},
+                       "held_out": evaluate_classifier(classifier, crops_val),
+                       "calibration": calibrate(classifier, crops_val)},
         "seconds": {**{k: round(v, 1) for k, v in seconds.items()},
                     "total": round(time.perf_counter() - t0, 1)},
     }
@@ -374,12 +415,38 @@ def model_card(card: dict) -> str:
         f"{cls['held_out']['facing_p90_deg']} deg; support patches "
         f"({cls['held_out']['patches']}) called no object "
         f"{100 * cls['held_out']['patches_called_none']:.1f}%.",
+        f"- Calibration on the same held-out crops ({cls['calibration']['crops']}, patches "
+        f"included): softmax temperature {cls['calibration']['temperature']}, expected "
+        f"calibration error {cls['calibration']['ece_at_1']} at temperature 1, "
+        f"{cls['calibration']['ece']} at it.",
         "- On the scene files (never trained on): tests/benchmarks/bench_perception.py.", ""])
+
+
+def recalibrate(folder: Path, workers: int = 2) -> dict[str, float]:
+    """Fit the temperature of the trained model in `folder` on its own held-out layouts
+    (rendered again from the card's seed: each layout is drawn from its own seed) and
+    write it into its card; the weights are not touched."""
+    from photoagent.perception.learned import read_card
+
+    card, weights = read_card(folder, "classifier.pt")
+    data = card["data"]
+    net = CropNet(len(card["classes"]), card["classifier"]["width"])
+    net.load_state_dict(torch.load(weights, map_location="cpu", weights_only=True))
+    first = data["layouts"] - data["held_out_layouts"]
+    _, crops = generate(range(first, data["layouts"]), data["views_per_layout"], card["seed"],
+                        tuple(data["image_size"]), workers)
+    card["classifier"]["calibration"] = calibrate(net, crops)
+    atomic_write_text(folder / "model.json", json.dumps(card, indent=2) + "\n")
+    atomic_write_text(folder / "README.md", model_card(card))
+    return card["classifier"]["calibration"]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("out", type=Path)
+    parser.add_argument("--calibrate-only", action="store_true",
+                        help="fit the temperature of the model in OUT on its held-out "
+                             "layouts and write it to its card; no training")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--layouts", type=int, default=1200)
     parser.add_argument("--views", type=int, default=4)
@@ -388,6 +455,9 @@ def main() -> None:
     parser.add_argument("--facing-epochs", type=int, default=60)
     parser.add_argument("--facing-layouts", type=int, default=400)
     args = parser.parse_args()
+    if args.calibrate_only:
+        print(json.dumps(recalibrate(args.out), indent=2))
+        return
     card = train(args.out, args.seed, args.layouts, args.views, args.segmenter_epochs,
                  args.classifier_epochs, args.facing_epochs, args.facing_layouts)
     print(json.dumps({k: card[k] for k in ("segmenter", "classifier", "seconds")}, indent=2))

@@ -14,13 +14,13 @@ learned model did not find (`open_vocabulary` in detections.json); for other cap
 picks that backend, else geometric.
 Every backend's objects are lifted with depth (the capture's, else the world model's
 rendered depth), merged across views, and checked against the geometric clusters; a
-detection only one view saw, or one inside a larger one (not a thing that holds things),
-is dropped (`dropped`). A label scored below `detect.confident_score` is reported unsure.
-When the instruction names something not found, found unsure or mostly unseen,
-`search` lists the views to look again from (photoagent/world/search.py), which
-`photoagent run` takes (capture --more, at most detect.search.views); parse-intent stops
-when a named thing is still missing. Only the `sim` backend reads capture/truth. Writes
-detections.json and overlay.png.
+detection only one of the views that saw it names so, or an unsure one inside a larger
+one (not a thing that holds things), is dropped (`dropped`). A label scored below
+`detect.confident_score` is reported unsure. When the instruction names something not
+found, found unsure or mostly unseen, `search` lists the views to look again from
+(photoagent/world/search.py), which `photoagent run` takes (capture --more, at most
+detect.search.views); parse-intent stops when a named thing is still missing. Only the
+`sim` backend reads capture/truth. Writes detections.json and overlay.png.
 """
 
 from __future__ import annotations
@@ -84,15 +84,14 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
                                     discovery, focus,
                                     _in_world_units(dc["discovery"], world, distance),
                                     dc["min_pixels"], nouns)
-        dropped = d.without_phantoms(objects, classifier.holders)
+        dropped = d.without_phantoms(objects, classifier.holders, dc["confident_score"])
         # What the user names and the learned model did not find (a noun outside its
         # kinds, or missed): an open-vocabulary model, where one is configured, is asked.
         asked = [n for n in dict.fromkeys(nouns + ([own_words] if own_words else []))
                  if not any(same_object(o.label, n) for o in objects)]
         second = _open_vocabulary_backend(dc) if dc["backend"] == "auto" else None
         if asked and second:
-            found, more_dropped = _open_vocabulary(second, dc[second], views, K, discovery,
-                                                   asked)
+            found, more_dropped = _open_vocabulary(second, dc, views, K, discovery, asked)
             objects += found
             dropped += more_dropped
             open_vocabulary = {"backend": second, "queries": asked,
@@ -100,7 +99,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Detecti
     elif backend in ("owlvit", "owlv2", "grounding_dino"):
         queries = list(dict.fromkeys(nouns + ([own_words] if own_words else [])
                                      + list(dc[backend]["queries"])))
-        objects, dropped = _open_vocabulary(backend, dc[backend], views, K, discovery, queries)
+        objects, dropped = _open_vocabulary(backend, dc, views, K, discovery, queries)
         objects += d.from_clusters(discovery.clusters, objects)
     else:
         objects = d.from_clusters(discovery.clusters, [])
@@ -250,20 +249,21 @@ def _in_world_units(conf: dict[str, Any], world: ReconstructArtifact, distance: 
     return {k: v * distance if k in lengths else v for k, v in conf.items()}
 
 
-def _open_vocabulary(backend: str, conf: dict[str, Any], views: dict[int, Any], K: Intrinsics,
+def _open_vocabulary(backend: str, dc: dict[str, Any], views: dict[int, Any], K: Intrinsics,
                      discovery: Any, queries: list[str]) -> tuple[list[Any], list[dict]]:
-    """The objects an open-vocabulary detector (config detect.<backend>) finds for
-    `queries` in every view, lifted and merged, and what was dropped (seen once)."""
+    """The objects an open-vocabulary detector (config detect.<backend>; `dc`: the
+    detect section) finds for `queries` in every view, lifted and merged, and what was
+    dropped (d.without_phantoms)."""
     from photoagent.perception import detect as d
     from photoagent.perception.open_vocabulary import make_detector
 
-    detector = make_detector(backend, conf)
+    detector = make_detector(backend, dc[backend])
     if not queries:
         raise InputError(f"detect: the {backend} backend needs something to look for: "
                          f"an instruction naming an object, or detect.{backend}.queries")
     observations = [o for i, v in views.items() for o in detector.observe(v.rgb, queries, i)]
     objects = d.from_boxes(observations, views, K, discovery.clusters, backend)
-    return objects, d.without_phantoms(objects, None)
+    return objects, d.without_phantoms(objects, None, dc["confident_score"])
 
 
 def _open_vocabulary_backend(dc: dict[str, Any]) -> str | None:

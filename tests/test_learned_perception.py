@@ -399,8 +399,34 @@ def test_training_writes_a_model_the_detector_loads(tmp_path):
         np.zeros((2, CROP, CROP, 3), np.uint8), np.ones((2, CROP, CROP), bool),
         np.full((2, 3), 0.1))
     assert named.probabilities.shape == (2, len(KIND_NAMES) + 1)
+    assert card["classifier"]["calibration"]["crops"] > 0
     assert named.facing.shape == (2, FACING_BINS)
     assert np.allclose(named.facing.sum(1), 1, atol=1e-5)
+
+
+def test_calibration_makes_an_overconfident_classifier_honest():
+    """A classifier 70% right that always says 98%: the fitted temperature softens it
+    until its top probability says how often it is right."""
+    import torch
+
+    from photoagent.training import Crops, calibrate
+
+    n, classes = 400, 5
+    rng = np.random.default_rng(0)
+    label = rng.integers(0, classes, n)
+    said = np.where(rng.random(n) < 0.7, label, (label + 1) % classes)
+    logits = torch.from_numpy(np.eye(classes)[said] * 5.0).float()
+
+    class Stub(torch.nn.Module):  # the sizes carry each crop's index: its fixed logits
+        def names(self, crops, sizes):
+            return logits[sizes[:, 0].long()], None
+
+    data = Crops(np.zeros((n, CROP, CROP, 3), np.uint8), np.ones((n, CROP, CROP), bool),
+                 np.stack([np.arange(n), np.zeros(n)], 1).astype(np.float32), label,
+                 np.full(n, np.nan, np.float32))
+    fitted = calibrate(Stub(), data)
+    assert fitted["temperature"] > 1.5
+    assert fitted["ece_at_1"] > 0.2 and fitted["ece"] < 0.05
 
 
 def test_a_model_of_another_kind_is_refused_with_what_to_do(tmp_path):

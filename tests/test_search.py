@@ -37,29 +37,37 @@ def test_a_point_is_observed_in_front_of_or_on_what_a_view_saw_not_behind_it():
     assert observed([view, view], points[:1]).tolist() == [2]
 
 
-def _object(label: str, center: list[float], extent: list[float], views: list[int]
-            ) -> Object3D:
+def _object(label: str, center: list[float], extent: list[float], views: list[int],
+            score: float = 0.9, support: int | None = None) -> Object3D:
     rng = np.random.default_rng(0)
     points = np.array(center) + (rng.random((200, 3)) - 0.5) * np.array(extent)
-    return Object3D(label, 0.9, "learned", points, robust_box(points, trim=0.0), views)
+    return Object3D(label, score, "learned", points, robust_box(points, trim=0.0), views,
+                    support=support)
 
 
-def test_detections_seen_once_or_inside_another_are_no_objects_of_their_own():
-    """A banana seen by one view is dropped; a can inside the teddy bear's box is merged
-    into it (a part of it); the debris inside a tray stays: a tray holds things."""
-    teddy = _object("teddy bear", [0, 0, 0.15], [0.2, 0.24, 0.3], [0, 1, 2])
-    chest = _object("can", [0.02, 0, 0.18], [0.06, 0.06, 0.08], [1, 2, 3])
-    tray = _object("tray", [0.5, 0, 0.03], [0.3, 0.3, 0.06], [0, 1])
-    debris = _object("debris", [0.5, 0, 0.02], [0.1, 0.1, 0.02], [0, 1])
-    banana = _object("banana", [-3.0, 1.0, 1.0], [0.2, 0.1, 0.05], [3])
-    objects = [teddy, chest, tray, debris, banana]
-    dropped = without_phantoms(objects, frozenset({"tray", "box"}))
-    assert [o.label for o in objects] == ["teddy bear", "tray", "debris"]
+def test_detections_contradicted_or_unsure_inside_another_are_no_objects_of_their_own():
+    """A banana that one of the four views that saw it names so is dropped; an unsure can
+    inside the teddy bear's box is merged into it (a part of it); the debris inside a
+    tray stays (a tray holds things), and so do a confident book inside a person (held),
+    and a shelf only one view saw (nothing contradicts it)."""
+    teddy = _object("teddy bear", [0, 0, 0.15], [0.2, 0.24, 0.3], [0, 1, 2], support=3)
+    chest = _object("can", [0.02, 0, 0.18], [0.06, 0.06, 0.08], [1, 2, 3], 0.4, support=2)
+    tray = _object("tray", [0.5, 0, 0.03], [0.3, 0.3, 0.06], [0, 1], support=2)
+    debris = _object("debris", [0.5, 0, 0.02], [0.1, 0.1, 0.02], [0, 1], 0.3, support=2)
+    person = _object("person", [1.0, 1.0, 0.8], [0.5, 0.5, 1.6], [0, 1, 2], support=3)
+    book = _object("book", [1.0, 0.9, 0.9], [0.2, 0.15, 0.04], [0, 1], 0.85, support=2)
+    shelf = _object("shelf", [0.0, 1.0, 0.8], [1.0, 0.4, 1.6], [2], 0.55, support=1)
+    banana = _object("banana", [-1.0, 0.5, 0.1], [0.2, 0.1, 0.05], [0, 1, 2, 3], support=1)
+    objects = [teddy, chest, tray, debris, person, book, shelf, banana]
+    dropped = without_phantoms(objects, frozenset({"tray", "box"}), 0.5)
+    assert [o.label for o in objects] == ["teddy bear", "tray", "debris", "person", "book",
+                                          "shelf"]
     assert {d["label"]: d["why"] for d in dropped} == {
-        "banana": "seen in one view only", "can": "inside the teddy bear's box: a part of it"}
+        "banana": "named so by 1 of the 4 views that saw it",
+        "can": "inside the teddy bear's box: a part of it"}
     assert teddy.views == [0, 1, 2, 3] and len(teddy.points) == 400
-    boxes = [teddy, chest]
-    assert without_phantoms(boxes, None) == [] and len(boxes) == 2  # no holders known
+    boxes = [teddy, _object("can", [0.02, 0, 0.18], [0.06, 0.06, 0.08], [1, 2], 0.4)]
+    assert without_phantoms(boxes, None, 0.5) == [] and len(boxes) == 2  # no holders known
 
 
 def test_box_surface_covers_the_top_and_sides_not_the_bottom():

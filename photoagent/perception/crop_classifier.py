@@ -143,11 +143,14 @@ class Classifier:
     `model.json`."""
 
     def __init__(self, net: CropNet, classes: list[str], facing_classes: list[str],
-                 holders: list[str]) -> None:
+                 holders: list[str], temperature: float = 1.0) -> None:
         self.net = net.eval()
         self.classes = classes
         self.facing_classes = frozenset(facing_classes)
         self.holders = frozenset(holders)  # the kinds things rest on or in
+        # the names' softmax temperature fitted on held-out crops (photoagent/training.py
+        # calibrate): their probabilities then say how often the name is right
+        self.temperature = temperature
 
     @classmethod
     def load(cls, folder: Path) -> Classifier:
@@ -155,9 +158,14 @@ class Classifier:
         if "holders" not in card:
             raise InputError(f"{folder / 'model.json'}: no field 'holders' (the kinds things "
                              "rest on or in); retrain with `make train-perception`")
+        if "calibration" not in card["classifier"]:
+            raise InputError(f"{folder / 'model.json'}: no field 'classifier.calibration'; "
+                             f"fit it: `python -m photoagent.training {folder} "
+                             "--calibrate-only`")
         net = CropNet(len(card["classes"]), card["classifier"]["width"])
         net.load_state_dict(torch.load(weights, map_location="cpu", weights_only=True))
-        return cls(net, card["classes"], card["facing_classes"], card["holders"])
+        return cls(net, card["classes"], card["facing_classes"], card["holders"],
+                   card["classifier"]["calibration"]["temperature"])
 
     @torch.no_grad()
     def predict(self, rgb: np.ndarray, mask: np.ndarray, extent: np.ndarray) -> Prediction:
@@ -170,7 +178,7 @@ class Classifier:
                             np.concatenate([mask, mask[:, :, ::-1]]))
         sizes = torch.from_numpy(size_features(np.concatenate([extent, extent])))
         names, facing = self.net(crops, sizes)
-        probabilities = torch.softmax(names, dim=1).numpy()
+        probabilities = torch.softmax(names / self.temperature, dim=1).numpy()
         facing = torch.softmax(facing, dim=1).numpy()
         facing = (facing[:n] + facing[n:, MIRRORED_BINS]) / 2
         return Prediction((probabilities[:n] + probabilities[n:]) / 2, facing)

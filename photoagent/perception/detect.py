@@ -72,6 +72,8 @@ class Object3D:
     # the likeliest labels and their scores, the label's first (a backend that scores
     # several kinds, the learned one); [] otherwise
     candidates: list[tuple[str, float]] = field(default_factory=list)
+    # how many of the views that saw it name it so on their own (None: every one of them)
+    support: int | None = None
 
 
 def discover_clusters(views: dict[int, View], K: Intrinsics, focus: np.ndarray, radius: float,
@@ -158,21 +160,29 @@ def from_clusters(clusters: list[Cluster], taken: list[Object3D]) -> list[Object
 INSIDE_SHARE = 0.8  # a detection with this share of its box inside a larger one's is a part
 
 
-def without_phantoms(objects: list[Object3D], holders: frozenset[str] | None
-                     ) -> list[dict[str, Any]]:
+def without_phantoms(objects: list[Object3D], holders: frozenset[str] | None,
+                     confident_score: float) -> list[dict[str, Any]]:
     """Remove from `objects` what is no object of its own, and return what was removed
-    and why (detections.json `dropped`): a detection that only one view saw (a patch of
-    a far wall, a flicker of the labels), and one whose box lies `INSIDE_SHARE` inside a
-    larger detection's box, a part of it (a can on a teddy bear's chest), which is merged
-    into it. Not where the larger one holds things (`holders`, the model card's kinds
-    that things rest on or in: the debris in a box is the box's contents); None: the
-    backend does not know, and nothing is merged."""
-    dropped = [_dropped(o, "seen in one view only") for o in objects if len(set(o.views)) < 2]
-    kept = [o for o in objects if len(set(o.views)) >= 2]
+    and why (detections.json `dropped`): a detection that only one of the several views
+    that saw it names so (`support`: a flicker of one view's labels), and an unsure one
+    (score below `confident_score`) whose box lies `INSIDE_SHARE` inside a larger
+    detection's box, a part of it (a can on a teddy bear's chest), which is merged into
+    it. A thing only one view saw stays (nothing contradicts it; when it is named, the
+    search looks again), and so does a confident one inside another (the book a reader
+    holds), or one inside a thing that holds things (`holders`, the model card's kinds
+    things rest on or in: the debris in a box is the box's contents); `holders` None: the
+    backend does not know them, and nothing is merged."""
+    def contradicted(o: Object3D) -> bool:
+        return o.support is not None and o.support < 2 <= len(set(o.views))
+
+    dropped = [_dropped(o, f"named so by {o.support} of the {len(set(o.views))} views that "
+                           "saw it") for o in objects if contradicted(o)]
+    kept = [o for o in objects if not contradicted(o)]
     if holders is not None:
         for inner in sorted(kept, key=lambda o: float(np.prod(o.box.extent))):
             volume = float(np.prod(inner.box.extent))
             outer = next((o for o in kept if o is not inner and o.label not in holders
+                          and inner.score < confident_score
                           and float(np.prod(o.box.extent)) > volume
                           and box_overlap(inner.box, o.box) >= INSIDE_SHARE), None)
             if outer is not None:

@@ -304,6 +304,7 @@ def _named(classifier: Classifier, members: np.ndarray, views: dict[int, View],
     ranked = np.argsort(-votes[1:])[:CANDIDATES]
     candidates = [(classifier.classes[c], float(votes[1 + c])) for c in ranked
                   if votes[1 + c] >= CANDIDATE_SCORE]
+    support = int(np.sum(prediction.probabilities.argmax(1) == best))
     return Object3D(label, float(votes[best]), "learned", members, box, seen_in,
-                    truncated=all(truncated), facing_yaw=facing,
-                    candidates=candidates), votes[1:]
+                    truncated=all(truncated), facing_yaw=facing, candidates=candidates,
+                    support=support), votes[1:]
