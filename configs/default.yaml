@@ -284,6 +284,10 @@ reflect:
   delta_theta_deg: 8.0
   delta_phi_deg: 8.0
   delta_rho_fraction: 0.1
+  # Never worse than solve: a candidate replaces solve's T* only when it scores this much
+  # above it (critic points, 1-5), stays in covered space and keeps every requirement
+  # solve's view meets (the subject whole, where asked, the required objects in frame).
+  margin: 0.25
 
 execute:
   driver: auto         # auto: the simulated arm for sim captures; else sim, ur, xarm, rosbridge

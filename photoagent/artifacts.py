@@ -356,7 +356,7 @@ class ChosenCandidate(_Record):
 class ReflectArtifact(Artifact):
     STAGE = "reflect"
     FILE = "reflect/reflect.json"
-    VERSION = 1
+    VERSION = 2  # 2: `gate`, solve's T* kept unless a candidate beats it by reflect.margin
 
     iterations: list[ReflectIteration]
     x_star: SphericalRecord

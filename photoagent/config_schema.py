@@ -380,6 +380,7 @@ class ReflectSection(_Section):
     delta_theta_deg: PositiveDegrees
     delta_phi_deg: PositiveDegrees
     delta_rho_fraction: OpenFraction
+    margin: NonNegative
 
 
 class SafetySection(_Section):

@@ -199,8 +199,22 @@ def _reflection(run_dir: Path, reflect: dict | None) -> str:
             f"<p>score {reflect.get('initial_score') or 0:.2f} &rarr; {chosen['score']:.2f} "
             f"in {len(reflect['iterations'])} iteration(s); stopped: "
             f"{_e(reflect.get('stopped', ''))}. Chosen: {_e(chosen['explanation'])}</p>"
+            + _gate(reflect.get("gate"))
             + _figure(run_dir, reflect.get("sheet"), "one row per iteration, the best outlined")
             + "</section>")
+
+
+def _gate(gate: dict | None) -> str:
+    """Whether reflect kept solve's view, and why the better-ranked candidates were refused
+    (reflect.json `gate`, v2)."""
+    if not gate:
+        return ""
+    refused = [d for d in gate["decisions"] if d["outcome"] == "refused"]
+    head = ("Solve's view kept" if gate["kept_solve"]
+            else f"A candidate beat solve's view by at least {gate['margin']:.2f}")
+    return (f"<p>{head}; {len(refused)} better-ranked candidate(s) refused"
+            + (": " + "; ".join(_e(f"{d['change']}: {d['reason']}") for d in refused[:5])
+               if refused else "") + ".</p>")
 
 
 def _within_reach(solve: dict | None, reflect: dict | None) -> str:

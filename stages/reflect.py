@@ -3,11 +3,14 @@ renders the seven single-axis perturbations of x* (each re-servoed to (u*, v*)),
 those the arm cannot take (solve.arm), scores the rest with the critic (`reflect.critic`:
 `offline`, the composition critic of photoagent/reasoning/critic.py; `lmm`, the model of
 config `lmm` with the critic prompt; `replay`, its records), moves to the best,
-and stops when the gain is below epsilon or after K iterations; the global argmax is T*.
+and stops when the gain is below epsilon or after K iterations. The best candidate is
+T* only when it scores `reflect.margin` above solve's T*, stays in covered space and keeps
+each requirement solve's view meets (the subject whole, where asked, the required objects
+in frame); else solve's T* stands (reflect.json `gate`: each candidate's decision and why).
 Each candidate's coverage (`solve.coverage`, photoagent/world/coverage.py) is recorded; one
 less covered than both `min_share` and solve's T* is chosen only when no covered candidate
 was scored. The arm's checks are execute's (photoagent/robots/feasibility.py): the target
-for every candidate, and the path for the chosen one (the next best when it has none). Writes
+for every candidate, and the path for the chosen one (the next when it has none). Writes
 reflect.json, candidates/*.png, sheet.png and coverage.png (T*'s coverage)."""
 
 from __future__ import annotations
@@ -44,7 +47,8 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         Scored,
         Skipped,
         WorldModelEvaluation,
-        best_within_reach,
+        GATE_CHECKS,
+        choose,
         reflect,
         view_key,
     )
@@ -124,13 +128,16 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         evaluate.posed[view_key(x0)] = np.array(solved.T_star)
         result = reflect(x0, evaluate, rc["K"], rc["epsilon"], rc["delta_rho_fraction"],
                          math.radians(rc["delta_theta_deg"]), math.radians(rc["delta_phi_deg"]))
-        best, refused = best_within_reach(result, None if feasibility is None
-                                          else feasibility.motion)
+        first = result.iterations[0].candidates[0]  # solve's T*, scored (or Skipped)
+        best, decisions = choose(result, first, rc["margin"],
+                                 None if feasibility is None else feasibility.motion)
         validation = None if feasibility is None or best is None else (
             feasibility.motion(best.extra["T"]).solution())
+    refused = [d for d in decisions if d.outcome == "refused" and d.check not in GATE_CHECKS]
     if best is None:
         raise Unreachable(f"reflect: the {arm} arm has no path to any of the "
-                          f"{len(refused)} candidates scored; the first: {refused[0][1].reason}")
+                          f"{len(decisions)} candidates scored; the first: "
+                          f"{decisions[0].reason}")
     seconds = time.perf_counter() - t0
     _write_sheet(output_dir / "sheet.png", result)
     iterations = []
@@ -152,7 +159,6 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         })
     change_of = {id(c): change for it in result.iterations
                  for c, change in zip(it.candidates, it.changes, strict=True)}
-    first = result.iterations[0].candidates[0]
     coverage: dict[str, Any] = {"enabled": False}
     if cmap is not None:
         from photoagent.world.coverage import coverage_figure
@@ -170,8 +176,16 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
         chosen={"image": best.extra["image"], "score": best.score,
                 "explanation": best.explanation},
         validation=validation,
-        refused=[{"change": change_of[id(c)], "x": c.x.to_json(), "score": c.score,
-                  "check": v.check, "reason": v.reason} for c, v in refused],
+        refused=[{"change": change_of[id(d.candidate)], "x": d.candidate.x.to_json(),
+                  "score": d.candidate.score, "check": d.check, "reason": d.reason}
+                 for d in refused],
+        gate={"margin": rc["margin"],
+              "solve_score": first.score if isinstance(first, Scored) else None,
+              "kept_solve": best is first,
+              "decisions": [{"change": change_of[id(d.candidate)],
+                             "image": d.candidate.extra["image"],
+                             "score": d.candidate.score, "outcome": d.outcome,
+                             "check": d.check, "reason": d.reason} for d in decisions]},
         initial_score=first.score if isinstance(first, Scored) else None,
         stopped=result.stopped, critic=rc["critic"], sheet=f"{FOLDER}/sheet.png",
         reflect_seconds=round(seconds, 3), render_seconds=round(evaluate.render_seconds, 3),

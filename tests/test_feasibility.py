@@ -13,7 +13,7 @@ import pytest
 from photoagent.artifacts import CaptureArtifact
 from photoagent.config import load_config
 from photoagent.geometry import ServoResult, Spherical, look_at
-from photoagent.reasoning.reflect import Iteration, ReflectResult, Scored, best_within_reach
+from photoagent.reasoning.reflect import Iteration, ReflectResult, Scored, choose
 from photoagent.reasoning.solver import AnchorFrame, choose_pose, inside_workspace
 from photoagent.robots import open_robot
 from photoagent.robots.base import Validation
@@ -94,18 +94,20 @@ def test_reflect_never_chooses_a_candidate_the_robot_cannot_reach():
     def scored(x: float, score: float) -> Scored:
         T = np.eye(4)
         T[0, 3] = x
-        return Scored(Spherical(1.0 + x, 0.0, 0.0), score, "", {"T": T})
+        return Scored(Spherical(1.0 + x, 0.0, 0.0), score, "", {"T": T, "terms": {}})
 
-    best, second, third = scored(3.0, 4.8), scored(4.0, 4.1), scored(5.0, 3.0)
-    result = ReflectResult([Iteration([third, best, second], ["x*", "rho +", "rho -"], 1)],
+    best, second, start = scored(3.0, 4.8), scored(4.0, 4.1), scored(5.0, 3.0)
+    result = ReflectResult([Iteration([start, best, second], ["x*", "rho +", "rho -"], 1)],
                            best, "K = 1 iterations")
     arm = _Arm(no_target=set(), no_path={3.0})
-    chosen, refused = best_within_reach(result, arm.motion)
-    assert chosen is second and [c for c, _ in refused] == [best]
-    assert refused[0][1].check == "path"
-    assert best_within_reach(result, None) == (best, [])
+    chosen, decisions = choose(result, start, 0.25, arm.motion)
+    assert chosen is second
+    assert [(d.candidate, d.outcome, d.check) for d in decisions] == [
+        (best, "refused", "path"), (second, "chosen", ""), (start, "below the chosen", "")]
+    assert choose(result, start, 0.25, None)[0] is best  # no arm: the best beats solve's
     arm = _Arm(no_target=set(), no_path={3.0, 4.0, 5.0})
-    assert best_within_reach(result, arm.motion)[0] is None
+    chosen, decisions = choose(result, start, 0.25, arm.motion)
+    assert chosen is None and all(d.check == "path" for d in decisions)
 
 
 @pytest.fixture(scope="module")

@@ -31,7 +31,17 @@ from photoagent.artifacts import (
 from photoagent.config import load_config
 from photoagent.geometry import Intrinsics, Spherical, look_at
 from photoagent.reasoning import critic
-from photoagent.reasoning.reflect import Scored, Skipped, perturbations, reflect
+from photoagent.reasoning.reflect import (
+    REQUIREMENT_MET,
+    REQUIREMENTS,
+    Iteration,
+    ReflectResult,
+    Scored,
+    Skipped,
+    choose,
+    perturbations,
+    reflect,
+)
 from photoagent.rundir import RunSpec, load_artifact
 from photoagent.sim.evaluate import evaluate_pose
 from photoagent.sim.scene import SCENES_DIR, load_scene
@@ -88,6 +98,56 @@ def test_infeasible_candidates_are_skipped_not_scored():
     skipped = [c for c in result.iterations[0].candidates if isinstance(c, Skipped)]
     assert [c.x.theta / DEG for c in skipped] == pytest.approx([8.0])
     assert result.best.x.theta <= 0  # the better side was out of reach
+
+
+def _candidate(rng: np.random.Generator, i: int) -> Scored:
+    """A made-up scored candidate: a score, a coverage verdict and requirement terms
+    that are met (0) or broken, at random."""
+    terms = {t: float(rng.choice([0.0, 0.0, 0.2, 1.0])) for t in REQUIREMENTS}
+    return Scored(Spherical(1.0 + i, 0.0, 0.0), float(rng.uniform(1, 5)), "",
+                  {"terms": terms, "T": np.eye(4)}, covered=bool(rng.random() < 0.8))
+
+
+def test_the_photo_is_never_worse_than_solves_view():
+    """On many made-up reflections: the chosen candidate is solve's view, or one that
+    scores `margin` above it, is covered where solve's is, and breaks no requirement
+    solve's view meets; and the best candidate that passes is the one chosen."""
+    rng = np.random.default_rng(0)
+    margin, replaced = 0.25, 0
+    for _ in range(500):
+        candidates = [_candidate(rng, i) for i in range(int(rng.integers(1, 12)))]
+        start = candidates[0]
+        result = ReflectResult([Iteration(candidates, ["x*"] * len(candidates), 0)],
+                               max(candidates, key=lambda c: c.rank), "K = 1 iterations")
+        chosen, decisions = choose(result, start, margin, None)
+        assert chosen is not None and len(decisions) == len(candidates)
+        if chosen is start:
+            continue
+        replaced += 1
+        assert chosen.covered or not start.covered
+        assert chosen.score >= start.score + margin or (chosen.covered and not start.covered)
+        for term in REQUIREMENTS:
+            if start.extra["terms"][term] <= REQUIREMENT_MET:
+                assert chosen.extra["terms"][term] <= REQUIREMENT_MET
+        ahead = decisions[:[d.candidate for d in decisions].index(chosen)]
+        assert all(d.outcome == "refused" and d.reason for d in ahead)
+    assert 50 < replaced < 450  # both outcomes were exercised
+
+
+def test_a_better_score_that_cuts_the_subject_does_not_replace_a_whole_one():
+    whole = {"cut": 0.0, "placement": 0.0, "required": 0.0}
+    start = Scored(Spherical(1.0, 0.0, 0.0), 3.5, "", {"terms": whole, "T": np.eye(4)})
+    cut = Scored(Spherical(0.8, 0.0, 0.0), 4.5, "", {"terms": {**whole, "cut": 0.25},
+                                                     "T": np.eye(4)})
+    near = Scored(Spherical(1.1, 0.0, 0.0), 3.6, "", {"terms": whole, "T": np.eye(4)})
+    result = ReflectResult([Iteration([start, cut, near], ["x*", "rho -", "rho +"], 1)], cut,
+                           "K = 1 iterations")
+    chosen, decisions = choose(result, start, 0.25, None)
+    assert chosen is start
+    assert [(d.outcome, d.check) for d in decisions] == [
+        ("refused", "cut"), ("refused", "margin"), ("chosen", "")]
+    assert choose(result, start, 0.0, None)[0] is near  # no margin: the whole one gains
+    assert choose(result, Skipped(start.x, "out of reach"), 0.25, None)[0] is cut  # no x0
 
 
 def test_perturbations_are_the_seven_single_axis_candidates():

@@ -4,7 +4,8 @@ From x* = PoseToSpherical(T0), each iteration evaluates the seven candidates
 {x*, x* +- d_rho, x* +- d_theta, x* +- d_phi} (single-axis perturbations; the caller
 re-servoes each to (u*, v*)), moves x* to the best one, and stops when the best score
 gains less than epsilon over x*'s or after K iterations. The result is the argmax over
-every candidate scored. Infeasible candidates (the caller returns Skipped) are listed,
+every candidate scored; `choose` sends it only when it beats solve's view by a margin
+and keeps what solve met. Infeasible candidates (the caller returns Skipped) are listed,
 never scored; a candidate outside covered space (Scored.covered False) is scored and
 listed but ranks below every covered one. `WorldModelEvaluation` is the evaluation of
 the reflect stage: render in the world model, critique.
@@ -80,7 +81,7 @@ class WorldModelEvaluation:
     `save_image` returned for the render), `terms` (the critic's), `T` (T_world_cam
     [4, 4]), `rgb` (the render, [H, W, 3] uint8) and `coverage` (the share of the view
     the capture covered, None when not measured). The arm's check is execute's target check
-    (`Feasibility.target`); the path is checked for the one chosen (best_within_reach)."""
+    (`Feasibility.target`); the path is checked for the one chosen (`choose`)."""
 
     frame: AnchorFrame  # the anchor point and the theta = 0 direction (world frame)
     placement: tuple[float, float]  # (u*, v*): the anchor's place, normalised image coords
@@ -204,20 +205,70 @@ def reflect(x0: Spherical, evaluate: Evaluate, iterations: int, epsilon: float,
     return ReflectResult(done, max(every, key=lambda c: c.rank), stopped)
 
 
-def best_within_reach(result: ReflectResult,
-                      motion: Callable[[np.ndarray], Verdict] | None
-                      ) -> tuple[Scored | None, list[tuple[Scored, Verdict]]]:
-    """The best scored candidate (by rank, the first scored among equals, as
-    ReflectResult.best) whose path the robot can take (`motion(T)`:
-    Feasibility.motion; None: no arm, the argmax stands), and the better ones refused
-    with their verdicts. None when the robot can reach none."""
-    if motion is None:
-        return result.best, []
+# The critic's terms that are the user's requirements, not matters of taste (critic.measure):
+# the subject whole, each placed thing where asked, the required objects in (and the
+# excluded out of) the frame. A requirement counts as met at or below REQUIREMENT_MET.
+REQUIREMENTS = {"cut": "the subject whole", "placement": "placed where asked",
+                "required": "the required objects in frame"}
+REQUIREMENT_MET = 0.01
+GATE_CHECKS = ("margin", "covered", *REQUIREMENTS)  # choose's own; the rest are the arm's
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What reflect made of one scored candidate: chosen, refused (and by which check:
+    `margin`, `covered`, a REQUIREMENTS term, or the arm's path check), or not looked at
+    (below the chosen)."""
+
+    candidate: Scored
+    outcome: str  # "chosen", "refused" or "below the chosen"
+    check: str = ""
+    reason: str = ""
+
+
+def choose(result: ReflectResult, start: Scored | Skipped | None, margin: float,
+           motion: Callable[[np.ndarray], Verdict] | None
+           ) -> tuple[Scored | None, list[Decision]]:
+    """The candidate reflect sends, never worse than solve's view `start` (x0 scored):
+    by rank (ReflectResult.best's order), the first that scores at least `margin` above
+    `start` (or brings the view into covered space from an uncovered `start`), stays in
+    covered space when `start` is, keeps every requirement `start` meets (REQUIREMENTS),
+    and whose path the robot can take (`motion(T)`: Feasibility.motion; None: no arm).
+    `start` itself needs only its path. With no scored `start` (x0 infeasible) the gate
+    is rank alone. Returns the chosen (None when the robot can reach none) and the
+    decision on every scored candidate, in rank order."""
     every = [c for it in result.iterations for c in it.candidates if isinstance(c, Scored)]
-    refused = []
+    base = start if isinstance(start, Scored) else None
+    decisions: list[Decision] = []
+    chosen = None
     for c in sorted(every, key=lambda c: c.rank, reverse=True):  # stable: first among equals
-        verdict = motion(c.extra["T"])
-        if verdict.ok:
-            return c, refused
-        refused.append((c, verdict))
-    return None, refused
+        if chosen is not None:
+            decisions.append(Decision(c, "below the chosen"))
+            continue
+        check, reason = ("", "") if base is None or c is base else _worse_than(c, base, margin)
+        if not check and motion is not None:
+            verdict = motion(c.extra["T"])
+            check, reason = ("", "") if verdict.ok else (verdict.check, verdict.reason)
+        if check:
+            decisions.append(Decision(c, "refused", check, reason))
+        else:
+            chosen = c
+            decisions.append(Decision(c, "chosen"))
+    return chosen, decisions
+
+
+def _worse_than(c: Scored, start: Scored, margin: float) -> tuple[str, str]:
+    """Why `c` may not replace solve's view `start` (the check and its reason), or
+    ("", "") when it may."""
+    into_covered = c.covered and not start.covered
+    if start.covered and not c.covered:
+        return "covered", "outside the space the capture covered, where solve's view is not"
+    if c.score < start.score + margin and not into_covered:
+        return "margin", (f"score {c.score:.2f} is not {margin:.2f} above solve's "
+                          f"{start.score:.2f}")
+    for term, words in REQUIREMENTS.items():
+        before, after = start.extra["terms"].get(term, 0.0), c.extra["terms"].get(term, 0.0)
+        if before <= REQUIREMENT_MET < after:
+            return term, (f"solve's view has {words} ({term} {before:.2f}), this one "
+                          f"not ({term} {after:.2f})")
+    return "", ""
