@@ -26,7 +26,7 @@ STAMP := $(VENV)/.installed-$(shell printf '%s' '$(TORCH_SPEC) $(MEDIAPIPE_SPEC)
 STAGES := capture reconstruct detect parse-intent solve reflect execute
 DEMO_RUN := runs/demo
 
-.PHONY: FORCE install sysdeps demo test bench bench-agent bench-photobench bench-smoke train-perception all report clean $(STAGES)
+.PHONY: FORCE install sysdeps demo test docs bench bench-agent bench-photobench bench-smoke train-perception all report clean $(STAGES)
 # Never delete a run's artifacts as make intermediates.
 .SECONDARY:
 
@@ -139,6 +139,12 @@ demo: $(STAMP)
 # once, and the session's shared runs once for both (tests/conftest.py).
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile
+
+# The documentation site (docs/mkdocs.yml): the reference pages written from the code,
+# then build/site; --strict fails on a broken link or a page missing from the nav.
+docs: $(STAMP)
+	$(BIN)/python docs/generate.py
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -q -f docs/mkdocs.yml
 
 # The paper's evaluation (photoagent bench): Table I tasks over seeds and the eight
 # scenarios; BENCH_OUT gets results.json, results.md and plots; reruns resume.

@@ -300,6 +300,8 @@ execute:
     max_step_m: 0.25     # a motion is split into waypoints this far apart at most
     max_step_deg: 30.0
     lifts_m: [0.2, 0.4]  # when the straight path fails: lift, cross at that height, come down
+    known_within_m: 2.0  # a camera with no world-model point this near is in unknown space:
+    #                      refused (null: not checked, at the user's risk)
   registration:        # before the photo, the wrist camera's depth is registered to the
     enabled: true      # world model (world/registration.py): a camera further than the
     voxel_m: 0.005     # tolerance from T* moves by the difference, checked like any motion

@@ -18,19 +18,65 @@ import yaml
 from pydantic import ValidationError
 
 from photoagent.config_schema import ConfigSchema
-from photoagent.errors import InputError, validation_message
+from photoagent.errors import InputError, shorten, validation_message
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "default.yaml"
 
 
-def load_yaml(path: Path) -> dict[str, Any]:
-    """Read a YAML mapping, with an error that names the file when it is not one."""
+MAX_YAML_NODES = 100_000  # values a YAML document may stand for, aliases expanded
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML text to its value (yaml.safe_load), refused (yaml.YAMLError) when it stands
+    for more than MAX_YAML_NODES values with its aliases expanded: a few lines of aliases
+    of aliases can stand for billions, which any reader of the value would walk."""
+    loader = yaml.SafeLoader(text)
     try:
-        data = yaml.safe_load(path.read_text())
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        if _expanded_size(node, {}) > MAX_YAML_NODES:
+            raise yaml.YAMLError(f"its aliases (*name) expand to more than {MAX_YAML_NODES} "
+                                 "values")
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
+def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
+    """How many values `node` stands for, each alias counted as often as it is used
+    (`sizes`: the nodes already counted, by id)."""
+    if id(node) not in sizes:
+        if isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        elif isinstance(node, yaml.SequenceNode):
+            children = node.value
+        else:
+            children = []
+        sizes[id(node)] = 1 + sum(_expanded_size(c, sizes) for c in children)
+    return sizes[id(node)]
+
+
+def read_yaml(path: Path) -> Any:
+    """A YAML file's value; an error that names the file when it is missing, not a file,
+    not UTF-8 text or not valid YAML."""
+    try:
+        return parse_yaml(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a directory, expected a YAML file") from None
+    except UnicodeDecodeError as e:
+        raise InputError(f"{path}: not UTF-8 text (byte {e.start}), expected a YAML file"
+                         ) from None
     except yaml.YAMLError as e:
-        raise InputError(f"{path}: not valid YAML ({e.__class__.__name__}: {e})") from None
+        raise InputError(f"{path}: not valid YAML ({e.__class__.__name__}: "
+                         f"{shorten(str(e))})") from None
+
+
+def load_yaml(path: Path) -> dict[str, Any]:
+    """Read a YAML mapping, with an error that names the file when it is not one."""
+    data = read_yaml(path)
     if data is None:
         return {}
     if not isinstance(data, dict):
@@ -65,7 +111,7 @@ def parse_override(text: str) -> dict[str, Any]:
     if not sep or not key.strip():
         raise InputError(f"override '{text}': expected key.sub=value")
     try:
-        value = yaml.safe_load(raw)
+        value = parse_yaml(raw)
     except yaml.YAMLError:
         raise InputError(f"override '{text}': the value is not valid YAML") from None
     nested: dict[str, Any] = {}

@@ -18,8 +18,18 @@ Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 Fraction = Annotated[float, Field(ge=0, le=1)]
 OpenFraction = Annotated[float, Field(gt=0, lt=1)]
-PositiveInt = Annotated[int, Field(ge=1)]
-NonNegativeInt = Annotated[int, Field(ge=0)]
+# Upper bounds for counts and sizes, so that no value can ask for more than a 24 GB
+# machine holds (a billion views, a million iterations of reflect): generous against the
+# defaults, finite everywhere.
+MAX_VIEWS = 64  # capture views, and views a check asks for
+MAX_PIXELS_SIDE = 8192  # an image's side in pixels
+MAX_POINTS = 10_000_000  # points or pixels a threshold counts
+MAX_GAUSSIANS = 5_000_000  # about 1 KB each in training (the parameters and Adam's moments)
+MAX_TRAINING_STEPS = 100_000
+MAX_SOLVER_ITERATIONS = 10_000  # an IK solve, a servo, a registration
+MAX_TRIES = 1_000  # restarts, attempts, warm-up frames
+MAX_LIST = 64  # entries of a list of candidates or queries
+Seed = Annotated[int, Field(ge=0, le=2**32 - 1)]  # numpy's seed range
 Degrees = Annotated[float, Field(ge=-360, le=360)]
 PositiveDegrees = Annotated[float, Field(gt=0, le=180)]
 Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]
@@ -59,12 +69,12 @@ class Transform(_Section):
 class RunSection(_Section):
     scene: str | None
     instruction: NonEmptyText | None
-    seed: NonNegativeInt
+    seed: Seed
 
 
 class CameraSection(_Section):
-    width: PositiveInt
-    height: PositiveInt
+    width: Annotated[int, Field(ge=1, le=MAX_PIXELS_SIDE)]
+    height: Annotated[int, Field(ge=1, le=MAX_PIXELS_SIDE)]
     vertical_fov_deg: Annotated[float, Field(gt=0, lt=180)]
 
 
@@ -91,7 +101,7 @@ class PoseErrorsSection(_Section):
 
 class PlanningSceneSection(_Section):
     voxel_m: Positive
-    min_points: PositiveInt
+    min_points: Annotated[int, Field(ge=1, le=MAX_POINTS)]
     floor_margin_m: NonNegative
     floor_noise_sigmas: NonNegative
     floor_tile_m: Positive
@@ -100,7 +110,7 @@ class PlanningSceneSection(_Section):
     continuation_m: NonNegative
     unseen_range_m: NonNegative
     carve_margin_m: NonNegative
-    ray_stride_px: PositiveInt
+    ray_stride_px: Annotated[int, Field(ge=1, le=MAX_PIXELS_SIDE)]
     base_inflation_m: NonNegative
     footprint_height_m: Positive
 
@@ -129,8 +139,8 @@ class LocalisationSection(_Section):
     noise_m: Positive
     prior_m: Positive
     prior_deg: Positive
-    iterations: PositiveInt
-    min_matches: PositiveInt
+    iterations: Annotated[int, Field(ge=1, le=MAX_SOLVER_ITERATIONS)]
+    min_matches: Annotated[int, Field(ge=1, le=MAX_POINTS)]
     max_correction_m: Positive
     max_correction_deg: Positive
 
@@ -144,8 +154,8 @@ class RobotSection(_Section):
     base_search_radii: Annotated[list[Positive], Field(min_length=1)]
     ik_tolerance_m: Positive
     ik_tolerance_deg: Positive
-    ik_restarts: NonNegativeInt
-    ik_iterations: PositiveInt
+    ik_restarts: Annotated[int, Field(ge=0, le=MAX_TRIES)]
+    ik_iterations: Annotated[int, Field(ge=1, le=MAX_SOLVER_ITERATIONS)]
     clearance_m: NonNegative
     planning_scene: PlanningSceneSection
     motion: MotionSection
@@ -183,16 +193,16 @@ class CaptureSection(_Section):
     sensor: Literal["d435", "ideal"]
     d435: D435Section
     depth_filter: DepthFilterSection
-    views: Annotated[int, Field(ge=2)]
+    views: Annotated[int, Field(ge=2, le=MAX_VIEWS)]
     arc_deg: Annotated[float, Field(ge=0, le=360)]
     elevation_spread_deg: Annotated[float, Field(ge=0, le=45)]
-    replace_azimuth_deg: list[PositiveDegrees]
-    replace_elevation_deg: list[PositiveDegrees]
-    replace_radius_fraction: list[OpenFraction]
-    max_image_side: Annotated[int, Field(ge=16)]
-    min_views: Annotated[int, Field(ge=2)]
+    replace_azimuth_deg: Annotated[list[PositiveDegrees], Field(max_length=MAX_LIST)]
+    replace_elevation_deg: Annotated[list[PositiveDegrees], Field(max_length=MAX_LIST)]
+    replace_radius_fraction: Annotated[list[OpenFraction], Field(max_length=MAX_LIST)]
+    max_image_side: Annotated[int, Field(ge=16, le=MAX_PIXELS_SIDE)]
+    min_views: Annotated[int, Field(ge=2, le=MAX_VIEWS)]
     interval_s: NonNegative
-    realsense_warmup_frames: NonNegativeInt
+    realsense_warmup_frames: Annotated[int, Field(ge=0, le=MAX_TRIES)]
 
 
 class FusionInit(_Section):
@@ -214,13 +224,13 @@ class LearningRates(_Section):
 
 
 # An iteration of the schedule, or a fraction of the iterations.
-ScheduleAt = NonNegativeInt | OpenFraction
+ScheduleAt = Annotated[int, Field(ge=0, le=MAX_TRAINING_STEPS)] | OpenFraction
 
 
 class Densify(_Section):
     start: ScheduleAt = Field(alias="from")
     until: ScheduleAt
-    every: PositiveInt
+    every: Annotated[int, Field(ge=1, le=MAX_TRAINING_STEPS)]
     grad_threshold: Positive
     percent_dense: Positive
     prune_opacity: Fraction
@@ -229,14 +239,14 @@ class Densify(_Section):
 
 class AutoIterations(_Section):
     passes: Positive
-    reference_pixels: PositiveInt
-    min: NonNegativeInt
-    max: NonNegativeInt
+    reference_pixels: Annotated[int, Field(ge=1, le=MAX_PIXELS_SIDE ** 2)]
+    min: Annotated[int, Field(ge=0, le=MAX_TRAINING_STEPS)]
+    max: Annotated[int, Field(ge=0, le=MAX_TRAINING_STEPS)]
 
 
 class EarlyStop(_Section):
     enabled: bool
-    window: PositiveInt
+    window: Annotated[int, Field(ge=1, le=MAX_TRAINING_STEPS)]
     min_improvement: Fraction
 
 
@@ -256,18 +266,18 @@ class SkySection(_Section):
 
 class ReconstructSection(_Section):
     import_ply: NonEmptyText | None
-    max_side: Annotated[int, Field(ge=16)]
-    iterations: NonNegativeInt | Literal["auto"]
+    max_side: Annotated[int, Field(ge=16, le=MAX_PIXELS_SIDE)]
+    iterations: Annotated[int, Field(ge=0, le=MAX_TRAINING_STEPS)] | Literal["auto"]
     auto_iterations: AutoIterations
     early_stop: EarlyStop
     appearance: AppearanceSection
     sky: SkySection
-    seed: NonNegativeInt
+    seed: Seed
     sh_degree: Annotated[int, Field(ge=0, le=3)]
     heldout_view: HeldoutView
     background: Background
     init: FusionInit
-    max_gaussians: PositiveInt
+    max_gaussians: Annotated[int, Field(ge=1, le=MAX_GAUSSIANS)]
     lambda_dssim: Fraction
     lambda_depth: NonNegative
     lr: LearningRates
@@ -277,7 +287,7 @@ class ReconstructSection(_Section):
 class OwlVitSection(_Section):
     model: NonEmptyText | None  # a local checkpoint directory or a Hugging Face model id
     threshold: Fraction
-    queries: list[NonEmptyText]
+    queries: Annotated[list[NonEmptyText], Field(max_length=MAX_LIST)]
 
 
 class Owlv2Section(OwlVitSection):
@@ -292,13 +302,13 @@ class DiscoverySection(_Section):
     focus_radius_fraction: Positive
     voxel: Positive
     plane_distance: Positive
-    max_planes: NonNegativeInt
+    max_planes: Annotated[int, Field(ge=0, le=MAX_LIST)]
     min_plane_share: Fraction
     min_plane_total_share: Fraction
     horizontal_tolerance_deg: Annotated[float, Field(ge=0, le=90)]
     cluster_eps: Positive
-    cluster_min_points: PositiveInt
-    min_cluster_points: PositiveInt
+    cluster_min_points: Annotated[int, Field(ge=1, le=MAX_POINTS)]
+    min_cluster_points: Annotated[int, Field(ge=1, le=MAX_POINTS)]
 
 
 class SearchSection(_Section):
@@ -319,7 +329,7 @@ class DetectSection(_Section):
     owlv2: Owlv2Section
     grounding_dino: GroundingDinoSection
     faces: bool
-    min_pixels: PositiveInt
+    min_pixels: Annotated[int, Field(ge=1, le=MAX_PIXELS_SIDE ** 2)]
     discovery: DiscoverySection
     confident_score: Fraction
     search: SearchSection
@@ -339,7 +349,7 @@ class LmmSection(_Section):
     model: NonEmptyText
     api_key_env: NonEmptyText
     timeout_s: Positive
-    max_attempts: PositiveInt
+    max_attempts: Annotated[int, Field(ge=1, le=MAX_TRIES)]
     backoff_s: NonNegative
     temperature: Annotated[float, Field(ge=0, le=2)]
 
@@ -347,25 +357,25 @@ class LmmSection(_Section):
 class ServoSection(_Section):
     max_shift_fraction: Annotated[float, Field(gt=0, le=1)]
     tolerance_px: Positive
-    max_updates: PositiveInt
+    max_updates: Annotated[int, Field(ge=1, le=MAX_SOLVER_ITERATIONS)]
 
 
 class CoverageSection(_Section):
     enabled: bool
     min_share: Fraction
     width: Annotated[int, Field(ge=8)]
-    min_views: PositiveInt
+    min_views: Annotated[int, Field(ge=1, le=MAX_VIEWS)]
     depth_tolerance: OpenFraction
     min_alpha: OpenFraction
-    next_best_views: NonNegativeInt
+    next_best_views: Annotated[int, Field(ge=0, le=MAX_LIST)]
 
 
 class SolveSection(_Section):
     arm: NonEmptyText
-    alternatives_rho_fraction: list[OpenFraction]
-    alternatives_phi_deg: list[PositiveDegrees]
-    alternatives_theta_deg: list[PositiveDegrees]
-    alternatives_toward_captures: NonNegativeInt
+    alternatives_rho_fraction: Annotated[list[OpenFraction], Field(max_length=MAX_LIST)]
+    alternatives_phi_deg: Annotated[list[PositiveDegrees], Field(max_length=MAX_LIST)]
+    alternatives_theta_deg: Annotated[list[PositiveDegrees], Field(max_length=MAX_LIST)]
+    alternatives_toward_captures: Annotated[int, Field(ge=0, le=MAX_LIST)]
     servo: ServoSection
     coverage: CoverageSection
     look_first: bool
@@ -375,7 +385,7 @@ class ReflectSection(_Section):
     critic: Literal["offline", "lmm", "replay"]
     prompt: NonEmptyText
     replay_from: NonEmptyText | None
-    K: NonNegativeInt
+    K: Annotated[int, Field(ge=0, le=100)]  # 7 renders an iteration
     epsilon: NonNegative
     delta_theta_deg: PositiveDegrees
     delta_phi_deg: PositiveDegrees
@@ -389,7 +399,8 @@ class SafetySection(_Section):
     clearance_m: Positive
     max_step_m: Positive
     max_step_deg: PositiveDegrees
-    lifts_m: list[Positive]
+    lifts_m: Annotated[list[Positive], Field(max_length=MAX_LIST)]
+    known_within_m: Positive | None
 
     @model_validator(mode="after")
     def _box_not_empty(self) -> SafetySection:
@@ -403,8 +414,8 @@ class RegistrationSection(_Section):
     voxel_m: Positive
     max_pair_m: Positive
     max_depth_m: Positive
-    iterations: PositiveInt
-    min_points: PositiveInt
+    iterations: Annotated[int, Field(ge=1, le=MAX_SOLVER_ITERATIONS)]
+    min_points: Annotated[int, Field(ge=1, le=MAX_POINTS)]
     min_fitness: Annotated[float, Field(ge=0, le=1)]
     max_shift_m: Positive
     max_turn_deg: PositiveDegrees
@@ -413,7 +424,7 @@ class RegistrationSection(_Section):
     repeat_deg: PositiveDegrees
     tolerance_m: Positive
     tolerance_deg: PositiveDegrees
-    attempts: NonNegativeInt
+    attempts: Annotated[int, Field(ge=0, le=MAX_TRIES)]
 
 
 class ExecuteSection(_Section):

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import errno
 from typing import Any
 
 
@@ -64,5 +65,33 @@ def validation_message(err: dict[str, Any], what: str) -> str:
         message = "expected " + ("a value " if wanted.startswith(("greater", "less")) else ""
                                  ) + wanted
     value = err.get("input")
-    shown = ":" if isinstance(value, dict) else f" is {value!r}:"
+    shown = ":" if isinstance(value, dict) else f" is {shorten(repr(value))}:"
     return f"{what}{shown} {message}"
+
+
+SHOWN = 200  # characters of a value an error message shows
+
+
+def shorten(text: str) -> str:
+    """`text` cut to SHOWN characters, saying how much was left out."""
+    if len(text) <= SHOWN:
+        return text
+    return f"{text[:SHOWN]}... ({len(text) - SHOWN} more characters)"
+
+
+_OS_CAUSES = {errno.ENOSPC: "no space left on the device", errno.EROFS: "read-only file system",
+              errno.EACCES: "permission denied", errno.EPERM: "permission denied",
+              errno.EISDIR: "is a directory, expected a file",
+              errno.ENOTDIR: "a part of the path is not a directory",
+              errno.EEXIST: "exists already", errno.ENOENT: "no such file or directory",
+              errno.EDQUOT: "disk quota exceeded"}
+
+
+def os_error_message(e: OSError) -> str:
+    """An OSError as "<path>: <plain cause>" (the error's own words where it has no
+    plain one here)."""
+    cause = _OS_CAUSES.get(e.errno or 0, e.strerror or str(e))
+    where = e.filename if e.filename is not None else "a file"
+    also = f" (and {e.filename2})" if e.filename2 is not None else ""
+    notes = "".join(f"; {note}" for note in getattr(e, "__notes__", []))
+    return f"{where}{also}: {cause}{notes}"

@@ -11,6 +11,7 @@ run.yaml, to the sha256 it had when the artifact was made.
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import hashlib
 import json
@@ -26,6 +27,7 @@ from typing import Annotated, Any, ClassVar, TypeVar
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from photoagent.config import read_yaml
 from photoagent.errors import (
     CorruptOutput,
     InputError,
@@ -124,10 +126,7 @@ def load_run_spec(run_dir: Path) -> RunSpec:
         raise InputError(
             f"{path}: missing; create it with `photoagent init {run_dir} --scene NAME`"
         )
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise InputError(f"{path}: not valid YAML ({e})") from None
+    data = read_yaml(path) or {}
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a mapping, got {type(data).__name__}")
     try:
@@ -160,6 +159,9 @@ class Artifact(BaseModel):
     outputs: dict[str, str] = Field(default_factory=dict)  # file the stage wrote -> sha256
     config: dict[str, Any] = Field(default_factory=dict)  # the stage's effective config
     versions: dict[str, str] = Field(default_factory=dict)
+    # sha256 of the code the stage ran (photoagent/code_digest.py); "" from before it was
+    # recorded, which counts as other code
+    code: str = ""
     started: str = ""  # ISO 8601, UTC
     seconds: float = 0.0
 
@@ -195,7 +197,7 @@ def input_digest(run_dir: Path, key: str) -> str | None:
         return None
     if not field:
         return sha256_file(path)
-    value = (yaml.safe_load(path.read_text()) or {}).get(field)
+    value = (read_yaml(path) or {}).get(field)
     return hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()
 
 
@@ -349,7 +351,8 @@ def staged_folder(run_dir: Path, stage: str) -> Iterator[Path]:
     """Yield an empty folder for a stage's outputs; on success it replaces the stage's
     folder. On any error (or Ctrl-C) the previous folder stays as it was and the attempt's
     files (LMM records, say) are kept in `.<stage>.failed`, where an error's message that
-    named them now points. Call inside `stage_lock`."""
+    named them now points; on a full disk they are removed instead (the error's note says
+    so). Call inside `stage_lock`."""
     final = run_dir / stage
     partial = run_dir / f".{stage}.partial"
     previous = run_dir / f".{stage}.previous"
@@ -363,6 +366,12 @@ def staged_folder(run_dir: Path, stage: str) -> Iterator[Path]:
         yield partial
     except BaseException as e:
         shutil.rmtree(failed, ignore_errors=True)
+        if isinstance(e, OSError) and e.errno in (errno.ENOSPC, errno.EDQUOT):
+            # Kept, the attempt's files would hold the space the next attempt needs.
+            shutil.rmtree(partial, ignore_errors=True)
+            e.add_note(f"the attempt's files were removed to free the space, not kept in "
+                       f"{failed}")
+            raise
         partial.rename(failed)
         if isinstance(e, PhotoAgentError) and e.args:
             e.args = (str(e.args[0]).replace(str(partial), str(failed)), *e.args[1:])

@@ -184,12 +184,44 @@ def load_run_scene(run_dir: Path) -> RunScene:
     return scene
 
 
+RESOLVE_SECONDS = 5.0  # a host name that takes longer to resolve is refused
+
+
+def check_address(host: str, port: int) -> None:
+    """Refuse (InputError) a `port` outside 0-65535 and a `host` that is no address of
+    this machine (an IP address that is not one of its own, a name that does not resolve
+    within RESOLVE_SECONDS), before a server thread would fail on them or hang."""
+    import concurrent.futures
+    import socket
+
+    if not 0 <= port <= 65535:
+        raise InputError(f"--port {port}: expected a port from 0 to 65535")
+    pool = concurrent.futures.ThreadPoolExecutor(1)
+    try:
+        found = pool.submit(socket.getaddrinfo, host, None, type=socket.SOCK_STREAM)
+        family, *_, address = found.result(timeout=RESOLVE_SECONDS)[0]
+    except concurrent.futures.TimeoutError:
+        raise InputError(f"--host {host}: did not resolve within {RESOLVE_SECONDS:.0f} s"
+                         ) from None
+    except (socket.gaierror, UnicodeError) as e:
+        raise InputError(f"--host {host}: not an address or a known host name ({e})") from None
+    finally:
+        pool.shutdown(wait=False)
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind((address[0], 0))
+        except OSError as e:
+            raise InputError(f"--host {host}: not an address of this machine "
+                             f"({e.strerror})") from None
+
+
 def show(scene: RunScene, host: str = "127.0.0.1", port: int = 8080) -> viser.ViserServer:
     """Start a viser server on `host`:`port` (the next free port when it is taken; 0: any
     free one; `server.get_port()` tells which) with `scene` in it; it serves from a
-    background thread until `server.stop()`."""
+    background thread until `server.stop()`. The address is checked first (check_address)."""
     import viser
 
+    check_address(host, port)
     server = viser.ViserServer(host=host, port=port, label=f"PhotoAgent: {scene.run_dir.name}",
                                verbose=False)
     # No share button: a share URL would send the run through viser's public tunnel.

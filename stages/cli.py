@@ -40,6 +40,7 @@ from stages.registry import (
     get_stage,
     is_implemented,
     run_stage,
+    stage_code,
     stage_config,
 )
 from stages.tools import evaluate, render_world, sim_app
@@ -96,6 +97,16 @@ def update_run_spec(
     (`photoagent init`), as the embedded default (config `run:`); a new sim run without an
     instruction gets its scene's. An empty instruction is an error."""
     require_words(instruction)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise InputError(f"{run_dir}: is a file, expected a run directory")
+    if scene is not None:
+        from photoagent.sim.scene import scene_path
+
+        scene_path(scene)  # a scene that does not exist is refused now, not at capture
+    if source is not None:
+        from photoagent.sources import check_source
+
+        check_source(source)
     given = {
         k: v
         for k, v in dict(scene=scene, source=source, instruction=instruction, seed=seed).items()
@@ -134,10 +145,17 @@ def init(
     seed: SeedOpt = None,
     config: ConfigOpt = None,
     override: OverrideOpt = None,
+    force: Annotated[bool, typer.Option(
+        "--force", help="Change the scene, source, instruction or seed of an existing run; "
+                        "the earlier run.yaml is kept as run.yaml.N.")] = False,
 ) -> None:
-    """Create or update a run's run.yaml; -o overrides are stored in it for every stage."""
+    """Create a run's run.yaml, or add -o overrides to it (stored for every stage). An
+    existing run's scene, source, instruction or seed changes only with --force."""
 
     def body() -> None:
+        if (run / RUN_SPEC).exists():
+            _keep_earlier_spec(run, dict(scene=scene, source=source, instruction=instruction,
+                                         seed=seed), force)
         spec = update_run_spec(run, scene, source, instruction, seed, create_default=True)
         if override:
             keys = {text.partition("=")[0] for text in override}
@@ -151,10 +169,34 @@ def init(
     guarded(body)
 
 
-def _run_one(name: str, run: Path, config_file: Path | None, overrides: list[str], force: bool):
+def _keep_earlier_spec(run: Path, given: dict[str, Any], force: bool) -> None:
+    """Before `init` changes an existing run's fields: refuse without `force` (every
+    stage would go stale, the earlier instruction lost), else copy run.yaml to the first
+    free run.yaml.N."""
+    import shutil
+
+    spec = load_run_spec(run)
+    changed = [k for k, v in given.items() if v is not None and getattr(spec, k) != v]
+    if not changed:
+        return
+    if not force:
+        raise InputError(f"{run / RUN_SPEC}: the run exists; init would change its "
+                         f"{', '.join(changed)} and make its stages stale: give --force "
+                         "(the earlier run.yaml is kept as run.yaml.N) or a new run directory")
+    n = 1
+    while (run / f"{RUN_SPEC}.{n}").exists():
+        n += 1
+    shutil.copy2(run / RUN_SPEC, run / f"{RUN_SPEC}.{n}")
+    err_console.print(f"[yellow]kept[/]: the earlier {RUN_SPEC} as {run / f'{RUN_SPEC}.{n}'}",
+                      highlight=False)
+
+
+def _run_one(name: str, run: Path, config_file: Path | None, overrides: list[str], force: bool,
+             check_code: bool = True):
     stage = get_stage(name)
     config = stage_config(run, config_file, overrides)
-    ran = run_stage(stage, run, config, force=force, on_rerun=_say_why_rerun)
+    ran = run_stage(stage, run, config, force=force, on_rerun=_say_why_rerun,
+                    check_code=check_code)
     artifact = load_artifact(run, stage.artifact)
     verb = "done" if ran else "up to date"
     figure = artifact.key_figure()
@@ -317,9 +359,13 @@ def run(
         str | None, typer.Option(help="Stop after this stage.", show_default=False)
     ] = None,
     yes: Annotated[bool, typer.Option("--yes", help="Let a real arm move (execute).")] = False,
+    keep_code_stale: Annotated[bool, typer.Option(
+        "--keep-code-stale", help="Keep artifacts made by other code (a stage's module or "
+                                  "what it imports changed) instead of rerunning them.")
+                               ] = False,
 ) -> None:
-    """Run the pipeline in order, skipping stages that are up to date; then write
-    report.html."""
+    """Run the pipeline in order, skipping stages that are up to date (the same inputs,
+    config and code); then write report.html."""
 
     def body() -> None:
         if until is not None and until not in PIPELINE:
@@ -334,13 +380,13 @@ def run(
                     f"stage '{name}' is not implemented yet; stopped there "
                     f"(not available: {', '.join(missing)})"
                 )
-            _run_one(name, run, config, overrides, force)
+            _run_one(name, run, config, overrides, force, not keep_code_stale)
             looked = False
             while _look_again(name, run, config, overrides, looked):
                 # The capture changed: the stages after it rerun, up to this one.
                 looked = True
                 for again in stages[1:stages.index(name) + 1]:
-                    _run_one(again, run, config, overrides, False)
+                    _run_one(again, run, config, overrides, False, not keep_code_stale)
         _print_results(run)
 
     guarded(body)
@@ -507,15 +553,22 @@ def view(
 
 @app.command()
 def status(run: RunArg, config: ConfigOpt = None, override: OverrideOpt = None) -> None:
-    """Show each stage of a run: done, stale or missing, its duration and key figure."""
+    """Show each stage of a run: done, stale (an input, the config or the code changed,
+    or a stage it reads is stale: upstream) or missing, its duration and key figure."""
 
     def body() -> None:
         table = Table(title=str(run))
         for column in ("stage", "state", "seconds", "key figure"):
             table.add_column(column)
         config_now = stage_config(run, config, override or [])
+        stale: set[str] = set()
         for name in PIPELINE:
             state, seconds, figure = _stage_state(name, run, config_now)
+            reads = {cls.STAGE for cls in get_stage(name).inputs} if is_implemented(name) else set()
+            if state.startswith("[green]done") and reads & stale:
+                state = "[yellow]stale[/] (upstream)"
+            if not state.startswith("[green]done"):
+                stale.add(name)
             table.add_row(name, state, seconds, figure)
         console.print(table)
 
@@ -537,6 +590,9 @@ def _stage_state(name: str, run: Path, config: dict[str, Any]) -> tuple[str, str
         if not note and artifact.config != effective_config(get_stage(name), config):
             state = "stale"
             note = " (config changed)"
+        elif not note and artifact.code != stage_code(get_stage(name)):
+            state = "stale"
+            note = " (code)"
     except StaleArtifact:
         artifact = load_artifact(run, cls, check_inputs=False)
         state = "stale"

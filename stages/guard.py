@@ -8,7 +8,7 @@ from collections.abc import Callable
 import typer
 from rich.console import Console
 
-from photoagent.errors import PhotoAgentError
+from photoagent.errors import InputError, PhotoAgentError, os_error_message
 
 console = Console()
 err_console = Console(stderr=True, soft_wrap=True)
@@ -16,7 +16,8 @@ options = {"debug": False}  # `photoagent --debug`: errors show their traceback
 
 
 def guarded(fn: Callable[[], None]) -> None:
-    """Run a command body; errors become one line on stderr and an exit code."""
+    """Run a command body; errors become one line on stderr and an exit code: a
+    PhotoAgentError's own, 2 for an OSError (the path and the plain cause), 1 for a bug."""
     try:
         fn()
     except PhotoAgentError as e:
@@ -24,6 +25,11 @@ def guarded(fn: Callable[[], None]) -> None:
             err_console.print_exception()
         err_console.print(f"[bold red]error:[/] {e}", highlight=False)
         raise typer.Exit(e.exit_code) from None
+    except OSError as e:  # a directory for a file, a full disk, a read-only run: the user's
+        if options["debug"]:
+            err_console.print_exception()
+        err_console.print(f"[bold red]error:[/] {os_error_message(e)}", highlight=False)
+        raise typer.Exit(InputError.exit_code) from None
     except KeyboardInterrupt:
         err_console.print("[bold red]interrupted[/]: earlier artifacts are left as they were")
         raise typer.Exit(130) from None

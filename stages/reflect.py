@@ -44,10 +44,10 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
     from photoagent.reasoning import critic
     from photoagent.reasoning.refine import view_bounds
     from photoagent.reasoning.reflect import (
+        GATE_CHECKS,
         Scored,
         Skipped,
         WorldModelEvaluation,
-        GATE_CHECKS,
         choose,
         reflect,
         view_key,

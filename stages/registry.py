@@ -4,9 +4,11 @@ A stage module `stages/<name>.py` (dashes become underscores) calls `register(St
 at import time with its artifact type, the artifacts it reads, the run.yaml fields it
 reads, the config sections it uses and its `main(conf, inputs, output_dir)` function
 (the hloc shape). The runner takes the stage's lock, skips it when its artifact is up to
-date, otherwise runs `main` into a fresh folder that replaces the stage folder only when
-the artifact has been written. Stage modules import heavy packages (torch, pybullet,
-open3d) inside `main`, so `photoagent --help` stays instant.
+date (its inputs, config and code unchanged: the code is the stage module and every
+module of ours it imports, photoagent/code_digest.py), otherwise runs `main` into a fresh
+folder that replaces the stage folder only when the artifact has been written. Stage
+modules import heavy packages (torch, pybullet, open3d) inside `main`, so `photoagent
+--help` stays instant.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from photoagent.artifacts import PIPELINE_ARTIFACTS
+from photoagent.code_digest import code_digest
 from photoagent.config import load_config
 from photoagent.errors import CorruptOutput, InputError, NotImplementedStage
 from photoagent.rundir import (
@@ -109,36 +112,53 @@ def stage_config(
     return load_config(config_file, load_run_spec(run_dir).overrides, cli_overrides)
 
 
-def out_of_date(stage: Stage, run_dir: Path, config: dict[str, Any]) -> InputError | None:
+def stage_code(stage: Stage) -> str:
+    """The digest of the code the stage runs: its module and all of ours it imports."""
+    return code_digest(stage.main.__module__)
+
+
+class CodeChanged(InputError):
+    """The artifact was made by other code than the stage's now."""
+
+
+def out_of_date(stage: Stage, run_dir: Path, config: dict[str, Any],
+                check_code: bool = True) -> InputError | None:
     """Why the stage must run: its artifact is missing, invalid, stale, one of its files is
-    corrupt (CorruptOutput), or it was made with another config; None when up to date."""
+    corrupt (CorruptOutput), it was made with another config, or (with `check_code`) by
+    other code (CodeChanged); None when up to date."""
     try:
         artifact = load_artifact(run_dir, stage.artifact)
     except InputError as e:
         return e
     if artifact.config != effective_config(stage, config):
         return InputError(f"{run_dir / stage.artifact.FILE}: made with another config")
+    if check_code and artifact.code != stage_code(stage):
+        return CodeChanged(f"{run_dir / stage.artifact.FILE}: made by other code (stages/"
+                           f"{stage.main.__module__.rpartition('.')[2]}.py or a module it "
+                           "imports changed since)")
     return None
 
 
 def run_stage(stage: Stage, run_dir: Path, config: dict[str, Any], force: bool = False,
-              on_rerun: Callable[[str], None] | None = None) -> bool:
+              on_rerun: Callable[[str], None] | None = None, check_code: bool = True) -> bool:
     """Run one stage under the contract; returns False when it was up to date and skipped.
-    `on_rerun` hears which file of the previous run is corrupt, before it is remade. A run
-    directory that cannot be written still answers when the stage is up to date."""
+    `on_rerun` hears which file of the previous run is corrupt or was made by other code,
+    before it is remade. A run
+    directory that cannot be written still answers when the stage is up to date. Without
+    `check_code`, an artifact made by other code counts as up to date."""
     if not force and not _writable(run_dir):
-        reason = out_of_date(stage, run_dir, config)
+        reason = out_of_date(stage, run_dir, config, check_code)
         if reason is None:
             return False
         raise InputError(f"{run_dir}: cannot be written, and stage '{stage.name}' must run "
                          f"({reason})")
     with stage_lock(run_dir, stage.name):
         artifact_path = run_dir / stage.artifact.FILE
-        reason = None if force else out_of_date(stage, run_dir, config)
+        reason = None if force else out_of_date(stage, run_dir, config, check_code)
         if not force and reason is None:
             artifact_path.touch()  # so Make sees the target as newer than its inputs
             return False
-        if isinstance(reason, CorruptOutput) and on_rerun is not None:
+        if isinstance(reason, CorruptOutput | CodeChanged) and on_rerun is not None:
             on_rerun(str(reason))
         inputs = StageInputs(run_dir)
         for upstream in stage.inputs:
@@ -158,6 +178,7 @@ def run_stage(stage: Stage, run_dir: Path, config: dict[str, Any], force: bool =
                                               stage.judge_only),
                     "config": conf,
                     "versions": software_versions(),
+                    "code": stage_code(stage),
                     "started": started.isoformat(timespec="seconds"),
                     "seconds": round(time.perf_counter() - t0, 3),
                 }

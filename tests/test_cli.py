@@ -31,7 +31,13 @@ def test_init_writes_the_embedded_default_run(tmp_path):
     assert result.exit_code == 0, result.output
     spec = yaml.safe_load((run / "run.yaml").read_text())
     assert spec == {"instruction": "Give the teddy bear a close-up shot.", "scene": "teddy_lab"}
-    runner.invoke(app, ["init", str(run), "--instruction", "A full shot.", "-o", "reflect.K=4"])
+    first = (run / "run.yaml").read_text()
+    kept = runner.invoke(app, ["init", str(run), "--instruction", "A full shot."])
+    assert kept.exit_code == 2 and "--force" in kept.output
+    assert (run / "run.yaml").read_text() == first  # the earlier instruction is not lost
+    runner.invoke(app, ["init", str(run), "--instruction", "A full shot.", "-o", "reflect.K=4",
+                        "--force"])
+    assert (run / "run.yaml.1").read_text() == first
     runner.invoke(app, ["init", str(run), "-o", "reflect.K=5"])
     spec = yaml.safe_load((run / "run.yaml").read_text())
     assert spec["instruction"] == "A full shot." and spec["overrides"] == ["reflect.K=5"]
@@ -65,6 +71,26 @@ def test_errors_are_one_line_and_tracebacks_need_debug(tmp_path):
                                "(known here: K, critic, delta_phi_deg,")
     debug = runner.invoke(app, ["--debug", "status", str(tmp_path / "r"), "-o", "reflect.kk=1"])
     assert "Traceback" in debug.output
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--scene", "no_such_scene"], "unknown scene 'no_such_scene'"),
+    (["--source", "folder:/no/such/folder"], "expected folder:DIR"),
+    (["--source", "kinect"], "expected sim, folder:DIR, realsense or opencv:N"),
+])
+def test_init_refuses_a_scene_or_source_that_cannot_be_captured(tmp_path, args, words):
+    run = tmp_path / "r"
+    result = runner.invoke(app, ["init", str(run), *args])
+    assert result.exit_code == 2 and words in " ".join(result.output.split())
+    assert not run.exists()
+
+
+def test_init_on_a_file_names_it(tmp_path):
+    path = tmp_path / "notes.txt"
+    path.write_text("mine")
+    result = runner.invoke(app, ["init", str(path)])
+    assert result.exit_code == 2 and "is a file, expected a run directory" in result.output
+    assert path.read_text() == "mine"
 
 
 def test_status_shows_every_stage(tmp_path):

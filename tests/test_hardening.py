@@ -5,6 +5,7 @@ unless every safety input is meaningful."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -16,7 +17,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from photoagent.artifacts import IntentArtifact
+from photoagent.artifacts import IntentArtifact, ReflectArtifact
 from photoagent.config import load_config
 from photoagent.errors import LMMError
 from photoagent.geometry import look_at
@@ -25,7 +26,7 @@ from photoagent.world.gaussians import write_points_ply
 from stages.cli import app
 from stages.registry import get_stage, run_stage
 from tests.chat_server import ChatServer, completion
-from tests.conftest import TINY_WORLD
+from tests.conftest import EXACT, ORACLE, TINY_WORLD
 
 TEDDY = "Give the teddy bear a close-up shot."
 runner = CliRunner()
@@ -115,7 +116,7 @@ def test_an_empty_points_ply_on_disk_is_caught_before_execute_moves(run):
     assert snapshot(run, "execute") == executed
 
 
-def test_a_target_pose_that_is_not_finite_and_rigid_is_refused(run):
+def test_a_target_pose_that_is_not_finite_rigid_and_known_is_refused(run):
     from photoagent.artifacts import CaptureArtifact
     from photoagent.robots import open_robot
     from photoagent.robots.safety import Limits, Refused, SceneClearance, check_motion
@@ -133,9 +134,16 @@ def test_a_target_pose_that_is_not_finite_and_rigid_is_refused(run):
         before = robot.joints()
         limits = Limits.from_config(config["execute"]["safety"])
         clearance = SceneClearance(np.array([[5.0, 5.0, 5.0]]), robot.T_flange_cam, "test")
-        for bad, why in ((nan, "finite"), (scaled, "rigid")):
+        far = good.copy()
+        far[0, 3] = 1e308
+        for bad, why in ((nan, "finite"), (scaled, "rigid"), (far, "pose within 1000 m")):
             with pytest.raises(Refused, match=f"target camera pose: expected a {why}"):
                 check_motion(robot, bad, limits, clearance)
+        # A collision model with no point near the camera says nothing about its path.
+        km_away = SceneClearance(np.full((1000, 3), 1e6), robot.T_flange_cam, "points.ply")
+        with pytest.raises(Refused, match="knows nothing of the space there") as unknown:
+            check_motion(robot, good, limits, km_away)
+        assert unknown.value.check == "clearance" and unknown.value.exit_code == 7
         assert np.array_equal(robot.joints(), before)
 
 
@@ -182,6 +190,49 @@ def test_a_config_file_with_a_word_for_a_number_names_the_file_and_key(run, tmp_
             "'three'", "integer")
 
 
+@pytest.mark.parametrize(("override", "key", "bound"), [
+    ("capture.views=1000000000", "capture.views", "64"),
+    ("reflect.K=1000000", "reflect.K", "100"),
+    ("reconstruct.max_gaussians=10000000000", "reconstruct.max_gaussians", "5000000"),
+])
+def test_a_count_beyond_what_the_machine_holds_is_refused(run, override, key, bound):
+    refused(cli("status", run, "-o", override), 2, f"config key '{key}'",
+            f"less than or equal to {bound}")
+
+
+def test_a_yaml_alias_bomb_is_refused_in_a_short_line(run, tmp_path):
+    bomb = tmp_path / "bomb.yaml"
+    rows = ['a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    rows += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 10)]
+    bomb.write_text("\n".join(rows) + "\nrun:\n  instruction: *a9\n")
+    result = cli("status", run, "--config", bomb)
+    refused(result, 2, str(bomb), "aliases")
+    assert len(result.output) < 1000
+
+
+@pytest.mark.parametrize("what", ["a directory", "binary"])
+def test_a_config_file_that_is_not_yaml_text_names_the_file(run, tmp_path, what):
+    overlay = tmp_path / "overlay.yaml"
+    if what == "a directory":
+        overlay.mkdir()
+    else:
+        overlay.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe")
+    refused(cli("reflect", run, "--config", overlay), 2, str(overlay),
+            "is a directory" if what == "a directory" else "not UTF-8")
+
+
+def test_an_artifact_that_is_a_directory_names_the_path_and_loses_nothing(run):
+    reflect_json = run / "reflect/reflect.json"
+    kept = reflect_json.read_bytes()
+    reflect_json.unlink()
+    reflect_json.mkdir()
+    before = snapshot(run, "execute")
+    refused(cli("execute", run, "--force"), 2, str(reflect_json), "is a directory")
+    assert snapshot(run, "execute") == before
+    reflect_json.rmdir()
+    reflect_json.write_bytes(kept)
+
+
 # ---------------------------------------------------------------- the command line
 
 
@@ -225,7 +276,8 @@ def test_a_read_only_run_directory_still_answers_status_and_up_to_date(run):
     status = read_only_cli(run, "status", run)
     if "unshare" in status.stderr or "mount" in status.stderr:
         pytest.skip(f"no read-only mount here: {status.stderr.strip()}")
-    assert status.returncode == 0 and "done" in status.stdout, status.stderr
+    # (the scenes' test config is not the run's: status calls them stale, and answers)
+    assert status.returncode == 0 and "execute" in status.stdout, status.stderr
     solve = read_only_cli(run, "solve", run)
     assert solve.returncode == 0 and "up to date" in solve.stdout, solve.stderr
     must_run = read_only_cli(run, "reflect", run, "-o", "reflect.K=1")
@@ -273,3 +325,94 @@ def test_an_lmm_refusal_points_at_records_that_exist(run):
     records = Path(str(refusal.value).split("recorded in ")[1].rstrip(")"))
     assert records.is_dir() and list(records.glob("*.json")), refusal.value
     assert load_artifact(run, IntentArtifact).instruction == TEDDY  # the old intent stays
+
+
+def test_every_exit_code_is_the_one_the_docs_document():
+    """The table of exit codes (docs/pages/design.md) against every PhotoAgentError the
+    code raises: each class's code is in the table, and each code in the table but 0 and
+    130 is some class's."""
+    import importlib
+    import pkgutil
+    import re
+
+    import photoagent
+    from photoagent.errors import PhotoAgentError
+
+    for module in pkgutil.walk_packages(photoagent.__path__, "photoagent."):
+        with contextlib.suppress(ImportError):  # an optional driver's package is absent
+            importlib.import_module(module.name)
+    page = " ".join((Path(__file__).parents[1] / "docs/pages/design.md").read_text().split())
+    table = re.search(r"Exit codes: (.*?)\. A stage that fails", page).group(1)
+    documented = {int(n) for n in re.findall(r"(?:^|, )(\d+) ", table)}
+
+    def classes(cls: type) -> list[type]:
+        return [cls, *(c for sub in cls.__subclasses__() for c in classes(sub))]
+
+    codes = {c.__name__: c.exit_code for c in classes(PhotoAgentError)}
+    assert {name: code for name, code in codes.items() if code not in documented} == {}
+    assert documented - {0, 130} == set(codes.values())
+
+
+def test_a_full_disk_is_named_and_the_attempt_does_not_keep_filling_it(tmp_path):
+    import errno
+
+    from photoagent.errors import os_error_message
+    from photoagent.rundir import staged_folder
+
+    run = tmp_path / "run"
+    (run / "reflect").mkdir(parents=True)
+    (run / "reflect/reflect.json").write_text("{}")
+    with pytest.raises(OSError) as full:
+        with staged_folder(run, "reflect") as out:
+            (out / "candidates.png").write_bytes(b"\0" * 4096)
+            raise OSError(errno.ENOSPC, "No space left on device", str(out / "sheet.png"))
+    message = os_error_message(full.value)
+    assert "sheet.png: no space left on the device" in message and "removed" in message
+    assert not (run / ".reflect.failed").exists() and not (run / ".reflect.partial").exists()
+    assert (run / "reflect/reflect.json").read_text() == "{}"  # the earlier output stays
+
+
+@pytest.fixture
+def critic_changed(monkeypatch, tmp_path):
+    """photoagent/reasoning/critic.py with one line more, as the code digest reads it (a
+    copy: the real file stays as it is for the tests running beside this one)."""
+    from photoagent import code_digest
+
+    files = dict(code_digest.module_files())
+    changed = tmp_path / "critic.py"
+    changed.write_text(files["photoagent.reasoning.critic"].read_text() + "# one line more\n")
+    files["photoagent.reasoning.critic"] = changed
+    caches = (code_digest.module_files, code_digest.imported_by, code_digest.code_digest)
+    for cached in caches:
+        cached.cache_clear()
+    monkeypatch.setattr(code_digest, "module_files", lambda: files)
+    yield
+    for cached in caches:
+        cached.cache_clear()
+
+
+def test_a_changed_line_of_the_critic_makes_reflect_and_execute_stale(run, critic_changed):
+    from photoagent.code_digest import closure
+    from stages.registry import CodeChanged, out_of_date
+
+    made_with = load_config(cli_overrides=TINY_WORLD + EXACT + ORACLE)  # the scenes fixture's
+    for stage in ("capture", "reconstruct", "detect"):
+        assert "photoagent.reasoning.critic" not in closure(f"stages.{stage}")
+        assert out_of_date(get_stage(stage), run, made_with) is None, stage
+    instruction = f"parse-intent.instruction={json.dumps(TEDDY)}"  # as `finished` ran it
+    config = load_config(cli_overrides=[instruction])
+    assert isinstance(out_of_date(get_stage("reflect"), run, config), CodeChanged)
+    states = {}
+    for row in cli("status", run, "-o", instruction).output.splitlines():
+        words = row.replace("\u2502", " ").split()
+        if len(words) >= 3 and words[0] in ("reflect", "execute"):
+            states[words[0]] = " ".join(words[1:3])
+    assert states == {"reflect": "stale (code)", "execute": "stale (upstream)"}
+    before = snapshot(run, "reflect")
+    assert not run_stage(get_stage("reflect"), run, config, check_code=False)  # kept
+    assert snapshot(run, "reflect") == before
+    heard = []
+    assert run_stage(get_stage("reflect"), run, config, on_rerun=heard.append)
+    assert "made by other code" in heard[0]
+    assert load_artifact(run, ReflectArtifact).code != json.loads(
+        before[str(run / "reflect/reflect.json")])["code"]

@@ -19,7 +19,7 @@ PACKAGES = ("photoagent", "stages")
 # one layer are independent of each other.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("photoagent", "photoagent.errors", "photoagent.geometry", "photoagent.config_schema",
-     "photoagent.progress", "photoagent.vocabulary"),
+     "photoagent.progress", "photoagent.vocabulary", "photoagent.code_digest"),
     ("photoagent.config", "photoagent.images", "photoagent.handeye", "photoagent.depth_filter",
      "photoagent.stagelog", "photoagent.memo"),
     # The world model, the simulated world (a stand-in for hardware, and the judge of sim

@@ -404,13 +404,14 @@ def test_the_smoke_check_fails_below_the_floor_and_on_another_oracle_count(tmp_p
     assert committed["missions"] == SUITE["smoke"] and committed["seed"] == SUITE["seed"]
 
 
-def test_the_readmes_photobench_tables_are_copies_of_committed_results():
-    """Each PhotoBench-Sim table in the README follows its stamp (seed, commit), and the
+@pytest.mark.parametrize("page", ["benchmarks.md", "history.md"])
+def test_the_docs_photobench_tables_are_copies_of_committed_results(page):
+    """Each PhotoBench-Sim table in the docs follows its stamp (seed, commit), and the
     stamp and the table are a verbatim part of a results.md that `photoagent bench
     --collect` wrote, committed in data/benchmarks/results/."""
     root = plan.ROOT
     committed = [p.read_text() for p in (root / "data" / "benchmarks" / "results").glob("*.md")]
-    lines = (root / "README.md").read_text().splitlines()
+    lines = (root / "docs" / "pages" / page).read_text().splitlines()
     stamps = [i for i, line in enumerate(lines) if line.startswith("Seed ")
               and ", commit " in line and "judge v2" in line]
     assert stamps

@@ -203,6 +203,19 @@ def test_ply_with_missing_fields_names_them(tmp_path):
         read_ply(path)
 
 
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
+def test_a_ply_that_claims_more_vertices_than_it_holds_is_refused_before_allocating(
+        tmp_path, fmt):
+    from photoagent.world.gaussians import read_points
+
+    path = tmp_path / "points.ply"
+    path.write_bytes(f"ply\nformat {fmt} 1.0\nelement vertex 100000000000\n".encode()
+                     + b"property float x\nproperty float y\nproperty float z\nend_header\n"
+                     + b"0 0 0\n1 1 1\n")
+    with pytest.raises(InputError, match="truncated"):
+        read_points(path)
+
+
 def test_kernel_and_torch_paths_agree_on_many_gaussians():
     gs = random_gaussians(3000, 7)
     big = g.Intrinsics(64, 48, 50.0, 50.0, 32.0, 24.0)

@@ -257,3 +257,20 @@ def test_the_view_command_prints_what_it_shows_and_its_url_and_stops_on_ctrl_c(t
     assert ("shown: 2000 Gaussians, 4 capture cameras; left out: detect (not run), "
             "parse-intent (not run), solve (not run), reflect (not run)") in words
     assert command.returncode == 0 and "viewer stopped" in words
+
+
+@pytest.mark.parametrize(("option", "value", "words"), [
+    ("--port", "99999", "expected a port from 0 to 65535"),
+    ("--host", "999.1.1.1", "not an address or a known host name"),
+    ("--host", "10.255.255.1", "not an address of this machine"),
+])
+def test_the_view_command_refuses_an_address_it_cannot_serve_on(tmp_path, option, value,
+                                                                 words):
+    """At once, with exit 2 and the option named, instead of a server thread that fails
+    or hangs."""
+    run = tmp_path / "run"
+    _reconstructed_run(run)
+    command = subprocess.run([sys.executable, "-m", "stages.cli", "view", str(run), option,
+                              value], capture_output=True, text=True, timeout=60)
+    assert command.returncode == 2, command.stderr
+    assert f"{option} {value}: {words}" in " ".join(command.stderr.split())

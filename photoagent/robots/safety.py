@@ -56,12 +56,16 @@ class Limits:
     max_step_m: float  # camera travel per waypoint
     max_step_deg: float  # camera rotation per waypoint
     lifts_m: tuple[float, ...] = ()  # up-and-over paths to try when the straight one fails
+    # A camera with no scene point this near is in space the world model knows nothing
+    # of (its clearance would be vacuous): refused. None: not checked (a user's override).
+    known_within_m: float | None = None
 
     @classmethod
     def from_config(cls, conf: dict[str, Any]) -> Limits:
         return cls(np.array(conf["workspace_min"], float), np.array(conf["workspace_max"], float),
                    float(conf["clearance_m"]), float(conf["max_step_m"]),
-                   float(conf["max_step_deg"]), tuple(float(v) for v in conf["lifts_m"]))
+                   float(conf["max_step_deg"]), tuple(float(v) for v in conf["lifts_m"]),
+                   None if conf["known_within_m"] is None else float(conf["known_within_m"]))
 
 
 @dataclass
@@ -97,13 +101,21 @@ def waypoints(T_from: np.ndarray, T_to: np.ndarray, max_step_m: float,
     return out
 
 
+MAX_COORDINATE_M = 1000.0  # no arm or handheld camera reaches farther from the origin
+
+
 def require_pose(T: np.ndarray, what: str) -> np.ndarray:
-    """`T` as a float [4, 4] array when it is a finite rigid transform; Refused otherwise."""
+    """`T` as a float [4, 4] array when it is a finite rigid transform within
+    MAX_COORDINATE_M of the origin; Refused otherwise."""
     T = np.asarray(T, dtype=float)
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         raise Refused(f"{what}: expected a finite 4x4 pose, got "
                       f"{'shape ' + str(T.shape) if T.shape != (4, 4) else 'non-finite values'}"
                       "; nothing moved")
+    if np.abs(T[:3, 3]).max() > MAX_COORDINATE_M:
+        raise Refused(f"{what}: expected a pose within {MAX_COORDINATE_M:.0f} m of the world "
+                      f"origin, got a translation of {np.abs(T[:3, 3]).max():.3g} m; nothing "
+                      "moved")
     R = T[:3, :3]
     if (not np.allclose(T[3], [0, 0, 0, 1], atol=1e-6)
             or not np.allclose(R.T @ R, np.eye(3), atol=1e-4) or np.linalg.det(R) < 0):
@@ -243,11 +255,16 @@ def _check_camera(T: np.ndarray, where: str, limits: Limits, clearance: SceneCle
     """The workspace box and the camera body's clearance for one camera pose."""
     c = camera_center(T)
     inside = bool(np.all(c >= limits.workspace_min) and np.all(c <= limits.workspace_max))
-    distance, point = clearance.nearest(T)
     if not inside:
         raise _Blocked(f"{where} is outside the workspace box "
                        f"{limits.workspace_min.tolist()} - {limits.workspace_max.tolist()} "
                        "(execute.safety.workspace_min/max)", "workspace")
+    distance, point = clearance.nearest(T)
+    if limits.known_within_m is not None and distance > limits.known_within_m:
+        raise _Blocked(f"{where} has no scene point within {limits.known_within_m:.2f} m "
+                       f"(the nearest is {distance:.3g} m away): the world model knows "
+                       "nothing of the space there (execute.safety.known_within_m; null "
+                       "turns the check off)", "clearance")
     if distance < limits.clearance_m:
         raise _Blocked(f"{where} comes {100 * distance:.1f} cm from the scene's points (at "
                        f"{np.round(point, 3).tolist()}); the clearance is "

@@ -55,6 +55,26 @@ def parse_source(text: str) -> tuple[str, str | None]:
     return text.strip(), None
 
 
+SOURCE_KINDS = ("sim", "folder", "realsense", "opencv")
+
+
+def check_source(text: str) -> None:
+    """Refuse (InputError) a capture source that names no kind this project reads, a
+    folder that is not one, or a webcam that is not a number, before anything runs."""
+    from pathlib import Path
+
+    from photoagent.errors import InputError
+
+    kind, arg = parse_source(text)
+    if kind not in SOURCE_KINDS:
+        raise InputError(f"--source {text!r}: expected sim, folder:DIR, realsense or opencv:N")
+    if kind == "folder" and (not arg or not Path(arg).expanduser().is_dir()):
+        raise InputError(f"--source {text!r}: expected folder:DIR with DIR a directory of "
+                         "images")
+    if kind == "opencv" and arg is not None and not arg.isdigit():
+        raise InputError(f"--source {text!r}: expected opencv:N, N the camera's number")
+
+
 def grab_photo(spec: str, config: dict[str, Any]) -> np.ndarray:
     """One RGB frame [H, W, 3] uint8 from a live camera: `realsense` or `opencv:N`."""
     from photoagent.errors import InputError

@@ -123,6 +123,9 @@ def read_vertices(path: Path) -> np.ndarray:
         elif words[0] == "element":
             in_vertex = words[1] == "vertex"
             if in_vertex:
+                if len(words) < 3 or not words[2].isdigit():
+                    raise InputError(f"{path}: 'element vertex' expects a count, got "
+                                     f"{line.strip()[:200]!r}")
                 count = int(words[2])
         elif words[0] == "property" and in_vertex:
             if words[1] == "list" or words[1] not in _PLY_TYPES:
@@ -138,6 +141,11 @@ def read_vertices(path: Path) -> np.ndarray:
             raise InputError(f"{path}: truncated ({len(body)} bytes for {count} vertices)")
         return np.frombuffer(body, dtype=dtype, count=count)
     if fmt == "ascii":
+        # Each value takes a character and a separator at least: a header that claims more
+        # vertices than the file can hold is refused before anything is allocated for them.
+        if len(body) < count * 2 * len(props):
+            raise InputError(f"{path}: truncated ({len(body)} bytes cannot hold {count} "
+                             f"vertices of {len(props)} values)")
         rows = np.loadtxt(body.decode().splitlines()[:count], ndmin=2)
         out = np.empty(count, dtype=dtype)
         for i, (name, _) in enumerate(props):

@@ -31,7 +31,9 @@ PARAMS = ("means", "quats", "log_scales", "opacity_logits", "sh")
 
 
 class TrainingDiverged(PhotoAgentError):
-    exit_code = 5
+    """The loss became NaN or infinite: the learning rates are too high for this capture."""
+
+    exit_code = 9
 
 
 @dataclass
