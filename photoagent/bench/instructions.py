@@ -24,7 +24,8 @@ from pathlib import Path
 from typing import Any
 
 from photoagent.bench.instruction_cases import load_cases
-from photoagent.reasoning.parsing import Reading, normalised, read
+from photoagent.reasoning.parsing import normalised, read
+from photoagent.reasoning.reading import Reading
 
 CASES = Path(__file__).resolve().parents[2] / "data" / "benchmarks" / "instructions.yaml"
 _THETA = {"front": 0.0, "behind": 180.0, "back": 180.0, "subject-left": 90.0,

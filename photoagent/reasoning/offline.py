@@ -26,8 +26,9 @@ from photoagent.reasoning.critic import corners
 from photoagent.reasoning.intent import Plan
 from photoagent.reasoning.lexicon import FILLER, PLACES, SHOTS
 from photoagent.reasoning.paraphrase import Paraphraser
-from photoagent.reasoning.parsing import Filled, Reading, Relation, read
+from photoagent.reasoning.parsing import read
 from photoagent.reasoning.prose import reasoning_prose
+from photoagent.reasoning.reading import Filled, Reading, Relation
 from photoagent.reasoning.solver import AnchorFrame, anchor_frame
 from photoagent.reasoning.subjects import (
     Subject,

@@ -6,7 +6,7 @@ from __future__ import annotations
 from photoagent.artifacts import Constraints, DetectedObject
 from photoagent.geometry import Spherical
 from photoagent.reasoning.intent import Diagnosis, Reasoning
-from photoagent.reasoning.parsing import Filled
+from photoagent.reasoning.reading import Filled
 from photoagent.reasoning.solver import AnchorFrame
 from photoagent.reasoning.subjects import Subject
 

@@ -14,7 +14,7 @@ import numpy as np
 from photoagent.artifacts import DetectedObject
 from photoagent.errors import InputError
 from photoagent.reasoning.lexicon import PERSON_PRONOUNS
-from photoagent.reasoning.parsing import Filled, Reading, Relation
+from photoagent.reasoning.reading import Filled, Reading, Relation
 from photoagent.vocabulary import canonical, is_plural, same_object
 
 
