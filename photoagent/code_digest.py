@@ -30,11 +30,25 @@ def module_files() -> dict[str, Path]:
     return modules
 
 
+def source_of(module: str) -> Path:
+    """The source file of `module`: one of ours, else wherever Python finds it (a stage
+    defined in a test)."""
+    import importlib.util
+
+    path = module_files().get(module)
+    if path is None:
+        spec = importlib.util.find_spec(module)
+        if spec is None or spec.origin is None or not spec.origin.endswith(".py"):
+            raise ValueError(f"code_digest: no Python source for module {module!r}")
+        path = Path(spec.origin)
+    return path
+
+
 @functools.cache
 def imported_by(module: str) -> frozenset[str]:
     """The modules of this project that `module` imports directly, and its packages."""
     modules = module_files()
-    path = modules[module]
+    path = source_of(module)
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     found = {".".join(module.split(".")[:i]) for i in range(1, module.count(".") + 1)}
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
@@ -73,8 +87,7 @@ def closure(module: str) -> list[str]:
 def code_digest(module: str) -> str:
     """sha256 over the sources of `closure(module)` (each module's name and its file's
     bytes, in name order)."""
-    modules = module_files()
     digest = hashlib.sha256()
     for name in closure(module):
-        digest.update(name.encode() + b"\0" + modules[name].read_bytes() + b"\0")
+        digest.update(name.encode() + b"\0" + source_of(name).read_bytes() + b"\0")
     return digest.hexdigest()

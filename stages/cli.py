@@ -17,7 +17,7 @@ import typer
 from rich.table import Table
 
 from photoagent.artifacts import PIPELINE_ARTIFACTS
-from photoagent.config import as_overrides, load_config
+from photoagent.config import load_config
 from photoagent.errors import (
     CorruptOutput,
     InputError,
@@ -27,13 +27,24 @@ from photoagent.errors import (
 from photoagent.rundir import (
     RUN_SPEC,
     STAGE_LOG,
-    RunSpec,
     load_artifact,
-    load_run_spec,
     save_run_spec,
 )
 from photoagent.stagelog import warnings_logged
-from stages.guard import console, err_console, guarded, options
+from stages.guard import (
+    ConfigOpt,
+    ForceOpt,
+    InstructionOpt,
+    OverrideOpt,
+    RunArg,
+    SceneOpt,
+    SeedOpt,
+    SourceOpt,
+    console,
+    err_console,
+    guarded,
+    options,
+)
 from stages.registry import (
     PIPELINE,
     effective_config,
@@ -43,7 +54,8 @@ from stages.registry import (
     stage_code,
     stage_config,
 )
-from stages.tools import evaluate, render_world, sim_app
+from stages.run_spec import keep_earlier_spec, require_words, update_run_spec
+from stages.tools import bench, evaluate, render_world, sim_app, view
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -52,88 +64,11 @@ app = typer.Typer(
     help="PhotoAgent: tell a robot what photo you want; it plans, checks and takes it.",
 )
 
-RunArg = Annotated[Path, typer.Argument(help="The run directory, e.g. runs/run01.")]
-ConfigOpt = Annotated[
-    Path | None, typer.Option("--config", help="A YAML config overlay.", exists=True)
-]
-OverrideOpt = Annotated[
-    list[str] | None,
-    typer.Option("--override", "-o", help="Set a config key: -o section.key=value (repeatable)."),
-]
-ForceOpt = Annotated[bool, typer.Option("--force", help="Rerun even when up to date.")]
-SceneOpt = Annotated[str | None, typer.Option(help="Simulated scene name or YAML path.")]
-SourceOpt = Annotated[
-    str | None, typer.Option(help="Capture source: sim, folder:DIR, realsense, opencv:N.")
-]
-InstructionOpt = Annotated[str | None, typer.Option(help="What photo you want, in words.")]
-SeedOpt = Annotated[int | None, typer.Option(help="Scene variant seed.")]
-
-
 @app.callback()
 def _main(
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks on errors.")] = False,
 ) -> None:
     options["debug"] = debug
-
-
-def require_words(instruction: str | None) -> None:
-    """An instruction given on the command line must say something."""
-    if instruction is not None and not instruction.strip():
-        raise InputError("--instruction: empty; say what photo you want, e.g. "
-                         "--instruction 'Give the teddy bear a close-up shot.'")
-
-
-def update_run_spec(
-    run_dir: Path,
-    scene: str | None = None,
-    source: str | None = None,
-    instruction: str | None = None,
-    seed: int | None = None,
-    create_default: bool = False,
-) -> RunSpec:
-    """Create run.yaml or update the given fields; it is rewritten only when it changes, so
-    Make does not see it as newer for nothing. A new run is made only when the command says
-    what it is about (a scene, a source or an instruction) or, with `create_default`
-    (`photoagent init`), as the embedded default (config `run:`); a new sim run without an
-    instruction gets its scene's. An empty instruction is an error."""
-    require_words(instruction)
-    if run_dir.exists() and not run_dir.is_dir():
-        raise InputError(f"{run_dir}: is a file, expected a run directory")
-    if scene is not None:
-        from photoagent.sim.scene import scene_path
-
-        scene_path(scene)  # a scene that does not exist is refused now, not at capture
-    if source is not None:
-        from photoagent.sources import check_source
-
-        check_source(source)
-    given = {
-        k: v
-        for k, v in dict(scene=scene, source=source, instruction=instruction, seed=seed).items()
-        if v is not None
-    }
-    if (run_dir / RUN_SPEC).exists():
-        spec = load_run_spec(run_dir)
-        updated = spec.model_copy(update=given)
-    else:
-        if not (create_default or scene or source or instruction):
-            raise InputError(
-                f"{run_dir}: no such run ({run_dir / RUN_SPEC} does not exist); create it with "
-                f"`photoagent init {run_dir}` (the embedded default) or give --scene, "
-                "--source or --instruction")
-        spec = None
-        base: dict[str, Any] = {}
-        if scene is None and source is None:
-            base = dict(load_config()["run"])
-        elif scene is not None and instruction is None:
-            from photoagent.sim.scene import load_scene
-
-            base = {"instruction": load_scene(scene).instruction}  # the scene's own
-        updated = RunSpec.model_validate({**base, **given})
-    if updated != spec:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        save_run_spec(run_dir, updated)
-    return updated
 
 
 @app.command()
@@ -154,7 +89,7 @@ def init(
 
     def body() -> None:
         if (run / RUN_SPEC).exists():
-            _keep_earlier_spec(run, dict(scene=scene, source=source, instruction=instruction,
+            keep_earlier_spec(run, dict(scene=scene, source=source, instruction=instruction,
                                          seed=seed), force)
         spec = update_run_spec(run, scene, source, instruction, seed, create_default=True)
         if override:
@@ -167,28 +102,6 @@ def init(
         console.print(f"{run / RUN_SPEC}:\n{text}", highlight=False)
 
     guarded(body)
-
-
-def _keep_earlier_spec(run: Path, given: dict[str, Any], force: bool) -> None:
-    """Before `init` changes an existing run's fields: refuse without `force` (every
-    stage would go stale, the earlier instruction lost), else copy run.yaml to the first
-    free run.yaml.N."""
-    import shutil
-
-    spec = load_run_spec(run)
-    changed = [k for k, v in given.items() if v is not None and getattr(spec, k) != v]
-    if not changed:
-        return
-    if not force:
-        raise InputError(f"{run / RUN_SPEC}: the run exists; init would change its "
-                         f"{', '.join(changed)} and make its stages stale: give --force "
-                         "(the earlier run.yaml is kept as run.yaml.N) or a new run directory")
-    n = 1
-    while (run / f"{RUN_SPEC}.{n}").exists():
-        n += 1
-    shutil.copy2(run / RUN_SPEC, run / f"{RUN_SPEC}.{n}")
-    err_console.print(f"[yellow]kept[/]: the earlier {RUN_SPEC} as {run / f'{RUN_SPEC}.{n}'}",
-                      highlight=False)
 
 
 def _run_one(name: str, run: Path, config_file: Path | None, overrides: list[str], force: bool,
@@ -393,91 +306,6 @@ def run(
 
 
 @app.command()
-def bench(
-    out: Annotated[Path, typer.Argument(help="The results folder (runs/, evals/, tables).")],
-    suite: Annotated[str, typer.Option(help="table1 (Table I tasks and the scenarios) or "
-                                            "photobench (PhotoBench-Sim's missions).")] = (
-        "table1"),
-    tasks: Annotated[str, typer.Option(help="table1: comma-separated: easy, medium, hard.")
-                     ] = "easy,medium,hard",
-    seeds: Annotated[int | None, typer.Option(help="table1: scene seeds a task (default: "
-                                                   "the definitions', 20).")] = None,
-    scenarios: Annotated[bool, typer.Option(help="table1: also the eight aesthetic "
-                                                 "scenarios.")] = True,
-    missions: Annotated[int | None, typer.Option(help="photobench: the first N missions "
-                                                      "(default: all defined).")] = None,
-    smoke: Annotated[bool, typer.Option(help="photobench: only the smoke subset CI runs.")
-                     ] = False,
-    seed: Annotated[int | None, typer.Option(help="photobench: the seed the missions are "
-                                                  "drawn from (default: the definitions', "
-                                                  "0, the development split; 1 is the test "
-                                                  "split: run it only to report).")] = None,
-    jobs: Annotated[int, typer.Option("-j", "--jobs", help="Runs at once.")] = 1,
-    executor: Annotated[str, typer.Option(help="local (-j processes here) or ray.")] = "local",
-    address: Annotated[str | None, typer.Option(help="ray: the cluster's address (default: "
-                                                     "start one here).")] = None,
-    shard: Annotated[str, typer.Option(help="K/M: only every M-th job from the K-th "
-                                            "(spread a sweep over machines).")] = "0/1",
-    collect: Annotated[bool, typer.Option(help="Only gather out/evals into the tables.")
-                       ] = False,
-    rejudge: Annotated[bool, typer.Option(help="Judge the finished runs again with the "
-                                               "judge as it is now, then the tables.")
-                       ] = False,
-    config: ConfigOpt = None,
-    override: OverrideOpt = None,
-) -> None:
-    """The paper's evaluation on the sim scenes, judged by the ground truth: results.json,
-    results.md and plots in OUT; reruns skip finished runs. Each run takes the shipped
-    configuration, changed by --config (e.g. configs/quick.yaml, a cheaper world model
-    for quick looks) and then -o."""
-
-    def body() -> None:
-        from photoagent.bench import plan, runner, tables
-        from photoagent.bench.missions import load_suite
-        from photoagent.progress import progress_bar
-
-        if suite not in plan.SUITES:
-            raise InputError(f"--suite {suite!r}: expected one of {', '.join(plan.SUITES)}")
-        try:
-            k, m = (int(v) for v in shard.split("/"))
-            assert 0 <= k < m
-        except (ValueError, AssertionError):
-            raise InputError(f"--shard {shard!r}: expected K/M with 0 <= K < M") from None
-        overrides = [*(as_overrides(config) if config else []), *(override or [])]
-        load_config(cli_overrides=overrides)  # unknown keys fail here, not in a run
-        if seed is not None and suite != "photobench":
-            raise InputError("--seed draws PhotoBench-Sim's missions; table1 takes --seeds "
-                             "(how many scene seeds a task)")
-        if suite == "table1":
-            defs = plan.load_definitions()
-            planned = plan.plan_jobs(defs, [t for t in tasks.split(",") if t],
-                                     seeds if seeds is not None else int(defs["seeds"]),
-                                     scenarios, (k, m))
-        else:
-            suite_defs = load_suite()
-            if seed is not None:
-                suite_defs["seed"] = seed
-            planned = plan.plan_missions(out, suite_defs, suite_defs["smoke"] if smoke
-                                         else missions, (k, m))
-        if rejudge:
-            with progress_bar(f"bench: judging {len(planned)} runs again",
-                              len(planned)) as advance:
-                runner.rejudge(planned, out, jobs, advance)
-        elif not collect:
-            todo = runner.unfinished(planned, out)
-            with progress_bar(f"bench: {len(todo)} of {len(planned)} runs to go",
-                              len(todo)) as advance:
-                runner.run_jobs(todo, out, jobs, overrides, advance, executor, address)
-        results = (tables.collect_table1(out, defs) if suite == "table1" else
-                   {"suite": "photobench", "suites": {"photobench": tables.collect_photobench(
-                       out, int(suite_defs["missions"]), int(suite_defs["seed"]))}})
-        for path in tables.write_results(out, results):
-            console.print(f"[green]wrote[/] {path}", highlight=False)
-
-    guarded(body)
-
-
-@app.command()
 def refine(
     run: RunArg,
     words: Annotated[str, typer.Argument(help="The change, e.g. 'a bit closer', 'more from "
@@ -512,43 +340,6 @@ def _print_results(run: Path) -> None:
     if photo.exists():
         console.print(f"[green]photo[/]: {photo}", highlight=False)
     console.print(f"[green]report[/]: {write_report(run)}", highlight=False)
-
-
-@app.command()
-def view(
-    run: RunArg,
-    port: Annotated[int, typer.Option(help="Port to serve on (the next free one if taken).")
-                    ] = 8080,
-    host: Annotated[str, typer.Option(help="Address to listen on; 0.0.0.0 lets other "
-                                           "machines connect.")] = "127.0.0.1",
-) -> None:
-    """Show the run in a browser (viser): the world model's Gaussians, the capture
-    cameras, T0, T* and the reflect candidates, as far as the run has got. Ctrl-C stops."""
-
-    def body() -> None:
-        import time
-
-        from photoagent.viewer import load_run_scene, show
-
-        scene = load_run_scene(run)
-        for note in scene.notes:
-            err_console.print(f"[yellow]shown as it is:[/] {note}", highlight=False)
-        server = show(scene, host, port)
-        try:
-            left_out = f"; left out: {', '.join(scene.left_out)}" if scene.left_out else ""
-            console.print(f"[green]shown[/]: {', '.join(scene.shown)}{left_out}",
-                          highlight=False)
-            browse = "localhost" if host in ("0.0.0.0", "::") else host
-            console.print(f"[green]view[/]: http://{browse}:{server.get_port()} "
-                          "(Ctrl-C stops)", highlight=False)
-            while True:
-                time.sleep(3600)
-        except KeyboardInterrupt:
-            console.print("viewer stopped")
-        finally:
-            server.stop()
-
-    guarded(body)
 
 
 @app.command()
@@ -606,6 +397,8 @@ def _stage_state(name: str, run: Path, config: dict[str, Any]) -> tuple[str, str
 
 app.add_typer(sim_app, name="sim")
 app.command("eval")(evaluate)
+app.command("bench")(bench)
+app.command("view")(view)
 app.command("render")(render_world)
 
 

@@ -1,9 +1,12 @@
-"""How every command reports: the consoles, and `guarded`, which turns an error into one
-line on stderr and an exit code. Shared by stages/cli.py and the tools (stages/tools.py)."""
+"""How every command is called and reports: the options they share, the consoles, and
+`guarded`, which turns an error into one line on stderr and an exit code. Shared by
+stages/cli.py, the run.yaml commands (stages/run_spec.py) and the tools (stages/tools.py)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -13,6 +16,22 @@ from photoagent.errors import InputError, PhotoAgentError, os_error_message
 console = Console()
 err_console = Console(stderr=True, soft_wrap=True)
 options = {"debug": False}  # `photoagent --debug`: errors show their traceback
+
+RunArg = Annotated[Path, typer.Argument(help="The run directory, e.g. runs/run01.")]
+ConfigOpt = Annotated[
+    Path | None, typer.Option("--config", help="A YAML config overlay.", exists=True)
+]
+OverrideOpt = Annotated[
+    list[str] | None,
+    typer.Option("--override", "-o", help="Set a config key: -o section.key=value (repeatable)."),
+]
+ForceOpt = Annotated[bool, typer.Option("--force", help="Rerun even when up to date.")]
+SceneOpt = Annotated[str | None, typer.Option(help="Simulated scene name or YAML path.")]
+SourceOpt = Annotated[
+    str | None, typer.Option(help="Capture source: sim, folder:DIR, realsense, opencv:N.")
+]
+InstructionOpt = Annotated[str | None, typer.Option(help="What photo you want, in words.")]
+SeedOpt = Annotated[int | None, typer.Option(help="Scene variant seed.")]
 
 
 def guarded(fn: Callable[[], None]) -> None:

@@ -1,5 +1,6 @@
 """reflect: Algorithm 1 (Sec. III-D) in the world model. From solve's T*, each iteration
-renders the seven single-axis perturbations of x* (each re-servoed to (u*, v*)), skips
+renders the seven single-axis perturbations of x* (each re-servoed to (u*, v*)), and views
+around the occluder where x*'s render shows the subject more than a quarter hidden, skips
 those the arm cannot take (solve.arm), scores the rest with the critic (`reflect.critic`:
 `offline`, the composition critic of photoagent/reasoning/critic.py; `lmm`, the model of
 config `lmm` with the critic prompt; `replay`, its records), moves to the best,
@@ -209,6 +210,8 @@ def _write_sheet(path: Path, result) -> None:
 
     tiles = []
     blank = np.full_like(result.best.extra["rgb"], 235)
+    # Views around an occluder make an iteration longer than seven.
+    columns = max(len(it.candidates) for it in result.iterations)
     for it in result.iterations:
         for i, (c, change) in enumerate(zip(it.candidates, it.changes, strict=True)):
             if isinstance(c, Scored):
@@ -220,7 +223,8 @@ def _write_sheet(path: Path, result) -> None:
                               + ("" if c.covered else "  uncovered"), rgb))
             else:
                 tiles.append(("skipped: unreachable", blank))
-    write_rgb(path, contact_sheet(tiles, columns=7, tile_width=200))
+        tiles += [("", blank)] * (columns - len(it.candidates))  # each iteration a row
+    write_rgb(path, contact_sheet(tiles, columns=columns, tile_width=200))
 
 
 STAGE = register(Stage(

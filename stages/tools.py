@@ -1,7 +1,8 @@
-"""Tools beside the pipeline: `photoagent render` (the world model at any pose), and for
-simulated runs `photoagent sim render`, `photoagent sim sheet` and `photoagent eval`, which
-read the capture's truth/ folder; of the stages only detect's `sim` backend, an oracle it
-records as one, does."""
+"""Tools beside the pipeline: `photoagent bench` (the paper's evaluation and
+PhotoBench-Sim), `photoagent view` (a run in the browser), `photoagent render` (the world
+model at any pose), and for simulated runs `photoagent sim render`, `photoagent sim
+sheet` and `photoagent eval`, which read the capture's truth/ folder; of the stages only
+detect's `sim` backend, an oracle it records as one, does."""
 
 from __future__ import annotations
 
@@ -19,10 +20,11 @@ from photoagent.artifacts import (
     Pose,
     ReconstructArtifact,
 )
+from photoagent.config import as_overrides, load_config
 from photoagent.errors import InputError, validation_message
 from photoagent.geometry import Intrinsics
 from photoagent.rundir import load_artifact
-from stages.guard import console, guarded
+from stages.guard import ConfigOpt, OverrideOpt, RunArg, console, err_console, guarded
 
 sim_app = typer.Typer(no_args_is_help=True, help="The simulated world's truth tools.")
 
@@ -226,3 +228,123 @@ def _spherical_pose(capture: CaptureArtifact, world: ReconstructArtifact, text: 
     reference = views.poses[views.reference][:3, 3] - focus
     psi = math.atan2(reference[1], reference[0])
     return spherical_to_look_at(focus, Spherical(rho, math.radians(theta), math.radians(phi)), psi)
+
+
+def bench(
+    out: Annotated[Path, typer.Argument(help="The results folder (runs/, evals/, tables).")],
+    suite: Annotated[str, typer.Option(help="table1 (Table I tasks and the scenarios) or "
+                                            "photobench (PhotoBench-Sim's missions).")] = (
+        "table1"),
+    tasks: Annotated[str, typer.Option(help="table1: comma-separated: easy, medium, hard.")
+                     ] = "easy,medium,hard",
+    seeds: Annotated[int | None, typer.Option(help="table1: scene seeds a task (default: "
+                                                   "the definitions', 20).")] = None,
+    scenarios: Annotated[bool, typer.Option(help="table1: also the eight aesthetic "
+                                                 "scenarios.")] = True,
+    missions: Annotated[int | None, typer.Option(help="photobench: the first N missions "
+                                                      "(default: all defined).")] = None,
+    smoke: Annotated[bool, typer.Option(help="photobench: only the smoke subset CI runs.")
+                     ] = False,
+    seed: Annotated[int | None, typer.Option(help="photobench: the seed the missions are "
+                                                  "drawn from (default: the definitions', "
+                                                  "0, the development split; 1 is the test "
+                                                  "split: run it only to report).")] = None,
+    jobs: Annotated[int, typer.Option("-j", "--jobs", help="Runs at once.")] = 1,
+    executor: Annotated[str, typer.Option(help="local (-j processes here) or ray.")] = "local",
+    address: Annotated[str | None, typer.Option(help="ray: the cluster's address (default: "
+                                                     "start one here).")] = None,
+    shard: Annotated[str, typer.Option(help="K/M: only every M-th job from the K-th "
+                                            "(spread a sweep over machines).")] = "0/1",
+    collect: Annotated[bool, typer.Option(help="Only gather out/evals into the tables.")
+                       ] = False,
+    rejudge: Annotated[bool, typer.Option(help="Judge the finished runs again with the "
+                                               "judge as it is now, then the tables.")
+                       ] = False,
+    config: ConfigOpt = None,
+    override: OverrideOpt = None,
+) -> None:
+    """The paper's evaluation on the sim scenes, judged by the ground truth: results.json,
+    results.md and plots in OUT; reruns skip finished runs. Each run takes the shipped
+    configuration, changed by --config (e.g. configs/quick.yaml, a cheaper world model
+    for quick looks) and then -o."""
+
+    def body() -> None:
+        from photoagent.bench import plan, runner, tables
+        from photoagent.bench.missions import load_suite
+        from photoagent.progress import progress_bar
+
+        if suite not in plan.SUITES:
+            raise InputError(f"--suite {suite!r}: expected one of {', '.join(plan.SUITES)}")
+        try:
+            k, m = (int(v) for v in shard.split("/"))
+            assert 0 <= k < m
+        except (ValueError, AssertionError):
+            raise InputError(f"--shard {shard!r}: expected K/M with 0 <= K < M") from None
+        overrides = [*(as_overrides(config) if config else []), *(override or [])]
+        load_config(cli_overrides=overrides)  # unknown keys fail here, not in a run
+        if seed is not None and suite != "photobench":
+            raise InputError("--seed draws PhotoBench-Sim's missions; table1 takes --seeds "
+                             "(how many scene seeds a task)")
+        if suite == "table1":
+            defs = plan.load_definitions()
+            planned = plan.plan_jobs(defs, [t for t in tasks.split(",") if t],
+                                     seeds if seeds is not None else int(defs["seeds"]),
+                                     scenarios, (k, m))
+        else:
+            suite_defs = load_suite()
+            if seed is not None:
+                suite_defs["seed"] = seed
+            planned = plan.plan_missions(out, suite_defs, suite_defs["smoke"] if smoke
+                                         else missions, (k, m))
+        if rejudge:
+            with progress_bar(f"bench: judging {len(planned)} runs again",
+                              len(planned)) as advance:
+                runner.rejudge(planned, out, jobs, advance)
+        elif not collect:
+            todo = runner.unfinished(planned, out)
+            with progress_bar(f"bench: {len(todo)} of {len(planned)} runs to go",
+                              len(todo)) as advance:
+                runner.run_jobs(todo, out, jobs, overrides, advance, executor, address)
+        results = (tables.collect_table1(out, defs) if suite == "table1" else
+                   {"suite": "photobench", "suites": {"photobench": tables.collect_photobench(
+                       out, int(suite_defs["missions"]), int(suite_defs["seed"]))}})
+        for path in tables.write_results(out, results):
+            console.print(f"[green]wrote[/] {path}", highlight=False)
+
+    guarded(body)
+
+
+def view(
+    run: RunArg,
+    port: Annotated[int, typer.Option(help="Port to serve on (the next free one if taken).")
+                    ] = 8080,
+    host: Annotated[str, typer.Option(help="Address to listen on; 0.0.0.0 lets other "
+                                           "machines connect.")] = "127.0.0.1",
+) -> None:
+    """Show the run in a browser (viser): the world model's Gaussians, the capture
+    cameras, T0, T* and the reflect candidates, as far as the run has got. Ctrl-C stops."""
+
+    def body() -> None:
+        import time
+
+        from photoagent.viewer import load_run_scene, show
+
+        scene = load_run_scene(run)
+        for note in scene.notes:
+            err_console.print(f"[yellow]shown as it is:[/] {note}", highlight=False)
+        server = show(scene, host, port)
+        try:
+            left_out = f"; left out: {', '.join(scene.left_out)}" if scene.left_out else ""
+            console.print(f"[green]shown[/]: {', '.join(scene.shown)}{left_out}",
+                          highlight=False)
+            browse = "localhost" if host in ("0.0.0.0", "::") else host
+            console.print(f"[green]view[/]: http://{browse}:{server.get_port()} "
+                          "(Ctrl-C stops)", highlight=False)
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            console.print("viewer stopped")
+        finally:
+            server.stop()
+
+    guarded(body)

@@ -150,6 +150,30 @@ def test_a_better_score_that_cuts_the_subject_does_not_replace_a_whole_one():
     assert choose(result, Skipped(start.x, "out of reach"), 0.25, None)[0] is cut  # no x0
 
 
+def hidden_below(theta_free: float):
+    """A made-up critic over a scene where a board hides the subject from every view
+    turned less than `theta_free` round it: the hidden share falls as theta grows."""
+    def evaluate(x: Spherical, change: str, current) -> Scored:
+        occluded = float(np.clip((theta_free - x.theta) / theta_free, 0.0, 1.0))
+        return Scored(x, 5.0 - 3.0 * occluded, change, {"terms": {"occluded": occluded}})
+
+    return evaluate
+
+
+def test_a_hidden_subject_brings_views_around_the_occluder_on_its_free_side():
+    result = reflect(Spherical(1.0, 0.0, 0.3), hidden_below(30 * DEG), iterations=1,
+                     epsilon=0.2, d_rho_fraction=0.1, d_theta=8 * DEG, d_phi=8 * DEG)
+    it = result.iterations[0]
+    around = [c for c in it.changes if "occluder" in c]
+    assert around == ["theta +2 (around the occluder)", "phi +2 (over the occluder)",
+                      "theta +3 (around the occluder)", "phi +3 (over the occluder)"]
+    assert round(result.best.x.theta / DEG) == 24  # three steps round, not one
+    # A subject hidden less than OCCLUDED_SHARE keeps the seven.
+    result = reflect(Spherical(1.0, 25 * DEG, 0.3), hidden_below(30 * DEG), iterations=1,
+                     epsilon=0.2, d_rho_fraction=0.1, d_theta=8 * DEG, d_phi=8 * DEG)
+    assert len(result.iterations[0].candidates) == 7
+
+
 def test_perturbations_are_the_seven_single_axis_candidates():
     x = Spherical(1.0, 0.0, 85 * DEG)
     changes = perturbations(x, 0.1, 8 * DEG, 8 * DEG)

@@ -200,30 +200,35 @@ def test_the_served_page_draws_the_splats_where_the_world_model_is(tmp_path):
     run = tmp_path / "run"
     _reconstructed_run(run)
     server = serve(run, "127.0.0.1", 0)
-    shot = tmp_path / "shot.png"
+    fov = server.initial_camera.fov
+    eye = np.asarray(server.initial_camera.position)
+    look_at_point = np.asarray(server.initial_camera.look_at)
+    radius_px = 300 / math.tan(fov / 2) * BALL_RADIUS / np.linalg.norm(eye - look_at_point)
+    inner, far = int(0.4 * radius_px), int(2 * radius_px)
     try:
-        # Virtual time lets the page load, the splats arrive and sort before the shot.
-        subprocess.run(
-            ["chromium", "--headless=new", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-             "--enable-unsafe-swiftshader", "--window-size=800,600",
-             "--virtual-time-budget=60000", f"--user-data-dir={tmp_path / 'profile'}",
-             f"--screenshot={shot}", f"http://127.0.0.1:{server.get_port()}"],
-            check=True, capture_output=True, timeout=120)
-        fov = server.initial_camera.fov
-        eye = np.asarray(server.initial_camera.position)
-        look_at_point = np.asarray(server.initial_camera.look_at)
+        # Virtual time lets the page load, the splats arrive and sort before the shot; on a
+        # loaded machine the websocket can still miss the budget, so a blank first shot is
+        # taken again (twice at most): a broken viewer draws nothing in any of them.
+        for attempt in range(3):
+            shot = tmp_path / f"shot{attempt}.png"
+            subprocess.run(
+                ["chromium", "--headless=new", "--no-sandbox", "--disable-gpu",
+                 "--use-gl=swiftshader", "--enable-unsafe-swiftshader", "--window-size=800,600",
+                 "--virtual-time-budget=60000", f"--user-data-dir={tmp_path / 'profile'}",
+                 f"--screenshot={shot}", f"http://127.0.0.1:{server.get_port()}"],
+                check=True, capture_output=True, timeout=120)
+            rgb = read_rgb(shot).astype(int)
+            # Red over the white background (pale while the splats fade in), not orange.
+            r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+            red = (r > g + 60) & (r > b + 60) & (abs(g - b) < 40)
+            if red.any():
+                break
     finally:
         server.stop()
-    rgb = read_rgb(shot).astype(int)
     assert rgb.shape == (600, 800, 3)
-    # Red over the white background (pale while the splats still fade in), not orange.
-    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    red = (r > g + 60) & (r > b + 60) & (abs(g - b) < 40)
     # The view looks at the ball's centre: it is drawn in the middle of the canvas, as
     # large as the ball's radius at that distance with the page's vertical field of view.
     assert np.allclose(look_at_point, 0, atol=0.05)
-    radius_px = 300 / math.tan(fov / 2) * BALL_RADIUS / np.linalg.norm(eye - look_at_point)
-    inner, far = int(0.4 * radius_px), int(2 * radius_px)
     assert red[300 - inner:300 + inner, 400 - inner:400 + inner].mean() > 0.9
     rows, cols = np.nonzero(red[300 - far:300 + far, 400 - far:400 + far])
     assert abs(rows.mean() - far) < 15 and abs(cols.mean() - far) < 15

@@ -2,7 +2,9 @@
 
 From x* = PoseToSpherical(T0), each iteration evaluates the seven candidates
 {x*, x* +- d_rho, x* +- d_theta, x* +- d_phi} (single-axis perturbations; the caller
-re-servoes each to (u*, v*)), moves x* to the best one, and stops when the best score
+re-servoes each to (u*, v*)), and where x*'s render shows the subject more than
+OCCLUDED_SHARE hidden, views around the occluder (`around_occluder`); it moves x* to the
+best one, and stops when the best score
 gains less than epsilon over x*'s or after K iterations. The result is the argmax over
 every candidate scored; `choose` sends it only when it beats solve's view by a margin
 and keeps what solve met. Infeasible candidates (the caller returns Skipped) are listed,
@@ -158,6 +160,35 @@ def perturbations(x: Spherical, d_rho_fraction: float, d_theta: float, d_phi: fl
     ]
 
 
+OCCLUDED_SHARE = 0.25  # x* hidden more than this: views around the occluder are tried too
+AROUND_STEPS = (2, 3)  # those views go this many theta or phi steps from x*
+
+
+def around_occluder(x: Spherical, results: list[Scored | Skipped], changes: list[str],
+                    d_theta: float, d_phi: float) -> list[tuple[str, Spherical]]:
+    """Views around what hides the subject at x*: theta steps of AROUND_STEPS toward the
+    side where the rendered subject came free (the one of x*'s theta steps that left less
+    of it hidden; both when neither did better), and views AROUND_STEPS phi steps higher.
+    `results` and `changes`: the iteration's seven candidates (`perturbations`' order)."""
+    occluded = {change: r.extra["terms"]["occluded"] for change, r in zip(changes, results,
+                                                                          strict=True)
+                if isinstance(r, Scored) and "occluded" in r.extra.get("terms", {})}
+    here = occluded.get("x*", 0.0)
+    sides = [sign for sign, change in ((1, "theta +"), (-1, "theta -"))
+             if occluded.get(change, here) < here]
+    if len(sides) == 2:  # both freer: the side that freed more
+        sides = [1 if occluded["theta +"] <= occluded["theta -"] else -1]
+    out = []
+    for k in AROUND_STEPS:
+        for sign in sides or [1, -1]:
+            out.append((f"theta {'+' if sign > 0 else '-'}{k} (around the occluder)",
+                        Spherical(x.rho, x.theta + sign * k * d_theta, x.phi)))
+        higher = min(math.pi / 2, x.phi + k * d_phi)
+        if higher > x.phi + d_phi:
+            out.append((f"phi +{k} (over the occluder)", Spherical(x.rho, x.theta, higher)))
+    return out
+
+
 def reflect(x0: Spherical, evaluate: Evaluate, iterations: int, epsilon: float,
             d_rho_fraction: float, d_theta: float, d_phi: float) -> ReflectResult:
     """Run Algorithm 1. `evaluate(x, change, current)` renders and scores one candidate,
@@ -184,13 +215,19 @@ def reflect(x0: Spherical, evaluate: Evaluate, iterations: int, epsilon: float,
         here = judged(x, "x*", previous)
         current = here if isinstance(here, Scored) else None
         results = [here] + [judged(x, change, current) for change, x in others]
+        changes = [c for c, _ in steps]
+        if current is not None and current.extra.get("terms", {}).get(
+                "occluded", 0.0) > OCCLUDED_SHARE:
+            around = around_occluder(x, results, changes, d_theta, d_phi)
+            results += [judged(y, change, current) for change, y in around]
+            changes += [change for change, _ in around]
         scored = [(i, r) for i, r in enumerate(results) if isinstance(r, Scored)]
         if not scored:
             stopped = "no feasible candidate"
-            done.append(Iteration(results, [c for c, _ in steps], -1))
+            done.append(Iteration(results, changes, -1))
             break
         best_index, best = max(scored, key=lambda ir: ir[1].rank)
-        done.append(Iteration(results, [c for c, _ in steps], best_index))
+        done.append(Iteration(results, changes, best_index))
         # Into covered space from outside it is progress whatever the score says.
         gain = (math.inf if current is None or (best.covered and not current.covered)
                 else best.score - current.score)
