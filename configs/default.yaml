@@ -114,6 +114,7 @@ capture:
   # Folder sources.
   max_image_side: 960        # larger images are shrunk (intrinsics follow)
   min_views: 3               # fewer readable images is an error
+  allow_damaged: false       # a damaged image (a truncated JPEG) is an error; true: taken as decoded
   # Live cameras (realsense, opencv:N).
   interval_s: 1.0            # between frames, while the camera is moved
   realsense_warmup_frames: 30

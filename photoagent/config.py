@@ -152,7 +152,8 @@ def load_config(
         config = merge(config, load_yaml(config_file), str(config_file), origins=origins)
     for source, overrides in (("run.yaml overrides", run_overrides), ("-o", cli_overrides)):
         for text in overrides or []:
-            config = merge(config, parse_override(text), f"{source} '{text}'", origins=origins)
+            config = merge(config, parse_override(text), f"{source} '{shorten(text)}'",
+                           origins=origins)
     return validate_config(config, origins)
 
 

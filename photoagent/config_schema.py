@@ -201,6 +201,7 @@ class CaptureSection(_Section):
     replace_radius_fraction: Annotated[list[OpenFraction], Field(max_length=MAX_LIST)]
     max_image_side: Annotated[int, Field(ge=16, le=MAX_PIXELS_SIDE)]
     min_views: Annotated[int, Field(ge=2, le=MAX_VIEWS)]
+    allow_damaged: bool
     interval_s: NonNegative
     realsense_warmup_frames: Annotated[int, Field(ge=0, le=MAX_TRIES)]
 

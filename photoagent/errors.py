@@ -64,6 +64,10 @@ def validation_message(err: dict[str, Any], what: str) -> str:
         wanted = message.removeprefix("Input should be ")
         message = "expected " + ("a value " if wanted.startswith(("greater", "less")) else ""
                                  ) + wanted
+    if err.get("type") in ("too_short", "too_long"):  # "List should have at least 3 items..."
+        bound = "at least" if err["type"] == "too_short" else "at most"
+        limit = (err.get("ctx") or {}).get("min_length" if bound == "at least" else "max_length")
+        message = f"expected {bound} {limit} items"
     value = err.get("input")
     shown = ":" if isinstance(value, dict) else f" is {shorten(repr(value))}:"
     return f"{what}{shown} {message}"

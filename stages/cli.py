@@ -16,7 +16,7 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
-from photoagent.artifacts import PIPELINE_ARTIFACTS
+from photoagent.artifacts import PIPELINE_ARTIFACTS, ExecuteArtifact
 from photoagent.config import load_config
 from photoagent.errors import (
     CorruptOutput,
@@ -334,12 +334,18 @@ def report(run: RunArg) -> None:
 
 
 def _print_results(run: Path) -> None:
+    """Write the report; an InputError after it when the photo execute took is gone."""
     from photoagent.report import write_report
 
     photo = run / "execute/photo.png"
     if photo.exists():
         console.print(f"[green]photo[/]: {photo}", highlight=False)
     console.print(f"[green]report[/]: {write_report(run)}", highlight=False)
+    executed = run / ExecuteArtifact.FILE
+    recorded = json.loads(executed.read_text()).get("photo") if executed.exists() else None
+    if recorded and not (run / recorded).exists():
+        raise InputError(f"{run / recorded}: missing, though {executed} records it; rerun "
+                         f"`photoagent execute {run} --force`")
 
 
 @app.command()

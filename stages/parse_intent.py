@@ -17,7 +17,7 @@ from photoagent.artifacts import (
     IntentArtifact,
     ReconstructArtifact,
 )
-from photoagent.errors import InputError
+from photoagent.errors import InputError, shorten
 from photoagent.rundir import StageInputs
 from stages.registry import Stage, register
 
@@ -50,6 +50,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> IntentA
     if not instruction:
         raise InputError(f"{inputs.run_dir / 'run.yaml'}: field 'instruction' is empty; give "
                          "--instruction TEXT or `photoagent init RUN --instruction TEXT`")
+    if not any(ch.isalnum() for ch in instruction):  # "!!!", ": {": no word to read
+        raise InputError(f"the instruction {shorten(repr(instruction))} holds no word: say "
+                         "what photo you want, e.g. 'Give the teddy bear a close-up shot.'")
     if not pc["instruction"]:  # detect looked for run.yaml's nouns
         _require_named(detections, instruction)
     supports = tuple(p.height for p in detections.planes if p.horizontal)

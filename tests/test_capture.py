@@ -209,6 +209,34 @@ def test_folder_with_too_few_readable_images_is_refused_and_lists_them(tmp_path)
     assert not (tmp_path / "run" / "capture").exists()
 
 
+def test_a_truncated_jpeg_is_an_error_naming_it_unless_damage_is_allowed(tmp_path):
+    folder = tmp_path / "photos"
+    make_folder(folder, missing=0, unreadable=0)
+    (folder / "transforms.json").unlink()  # a photo set
+    photo = folder / "images" / "001.jpg"
+    rng = np.random.default_rng(1)
+    cv2.imwrite(str(photo), rng.integers(0, 255, (150, 200, 3), dtype=np.uint8))
+    photo.write_bytes(photo.read_bytes()[: photo.stat().st_size * 2 // 3])  # cut short
+    with pytest.raises(InputError, match=r"001\.jpg: a damaged image .*capture.allow_damaged"):
+        capture(tmp_path / "run", source=f"folder:{folder}")
+    assert not (tmp_path / "run" / "capture").exists()
+    save_run_spec(tmp_path / "run", RunSpec(source=f"folder:{folder}"))
+    run_stage(get_stage("capture"), tmp_path / "run",
+              load_config(cli_overrides=["capture.allow_damaged=true"]))
+    art = load_artifact(tmp_path / "run", CaptureArtifact)
+    assert any(f.name.endswith("001.jpg") for f in art.frames)
+
+
+def test_a_photo_smaller_than_32_px_is_skipped_and_listed(tmp_path):
+    folder = tmp_path / "photos"
+    make_folder(folder, missing=0, unreadable=0)
+    (folder / "transforms.json").unlink()
+    cv2.imwrite(str(folder / "images" / "icon.png"), np.zeros((1, 1, 3), np.uint8))
+    art = capture(tmp_path / "run", source=f"folder:{folder}")
+    assert len(art.frames) == 5
+    assert [s["reason"] for s in art.skipped] == ["1x1: smaller than 32 px on a side"]
+
+
 def test_distorted_views_are_undistorted_without_black_margins(tmp_path):
     """A lens with barrel distortion (k1 < 0): the images come out pinhole, every pixel from
     inside the photo (a world model would learn black margins as scene), and the recorded

@@ -175,6 +175,8 @@ def test_a_truncated_world_model_is_corrupt_in_status_and_remade(run):
     ("reflect", "reflect.delta_theta_deg=.nan", "reflect.delta_theta_deg", "finite number"),
     ("reconstruct", "reconstruct.max_side=0", "reconstruct.max_side", "greater than or equal"),
     ("detect", "detect.backend=magic", "detect.backend", "'geometric'"),
+    ("execute", "execute.safety.workspace_min=[1,2]", "execute.safety.workspace_min",
+     "is [1, 2]: expected at least 3 items"),
 ])
 def test_a_bad_config_value_is_refused_naming_the_key(run, stage, override, key, expected):
     before = snapshot(run, stage)
@@ -240,6 +242,13 @@ def test_an_empty_instruction_is_an_error(run, tmp_path):
     for args in (("parse-intent", run), ("run", tmp_path / "new"), ("init", tmp_path / "new")):
         refused(cli(*args, "--instruction", "  "), 2, "--instruction: empty")
     assert not (tmp_path / "new").exists()
+
+
+@pytest.mark.parametrize("text", ["!!!", ": {", "..."])
+def test_an_instruction_of_no_word_is_refused_not_read_as_the_default_shot(run, text):
+    before = snapshot(run, "parse-intent")
+    refused(cli("parse-intent", run, "--instruction", text), 2, "holds no word")
+    assert snapshot(run, "parse-intent") == before
 
 
 def test_characters_the_planner_cannot_read_are_listed_as_unknown(run):
@@ -416,3 +425,9 @@ def test_a_changed_line_of_the_critic_makes_reflect_and_execute_stale(run, criti
     assert "made by other code" in heard[0]
     assert load_artifact(run, ReflectArtifact).code != json.loads(
         before[str(run / "reflect/reflect.json")])["code"]
+
+
+def test_report_names_a_photo_that_execute_took_and_is_gone(run):
+    (run / "execute/photo.png").unlink()
+    refused(cli("report", run), 2, str(run / "execute/photo.png"), "missing", "execute")
+    assert (run / "report.html").exists()  # the report of what is there is still written

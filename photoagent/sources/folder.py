@@ -97,6 +97,24 @@ def undistorted_intrinsics(K: Intrinsics, distortion: np.ndarray) -> Intrinsics:
                       float(new[0, 2]), float(new[1, 2]))
 
 
+MIN_SIDE = 32  # px: a smaller image is no view to build a world model from (an icon)
+
+
+def _damage(path: Path) -> str | None:
+    """What is wrong with a JPEG or PNG whose data stop short or are corrupt (OpenCV
+    decodes what it can and fills the rest grey, saying so only in a warning), or None."""
+    from PIL import Image
+
+    if path.suffix.lower() not in (".jpg", ".jpeg", ".png"):
+        return None
+    try:
+        with Image.open(path) as image:
+            image.load()
+    except (OSError, SyntaxError, ValueError) as e:
+        return str(e) or type(e).__name__
+    return None
+
+
 def _load_images(folder, entries, intrinsics, distortion, conf, source) -> CapturedFrames:
     """Posed views share the one camera their poses were calibrated with, so an image of
     another size is skipped; a photo set without poses may mix cameras, sizes and
@@ -117,7 +135,19 @@ def _load_images(folder, entries, intrinsics, distortion, conf, source) -> Captu
             skipped.append({"file": str(path), "reason": "unreadable"})
             log.warning("%s: unreadable; skipped", path)
             continue
+        damage = _damage(path)
+        if damage and not conf["allow_damaged"]:
+            raise InputError(f"{path}: a damaged image ({damage}): replace or remove it, or "
+                             "set capture.allow_damaged to take it as decoded")
+        if damage:
+            log.warning("%s: damaged (%s); taken as decoded (capture.allow_damaged)", path,
+                        damage)
         h, w = bgr.shape[:2]
+        if min(h, w) < MIN_SIDE:
+            skipped.append({"file": str(path), "reason": f"{w}x{h}: smaller than {MIN_SIDE} "
+                                                         "px on a side"})
+            log.warning("%s: %dx%d, too small; skipped", path, w, h)
+            continue
         name = str(path.relative_to(folder))
         if intrinsics is None:  # a photo set: this image's own camera
             focal_35mm, model = _exif_camera(path)
