@@ -91,3 +91,13 @@ def code_digest(module: str) -> str:
     for name in closure(module):
         digest.update(name.encode() + b"\0" + source_of(name).read_bytes() + b"\0")
     return digest.hexdigest()
+
+
+def package_digest(package: str) -> str:
+    """sha256 over the code digests of every module of `package` ("stages": the whole
+    agent as the pipeline runs it), one digest for a benchmark's runs."""
+    digest = hashlib.sha256()
+    for name in sorted(module_files()):
+        if name == package or name.startswith(f"{package}."):
+            digest.update(code_digest(name).encode())
+    return digest.hexdigest()

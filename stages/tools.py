@@ -260,6 +260,9 @@ def bench(
     rejudge: Annotated[bool, typer.Option(help="Judge the finished runs again with the "
                                                "judge as it is now, then the tables.")
                        ] = False,
+    mix_code: Annotated[bool, typer.Option(help="Collect evaluations made by different "
+                                                "code (results.json lists the digests).")
+                        ] = False,
     config: ConfigOpt = None,
     override: OverrideOpt = None,
 ) -> None:
@@ -305,9 +308,9 @@ def bench(
             with progress_bar(f"bench: {len(todo)} of {len(planned)} runs to go",
                               len(todo)) as advance:
                 runner.run_jobs(todo, out, jobs, overrides, advance, executor, address)
-        results = (tables.collect_table1(out, defs) if suite == "table1" else
+        results = (tables.collect_table1(out, defs, mix_code) if suite == "table1" else
                    {"suite": "photobench", "suites": {"photobench": tables.collect_photobench(
-                       out, int(suite_defs["missions"]), int(suite_defs["seed"]))}})
+                       out, int(suite_defs["missions"]), int(suite_defs["seed"]), mix_code)}})
         for path in tables.write_results(out, results):
             console.print(f"[green]wrote[/] {path}", highlight=False)
 

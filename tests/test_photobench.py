@@ -420,3 +420,15 @@ def test_the_docs_photobench_tables_are_copies_of_committed_results(page):
         end = next(j for j in range(table, len(lines)) if not lines[j].startswith("|"))
         block = "\n".join(lines[i:end])
         assert any(block in text for text in committed), lines[i]
+
+
+def test_tables_refuse_to_mix_runs_made_by_different_code(tmp_path):
+    from photoagent.code_digest import package_digest
+
+    evals = [{"code": "a" * 64}, {"code": "a" * 64}, {"code": "b" * 64}, {}]
+    with pytest.raises(InputError, match=r"different code \(2 by aaaaaaaaaaaa, 1 by "
+                                         r"bbbbbbbbbbbb, 1 by unknown\).*--mix-code"):
+        tables.agent_code(tmp_path, evals, mix_code=False)
+    assert tables.agent_code(tmp_path, evals, mix_code=True) == ["a" * 64, "b" * 64, "unknown"]
+    assert tables.agent_code(tmp_path, evals[:2], mix_code=False) == "a" * 64
+    assert len(package_digest("stages")) == 64

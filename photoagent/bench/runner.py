@@ -22,6 +22,7 @@ from typing import Any
 
 from photoagent.artifacts import PIPELINE_ARTIFACTS
 from photoagent.bench.plan import DIRECT_METHODS, ROOT, Job
+from photoagent.code_digest import package_digest
 from photoagent.errors import InputError
 
 EXECUTORS = ("local", "ray")
@@ -74,7 +75,8 @@ def _run_on_ray(jobs: list[Job], out: Path, overrides: list[str], threads: int,
             ray.shutdown()
 
 
-_RUN_RECORD = ("job", "exit_code", "peak_memory_mb", "seconds", "error")  # the run's part
+# the run's part of an evaluation
+_RUN_RECORD = ("job", "exit_code", "peak_memory_mb", "seconds", "error", "code")
 
 
 def rejudge(jobs: list[Job], out: Path, parallel: int,
@@ -153,7 +155,9 @@ def run_job(job: Job, out: Path, overrides: list[str], threads: int) -> None:
                               # only a run this process made whole measured a run's peak
                               "peak_memory_mb": round(usage.ru_maxrss / 1024, 1)
                               if code == 0 and _made_since(run, started) else None,
-                              "seconds": _stage_seconds(run)}
+                              "seconds": _stage_seconds(run),
+                              # the agent's code that ran it (tables refuse to mix codes)
+                              "code": package_digest("stages")}
     if code == 0 and lmm_configured(overrides):
         def worker(*args: str) -> None:  # an LMM worker, logged with the run
             with open(log, "a") as f:

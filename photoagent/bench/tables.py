@@ -46,6 +46,21 @@ def load_evals(out: Path) -> list[dict[str, Any]]:
     return [json.loads(p.read_text()) for p in sorted((out / "evals").glob("*.json"))]
 
 
+def agent_code(out: Path, evals: list[dict[str, Any]], mix_code: bool) -> str | list[str]:
+    """The digest of the agent's code that made the evaluations' runs (runner.py records
+    it; "unknown" from before it did): one, or with `mix_code` all of them; an InputError
+    when they differ and `mix_code` is not given (a table would mix two agents)."""
+    counts: dict[str, int] = {}
+    for e in evals:
+        counts[e.get("code", "unknown")] = counts.get(e.get("code", "unknown"), 0) + 1
+    if len(counts) > 1 and not mix_code:
+        made = ", ".join(f"{n} by {code[:12]}" for code, n in sorted(counts.items()))
+        raise InputError(f"{out / 'evals'}: the runs were made by different code ({made}); "
+                         "rerun the older ones (remove their evaluations), or give --mix-code "
+                         "to collect them as they are")
+    return next(iter(counts)) if len(counts) == 1 else sorted(counts)
+
+
 def _succeeded(e: dict[str, Any], method: str) -> bool:
     result = e.get("methods", {}).get(method)  # a method with no pose has no checks
     return bool(result and result["checks"] and all(result["checks"].values()))
@@ -68,9 +83,11 @@ def _perception(evals: list[dict[str, Any]]) -> list[str]:
 # ------------------------------------------------------------------------ Table I
 
 
-def collect_table1(out: Path, defs: dict[str, Any]) -> dict[str, Any]:
-    """results.json's content for Table I from every evaluation in out/evals."""
+def collect_table1(out: Path, defs: dict[str, Any], mix_code: bool = False) -> dict[str, Any]:
+    """results.json's content for Table I from every evaluation in out/evals (made by one
+    agent's code unless `mix_code`, agent_code)."""
     evals = [e for e in load_evals(out) if e["job"]["kind"] in ("task", "scenario")]
+    code = agent_code(out, evals, mix_code)
     tasks: dict[str, Any] = {}
     for name in defs["tasks"]:
         runs = [e for e in evals if e["job"]["kind"] == "task" and e["job"]["name"] == name]
@@ -95,7 +112,7 @@ def collect_table1(out: Path, defs: dict[str, Any]) -> dict[str, Any]:
     verdicts = [s["judged"]["final_wins"] for s in scenarios.values() if s["judged"]]
     memory = [e["peak_memory_mb"] for e in evals if e["peak_memory_mb"] is not None]
     return {
-        "suite": "table1", "perception": _perception(evals),
+        "suite": "table1", "commit": _commit(), "code": code, "perception": _perception(evals),
         "tasks": tasks, "scenarios": scenarios, "timings": _timings(evals),
         "peak_memory_mb": ({"mean": round(float(np.mean(memory)), 1),
                             "max": round(float(np.max(memory)), 1)} if memory else None),
@@ -162,12 +179,15 @@ def _timing_lines(timings: dict[str, dict[str, float]]) -> list[str]:
 # ----------------------------------------------------------------- PhotoBench-Sim
 
 
-def collect_photobench(out: Path, missions_defined: int, seed: int) -> dict[str, Any]:
-    """suites.photobench of results.json from the missions' evaluations in out/evals;
-    `seed` is the one the missions were drawn from."""
+def collect_photobench(out: Path, missions_defined: int, seed: int,
+                       mix_code: bool = False) -> dict[str, Any]:
+    """suites.photobench of results.json from the missions' evaluations in out/evals (made
+    by one agent's code unless `mix_code`, agent_code); `seed` is the one the missions
+    were drawn from."""
     from photoagent.sim.evaluate import JUDGE
 
     evals = [e for e in load_evals(out) if e["job"]["kind"] == "mission"]
+    code = agent_code(out, evals, mix_code)
     older = sorted(e["job"]["name"] for e in evals if e.get("judge") != JUDGE)
     if older:
         raise InputError(f"{out / 'evals'}: {len(older)} missions ({', '.join(older[:5])}"
@@ -206,7 +226,7 @@ def collect_photobench(out: Path, missions_defined: int, seed: int) -> dict[str,
             "steps": {m: e["methods"][m]["steps"] for m in e.get("methods", {})},
         }
     return {
-        "seed": seed, "commit": _commit(),
+        "seed": seed, "commit": _commit(), "code": code,
         "missions_defined": missions_defined, "missions_run": len(evals),
         "perception": _perception(evals), "methods": methods, "categories": categories,
         "reflect_gain_points": gain,
