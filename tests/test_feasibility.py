@@ -12,8 +12,9 @@ import pytest
 
 from photoagent.artifacts import CaptureArtifact
 from photoagent.config import load_config
-from photoagent.geometry import ServoResult, Spherical, look_at
+from photoagent.geometry import Spherical, look_at
 from photoagent.reasoning.reflect import Iteration, ReflectResult, Scored, choose
+from photoagent.reasoning.servo import ServoResult
 from photoagent.reasoning.solver import AnchorFrame, choose_pose, inside_workspace
 from photoagent.robots import open_robot
 from photoagent.robots.base import Validation

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from photoagent import geometry as g
+from photoagent.reasoning.servo import servo_to_target
 
 INTR = g.Intrinsics.from_fov(640, 480, vertical_fov_deg=55.0)
 
@@ -177,7 +178,7 @@ def test_servo_lands_the_anchor_on_target_with_zero_roll(case):
     yaw, pitch = g.yaw_pitch_of(look[:3, :3])
     T0 = g.se3(g.rotation_from_yaw_pitch(yaw + d_yaw, pitch + d_pitch), g.camera_center(look))
     target = INTR.to_pixels([u, v])
-    result = g.servo_to_target(T0, anchor, target, INTR)
+    result = servo_to_target(T0, anchor, target, INTR)
     uv, z = g.project(anchor, result.T_world_cam, INTR)
     assert result.final_error_px < 0.5 and result.iterations <= 20
     assert z[0] > 0 and np.linalg.norm(uv[0] - target) == pytest.approx(result.final_error_px)
@@ -192,7 +193,7 @@ def test_servo_limits_each_update_to_five_percent_of_the_width():
     steps = 0
     while True:
         before, _ = g.project(anchor, T, INTR)
-        one = g.servo_to_target(T, anchor, target, INTR, max_updates=1)
+        one = servo_to_target(T, anchor, target, INTR, max_updates=1)
         if one.iterations == 0:
             break
         after, _ = g.project(anchor, one.T_world_cam, INTR)
@@ -207,7 +208,7 @@ def test_servo_out_of_reach_gets_closer_and_reports_the_error():
     T0 = g.spherical_to_look_at(anchor, g.Spherical(1.0, 0.0, math.radians(80)), 0.0)
     target = INTR.to_pixels([0.1, 0.5])
     start = np.linalg.norm(g.project(anchor, T0, INTR)[0][0] - target)
-    result = g.servo_to_target(T0, anchor, target, INTR)
+    result = servo_to_target(T0, anchor, target, INTR)
     uv, _ = g.project(anchor, result.T_world_cam, INTR)
     assert 0.5 < result.final_error_px < start
     assert np.linalg.norm(uv[0] - target) == pytest.approx(result.final_error_px)
@@ -223,7 +224,7 @@ def test_servo_near_the_optical_axis_is_diagonal():
     turned = g.se3(g.rotation_from_yaw_pitch(yaw + 0.01, pitch), g.camera_center(T))
     uv1, _ = g.project(anchor, turned, INTR)
     assert abs(uv1[0, 0] - uv0[0, 0]) > 100 * abs(uv1[0, 1] - uv0[0, 1])
-    result = g.servo_to_target(T, anchor, INTR.to_pixels([0.6, 0.5]), INTR)
+    result = servo_to_target(T, anchor, INTR.to_pixels([0.6, 0.5]), INTR)
     yaw2, pitch2 = g.yaw_pitch_of(result.T_world_cam[:3, :3])
     assert yaw2 != pytest.approx(yaw) and pitch2 == pytest.approx(pitch, abs=1e-9)
 

@@ -15,6 +15,7 @@ import pytest
 from photoagent import geometry as g
 from photoagent.config import load_config
 from photoagent.errors import InputError
+from photoagent.reasoning.servo import servo_to_target
 from photoagent.sim.robot import MobilePanda
 from photoagent.sim.scene import SCENES_DIR, load_scene, unique_labels
 from photoagent.sim.world import SimWorld
@@ -92,7 +93,7 @@ def test_render_follows_the_opencv_camera_and_metric_depth():
         can = next(o for o in world.objects if o.label == "can")
         T = g.look_at(can.center + np.array([0.5, 0.2, 0.3]), can.center)
         # Turn the camera so the can sits off-centre (tests cx, cy and the y-down axis).
-        T = g.servo_to_target(T, can.center, K.to_pixels([0.3, 0.7]), K).T_world_cam
+        T = servo_to_target(T, can.center, K.to_pixels([0.3, 0.7]), K).T_world_cam
         image = world.render(T, K)
         u, v = np.round(K.to_pixels([0.3, 0.7])).astype(int)
         assert image.instance[v, u] == world.objects.index(can)

@@ -22,15 +22,14 @@ import numpy as np
 
 from photoagent.geometry import (
     Intrinsics,
-    ServoResult,
     Spherical,
     camera_center,
     invert,
     rho_from_scale,
-    servo_to_target,
     spherical_to_look_at,
     transform_points,
 )
+from photoagent.reasoning.servo import ServoResult, servo_to_target
 from photoagent.robots.feasibility import Feasibility, Verdict
 
 

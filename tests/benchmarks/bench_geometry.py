@@ -14,6 +14,7 @@ import numpy as np
 from timing import best_of
 
 from photoagent import geometry as g
+from photoagent.reasoning.servo import servo_to_target
 
 INTR = g.Intrinsics.from_fov(640, 480, vertical_fov_deg=55.0)
 
@@ -51,8 +52,8 @@ def servo_cases(n: int, rng: np.random.Generator):
 
 def main() -> None:
     cases = list(servo_cases(300, np.random.default_rng(0)))
-    results = [g.servo_to_target(T, a, t, INTR) for a, T, t in cases]
-    ours = best_of(lambda: [g.servo_to_target(T, a, t, INTR) for a, T, t in cases])
+    results = [servo_to_target(T, a, t, INTR) for a, T, t in cases]
+    ours = best_of(lambda: [servo_to_target(T, a, t, INTR) for a, T, t in cases])
     base = best_of(lambda: [servo_finite_difference(T, a, t, INTR) for a, T, t in cases])
     iterations = np.array([r.iterations for r in results])
     errors = np.array([r.final_error_px for r in results])
