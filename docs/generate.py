@@ -1,5 +1,5 @@
 """Write the documentation's reference pages from the code, so that they cannot drift:
-the command line (the typer app), the configuration (photoagent/config_schema.py's types
+the command line (the typer app), the configuration (photoagent/config_schema/'s types
 and ranges, configs/default.yaml's values and comments), the artifacts (the pydantic
 schemas of photoagent/artifacts.py) and the perception model's card (its README).
 tests/test_docs.py fails when a page is out of date.
@@ -72,7 +72,7 @@ def config_page() -> str:
     comments = _yaml_comments(DEFAULT_CONFIG.read_text())
     parts = [STAMP, "# Configuration\n\n",
              "Every key of `configs/default.yaml`, with the type and range "
-             "`photoagent/config_schema.py` accepts. Set one with `-o section.key=value` on any "
+             "`photoagent/config_schema/` accepts. Set one with `-o section.key=value` on any "
              "command, with `--config FILE`, or in run.yaml's `overrides`.\n\n"]
     for name, field in ConfigSchema.model_fields.items():
         section = field.alias or name

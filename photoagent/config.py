@@ -4,7 +4,7 @@ The effective configuration is built in one order, later layers winning:
 configs/default.yaml, then `--config FILE`, then the run's `run.yaml` overrides, then
 `-o section.key=value` options. Overrides may only name keys that exist in the defaults, so
 a typo is an error instead of a silently ignored setting. The result is checked against
-the declared types and ranges (photoagent/config_schema.py): a bad value is refused here,
+the declared types and ranges (photoagent/config_schema/): a bad value is refused here,
 naming the layer that set it, the key, the value and what was expected.
 """
 

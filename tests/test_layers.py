@@ -146,3 +146,12 @@ def test_no_cycle_between_units():
         if cycle := cycle_from(unit, []):
             steps = [str(edges[a][b]) for a, b in itertools.pairwise(cycle)]
             raise AssertionError(f"import cycle {' -> '.join(cycle)}:\n" + "\n".join(steps))
+
+
+MAX_LINES = 450  # a module reads in one sitting
+
+
+def test_no_module_is_longer_than_a_sitting():
+    long = {str(path.relative_to(ROOT)): n for path in module_files().values()
+            if (n := len(path.read_text().splitlines())) > MAX_LINES}
+    assert not long, f"split these along their own sections (at most {MAX_LINES} lines): {long}"

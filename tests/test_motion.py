@@ -15,10 +15,11 @@ from photoagent.config import load_config
 from photoagent.geometry import Intrinsics, look_at
 from photoagent.robots import open_robot
 from photoagent.robots.base import PathBlocked
+from photoagent.robots.joint_motion import BASE_NAMES, JOINT_NAMES
 from photoagent.robots.occlusion import DepthView, LidarScan
 from photoagent.robots.planning_scene import PlanningScene, PlanningWorld
 from photoagent.robots.safety import Limits, SceneClearance, check_motion, execute
-from photoagent.robots.sim import BASE_NAMES, JOINT_NAMES, Collided, SimRobot
+from photoagent.robots.sim import Collided, SimRobot
 from photoagent.robots.trajectory import NoPath, plan_path, time_parametrise
 from photoagent.rundir import load_artifact
 from photoagent.views import sim_arm_start

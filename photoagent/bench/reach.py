@@ -107,7 +107,7 @@ class TrueReach:
     def refusal(self, T_world_cam: np.ndarray) -> str | None:
         """Why execute would not take this pose in the true world, or None when it
         would: the camera checks, IK, then a joint-space path checked as execute does."""
-        from photoagent.robots.sim import plan_motion
+        from photoagent.robots.joint_motion import plan_motion
         from photoagent.robots.trajectory import NoPath
 
         why, ik = self._solve(T_world_cam)

@@ -2,7 +2,8 @@
 loads, computed for many configurations at once. IK's numerical Jacobian asks for the
 pose of a configuration and of its seven nudged copies at every step, which through
 pybullet costs 8 x 8 calls (set seven joints, read the link); here it is one batch.
-tests/test_sim_robot.py checks it against pybullet's own forward kinematics.
+tests/test_sim_robot.py checks it against pybullet's own forward kinematics. Also the
+pose error IK drives to zero, and the points that fill each link's hull (for clearances).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -83,3 +85,40 @@ def _axis_rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
     K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
     s, c = np.sin(angles)[:, None, None], np.cos(angles)[:, None, None]
     return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+BODY_SAMPLES = 600  # points filling each link's hull (MobilePanda.body_points)
+
+
+def link_samples(pb: Any, client: int, arm: int) -> dict[int, np.ndarray]:
+    """Per link with a collision hull: its vertices and `BODY_SAMPLES` random points
+    between them ([P, 3], the link's COM frame, where pybullet gives them)."""
+    rng = np.random.default_rng(0)
+    filled = {}
+    for link in range(-1, pb.getNumJoints(arm, physicsClientId=client)):
+        count, vertices = pb.getMeshData(arm, link, physicsClientId=client)
+        if count == 0:
+            continue
+        vertices = np.array(vertices)
+        pairs = rng.integers(0, len(vertices), (BODY_SAMPLES, 2))
+        share = rng.uniform(0, 1, (BODY_SAMPLES, 1))
+        between = vertices[pairs[:, 0]] * share + vertices[pairs[:, 1]] * (1 - share)
+        filled[link] = np.vstack([vertices, between])  # inside: the hull is convex
+    return filled
+
+
+def pose_error(T: np.ndarray, T_target: np.ndarray) -> np.ndarray:
+    """[6] position error (m) and rotation error (axis-angle, rad) from T to T_target."""
+    R = T_target[:3, :3] @ T[:3, :3].T
+    cos = float(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))
+    angle = math.acos(cos)
+    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if angle < 1e-7:
+        rot = 0.5 * skew
+    elif math.pi - angle < 1e-4:  # near a half turn the skew part vanishes: use the diagonal
+        axis = np.sqrt(np.clip((np.diag(R) + 1) / 2, 0, None))
+        axis *= np.sign(np.where(skew == 0, 1, skew)) if np.any(skew) else 1
+        rot = angle * axis / np.linalg.norm(axis)
+    else:
+        rot = angle / (2 * math.sin(angle)) * skew
+    return np.concatenate([T_target[:3, 3] - T[:3, 3], rot])

@@ -25,7 +25,7 @@ from photoagent.geometry import (
     quat_xyzw_to_wxyz,
     se3,
 )
-from photoagent.sim.kinematics import Chain
+from photoagent.sim.kinematics import Chain, link_samples, pose_error
 from photoagent.sim.world import SimWorld
 
 ARM_URDF = "franka_panda/panda.urdf"  # pybullet_data's
@@ -34,7 +34,6 @@ HAND_LINK = 8  # panda_hand: the flange frame the camera is mounted on
 FINGER_JOINTS = (9, 10)
 _SHOULDER_HEIGHT = 0.333  # panda joint 2 above the arm's base (m)
 _REACH = 0.95  # shoulder to camera, arm stretched, with the camera mount (m)
-_BODY_SAMPLES = 600  # points filling each link's hull (body_points)
 LIDAR_HEIGHT, LIDAR_RANGE = 0.2, 6.0  # the base's planar lidar (m)
 FLOOR_SCAN_HEIGHT, FLOOR_SCAN_RANGE, FLOOR_SCAN_MIN = 0.3, 1.5, 0.01  # its floor-facing ring
 # Link pairs that touch by construction (neighbours through the wrist's fixed links and
@@ -331,11 +330,11 @@ class MobilePanda:
 
     def body_points(self, base: np.ndarray, joints: np.ndarray) -> np.ndarray:
         """[P, 3] world: points filling the arm's links (the convex hulls pybullet
-        collides, `_BODY_SAMPLES` points each) and the platform, 1.5 cm apart, at this
+        collides, `BODY_SAMPLES` points each) and the platform, 1.5 cm apart, at this
         configuration (which stays set)."""
         pb, c = self.pb, self.c
         if self._link_samples is None:
-            self._link_samples = _fill_links(pb, c, self.arm)
+            self._link_samples = link_samples(pb, c, self.arm)
         self.set_configuration(base, joints)
         filled = []
         for link, local in self._link_samples.items():  # vertices in the link's COM frame
@@ -440,40 +439,6 @@ class MobilePanda:
         return "the support"
 
 
-def _fill_links(pb: Any, client: int, arm: int) -> dict[int, np.ndarray]:
-    """Per link with a collision hull: its vertices and `_BODY_SAMPLES` random points
-    between them ([P, 3], the link's COM frame, where pybullet gives them)."""
-    rng = np.random.default_rng(0)
-    filled = {}
-    for link in range(-1, pb.getNumJoints(arm, physicsClientId=client)):
-        count, vertices = pb.getMeshData(arm, link, physicsClientId=client)
-        if count == 0:
-            continue
-        vertices = np.array(vertices)
-        pairs = rng.integers(0, len(vertices), (_BODY_SAMPLES, 2))
-        share = rng.uniform(0, 1, (_BODY_SAMPLES, 1))
-        between = vertices[pairs[:, 0]] * share + vertices[pairs[:, 1]] * (1 - share)
-        filled[link] = np.vstack([vertices, between])  # inside: the hull is convex
-    return filled
-
-
 def _rotate(xy: np.ndarray, yaw: float) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     return xy @ np.array([[c, s], [-s, c]])
-
-
-def pose_error(T: np.ndarray, T_target: np.ndarray) -> np.ndarray:
-    """[6] position error (m) and rotation error (axis-angle, rad) from T to T_target."""
-    R = T_target[:3, :3] @ T[:3, :3].T
-    cos = float(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))
-    angle = math.acos(cos)
-    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if angle < 1e-7:
-        rot = 0.5 * skew
-    elif math.pi - angle < 1e-4:  # near a half turn the skew part vanishes: use the diagonal
-        axis = np.sqrt(np.clip((np.diag(R) + 1) / 2, 0, None))
-        axis *= np.sign(np.where(skew == 0, 1, skew)) if np.any(skew) else 1
-        rot = angle * axis / np.linalg.norm(axis)
-    else:
-        rot = angle / (2 * math.sin(angle)) * skew
-    return np.concatenate([T_target[:3, 3] - T[:3, 3], rot])
