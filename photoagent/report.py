@@ -210,8 +210,11 @@ def _gate(gate: dict | None) -> str:
     if not gate:
         return ""
     refused = [d for d in gate["decisions"] if d["outcome"] == "refused"]
-    head = ("Solve's view kept" if gate["kept_solve"]
-            else f"A candidate beat solve's view by at least {gate['margin']:.2f}")
+    traded = next((d["reason"] for d in gate["decisions"]
+                   if d["outcome"] == "chosen" and d["reason"]), "")
+    head = ("Solve's view kept" if gate["kept_solve"] else
+            f"<strong>A view the gate refused was {_e(traded)}</strong>" if traded else
+            f"A candidate beat solve's view by at least {gate['margin']:.2f}")
     return (f"<p>{head}; {len(refused)} better-ranked candidate(s) refused"
             + (": " + "; ".join(_e(f"{d['change']}: {d['reason']}") for d in refused[:5])
                if refused else "") + ".</p>")

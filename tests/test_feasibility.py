@@ -106,9 +106,17 @@ def test_reflect_never_chooses_a_candidate_the_robot_cannot_reach():
     assert [(d.candidate, d.outcome, d.check) for d in decisions] == [
         (best, "refused", "path"), (second, "chosen", ""), (start, "below the chosen", "")]
     assert choose(result, start, 0.25, None)[0] is best  # no arm: the best beats solve's
-    arm = _Arm(no_target=set(), no_path={3.0, 4.0, 5.0})
+    # Solve's own view has no path (nor any the gate passes): the best reachable one is
+    # taken, saying what it trades, rather than no photo.
+    close = scored(6.0, 3.1)
+    result = ReflectResult([Iteration([start, best, close], ["x*", "rho +", "rho -"], 1)],
+                           best, "K = 1 iterations")
+    chosen, decisions = choose(result, start, 0.25, _Arm(set(), {3.0, 5.0}).motion)
+    assert chosen is close and decisions[1].check == "margin"
+    assert decisions[1].outcome == "chosen" and "have no path" in decisions[1].reason
+    arm = _Arm(no_target=set(), no_path={3.0, 5.0, 6.0})
     chosen, decisions = choose(result, start, 0.25, arm.motion)
-    assert chosen is None and all(d.check == "path" for d in decisions)
+    assert chosen is None and all(d.check in ("path", "margin") for d in decisions)
 
 
 @pytest.fixture(scope="module")

@@ -272,25 +272,43 @@ def choose(result: ReflectResult, start: Scored | Skipped | None, margin: float,
     covered space when `start` is, keeps every requirement `start` meets (REQUIREMENTS),
     and whose path the robot can take (`motion(T)`: Feasibility.motion; None: no arm).
     `start` itself needs only its path. With no scored `start` (x0 infeasible) the gate
-    is rank alone. Returns the chosen (None when the robot can reach none) and the
-    decision on every scored candidate, in rank order."""
-    every = [c for it in result.iterations for c in it.candidates if isinstance(c, Scored)]
+    is rank alone. When neither `start` nor any candidate the gate passes has a path, the
+    best one the robot can reach is taken after all, its decision saying what it trades
+    (a photo from a view the gate refused, rather than none). Returns the chosen (None
+    when the robot can reach none) and the decision on every scored candidate, in rank
+    order."""
+    every = sorted((c for it in result.iterations for c in it.candidates
+                    if isinstance(c, Scored)), key=lambda c: c.rank, reverse=True)
     base = start if isinstance(start, Scored) else None
-    decisions: list[Decision] = []
-    chosen = None
-    for c in sorted(every, key=lambda c: c.rank, reverse=True):  # stable: first among equals
+    gate = {id(c): ("", "") if base is None or c is base else _worse_than(c, base, margin)
+            for c in every}
+    paths: dict[int, tuple[str, str]] = {}
+
+    def path(c: Scored) -> tuple[str, str]:
+        if id(c) not in paths:
+            verdict = motion(c.extra["T"]) if motion is not None else None
+            paths[id(c)] = ("", "") if verdict is None or verdict.ok else (verdict.check,
+                                                                          verdict.reason)
+        return paths[id(c)]
+
+    chosen = next((c for c in every if not gate[id(c)][0] and not path(c)[0]), None)
+    traded = ""
+    if chosen is None:  # nothing the gate passes can be reached: the best that can
+        chosen = next((c for c in every if not path(c)[0]), None)
         if chosen is not None:
+            traded = (f"taken though {gate[id(chosen)][1]}: solve's view and every candidate "
+                      "that passes have no path")
+    decisions = []
+    after = False  # past the chosen in rank order
+    for c in every:
+        if c is chosen:
+            decisions.append(Decision(c, "chosen", gate[id(c)][0] if traded else "", traded))
+            after = True
+        elif after and id(c) not in paths:  # never looked at
             decisions.append(Decision(c, "below the chosen"))
-            continue
-        check, reason = ("", "") if base is None or c is base else _worse_than(c, base, margin)
-        if not check and motion is not None:
-            verdict = motion(c.extra["T"])
-            check, reason = ("", "") if verdict.ok else (verdict.check, verdict.reason)
-        if check:
-            decisions.append(Decision(c, "refused", check, reason))
         else:
-            chosen = c
-            decisions.append(Decision(c, "chosen"))
+            check, reason = gate[id(c)] if gate[id(c)][0] else path(c)
+            decisions.append(Decision(c, "refused", check, reason))
     return chosen, decisions
 
 
