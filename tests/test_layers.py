@@ -10,8 +10,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("photoagent", "stages")
+from photoagent.code_digest import PACKAGES, ROOT, module_files
 
 # Bottom first (README.md numbers them from 1, as the messages do). A unit is a top-level
 # module or a sub-package of photoagent/ or stages/ (a package itself is its __init__.py).
@@ -49,16 +48,6 @@ class Import:
 
     def __str__(self) -> str:
         return f"{self.file}:{self.line}: imports {self.written}"
-
-
-def module_files() -> dict[str, Path]:
-    """Every module of PACKAGES by dotted name (a package by its own name)."""
-    modules = {}
-    for package in PACKAGES:
-        for path in sorted((ROOT / package).rglob("*.py")):
-            parts = path.relative_to(ROOT).with_suffix("").parts
-            modules[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
-    return modules
 
 
 def unit_of(module: str) -> str:
