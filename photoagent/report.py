@@ -60,8 +60,8 @@ def render_report(run_dir: Path) -> str:
     intent, execute, reflect = a["parse-intent"], a["execute"], a["reflect"]
     instruction = (intent or {}).get("instruction") or spec.get("instruction") or ""
     parts = [f"<h1>{_e(instruction) or 'PhotoAgent run'}</h1>",
-             f"<p class=meta>{_e(str(run_dir))} &middot; "
-             f"{_e(spec.get('scene') or spec.get('source') or 'no scene')}</p>",
+             f"<p class=meta>{_e(str(run_dir))} &middot; {_e(_captured_from(spec, a['capture']))}"
+             "</p>",
              _photos(run_dir, execute, reflect), _detections(run_dir, a["detect"]),
              _sequence(run_dir, intent, execute), _intent(intent),
              _within_reach(a["solve"], reflect), _reflection(run_dir, reflect),
@@ -189,6 +189,16 @@ def _intent(intent: dict | None) -> str:
             f" s {g['s']:.2f}, theta {g['theta_deg']:.0f} deg, phi {g['phi_deg']:.0f} deg)</p>"
             f"<dl>{reasoning}</dl>" + (f"<ul class=notes>{notes}</ul>" if notes else "")
             + "</section>")
+
+
+def _captured_from(spec: dict, capture: dict | None) -> str:
+    """What the views came from: the capture's own record (a sim scene, or the folder or
+    camera it read), else run.yaml's source, then its scene (a run.yaml made by `init` for
+    the default scene keeps `scene` when a later command gives a source)."""
+    if capture is not None:
+        source = capture.get("source") or "sim"
+        return (capture.get("scene") or "sim") if source == "sim" else source
+    return spec.get("source") or spec.get("scene") or "no capture yet"
 
 
 def _reflection(run_dir: Path, reflect: dict | None) -> str:

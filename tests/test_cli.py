@@ -123,3 +123,18 @@ def test_report_shows_what_a_run_has_so_far(tmp_path):
     assert result.exit_code == 0 and "report" in result.output
     page = (run / "report.html").read_text()
     assert "Give the teddy bear a close-up shot." in page and "not executed yet" in page
+
+
+def test_the_report_names_a_folder_capture_by_its_source_not_a_sim_scene(tmp_path):
+    """A run made by `init` for the default scene, then captured from a folder: the
+    report's header says where the views came from."""
+    from tests.test_capture import make_folder
+
+    run, folder = tmp_path / "r", tmp_path / "photos"
+    make_folder(folder, missing=0, unreadable=0)
+    runner.invoke(app, ["init", str(run)])
+    result = runner.invoke(app, ["capture", str(run), "--source", f"folder:{folder}"])
+    assert result.exit_code == 0, result.output
+    assert runner.invoke(app, ["report", str(run)]).exit_code == 0
+    page = (run / "report.html").read_text()
+    assert f"folder:{folder}" in page and "teddy_lab" not in page

@@ -6,10 +6,11 @@ re-servoes each to (u*, v*)), and where x*'s render shows the subject more than
 OCCLUDED_SHARE hidden, views around the occluder (`around_occluder`); it moves x* to the
 best one, and stops when the best score gains less than epsilon over x*'s or after K
 iterations. The result is the argmax over every candidate scored; `choose` sends it only
-when it beats solve's view by a margin and keeps what solve met. Infeasible candidates (the caller returns Skipped) are listed,
-never scored; a candidate outside covered space (Scored.covered False) is scored and
-listed but ranks below every covered one. `WorldModelEvaluation` is the evaluation of
-the reflect stage: render in the world model, critique.
+when it beats solve's view by a margin and keeps what solve met. Infeasible candidates
+(the caller returns Skipped) are listed, never scored; a candidate outside covered space
+(Scored.covered False) is scored and listed but ranks below every covered one.
+`WorldModelEvaluation` is the evaluation of the reflect stage: render in the world
+model, critique.
 """
 
 from __future__ import annotations
