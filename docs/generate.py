@@ -27,6 +27,7 @@ from pydantic import BaseModel  # noqa: E402
 from photoagent.artifacts import PIPELINE_ARTIFACTS  # noqa: E402
 from photoagent.config import DEFAULT_CONFIG  # noqa: E402
 from photoagent.config_schema import ConfigSchema  # noqa: E402
+from photoagent.rundir import Artifact  # noqa: E402
 from stages.cli import app  # noqa: E402
 from stages.registry import get_stage  # noqa: E402
 
@@ -92,35 +93,25 @@ def config_page() -> str:
 def artifacts_page() -> str:
     """Each stage's artifact: its file, schema version and fields, with the types of the
     records they hold."""
+    common = Artifact.model_fields
     parts = [STAMP, "# Artifacts\n\n",
              "Each stage writes one JSON artifact in the run directory (see "
              "[the run directory](../run-directory.md)). Besides the fields below every "
-             "artifact has the common ones: `schema`, `inputs` (input -> sha256), `outputs`, "
-             "`config`, `versions`, `code` (the digest of the code that made it), `started` and "
-             "`seconds`.\n\n"]
-    common = {"schema_id", "inputs", "outputs", "config", "versions", "code", "started",
-              "seconds"}
+             "artifact has the common ones of photoagent/rundir.py `Artifact`, which the "
+             "runner fills: the sha256 of each input and output, the stage's config, the "
+             "versions, the digest of the code that made it, when it started and how long it "
+             "took.\n\n" + _field_table(Artifact) + "\n"]
     records: dict[str, type[BaseModel]] = {}
     for stage, cls in PIPELINE_ARTIFACTS.items():
         parts.append(f"## {stage}: `{cls.FILE}` (`{cls.schema_name()}`)\n\n"
-                     f"{get_stage(stage).summary}\n\n| field | type | default |\n"
-                     "| --- | --- | --- |\n")
+                     f"{get_stage(stage).summary}\n\n" + _field_table(cls, common) + "\n")
         for name, field in cls.model_fields.items():
-            if name in common:
-                continue
-            parts.append(f"| `{field.alias or name}` | {_cell(_type_text(field.annotation, []))} "
-                         f"| {_default(field)} |\n")
-            records.update(_records(field.annotation))
-        parts.append("\n")
+            if name not in common:
+                records.update(_records(field.annotation))
     parts.append("## Records\n\n")
     for name, model in sorted(records.items()):
-        parts.append(f"### `{name}`\n\n{_clean(model.__doc__ or '')}\n\n| field | type | "
-                     "default |\n| --- | --- | --- |\n")
-        for field_name, field in model.model_fields.items():
-            parts.append(f"| `{field.alias or field_name}` | "
-                         f"{_cell(_type_text(field.annotation, field.metadata))} | "
-                         f"{_default(field)} |\n")
-        parts.append("\n")
+        parts.append(f"### `{name}`\n\n{_clean(model.__doc__ or '')}\n\n"
+                     + _field_table(model) + "\n")
     return "".join(parts).rstrip() + "\n"
 
 
@@ -128,6 +119,14 @@ def model_card_page() -> str:
     """The shipped perception model's card (data/models/perception/README.md), as it is."""
     card = ROOT / "data" / "models" / "perception" / "README.md"
     return STAMP + card.read_text().rstrip() + "\n"
+
+
+def _field_table(model: type[BaseModel], leave_out: Any = ()) -> str:
+    """A model's fields as a table: name (its JSON alias), type and range, default."""
+    rows = [f"| `{field.alias or name}` | {_cell(_type_text(field.annotation, field.metadata))}"
+            f" | {_default(field)} |\n" for name, field in model.model_fields.items()
+            if name not in leave_out]
+    return "| field | type | default |\n| --- | --- | --- |\n" + "".join(rows)
 
 
 PAGES = {"cli.md": cli_page, "config.md": config_page, "artifacts.md": artifacts_page,

@@ -44,13 +44,14 @@ def source_of(module: str) -> Path:
     return path
 
 
-@functools.cache
-def imported_by(module: str) -> frozenset[str]:
-    """The modules of this project that `module` imports directly, and its packages."""
+def imports_written(module: str, path: Path) -> list[tuple[int, str]]:
+    """Each import in `module`'s source `path`, wherever in the file it is, as (line, the
+    module or name it imports, relative imports resolved): `from photoagent.world import
+    model` gives photoagent.world.model where that is a module of ours, else
+    photoagent.world."""
     modules = module_files()
-    path = source_of(module)
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
-    found = {".".join(module.split(".")[:i]) for i in range(1, module.count(".") + 1)}
+    found = []
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.Import):
             targets = [alias.name for alias in node.names]
@@ -59,16 +60,24 @@ def imported_by(module: str) -> frozenset[str]:
             if node.level:  # relative: `level - 1` packages above this module's package
                 parts = package.split(".")
                 base = ".".join(parts[:len(parts) - node.level + 1] + ([base] if base else []))
-            # `from photoagent.world import model` imports the module photoagent.world.model
             targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
                        for a in node.names]
         else:
             continue
-        for target in targets:
-            while target and target not in modules:  # a name inside a module: the module
-                target = target.rpartition(".")[0]
-            if target:
-                found.add(target)
+        found += [(node.lineno, target) for target in dict.fromkeys(targets)]
+    return found
+
+
+@functools.cache
+def imported_by(module: str) -> frozenset[str]:
+    """The modules of this project that `module` imports directly, and its packages."""
+    modules = module_files()
+    found = {".".join(module.split(".")[:i]) for i in range(1, module.count(".") + 1)}
+    for _, target in imports_written(module, source_of(module)):
+        while target and target not in modules:  # a name inside a module: the module
+            target = target.rpartition(".")[0]
+        if target:
+            found.add(target)
     return frozenset(found & modules.keys())
 
 

@@ -91,9 +91,12 @@ _OS_CAUSES = {errno.ENOSPC: "no space left on the device", errno.EROFS: "read-on
               errno.EDQUOT: "disk quota exceeded"}
 
 
-def os_error_message(e: OSError) -> str:
-    """An OSError as "<path>: <plain cause>" (the error's own words where it has no
-    plain one here)."""
+def os_error_message(e: OSError) -> str | None:
+    """A file system's OSError as "<path>: <plain cause>" (the error's own words where it
+    has no plain one here); None for another kind (a refused connection, a timeout), which
+    is no fault of a file the user can mend."""
+    if e.filename is None and e.errno not in _OS_CAUSES:
+        return None
     cause = _OS_CAUSES.get(e.errno or 0, e.strerror or str(e))
     where = e.filename if e.filename is not None else "a file"
     also = f" (and {e.filename2})" if e.filename2 is not None else ""

@@ -358,15 +358,15 @@ def status(run: RunArg, config: ConfigOpt = None, override: OverrideOpt = None) 
         for column in ("stage", "state", "seconds", "key figure"):
             table.add_column(column)
         config_now = stage_config(run, config, override or [])
-        stale: set[str] = set()
+        stale: set[str] = set()  # the stages not done: what reads them is stale too
         for name in PIPELINE:
-            state, seconds, figure = _stage_state(name, run, config_now)
-            reads = {cls.STAGE for cls in get_stage(name).inputs} if is_implemented(name) else set()
-            if state.startswith("[green]done") and reads & stale:
-                state = "[yellow]stale[/] (upstream)"
-            if not state.startswith("[green]done"):
+            state, note, seconds, figure = _stage_state(name, run, config_now)
+            reads = {c.STAGE for c in get_stage(name).inputs} if is_implemented(name) else set()
+            if state == "done" and reads & stale:
+                state, note = "stale", " (upstream)"
+            if state != "done":
                 stale.add(name)
-            table.add_row(name, state, seconds, figure)
+            table.add_row(name, f"[{_STATE_STYLE[state]}]{state}[/]{note}", seconds, figure)
         console.print(table)
 
     guarded(body)
@@ -376,29 +376,27 @@ _STATE_STYLE = {"done": "green", "stale": "yellow", "missing": "red", "invalid":
                 "corrupt": "red"}
 
 
-def _stage_state(name: str, run: Path, config: dict[str, Any]) -> tuple[str, str, str]:
+def _stage_state(name: str, run: Path, config: dict[str, Any]) -> tuple[str, str, str, str]:
+    """A stage's state (a key of _STATE_STYLE), a note on it, its seconds and key figure."""
     cls = PIPELINE_ARTIFACTS[name]
     note = "" if is_implemented(name) else " (not implemented yet)"
     if not (run / cls.FILE).exists():
-        return f"[red]missing[/]{note}", "", ""
+        return "missing", note, "", ""
     try:
         artifact = load_artifact(run, cls)
         state = "done"
         if not note and artifact.config != effective_config(get_stage(name), config):
-            state = "stale"
-            note = " (config changed)"
+            state, note = "stale", " (config changed)"
         elif not note and artifact.code != stage_code(get_stage(name)):
-            state = "stale"
-            note = " (code)"
+            state, note = "stale", " (code)"
     except StaleArtifact:
         artifact = load_artifact(run, cls, check_inputs=False)
         state = "stale"
     except CorruptOutput as e:
-        return "[red]corrupt[/]", "", str(e)
+        return "corrupt", "", "", str(e)
     except InputError as e:
-        return f"[red]invalid[/]{note}", "", str(e).split(": ", 1)[-1]
-    style = _STATE_STYLE[state]
-    return f"[{style}]{state}[/]{note}", f"{artifact.seconds:.1f}", artifact.key_figure()
+        return "invalid", note, "", str(e).split(": ", 1)[-1]
+    return state, note, f"{artifact.seconds:.1f}", artifact.key_figure()
 
 
 app.add_typer(sim_app, name="sim")

@@ -36,23 +36,19 @@ SeedOpt = Annotated[int | None, typer.Option(help="Scene variant seed.")]
 
 def guarded(fn: Callable[[], None]) -> None:
     """Run a command body; errors become one line on stderr and an exit code: a
-    PhotoAgentError's own, 2 for an OSError (the path and the plain cause), 1 for a bug."""
+    PhotoAgentError's own, 2 for a file system's error (the path and the plain cause:
+    errors.os_error_message), 1 for anything else (a bug, a network fault)."""
     try:
         fn()
     except PhotoAgentError as e:
-        if options["debug"]:
-            err_console.print_exception()
-        err_console.print(f"[bold red]error:[/] {e}", highlight=False)
-        raise typer.Exit(e.exit_code) from None
-    except OSError as e:  # a directory for a file, a full disk, a read-only run: the user's
-        if options["debug"]:
-            err_console.print_exception()
-        err_console.print(f"[bold red]error:[/] {os_error_message(e)}", highlight=False)
-        raise typer.Exit(InputError.exit_code) from None
+        _report(str(e), e.exit_code)
     except KeyboardInterrupt:
         err_console.print("[bold red]interrupted[/]: earlier artifacts are left as they were")
         raise typer.Exit(130) from None
     except Exception as e:
+        message = os_error_message(e) if isinstance(e, OSError) else None
+        if message is not None:  # a directory for a file, a full disk, a read-only run
+            _report(message, InputError.exit_code)
         if options["debug"]:
             err_console.print_exception()
             raise typer.Exit(1) from None
@@ -61,3 +57,11 @@ def guarded(fn: Callable[[], None]) -> None:
             highlight=False,
         )
         raise typer.Exit(1) from None
+
+
+def _report(message: str, code: int) -> None:
+    """One line on stderr (after the traceback with --debug), then exit with `code`."""
+    if options["debug"]:
+        err_console.print_exception()
+    err_console.print(f"[bold red]error:[/] {message}", highlight=False)
+    raise typer.Exit(code) from None

@@ -136,9 +136,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
             feasibility.motion(best.extra["T"]).solution())
     refused = [d for d in decisions if d.outcome == "refused" and d.check not in GATE_CHECKS]
     if best is None:
+        why = (refused or decisions)[0].reason  # the arm's reason, not the gate's
         raise Unreachable(f"reflect: the {arm} arm has no path to any of the "
-                          f"{len(decisions)} candidates scored; the first: "
-                          f"{decisions[0].reason}")
+                          f"{len(decisions)} candidates scored; the first: {why}")
     seconds = time.perf_counter() - t0
     _write_sheet(output_dir / "sheet.png", result)
     iterations = []

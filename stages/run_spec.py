@@ -13,10 +13,11 @@ from stages.guard import err_console
 
 
 def require_words(instruction: str | None) -> None:
-    """An instruction given on the command line must say something."""
-    if instruction is not None and not instruction.strip():
-        raise InputError("--instruction: empty; say what photo you want, e.g. "
-                         "--instruction 'Give the teddy bear a close-up shot.'")
+    """An instruction given on the command line must hold a word (parse-intent holds one
+    from any source to the same rule)."""
+    if instruction is not None and not any(ch.isalnum() for ch in instruction):
+        raise InputError("--instruction: empty, or no word in it; say what photo you want, "
+                         "e.g. --instruction 'Give the teddy bear a close-up shot.'")
 
 
 def update_run_spec(

@@ -246,8 +246,12 @@ def test_an_empty_instruction_is_an_error(run, tmp_path):
 
 @pytest.mark.parametrize("text", ["!!!", ": {", "..."])
 def test_an_instruction_of_no_word_is_refused_not_read_as_the_default_shot(run, text):
+    """As --instruction at once, and from the config when parse-intent reads it."""
     before = snapshot(run, "parse-intent")
-    refused(cli("parse-intent", run, "--instruction", text), 2, "holds no word")
+    refused(cli("parse-intent", run, "--instruction", text), 2,
+            "--instruction: empty, or no word in it")
+    refused(cli("parse-intent", run, "-o", f"parse-intent.instruction={json.dumps(text)}"), 2,
+            "holds no word")
     assert snapshot(run, "parse-intent") == before
 
 
@@ -431,3 +435,15 @@ def test_report_names_a_photo_that_execute_took_and_is_gone(run):
     (run / "execute/photo.png").unlink()
     refused(cli("report", run), 2, str(run / "execute/photo.png"), "missing", "execute")
     assert (run / "report.html").exists()  # the report of what is there is still written
+
+
+def test_only_a_file_systems_errors_are_called_the_users_input():
+    import errno
+
+    from photoagent.errors import os_error_message
+
+    assert os_error_message(IsADirectoryError(errno.EISDIR, "Is a directory", "run.yaml")) == (
+        "run.yaml: is a directory, expected a file")
+    assert os_error_message(OSError(errno.ENOSPC, "No space left on device")) == (
+        "a file: no space left on the device")  # a write that names no file
+    assert os_error_message(ConnectionRefusedError(errno.ECONNREFUSED, "refused")) is None

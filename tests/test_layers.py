@@ -4,13 +4,12 @@ against LAYERS; a failure names the file, the line and the import."""
 
 from __future__ import annotations
 
-import ast
 import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from photoagent.code_digest import PACKAGES, ROOT, module_files
+from photoagent.code_digest import PACKAGES, ROOT, imports_written, module_files
 
 # Bottom first (README.md numbers them from 1, as the messages do). A unit is a top-level
 # module or a sub-package of photoagent/ or stages/ (a package itself is its __init__.py).
@@ -54,32 +53,15 @@ def unit_of(module: str) -> str:
     return ".".join(module.split(".")[:2])
 
 
-def imports_in(module: str, path: Path, modules: dict[str, Path]) -> Iterator[Import]:
+def imports_in(module: str, path: Path) -> Iterator[Import]:
     """The imports of our own modules in one file, wherever in the file they are."""
-    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        if isinstance(node, ast.Import):
-            targets = [alias.name for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:  # relative: `level - 1` packages above this module's package
-                parts = package.split(".")
-                parts = parts[:len(parts) - node.level + 1] + ([base] if base else [])
-                base = ".".join(parts)
-            # `from photoagent import bench` imports the module photoagent.bench.
-            targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
-                       for a in node.names]
-        else:
-            continue
-        for target in dict.fromkeys(targets):
-            if target.split(".")[0] in PACKAGES:
-                yield Import(path.relative_to(ROOT), node.lineno, unit_of(module),
-                             unit_of(target), target)
+    for line, target in imports_written(module, path):
+        if target.split(".")[0] in PACKAGES:
+            yield Import(path.relative_to(ROOT), line, unit_of(module), unit_of(target), target)
 
 
 def all_imports() -> list[Import]:
-    modules = module_files()
-    return [i for module, path in modules.items() for i in imports_in(module, path, modules)]
+    return [i for module, path in module_files().items() for i in imports_in(module, path)]
 
 
 def layer_of(unit: str) -> int | None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -50,9 +51,7 @@ def agent_code(out: Path, evals: list[dict[str, Any]], mix_code: bool) -> str | 
     """The digest of the agent's code that made the evaluations' runs (runner.py records
     it; "unknown" from before it did): one, or with `mix_code` all of them; an InputError
     when they differ and `mix_code` is not given (a table would mix two agents)."""
-    counts: dict[str, int] = {}
-    for e in evals:
-        counts[e.get("code", "unknown")] = counts.get(e.get("code", "unknown"), 0) + 1
+    counts = Counter(e.get("code", "unknown") for e in evals)
     if len(counts) > 1 and not mix_code:
         made = ", ".join(f"{n} by {code[:12]}" for code, n in sorted(counts.items()))
         raise InputError(f"{out / 'evals'}: the runs were made by different code ({made}); "
