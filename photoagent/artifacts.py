@@ -356,7 +356,8 @@ class ChosenCandidate(_Record):
 class ReflectArtifact(Artifact):
     STAGE = "reflect"
     FILE = "reflect/reflect.json"
-    VERSION = 2  # 2: `gate`, solve's T* kept unless a candidate beats it by reflect.margin
+    VERSION = 3  # 2: `gate`, solve's T* kept unless a candidate beats it by reflect.margin;
+    #              3: the critic measures silhouettes (`critic_measures`: how, by object)
 
     iterations: list[ReflectIteration]
     x_star: SphericalRecord

@@ -71,8 +71,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
                          inputs.run_dir / IntentArtifact.FILE)
     model = WorldModel.load(inputs, world)
     K = views.intrinsics.scaled(*model.resolution)
-    scene = critic.CriticScene(intent.anchor, critic.object_boxes(detections, intent),
-                               intent.criteria, K)
+    scene = critic.scene_of(detections, intent, K, model.gaussians)
     lmm_critic = None
     if rc["critic"] != "offline":
         from photoagent.reasoning.lmm import LMM
@@ -188,6 +187,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
                              "score": d.candidate.score, "outcome": d.outcome,
                              "check": d.check, "reason": d.reason} for d in decisions]},
         initial_score=first.score if isinstance(first, Scored) else None,
+        critic_measures=critic.measured_by(scene),
         stopped=result.stopped, critic=rc["critic"], sheet=f"{FOLDER}/sheet.png",
         reflect_seconds=round(seconds, 3), render_seconds=round(evaluate.render_seconds, 3),
         render_share=round(evaluate.render_seconds / max(seconds, 1e-9), 3),

@@ -218,7 +218,8 @@ def test_what_rests_on_the_subject_is_part_of_it_not_in_its_way():
         depth[90:150, 120:200] = 1.0 - box[1][2]  # the bin's top is seen instead
         scene = critic.CriticScene("robot", {"robot": robot, "bin": box}, criteria, K)
         assert (critic.measure(scene, T, depth, alpha)["occluded"] > 0.05) == hides
-    assert critic.with_what_rests_on_it(robot, [resting])[1][2] == pytest.approx(0.22)
+    assert critic.resting_on("robot", {"robot": robot, "bin": resting}) == ["robot", "bin"]
+    assert critic.resting_on("robot", {"robot": robot, "bin": lifted}) == ["robot"]
 
 
 def occluded_teddy(tmp_path) -> str:

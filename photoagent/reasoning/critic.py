@@ -8,20 +8,26 @@ every criterion, each point off costs a point, and past three the score nears 1 
 reaching it, so two bad views still rank (a hard clip at 1 would leave reflection no
 direction to climb from a hidden subject).
 
-| term | measure | points off |
+The named objects (the anchor, the placed ones, those due in or out of frame) are
+measured by their silhouettes in the world model's render (world/silhouettes.py), as the
+judge measures a photo; an object with no Gaussians, or a scene without the world model,
+falls back to its box's projected corners (`measured_by` says which, and reflect.json
+records it). Objects nobody named are counted by their boxes.
+
+| term | measure (silhouette; box fallback) | points off |
 | --- | --- | --- |
-| placement | a placed object's centre: distance from its region (`Placement.miss`) | 4 per unit |
-| scale | abs(ln(span / target fill)) of the anchor's projected box | 2 per unit |
-| cut | share of the anchor's box corners outside the frame (when it must be whole) | 2 |
-| occluded | share of the anchor's pixels whose rendered depth is in front of it (*) | 3 |
+| placement | a placed object's centre (its visible pixels' box; the box's centre): distance from its region (`Placement.miss`) | 4 per unit |
+| scale | abs(ln(span / target fill)): the larger side of the anchor's silhouette box in the frame (its projected box) | 2 per unit |
+| cut | share of the anchor's silhouette beyond the frame (of its box corners), when it must be whole | 2 |
+| occluded | share of the anchor's silhouette that nearer surfaces hide (of its box's pixels rendered in front of it) (*) | 3 |
 | placed hidden | the same share for each placed object other than the anchor, summed | 2 |
-| distractors | other objects cut by the frame edge | 0.25 each, at most 1 |
-| required | objects due in frame and not; due out of frame and in | 1; 0.5 each |
+| distractors | other objects' boxes cut by the frame edge | 0.25 each, at most 1 |
+| required | objects due in frame and not wholly in it; due out of frame and in it | 1; 0.5 each |
 | render confidence | share of the frame not covered (alpha < 0.5), past 10% | 3 |
 | horizon | camera roll | 1 per 10 deg |
 | elevation | degrees below the criteria's minimum elevation (views from above) | 1 per 10 deg |
 
-(*) What rests on the anchor (`with_what_rests_on_it`) counts as part of it.
+(*) What rests on the anchor (`resting_on`) counts as part of it.
 """
 
 from __future__ import annotations
@@ -29,11 +35,16 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from photoagent.artifacts import Criteria, DetectionsArtifact, IntentArtifact
 from photoagent.geometry import Intrinsics, project, roll_of
+
+if TYPE_CHECKING:  # torch's, loaded only where a world model is
+    from photoagent.world.gaussians import Gaussians
+    from photoagent.world.silhouettes import ObjectSilhouettes, Silhouette
 
 Box = tuple[np.ndarray, np.ndarray]  # (low [3], high [3]) world
 
@@ -51,6 +62,9 @@ class CriticScene:
     boxes: dict[str, Box]  # every detected object's world box, by id
     criteria: Criteria
     K: Intrinsics  # of the rendered views
+    # The named objects' Gaussians in the world model; None (or an object without any):
+    # that object is measured by its box's corners.
+    silhouettes: ObjectSilhouettes | None = None
 
 
 @dataclass(frozen=True)
@@ -66,9 +80,26 @@ def object_boxes(detections: DetectionsArtifact, intent: IntentArtifact) -> dict
                     np.add(o.center_world, np.divide(o.extent, 2))) for o in detections.objects}
     group = [detections.object(i, IntentArtifact.FILE, "group").id for i in intent.group]
     if group:
-        boxes[intent.anchor] = (np.min([boxes[i][0] for i in group], axis=0),
-                                np.max([boxes[i][1] for i in group], axis=0))
+        boxes[intent.anchor] = union([boxes[i] for i in group])
     return boxes
+
+
+def scene_of(detections: DetectionsArtifact, intent: IntentArtifact, K: Intrinsics,
+             gaussians: Gaussians | None = None) -> CriticScene:
+    """The critic's scene of a run; with the world model's `gaussians`, the named objects
+    are measured by their silhouettes (world/silhouettes.py)."""
+    boxes = object_boxes(detections, intent)
+    silhouettes = None
+    if gaussians is not None:
+        from photoagent.world.silhouettes import ObjectSilhouettes
+
+        group = [detections.object(i, IntentArtifact.FILE, "group").id for i in intent.group]
+        silhouettes = ObjectSilhouettes.from_boxes(
+            gaussians, object_boxes(detections, intent.model_copy(update={"group": []})),
+            groups={intent.anchor: group} if group else None,
+            support_heights=[p.height for p in detections.planes
+                             if p.horizontal and p.height is not None])
+    return CriticScene(intent.anchor, boxes, intent.criteria, K, silhouettes)
 
 
 def corners(box: Box) -> np.ndarray:
@@ -77,70 +108,113 @@ def corners(box: Box) -> np.ndarray:
                      for s in itertools.product((0, 1), repeat=3)])
 
 
-def with_what_rests_on_it(anchor: Box, boxes: list[Box]) -> Box:
-    """The anchor's box grown to take in every box resting on it, and on those in turn
-    (its bottom within REST_GAP of the top below, its centre over that top's footprint):
-    the cabin on a robot, the book on a table are in the picture of the thing they lie
-    on, not in its way."""
-    low, high = anchor[0].copy(), anchor[1].copy()
+def resting_on(anchor: str, boxes: dict[str, Box]) -> list[str]:
+    """The anchor and every object resting on it, and on those in turn (its box's bottom
+    within REST_GAP of the top below, its centre over that top's footprint): the cabin on
+    a robot, the book on a table are in the picture of the thing they lie on, not in its
+    way."""
     stack = [anchor]
-    rest = list(boxes)
+    rest = [oid for oid in boxes if oid != anchor]
     while True:
-        on = [b for b in rest if any(
-            abs(b[0][2] - top[1][2]) < REST_GAP
-            and np.all((b[0][:2] + b[1][:2]) / 2 >= top[0][:2])
-            and np.all((b[0][:2] + b[1][:2]) / 2 <= top[1][:2]) for top in stack)]
+        on = [oid for oid in rest if any(_rests_on(boxes[oid], boxes[top]) for top in stack)]
         if not on:
-            return low, high
-        for b in on:
-            low, high = np.minimum(low, b[0]), np.maximum(high, b[1])
+            return stack
         stack += on
-        rest = [b for b in rest if not any(b is o for o in on)]
+        rest = [oid for oid in rest if oid not in on]
+
+
+def _rests_on(box: Box, top: Box) -> bool:
+    middle = (box[0][:2] + box[1][:2]) / 2
+    return bool(abs(box[0][2] - top[1][2]) < REST_GAP
+                and np.all(middle >= top[0][:2]) and np.all(middle <= top[1][:2]))
+
+
+def union(boxes: list[Box]) -> Box:
+    return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
+
+
+def measured_by(scene: CriticScene) -> dict[str, str]:
+    """How the critic measures each object it reads: from its silhouette in the world
+    model's render, or from its box's corners (a detection without Gaussians, or a
+    critic without the world model)."""
+    c = scene.criteria
+    named = [scene.anchor, *(p.object for p in c.placements), *c.in_frame, *c.out_of_frame]
+    return {oid: "silhouette" if scene.silhouettes is not None and scene.silhouettes.has(oid)
+            else "box" for oid in dict.fromkeys(named) if oid in scene.boxes}
 
 
 def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndarray
             ) -> dict[str, float]:
-    """The critic's terms for a view `T_world_cam` with rendered depth and alpha [H, W]."""
+    """The critic's terms for a view `T_world_cam` with rendered depth and alpha [H, W]:
+    from the named objects' silhouettes where the scene has them, else from their boxes."""
     K, c = scene.K, scene.criteria
+    silhouettes: dict[str, Silhouette | None] = {}
+
+    def seen(oid: str) -> Silhouette | None:
+        if oid not in silhouettes:
+            silhouettes[oid] = (scene.silhouettes.measure([oid], T, K, depth, alpha)
+                                if scene.silhouettes is not None and scene.silhouettes.has(oid)
+                                else None)
+        return silhouettes[oid]
+
     anchor_box = scene.boxes[scene.anchor]
-    uv, z = project(corners(anchor_box), T, K)
-    norm = K.to_normalized(uv)
-    inside = np.all((norm >= 0) & (norm <= 1), axis=1) & (z > 0)
+    anchor = seen(scene.anchor)
     placement = placed_hidden = 0.0
     for p in c.placements:
         box = scene.boxes.get(p.object)
         if box is None:
             continue
-        center_uv, center_z = project((box[0] + box[1]) / 2, T, K)
-        if center_z[0] <= 0:
-            placement += 1.0
-            continue
-        placement += p.miss(K.to_normalized(center_uv[0]))
+        shape = seen(p.object)
+        center = None if shape is None else shape.center_uv
+        if center is None:  # the box's centre: a direction back into the frame
+            center_uv, center_z = project((box[0] + box[1]) / 2, T, K)
+            if center_z[0] <= 0:
+                placement += 1.0
+                continue
+            center = K.to_normalized(center_uv[0])
+        placement += p.miss(center)
         if p.object != scene.anchor:
-            placed_hidden += _occluded_share(*project(corners(box), T, K), depth, alpha, K)
-    visible = np.clip(norm[z > 0], 0, 1)
-    span = float((visible.max(0) - visible.min(0)).max()) if len(visible) else 0.0
+            placed_hidden += (shape.hidden if shape is not None else
+                              _occluded_share(*project(corners(box), T, K), depth, alpha, K))
+    uv, z = project(corners(anchor_box), T, K)
+    norm = K.to_normalized(uv)
+    inside = np.all((norm >= 0) & (norm <= 1), axis=1) & (z > 0)
+    if anchor is not None:
+        span, cut = anchor.span, anchor.cut
+    else:
+        visible = np.clip(norm[z > 0], 0, 1)
+        span = float((visible.max(0) - visible.min(0)).max()) if len(visible) else 0.0
+        cut = float(1 - inside.mean())
     scale = abs(math.log(max(span, 1e-3) / c.target_fill))
-    cut = float(1 - inside.mean()) if c.anchor_whole else 0.0
-    others = [box for oid, box in scene.boxes.items() if oid != scene.anchor]
-    occluded = _occluded_share(*project(corners(with_what_rests_on_it(anchor_box, others)), T, K),
-                               depth, alpha, K)
+    whole = resting_on(scene.anchor, scene.boxes)
+    if anchor is not None:
+        occluded = (anchor if len(whole) == 1 else
+                    scene.silhouettes.measure(whole, T, K, depth, alpha)).hidden
+    else:
+        occluded = _occluded_share(*project(corners(union([scene.boxes[o] for o in whole])),
+                                            T, K), depth, alpha, K)
     distractors = 0
     required = 0.0
     for oid, box in scene.boxes.items():
         ouv, oz = project(corners(box), T, K)
         onorm = K.to_normalized(ouv)
         oin = np.all((onorm >= 0) & (onorm <= 1), axis=1) & (oz > 0)
-        if oid in c.in_frame and not oin.all():
+        shape = seen(oid) if oid in c.in_frame or oid in c.out_of_frame else None
+        if shape is not None:
+            whole_in, any_in = shape.in_frame > 0 and shape.cut == 0, shape.in_frame > 0
+        else:
+            whole_in, any_in = bool(oin.all()), bool(oin.any())
+        if oid in c.in_frame and not whole_in:
             required += 1
-        elif oid in c.out_of_frame and oin.any():
+        elif oid in c.out_of_frame and any_in:
             required += 0.5
         elif oid != scene.anchor and oin.any() and not oin.all():
             distractors += 1
     coverage = float((alpha > 0.5).mean())
     offset = T[:3, 3] - (anchor_box[0] + anchor_box[1]) / 2
     elevation = math.degrees(math.asin(float(offset[2] / np.linalg.norm(offset))))
-    return {"placement": placement, "scale": scale, "cut": cut, "occluded": occluded,
+    return {"placement": placement, "scale": scale,
+            "cut": cut if c.anchor_whole else 0.0, "occluded": occluded,
             "placed_hidden": placed_hidden, "distractors": float(distractors),
             "required": float(required),
             "render_confidence": max(0.0, 1 - coverage - _COVERAGE_SLACK),
