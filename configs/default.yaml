@@ -133,7 +133,8 @@ reconstruct:
   # Per-view exposure and white balance: each training view but the one nearest the
   # held-out view learns an affine colour transform (3x3 + offset, from identity) applied
   # to its render before the loss; renders of the world model use none. auto: for photo
-  # sets without poses (several cameras, times of day), not for one posed camera session
+  # sets without poses (several cameras, times of day), and for posed RGB-D views whose
+  # colours of one surface differ by a log gain over 0.02 (auto-exposure, white balance)
   appearance:
     enabled: auto
     lr: 0.02

@@ -121,10 +121,9 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
     if rc["sky"]["enabled"] and not with_depth:  # depth says where everything seen lies
         gaussians, sky = with_sky_shell(gaussians, training, [v.K or K for v in train_views],
                                         points, rc["sky"])
-    # Per-view colour transforms for photo sets (`auto`): one posed camera session keeps
-    # its look, and there the transforms cost held-out PSNR (the fox: 28.8 against 30.9 dB)
-    if rc["appearance"]["enabled"] == "auto":
-        rc = {**rc, "appearance": {**rc["appearance"], "enabled": bool(estimated)}}
+    colour = _appearance_decision(rc["appearance"]["enabled"], estimated, training,
+                                  [v.K or K for v in train_views])
+    rc = {**rc, "appearance": {**rc["appearance"], "enabled": colour["enabled"]}}
     iterations = planned_iterations(rc, train_views)
     t_train = time.perf_counter()
     with progress_bar("train 3DGS", iterations) as advance:
@@ -151,7 +150,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
                "seconds": round(train_seconds, 2),
                "final_loss": result.losses[-1] if result.losses else None,
                "losses_every_10": result.losses, "densified": result.densified,
-               "appearance": result.appearance},
+               "appearance": result.appearance, "appearance_decision": colour},
         sky=sky,
         gaussians=f"{FOLDER}/gaussians.ply",
         points=f"{FOLDER}/points.ply",
@@ -283,3 +282,33 @@ STAGE = register(Stage(
     main=main,
     flags=(("--import", "reconstruct.import_ply"),),
 ))
+
+
+# The colour gain between two views of one surface past which each view learns its own
+# transform: 2% (0.02 in log), about 2.5 grey levels at mid-grey, just over the colour
+# noise of a camera's pixel, under which a transform has nothing but noise to learn.
+APPEARANCE_GAIN = 0.02
+
+
+def _appearance_decision(enabled: bool | str, estimated: bool, training: list[Any],
+                         cameras: list[Intrinsics]) -> dict[str, Any]:
+    """Whether the views learn colour transforms (config reconstruct.appearance.enabled),
+    and why. `auto`: a photo set (several cameras, other times of day) does; posed RGB-D
+    views do when two of them see one surface with colours apart by more than
+    APPEARANCE_GAIN (appearance.relative_gains: auto-exposure, white balance); posed
+    views without depth, which cannot be compared so, keep one look (the fox: 28.8 dB held
+    out with transforms against 30.9 dB without)."""
+    from photoagent.world.appearance import relative_gains
+
+    if enabled != "auto":
+        return {"enabled": bool(enabled), "why": "reconstruct.appearance.enabled"}
+    if estimated:
+        return {"enabled": True, "why": "auto: a photo set, its poses estimated"}
+    if any(v.depth is None for v in training):
+        return {"enabled": False, "why": "auto: posed views without depth keep one look"}
+    gains = relative_gains(training, cameras)
+    largest = float(np.abs(np.array(gains)).max()) if gains else 0.0
+    return {"enabled": largest > APPEARANCE_GAIN, "largest_gain": round(largest, 4),
+            "why": f"auto: two views' colours of one surface differ by a log gain of up to "
+                   f"{largest:.3f}, {'over' if largest > APPEARANCE_GAIN else 'within'} "
+                   f"{APPEARANCE_GAIN}" + ("" if gains else " (no two views overlap)")}

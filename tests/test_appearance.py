@@ -9,7 +9,7 @@ import torch
 
 from photoagent.config import load_config
 from photoagent.geometry import Intrinsics, look_at
-from photoagent.world.appearance import apply_affine, fit_affine
+from photoagent.world.appearance import apply_affine, fit_affine, relative_gains
 from photoagent.world.gaussians import Gaussians
 from photoagent.world.heldout import check_heldout
 from photoagent.world.init import RGBDView, sky_shell, with_sky_shell
@@ -129,3 +129,34 @@ def test_the_sky_shell_lies_beyond_the_cameras_and_takes_the_views_colours():
     with torch.no_grad():  # the shell fills the frame where the plane is not
         alpha = render(joined, poses()[0], K, torch.zeros(3)).alpha
     assert float(alpha.min()) > 0.9
+
+
+def plane_views(gain_of_view_2: torch.Tensor) -> list[RGBDView]:
+    """The checker plane rendered with its depth from poses(), view 2 through a gain."""
+    truth = textured_plane()
+    views = []
+    for i, T in enumerate(poses()):
+        with torch.no_grad():
+            out = render(truth, T, K, torch.zeros(3))
+        rgb = out.rgb * (gain_of_view_2 if i == 2 else 1.0)
+        depth = torch.where(out.alpha > 0.9, out.depth, torch.zeros_like(out.depth))
+        views.append(RGBDView((rgb.clamp(0, 1) * 255).round().byte().numpy(),
+                              depth.numpy(), T))
+    return views
+
+
+def test_posed_rgbd_views_learn_colour_transforms_only_when_their_colours_differ():
+    """`auto` compares two views' colours of one surface: equal exposures keep one look;
+    a view exposed 10% darker turns the transforms on, and its gain is what was measured."""
+    from stages.reconstruct import _appearance_decision
+
+    same = plane_views(torch.ones(3))
+    assert all(np.abs(g).max() < 0.01 for g in relative_gains(same, [K] * 4))
+    assert not _appearance_decision("auto", False, same, [K] * 4)["enabled"]
+    darker = plane_views(torch.tensor([0.9, 0.9, 0.9]))
+    gains = relative_gains(darker, [K] * 4)
+    assert gains[2] == pytest.approx(np.log([0.9] * 3), abs=0.02)
+    decided = _appearance_decision("auto", False, darker, [K] * 4)
+    assert decided["enabled"] and decided["largest_gain"] > 0.08
+    assert _appearance_decision("auto", True, same, [K] * 4)["enabled"]  # a photo set
+    assert not _appearance_decision(False, False, darker, [K] * 4)["enabled"]

@@ -11,6 +11,7 @@ transform; `fit_affine` fits one in closed form for the appearance-compensated P
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -68,3 +69,38 @@ def fit_affine(predicted: Tensor, photo: Tensor) -> Tensor:
 def apply_affine(rgb: Tensor, transform: Tensor) -> Tensor:
     """`rgb` [..., 3] through `transform` [3, 4] (A | b)."""
     return rgb @ transform[:, :3].T + transform[:, 3]
+
+
+def relative_gains(views: list[Any], cameras: list[Any]) -> list[np.ndarray]:
+    """The log colour gains [3] between each RGB-D view (init.RGBDView) and its nearest
+    other view, from the pixels both see of one surface: view i's pixels (a grid of some
+    4,800, every pixel of a small image) back-projected by their depth into view j, kept where j's depth
+    agrees within 2% and neither colour is dark or bright (clipped or noise-bound), and
+    the median of log(rgb_i / rgb_j) per channel. A pair with fewer than 200 such
+    pixels is left out. `cameras`: each view's intrinsics (geometry.Intrinsics)."""
+    from photoagent.geometry import backproject, camera_center, project
+
+    centres = np.array([camera_center(v.T_world_cam) for v in views])
+    gains = []
+    for i, (view, K) in enumerate(zip(views, cameras, strict=True)):
+        distance = np.linalg.norm(centres - centres[i], axis=1)
+        distance[i] = np.inf
+        j = int(np.argmin(distance))
+        other, K_j = views[j], cameras[j]
+        step = max(1, int(math.sqrt(K.width * K.height / 4800)))
+        v, u = np.mgrid[0:K.height:step, 0:K.width:step].reshape(2, -1)
+        z = view.depth[v, u].astype(float)
+        ok = z > 0
+        world = backproject(np.stack([u[ok], v[ok]], 1).astype(float), z[ok],
+                            view.T_world_cam, K)
+        uv, zj = project(world, other.T_world_cam, K_j)
+        pu, pv = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
+        inside = (zj > 0) & (pu >= 0) & (pu < K_j.width) & (pv >= 0) & (pv < K_j.height)
+        pu, pv, zj = pu[inside], pv[inside], zj[inside]
+        agree = np.abs(other.depth[pv, pu] - zj) < 0.02 * zj
+        mine = view.rgb[v[ok][inside][agree], u[ok][inside][agree]] / 255.0
+        theirs = other.rgb[pv[agree], pu[agree]] / 255.0
+        usable = np.all((mine > 0.1) & (mine < 0.9) & (theirs > 0.1) & (theirs < 0.9), axis=1)
+        if usable.sum() >= 200:
+            gains.append(np.median(np.log(mine[usable] / theirs[usable]), axis=0))
+    return gains
