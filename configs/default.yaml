@@ -139,6 +139,17 @@ reconstruct:
     enabled: auto
     lr: 0.02
     regularisation: 0.1      # weight of the mean square departure from identity
+  # Capture poses refined with the Gaussians: each training view but the colour anchor
+  # learns a small SE(3) correction of its believed pose (world/pose_refinement.py); the
+  # anchor keeps the frame the robot plans in. Off: on teddy_lab (seed 0, d435, pose errors
+  # on) the views' believed poses agree to 0.08 deg and 2 mm, under a training pixel
+  # (0.19 deg), and refinement moved them 0.1-0.2 deg, costing 0.5-1.4 dB held out. For
+  # captures whose base drives between views (odometry drift, 1.5% of the distance)
+  pose_refinement:
+    enabled: false
+    # Adam's step, held (a decaying step stopped short: a view is visited some 70 times)
+    lr: 5.0e-3
+    regularisation: 0.01     # weight of the squared correction (rad, and shares of the scene's extent)
   # Sky and far background of captures without depth, which SfM leaves empty: Gaussians on a sphere
   # radius_factor times as far as the farthest camera or scene point, `pixels` training
   # pixels apart, coloured from the views along their rays.

@@ -150,7 +150,13 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reconst
                "seconds": round(train_seconds, 2),
                "final_loss": result.losses[-1] if result.losses else None,
                "losses_every_10": result.losses, "densified": result.densified,
-               "appearance": result.appearance, "appearance_decision": colour},
+               "appearance": result.appearance, "appearance_decision": colour,
+               # training view i's believed pose corrected (world/pose_refinement.py); the
+               # world model keeps the anchor's frame, the one the robot plans in
+               "pose_corrections": [
+                   {"view": registered[j], **record} for j, record in zip(
+                       [j for j in range(len(views)) if j != heldout], result.poses,
+                       strict=False)]},  # none without refinement
         sky=sky,
         gaussians=f"{FOLDER}/gaussians.ply",
         points=f"{FOLDER}/points.ply",

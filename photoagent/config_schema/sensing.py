@@ -221,6 +221,12 @@ class AppearanceSection(Section):
     regularisation: NonNegative
 
 
+class PoseRefinementSection(Section):
+    enabled: bool
+    lr: NonNegative
+    regularisation: NonNegative
+
+
 class SkySection(Section):
     enabled: bool
     radius_factor: Annotated[float, Field(gt=1)]
@@ -236,6 +242,7 @@ class ReconstructSection(Section):
     auto_iterations: AutoIterations
     early_stop: EarlyStop
     appearance: AppearanceSection
+    pose_refinement: PoseRefinementSection
     sky: SkySection
     seed: Seed
     sh_degree: Annotated[int, Field(ge=0, le=3)]

@@ -12,14 +12,15 @@ The named objects (the anchor, the placed ones, those due in or out of frame) ar
 measured by their silhouettes in the world model's render (world/silhouettes.py), as the
 judge measures a photo; an object with no Gaussians, or a scene without the world model,
 falls back to its box's projected corners (`measured_by` says which, and reflect.json
-records it). Objects nobody named are counted by their boxes.
+records it). Objects nobody named are counted by their boxes. Placement's distance is
+`Placement.miss`.
 
-| term | measure (silhouette; box fallback) | points off |
+| term | measure (in brackets: the box fallback's) | points off |
 | --- | --- | --- |
-| placement | a placed object's centre (its visible pixels' box; the box's centre): distance from its region (`Placement.miss`) | 4 per unit |
-| scale | abs(ln(span / target fill)): the larger side of the anchor's silhouette box in the frame (its projected box) | 2 per unit |
-| cut | share of the anchor's silhouette beyond the frame (of its box corners), when it must be whole | 2 |
-| occluded | share of the anchor's silhouette that nearer surfaces hide (of its box's pixels rendered in front of it) (*) | 3 |
+| placement | a placed object's centre (visible pixels' box [box]) from its region | 4 per unit |
+| scale | abs(ln(span / target fill)) of the anchor's silhouette [projected] box | 2 per unit |
+| cut | share of the anchor's silhouette [box corners] beyond the frame, if it must be whole | 2 |
+| occluded | share of the anchor's silhouette [box's pixels] nearer surfaces hide (*) | 3 |
 | placed hidden | the same share for each placed object other than the anchor, summed | 2 |
 | distractors | other objects' boxes cut by the frame edge | 0.25 each, at most 1 |
 | required | objects due in frame and not wholly in it; due out of frame and in it | 1; 0.5 each |

@@ -74,10 +74,10 @@ def apply_affine(rgb: Tensor, transform: Tensor) -> Tensor:
 def relative_gains(views: list[Any], cameras: list[Any]) -> list[np.ndarray]:
     """The log colour gains [3] between each RGB-D view (init.RGBDView) and its nearest
     other view, from the pixels both see of one surface: view i's pixels (a grid of some
-    4,800, every pixel of a small image) back-projected by their depth into view j, kept where j's depth
-    agrees within 2% and neither colour is dark or bright (clipped or noise-bound), and
-    the median of log(rgb_i / rgb_j) per channel. A pair with fewer than 200 such
-    pixels is left out. `cameras`: each view's intrinsics (geometry.Intrinsics)."""
+    4,800, every pixel of a small image) back-projected by their depth into view j, kept
+    where j's depth agrees within 2% and neither colour is dark or bright (clipped or
+    noise-bound), and the median of log(rgb_i / rgb_j) per channel. A pair with fewer
+    than 200 such pixels is left out. `cameras`: each view's intrinsics (geometry.Intrinsics)."""
     from photoagent.geometry import backproject, camera_center, project
 
     centres = np.array([camera_center(v.T_world_cam) for v in views])

@@ -3,7 +3,9 @@ L1 + D-SSIM photometric loss, an L1 depth loss where the capture has depth, Adam
 per-parameter learning rates, and densification (clone small, split large Gaussians with
 large view-space gradients; prune transparent ones) within a Gaussian budget. With
 `appearance` on, each view but the anchor learns an affine colour transform applied to
-its render before the loss (photoagent/world/appearance.py).
+its render before the loss (photoagent/world/appearance.py). With `pose_refinement` on,
+each view but the anchor learns a small SE(3) correction of its believed pose
+(photoagent/world/pose_refinement.py).
 
 `iterations: auto` scales the count with the views and their pixels (`planned_iterations`);
 the densification schedule's `from` and `until` are iterations, or fractions of the count.
@@ -24,6 +26,7 @@ from photoagent.errors import PhotoAgentError
 from photoagent.geometry import Intrinsics
 from photoagent.world.appearance import Appearance
 from photoagent.world.gaussians import Gaussians
+from photoagent.world.pose_refinement import PoseCorrections
 from photoagent.world.rasterize import composite, project, quat_to_rotmat
 from photoagent.world.ssim import ssim
 
@@ -54,6 +57,9 @@ class TrainResult:
     planned: int = 0  # before the early stop
     # per training view: its colour transform ({matrix, offset}); empty without appearance
     appearance: list[dict[str, Any]] = field(default_factory=list)
+    # per training view: its pose correction (pose_refinement.PoseCorrections.records);
+    # empty without pose refinement
+    poses: list[dict[str, Any]] = field(default_factory=list)
 
 
 def psnr(a: Tensor, b: Tensor) -> float:
@@ -120,7 +126,7 @@ def train(
     anchor: int = 0,
 ) -> TrainResult:
     """Optimise `g` in place on `views` (images at the intrinsics `K`, or at their own
-    `View.K`); `views[anchor]` keeps the identity colour transform."""
+    `View.K`); `views[anchor]` keeps the identity colour transform and its believed pose."""
     torch.manual_seed(conf["seed"])
     rng = np.random.default_rng(conf["seed"])
     centers = np.stack([v.T_world_cam[:3, 3] for v in views])
@@ -140,6 +146,11 @@ def train(
     appearance = Appearance(len(views), anchor) if colour["enabled"] is True else None
     colour_opt = (torch.optim.Adam(appearance.parameters(), lr=colour["lr"])
                   if appearance and len(views) > 1 else None)
+    refine = conf["pose_refinement"]
+    corrections = (PoseCorrections(len(views), anchor)
+                   if refine["enabled"] is True and len(views) > 1 else None)
+    pose_opt = (torch.optim.Adam(corrections.parameters(), lr=refine["lr"])
+                if corrections else None)
     start, until = _schedule(dens["from"], iterations), _schedule(dens["until"], iterations)
     order: list[int] = []
     for it in range(1, iterations + 1):
@@ -150,7 +161,8 @@ def train(
         decay = (lr["means_final"] / lr["means"]) ** (it / iterations)
         opt.param_groups[0]["lr"] = lr["means"] * extent * decay
         camera = view.K or K
-        pg = project(g, view.T_world_cam, camera)
+        posed = corrections.moved(g, index, view.T_world_cam) if corrections else g
+        pg = project(posed, view.T_world_cam, camera)
         pg.mean2d.retain_grad()
         out = composite(pg, camera.width, camera.height, background)
         rgb = appearance.apply(out.rgb, index) if appearance else out.rgb
@@ -158,6 +170,8 @@ def train(
             "lambda_dssim"] * (1 - ssim(rgb, view.rgb))
         if appearance and index != anchor:
             loss = loss + colour["regularisation"] * appearance.penalty(index)
+        if corrections and index != anchor:
+            loss = loss + refine["regularisation"] * corrections.penalty(index, extent)
         if view.depth is not None and conf["lambda_depth"] > 0:
             valid = (view.depth > 0) & (out.alpha.detach() > 0.5)
             if valid.any():
@@ -166,8 +180,9 @@ def train(
             raise TrainingDiverged(
                 f"training diverged: loss is {float(loss.detach())} at iteration {it}")
         opt.zero_grad(set_to_none=True)
-        if colour_opt:
-            colour_opt.zero_grad(set_to_none=True)
+        for extra in (colour_opt, pose_opt):
+            if extra:
+                extra.zero_grad(set_to_none=True)
         loss.backward()
         with torch.no_grad():
             in_view = pg.radius > 0
@@ -176,8 +191,9 @@ def train(
             grad_accum[in_view] += (pg.mean2d.grad[in_view] * scale).norm(dim=-1)
             seen[in_view] += 1
         opt.step()
-        if colour_opt:
-            colour_opt.step()
+        for extra in (colour_opt, pose_opt):
+            if extra:
+                extra.step()
         if it % 10 == 0:
             result.losses.append(round(float(loss.detach()), 5))
         if start <= it <= until and it % dens["every"] == 0:
@@ -197,6 +213,8 @@ def train(
         getattr(g, name).requires_grad_(False)
     if appearance:
         result.appearance = appearance.records()
+    if corrections:
+        result.poses = corrections.records([v.T_world_cam for v in views])
     return result
 
 
