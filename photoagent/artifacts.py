@@ -278,6 +278,11 @@ class Criteria(BaseModel):
         default_factory=list, description="target placements: the anchor's first, then "
         "other objects the instruction places")
     min_elevation_deg: Elevation | None = Field(None, description="for views from above")
+    # The view direction the words ask for, in the anchor's frame (DESIGN.md §3): "from
+    # the front", "a back view" (theta), "at eye level", "from above" (phi); None where
+    # the words name none and the view may turn freely.
+    worded_theta_deg: Degrees | None = Field(None, description="the worded azimuth")
+    worded_phi_deg: Elevation | None = Field(None, description="the worded elevation")
 
 
 class IntentArtifact(Artifact):

@@ -71,7 +71,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> Reflect
                          inputs.run_dir / IntentArtifact.FILE)
     model = WorldModel.load(inputs, world)
     K = views.intrinsics.scaled(*model.resolution)
-    scene = critic.scene_of(detections, intent, K, model.gaussians)
+    scene = critic.scene_of(detections, intent, K, model.gaussians, frame)
     lmm_critic = None
     if rc["critic"] != "offline":
         from photoagent.reasoning.lmm import LMM

@@ -108,7 +108,7 @@ def main(conf: dict[str, Any], inputs: StageInputs, output_dir: Path) -> SolveAr
         return servo if x is x0 else pose_at(frame, x, uv, K, sc["servo"])[1]
 
     K_render = K.scaled(*model.resolution)
-    scene = critic.scene_of(detections, intent, K_render, model.gaussians)
+    scene = critic.scene_of(detections, intent, K_render, model.gaussians, frame)
 
     def score(t: Any) -> None:  # the critic of reflect, on the world model's render
         view = model.render(t.result.T_world_cam, K_render)

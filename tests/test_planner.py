@@ -75,7 +75,15 @@ def test_directions_and_angles_name_the_anchor_and_viewpoint(table, text, anchor
     assert p.g.theta_deg == theta or any("moved the view" in n for n in p.notes)
     if phi is not None:
         assert p.g.phi_deg == pytest.approx(phi, abs=1e-6)
+        assert p.criteria.worded_phi_deg == pytest.approx(phi, abs=1e-6)
     assert p.unknown_words == []
+
+
+def test_the_worded_direction_is_recorded_for_the_critic_and_only_when_worded(table):
+    rear = plan("A rear view of my teddy at eye level.", table).criteria
+    assert (rear.worded_theta_deg, rear.worded_phi_deg) == (180.0, 3.0)
+    free = plan("Center the teddy bear.", table).criteria
+    assert free.worded_theta_deg is None and free.worded_phi_deg is None
 
 
 def test_a_subject_without_a_front_takes_directions_from_the_first_view(table):

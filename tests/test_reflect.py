@@ -203,6 +203,36 @@ def test_the_critic_sees_occlusion_placement_scale_and_required_objects():
     assert 1 <= bad.score < good.score <= 5 and "subject hidden" in bad.explanation
 
 
+def test_the_critic_holds_a_view_to_the_worded_direction():
+    """An eye-level rear view (theta 180, phi 3): within the tolerance it costs nothing;
+    from 25 deg up, or turned 40 deg, it is off the worded viewpoint, a requirement the
+    gate keeps; a view nobody worded turns freely."""
+    from photoagent.reasoning.solver import AnchorFrame
+
+    K = Intrinsics.from_fov(320, 240, 42.0)
+    anchor = (np.array([-0.05, -0.05, 0.0]), np.array([0.05, 0.05, 0.2]))
+    frame = AnchorFrame(np.array([0.0, 0.0, 0.1]), 0.0, 0.6)
+    worded = Criteria(shot="medium", target_fill=0.5, anchor_whole=True,
+                      worded_theta_deg=180.0, worded_phi_deg=3.0)
+    depth, alpha = np.full((240, 320), 5.0, np.float32), np.ones((240, 320), np.float32)
+
+    def off(criteria: Criteria, theta_deg: float, phi_deg: float) -> float:
+        x = Spherical(0.6, math.radians(theta_deg), math.radians(phi_deg))
+        T = look_at(frame.point + x.rho * np.array([
+            math.cos(x.phi) * math.cos(x.theta), math.cos(x.phi) * math.sin(x.theta),
+            math.sin(x.phi)]), frame.point)
+        scene = critic.CriticScene("a", {"a": anchor}, criteria, K, frame=frame)
+        return critic.measure(scene, T, depth, alpha)["viewpoint"]
+
+    assert off(worded, 180.0, 3.0) == pytest.approx(0.0, abs=1e-6)
+    assert off(worded, -172.0, 10.0) == pytest.approx(0.0, abs=1e-6)  # across +-180
+    assert off(worded, 180.0, 25.0) == pytest.approx(12.0, abs=1e-3)
+    assert off(worded, 140.0, 3.0) == pytest.approx(25.0, abs=1e-3)
+    free = worded.model_copy(update={"worded_theta_deg": None, "worded_phi_deg": None})
+    assert off(free, 90.0, 60.0) == 0.0
+    assert "viewpoint" in REQUIREMENTS
+
+
 def test_what_rests_on_the_subject_is_part_of_it_not_in_its_way():
     """Seen from straight above, a bin on a robot covers the robot's top: no occlusion.
     The same bin held 10 cm above the robot is in the way."""

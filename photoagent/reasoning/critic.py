@@ -27,6 +27,7 @@ records it). Objects nobody named are counted by their boxes. Placement's distan
 | render confidence | share of the frame not covered (alpha < 0.5), past 10% | 3 |
 | horizon | camera roll | 1 per 10 deg |
 | elevation | degrees below the criteria's minimum elevation (views from above) | 1 per 10 deg |
+| viewpoint | degrees off the worded azimuth and elevation, past VIEW_TOLERANCE_DEG | 1 per 10 deg |
 
 (*) What rests on the anchor (`resting_on`) counts as part of it.
 """
@@ -44,6 +45,7 @@ from photoagent.artifacts import Criteria, DetectionsArtifact, IntentArtifact
 from photoagent.geometry import Intrinsics, project, roll_of
 
 if TYPE_CHECKING:  # torch's, loaded only where a world model is
+    from photoagent.reasoning.solver import AnchorFrame
     from photoagent.world.gaussians import Gaussians
     from photoagent.world.silhouettes import ObjectSilhouettes, Silhouette
 
@@ -51,7 +53,11 @@ Box = tuple[np.ndarray, np.ndarray]  # (low [3], high [3]) world
 
 WEIGHTS = {"placement": 4.0, "scale": 2.0, "cut": 2.0, "occluded": 3.0, "placed_hidden": 2.0,
            "distractors": 0.25,
-           "required": 1.0, "render_confidence": 3.0, "horizon": 0.1, "elevation": 0.1}
+           "required": 1.0, "render_confidence": 3.0, "horizon": 0.1, "elevation": 0.1,
+           "viewpoint": 0.1}
+# How far a view may turn from the worded direction ("from the front", "at eye level")
+# and still be it: the planner's own bounds for moving off the worded view (offline.py).
+VIEW_TOLERANCE_DEG = {"theta": 15.0, "phi": 10.0}
 _OCCLUSION_MARGIN = 0.03  # m in front of the anchor's nearest corner
 REST_GAP = 0.03  # m: a box whose bottom is this near another's top rests on it
 _COVERAGE_SLACK = 0.1
@@ -66,6 +72,8 @@ class CriticScene:
     # The named objects' Gaussians in the world model; None (or an object without any):
     # that object is measured by its box's corners.
     silhouettes: ObjectSilhouettes | None = None
+    # Where the view's angles are measured from; None: the worded view is not checked.
+    frame: AnchorFrame | None = None
 
 
 @dataclass(frozen=True)
@@ -86,9 +94,11 @@ def object_boxes(detections: DetectionsArtifact, intent: IntentArtifact) -> dict
 
 
 def scene_of(detections: DetectionsArtifact, intent: IntentArtifact, K: Intrinsics,
-             gaussians: Gaussians | None = None) -> CriticScene:
+             gaussians: Gaussians | None = None, frame: AnchorFrame | None = None
+             ) -> CriticScene:
     """The critic's scene of a run; with the world model's `gaussians`, the named objects
-    are measured by their silhouettes (world/silhouettes.py)."""
+    are measured by their silhouettes (world/silhouettes.py); with the anchor's `frame`,
+    views are held to the worded direction."""
     boxes = object_boxes(detections, intent)
     silhouettes = None
     if gaussians is not None:
@@ -100,7 +110,7 @@ def scene_of(detections: DetectionsArtifact, intent: IntentArtifact, K: Intrinsi
             groups={intent.anchor: group} if group else None,
             support_heights=[p.height for p in detections.planes
                              if p.horizontal and p.height is not None])
-    return CriticScene(intent.anchor, boxes, intent.criteria, K, silhouettes)
+    return CriticScene(intent.anchor, boxes, intent.criteria, K, silhouettes, frame)
 
 
 def corners(box: Box) -> np.ndarray:
@@ -220,7 +230,26 @@ def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndar
             "required": float(required),
             "render_confidence": max(0.0, 1 - coverage - _COVERAGE_SLACK),
             "horizon": abs(math.degrees(roll_of(T[:3, :3]))),
-            "elevation": max(0.0, (c.min_elevation_deg or -90.0) - elevation)}
+            "elevation": max(0.0, (c.min_elevation_deg or -90.0) - elevation),
+            "viewpoint": _off_the_worded_view(scene, T)}
+
+
+def _off_the_worded_view(scene: CriticScene, T: np.ndarray) -> float:
+    """Degrees past VIEW_TOLERANCE_DEG between the camera's direction from the anchor
+    and the worded one, azimuth and elevation summed (0 where nothing is worded)."""
+    c, frame = scene.criteria, scene.frame
+    if frame is None or (c.worded_theta_deg is None and c.worded_phi_deg is None):
+        return 0.0
+    offset = T[:3, 3] - frame.point
+    off = 0.0
+    if c.worded_theta_deg is not None:
+        theta = math.degrees(math.atan2(offset[1], offset[0]) - frame.psi)
+        turn = (theta - c.worded_theta_deg + 180.0) % 360.0 - 180.0
+        off += max(0.0, abs(turn) - VIEW_TOLERANCE_DEG["theta"])
+    if c.worded_phi_deg is not None:
+        phi = math.degrees(math.asin(float(offset[2] / np.linalg.norm(offset))))
+        off += max(0.0, abs(phi - c.worded_phi_deg) - VIEW_TOLERANCE_DEG["phi"])
+    return off
 
 
 def _occluded_share(uv: np.ndarray, z: np.ndarray, depth: np.ndarray, alpha: np.ndarray,
@@ -277,4 +306,4 @@ _WORDS = {"placement": "placement off target", "scale": "size off the target fil
           "placed_hidden": "placed objects hidden",
           "distractors": "objects cut by the edge", "required": "required objects out of frame",
           "render_confidence": "view the capture never saw", "horizon": "tilted horizon",
-          "elevation": "not steep enough"}
+          "elevation": "not steep enough", "viewpoint": "off the worded viewpoint"}

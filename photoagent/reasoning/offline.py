@@ -22,7 +22,7 @@ from photoagent.artifacts import Constraints, Criteria, DetectedObject, Placemen
 from photoagent.errors import InputError
 from photoagent.geometry import Intrinsics, Spherical, camera_center
 from photoagent.perception.freespace import FreeSpace
-from photoagent.reasoning.critic import corners
+from photoagent.reasoning.critic import VIEW_TOLERANCE_DEG, corners
 from photoagent.reasoning.intent import Plan
 from photoagent.reasoning.lexicon import FILLER, PLACES, SHOTS
 from photoagent.reasoning.paraphrase import Paraphraser
@@ -165,8 +165,9 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
     whole = shot.whole and not cropped
     x = Spherical(rho, math.radians(theta_deg), math.radians(phi_deg))
     x, blocked, view_notes = adjust_view(
-        x, frame, uv, scene, framed, secondaries, 15.0 if "theta_deg" in explicit else 40.0,
-        10.0 if "phi_deg" in explicit else 20.0, float(low[2]), whole,
+        x, frame, uv, scene, framed, secondaries,
+        VIEW_TOLERANCE_DEG["theta"] if "theta_deg" in explicit else 40.0,
+        VIEW_TOLERANCE_DEG["phi"] if "phi_deg" in explicit else 20.0, float(low[2]), whole,
         free_theta="theta_deg" not in explicit)
     notes += view_notes
 
@@ -179,6 +180,8 @@ def plan(instruction: str, scene: PlannerScene, reference: Composition | None = 
                               region=None if anchor_region is None else list(anchor_region),
                               name=place_name), *secondaries],
         min_elevation_deg=60.0 if phi_deg >= 60 else None,
+        worded_theta_deg=round(theta_deg, 3) if "theta_deg" in explicit else None,
+        worded_phi_deg=round(phi_deg, 3) if "phi_deg" in explicit else None,
     )
     g = Constraints(u=round(uv[0], 4), v=round(uv[1], 4), s=round(frame.rho0 / x.rho, 5),
                     theta_deg=round(math.degrees(x.theta), 3),
