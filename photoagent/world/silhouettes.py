@@ -15,12 +15,13 @@ from renders rather than from the box's corners:
 - `center_uv` is the centre of the visible pixels' box, `span` the larger side of the
   silhouette's box in the frame, both normalised ((0, 0) top-left, (1, 1) bottom-right).
 
-Rendering one object costs little: a few thousand Gaussians on mostly empty tiles.
+Rendering one object costs little: a few thousand Gaussians, composited only over the
+window their splats reach.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -118,16 +119,30 @@ class ObjectSilhouettes:
         """The silhouette of the objects `names` together (an anchor with what rests on
         it) from `T_world_cam`, against the whole model's render (`scene_depth`,
         `scene_alpha` [H, W] at K's resolution)."""
-        from photoagent.world.rasterize import render
+        from photoagent.world.rasterize import composite, project
 
         idx = torch.cat([self.members[n] for n in names if n in self.members])
         part = self.gaussians.subset(idx)
         pad_x, pad_y = round(PAD * K.width), round(PAD * K.height)
         canvas = Intrinsics(K.width + 2 * pad_x, K.height + 2 * pad_y, K.fx, K.fy,
                             K.cx + pad_x, K.cy + pad_y)
+        alpha = np.zeros((canvas.height, canvas.width), np.float32)
+        depth = np.zeros_like(alpha)
         with torch.no_grad():
-            out = render(part, T_world_cam, canvas, torch.zeros(3))
-        alpha, depth = out.alpha.numpy(), out.depth.numpy()
+            pg = project(part, T_world_cam, canvas)
+            on = pg.radius > 0
+            if on.any():  # composite only the window the object's splats reach
+                low = (pg.mean2d[on] - pg.radius[on, None]).min(0).values.floor()
+                high = (pg.mean2d[on] + pg.radius[on, None]).max(0).values.ceil() + 1
+                x0, y0 = (int(v) for v in low.clamp_min(0))
+                x1 = int(min(float(high[0]), canvas.width))
+                y1 = int(min(float(high[1]), canvas.height))
+                if x1 > x0 and y1 > y0:
+                    window = replace(pg, mean2d=pg.mean2d - torch.tensor([x0, y0],
+                                                                         dtype=torch.float32))
+                    out = composite(window, x1 - x0, y1 - y0, torch.zeros(3))
+                    alpha[y0:y1, x0:x1] = out.alpha.numpy()
+                    depth[y0:y1, x0:x1] = out.depth.numpy()
         mask = alpha > SILHOUETTE_ALPHA
         frame = (slice(pad_y, pad_y + K.height), slice(pad_x, pad_x + K.width))
         inside, own_depth = mask[frame], depth[frame]
