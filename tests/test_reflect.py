@@ -205,8 +205,9 @@ def test_the_critic_sees_occlusion_placement_scale_and_required_objects():
 
 def test_the_critic_holds_a_view_to_the_worded_direction():
     """An eye-level rear view (theta 180, phi 3): within the tolerance it costs nothing;
-    from 25 deg up, or turned 40 deg, it is off the worded viewpoint, a requirement the
-    gate keeps; a view nobody worded turns freely."""
+    from 25 deg up, or turned 40 deg, it is off the worded viewpoint (points off, not a
+    requirement the gate keeps: walking round an occluder may be worth it); a view nobody
+    worded turns freely."""
     from photoagent.reasoning.solver import AnchorFrame
 
     K = Intrinsics.from_fov(320, 240, 42.0)
@@ -230,7 +231,7 @@ def test_the_critic_holds_a_view_to_the_worded_direction():
     assert off(worded, 140.0, 3.0) == pytest.approx(25.0, abs=1e-3)
     free = worded.model_copy(update={"worded_theta_deg": None, "worded_phi_deg": None})
     assert off(free, 90.0, 60.0) == 0.0
-    assert "viewpoint" in REQUIREMENTS
+    assert "viewpoint" not in REQUIREMENTS
 
 
 def test_what_rests_on_the_subject_is_part_of_it_not_in_its_way():

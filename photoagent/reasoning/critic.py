@@ -236,7 +236,8 @@ def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndar
 
 def _off_the_worded_view(scene: CriticScene, T: np.ndarray) -> float:
     """Degrees past VIEW_TOLERANCE_DEG between the camera's direction from the anchor
-    and the worded one, azimuth and elevation summed (0 where nothing is worded)."""
+    and the worded one, azimuth and elevation summed (0 where nothing is worded). A view
+    from above is held to its elevation by the `elevation` term alone, not twice."""
     c, frame = scene.criteria, scene.frame
     if frame is None or (c.worded_theta_deg is None and c.worded_phi_deg is None):
         return 0.0
@@ -246,7 +247,7 @@ def _off_the_worded_view(scene: CriticScene, T: np.ndarray) -> float:
         theta = math.degrees(math.atan2(offset[1], offset[0]) - frame.psi)
         turn = (theta - c.worded_theta_deg + 180.0) % 360.0 - 180.0
         off += max(0.0, abs(turn) - VIEW_TOLERANCE_DEG["theta"])
-    if c.worded_phi_deg is not None:
+    if c.worded_phi_deg is not None and c.min_elevation_deg is None:  # else `elevation`'s
         phi = math.degrees(math.asin(float(offset[2] / np.linalg.norm(offset))))
         off += max(0.0, abs(phi - c.worded_phi_deg) - VIEW_TOLERANCE_DEG["phi"])
     return off

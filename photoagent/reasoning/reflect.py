@@ -244,11 +244,12 @@ def reflect(x0: Spherical, evaluate: Evaluate, iterations: int, epsilon: float,
 
 # The critic's terms that are the user's requirements, not matters of taste (critic.measure):
 # the subject whole, each placed thing where asked, the required objects in (and the
-# excluded out of) the frame, the view from the direction the words gave. A requirement
-# counts as met at or below REQUIREMENT_MET.
+# excluded out of) the frame. A requirement counts as met at or below REQUIREMENT_MET.
+# The worded direction (the critic's `viewpoint`) is not one the gate keeps: where
+# something hides the subject from it, walking round is the better photo (the score
+# weighs the turn against the subject seen), and the candidate's terms record the trade.
 REQUIREMENTS = {"cut": "the subject whole", "placement": "placed where asked",
-                "required": "the required objects in frame",
-                "viewpoint": "seen from the worded direction"}
+                "required": "the required objects in frame"}
 REQUIREMENT_MET = 0.01
 GATE_CHECKS = ("margin", "covered", *REQUIREMENTS)  # choose's own; the rest are the arm's
 
