@@ -46,7 +46,6 @@ class Silhouette:
     behind: float  # share of its Gaussians behind the camera (never rendered)
     box_uv: tuple[float, float, float, float] | None  # the in-frame silhouette's box
     visible_box_uv: tuple[float, float, float, float] | None  # the visible pixels' box
-    frame_pixels: int
 
     @property
     def cut(self) -> float:
@@ -70,10 +69,6 @@ class Silhouette:
         shows none of it."""
         b = self.visible_box_uv or self.box_uv
         return None if b is None else ((b[0] + b[2]) / 2, (b[1] + b[3]) / 2)
-
-    @property
-    def area(self) -> float:
-        return self.visible / self.frame_pixels
 
 
 class ObjectSilhouettes:
@@ -152,8 +147,7 @@ class ObjectSilhouettes:
         return Silhouette(
             in_frame=int(inside.sum()), beyond=int(mask.sum() - inside.sum()),
             visible=int(shown.sum()), behind=float(np.mean(z <= 0)) if len(z) else 0.0,
-            box_uv=_box_uv(inside), visible_box_uv=_box_uv(shown),
-            frame_pixels=K.width * K.height)
+            box_uv=_box_uv(inside), visible_box_uv=_box_uv(shown))
 
 
 def _box_uv(mask: np.ndarray) -> tuple[float, float, float, float] | None:
