@@ -141,9 +141,9 @@ reconstruct:
     regularisation: 0.1      # weight of the mean square departure from identity
   # Capture poses refined with the Gaussians: each training view but the colour anchor
   # learns a small SE(3) correction of its believed pose (world/pose_refinement.py); the
-  # anchor keeps the frame the robot plans in. Off: on teddy_lab (seed 0, d435, pose errors
-  # on) the views' believed poses agree to 0.08 deg and 2 mm, under a training pixel
-  # (0.19 deg), and refinement moved them 0.1-0.2 deg, costing 0.5-1.4 dB held out. For
+  # anchor keeps the frame the robot plans in. Off: the sim views' believed poses agree
+  # under a training pixel, and refinement cost 0.7-1.4 dB held out on teddy_lab and
+  # cup_can (bench_world_fidelity.py, seed 0, 66b9c9f; docs/pages/world-model.md). For
   # captures whose base drives between views (odometry drift, 1.5% of the distance)
   pose_refinement:
     enabled: false

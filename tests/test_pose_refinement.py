@@ -3,14 +3,12 @@ pose exactly, and training recovers a view's pose error from the photos."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 import torch
 
 from photoagent.config import load_config
-from photoagent.geometry import Intrinsics, look_at
+from photoagent.geometry import Intrinsics, look_at, rotation_deg
 from photoagent.world.gaussians import Gaussians
 from photoagent.world.pose_refinement import PoseCorrections, rotation_quaternion
 from photoagent.world.rasterize import quat_to_rotmat, render
@@ -42,11 +40,6 @@ def error_pose(omega: list[float], tau: list[float]) -> np.ndarray:
     E[:3, :3] = quat_to_rotmat(q[None])[0].numpy()
     E[:3, 3] = tau
     return E
-
-
-def rotation_deg(A: np.ndarray, B: np.ndarray) -> float:
-    R = A[:3, :3].T @ B[:3, :3]
-    return math.degrees(math.acos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
 
 
 def test_moved_gaussians_render_as_the_corrected_pose_does():
@@ -83,9 +76,9 @@ def test_training_recovers_a_views_pose_error_from_the_photos():
                                            truth.opacity_logits, truth.sh)))
     result = train(start, views, K, rc, torch.zeros(3), anchor=0)
     refined = np.array(result.poses[2]["T_world_cam"])
-    before_deg, before_mm = rotation_deg(believed[2], true_poses[2]), 1000 * np.linalg.norm(
-        believed[2][:3, 3] - true_poses[2][:3, 3])
-    after_deg = rotation_deg(refined, true_poses[2])
+    before_deg = rotation_deg(believed[2][:3, :3], true_poses[2][:3, :3])
+    before_mm = 1000 * np.linalg.norm(believed[2][:3, 3] - true_poses[2][:3, 3])
+    after_deg = rotation_deg(refined[:3, :3], true_poses[2][:3, :3])
     after_mm = 1000 * np.linalg.norm(refined[:3, 3] - true_poses[2][:3, 3])
     assert after_deg <= 0.5 * before_deg and after_mm <= 0.5 * before_mm, (
         before_deg, after_deg, before_mm, after_mm)

@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from photoagent.artifacts import Criteria, DetectionsArtifact, IntentArtifact
-from photoagent.geometry import Intrinsics, project, roll_of
+from photoagent.geometry import Intrinsics, pose_to_spherical, project, roll_of, wrap_angle
 
 if TYPE_CHECKING:  # torch's, loaded only where a world model is
     from photoagent.reasoning.solver import AnchorFrame
@@ -187,12 +187,12 @@ def measure(scene: CriticScene, T: np.ndarray, depth: np.ndarray, alpha: np.ndar
         if p.object != scene.anchor:
             placed_hidden += (shape.hidden if shape is not None else
                               _occluded_share(*project(corners(box), T, K), depth, alpha, K))
-    uv, z = project(corners(anchor_box), T, K)
-    norm = K.to_normalized(uv)
-    inside = np.all((norm >= 0) & (norm <= 1), axis=1) & (z > 0)
     if anchor is not None:
         span, cut = anchor.span, anchor.cut
     else:
+        uv, z = project(corners(anchor_box), T, K)
+        norm = K.to_normalized(uv)
+        inside = np.all((norm >= 0) & (norm <= 1), axis=1) & (z > 0)
         visible = np.clip(norm[z > 0], 0, 1)
         span = float((visible.max(0) - visible.min(0)).max()) if len(visible) else 0.0
         cut = float(1 - inside.mean())
@@ -241,15 +241,13 @@ def _off_the_worded_view(scene: CriticScene, T: np.ndarray) -> float:
     c, frame = scene.criteria, scene.frame
     if frame is None or (c.worded_theta_deg is None and c.worded_phi_deg is None):
         return 0.0
-    offset = T[:3, 3] - frame.point
+    x = pose_to_spherical(T, frame.point, frame.psi)
     off = 0.0
     if c.worded_theta_deg is not None:
-        theta = math.degrees(math.atan2(offset[1], offset[0]) - frame.psi)
-        turn = (theta - c.worded_theta_deg + 180.0) % 360.0 - 180.0
+        turn = math.degrees(wrap_angle(x.theta - math.radians(c.worded_theta_deg)))
         off += max(0.0, abs(turn) - VIEW_TOLERANCE_DEG["theta"])
     if c.worded_phi_deg is not None and c.min_elevation_deg is None:  # else `elevation`'s
-        phi = math.degrees(math.asin(float(offset[2] / np.linalg.norm(offset))))
-        off += max(0.0, abs(phi - c.worded_phi_deg) - VIEW_TOLERANCE_DEG["phi"])
+        off += max(0.0, abs(math.degrees(x.phi) - c.worded_phi_deg) - VIEW_TOLERANCE_DEG["phi"])
     return off
 
 

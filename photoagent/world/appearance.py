@@ -18,6 +18,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from photoagent.geometry import backproject, camera_center, project
+
 
 class Appearance:
     """Affine colour transforms of `count` views, the `anchor` one fixed at identity."""
@@ -78,8 +80,6 @@ def relative_gains(views: list[Any], cameras: list[Any]) -> list[np.ndarray]:
     where j's depth agrees within 2% and neither colour is dark or bright (clipped or
     noise-bound), and the median of log(rgb_i / rgb_j) per channel. A pair with fewer
     than 200 such pixels is left out. `cameras`: each view's intrinsics (geometry.Intrinsics)."""
-    from photoagent.geometry import backproject, camera_center, project
-
     centres = np.array([camera_center(v.T_world_cam) for v in views])
     gains = []
     for i, (view, K) in enumerate(zip(views, cameras, strict=True)):

@@ -83,8 +83,9 @@ class PoseCorrections:
                          g.log_scales, g.opacity_logits, g.sh)
 
     def penalty(self, view: int, extent: float) -> Tensor:
-        """Mean square of the correction, the translation in units of the scene's
-        `extent` (m), so a turn and a shift that move the image alike cost alike."""
+        """Squared size of the correction: the rotation in radians, the translation in
+        units of the scene's `extent` (m), so a turn and a shift that move the image
+        alike cost alike."""
         d = self.deltas[view]
         return (d[:3] ** 2).sum() + ((d[3:] / extent) ** 2).sum()
 

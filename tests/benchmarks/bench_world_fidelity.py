@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import shutil
 import tempfile
 import time
@@ -25,6 +24,7 @@ import numpy as np
 
 from photoagent.artifacts import CaptureArtifact, ReconstructArtifact
 from photoagent.config import load_config
+from photoagent.geometry import rotation_deg
 from photoagent.rundir import RunSpec, load_artifact, save_run_spec
 from stages.registry import get_stage, run_stage
 
@@ -37,9 +37,8 @@ VARIANTS = {
 
 def pose_error(believed: np.ndarray, true: np.ndarray) -> tuple[float, float]:
     """(degrees, millimetres) between two poses [4, 4]."""
-    R = believed[:3, :3].T @ true[:3, :3]
-    angle = math.degrees(math.acos(float(np.clip((np.trace(R) - 1) / 2, -1, 1))))
-    return angle, 1000 * float(np.linalg.norm(believed[:3, 3] - true[:3, 3]))
+    return (rotation_deg(believed[:3, :3], true[:3, :3]),
+            1000 * float(np.linalg.norm(believed[:3, 3] - true[:3, 3])))
 
 
 def relative_errors(run: Path, refined: dict[int, np.ndarray] | None
